@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(facesculpt VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+
+# Core library: corpus, geometry and I/O. Later issues add model, solver and Vulkan modules.
+add_library(facesculpt_core
+  engine/atomic_output.cc
+  engine/bvh.cc
+  engine/mesh.cc
+  engine/obj_io.cc
+  engine/target_io.cc
+  engine/software_render.cc
+  engine/corpus/makehuman_head.cc
+  engine/corpus/subject_draw.cc
+  engine/corpus/bone_template.cc
+  engine/corpus/skin_landmarks.cc
+  engine/corpus/corpus_builder.cc
+  engine/corpus/corpus_report.cc
+  engine/corpus/closed_skin.cc
+)
+target_include_directories(facesculpt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/engine)
+target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  ZLIB::ZLIB PNG::PNG Threads::Threads)
+target_compile_options(facesculpt_core PRIVATE -Wall -Wextra)
+target_compile_definitions(facesculpt_core PUBLIC
+  FACESCULPT_ASSETS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets"
+  FACESCULPT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+add_executable(facesculpt
+  ui/cli/main.cc
+  ui/cli/cmd_corpus.cc
+  ui/cli/cmd_render.cc
+  ui/cli/args.cc
+)
+target_link_libraries(facesculpt PRIVATE facesculpt_core)
+target_compile_options(facesculpt PRIVATE -Wall -Wextra)
+
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,348 @@
+#include "corpus/corpus_builder.h"
+
+#include <Eigen/Dense>
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "atomic_output.h"
+#include "bvh.h"
+#include "corpus/closed_skin.h"
+#include "corpus/makehuman_head.h"
+#include "obj_io.h"
+
+namespace facesculpt {
+namespace {
+
+constexpr double kSubjectClearanceMm = 1.0;
+
+// Runs body(i) for i in [0, n) on `threads` threads.
+template <class F>
+void parallel_for(int n, int threads, F&& body) {
+  std::atomic<int> next{0};
+  auto work = [&] {
+    for (int i; (i = next++) < n;) body(i);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+}
+
+// A bone vertex follows the skin over it: its displacement is the Gaussian-weighted mean of the
+// displacements of the skin vertices whose distance is within a few sigma of the nearest one.
+// Near the surface that is the skin right above (so thin tissue keeps its thickness under
+// scaling); deep bone averages over a wide patch (smooth, no jumps).
+struct SkinToBoneWarp {
+  std::vector<int> start;     // #B + 1 offsets into skin/weight
+  std::vector<int> skin;
+  std::vector<double> weight; // sums to 1 per bone vertex
+};
+
+SkinToBoneWarp make_warp(const std::vector<Vec3>& bone, const std::vector<Vec3>& skin, double sigma) {
+  SkinToBoneWarp w;
+  w.start.push_back(0);
+  const double inv2s2 = 1.0 / (2 * sigma * sigma);
+  std::vector<double> d2(skin.size());  // distances
+  for (const Vec3& b : bone) {
+    double dmin = 1e300;
+    for (size_t k = 0; k < skin.size(); ++k) dmin = std::min(dmin, d2[k] = (skin[k] - b).norm());
+    double total = 0;
+    size_t first = w.skin.size();
+    for (size_t k = 0; k < skin.size(); ++k) {
+      double x = std::exp(-(d2[k] - dmin) * (d2[k] - dmin) * inv2s2);
+      if (x < 1e-4) continue;
+      w.skin.push_back(static_cast<int>(k));
+      w.weight.push_back(x);
+      total += x;
+    }
+    for (size_t k = first; k < w.weight.size(); ++k) w.weight[k] /= total;
+    w.start.push_back(static_cast<int>(w.skin.size()));
+  }
+  return w;
+}
+
+}  // namespace
+
+void rigid_align(const std::vector<Vec3>& P, const std::vector<Vec3>& Q, Eigen::Matrix3d* R, Vec3* t) {
+  Vec3 cp = Vec3::Zero(), cq = Vec3::Zero();
+  for (size_t i = 0; i < P.size(); ++i) {
+    cp += P[i];
+    cq += Q[i];
+  }
+  cp /= P.size();
+  cq /= Q.size();
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < P.size(); ++i) H += (P[i] - cp) * (Q[i] - cq).transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
+  *R = svd.matrixV() * D * svd.matrixU().transpose();
+  *t = cq - *R * cp;
+}
+
+Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) return fail(path.string() + ": cannot open corpus configuration");
+  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return fail(path.string() + ": not valid JSON");
+  for (const char* key : {"detail_groups", "detail_sigma", "labels", "bmi_targets",
+                          "soft_tissue_thickness", "published_thickness_mm", "bone_warp_sigma_mm"})
+    if (!j.contains(key)) return fail(path.string() + ": missing key '" + key + "'");
+  return j;
+}
+
+Result<Corpus> build_corpus(const CorpusOptions& opt) {
+  if (opt.subjects <= 0) return fail("--subjects must be at least 1 (got " + std::to_string(opt.subjects) + ")");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(opt.data_dir, ec))
+    return fail("data directory " + opt.data_dir.string() + " does not exist");
+  std::mutex progress_mutex;
+  auto report = [&](const std::string& stage, int done, int total) {
+    if (!opt.progress) return;
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    opt.progress(stage, done, total);
+  };
+  try {
+    report("cropping the MakeHuman head", 0, 1);
+    auto head = crop_makehuman_head(opt.data_dir);
+    if (!head) return fail(head.error());
+    report("cropping the MakeHuman head", 1, 1);
+    report("loading morph targets", 0, 1);
+    auto cat = load_catalog(opt.data_dir, *head, opt.config);
+    if (!cat) return fail(cat.error());
+    report("loading morph targets", 1, 1);
+    auto bones = load_artisynth_bones(opt.data_dir);
+    if (!bones) return fail(bones.error());
+
+    const int S = opt.subjects;
+    const size_t nv = head->skin.V.size();
+    Corpus c;
+    c.seed = opt.seed;
+    c.removed_interior = head->removed_interior;
+    c.face_F = head->skin.F;
+    for (const auto& t : cat->targets) c.target_names.push_back(t.name);
+    c.draws.resize(S);
+    c.face.resize(S);
+    std::vector<std::vector<Vec3>> bone_driven(S);
+
+    // Skin of each subject: base + sum of weighted targets; the bone-driven skin uses only the
+    // targets that move bone. Both are then put in the template's frame by the rigid motion
+    // that best aligns the full skin (head pose and placement are not shape).
+    std::atomic<int> done{0};
+    parallel_for(S, opt.threads, [&](int s) {
+      SubjectDraw d = draw_subject(*cat, opt.seed, s);
+      std::vector<Vec3> full = head->skin.V, bd = head->skin.V;
+      for (size_t t = 0; t < cat->targets.size(); ++t) {
+        double w = d.weights[t];
+        if (w == 0 || !cat->targets[t].touches_crop) continue;
+        const auto& D = cat->targets[t].delta;
+        for (size_t v = 0; v < nv; ++v) full[v] += w * D[v];
+        if (cat->bone_driven[t])
+          for (size_t v = 0; v < nv; ++v) bd[v] += w * D[v];
+      }
+      Eigen::Matrix3d R;
+      Vec3 tr;
+      rigid_align(full, head->skin.V, &R, &tr);
+      for (size_t v = 0; v < nv; ++v) {
+        full[v] = R * full[v] + tr;
+        bd[v] = R * bd[v] + tr;
+      }
+      c.draws[s] = std::move(d);
+      c.face[s] = std::move(full);
+      bone_driven[s] = std::move(bd);
+      report("composing skins", ++done, S);
+    });
+
+    Mesh mean{std::vector<Vec3>(nv, Vec3::Zero()), head->skin.F};
+    std::vector<Vec3> mean_bd(nv, Vec3::Zero());
+    for (int s = 0; s < S; ++s)
+      for (size_t v = 0; v < nv; ++v) {
+        mean.V[v] += c.face[s][v] / S;
+        mean_bd[v] += bone_driven[s][v] / S;
+      }
+
+    report("registering the bones to the mean head", 0, 1);
+    // Landmarks are found on the symmetric MakeHuman base head (robust for any subject count) and
+    // used by index on the mean head.
+    auto landmarks = find_skin_landmarks(head->skin);
+    if (!landmarks) return fail(landmarks.error());
+    std::map<std::string, double> published;
+    for (const auto& [k, v] : opt.config.at("published_thickness_mm").items())
+      if (v.is_number()) published[k] = v.get<double>();
+    std::map<std::string, double> placement = published;
+    if (opt.config.contains("registration_only_thickness_mm"))
+      for (const auto& [k, v] : opt.config.at("registration_only_thickness_mm").items())
+        if (v.is_number()) placement[k] = v.get<double>();
+    auto reg = register_bones(&*bones, mean, &*landmarks, placement,
+                              opt.config.value("registration_rbf_sigma_mm", 18.0));
+    if (!reg) return fail(reg.error());
+    report("registering the bones to the mean head", 1, 1);
+    c.landmarks = *landmarks;
+    c.registration = *reg;
+    c.skull_F = bones->skull.F;
+    c.jaw_F = bones->jaw.F;
+    c.cranium_vertices = bones->cranium_vertices;
+
+    // Template soft-tissue thickness t0 at each skin vertex, used to thicken or thin the soft
+    // tissue with BMI, sex and age along the skin normal (bone stays).
+    std::vector<Vec3> BV;
+    std::vector<Triangle> BT;
+    bone_soup(bones->skull, bones->jaw, &BV, &BT);
+    TriangleBvh bone_bvh(BV, BT);
+    const std::vector<Vec3> N = vertex_normals(mean.V, mean.F);
+    const auto& TH = opt.config.at("soft_tissue_thickness");
+    const double cap = TH.at("cap_mm").get<double>();
+    const double max_compression = TH.value("max_compression", 0.5);
+    const double max_thickening = TH.value("max_thickening", 1.0);
+    std::vector<double> t0_mm(nv), t_eff(nv);
+    for (size_t v = 0; v < nv; ++v) {
+      double t0 = t0_mm[v] = bone_bvh.closest(mean.V[v]).distance;
+      // Full effect up to the cap, fading to none at 1.5 x cap (nose tip, ears: no bone).
+      double ramp = std::clamp((1.5 * cap - t0) / (0.5 * cap), 0.0, 1.0);
+      t_eff[v] = t0 * ramp;
+    }
+
+    report("warping bones", 0, S);
+    const SkinToBoneWarp warp = make_warp(BV, mean.V, opt.config.at("bone_warp_sigma_mm").get<double>());
+    const size_t nskull = bones->skull.V.size();
+    c.skull.resize(S);
+    c.jaw.resize(S);
+    c.pushed.assign(S, 0);
+    done = 0;
+    parallel_for(S, opt.threads, [&](int s) {
+      // Soft-tissue targets may not squeeze the tissue below (1 - max_compression) of its
+      // mean-head thickness (a slider that pulls skin in is stopped by the bone under it), nor
+      // thicken it beyond (1 + max_thickening).
+      const double f = c.draws[s].thickness_factor;
+      for (size_t v = 0; v < nv; ++v) {
+        double outward = (c.face[s][v] - bone_driven[s][v]).dot(N[v]);
+        double lo = -max_compression * t0_mm[v], hi = max_thickening * t0_mm[v];
+        if (t0_mm[v] < 1.5 * cap) c.face[s][v] += N[v] * (std::clamp(outward, lo, hi) - outward);
+        c.face[s][v] += N[v] * (t_eff[v] * f);
+      }
+      std::vector<Vec3> delta(nv);
+      for (size_t v = 0; v < nv; ++v) delta[v] = bone_driven[s][v] - mean_bd[v];
+      std::vector<Vec3> B(BV.size());
+      for (size_t b = 0; b < BV.size(); ++b) {
+        Vec3 d = Vec3::Zero();
+        for (int k = warp.start[b]; k < warp.start[b + 1]; ++k) d += warp.weight[k] * delta[warp.skin[k]];
+        B[b] = BV[b] + d;
+      }
+      // Where a subject's soft tissue ends up thinner than the bone warp allows for, bone
+      // would show through; the same smooth push as the template's keeps it 1 mm behind the
+      // skin. The count is reported per subject (report.json, bone_vertices_pushed).
+      const ClosedSkin closed(c.face[s], c.face_F);
+      std::vector<Vec3> skull(B.begin(), B.begin() + nskull), jaw(B.begin() + nskull, B.end());
+      c.pushed[s] = push_behind_skin(&skull, closed, kSubjectClearanceMm) +
+                    push_behind_skin(&jaw, closed, kSubjectClearanceMm);
+      c.skull[s] = std::move(skull);
+      c.jaw[s] = std::move(jaw);
+      report("warping bones", ++done, S);
+    });
+    return c;
+  } catch (const nlohmann::json::exception& e) {
+    return fail(std::string("corpus configuration: ") + e.what());
+  }
+}
+
+Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::filesystem::path& out,
+                    bool replace, const Progress& progress) {
+  auto staged = StagedDirectory::create(out, replace);
+  if (!staged) return fail(staged.error());
+  const auto& dir = staged->path();
+  const int S = static_cast<int>(c.draws.size());
+  auto put = [&](const std::filesystem::path& p, const std::string& text) -> Status {
+    std::ofstream f(p, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) return fail("cannot write " + (out / std::filesystem::relative(p, dir)).string());
+    return Ok{};
+  };
+
+  std::ostringstream csv;
+  csv << "id,age,gender,ethnicity,bmi,african,asian,caucasian,gender_value,thickness_factor\n";
+  char buf[256];
+  for (const auto& d : c.draws) {
+    const auto& l = d.labels;
+    std::snprintf(buf, sizeof buf, "%s,%.2f,%s,%s,%.2f,%.4f,%.4f,%.4f,%.4f,%.5f\n", l.id.c_str(), l.age,
+                  l.male ? "male" : "female", ethnicity_name(l.dominant), l.bmi, l.ethnic[0], l.ethnic[1],
+                  l.ethnic[2], l.gender, d.thickness_factor);
+    csv << buf;
+  }
+  if (auto st = put(dir / "subjects.csv", csv.str()); !st) return st;
+
+  // The generator's ground truth: every target weight of every subject.
+  std::ostringstream tcsv;
+  tcsv << "id";
+  for (const auto& n : c.target_names) tcsv << ',' << n;
+  tcsv << '\n';
+  for (const auto& d : c.draws) {
+    tcsv << d.labels.id;
+    for (double w : d.weights) {
+      std::snprintf(buf, sizeof buf, ",%.5f", w);
+      tcsv << buf;
+    }
+    tcsv << '\n';
+  }
+  if (auto st = put(dir / "targets.csv", tcsv.str()); !st) return st;
+
+  const int nf = static_cast<int>(c.face.front().size());
+  const int ns = static_cast<int>(c.skull.front().size());
+  const int nj = static_cast<int>(c.jaw.front().size());
+  for (int s = 0; s < S; ++s) {
+    const auto sub = dir / c.draws[s].labels.id;
+    std::error_code ec;
+    std::filesystem::create_directory(sub, ec);
+    if (ec) return fail("cannot create " + (out / c.draws[s].labels.id).string() + ": " + ec.message());
+    const std::string who = "facesculpt stand-in corpus, subject " + c.draws[s].labels.id + ", mm";
+    if (auto st = put(sub / "face.obj", obj_text({c.face[s], c.face_F}, who + ", skin")); !st) return st;
+    if (auto st = put(sub / "skull.obj", obj_text({c.skull[s], c.skull_F}, who + ", skull (cranium + maxilla)")); !st)
+      return st;
+    if (auto st = put(sub / "jaw.obj", obj_text({c.jaw[s], c.jaw_F}, who + ", mandible")); !st) return st;
+    if (progress) progress("writing subjects", s + 1, S);
+  }
+
+  nlohmann::ordered_json j;
+  j["format"] = "facesculpt-corpus";
+  j["format_version"] = 1;
+  j["subjects"] = S;
+  j["units"] = "mm";
+  j["frame"] = {{"up", "+Y"}, {"forward", "+Z"}, {"left_of_subject", "+X"}};
+  auto part = [](int nv, const std::vector<std::vector<int>>& F) {
+    char h[32];
+    std::snprintf(h, sizeof h, "%016llx", static_cast<unsigned long long>(topology_hash(nv, F)));
+    return nlohmann::ordered_json{{"vertices", nv}, {"faces", F.size()}, {"topology_hash", h}};
+  };
+  j["parts"] = {{"face", part(nf, c.face_F)}, {"skull", part(ns, c.skull_F)}, {"jaw", part(nj, c.jaw_F)}};
+  j["parts"]["skull"]["cranium_vertices"] = c.cranium_vertices;
+  uint64_t combined = topology_hash(nf, c.face_F) ^ (topology_hash(ns, c.skull_F) * 31) ^
+                      (topology_hash(nj, c.jaw_F) * 1009);
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(combined));
+  j["topology_hash"] = buf;
+  nlohmann::ordered_json lm = nlohmann::ordered_json::object();
+  for (const auto& l : c.landmarks) lm[l.name] = l.vertex;
+  j["landmarks"] = lm;
+  j["labels"] = {{"file", "subjects.csv"},
+                 {"columns", {"id", "age", "gender", "ethnicity", "bmi", "african", "asian", "caucasian",
+                              "gender_value", "thickness_factor"}}};
+  j["generator"] = {
+      {"kind", "stand-in (MakeHuman hm08 head + ArtiSynth bones)"},
+      {"seed", c.seed},
+      {"targets_file", "targets.csv"},
+      {"mouth_interior_vertices_removed", c.removed_interior},
+      {"bone_registration",
+       {{"pitch_deg", c.registration.pitch_deg},
+        {"translation_mm", {c.registration.translation.x(), c.registration.translation.y(),
+                            c.registration.translation.z()}},
+        {"scale", {c.registration.scale.x(), c.registration.scale.y(), c.registration.scale.z()}}}}};
+  std::string corpus_json = j.dump(2) + "\n";
+  if (auto st = put(dir / "corpus.json", corpus_json); !st) return st;
+  if (auto st = put(dir / "report.json", report.dump(2) + "\n"); !st) return st;
+  return staged->commit();
+}
+
+}  // namespace facesculpt

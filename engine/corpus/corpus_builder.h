@@ -1,0 +1,61 @@
+// Builds the stand-in corpus in memory (skin, skull and jaw per subject, in shared topologies,
+// with labels) and writes it in the documented on-disk format (docs/corpus.md).
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "corpus/bone_template.h"
+#include "corpus/skin_landmarks.h"
+#include "corpus/subject_draw.h"
+#include "mesh.h"
+#include "result.h"
+
+namespace facesculpt {
+
+// stage, done, total. Called from one thread at a time.
+using Progress = std::function<void(const std::string& stage, int done, int total)>;
+
+struct CorpusOptions {
+  std::filesystem::path data_dir;
+  int subjects = 240;
+  uint64_t seed = 1;
+  nlohmann::json config;   // assets/stand_in_corpus.json
+  int threads = 2;
+  Progress progress;       // may be empty
+};
+
+struct Corpus {
+  // Shared topologies.
+  std::vector<std::vector<int>> face_F, skull_F, jaw_F;
+  int cranium_vertices = 0;
+  // Per subject s: positions in mm, one common head frame.
+  std::vector<SubjectDraw> draws;                  // #S labels and target weights
+  std::vector<std::vector<Vec3>> face, skull, jaw; // #S x #V
+  std::vector<int> pushed;                         // #S bone vertices pushed behind the skin
+  std::vector<Landmark> landmarks;                 // on the face topology
+  std::vector<std::string> target_names;           // #targets, for draws[s].weights
+  BoneRegistration registration;
+  int removed_interior = 0;
+  uint64_t seed = 0;
+};
+
+Result<Corpus> build_corpus(const CorpusOptions& options);
+
+// Reads assets/stand_in_corpus.json (or `path`).
+Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path);
+
+// Writes OUT/{subjects.csv, targets.csv, corpus.json, report.json, <id>/{face,skull,jaw}.obj}
+// into a staging directory renamed to `out` at the end; `report` is the measured sanity report.
+Status write_corpus(const Corpus& corpus, const nlohmann::json& report, const std::filesystem::path& out,
+                    bool replace, const Progress& progress);
+
+// Rigid (rotation + translation) least-squares alignment of P onto Q (Kabsch): returns R, t
+// with R * p + t ~ q.
+void rigid_align(const std::vector<Vec3>& P, const std::vector<Vec3>& Q, Eigen::Matrix3d* R, Vec3* t);
+
+}  // namespace facesculpt

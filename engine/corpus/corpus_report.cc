@@ -1,0 +1,118 @@
+#include "corpus/corpus_report.h"
+
+#include <atomic>
+#include <cmath>
+#include <mutex>
+#include <thread>
+
+#include "bvh.h"
+#include "corpus/closed_skin.h"
+
+namespace facesculpt {
+
+CorpusSanity measure_corpus(const Corpus& c, const std::map<std::string, double>& published, int threads,
+                            const Progress& progress) {
+  CorpusSanity out;
+  out.published = published;
+  const int S = static_cast<int>(c.draws.size());
+  out.subjects.resize(S);
+  std::atomic<int> next{0}, done{0};
+  std::mutex m;
+  auto work = [&] {
+    for (int s; (s = next++) < S;) {
+      SubjectSanity& r = out.subjects[s];
+      r.id = c.draws[s].labels.id;
+      r.bone_vertices_pushed = c.pushed.empty() ? 0 : c.pushed[s];
+      std::vector<Vec3> B = c.skull[s];
+      B.insert(B.end(), c.jaw[s].begin(), c.jaw[s].end());
+      const ClosedSkin closed(c.face[s], c.face_F);
+      r.bone_vertices = static_cast<int>(B.size());
+      for (const Vec3& p : B) r.bone_vertices_inside += closed.inside(p);
+      std::vector<Vec3> BV;
+      std::vector<Triangle> BT;
+      bone_soup({c.skull[s], c.skull_F}, {c.jaw[s], c.jaw_F}, &BV, &BT);
+      TriangleBvh bvh(BV, BT);
+      for (const auto& [name, mm] : published) {
+        int v = landmark_vertex(c.landmarks, name);
+        if (v >= 0) r.thickness[name] = bvh.closest(c.face[s][v]).distance;
+      }
+      if (progress) {
+        std::lock_guard<std::mutex> lock(m);
+        progress("measuring anatomy", ++done, S);
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+
+  out.min_inside_fraction = 1;
+  std::vector<double> rel(S), bmi(S);
+  for (int s = 0; s < S; ++s) {
+    const auto& r = out.subjects[s];
+    double f = r.bone_vertices ? double(r.bone_vertices_inside) / r.bone_vertices : 0;
+    out.min_inside_fraction = std::min(out.min_inside_fraction, f);
+    out.subjects_all_inside += r.bone_vertices_inside == r.bone_vertices;
+    double sum = 0;
+    for (const auto& [name, t] : r.thickness) sum += t / published.at(name);
+    rel[s] = r.thickness.empty() ? 0 : sum / r.thickness.size();
+    bmi[s] = c.draws[s].labels.bmi;
+  }
+  // Pearson correlation of mean relative thickness with BMI.
+  double mr = 0, mb = 0;
+  for (int s = 0; s < S; ++s) {
+    mr += rel[s] / S;
+    mb += bmi[s] / S;
+  }
+  double sxy = 0, sxx = 0, syy = 0;
+  for (int s = 0; s < S; ++s) {
+    sxy += (rel[s] - mr) * (bmi[s] - mb);
+    sxx += (rel[s] - mr) * (rel[s] - mr);
+    syy += (bmi[s] - mb) * (bmi[s] - mb);
+  }
+  out.thickness_bmi_correlation = sxx > 0 && syy > 0 ? sxy / std::sqrt(sxx * syy) : 0;
+  return out;
+}
+
+nlohmann::ordered_json sanity_json(const CorpusSanity& s) {
+  nlohmann::ordered_json j;
+  const int S = static_cast<int>(s.subjects.size());
+  nlohmann::ordered_json lm = nlohmann::ordered_json::object();
+  for (const auto& [name, pub] : s.published) {
+    double mean = 0, lo = 1e300, hi = -1e300;
+    int n = 0;
+    for (const auto& r : s.subjects) {
+      auto it = r.thickness.find(name);
+      if (it == r.thickness.end()) continue;
+      mean += it->second;
+      lo = std::min(lo, it->second);
+      hi = std::max(hi, it->second);
+      ++n;
+    }
+    if (n == 0) continue;
+    lm[name] = {{"published_mm", pub}, {"mean_mm", mean / n}, {"min_mm", lo}, {"max_mm", hi},
+                {"mean_over_published", mean / n / pub}};
+  }
+  j["summary"] = {{"subjects", S},
+                  {"bone_inside_skin_min_fraction", s.min_inside_fraction},
+                  {"subjects_with_all_bone_inside", s.subjects_all_inside},
+                  {"thickness_bmi_correlation", s.thickness_bmi_correlation},
+                  {"thickness_source", "Stephan & Simpson 2008, pooled adult means (see docs/corpus.md)"},
+                  {"landmark_thickness", lm}};
+  nlohmann::ordered_json subs = nlohmann::ordered_json::array();
+  for (const auto& r : s.subjects) {
+    nlohmann::ordered_json t = nlohmann::ordered_json::object();
+    for (const auto& [name, mm] : r.thickness) t[name] = mm;
+    subs.push_back({{"id", r.id},
+                    {"bone_vertices", r.bone_vertices},
+                    {"bone_vertices_inside_skin", r.bone_vertices_inside},
+                    {"bone_vertices_pushed", r.bone_vertices_pushed},
+                    {"inside_fraction", r.bone_vertices ? double(r.bone_vertices_inside) / r.bone_vertices : 0},
+                    {"thickness_mm", t}});
+  }
+  j["subjects"] = subs;
+  return j;
+}
+
+}  // namespace facesculpt

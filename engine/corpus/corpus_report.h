@@ -1,0 +1,36 @@
+// Anatomical sanity of a corpus, measured: are the bones inside the skin, how thick is the
+// soft tissue at the landmarks (beside published means), and does it grow with BMI?
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "corpus/corpus_builder.h"
+
+namespace facesculpt {
+
+struct SubjectSanity {
+  std::string id;
+  int bone_vertices = 0;
+  int bone_vertices_pushed = 0;            // moved by the generator's collision push
+  int bone_vertices_inside = 0;            // inside the skin, openings zipped shut (ClosedSkin)
+  std::map<std::string, double> thickness; // landmark -> mm (skin landmark to nearest bone)
+};
+
+struct CorpusSanity {
+  std::vector<SubjectSanity> subjects;
+  std::map<std::string, double> published;       // landmark -> mm
+  double min_inside_fraction = 0;
+  int subjects_all_inside = 0;
+  double thickness_bmi_correlation = 0;          // Pearson, mean relative thickness vs BMI
+};
+
+CorpusSanity measure_corpus(const Corpus& corpus, const std::map<std::string, double>& published,
+                            int threads, const Progress& progress);
+
+nlohmann::ordered_json sanity_json(const CorpusSanity& sanity);
+
+}  // namespace facesculpt

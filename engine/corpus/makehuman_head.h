@@ -1,0 +1,38 @@
+// The skin template of the stand-in corpus: the MakeHuman hm08 head, cropped from base.obj, in
+// millimetres, and MakeHuman morph targets restricted to that crop.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "mesh.h"
+#include "result.h"
+
+namespace facesculpt {
+
+struct MakeHumanHead {
+  Mesh skin;                     // the crop: #V positions (mm, +Y up, +Z forward), quads
+  std::vector<int> base_index;   // #V: crop vertex -> hm08 vertex index
+  std::vector<int> crop_index;   // #base vertices: hm08 vertex -> crop vertex, or -1
+  int base_vertex_count = 0;     // vertices in base.obj
+  int removed_interior = 0;      // hidden vertices dropped (mouth cavity and the like)
+};
+
+// Reads makehuman/3dobjs/base.obj and makehuman/head_vertices_hm08.txt under `data_dir` and
+// crops the head (see docs/corpus.md): the body group at and above 20 mm below the lowest
+// head-weighted vertex (head, ears, upper neck), minus vertices that no ray from outside can
+// see (the mouth cavity), largest connected piece.
+Result<MakeHumanHead> crop_makehuman_head(const std::filesystem::path& data_dir);
+
+struct MorphTarget {
+  std::string name;          // path under makehuman/targets without extension
+  std::vector<Vec3> delta;   // #V offsets on the crop, mm
+  bool touches_crop = false; // false when every offset lies outside the crop
+};
+
+// Loads makehuman/targets/<name>.target (or .target.gz) restricted to the crop.
+Result<MorphTarget> load_crop_target(const std::filesystem::path& data_dir, const std::string& name,
+                                     const MakeHumanHead& head);
+
+}  // namespace facesculpt

@@ -1,0 +1,210 @@
+// facesculpt corpus as a user runs it: the files it writes, determinism, and what it does with
+// bad input (one line on stderr, non-zero exit, nothing half-written).
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "obj_io.h"
+#include "test_data.h"
+
+namespace facesculpt {
+namespace {
+
+namespace stdfs = std::filesystem;
+
+struct CliRun {
+  int status = -1;
+  std::string out, err;
+};
+
+// Runs `facesculpt ARGS` with stdout and stderr captured to files.
+CliRun facesculpt(const std::string& args, const stdfs::path& scratch) {
+  const auto out = scratch / "stdout.txt", err = scratch / "stderr.txt";
+  std::string cmd = std::string(FACESCULPT_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+  CliRun r;
+  int st = std::system(cmd.c_str());
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  auto slurp = [](const stdfs::path& p) {
+    std::ifstream in(p);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+std::string slurp(const stdfs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+int lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = testing::fresh_temp_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+  }
+  void TearDown() override { stdfs::remove_all(dir_); }
+  std::string data() const { return "--data " + testing::data_dir().string(); }
+  stdfs::path dir_;
+};
+
+TEST_F(CliTest, HelpDescribesEveryOption) {
+  CliRun top = facesculpt("--help", dir_);
+  EXPECT_EQ(top.status, 0);
+  EXPECT_NE(top.out.find("corpus"), std::string::npos);
+  CliRun help = facesculpt("corpus --help", dir_);
+  EXPECT_EQ(help.status, 0);
+  for (const char* opt : {"--out", "--data", "--subjects", "--seed", "--quiet", "--force", "--threads", "--config"})
+    EXPECT_NE(help.out.find(opt), std::string::npos) << opt;
+  CliRun render = facesculpt("render --help", dir_);
+  EXPECT_EQ(render.status, 0);
+  EXPECT_NE(render.out.find("--corpus"), std::string::npos);
+  CliRun unknown = facesculpt("corpus --bogus 3", dir_);
+  EXPECT_NE(unknown.status, 0);
+  EXPECT_NE(unknown.err.find("--bogus"), std::string::npos);
+}
+
+TEST_F(CliTest, WritesTheDocumentedFilesInSharedTopologies) {
+  const auto out = dir_ / "corpus";
+  CliRun r = facesculpt("corpus " + data() + " --subjects 4 --seed 2 --quiet --out " + out.string(), dir_);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err, "");  // --quiet
+  std::ifstream csv(out / "subjects.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("id,age,gender,ethnicity,bmi", 0), 0u) << header;
+  int rows = 0;
+  for (std::string l; std::getline(csv, l);) ++rows;
+  EXPECT_EQ(rows, 4);
+  auto corpus = nlohmann::json::parse(slurp(out / "corpus.json"));
+  EXPECT_EQ(corpus["subjects"], 4);
+  EXPECT_EQ(corpus["units"], "mm");
+  for (const char* part : {"face", "skull", "jaw"}) {
+    Mesh first;
+    for (const char* id : {"s0001", "s0002", "s0003", "s0004"}) {
+      auto m = read_obj(out / id / (std::string(part) + ".obj"));
+      ASSERT_TRUE(m.ok()) << m.error();
+      if (first.V.empty()) {
+        first = *m;
+        EXPECT_EQ(corpus["parts"][part]["vertices"], m->V.size());
+        EXPECT_EQ(corpus["parts"][part]["faces"], m->F.size());
+      } else {
+        EXPECT_EQ(m->V.size(), first.V.size()) << part << " " << id;
+        EXPECT_EQ(m->F, first.F) << part << " " << id;
+      }
+    }
+  }
+  auto report = nlohmann::json::parse(slurp(out / "report.json"));
+  EXPECT_EQ(report["summary"]["subjects"], 4);
+  EXPECT_EQ(report["subjects"].size(), 4u);
+  EXPECT_TRUE(report["summary"]["landmark_thickness"].contains("nasion"));
+  // Nothing but the corpus itself is left in the parent directory.
+  int entries = 0;
+  for (const auto& e : stdfs::directory_iterator(dir_)) entries += e.path().filename() == "corpus";
+  EXPECT_EQ(entries, 1);
+}
+
+TEST_F(CliTest, SameSeedGivesIdenticalBytesOtherSeedOtherShapes) {
+  const std::string base = "corpus " + data() + " --subjects 2 --quiet ";
+  ASSERT_EQ(facesculpt(base + "--seed 7 --out " + (dir_ / "a").string(), dir_).status, 0);
+  ASSERT_EQ(facesculpt(base + "--seed 7 --out " + (dir_ / "b").string(), dir_).status, 0);
+  ASSERT_EQ(facesculpt(base + "--seed 8 --out " + (dir_ / "c").string(), dir_).status, 0);
+  for (const char* f : {"subjects.csv", "targets.csv", "corpus.json", "report.json", "s0001/face.obj",
+                        "s0002/skull.obj", "s0002/jaw.obj"})
+    EXPECT_EQ(slurp(dir_ / "a" / f), slurp(dir_ / "b" / f)) << f;
+  EXPECT_NE(slurp(dir_ / "a/s0001/face.obj"), slurp(dir_ / "c/s0001/face.obj"));
+  EXPECT_NE(slurp(dir_ / "a/s0001/skull.obj"), slurp(dir_ / "c/s0001/skull.obj"));
+}
+
+TEST_F(CliTest, ProgressGoesToStderr) {
+  CliRun r = facesculpt("corpus " + data() + " --subjects 1 --out " + (dir_ / "p").string(), dir_);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("corpus: composing skins"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("bones inside the skin"), std::string::npos) << r.out;
+}
+
+TEST_F(CliTest, BadArgumentsFailWithOneLineAndNoOutput) {
+  const auto out = dir_ / "never";
+  const std::array<std::pair<std::string, std::string>, 5> cases = {{
+      {"corpus --data /nonexistent/dir --subjects 2 --out " + out.string(), "/nonexistent/dir"},
+      {"corpus " + data() + " --subjects 0 --out " + out.string(), "--subjects"},
+      {"corpus " + data() + " --subjects -3 --out " + out.string(), "--subjects"},
+      {"corpus " + data() + " --subjects many --out " + out.string(), "--subjects"},
+      {"corpus " + data() + " --subjects 2", "--out"},
+  }};
+  for (const auto& [args, needle] : cases) {
+    CliRun r = facesculpt(args, dir_);
+    EXPECT_NE(r.status, 0) << args;
+    EXPECT_EQ(lines(r.err), 1) << args << ": " << r.err;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << args << ": " << r.err;
+    EXPECT_FALSE(stdfs::exists(out)) << args;
+  }
+}
+
+TEST_F(CliTest, UnwritableOrOccupiedOutputIsRefusedAndNothingIsLost) {
+  // A parent that is a file, and a directory the kernel will not let anyone create.
+  std::ofstream(dir_ / "file") << "x";
+  for (const std::string& out : {(dir_ / "file" / "corpus").string(), std::string("/proc/facesculpt-test")}) {
+    CliRun r = facesculpt("corpus " + data() + " --subjects 1 --quiet --out " + out, dir_);
+    EXPECT_NE(r.status, 0) << out;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_FALSE(stdfs::exists(out));
+  }
+  // An existing corpus is not overwritten without --force.
+  stdfs::create_directories(dir_ / "mine");
+  std::ofstream(dir_ / "mine" / "precious.txt") << "keep me";
+  CliRun r = facesculpt("corpus " + data() + " --subjects 1 --quiet --out " + (dir_ / "mine").string(), dir_);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(dir_ / "mine" / "precious.txt"), "keep me");
+}
+
+// A copy of the data directory made of symbolic links, with one file replaced.
+stdfs::path data_with(const stdfs::path& root, const std::string& relative, const std::string& contents) {
+  const stdfs::path src = testing::data_dir(), dst = root / "data";
+  stdfs::create_directories(dst);
+  for (auto it = stdfs::recursive_directory_iterator(src); it != stdfs::recursive_directory_iterator(); ++it) {
+    const auto rel = stdfs::relative(it->path(), src);
+    if (it->is_directory()) {
+      stdfs::create_directories(dst / rel);
+    } else if (rel.string() != relative) {
+      stdfs::create_symlink(it->path(), dst / rel);
+    }
+  }
+  std::ofstream(dst / relative, std::ios::binary) << contents;
+  return dst;
+}
+
+TEST_F(CliTest, MalformedOrTruncatedDataFilesAreNamed) {
+  const std::string base = slurp(testing::data_dir() / "makehuman/3dobjs/base.obj");
+  const std::string target = slurp(testing::data_dir() / "makehuman/targets/nose/nose-hump-incr.target");
+  struct Case {
+    std::string file, contents, needle;
+  } cases[] = {
+      {"makehuman/3dobjs/base.obj", base.substr(0, base.size() / 3) + "\nv 1.0 2.", "base.obj:"},
+      {"makehuman/targets/nose/nose-hump-incr.target", target + "\n12 0.1 zz 0\n", "nose-hump-incr.target:"},
+      {"makehuman/targets/nose/nose-hump-incr.target", target + "\n99999999 0 0 0\n", "out of range"},
+      {"bones/artisynth/jaw.obj", "v 1 2 3\nf 1 2 7\n", "jaw.obj"},
+  };
+  int k = 0;
+  for (const auto& c : cases) {
+    const auto root = dir_ / ("case" + std::to_string(k++));
+    auto data = data_with(root, c.file, c.contents);
+    const auto out = root / "out";
+    CliRun r = facesculpt("corpus --data " + data.string() + " --subjects 1 --quiet --out " + out.string(), dir_);
+    EXPECT_NE(r.status, 0) << c.file;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.file << ": " << r.err;
+    EXPECT_FALSE(stdfs::exists(out)) << c.file;
+  }
+}
+
+}  // namespace
+}  // namespace facesculpt

@@ -1,0 +1,25 @@
+// Where the tests find the open data: $FACESCULPT_DATA, else ../shared/data beside the checkout.
+#pragma once
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+namespace facesculpt::testing {
+
+inline std::filesystem::path data_dir() {
+  if (const char* env = std::getenv("FACESCULPT_DATA"); env && *env) return env;
+  return (std::filesystem::path(FACESCULPT_SOURCE_DIR) / ".." / "shared" / "data").lexically_normal();
+}
+
+// A fresh empty directory under the system temp dir, removed by the caller's TearDown.
+inline std::filesystem::path fresh_temp_dir(const std::string& name) {
+  auto dir = std::filesystem::temp_directory_path() / ("facesculpt-test-" + name + "-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+}  // namespace facesculpt::testing

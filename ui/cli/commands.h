@@ -1,0 +1,10 @@
+// The facesculpt subcommands. Each returns the process exit status and prints its own errors
+// (one line on stderr).
+#pragma once
+
+namespace facesculpt::cli {
+
+int run_corpus(int argc, char** argv);
+int run_render(int argc, char** argv);
+
+}  // namespace facesculpt::cli
