@@ -16,8 +16,8 @@ namespace {
 // rotation (determinant +1), so winding and handedness are kept.
 Vec3 artisynth_to_makehuman(const Vec3& p) { return {p.x(), p.z(), -p.y()}; }
 
-constexpr double kClearanceMm = 3.5;     // registration keeps bone this far behind the skin
-constexpr double kClearanceWeight = 0.5; // per probe vertex, against 1 per landmark (mm)
+constexpr double kClearanceMm = 2.0;     // registration keeps bone this far behind the skin
+constexpr double kClearanceWeight = 0.15; // per probe vertex, against 1 per landmark (mm)
 constexpr double kPushMm = 1.5;          // final smooth push keeps at least this much
 
 Mesh append(const Mesh& a, const Mesh& b) {
@@ -120,7 +120,7 @@ int push_behind_skin(std::vector<Vec3>* bone, const ClosedSkin& skin, double min
   std::vector<Vec3>& W = *bone;
   constexpr double kSigma = 6.0, kReach = 20.0;  // mm
   int first_count = 0;
-  for (int round = 0; round < 4; ++round) {
+  for (int round = 0; round < 10; ++round) {
     std::vector<int> bad;
     std::vector<Vec3> push;
     for (size_t v = 0; v < W.size(); ++v) {

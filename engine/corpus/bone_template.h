@@ -66,8 +66,8 @@ double soft_tissue_depth(const TriangleBvh& bone, const Vec3& s, const Vec3& n, 
 
 // Smooth collision resolution: bone vertices less than `min_depth_mm` inside the closed skin
 // are pushed inward (away from the nearest skin point), each push spread with
-// Gaussian weights (sigma 6 mm) over the neighbourhood so the bone dents smoothly; up to four
-// rounds. Returns how many vertices were too close at the start.
+// Gaussian weights (sigma 6 mm) over the neighbourhood so the bone dents smoothly; up to ten
+// rounds, until no vertex is too close. Returns how many vertices were too close at the start.
 int push_behind_skin(std::vector<Vec3>* bone, const ClosedSkin& skin, double min_depth_mm);
 
 // Skull and jaw as one triangle soup (jaw vertices offset by skull.V.size()).

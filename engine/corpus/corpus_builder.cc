@@ -122,6 +122,7 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     const size_t nv = head->skin.V.size();
     Corpus c;
     c.seed = opt.seed;
+    c.data_dir = opt.data_dir;
     c.removed_interior = head->removed_interior;
     c.face_F = head->skin.F;
     for (const auto& t : cat->targets) c.target_names.push_back(t.name);
@@ -186,6 +187,9 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     c.skull_F = bones->skull.F;
     c.jaw_F = bones->jaw.F;
     c.cranium_vertices = bones->cranium_vertices;
+    c.maxilla_vertices = bones->maxilla_vertices;
+    c.frontal_vertices = bones->frontal_vertices;
+    c.completion_icp_rms_mm = bones->completion_icp_rms_mm;
 
     // Template soft-tissue thickness t0 at each skin vertex, used to thicken or thin the soft
     // tissue with BMI, sex and age along the skin normal (bone stays).
@@ -318,7 +322,9 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
     return nlohmann::ordered_json{{"vertices", nv}, {"faces", F.size()}, {"topology_hash", h}};
   };
   j["parts"] = {{"face", part(nf, c.face_F)}, {"skull", part(ns, c.skull_F)}, {"jaw", part(nj, c.jaw_F)}};
-  j["parts"]["skull"]["cranium_vertices"] = c.cranium_vertices;
+  j["parts"]["skull"]["pieces"] = {{"artisynth_cranium", c.cranium_vertices},
+                                   {"artisynth_maxilla_without_teeth", c.maxilla_vertices},
+                                   {"odedstein_frontal_completion", c.frontal_vertices}};
   uint64_t combined = topology_hash(nf, c.face_F) ^ (topology_hash(ns, c.skull_F) * 31) ^
                       (topology_hash(nj, c.jaw_F) * 1009);
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(combined));
@@ -338,7 +344,28 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
        {{"pitch_deg", c.registration.pitch_deg},
         {"translation_mm", {c.registration.translation.x(), c.registration.translation.y(),
                             c.registration.translation.z()}},
-        {"scale", {c.registration.scale.x(), c.registration.scale.y(), c.registration.scale.z()}}}}};
+        {"scale", {c.registration.scale.x(), c.registration.scale.y(), c.registration.scale.z()}},
+        {"jaw_pitch_deg", c.registration.jaw_pitch_deg},
+        {"jaw_translation_mm", {0.0, c.registration.jaw_translation.y(), c.registration.jaw_translation.z()}},
+        {"frontal_completion_icp_rms_mm", c.completion_icp_rms_mm},
+        {"template_vertices_pushed_behind_skin", c.registration.pushed_vertices}}}};
+  nlohmann::ordered_json fits = nlohmann::ordered_json::object();
+  for (const auto& f : c.registration.fits)
+    fits[f.name] = {{"target_mm", f.published_mm}, {"after_rigid_mm", f.rigid_mm},
+                    {"after_smooth_mm", f.smooth_mm}, {"final_mm", f.final_mm}};
+  j["generator"]["bone_registration"]["template_landmark_depths"] = fits;
+  // The sources' notices travel with what is made from them (ArtiSynth's licence asks for it).
+  std::error_code ec;
+  std::filesystem::create_directory(dir / "licenses", ec);
+  const std::pair<const char*, const char*> notices[] = {
+      {"makehuman/LICENSE.ASSETS.md", "makehuman-CC0.md"},
+      {"bones/artisynth/LICENSE", "artisynth-LICENSE.txt"},
+      {"bones/odedstein/README.md", "odedstein-skull-CC-BY-3.0.md"}};
+  for (const auto& [from, to] : notices) {
+    std::filesystem::copy_file(c.data_dir / from, dir / "licenses" / to, ec);
+    if (ec) return fail("cannot copy the licence notice " + (c.data_dir / from).string() + ": " + ec.message());
+  }
+  j["licenses"] = {"licenses/makehuman-CC0.md", "licenses/artisynth-LICENSE.txt", "licenses/odedstein-skull-CC-BY-3.0.md"};
   std::string corpus_json = j.dump(2) + "\n";
   if (auto st = put(dir / "corpus.json", corpus_json); !st) return st;
   if (auto st = put(dir / "report.json", report.dump(2) + "\n"); !st) return st;

@@ -32,7 +32,8 @@ struct CorpusOptions {
 struct Corpus {
   // Shared topologies.
   std::vector<std::vector<int>> face_F, skull_F, jaw_F;
-  int cranium_vertices = 0;
+  int cranium_vertices = 0, maxilla_vertices = 0, frontal_vertices = 0;  // skull = cranium, maxilla, frontal
+  double completion_icp_rms_mm = 0;
   // Per subject s: positions in mm, one common head frame.
   std::vector<SubjectDraw> draws;                  // #S labels and target weights
   std::vector<std::vector<Vec3>> face, skull, jaw; // #S x #V
@@ -42,6 +43,7 @@ struct Corpus {
   BoneRegistration registration;
   int removed_interior = 0;
   uint64_t seed = 0;
+  std::filesystem::path data_dir;                  // where the sources were read (for notices)
 };
 
 Result<Corpus> build_corpus(const CorpusOptions& options);
