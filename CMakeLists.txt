@@ -28,6 +28,13 @@ add_library(facesculpt_core
   engine/corpus/corpus_builder.cc
   engine/corpus/corpus_report.cc
   engine/corpus/closed_skin.cc
+  engine/rigid_align.cc
+  engine/model/corpus_reader.cc
+  engine/model/subdivision.cc
+  engine/model/patch_layout.cc
+  engine/model/pca.cc
+  engine/model/model_builder.cc
+  engine/model/model_io.cc
 )
 target_include_directories(facesculpt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/engine)
 target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
@@ -41,6 +48,8 @@ add_executable(facesculpt
   ui/cli/main.cc
   ui/cli/cmd_corpus.cc
   ui/cli/cmd_render.cc
+  ui/cli/cmd_build.cc
+  ui/cli/cmd_info.cc
   ui/cli/args.cc
 )
 target_link_libraries(facesculpt PRIVATE facesculpt_core)

@@ -13,6 +13,7 @@
 #include "corpus/closed_skin.h"
 #include "corpus/makehuman_head.h"
 #include "obj_io.h"
+#include "rigid_align.h"
 
 namespace facesculpt {
 namespace {
@@ -66,23 +67,6 @@ SkinToBoneWarp make_warp(const std::vector<Vec3>& bone, const std::vector<Vec3>&
 }
 
 }  // namespace
-
-void rigid_align(const std::vector<Vec3>& P, const std::vector<Vec3>& Q, Eigen::Matrix3d* R, Vec3* t) {
-  Vec3 cp = Vec3::Zero(), cq = Vec3::Zero();
-  for (size_t i = 0; i < P.size(); ++i) {
-    cp += P[i];
-    cq += Q[i];
-  }
-  cp /= P.size();
-  cq /= Q.size();
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < P.size(); ++i) H += (P[i] - cp) * (Q[i] - cq).transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
-  *R = svd.matrixV() * D * svd.matrixU().transpose();
-  *t = cq - *R * cp;
-}
 
 Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path) {
   std::ifstream in(path);
@@ -209,6 +193,8 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
       double ramp = std::clamp((1.5 * cap - t0) / (0.5 * cap), 0.0, 1.0);
       t_eff[v] = t0 * ramp;
     }
+    c.thickness_basis.resize(nv);
+    for (size_t v = 0; v < nv; ++v) c.thickness_basis[v] = N[v] * t_eff[v];
 
     report("warping bones", 0, S);
     const SkinToBoneWarp warp = make_warp(BV, mean.V, opt.config.at("bone_warp_sigma_mm").get<double>());

@@ -38,6 +38,7 @@ struct Corpus {
   std::vector<SubjectDraw> draws;                  // #S labels and target weights
   std::vector<std::vector<Vec3>> face, skull, jaw; // #S x #V
   std::vector<int> pushed;                         // #S bone vertices pushed behind the skin
+  std::vector<Vec3> thickness_basis;               // #V: skin offset per unit thickness factor (N t_eff)
   std::vector<Landmark> landmarks;                 // on the face topology
   std::vector<std::string> target_names;           // #targets, for draws[s].weights
   BoneRegistration registration;
@@ -55,9 +56,5 @@ Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path);
 // into a staging directory renamed to `out` at the end; `report` is the measured sanity report.
 Status write_corpus(const Corpus& corpus, const nlohmann::json& report, const std::filesystem::path& out,
                     bool replace, const Progress& progress);
-
-// Rigid (rotation + translation) least-squares alignment of P onto Q (Kabsch): returns R, t
-// with R * p + t ~ q.
-void rigid_align(const std::vector<Vec3>& P, const std::vector<Vec3>& Q, Eigen::Matrix3d* R, Vec3* t);
 
 }  // namespace facesculpt

@@ -213,6 +213,39 @@ Result<TargetCatalog> load_catalog(const std::filesystem::path& data_dir, const 
   return cat;
 }
 
+void add_macro_weights(const TargetCatalog& cat, const SubjectLabels& s, std::vector<double>* weights) {
+  std::vector<double>& W = *weights;
+  // Macro mix, as MakeHuman does it: ethnic x gender x age (x weight for universal targets).
+  auto aw = makehuman_age_weights(makehuman_age_parameter(s.age));
+  const double gw[2] = {1 - s.gender, s.gender};
+  const auto& B = cat.config.at("bmi_targets");
+  const double ref = B.at("reference_bmi").get<double>();
+  double w = std::clamp(0.5 + B.at("universal_weight_per_unit").get<double>() * (s.bmi - ref), 0.0, 1.0);
+  const double ww[3] = {std::max(0.0, 1 - 2 * w), 0, std::max(0.0, 2 * w - 1)};
+  for (int g = 0; g < 2; ++g)
+    for (int a = 0; a < 4; ++a) {
+      for (int e = 0; e < 3; ++e) W[cat.macro[e][g][a]] += s.ethnic[e] * gw[g] * aw[a];
+      for (int k = 0; k < 3; ++k)
+        for (int part : cat.universal[g][a][k])
+          W[part] += gw[g] * aw[a] * (k == 1 ? 1 - ww[0] - ww[2] : ww[k]);
+    }
+
+}
+
+void add_bmi_weights(const TargetCatalog& cat, const SubjectLabels& s, std::vector<double>* weights) {
+  std::vector<double>& W = *weights;
+  const double ref = cat.config.at("bmi_targets").at("reference_bmi").get<double>();
+  // BMI drives the fat and volume targets (soft tissue only).
+  for (const auto& g : cat.bmi_gain) {
+    const Slider& sl = cat.bmi_sliders[g.slider];
+    double v = s.bmi >= ref ? g.above * (s.bmi - ref) : -g.below * (ref - s.bmi);
+    v = std::clamp(v, -1.0, 1.0);
+    if (v >= 0) W[sl.hi] += v;
+    else if (sl.lo >= 0) W[sl.lo] += -v;
+  }
+
+}
+
 SubjectDraw draw_subject(const TargetCatalog& cat, uint64_t seed, int index) {
   Rng rng(seed * 0x100000001b3ull + static_cast<uint64_t>(index) * 0x9e3779b97f4a7c15ull + 1);
   const auto& L = cat.config.at("labels");
@@ -240,20 +273,7 @@ SubjectDraw draw_subject(const TargetCatalog& cat, uint64_t seed, int index) {
     else s.ethnic[e] = (1 - dom) * (k++ == 0 ? split : 1 - split);
   }
 
-  // Macro mix, as MakeHuman does it: ethnic x gender x age (x weight for universal targets).
-  auto aw = makehuman_age_weights(makehuman_age_parameter(s.age));
-  const double gw[2] = {1 - s.gender, s.gender};
-  const auto& B = cat.config.at("bmi_targets");
-  const double ref = B.at("reference_bmi").get<double>();
-  double w = std::clamp(0.5 + B.at("universal_weight_per_unit").get<double>() * (s.bmi - ref), 0.0, 1.0);
-  const double ww[3] = {std::max(0.0, 1 - 2 * w), 0, std::max(0.0, 2 * w - 1)};
-  for (int g = 0; g < 2; ++g)
-    for (int a = 0; a < 4; ++a) {
-      for (int e = 0; e < 3; ++e) d.weights[cat.macro[e][g][a]] += s.ethnic[e] * gw[g] * aw[a];
-      for (int k = 0; k < 3; ++k)
-        for (int part : cat.universal[g][a][k])
-          d.weights[part] += gw[g] * aw[a] * (k == 1 ? 1 - ww[0] - ww[2] : ww[k]);
-    }
+  add_macro_weights(cat, s, &d.weights);
 
   // Face detail: one value per slider, shared by left/right pairs, plus a little asymmetry.
   const double sigma = cat.config.at("detail_sigma").get<double>();
@@ -279,14 +299,7 @@ SubjectDraw draw_subject(const TargetCatalog& cat, uint64_t seed, int index) {
   const double asym_sigma = cat.config.at("asymmetry").at("sigma").get<double>();
   for (int t : cat.asymmetry) d.weights[t] += std::clamp(std::abs(asym_sigma * rng.normal()), 0.0, 1.0);
 
-  // BMI drives the fat and volume targets (soft tissue only).
-  for (const auto& g : cat.bmi_gain) {
-    const Slider& sl = cat.bmi_sliders[g.slider];
-    double v = s.bmi >= ref ? g.above * (s.bmi - ref) : -g.below * (ref - s.bmi);
-    v = std::clamp(v, -1.0, 1.0);
-    if (v >= 0) d.weights[sl.hi] += v;
-    else if (sl.lo >= 0) d.weights[sl.lo] += -v;
-  }
+  add_bmi_weights(cat, s, &d.weights);
 
   const auto& T = cat.config.at("soft_tissue_thickness");
   d.thickness_factor = T.at("per_bmi_unit").get<double>() * (s.bmi - 25) +

@@ -65,6 +65,13 @@ struct SubjectDraw {
 
 SubjectDraw draw_subject(const TargetCatalog& catalog, uint64_t seed, int index);
 
+// The label-driven parts of the weights, added to `weights` (#targets): the macro mix
+// (ethnicity x gender x age, and the universal body-weight targets) and the BMI-driven fat and
+// volume targets. Exposed so that the generator's own truth (how the skin changes per year or
+// per BMI unit) can be computed by changing one label.
+void add_macro_weights(const TargetCatalog& catalog, const SubjectLabels& labels, std::vector<double>* weights);
+void add_bmi_weights(const TargetCatalog& catalog, const SubjectLabels& labels, std::vector<double>* weights);
+
 // MakeHuman's age parameter in [0, 1] for an age in years, and the tent weights of its
 // baby/child/young/old targets.
 double makehuman_age_parameter(double years);

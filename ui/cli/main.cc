@@ -17,6 +17,8 @@ struct Subcommand {
 const Subcommand kCommands[] = {
     {"corpus", "synthesize the open stand-in corpus (skin, skull, jaw, labels)", facesculpt::cli::run_corpus},
     {"render", "render corpus subjects (face and bones) to a PNG, without a GPU", facesculpt::cli::run_render},
+    {"build", "build the anatomical local model from a corpus", facesculpt::cli::run_build},
+    {"info", "print a model's figures", facesculpt::cli::run_info},
 };
 
 void usage(FILE* out) {

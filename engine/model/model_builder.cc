@@ -1,0 +1,416 @@
+#include "model/model_builder.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <thread>
+#include <unordered_map>
+
+#include "bvh.h"
+#include "corpus/bone_template.h"
+#include "model/patch_layout.h"
+#include "model/pca.h"
+#include "model/subdivision.h"
+#include "rigid_align.h"
+
+namespace facesculpt {
+namespace {
+
+template <class F>
+void parallel_for(int n, int threads, F&& body) {
+  std::atomic<int> next{0};
+  auto work = [&] {
+    for (int i; (i = next++) < n;) body(i);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+}
+
+Eigen::VectorXd flatten(const std::vector<Vec3>& P) {
+  Eigen::VectorXd x(3 * P.size());
+  for (size_t i = 0; i < P.size(); ++i) x.segment<3>(3 * i) = P[i];
+  return x;
+}
+
+// For each vertex, the vertex nearest to its mirror image (-x, y, z), by a uniform grid.
+std::vector<int> mirror_map(const std::vector<Vec3>& V) {
+  const double cell = 4.0;
+  auto key = [&](const Vec3& p, int dx, int dy, int dz) {
+    int64_t x = static_cast<int64_t>(std::floor(p.x() / cell)) + dx, y = static_cast<int64_t>(std::floor(p.y() / cell)) + dy,
+            z = static_cast<int64_t>(std::floor(p.z() / cell)) + dz;
+    return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791);
+  };
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  for (size_t v = 0; v < V.size(); ++v) grid[key(V[v], 0, 0, 0)].push_back(static_cast<int>(v));
+  std::vector<int> m(V.size());
+  for (size_t v = 0; v < V.size(); ++v) {
+    Vec3 q(-V[v].x(), V[v].y(), V[v].z());
+    int best = -1;
+    double bd = 1e300;
+    for (int r = 1; best < 0; ++r)  // widen until something is found
+      for (int dx = -r; dx <= r; ++dx)
+        for (int dy = -r; dy <= r; ++dy)
+          for (int dz = -r; dz <= r; ++dz) {
+            auto it = grid.find(key(q, dx, dy, dz));
+            if (it == grid.end()) continue;
+            for (int u : it->second)
+              if (double d = (V[u] - q).squaredNorm(); d < bd) {
+                bd = d;
+                best = u;
+              }
+          }
+    m[v] = best;
+  }
+  return m;
+}
+
+// Sparse combination of the centred samples X (d x S, Gram G = X^T X) that reproduces y:
+// min 1/2 |y - X w|^2 + lambda |w|_1 by coordinate descent on the Gram form.
+Eigen::VectorXd lasso(const Eigen::MatrixXd& G, const Eigen::VectorXd& Xty, double lambda) {
+  const Eigen::Index S = G.rows();
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(S), q = Eigen::VectorXd::Zero(S);  // q = G w
+  for (int sweep = 0; sweep < 200; ++sweep) {
+    double change = 0;
+    for (Eigen::Index s = 0; s < S; ++s) {
+      if (G(s, s) <= 1e-12) continue;
+      double rho = Xty[s] - q[s] + G(s, s) * w[s];
+      double nw = rho > lambda ? (rho - lambda) / G(s, s) : rho < -lambda ? (rho + lambda) / G(s, s) : 0.0;
+      double delta = nw - w[s];
+      if (delta != 0) {
+        q += delta * G.col(s);
+        w[s] = nw;
+        change = std::max(change, std::abs(delta));
+      }
+    }
+    if (change < 1e-10) break;
+  }
+  return w;
+}
+
+struct PatchData {
+  Eigen::MatrixXd centred;  // 3n x S aligned shapes minus their mean
+  Eigen::MatrixXd gram;     // S x S
+};
+
+BoneModel bone_model(const std::string& name, const std::vector<std::vector<Vec3>>& samples,
+                     const std::vector<Triangle>& T, int max_modes) {
+  const size_t S = samples.size(), n = samples[0].size();
+  Eigen::MatrixXd X(3 * n, S);
+  for (size_t s = 0; s < S; ++s) X.col(s) = flatten(samples[s]);
+  Pca p = pca(X, max_modes);
+  BoneModel b;
+  b.name = name;
+  b.triangles = T;
+  b.mean.resize(n);
+  for (size_t i = 0; i < n; ++i) b.mean[i] = p.mean.segment<3>(3 * i);
+  // Keep the modes that explain 99% of the variance (at most max_modes).
+  int keep = 0;
+  double acc = 0;
+  while (keep < p.variance.size() && acc < 0.99 * p.total_variance) acc += p.variance[keep++];
+  b.modes = p.modes.leftCols(keep);
+  b.variance = p.variance.head(keep);
+  Vec3 c = Vec3::Zero();
+  for (const Vec3& v : b.mean) c += v / static_cast<double>(n);
+  b.pivot = c;
+  return b;
+}
+
+}  // namespace
+
+Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
+  const int S_all = static_cast<int>(corpus.subjects.size());
+  if (opt.holdout < 0 || opt.holdout > S_all - 2)
+    return fail("--holdout must be between 0 and " + std::to_string(S_all - 2) + " (corpus has " +
+                std::to_string(S_all) + " subjects)");
+  const int S = S_all - opt.holdout;
+  if (opt.modes < 1 || opt.modes > S - 1)
+    return fail("--modes must be between 1 and " + std::to_string(S - 1) + " for " + std::to_string(S) +
+                " training subjects");
+  if (opt.subdivide < 0 || opt.subdivide > 3) return fail("--subdivide must be between 0 and 3");
+  const int nv0 = static_cast<int>(corpus.subjects[0].face.size());
+  if (opt.patches < 1 || opt.patches > nv0 / 8)
+    return fail("--patches must be between 1 and " + std::to_string(nv0 / 8) + " for a face of " +
+                std::to_string(nv0) + " vertices");
+  auto stage = [&](const std::string& s) {
+    if (opt.progress) opt.progress(s);
+  };
+
+  Model m;
+  m.modes = opt.modes;
+  m.subdivisions = opt.subdivide;
+  m.seed = opt.seed;
+  for (int s = 0; s < S_all; ++s) (s < S ? m.training_ids : m.holdout_ids).push_back(corpus.subjects[s].id);
+
+  stage("subdividing the face " + std::to_string(opt.subdivide) + "x");
+  Subdivision sub = catmull_clark(nv0, corpus.face_F, opt.subdivide);
+  std::vector<std::vector<Vec3>> faces(S);
+  parallel_for(S, opt.threads, [&](int s) { faces[s] = subdivide_positions(sub, corpus.subjects[s].face); });
+  const int nv = static_cast<int>(faces[0].size());
+  m.faces = sub.F;
+  m.mean_face.assign(nv, Vec3::Zero());
+  for (int s = 0; s < S; ++s)
+    for (int v = 0; v < nv; ++v) m.mean_face[v] += faces[s][v] / S;
+  m.normals = vertex_normals(m.mean_face, m.faces);
+  m.landmarks = corpus.landmarks;
+  m.mirror = mirror_map(m.mean_face);
+
+  stage("laying out " + std::to_string(opt.patches) + " patches");
+  PatchLayout L = layout_patches(m.mean_face, m.faces, opt.patches, opt.band, opt.seed);
+  const int K = opt.patches;
+  m.patches.resize(K);
+  std::vector<PatchData> pdata(K);
+
+  stage("patch PCA (" + std::to_string(opt.modes) + " modes)");
+  parallel_for(K, opt.threads, [&](int k) {
+    Patch& P = m.patches[k];
+    P.vertices = L.vertices[k];
+    P.weight = L.weight[k];
+    P.neighbours = L.neighbours[k];
+    const size_t n = P.vertices.size();
+    // Generalized Procrustes: align every subject's patch to the running mean, twice.
+    std::vector<std::vector<Vec3>> shape(S, std::vector<Vec3>(n));
+    for (int s = 0; s < S; ++s)
+      for (size_t i = 0; i < n; ++i) shape[s][i] = faces[s][P.vertices[i]];
+    std::vector<Vec3> ref(n);
+    for (size_t i = 0; i < n; ++i) ref[i] = m.mean_face[P.vertices[i]];
+    for (int round = 0; round < 2; ++round) {
+      std::vector<Vec3> next(n, Vec3::Zero());
+      for (int s = 0; s < S; ++s) {
+        Eigen::Matrix3d R;
+        Vec3 t;
+        rigid_align(shape[s], ref, &R, &t);
+        for (size_t i = 0; i < n; ++i) {
+          shape[s][i] = R * shape[s][i] + t;
+          next[i] += shape[s][i] / S;
+        }
+      }
+      ref = next;
+    }
+    Eigen::MatrixXd X(3 * n, S);
+    for (int s = 0; s < S; ++s) X.col(s) = flatten(shape[s]);
+    Pca p = pca(X, opt.modes);
+    P.centroid = Vec3::Zero();
+    for (const Vec3& r : ref) P.centroid += r / static_cast<double>(n);
+    P.mean.resize(n, 3);
+    for (size_t i = 0; i < n; ++i) P.mean.row(i) = (ref[i] - P.centroid).transpose();
+    P.modes = Eigen::MatrixXd::Zero(3 * n, opt.modes);
+    P.variance = Eigen::VectorXd::Zero(opt.modes);
+    P.modes.leftCols(p.modes.cols()) = p.modes;
+    P.variance.head(p.variance.size()) = p.variance;
+    P.variance_captured = p.total_variance > 0 ? p.variance.sum() / p.total_variance : 1.0;
+    pdata[k].centred = X.colwise() - p.mean;
+    pdata[k].gram = pdata[k].centred.transpose() * pdata[k].centred;
+  });
+
+  stage("bone PCA");
+  {
+    std::vector<std::vector<Vec3>> sk(S), jw(S);
+    for (int s = 0; s < S; ++s) {
+      sk[s] = corpus.subjects[s].skull;
+      jw[s] = corpus.subjects[s].jaw;
+    }
+    m.skull = bone_model("skull", sk, triangulate(corpus.skull_F), opt.max_bone_modes);
+    m.jaw = bone_model("jaw", jw, triangulate(corpus.jaw_F), opt.max_bone_modes);
+    // The jaw turns about its condyles: the mean of its top 2% of vertices.
+    std::vector<double> ys;
+    for (const Vec3& v : m.jaw.mean) ys.push_back(v.y());
+    std::sort(ys.begin(), ys.end());
+    const double cut = ys[ys.size() * 98 / 100];
+    Vec3 c = Vec3::Zero();
+    int cn = 0;
+    for (const Vec3& v : m.jaw.mean)
+      if (v.y() >= cut) {
+        c += v;
+        ++cn;
+      }
+    m.jaw.pivot = c / cn;
+  }
+
+  stage("anatomical samples and their sparse subspace");
+  {
+    std::vector<Vec3> BV;
+    std::vector<Triangle> BT;
+    bone_soup({m.skull.mean, corpus.skull_F}, {m.jaw.mean, corpus.jaw_F}, &BV, &BT);
+    const int skull_tris = static_cast<int>(m.skull.triangles.size());
+    TriangleBvh bvh(BV, BT);
+    std::vector<std::vector<std::pair<int, int>>> owners(nv);  // vertex -> (patch, local)
+    for (int k = 0; k < K; ++k)
+      for (size_t i = 0; i < m.patches[k].vertices.size(); ++i)
+        owners[m.patches[k].vertices[i]].push_back({k, static_cast<int>(i)});
+    struct Site {
+      int v, tri;
+      Vec3 bary, normal;
+    };
+    std::vector<Site> sites;
+    // Samples at the corpus's own vertices (the first nv0 after subdivision): a few thousand
+    // at any resolution, over bone within 30 mm.
+    for (int v = 0; v < nv0; ++v) {
+      ClosestPoint c = bvh.closest(m.mean_face[v]);
+      if (c.distance > 30.0 || (m.mean_face[v] - c.point).dot(m.normals[v]) <= 0) continue;
+      const Triangle& t = BT[c.triangle];
+      Vec3 n = (BV[t.b] - BV[t.a]).cross(BV[t.c] - BV[t.a]).normalized();
+      if (n.dot(m.mean_face[v] - c.point) < 0) n = -n;  // toward the skin
+      sites.push_back({v, c.triangle, c.barycentric, n});
+    }
+    // Per subject: bone point (same triangle and weights on the subject's bone), normal, thickness.
+    const size_t ns = sites.size();
+    std::vector<Eigen::MatrixXd> bpt(ns, Eigen::MatrixXd(3, S)), bnr(ns, Eigen::MatrixXd(3, S));
+    std::vector<Eigen::VectorXd> thk(ns, Eigen::VectorXd(S));
+    for (int s = 0; s < S; ++s) {
+      std::vector<Vec3> SBV = corpus.subjects[s].skull;
+      SBV.insert(SBV.end(), corpus.subjects[s].jaw.begin(), corpus.subjects[s].jaw.end());
+      for (size_t i = 0; i < ns; ++i) {
+        const Triangle& t = BT[sites[i].tri];
+        Vec3 b = sites[i].bary[0] * SBV[t.a] + sites[i].bary[1] * SBV[t.b] + sites[i].bary[2] * SBV[t.c];
+        Vec3 n = (SBV[t.b] - SBV[t.a]).cross(SBV[t.c] - SBV[t.a]).normalized();
+        if (n.dot(sites[i].normal) < 0) n = -n;
+        bpt[i].col(s) = b;
+        bnr[i].col(s) = n;
+        thk[i][s] = (faces[s][sites[i].v] - b).dot(n);
+      }
+    }
+    for (size_t i = 0; i < ns; ++i) {
+      const Site& site = sites[i];
+      const double tmean = thk[i].mean();
+      if (tmean < 0.5) continue;  // skin touching bone along the normal: no thickness to keep
+      for (auto [k, local] : owners[site.v]) {
+        AnatomicalSample a;
+        a.vertex = site.v;
+        a.patch = k;
+        a.local = local;
+        a.triangle = site.tri < skull_tris ? site.tri : site.tri - skull_tris;
+        a.bone = site.tri < skull_tris ? 0 : 1;
+        a.barycentric = site.bary;
+        a.normal = site.normal;
+        a.thickness = tmean;
+        a.d_thickness = Eigen::VectorXd::Zero(opt.modes);
+        a.d_point = Eigen::MatrixXd::Zero(3, opt.modes);
+        a.d_normal = Eigen::MatrixXd::Zero(3, opt.modes);
+        m.samples.push_back(std::move(a));
+      }
+    }
+    // Each patch mode as a sparse combination of subjects; samples take the same weights.
+    std::vector<std::vector<int>> samples_of(K);
+    for (size_t j = 0; j < m.samples.size(); ++j) samples_of[m.samples[j].patch].push_back(static_cast<int>(j));
+    std::vector<int> site_of_vertex(nv, -1);
+    for (size_t i = 0; i < ns; ++i) site_of_vertex[sites[i].v] = static_cast<int>(i);
+    parallel_for(K, opt.threads, [&](int k) {
+      const Patch& P = m.patches[k];
+      for (int mode = 0; mode < opt.modes; ++mode) {
+        Eigen::VectorXd y = P.modes.col(mode);
+        if (y.squaredNorm() == 0) continue;
+        Eigen::VectorXd Xty = pdata[k].centred.transpose() * y;
+        Eigen::VectorXd w = lasso(pdata[k].gram, Xty, 0.02 * Xty.cwiseAbs().maxCoeff());
+        for (int j : samples_of[k]) {
+          AnatomicalSample& a = m.samples[j];
+          const int i = site_of_vertex[a.vertex];
+          const double tmean = thk[i].mean();
+          const Eigen::Vector3d bmean = bpt[i].rowwise().mean(), nmean = bnr[i].rowwise().mean();
+          for (int s = 0; s < S; ++s) {
+            if (w[s] == 0) continue;
+            a.d_thickness[mode] += w[s] * (thk[i][s] - tmean);
+            a.d_point.col(mode) += w[s] * (bpt[i].col(s) - bmean);
+            a.d_normal.col(mode) += w[s] * (bnr[i].col(s) - nmean);
+          }
+        }
+      }
+    });
+  }
+
+  stage("semantic differentials");
+  {
+    auto direction = [&](const std::string& name, const std::string& unit, double lo, double hi,
+                         const std::function<double(const CorpusSubject&)>& x, bool regression) {
+      SemanticDirection d;
+      d.name = name;
+      d.unit = unit;
+      d.lo = lo;
+      d.hi = hi;
+      auto field = [&](const std::function<const std::vector<Vec3>&(int)>& get) {
+        const size_t n = get(0).size();
+        std::vector<Vec3> out(n, Vec3::Zero());
+        double xm = 0;
+        for (int s = 0; s < S; ++s) xm += x(corpus.subjects[s]) / S;
+        if (regression) {
+          // Least-squares slope per unit: sum (x - xm)(p - pm) / sum (x - xm)^2.
+          std::vector<Vec3> pm(n, Vec3::Zero());
+          for (int s = 0; s < S; ++s)
+            for (size_t v = 0; v < n; ++v) pm[v] += get(s)[v] / S;
+          double sxx = 0;
+          for (int s = 0; s < S; ++s) {
+            double dx = x(corpus.subjects[s]) - xm;
+            sxx += dx * dx;
+            for (size_t v = 0; v < n; ++v) out[v] += dx * (get(s)[v] - pm[v]);
+          }
+          for (Vec3& o : out) o /= std::max(sxx, 1e-12);
+        } else {
+          // Group mean (x = 1) minus the reference: the other group for gender (x in {0, 1}
+          // both present), the global mean for an ethnicity.
+          std::vector<Vec3> in(n, Vec3::Zero()), ref(n, Vec3::Zero());
+          int nin = 0, nref = 0;
+          for (int s = 0; s < S; ++s) {
+            bool member = x(corpus.subjects[s]) > 0.5;
+            if (member) ++nin;
+            if (name == "gender" ? !member : true) ++nref;
+            for (size_t v = 0; v < n; ++v) {
+              if (member) in[v] += get(s)[v];
+              if (name == "gender" ? !member : true) ref[v] += get(s)[v];
+            }
+          }
+          for (size_t v = 0; v < n; ++v) out[v] = in[v] / std::max(nin, 1) - ref[v] / std::max(nref, 1);
+        }
+        return out;
+      };
+      d.face = field([&](int s) -> const std::vector<Vec3>& { return faces[s]; });
+      d.skull = field([&](int s) -> const std::vector<Vec3>& { return corpus.subjects[s].skull; });
+      d.jaw = field([&](int s) -> const std::vector<Vec3>& { return corpus.subjects[s].jaw; });
+      m.semantics.push_back(std::move(d));
+    };
+    double amin = 1e300, amax = -1e300, bmin = 1e300, bmax = -1e300;
+    for (int s = 0; s < S; ++s) {
+      amin = std::min(amin, corpus.subjects[s].age);
+      amax = std::max(amax, corpus.subjects[s].age);
+      bmin = std::min(bmin, corpus.subjects[s].bmi);
+      bmax = std::max(bmax, corpus.subjects[s].bmi);
+    }
+    direction("age", "year", amin, amax, [](const CorpusSubject& c) { return c.age; }, true);
+    direction("bmi", "kg/m^2", bmin, bmax, [](const CorpusSubject& c) { return c.bmi; }, true);
+    direction("gender", "fraction", 0, 1, [](const CorpusSubject& c) { return c.male ? 1.0 : 0.0; }, false);
+    const char* eth[3] = {"african", "asian", "caucasian"};
+    for (int e = 0; e < 3; ++e)
+      direction(eth[e], "fraction", 0, 1, [e](const CorpusSubject& c) { return c.ethnicity == e ? 1.0 : 0.0; },
+                false);
+  }
+  return m;
+}
+
+std::vector<Vec3> reconstruct_from_patches(const Model& model, const std::vector<Vec3>& face) {
+  std::vector<Vec3> out(face.size(), Vec3::Zero());
+  for (const Patch& P : model.patches) {
+    const size_t n = P.vertices.size();
+    std::vector<Vec3> target(n), shape(n);
+    for (size_t i = 0; i < n; ++i) target[i] = face[P.vertices[i]];
+    Eigen::VectorXd alpha = Eigen::VectorXd::Zero(P.modes.cols());
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    Vec3 t = Vec3::Zero();
+    // Alternate: rigid fit of the current patch shape, then coefficients of the aligned target.
+    for (int it = 0; it < 4; ++it) {
+      for (size_t i = 0; i < n; ++i)
+        shape[i] = P.centroid + P.mean.row(i).transpose() + P.modes.middleRows(3 * i, 3) * alpha;
+      rigid_align(shape, target, &R, &t);
+      Eigen::VectorXd local(3 * n);
+      for (size_t i = 0; i < n; ++i)
+        local.segment<3>(3 * i) = R.transpose() * (target[i] - t) - P.centroid - P.mean.row(i).transpose();
+      alpha = P.modes.transpose() * local;
+    }
+    for (size_t i = 0; i < n; ++i) {
+      Vec3 x = R * (P.centroid + P.mean.row(i).transpose() + P.modes.middleRows(3 * i, 3) * alpha) + t;
+      out[P.vertices[i]] += P.weight[i] * x;
+    }
+  }
+  return out;
+}
+
+}  // namespace facesculpt

@@ -1,0 +1,33 @@
+// Builds the anatomical local model from a corpus (SPEC 2; docs/model.md).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "model/corpus_reader.h"
+#include "model/model.h"
+#include "result.h"
+
+namespace facesculpt {
+
+struct BuildOptions {
+  int patches = 165;
+  int modes = 5;
+  int subdivide = 0;
+  int holdout = 0;        // the last `holdout` subjects stay out of the model
+  uint64_t seed = 1;
+  double band = 0.5;      // patch overlap width, relative to the mean core radius
+  int max_bone_modes = 20;
+  int threads = 2;
+  std::function<void(const std::string& stage)> progress;  // may be empty
+};
+
+Result<Model> build_model(const CorpusData& corpus, const BuildOptions& options);
+
+// Reconstruction of a face (same topology as the model's) from its projection onto every
+// patch basis, blended: each patch is rigidly fitted with its coefficients, then the patch
+// predictions are blended with the model's weights. #V positions.
+std::vector<Vec3> reconstruct_from_patches(const Model& model, const std::vector<Vec3>& face);
+
+}  // namespace facesculpt

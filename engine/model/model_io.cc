@@ -1,0 +1,399 @@
+#include "model/model_io.h"
+
+#include <zlib.h>
+
+#include <cstring>
+#include <fstream>
+
+#include "atomic_output.h"
+
+namespace facesculpt {
+namespace {
+
+constexpr char kMagic[8] = {'F', 'S', 'M', 'O', 'D', 'E', 'L', '\0'};
+
+// Little-endian primitives (the targets we build for are little-endian; memcpy keeps it
+// alignment-safe).
+class Writer {
+ public:
+  void u32(uint32_t v) { raw(&v, 4); }
+  void u64(uint64_t v) { raw(&v, 8); }
+  void i32(int32_t v) { raw(&v, 4); }
+  void f64(double v) { raw(&v, 8); }
+  void str(const std::string& s) {
+    u32(static_cast<uint32_t>(s.size()));
+    buf_ += s;
+  }
+  void vec3s(const std::vector<Vec3>& V) {
+    u64(V.size());
+    for (const Vec3& v : V)
+      for (int k = 0; k < 3; ++k) f64(v[k]);
+  }
+  void ints(const std::vector<int>& v) {
+    u64(v.size());
+    for (int x : v) i32(x);
+  }
+  void doubles(const std::vector<double>& v) {
+    u64(v.size());
+    for (double x : v) f64(x);
+  }
+  void matrix(const Eigen::MatrixXd& M) {
+    u64(M.rows());
+    u64(M.cols());
+    for (Eigen::Index j = 0; j < M.cols(); ++j)
+      for (Eigen::Index i = 0; i < M.rows(); ++i) f64(M(i, j));
+  }
+  void vector(const Eigen::VectorXd& v) { matrix(v); }
+  void polygons(const std::vector<std::vector<int>>& F) {
+    u64(F.size());
+    for (const auto& f : F) ints(f);
+  }
+  void raw(const void* p, size_t n) { buf_.append(static_cast<const char*>(p), n); }
+  std::string& buf() { return buf_; }
+
+ private:
+  std::string buf_;
+};
+
+class Reader {
+ public:
+  Reader(const char* p, size_t n) : p_(p), end_(p + n) {}
+  bool ok() const { return ok_; }
+  bool done() const { return p_ == end_; }
+  uint32_t u32() { uint32_t v = 0; raw(&v, 4); return v; }
+  uint64_t u64() { uint64_t v = 0; raw(&v, 8); return v; }
+  int32_t i32() { int32_t v = 0; raw(&v, 4); return v; }
+  double f64() { double v = 0; raw(&v, 8); return v; }
+  std::string str() {
+    uint32_t n = u32();
+    if (!need(n)) return {};
+    std::string s(p_, n);
+    p_ += n;
+    return s;
+  }
+  std::vector<Vec3> vec3s() {
+    uint64_t n = u64();
+    if (!need(n * 24)) return {};
+    std::vector<Vec3> V(n);
+    for (auto& v : V)
+      for (int k = 0; k < 3; ++k) v[k] = f64();
+    return V;
+  }
+  std::vector<int> ints() {
+    uint64_t n = u64();
+    if (!need(n * 4)) return {};
+    std::vector<int> v(n);
+    for (int& x : v) x = i32();
+    return v;
+  }
+  std::vector<double> doubles() {
+    uint64_t n = u64();
+    if (!need(n * 8)) return {};
+    std::vector<double> v(n);
+    for (double& x : v) x = f64();
+    return v;
+  }
+  Eigen::MatrixXd matrix() {
+    uint64_t r = u64(), c = u64();
+    if (c != 0 && r > (1ull << 40) / c) { ok_ = false; return {}; }
+    if (!need(r * c * 8)) return {};
+    Eigen::MatrixXd M(r, c);
+    for (uint64_t j = 0; j < c; ++j)
+      for (uint64_t i = 0; i < r; ++i) M(i, j) = f64();
+    return M;
+  }
+  Eigen::VectorXd vector() {
+    Eigen::MatrixXd M = matrix();
+    if (M.cols() > 1) ok_ = false;
+    return M.cols() == 1 ? Eigen::VectorXd(M.col(0)) : Eigen::VectorXd();
+  }
+  std::vector<std::vector<int>> polygons() {
+    uint64_t n = u64();
+    if (!need(n * 8)) return {};
+    std::vector<std::vector<int>> F(n);
+    for (auto& f : F) f = ints();
+    return F;
+  }
+
+ private:
+  bool need(uint64_t n) {
+    if (!ok_ || n > static_cast<uint64_t>(end_ - p_)) ok_ = false;
+    return ok_;
+  }
+  void raw(void* out, size_t n) {
+    if (!need(n)) return;
+    std::memcpy(out, p_, n);
+    p_ += n;
+  }
+  const char* p_;
+  const char* end_;
+  bool ok_ = true;
+};
+
+void write_bone(Writer& w, const BoneModel& b) {
+  w.str(b.name);
+  w.vec3s(b.mean);
+  w.u64(b.triangles.size());
+  for (const Triangle& t : b.triangles) {
+    w.i32(t.a);
+    w.i32(t.b);
+    w.i32(t.c);
+  }
+  w.matrix(b.modes);
+  w.vector(b.variance);
+  w.matrix(b.rest_rotation);
+  w.vec3s({b.rest_translation, b.pivot});
+}
+
+BoneModel read_bone(Reader& r) {
+  BoneModel b;
+  b.name = r.str();
+  b.mean = r.vec3s();
+  uint64_t n = r.u64();
+  for (uint64_t i = 0; i < n && r.ok(); ++i) {
+    Triangle t{r.i32(), r.i32(), r.i32()};
+    b.triangles.push_back(t);
+  }
+  b.modes = r.matrix();
+  b.variance = r.vector();
+  Eigen::MatrixXd R = r.matrix();
+  if (R.rows() == 3 && R.cols() == 3) b.rest_rotation = R;
+  auto tp = r.vec3s();
+  if (tp.size() == 2) {
+    b.rest_translation = tp[0];
+    b.pivot = tp[1];
+  }
+  return b;
+}
+
+// Sections, in file order: tag and contents.
+std::vector<std::pair<std::string, std::string>> sections(const Model& m) {
+  std::vector<std::pair<std::string, std::string>> out;
+  auto add = [&](const char* tag, auto&& fill) {
+    Writer w;
+    fill(w);
+    out.push_back({tag, std::move(w.buf())});
+  };
+  add("META", [&](Writer& w) {
+    w.i32(m.modes);
+    w.i32(m.subdivisions);
+    w.u64(m.seed);
+    w.u64(m.training_ids.size());
+    for (const auto& s : m.training_ids) w.str(s);
+    w.u64(m.holdout_ids.size());
+    for (const auto& s : m.holdout_ids) w.str(s);
+  });
+  add("MESH", [&](Writer& w) {
+    w.vec3s(m.mean_face);
+    w.polygons(m.faces);
+    w.vec3s(m.normals);
+    w.ints(m.mirror);
+    w.u64(m.landmarks.size());
+    for (const auto& [name, v] : m.landmarks) {
+      w.str(name);
+      w.i32(v);
+    }
+  });
+  add("PTCH", [&](Writer& w) {
+    w.u64(m.patches.size());
+    for (const Patch& p : m.patches) {
+      w.ints(p.vertices);
+      w.doubles(p.weight);
+      w.ints(p.neighbours);
+      w.vec3s({p.centroid});
+      w.matrix(p.mean);
+      w.matrix(p.modes);
+      w.vector(p.variance);
+      w.f64(p.variance_captured);
+    }
+  });
+  add("ANAT", [&](Writer& w) {
+    w.u64(m.samples.size());
+    for (const AnatomicalSample& a : m.samples) {
+      w.i32(a.vertex);
+      w.i32(a.patch);
+      w.i32(a.local);
+      w.i32(a.bone);
+      w.i32(a.triangle);
+      w.vec3s({a.barycentric, a.normal});
+      w.f64(a.thickness);
+      w.vector(a.d_thickness);
+      w.matrix(a.d_point);
+      w.matrix(a.d_normal);
+    }
+  });
+  add("BONE", [&](Writer& w) {
+    write_bone(w, m.skull);
+    write_bone(w, m.jaw);
+  });
+  add("SEMA", [&](Writer& w) {
+    w.u64(m.semantics.size());
+    for (const SemanticDirection& d : m.semantics) {
+      w.str(d.name);
+      w.str(d.unit);
+      w.f64(d.lo);
+      w.f64(d.hi);
+      w.vec3s(d.face);
+      w.vec3s(d.skull);
+      w.vec3s(d.jaw);
+    }
+  });
+  return out;
+}
+
+}  // namespace
+
+std::string model_bytes(const Model& m) {
+  Writer w;
+  w.raw(kMagic, 8);
+  w.u32(Model::kFormatVersion);
+  auto secs = sections(m);
+  w.u32(static_cast<uint32_t>(secs.size()));
+  for (const auto& [tag, body] : secs) {
+    w.raw(tag.data(), 4);
+    w.u64(body.size());
+    w.raw(body.data(), body.size());
+  }
+  uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(w.buf().data()), static_cast<uInt>(w.buf().size()));
+  w.u32(static_cast<uint32_t>(crc));
+  return std::move(w.buf());
+}
+
+Result<Model> model_from_bytes(const std::string& bytes, const std::string& where) {
+  if (bytes.size() < 8 || std::memcmp(bytes.data(), kMagic, 8) != 0)
+    return fail(where + ": not a facesculpt model (wrong magic)");
+  if (bytes.size() < 20) return fail(where + ": truncated model file");
+  Reader head(bytes.data() + 8, bytes.size() - 8);
+  const uint32_t version = head.u32();
+  if (version != Model::kFormatVersion)
+    return fail(where + ": model format version " + std::to_string(version) + " is not supported (this build reads " +
+                std::to_string(Model::kFormatVersion) + ")");
+  const uint32_t count = head.u32();
+  // Walk the section table first: sizes must fit the file exactly, then the checksum must match.
+  size_t pos = 16;
+  std::vector<std::pair<std::string, std::pair<size_t, size_t>>> table;
+  for (uint32_t i = 0; i < count; ++i) {
+    if (pos + 12 > bytes.size()) return fail(where + ": truncated model file (section table)");
+    std::string tag = bytes.substr(pos, 4);
+    uint64_t size;
+    std::memcpy(&size, bytes.data() + pos + 4, 8);
+    pos += 12;
+    if (size > bytes.size() - pos) return fail(where + ": truncated model file (section " + tag + ")");
+    table.push_back({tag, {pos, static_cast<size_t>(size)}});
+    pos += size;
+  }
+  if (pos + 4 != bytes.size())
+    return fail(where + (pos + 4 > bytes.size() ? ": truncated model file (no checksum)" : ": trailing bytes after the checksum"));
+  uint32_t stored;
+  std::memcpy(&stored, bytes.data() + pos, 4);
+  uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), static_cast<uInt>(pos));
+  if (static_cast<uint32_t>(crc) != stored) return fail(where + ": checksum mismatch (file corrupted)");
+
+  Model m;
+  std::map<std::string, bool> seen;
+  for (const auto& [tag, span] : table) {
+    Reader r(bytes.data() + span.first, span.second);
+    seen[tag] = true;
+    if (tag == "META") {
+      m.modes = r.i32();
+      m.subdivisions = r.i32();
+      m.seed = r.u64();
+      uint64_t n = r.u64();
+      for (uint64_t i = 0; i < n && r.ok(); ++i) m.training_ids.push_back(r.str());
+      n = r.u64();
+      for (uint64_t i = 0; i < n && r.ok(); ++i) m.holdout_ids.push_back(r.str());
+    } else if (tag == "MESH") {
+      m.mean_face = r.vec3s();
+      m.faces = r.polygons();
+      m.normals = r.vec3s();
+      m.mirror = r.ints();
+      uint64_t n = r.u64();
+      for (uint64_t i = 0; i < n && r.ok(); ++i) {
+        std::string name = r.str();
+        m.landmarks[name] = r.i32();
+      }
+    } else if (tag == "PTCH") {
+      uint64_t n = r.u64();
+      for (uint64_t i = 0; i < n && r.ok(); ++i) {
+        Patch p;
+        p.vertices = r.ints();
+        p.weight = r.doubles();
+        p.neighbours = r.ints();
+        auto c = r.vec3s();
+        if (c.size() == 1) p.centroid = c[0];
+        p.mean = r.matrix();
+        p.modes = r.matrix();
+        p.variance = r.vector();
+        p.variance_captured = r.f64();
+        m.patches.push_back(std::move(p));
+      }
+    } else if (tag == "ANAT") {
+      uint64_t n = r.u64();
+      for (uint64_t i = 0; i < n && r.ok(); ++i) {
+        AnatomicalSample a;
+        a.vertex = r.i32();
+        a.patch = r.i32();
+        a.local = r.i32();
+        a.bone = r.i32();
+        a.triangle = r.i32();
+        auto bn = r.vec3s();
+        if (bn.size() == 2) {
+          a.barycentric = bn[0];
+          a.normal = bn[1];
+        }
+        a.thickness = r.f64();
+        a.d_thickness = r.vector();
+        a.d_point = r.matrix();
+        a.d_normal = r.matrix();
+        m.samples.push_back(std::move(a));
+      }
+    } else if (tag == "BONE") {
+      m.skull = read_bone(r);
+      m.jaw = read_bone(r);
+    } else if (tag == "SEMA") {
+      uint64_t n = r.u64();
+      for (uint64_t i = 0; i < n && r.ok(); ++i) {
+        SemanticDirection d;
+        d.name = r.str();
+        d.unit = r.str();
+        d.lo = r.f64();
+        d.hi = r.f64();
+        d.face = r.vec3s();
+        d.skull = r.vec3s();
+        d.jaw = r.vec3s();
+        m.semantics.push_back(std::move(d));
+      }
+    } else {
+      continue;  // a section from a newer minor writer: skipped
+    }
+    if (!r.ok() || !r.done()) return fail(where + ": section " + tag + " is malformed");
+  }
+  for (const char* tag : {"META", "MESH", "PTCH", "ANAT", "BONE", "SEMA"})
+    if (!seen[tag]) return fail(where + ": section " + tag + " is missing");
+  // Cross-checks that keep later code from indexing out of bounds.
+  const int nv = static_cast<int>(m.mean_face.size());
+  for (const auto& f : m.faces)
+    for (int v : f)
+      if (v < 0 || v >= nv) return fail(where + ": face index out of range");
+  for (const Patch& p : m.patches) {
+    if (p.weight.size() != p.vertices.size() || p.mean.rows() != static_cast<Eigen::Index>(p.vertices.size()) ||
+        p.modes.rows() != 3 * p.mean.rows())
+      return fail(where + ": inconsistent patch sizes");
+    for (int v : p.vertices)
+      if (v < 0 || v >= nv) return fail(where + ": patch vertex out of range");
+  }
+  return m;
+}
+
+Status save_model(const Model& model, const std::filesystem::path& path) {
+  return write_file_atomic(path, model_bytes(model));
+}
+
+Result<Model> load_model(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return fail(path.string() + ": cannot open model file");
+  std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  return model_from_bytes(bytes, path.string());
+}
+
+}  // namespace facesculpt

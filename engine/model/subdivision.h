@@ -1,0 +1,27 @@
+// Catmull-Clark subdivision as a linear map, so that one stencil refines every subject of a
+// corpus identically: V' = S V.
+#pragma once
+
+#include <Eigen/Sparse>
+#include <vector>
+
+#include "mesh.h"
+
+namespace facesculpt {
+
+struct Subdivision {
+  Eigen::SparseMatrix<double, Eigen::RowMajor> S;  // #V' by #V
+  std::vector<std::vector<int>> F;                 // refined quads
+};
+
+// One Catmull-Clark step on polygons F over `vertex_count` vertices. New vertices are ordered
+// [old vertices, edge points, face points], so old vertex indices (landmarks) stay valid.
+// Boundary edges and vertices follow the cubic B-spline curve rules (crease boundary).
+Subdivision catmull_clark(int vertex_count, const std::vector<std::vector<int>>& F);
+
+// Applies `levels` steps; returns the composed stencil and the final faces.
+Subdivision catmull_clark(int vertex_count, const std::vector<std::vector<int>>& F, int levels);
+
+std::vector<Vec3> subdivide_positions(const Subdivision& s, const std::vector<Vec3>& V);
+
+}  // namespace facesculpt

@@ -1,0 +1,362 @@
+// The anatomical local model, built from the ctest fixture's stand-in corpus (24 subjects).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "corpus/corpus_builder.h"
+#include "corpus/makehuman_head.h"
+#include "corpus/subject_draw.h"
+#include <functional>
+#include "model/corpus_reader.h"
+#include "model/model_builder.h"
+#include "model/model_io.h"
+#include "model/pca.h"
+#include "test_data.h"
+
+namespace facesculpt {
+namespace {
+
+constexpr int kHoldout = 4;
+
+double rms(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]).squaredNorm();
+  return std::sqrt(s / a.size());
+}
+
+// Removes from a displacement field d (on points P) its best infinitesimal rigid motion
+// t + w x (p - c): the corpus aligns every head, so placement is not part of any direction.
+std::vector<Vec3> without_rigid(const std::vector<Vec3>& d, const std::vector<Vec3>& P) {
+  Vec3 c = Vec3::Zero();
+  for (const Vec3& p : P) c += p / static_cast<double>(P.size());
+  Eigen::MatrixXd A(3 * P.size(), 6);
+  Eigen::VectorXd b(3 * P.size());
+  for (size_t i = 0; i < P.size(); ++i) {
+    Vec3 r = P[i] - c;
+    Eigen::Matrix3d cross;
+    cross << 0, r.z(), -r.y(), -r.z(), 0, r.x(), r.y(), -r.x(), 0;  // w x r = cross * w
+    A.block<3, 3>(3 * i, 0) = Eigen::Matrix3d::Identity();
+    A.block<3, 3>(3 * i, 3) = cross;
+    b.segment<3>(3 * i) = d[i];
+  }
+  Eigen::VectorXd x = A.colPivHouseholderQr().solve(b);
+  Eigen::VectorXd rest = b - A * x;
+  std::vector<Vec3> out(P.size());
+  for (size_t i = 0; i < P.size(); ++i) out[i] = rest.segment<3>(3 * i);
+  return out;
+}
+
+double cosine(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  double ab = 0, aa = 0, bb = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    ab += a[i].dot(b[i]);
+    aa += a[i].squaredNorm();
+    bb += b[i].squaredNorm();
+  }
+  return ab / std::sqrt(aa * bb);
+}
+
+class ModelTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto c = read_corpus(TEST_CORPUS_DIR);
+    ASSERT_TRUE(c.ok()) << c.error();
+    corpus_ = new CorpusData(std::move(*c));
+    BuildOptions o;
+    o.patches = 40;
+    o.modes = 5;
+    o.holdout = kHoldout;
+    auto m = build_model(*corpus_, o);
+    ASSERT_TRUE(m.ok()) << m.error();
+    model_ = new Model(std::move(*m));
+  }
+  static void TearDownTestSuite() {
+    delete model_;
+    delete corpus_;
+  }
+  static CorpusData* corpus_;
+  static Model* model_;
+};
+CorpusData* ModelTest::corpus_ = nullptr;
+Model* ModelTest::model_ = nullptr;
+
+TEST_F(ModelTest, PatchesCoverOverlapAndAreAdjacentBothWays) {
+  const Model& m = *model_;
+  ASSERT_EQ(m.patches.size(), 40u);
+  std::vector<double> weight(m.mean_face.size(), 0.0);
+  std::vector<int> count(m.mean_face.size(), 0);
+  for (const Patch& p : m.patches)
+    for (size_t i = 0; i < p.vertices.size(); ++i) {
+      weight[p.vertices[i]] += p.weight[i];
+      count[p.vertices[i]]++;
+    }
+  int shared = 0;
+  for (size_t v = 0; v < weight.size(); ++v) {
+    EXPECT_GE(count[v], 1) << "vertex " << v << " is in no patch";
+    EXPECT_NEAR(weight[v], 1.0, 1e-9);
+    shared += count[v] >= 2;
+  }
+  EXPECT_GT(shared, static_cast<int>(weight.size() / 10));  // a real band, not a seam
+  for (size_t k = 0; k < m.patches.size(); ++k) {
+    const Patch& p = m.patches[k];
+    EXPECT_FALSE(p.neighbours.empty()) << "patch " << k;
+    for (int j : p.neighbours) {
+      const auto& q = m.patches[j].neighbours;
+      EXPECT_TRUE(std::binary_search(q.begin(), q.end(), static_cast<int>(k))) << k << " -> " << j;
+      // Neighbours really share vertices.
+      std::vector<int> common;
+      std::set_intersection(p.vertices.begin(), p.vertices.end(), m.patches[j].vertices.begin(),
+                            m.patches[j].vertices.end(), std::back_inserter(common));
+      EXPECT_FALSE(common.empty());
+    }
+  }
+}
+
+TEST_F(ModelTest, FiveModesCaptureMostOfEachPatchsVariance) {
+  double mean = 0;
+  for (const Patch& p : model_->patches) {
+    mean += p.variance_captured / model_->patches.size();
+    EXPECT_GT(p.variance_captured, 0.3);
+    // Modes are orthonormal.
+    Eigen::MatrixXd I = p.modes.transpose() * p.modes;
+    EXPECT_LT((I - Eigen::MatrixXd::Identity(I.rows(), I.cols())).norm(), 1e-8);
+  }
+  EXPECT_GE(mean, 0.5);
+}
+
+TEST_F(ModelTest, TrainingFacesAreReconstructedFromTheirPatchProjections) {
+  // Documented bound (docs/model.md): under 1.2 mm RMS for every training subject with 40
+  // patches of 5 modes on this coarse face.
+  double worst = 0;
+  for (size_t s = 0; s < model_->training_ids.size(); ++s) {
+    auto r = reconstruct_from_patches(*model_, corpus_->subjects[s].face);
+    worst = std::max(worst, rms(r, corpus_->subjects[s].face));
+  }
+  EXPECT_LT(worst, 1.2);
+  // And the mean face alone is far worse, so the bases carry the shape.
+  double mean_err = 0;
+  for (size_t s = 0; s < model_->training_ids.size(); ++s) mean_err += rms(model_->mean_face, corpus_->subjects[s].face);
+  EXPECT_GT(mean_err / model_->training_ids.size(), 4 * worst);
+}
+
+TEST_F(ModelTest, BonePcaReconstructsHeldOutBonesBetterThanTheMean) {
+  ASSERT_EQ(model_->holdout_ids.size(), size_t(kHoldout));
+  for (const BoneModel* b : {&model_->skull, &model_->jaw}) {
+    Pca p;
+    p.mean.resize(3 * b->mean.size());
+    for (size_t i = 0; i < b->mean.size(); ++i) p.mean.segment<3>(3 * i) = b->mean[i];
+    p.modes = b->modes;
+    for (int h = 0; h < kHoldout; ++h) {
+      const auto& subject = corpus_->subjects[corpus_->subjects.size() - kHoldout + h];
+      const auto& truth = b->name == "skull" ? subject.skull : subject.jaw;
+      Eigen::VectorXd x(3 * truth.size());
+      for (size_t i = 0; i < truth.size(); ++i) x.segment<3>(3 * i) = truth[i];
+      Eigen::VectorXd rec = p.mean + p.modes * project(p, x);
+      double err_model = std::sqrt((rec - x).squaredNorm() / truth.size());
+      double err_mean = std::sqrt((p.mean - x).squaredNorm() / truth.size());
+      EXPECT_LT(err_model, 0.8 * err_mean) << b->name << " " << subject.id;
+    }
+  }
+}
+
+TEST_F(ModelTest, AnatomicalSamplesLieOverBoneWithPlausibleThickness) {
+  ASSERT_GT(model_->samples.size(), 1000u);
+  double mean = 0;
+  for (const AnatomicalSample& a : model_->samples) {
+    EXPECT_GT(a.thickness, 0.0);
+    EXPECT_LT(a.thickness, 35.0);
+    EXPECT_EQ(model_->patches[a.patch].vertices[a.local], a.vertex);
+    mean += a.thickness / model_->samples.size();
+  }
+  EXPECT_GT(mean, 4.0);
+  EXPECT_LT(mean, 20.0);
+}
+
+TEST_F(ModelTest, MirrorMapPairsLeftAndRight) {
+  const Model& m = *model_;
+  int exact = 0;
+  for (size_t v = 0; v < m.mean_face.size(); ++v) {
+    const Vec3 q(-m.mean_face[v].x(), m.mean_face[v].y(), m.mean_face[v].z());
+    exact += (m.mean_face[m.mirror[v]] - q).norm() < 1.0;
+    EXPECT_LT((m.mean_face[m.mirror[v]] - q).norm(), 5.0);
+  }
+  EXPECT_GT(exact, static_cast<int>(0.95 * m.mean_face.size()));
+  EXPECT_GT(m.mean_face[m.landmarks.at("eye_outer_l")].x(), 0);
+  EXPECT_EQ(m.mirror[m.landmarks.at("eye_outer_l")], m.landmarks.at("eye_outer_r"));
+}
+
+TEST_F(ModelTest, FileRoundTripsBitExactlyAndRejectsDamage) {
+  const std::string bytes = model_bytes(*model_);
+  auto back = model_from_bytes(bytes, "m");
+  ASSERT_TRUE(back.ok()) << back.error();
+  EXPECT_EQ(model_bytes(*back), bytes);
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x5a;
+  auto bad = model_from_bytes(flipped, "m");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("checksum"), std::string::npos) << bad.error();
+  auto cut = model_from_bytes(bytes.substr(0, bytes.size() * 2 / 3), "m");
+  ASSERT_FALSE(cut.ok());
+  EXPECT_NE(cut.error().find("truncated"), std::string::npos) << cut.error();
+  std::string magic = bytes;
+  magic[0] = 'X';
+  auto wrong = model_from_bytes(magic, "m");
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.error().find("magic"), std::string::npos);
+  std::string version = bytes;
+  version[8] = 99;
+  auto newer = model_from_bytes(version, "m");
+  ASSERT_FALSE(newer.ok());
+  EXPECT_NE(newer.error().find("version 99"), std::string::npos) << newer.error();
+}
+
+TEST_F(ModelTest, SubdivideOneQuadruplesTheFaceAndStillBuilds) {
+  BuildOptions o;
+  o.patches = 40;
+  o.subdivide = 1;
+  auto m = build_model(*corpus_, o);
+  ASSERT_TRUE(m.ok()) << m.error();
+  const double ratio = double(m->mean_face.size()) / model_->mean_face.size();
+  EXPECT_GT(ratio, 3.5);
+  EXPECT_LT(ratio, 4.5);
+  EXPECT_EQ(m->landmarks.at("nose_tip"), model_->landmarks.at("nose_tip"));
+  double mean = 0;
+  for (const Patch& p : m->patches) mean += p.variance_captured / m->patches.size();
+  EXPECT_GE(mean, 0.5);
+}
+
+TEST(ModelBuildErrorsTest, BadOptionsAreRejected) {
+  auto c = read_corpus(TEST_CORPUS_DIR);
+  ASSERT_TRUE(c.ok());
+  BuildOptions o;
+  o.patches = 0;
+  EXPECT_NE(build_model(*c, o).error().find("--patches"), std::string::npos);
+  o = {};
+  o.modes = 100;
+  EXPECT_NE(build_model(*c, o).error().find("--modes"), std::string::npos);
+  o = {};
+  o.holdout = 24;
+  EXPECT_NE(build_model(*c, o).error().find("--holdout"), std::string::npos);
+  EXPECT_FALSE(read_corpus("/nonexistent/corpus").ok());
+}
+
+// The generator knows which targets it mixed, so the direction that age, gender and BMI
+// truly drive is computable; the model's recovered directions must point the same way.
+TEST(SemanticTruthTest, RecoveredDirectionsPointWhereTheGeneratorMoved) {
+  auto config = load_corpus_config(std::filesystem::path(FACESCULPT_ASSETS_DIR) / "stand_in_corpus.json");
+  ASSERT_TRUE(config.ok());
+  // Regression needs subjects: 20 would leave the age slope to chance among ~200 random
+  // detail sliders. 96 subjects, in memory.
+  CorpusOptions co;
+  co.data_dir = testing::data_dir();
+  co.subjects = 96;
+  co.seed = 21;
+  co.config = *config;
+  auto corpus = build_corpus(co);
+  ASSERT_TRUE(corpus.ok()) << corpus.error();
+  auto head = crop_makehuman_head(co.data_dir);
+  ASSERT_TRUE(head.ok());
+  auto cat = load_catalog(co.data_dir, *head, *config);
+  ASSERT_TRUE(cat.ok());
+  CorpusData data;
+  data.face_F = corpus->face_F;
+  data.skull_F = corpus->skull_F;
+  data.jaw_F = corpus->jaw_F;
+  for (const auto& l : corpus->landmarks) data.landmarks[l.name] = l.vertex;
+  for (size_t s = 0; s < corpus->draws.size(); ++s) {
+    const auto& l = corpus->draws[s].labels;
+    data.subjects.push_back({l.id, l.age, l.male, l.dominant, l.bmi, corpus->face[s], corpus->skull[s], corpus->jaw[s]});
+  }
+  BuildOptions o;
+  o.patches = 40;
+  auto model = build_model(data, o);
+  ASSERT_TRUE(model.ok()) << model.error();
+
+  // The label-driven part of each subject's skin: the macro and BMI targets it mixed, and the
+  // generator's thickness offset. The truth is the same estimator as the builder's, applied to
+  // that part alone; the builder sees it buried under ~200 random detail sliders.
+  const size_t nv = head->skin.V.size(), S = corpus->draws.size();
+  std::vector<std::vector<Vec3>> g(S, std::vector<Vec3>(nv, Vec3::Zero()));
+  for (size_t s = 0; s < S; ++s) {
+    const auto& draw = corpus->draws[s];
+    std::vector<double> w(cat->targets.size(), 0.0);
+    add_macro_weights(*cat, draw.labels, &w);
+    add_bmi_weights(*cat, draw.labels, &w);
+    for (size_t t = 0; t < w.size(); ++t)
+      if (w[t] != 0)
+        for (size_t v = 0; v < nv; ++v) g[s][v] += w[t] * cat->targets[t].delta[v];
+    for (size_t v = 0; v < nv; ++v) g[s][v] += draw.thickness_factor * corpus->thickness_basis[v];
+  }
+  auto slope = [&](const std::function<double(const SubjectLabels&)>& x) {
+    double xm = 0, sxx = 0;
+    for (const auto& d : corpus->draws) xm += x(d.labels) / S;
+    std::vector<Vec3> out(nv, Vec3::Zero());
+    for (size_t s = 0; s < S; ++s) {
+      double dx = x(corpus->draws[s].labels) - xm;
+      sxx += dx * dx;
+      for (size_t v = 0; v < nv; ++v) out[v] += dx * g[s][v];
+    }
+    for (Vec3& o : out) o /= sxx;
+    return out;
+  };
+  const auto age = slope([](const SubjectLabels& l) { return l.age; });
+  const auto bmi = slope([](const SubjectLabels& l) { return l.bmi; });
+  std::vector<Vec3> gender(nv, Vec3::Zero());
+  for (size_t s = 0; s < S; ++s)
+    for (size_t v = 0; v < nv; ++v) gender[v] += g[s][v] * (corpus->draws[s].labels.male ? 2.0 : -2.0) / S;
+  auto recovered = [&](const std::string& name) {
+    for (const auto& s : model->semantics)
+      if (s.name == name) return s.face;
+    return std::vector<Vec3>();
+  };
+  const auto& P = model->mean_face;
+  auto c = [&](const std::vector<Vec3>& r, const std::vector<Vec3>& t) {
+    return cosine(without_rigid(r, P), without_rigid(t, P));
+  };
+  const double c_age = c(recovered("age"), age), c_bmi = c(recovered("bmi"), bmi),
+               c_gender = c(recovered("gender"), gender);
+  std::printf("cosines with the generator's truth: age %.3f, bmi %.3f, gender %.3f\n", c_age, c_bmi, c_gender);
+  // Measured (docs/model.md): age 0.93, BMI 0.82, gender 0.98. BMI is the lowest: the
+  // generator clamps soft tissue to [-50%, +100%] of its thickness, which the truth ignores.
+  EXPECT_GT(c_age, 0.85);
+  EXPECT_GT(c_bmi, 0.75);
+  EXPECT_GT(c_gender, 0.85);
+}
+
+TEST(ModelCliTest, BuildThenInfoJson) {
+  auto dir = testing::fresh_temp_dir("model-cli");
+  const auto model = dir / "m.fsm";
+  std::string cmd = std::string(FACESCULPT_BINARY) + " build --quiet --patches 30 --holdout 2 --corpus " +
+                    TEST_CORPUS_DIR + " --out " + model.string() + " > " + (dir / "out.txt").string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  cmd = std::string(FACESCULPT_BINARY) + " info --json " + model.string() + " > " + (dir / "info.json").string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream in(dir / "info.json");
+  auto j = nlohmann::json::parse(in);
+  for (const char* key : {"format_version", "vertices", "faces", "patches", "modes", "patch_variance_captured",
+                          "vertices_per_patch", "overlap_vertices", "anatomical_samples", "skull_vertices",
+                          "jaw_vertices", "bone_modes", "semantic_features", "landmarks", "holdout_ids",
+                          "corpus_subjects"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["patches"], 30);
+  EXPECT_EQ(j["holdout_ids"].size(), 2u);
+  EXPECT_EQ(j["corpus_subjects"], 24);
+  // An existing model is not overwritten without --force; a damaged one is refused by info.
+  cmd = std::string(FACESCULPT_BINARY) + " build --quiet --corpus " + TEST_CORPUS_DIR + " --out " + model.string() +
+        " 2> /dev/null";
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  std::filesystem::resize_file(model, std::filesystem::file_size(model) - 100);
+  cmd = std::string(FACESCULPT_BINARY) + " info " + model.string() + " 2> " + (dir / "err.txt").string();
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  std::ifstream err(dir / "err.txt");
+  std::string line;
+  std::getline(err, line);
+  EXPECT_NE(line.find("truncated"), std::string::npos) << line;
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace facesculpt

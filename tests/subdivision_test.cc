@@ -1,0 +1,32 @@
+#include "model/subdivision.h"
+
+#include <gtest/gtest.h>
+
+namespace facesculpt {
+namespace {
+
+TEST(SubdivisionTest, CatmullClarkOfAQuadGridKeepsPlanesAndCountsRight) {
+  // 3 x 3 grid of quads in z = 0: 16 vertices, 24 edges, 9 faces.
+  std::vector<Vec3> V;
+  std::vector<std::vector<int>> F;
+  for (int j = 0; j <= 3; ++j)
+    for (int i = 0; i <= 3; ++i) V.push_back({double(i), double(j), 0});
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) F.push_back({j * 4 + i, j * 4 + i + 1, (j + 1) * 4 + i + 1, (j + 1) * 4 + i});
+  Subdivision s = catmull_clark(16, F);
+  EXPECT_EQ(s.S.rows(), 16 + 24 + 9);
+  EXPECT_EQ(s.F.size(), 36u);
+  // Every row is an affine combination (weights sum to 1), so a plane stays a plane.
+  std::vector<Vec3> W = subdivide_positions(s, V);
+  for (const Vec3& w : W) EXPECT_NEAR(w.z(), 0, 1e-12);
+  for (Eigen::Index r = 0; r < s.S.rows(); ++r) EXPECT_NEAR(s.S.row(r).sum(), 1.0, 1e-12);
+  // An interior vertex of a regular grid stays put; a boundary edge point is its midpoint.
+  EXPECT_LT((W[5] - V[5]).norm(), 1e-12);
+  // Two levels compose: ~16x the faces.
+  Subdivision s2 = catmull_clark(16, F, 2);
+  EXPECT_EQ(s2.F.size(), 144u);
+  EXPECT_EQ(s2.S.cols(), 16);
+}
+
+}  // namespace
+}  // namespace facesculpt
