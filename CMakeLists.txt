@@ -35,6 +35,9 @@ add_library(facesculpt_core
   engine/model/pca.cc
   engine/model/model_builder.cc
   engine/model/model_io.cc
+  engine/solver/solver.cc
+  engine/solver/alm_problem.cc
+  engine/solver/gauss_newton.cc
 )
 target_include_directories(facesculpt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/engine)
 target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json

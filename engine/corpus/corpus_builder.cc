@@ -10,6 +10,7 @@
 
 #include "atomic_output.h"
 #include "bvh.h"
+#include "parallel_for.h"
 #include "corpus/closed_skin.h"
 #include "corpus/makehuman_head.h"
 #include "obj_io.h"
@@ -20,18 +21,6 @@ namespace {
 
 constexpr double kSubjectClearanceMm = 1.0;
 
-// Runs body(i) for i in [0, n) on `threads` threads.
-template <class F>
-void parallel_for(int n, int threads, F&& body) {
-  std::atomic<int> next{0};
-  auto work = [&] {
-    for (int i; (i = next++) < n;) body(i);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-}
 
 // A bone vertex follows the skin over it: its displacement is the Gaussian-weighted mean of the
 // displacements of the skin vertices whose distance is within a few sigma of the nearest one.

@@ -6,6 +6,7 @@
 #include <thread>
 
 #include "bvh.h"
+#include "parallel_for.h"
 #include "corpus/closed_skin.h"
 
 namespace facesculpt {
@@ -16,10 +17,10 @@ CorpusSanity measure_corpus(const Corpus& c, const std::map<std::string, double>
   out.published = published;
   const int S = static_cast<int>(c.draws.size());
   out.subjects.resize(S);
-  std::atomic<int> next{0}, done{0};
+  std::atomic<int> done{0};
   std::mutex m;
-  auto work = [&] {
-    for (int s; (s = next++) < S;) {
+  parallel_for(S, threads, [&](int s) {
+    {
       SubjectSanity& r = out.subjects[s];
       r.id = c.draws[s].labels.id;
       r.bone_vertices_pushed = c.pushed.empty() ? 0 : c.pushed[s];
@@ -41,11 +42,7 @@ CorpusSanity measure_corpus(const Corpus& c, const std::map<std::string, double>
         progress("measuring anatomy", ++done, S);
       }
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  });
 
   out.min_inside_fraction = 1;
   std::vector<double> rel(S), bmi(S);

@@ -28,8 +28,10 @@ struct AnatomicalSample {
   int bone = 0;                             // 0 skull, 1 jaw
   int triangle = -1;                        // bone triangle of the nearest point on the mean bone
   Vec3 barycentric = Vec3::Zero();
-  Vec3 normal = Vec3::Zero();               // bone normal there (mean bone, outward)
-  double thickness = 0;                     // mean skin thickness along the normal (mm)
+  Vec3 normal = Vec3::Zero();               // bone-to-skin direction on the mean (unit, head frame)
+  Vec3 frame = Vec3::Zero();                // that direction in the triangle's frame (e1, e2, n):
+                                            // e1 along edge ab, n the outward normal, e2 = n x e1
+  double thickness = 0;                     // mean face's skin thickness along it (mm)
   // Compressed subspace: per patch mode k, the changes that the sparse combination of corpus
   // subjects expressing mode k brings to thickness, bone point and bone normal.
   Eigen::VectorXd d_thickness;              // M

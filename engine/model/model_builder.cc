@@ -7,26 +7,17 @@
 #include <unordered_map>
 
 #include "bvh.h"
+#include "parallel_for.h"
 #include "corpus/bone_template.h"
 #include "model/patch_layout.h"
 #include "model/pca.h"
 #include "model/subdivision.h"
 #include "rigid_align.h"
+#include "solver/bone_frame.h"
 
 namespace facesculpt {
 namespace {
 
-template <class F>
-void parallel_for(int n, int threads, F&& body) {
-  std::atomic<int> next{0};
-  auto work = [&] {
-    for (int i; (i = next++) < n;) body(i);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-}
 
 Eigen::VectorXd flatten(const std::vector<Vec3>& P) {
   Eigen::VectorXd x(3 * P.size());
@@ -188,13 +179,26 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       }
       ref = next;
     }
+    // The patch's rest shape is the mean face itself, so that the rest parameters reproduce
+    // the mean face exactly and neighbouring patches agree there (E_O = 0 at rest): the aligned
+    // shapes are brought onto the mean-face patch, and the modes describe the spread about it.
+    std::vector<Vec3> mean_patch(n);
+    for (size_t i = 0; i < n; ++i) mean_patch[i] = m.mean_face[P.vertices[i]];
+    {
+      Eigen::Matrix3d R;
+      Vec3 t;
+      rigid_align(ref, mean_patch, &R, &t);
+      for (auto& sh : shape)
+        for (Vec3& x : sh) x = R * x + t;
+    }
     Eigen::MatrixXd X(3 * n, S);
     for (int s = 0; s < S; ++s) X.col(s) = flatten(shape[s]);
-    Pca p = pca(X, opt.modes);
+    const Eigen::VectorXd center = flatten(mean_patch);
+    Pca p = pca(X, opt.modes, &center);
     P.centroid = Vec3::Zero();
-    for (const Vec3& r : ref) P.centroid += r / static_cast<double>(n);
+    for (const Vec3& r : mean_patch) P.centroid += r / static_cast<double>(n);
     P.mean.resize(n, 3);
-    for (size_t i = 0; i < n; ++i) P.mean.row(i) = (ref[i] - P.centroid).transpose();
+    for (size_t i = 0; i < n; ++i) P.mean.row(i) = (mean_patch[i] - P.centroid).transpose();
     P.modes = Eigen::MatrixXd::Zero(3 * n, opt.modes);
     P.variance = Eigen::VectorXd::Zero(opt.modes);
     P.modes.leftCols(p.modes.cols()) = p.modes;
@@ -241,18 +245,20 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         owners[m.patches[k].vertices[i]].push_back({k, static_cast<int>(i)});
     struct Site {
       int v, tri;
-      Vec3 bary, normal;
+      Vec3 bary, normal, direction, frame;  // normal: outward triangle normal; direction: bone to skin
     };
     std::vector<Site> sites;
-    // Samples at the corpus's own vertices (the first nv0 after subdivision): a few thousand
-    // at any resolution, over bone within 30 mm.
-    for (int v = 0; v < nv0; ++v) {
+    // Samples at every sample_stride-th corpus vertex (the first nv0 after subdivision, so the
+    // count does not grow with --subdivide), where the skin lies over bone within
+    // max_sample_thickness_mm: cartilage (nose tip, ears) and deep tissue are left free.
+    for (int v = 0; v < nv0; v += std::max(1, opt.sample_stride)) {
       ClosestPoint c = bvh.closest(m.mean_face[v]);
-      if (c.distance > 30.0 || (m.mean_face[v] - c.point).dot(m.normals[v]) <= 0) continue;
+      if (c.distance > opt.max_sample_thickness_mm || (m.mean_face[v] - c.point).dot(m.normals[v]) <= 0) continue;
       const Triangle& t = BT[c.triangle];
-      Vec3 n = (BV[t.b] - BV[t.a]).cross(BV[t.c] - BV[t.a]).normalized();
-      if (n.dot(m.mean_face[v] - c.point) < 0) n = -n;  // toward the skin
-      sites.push_back({v, c.triangle, c.barycentric, n});
+      const Vec3 u = (m.mean_face[v] - c.point).normalized();
+      Vec3 e1, e2, n;
+      triangle_frame(BV[t.a], BV[t.b], BV[t.c], u, &e1, &e2, &n);
+      sites.push_back({v, c.triangle, c.barycentric, n, u, Vec3(u.dot(e1), u.dot(e2), u.dot(n))});
     }
     // Per subject: bone point (same triangle and weights on the subject's bone), normal, thickness.
     const size_t ns = sites.size();
@@ -264,8 +270,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       for (size_t i = 0; i < ns; ++i) {
         const Triangle& t = BT[sites[i].tri];
         Vec3 b = sites[i].bary[0] * SBV[t.a] + sites[i].bary[1] * SBV[t.b] + sites[i].bary[2] * SBV[t.c];
-        Vec3 n = (SBV[t.b] - SBV[t.a]).cross(SBV[t.c] - SBV[t.a]).normalized();
-        if (n.dot(sites[i].normal) < 0) n = -n;
+        Vec3 n = frame_direction(SBV[t.a], SBV[t.b], SBV[t.c], sites[i].normal, sites[i].frame);
         bpt[i].col(s) = b;
         bnr[i].col(s) = n;
         thk[i][s] = (faces[s][sites[i].v] - b).dot(n);
@@ -273,8 +278,10 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     }
     for (size_t i = 0; i < ns; ++i) {
       const Site& site = sites[i];
-      const double tmean = thk[i].mean();
-      if (tmean < 0.5) continue;  // skin touching bone along the normal: no thickness to keep
+      // The mean face's own thickness, so that the rest state has E_A = 0.
+      const double tmean = (m.mean_face[site.v] - (site.bary[0] * BV[BT[site.tri].a] + site.bary[1] * BV[BT[site.tri].b] +
+                                                   site.bary[2] * BV[BT[site.tri].c])).norm();
+      if (tmean < 0.5) continue;  // skin touching bone: no thickness to keep
       for (auto [k, local] : owners[site.v]) {
         AnatomicalSample a;
         a.vertex = site.v;
@@ -283,7 +290,8 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         a.triangle = site.tri < skull_tris ? site.tri : site.tri - skull_tris;
         a.bone = site.tri < skull_tris ? 0 : 1;
         a.barycentric = site.bary;
-        a.normal = site.normal;
+        a.normal = site.direction;
+        a.frame = site.frame;
         a.thickness = tmean;
         a.d_thickness = Eigen::VectorXd::Zero(opt.modes);
         a.d_point = Eigen::MatrixXd::Zero(3, opt.modes);

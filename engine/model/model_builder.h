@@ -19,6 +19,8 @@ struct BuildOptions {
   uint64_t seed = 1;
   double band = 0.5;      // patch overlap width, relative to the mean core radius
   int max_bone_modes = 20;
+  double max_sample_thickness_mm = 20;  // anatomical samples only where skin lies this close over bone
+  int sample_stride = 8;                 // and at every n-th corpus vertex (a sampled subset, SPEC 2)
   int threads = 2;
   std::function<void(const std::string& stage)> progress;  // may be empty
 };

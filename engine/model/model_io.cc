@@ -215,7 +215,7 @@ std::vector<std::pair<std::string, std::string>> sections(const Model& m) {
       w.i32(a.local);
       w.i32(a.bone);
       w.i32(a.triangle);
-      w.vec3s({a.barycentric, a.normal});
+      w.vec3s({a.barycentric, a.normal, a.frame});
       w.f64(a.thickness);
       w.vector(a.d_thickness);
       w.matrix(a.d_point);
@@ -337,9 +337,12 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
         a.bone = r.i32();
         a.triangle = r.i32();
         auto bn = r.vec3s();
-        if (bn.size() == 2) {
+        if (bn.size() == 3) {
           a.barycentric = bn[0];
           a.normal = bn[1];
+          a.frame = bn[2];
+        } else {
+          return fail(where + ": section ANAT is malformed");
         }
         a.thickness = r.f64();
         a.d_thickness = r.vector();

@@ -2,10 +2,10 @@
 
 namespace facesculpt {
 
-Pca pca(const Eigen::MatrixXd& X, int max_modes) {
+Pca pca(const Eigen::MatrixXd& X, int max_modes, const Eigen::VectorXd* center) {
   Pca p;
   const Eigen::Index S = X.cols();
-  p.mean = X.rowwise().mean();
+  p.mean = center ? *center : Eigen::VectorXd(X.rowwise().mean());
   Eigen::MatrixXd C = X.colwise() - p.mean;
   // G = C^T C; if G v = l v then C v / sqrt(l) is a unit mode with variance l / (S - 1).
   Eigen::MatrixXd G = C.transpose() * C;

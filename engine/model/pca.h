@@ -14,7 +14,9 @@ struct Pca {
 };
 
 // X  d x S samples as columns; keeps at most `max_modes` modes (fewer if the data has fewer).
-Pca pca(const Eigen::MatrixXd& X, int max_modes);
+// With `center`, the modes describe the spread about that point instead of the sample mean
+// (and `mean` is set to it).
+Pca pca(const Eigen::MatrixXd& X, int max_modes, const Eigen::VectorXd* center = nullptr);
 
 // Coefficients of x in the PCA basis: modes^T (x - mean).
 Eigen::VectorXd project(const Pca& p, const Eigen::VectorXd& x);

@@ -1,0 +1,134 @@
+#include "solver/gauss_newton.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "solver/alm_problem.h"
+
+namespace facesculpt {
+
+Eigen::MatrixXd& BlockSparseMatrix::at(int i, int j) {
+  auto it = std::lower_bound(cols[i].begin(), cols[i].end(), j);
+  return blocks[i][it - cols[i].begin()];
+}
+
+void BlockSparseMatrix::multiply(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
+  y->setZero(x.size());
+  for (size_t i = 0; i < cols.size(); ++i)
+    for (size_t k = 0; k < cols[i].size(); ++k)
+      y->segment(i * n, n).noalias() += blocks[i][k] * x.segment(cols[i][k] * n, n);
+}
+
+int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
+        double tolerance) {
+  const int K = static_cast<int>(A.cols.size()), n = A.n;
+  // Damped diagonal blocks and their inverses (the block-Jacobi preconditioner).
+  std::vector<Eigen::VectorXd> damping(K);
+  std::vector<Eigen::LDLT<Eigen::MatrixXd>> inv(K);
+  for (int i = 0; i < K; ++i) {
+    const auto it = std::lower_bound(A.cols[i].begin(), A.cols[i].end(), i);
+    Eigen::MatrixXd D = A.blocks[i][it - A.cols[i].begin()];
+    damping[i] = mu * D.diagonal().cwiseMax(1e-9);
+    D.diagonal() += damping[i];
+    inv[i].compute(D);
+  }
+  auto apply_A = [&](const Eigen::VectorXd& p, Eigen::VectorXd* q) {
+    A.multiply(p, q);
+    for (int i = 0; i < K; ++i) q->segment(i * n, n) += damping[i].cwiseProduct(p.segment(i * n, n));
+  };
+  auto precondition = [&](const Eigen::VectorXd& r, Eigen::VectorXd* z) {
+    z->resize(r.size());
+    for (int i = 0; i < K; ++i) z->segment(i * n, n) = inv[i].solve(r.segment(i * n, n));
+  };
+  x->setZero(b.size());
+  Eigen::VectorXd r = b, z, p, q;
+  precondition(r, &z);
+  p = z;
+  double rz = r.dot(z);
+  const double stop = tolerance * b.norm();
+  int it = 0;
+  for (; it < max_iterations && r.norm() > stop; ++it) {
+    apply_A(p, &q);
+    const double alpha = rz / p.dot(q);  // x = x + alpha p, r = r - alpha A p
+    *x += alpha * p;
+    r -= alpha * q;
+    precondition(r, &z);
+    const double rz_next = r.dot(z);
+    p = z + (rz_next / rz) * p;          // p = z + beta p
+    rz = rz_next;
+  }
+  return it;
+}
+
+Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
+                                              std::vector<PatchParams>* params, const SolveOptions& opt) {
+  if (auto st = validate_constraints(model, bones, c); !st) return fail(st.error());
+  if (params->size() != model.patches.size()) return fail("solve: parameters do not match the model's patches");
+  const AlmProblem problem(model, bones, c);
+  const int K = problem.patches(), n = problem.block_size();
+  SolveReport rep;
+  rep.unknowns = K * n;
+  rep.residuals = problem.residual_count();
+
+  // Structure: diagonal blocks and one block per neighbouring pair.
+  BlockSparseMatrix H;
+  H.n = n;
+  H.cols.resize(K);
+  for (int i = 0; i < K; ++i) {
+    H.cols[i] = model.patches[i].neighbours;
+    H.cols[i].push_back(i);
+    std::sort(H.cols[i].begin(), H.cols[i].end());
+  }
+  H.blocks.resize(K);
+  for (int i = 0; i < K; ++i) H.blocks[i].assign(H.cols[i].size(), Eigen::MatrixXd::Zero(n, n));
+
+  double energy = problem.energy(*params);
+  rep.initial_energy = energy;
+  double mu = 1e-4;
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    ++rep.gn_iterations;
+    // H = J^T J (block-sparse), g = J^T r
+    for (auto& row : H.blocks)
+      for (auto& b : row) b.setZero();
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(K * n);
+    problem.for_each_residual(*params, [&](const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b,
+                                           const Eigen::MatrixXd& Jb) {
+      H.at(a, a).noalias() += Ja.transpose() * Ja;
+      g.segment(a * n, n).noalias() += Ja.transpose() * r;
+      if (b >= 0) {
+        H.at(b, b).noalias() += Jb.transpose() * Jb;
+        H.at(a, b).noalias() += Ja.transpose() * Jb;
+        H.at(b, a).noalias() += Jb.transpose() * Ja;
+        g.segment(b * n, n).noalias() += Jb.transpose() * r;
+      }
+    });
+    bool accepted = false;
+    for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
+      Eigen::VectorXd dx;
+      rep.pcg_iterations += pcg(H, mu, -g, &dx, opt.max_pcg_iterations, opt.pcg_tolerance);
+      std::vector<PatchParams> trial = *params;
+      AlmProblem::apply_update(dx, n, &trial);
+      const double e = problem.energy(trial);
+      if (std::isfinite(e) && e <= energy) {
+        const double decrease = (energy - e) / std::max(energy, 1e-300);
+        *params = std::move(trial);
+        energy = e;
+        rep.accepted_energies.push_back(e);
+        mu = std::max(mu / 3, 1e-8);
+        accepted = true;
+        // Converged: the step gained too little, or nothing is left to gain.
+        if (decrease < opt.relative_tolerance || energy <= opt.absolute_tolerance) {
+          rep.final_energy = energy;
+          return rep;
+        }
+      } else {
+        mu *= 8;  // reject: more damping, a shorter and safer step
+      }
+    }
+    if (!accepted) break;  // no damping found a decrease: at a minimum to numerical precision
+  }
+  rep.final_energy = energy;
+  return rep;
+}
+
+}  // namespace facesculpt

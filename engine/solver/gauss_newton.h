@@ -1,0 +1,33 @@
+// The CPU reference solver (Eigen, double): Gauss-Newton on the ALM energy, normal equations as
+// 11 x 11 blocks over the patch adjacency graph, block-Jacobi preconditioned conjugate
+// gradients, Levenberg damping so that an accepted step never raises the energy.
+#pragma once
+
+#include "solver/solver.h"
+
+namespace facesculpt {
+
+// Block-sparse symmetric matrix over the patch graph: one dense n x n block per patch pair
+// that shares a residual (the diagonal and the adjacency).
+struct BlockSparseMatrix {
+  int n = 0;                                     // block size
+  std::vector<std::vector<int>> cols;            // per block row: column patches, ascending
+  std::vector<std::vector<Eigen::MatrixXd>> blocks;
+  // y = A x
+  void multiply(const Eigen::VectorXd& x, Eigen::VectorXd* y) const;
+  Eigen::MatrixXd& at(int i, int j);             // the block (i, j); must exist
+};
+
+// Preconditioned CG on (A + mu diag(A)) x = b with the inverse diagonal blocks as
+// preconditioner; returns the iterations used.
+int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
+        double tolerance);
+
+class GaussNewtonSolver : public Solver {
+ public:
+  const char* name() const override { return "cpu"; }
+  Result<SolveReport> solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
+                            std::vector<PatchParams>* params, const SolveOptions& options) override;
+};
+
+}  // namespace facesculpt

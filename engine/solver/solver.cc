@@ -1,0 +1,64 @@
+#include "solver/solver.h"
+
+#include <cmath>
+
+namespace facesculpt {
+
+BoneState rest_bones(const Model& model) { return {model.skull.mean, model.jaw.mean}; }
+
+std::vector<PatchParams> rest_params(const Model& model) {
+  std::vector<PatchParams> p(model.patches.size());
+  for (size_t k = 0; k < p.size(); ++k) {
+    p[k].t = model.patches[k].centroid;
+    p[k].alpha = Eigen::VectorXd::Zero(model.modes);
+  }
+  return p;
+}
+
+Status validate_constraints(const Model& model, const BoneState& bones, const ConstraintSet& c) {
+  const int nv = static_cast<int>(model.mean_face.size());
+  auto finite = [](const auto& v) { return v.allFinite(); };
+  if (c.positions.empty() && c.projections.empty() && c.weights.anatomy <= 0)
+    return fail("constraints: the set is empty (no position or projection target, no anatomy)");
+  for (size_t i = 0; i < c.positions.size(); ++i) {
+    const auto& t = c.positions[i];
+    const std::string where = "constraints: position target " + std::to_string(i);
+    if (t.vertex < 0 || t.vertex >= nv)
+      return fail(where + ": vertex " + std::to_string(t.vertex) + " out of range (model has " + std::to_string(nv) + ")");
+    if (!finite(t.target) || !std::isfinite(t.weight)) return fail(where + ": NaN or Inf");
+    if (t.weight < 0) return fail(where + ": negative weight");
+  }
+  for (size_t i = 0; i < c.projections.size(); ++i) {
+    const auto& t = c.projections[i];
+    const std::string where = "constraints: projection target " + std::to_string(i);
+    if (t.vertex < 0 || t.vertex >= nv)
+      return fail(where + ": vertex " + std::to_string(t.vertex) + " out of range (model has " + std::to_string(nv) + ")");
+    if (!finite(t.target) || !std::isfinite(t.weight)) return fail(where + ": NaN or Inf");
+    if (t.weight < 0) return fail(where + ": negative weight");
+  }
+  if (!c.projections.empty() && !finite(c.view_projection)) return fail("constraints: view-projection has NaN or Inf");
+  const EnergyWeights& w = c.weights;
+  for (double x : {w.projection, w.position, w.overlap, w.anatomy, w.tikhonov})
+    if (!std::isfinite(x) || x < 0) return fail("constraints: energy weights must be finite and non-negative");
+  if (bones.skull.size() != model.skull.mean.size() || bones.jaw.size() != model.jaw.mean.size())
+    return fail("constraints: bone state does not match the model's bones");
+  for (const auto* V : {&bones.skull, &bones.jaw})
+    for (const Vec3& v : *V)
+      if (!finite(v)) return fail("constraints: bone positions have NaN or Inf");
+  return Ok{};
+}
+
+std::vector<Vec3> blend(const Model& model, const std::vector<PatchParams>& params) {
+  std::vector<Vec3> out(model.mean_face.size(), Vec3::Zero());
+  for (size_t k = 0; k < model.patches.size(); ++k) {
+    const Patch& p = model.patches[k];
+    const PatchParams& q = params[k];
+    for (size_t i = 0; i < p.vertices.size(); ++i) {
+      Vec3 u = p.mean.row(i).transpose() + p.modes.middleRows(3 * i, 3) * q.alpha;
+      out[p.vertices[i]] += p.weight[i] * (q.R * u + q.t);
+    }
+  }
+  return out;
+}
+
+}  // namespace facesculpt

@@ -1,0 +1,84 @@
+// The ALM solve (SPEC 3): the interface both backends implement, and what they share: the
+// constraint set, the patch parameters, validation and blending.
+#pragma once
+
+#include <Eigen/Dense>
+#include <vector>
+
+#include "model/model.h"
+#include "result.h"
+
+namespace facesculpt {
+
+struct PositionTarget {   // E_P: vertex v pulled to p
+  int vertex = -1;
+  Vec3 target = Vec3::Zero();
+  double weight = 1;
+};
+
+struct ProjectionTarget { // E_M: vertex v's projection pulled to q (normalized device coordinates)
+  int vertex = -1;
+  Eigen::Vector2d target = Eigen::Vector2d::Zero();
+  double weight = 1;
+};
+
+struct EnergyWeights {    // lambda per term (SPEC 5) and the Tikhonov weight on alpha
+  double projection = 10, position = 30, overlap = 0.8, anatomy = 500;
+  double tikhonov = 1e-3; // per unit of alpha^2, relative to a mode's standard deviation (see docs)
+};
+
+struct ConstraintSet {
+  std::vector<PositionTarget> positions;
+  std::vector<ProjectionTarget> projections;
+  Eigen::Matrix4d view_projection = Eigen::Matrix4d::Identity();
+  EnergyWeights weights;
+};
+
+// Current bone shapes and poses: skull and jaw vertex positions in the head frame.
+struct BoneState {
+  std::vector<Vec3> skull, jaw;
+};
+BoneState rest_bones(const Model& model);
+
+// Per patch: x_v = R (U_v + D_v alpha) + t.
+struct PatchParams {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Vec3 t = Vec3::Zero();
+  Eigen::VectorXd alpha;
+};
+// The parameters that reproduce the model's mean face (R = I, t = patch centroid, alpha = 0).
+std::vector<PatchParams> rest_params(const Model& model);
+
+struct SolveOptions {
+  int max_iterations = 30;           // Gauss-Newton iterations (accepted or not)
+  double relative_tolerance = 1e-6;  // stop when an accepted step lowers E by less than this fraction
+  double absolute_tolerance = 1e-10; // or when E itself is below this (mm^2): nothing left to gain
+  int max_pcg_iterations = 200;
+  double pcg_tolerance = 1e-8;       // relative residual norm
+  int threads = 1;
+};
+
+struct SolveReport {
+  int gn_iterations = 0, pcg_iterations = 0;
+  double initial_energy = 0, final_energy = 0;
+  std::vector<double> accepted_energies;  // energy after each accepted step
+  int unknowns = 0, residuals = 0;
+};
+
+// Rejects what no solve should see: vertex out of range, NaN/Inf, negative weights, no
+// constraints at all. One line naming the offending entry.
+Status validate_constraints(const Model& model, const BoneState& bones, const ConstraintSet& constraints);
+
+// Blended face: each vertex the weighted mean of its patches' predictions. #V positions.
+std::vector<Vec3> blend(const Model& model, const std::vector<PatchParams>& params);
+
+class Solver {
+ public:
+  virtual ~Solver() = default;
+  virtual const char* name() const = 0;
+  // Solves from `params` (warm start) and leaves the result there.
+  virtual Result<SolveReport> solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
+                                    std::vector<PatchParams>* params, const SolveOptions& options) = 0;
+};
+
+}  // namespace facesculpt

@@ -1,0 +1,225 @@
+// The CPU reference solve: analytic Jacobians against numeric differentiation, recovery of a
+// known parameter set, monotone energy, warm starts, and constraint validation.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "model/corpus_reader.h"
+#include "model/model_builder.h"
+#include "solver/alm_problem.h"
+#include "solver/gauss_newton.h"
+
+namespace facesculpt {
+namespace {
+
+class SolverTest : public ::testing::Test {
+ protected:
+  // Two models of the fixture corpus: 20 patches (small enough for dense Jacobians) and 120
+  // (patches the size of a nose, for edits).
+  static void SetUpTestSuite() {
+    auto c = read_corpus(TEST_CORPUS_DIR);
+    ASSERT_TRUE(c.ok()) << c.error();
+    BuildOptions o;
+    o.patches = 20;
+    auto m = build_model(*c, o);
+    ASSERT_TRUE(m.ok()) << m.error();
+    model_ = new Model(std::move(*m));
+    o.patches = 120;
+    auto fine = build_model(*c, o);
+    ASSERT_TRUE(fine.ok()) << fine.error();
+    fine_ = new Model(std::move(*fine));
+  }
+  static void TearDownTestSuite() {
+    delete model_;
+    delete fine_;
+  }
+
+  // Random but plausible parameters: small rotations, alphas within a standard deviation.
+  static std::vector<PatchParams> jittered(uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> g(0, 1);
+    auto p = rest_params(*model_);
+    for (size_t k = 0; k < p.size(); ++k) {
+      Vec3 w(g(rng), g(rng), g(rng));
+      p[k].R = Eigen::AngleAxisd(0.05 * w.norm(), w.normalized()).toRotationMatrix();
+      p[k].t += Vec3(g(rng), g(rng), g(rng));
+      for (int m = 0; m < model_->modes; ++m) p[k].alpha[m] = g(rng) * std::sqrt(model_->patches[k].variance[m]);
+    }
+    return p;
+  }
+
+  static ConstraintSet some_constraints(uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_int_distribution<int> v(0, static_cast<int>(model_->mean_face.size()) - 1);
+    std::normal_distribution<double> g(0, 2);
+    ConstraintSet c;
+    for (int i = 0; i < 40; ++i) {
+      int k = v(rng);
+      c.positions.push_back({k, model_->mean_face[k] + Vec3(g(rng), g(rng), g(rng)), 0.5 + 0.01 * i});
+    }
+    // A perspective camera 600 mm in front of the face.
+    Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
+    view(2, 3) = -600 - 150;
+    Eigen::Matrix4d proj = Eigen::Matrix4d::Zero();
+    const double f = 3.0, near = 10, far = 2000;
+    proj(0, 0) = f;
+    proj(1, 1) = f;
+    proj(2, 2) = -(far + near) / (far - near);
+    proj(2, 3) = -2 * far * near / (far - near);
+    proj(3, 2) = -1;
+    c.view_projection = proj * view;
+    for (int i = 0; i < 30; ++i) {
+      int k = v(rng);
+      Eigen::Vector4d h = c.view_projection * model_->mean_face[k].homogeneous();
+      c.projections.push_back({k, h.head<2>() / h.w() + Eigen::Vector2d(0.003 * g(rng), 0.003 * g(rng)), 1.0});
+    }
+    return c;
+  }
+
+  // A direct edit (SPEC 4): the nose tip dragged 10 mm forward, 5% of the vertices beyond 40 mm
+  // held where they are.
+  static ConstraintSet nose_drag(const Model& m, double mm) {
+    ConstraintSet c;
+    const int tip = m.landmarks.at("nose_tip");
+    c.positions.push_back({tip, m.mean_face[tip] + Vec3(0, 0, mm), 1.0});
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (size_t v = 0; v < m.mean_face.size(); ++v)
+      if ((m.mean_face[v] - m.mean_face[tip]).norm() > 40 && u(rng) < 0.05)
+        c.positions.push_back({static_cast<int>(v), m.mean_face[v], 1.0});
+    c.weights = {0, 30, 0.8, 500, 1e-3};
+    return c;
+  }
+
+  static Model* model_;
+  static Model* fine_;
+};
+Model* SolverTest::model_ = nullptr;
+Model* SolverTest::fine_ = nullptr;
+
+TEST_F(SolverTest, JacobianOfEachTermMatchesNumericDifferentiation) {
+  BoneState bones = rest_bones(*model_);
+  for (Vec3& v : bones.jaw) v += Vec3(0, 0, 2);  // the jaw moved forward a little
+  const auto params = jittered(3);
+  const char* names[] = {"position", "projection", "overlap", "anatomy", "tikhonov"};
+  for (int term = 0; term < 5; ++term) {
+    ConstraintSet c = some_constraints(5);
+    EnergyWeights w{0, 0, 0, 0, 0};
+    double* which[] = {&w.position, &w.projection, &w.overlap, &w.anatomy, &w.tikhonov};
+    *which[term] = term == 4 ? 1.0 : 2.0;
+    c.weights = w;
+    AlmProblem problem(*model_, bones, c);
+    const Eigen::MatrixXd J = problem.dense_jacobian(params);
+    const int n = problem.block_size();
+    double worst = 0, scale = 1e-12;
+    for (int col = 0; col < J.cols(); ++col) {
+      const double h = 1e-6;
+      Eigen::VectorXd dx = Eigen::VectorXd::Zero(J.cols());
+      dx[col] = h;
+      auto plus = params, minus = params;
+      AlmProblem::apply_update(dx, n, &plus);
+      AlmProblem::apply_update(-dx, n, &minus);
+      Eigen::VectorXd numeric = (problem.residual_vector(plus) - problem.residual_vector(minus)) / (2 * h);
+      worst = std::max(worst, (numeric - J.col(col)).cwiseAbs().maxCoeff());
+      scale = std::max(scale, J.col(col).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(worst / scale, 1e-6) << names[term] << ": max |J - numeric| " << worst << " against " << scale;
+  }
+}
+
+TEST_F(SolverTest, RecoversAKnownRigidMotionOfTheMeanFace) {
+  // Truth: the whole mean face turned by 8 degrees and moved 4 mm; every patch agrees.
+  const Eigen::Matrix3d Rg = Eigen::AngleAxisd(8 * M_PI / 180, Vec3(0.3, 1, 0.1).normalized()).toRotationMatrix();
+  const Vec3 tg(2, -3, 1.5);
+  ConstraintSet c;
+  for (size_t v = 0; v < model_->mean_face.size(); ++v)
+    c.positions.push_back({static_cast<int>(v), Rg * model_->mean_face[v] + tg, 1.0});
+  c.weights.anatomy = 0;  // the bones did not move with it
+  auto params = rest_params(*model_);
+  GaussNewtonSolver solver;
+  auto rep = solver.solve(*model_, rest_bones(*model_), c, &params, {});
+  ASSERT_TRUE(rep.ok()) << rep.error();
+  EXPECT_LT(rep->final_energy, 1e-6 * rep->initial_energy);
+  for (size_t k = 0; k < params.size(); ++k) {
+    EXPECT_LT(Eigen::AngleAxisd(params[k].R * Rg.transpose()).angle(), 1e-3) << "patch " << k;
+    EXPECT_LT((params[k].t - (Rg * model_->patches[k].centroid + tg)).norm(), 1e-2) << "patch " << k;
+    EXPECT_LT(params[k].alpha.norm(), 1e-2) << "patch " << k;
+  }
+}
+
+TEST_F(SolverTest, EnergyNeverRisesOverAcceptedSteps) {
+  const Model& m = *fine_;
+  BoneState bones = rest_bones(m);
+  ConstraintSet c = nose_drag(m, 10);
+  auto params = rest_params(m);
+  GaussNewtonSolver solver;
+  auto first = solver.solve(m, bones, c, &params, {});
+  ASSERT_TRUE(first.ok()) << first.error();
+  ASSERT_GE(first->accepted_energies.size(), 2u);
+  double prev = first->initial_energy;
+  for (double e : first->accepted_energies) {
+    EXPECT_LE(e, prev);
+    prev = e;
+  }
+  EXPECT_LT(first->final_energy, first->initial_energy);
+  // The nose tip moves forward, held back by the bone under the nasal dorsum (E_A at the
+  // paper's weight 500 against 30 for the drag); without E_A it follows nearly all the way.
+  const int tip = m.landmarks.at("nose_tip");
+  const double moved = blend(m, params)[tip].z() - m.mean_face[tip].z();
+  EXPECT_GT(moved, 0.5);
+  auto free_params = rest_params(m);
+  ConstraintSet no_bone = c;
+  no_bone.weights.anatomy = 0;
+  ASSERT_TRUE(solver.solve(m, bones, no_bone, &free_params, {}).ok());
+  EXPECT_GT(blend(m, free_params)[tip].z() - m.mean_face[tip].z(), std::max(8.0, moved));
+}
+
+TEST_F(SolverTest, WarmStartConvergesInFewerIterations) {
+  // The whole face turned by 30 degrees, then by 31: from the first result the second solve is
+  // a small correction; from rest it is the whole turn again.
+  auto turned = [&](double degrees) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(degrees * M_PI / 180, Vec3(0.3, 1, 0.1).normalized()).toRotationMatrix();
+    ConstraintSet c;
+    for (size_t v = 0; v < model_->mean_face.size(); ++v)
+      c.positions.push_back({static_cast<int>(v), R * model_->mean_face[v], 1.0});
+    c.weights.anatomy = 0;
+    return c;
+  };
+  GaussNewtonSolver solver;
+  auto params = rest_params(*model_);
+  ASSERT_TRUE(solver.solve(*model_, rest_bones(*model_), turned(30), &params, {}).ok());
+  auto cold = rest_params(*model_);
+  auto w = solver.solve(*model_, rest_bones(*model_), turned(31), &params, {});
+  auto k = solver.solve(*model_, rest_bones(*model_), turned(31), &cold, {});
+  ASSERT_TRUE(w.ok() && k.ok());
+  EXPECT_LT(w->gn_iterations, k->gn_iterations);
+  EXPECT_LT(w->final_energy, 1e-6 * k->initial_energy);
+  EXPECT_LT(k->final_energy, 1e-6 * k->initial_energy);
+}
+
+TEST_F(SolverTest, BadConstraintsAreRejectedBeforeAnySolve) {
+  GaussNewtonSolver solver;
+  auto params = rest_params(*model_);
+  const auto before = params;
+  auto expect_error = [&](ConstraintSet c, const std::string& needle) {
+    auto r = solver.solve(*model_, rest_bones(*model_), c, &params, {});
+    ASSERT_FALSE(r.ok()) << needle;
+    EXPECT_NE(r.error().find(needle), std::string::npos) << r.error();
+    for (size_t k = 0; k < params.size(); ++k) EXPECT_EQ(params[k].t, before[k].t);  // untouched
+  };
+  ConstraintSet c;
+  c.positions.push_back({static_cast<int>(model_->mean_face.size()), Vec3::Zero(), 1});
+  expect_error(c, "out of range");
+  c.positions = {{0, Vec3(NAN, 0, 0), 1}};
+  expect_error(c, "NaN");
+  c.positions = {{0, Vec3(0, std::numeric_limits<double>::infinity(), 0), 1}};
+  expect_error(c, "Inf");
+  c.positions = {{0, Vec3::Zero(), -1}};
+  expect_error(c, "negative weight");
+  ConstraintSet empty;
+  empty.weights.anatomy = 0;
+  expect_error(empty, "empty");
+}
+
+}  // namespace
+}  // namespace facesculpt
