@@ -38,6 +38,7 @@ add_library(facesculpt_core
   engine/solver/solver.cc
   engine/solver/alm_problem.cc
   engine/solver/gauss_newton.cc
+  engine/solver/scenarios.cc
 )
 target_include_directories(facesculpt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/engine)
 target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
@@ -53,6 +54,7 @@ add_executable(facesculpt
   ui/cli/cmd_render.cc
   ui/cli/cmd_build.cc
   ui/cli/cmd_info.cc
+  ui/cli/cmd_bench.cc
   ui/cli/args.cc
 )
 target_link_libraries(facesculpt PRIVATE facesculpt_core)

@@ -34,108 +34,127 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
   for (const Patch& p : model.patches)
     for (int k = 0; k < model.modes; ++k)
       tikhonov_.push_back(p.variance[k] > 0 ? std::sqrt(w.tikhonov / p.variance[k]) : std::sqrt(w.tikhonov));
-  // Residual rows, for reporting.
-  int rows = 0;
-  for (const auto& c : constraints.positions) rows += 3 * static_cast<int>(owners_[c.vertex].size());
-  for (const auto& c : constraints.projections) rows += 2 * static_cast<int>(owners_[c.vertex].size());
+  if (w.position > 0)
+    for (size_t c = 0; c < constraints.positions.size(); ++c)
+      for (auto [k, local] : owners_[constraints.positions[c].vertex])
+        terms_.push_back({Term::kPosition, k, local, -1, -1, static_cast<int>(c)});
+  if (w.projection > 0)
+    for (size_t c = 0; c < constraints.projections.size(); ++c)
+      for (auto [k, local] : owners_[constraints.projections[c].vertex])
+        terms_.push_back({Term::kProjection, k, local, -1, -1, static_cast<int>(c)});
   if (w.overlap > 0)
-    for (const auto& o : owners_) rows += 3 * static_cast<int>(o.size() * (o.size() - 1) / 2);
-  if (w.anatomy > 0) rows += 3 * static_cast<int>(model.samples.size());
-  if (w.tikhonov > 0) rows += model.modes * static_cast<int>(model.patches.size());
+    for (const auto& o : owners_)
+      for (size_t i = 0; i < o.size(); ++i)
+        for (size_t j = i + 1; j < o.size(); ++j)
+          terms_.push_back({Term::kOverlap, o[i].first, o[i].second, o[j].first, o[j].second, -1});
+  if (w.anatomy > 0)
+    for (size_t j = 0; j < model.samples.size(); ++j)
+      terms_.push_back({Term::kAnatomy, model.samples[j].patch, model.samples[j].local, -1, -1, static_cast<int>(j)});
+  if (w.tikhonov > 0)
+    for (int k = 0; k < patches(); ++k) terms_.push_back({Term::kTikhonov, k, -1, -1, -1, k});
+  int rows = 0;
+  for (const Term& t : terms_) rows += term_rows(t);
   residual_count_ = rows;
 }
 
-void AlmProblem::for_each_residual(const std::vector<PatchParams>& P, const Visit& visit, bool jac) const {
+int AlmProblem::term_rows(const Term& t) const {
+  switch (t.kind) {
+    case Term::kProjection: return 2;
+    case Term::kTikhonov: return model_.modes;
+    default: return 3;
+  }
+}
+
+void AlmProblem::evaluate(const Term& term, const PatchParams& pa, const PatchParams* pb, Eigen::VectorXd* r,
+                          Eigen::MatrixXd* Ja, Eigen::MatrixXd* Jb, Vec3* ua, Vec3* ub) const {
   const int n = block_size(), M = model_.modes;
   const EnergyWeights& w = constraints_.weights;
-  // Prediction of vertex `local` of patch k and, if asked, its 3 x n Jacobian.
-  auto predict = [&](int k, int local, Eigen::MatrixXd* J) {
+  // Prediction of vertex `local` of patch k with parameters q and, if asked, its 3 x n Jacobian:
+  // x = R u + t, u = U + D alpha; d/d theta = -[R u]x, d/dt = I, d/d alpha = R D.
+  auto predict = [&](int k, int local, const PatchParams& q, Eigen::MatrixXd* J, Vec3* u_out) {
     const Patch& p = model_.patches[k];
-    const PatchParams& q = P[k];
     Vec3 u = p.mean.row(local).transpose() + p.modes.middleRows(3 * local, 3) * q.alpha;
+    if (u_out) *u_out = u;
     Vec3 ru = q.R * u;
     if (J) {
       J->resize(3, n);
-      J->leftCols<3>() = -skew(ru);  // d(exp([d]x) R u)/dd = -[R u]x
+      J->leftCols<3>() = -skew(ru);
       J->middleCols<3>(3).setIdentity();
       J->rightCols(M) = q.R * p.modes.middleRows(3 * local, 3);
     }
     return Vec3(ru + q.t);
   };
+  switch (term.kind) {
+    case Term::kPosition: {
+      const PositionTarget& c = constraints_.positions[term.index];
+      const double s = std::sqrt(w.position * c.weight);
+      Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
+      *r = s * (x - c.target);
+      if (Ja) *Ja *= s;
+      break;
+    }
+    case Term::kProjection: {
+      const ProjectionTarget& c = constraints_.projections[term.index];
+      const double s = std::sqrt(w.projection * c.weight);
+      Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
+      Eigen::Vector4d h = constraints_.view_projection * x.homogeneous();
+      Eigen::Vector2d proj = h.head<2>() / h.w();
+      *r = s * (proj - c.target);
+      if (Ja) {
+        // d(h_xy / h_w)/dx = (A_xy - proj * A_w) / h_w with A the top 3 columns of VP.
+        Eigen::Matrix<double, 2, 3> dp;
+        const Eigen::Matrix4d& A = constraints_.view_projection;
+        for (int row = 0; row < 2; ++row)
+          for (int col = 0; col < 3; ++col) dp(row, col) = (A(row, col) - proj[row] * A(3, col)) / h.w();
+        *Ja = s * dp * *Ja;
+      }
+      break;
+    }
+    case Term::kOverlap: {
+      const double s = std::sqrt(w.overlap);
+      Vec3 xa = predict(term.a, term.local_a, pa, Ja, ua);
+      Vec3 xb = predict(term.b, term.local_b, *pb, Jb, ub);
+      *r = s * (xa - xb);
+      if (Ja) *Ja *= s;
+      if (Jb) *Jb *= -s;
+      break;
+    }
+    case Term::kAnatomy: {
+      const AnatomicalSample& a = model_.samples[term.index];
+      const double s = std::sqrt(w.anatomy);
+      Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
+      // Target: the current bone point plus the subspace's bone offset, then the thickness
+      // along the (subspace-adjusted) bone-to-skin direction: b + B alpha + d(alpha) (n + N alpha).
+      const Eigen::VectorXd& al = pa.alpha;
+      const double d = a.thickness + a.d_thickness.dot(al);
+      const Vec3 b = bone_point_[term.index] + a.d_point * al, nn = bone_normal_[term.index] + a.d_normal * al;
+      *r = s * (x - b - d * nn);
+      if (Ja) {
+        Ja->rightCols(M) -= a.d_point + nn * a.d_thickness.transpose() + d * a.d_normal;
+        *Ja *= s;
+      }
+      break;
+    }
+    case Term::kTikhonov: {
+      r->resize(M);
+      for (int m = 0; m < M; ++m) (*r)[m] = tikhonov_[term.a * M + m] * pa.alpha[m];
+      if (Ja) {
+        *Ja = Eigen::MatrixXd::Zero(M, n);
+        for (int m = 0; m < M; ++m) (*Ja)(m, 6 + m) = tikhonov_[term.a * M + m];
+      }
+      break;
+    }
+  }
+}
+
+void AlmProblem::for_each_residual(const std::vector<PatchParams>& P, const Visit& visit, bool jac) const {
   Eigen::MatrixXd Ja, Jb, empty;
   Eigen::VectorXd r;
-  if (w.position > 0)
-    for (const PositionTarget& c : constraints_.positions) {
-      const double s = std::sqrt(w.position * c.weight);
-      for (auto [k, local] : owners_[c.vertex]) {
-        Vec3 x = predict(k, local, jac ? &Ja : nullptr);
-        r = s * (x - c.target);
-        if (jac) Ja *= s;
-        visit(r, k, Ja, -1, empty);
-      }
-    }
-  if (w.projection > 0)
-    for (const ProjectionTarget& c : constraints_.projections) {
-      const double s = std::sqrt(w.projection * c.weight);
-      for (auto [k, local] : owners_[c.vertex]) {
-        Vec3 x = predict(k, local, jac ? &Ja : nullptr);
-        Eigen::Vector4d h = constraints_.view_projection * x.homogeneous();
-        Eigen::Vector2d proj = h.head<2>() / h.w();
-        r = s * (proj - c.target);
-        if (jac) {
-          // d(h_xy / h_w)/dx = (A_xy - proj * A_w) / h_w with A the top 3 columns of VP.
-          Eigen::Matrix<double, 2, 3> dp;
-          const Eigen::Matrix4d& A = constraints_.view_projection;
-          for (int row = 0; row < 2; ++row)
-            for (int col = 0; col < 3; ++col) dp(row, col) = (A(row, col) - proj[row] * A(3, col)) / h.w();
-          Ja = s * dp * Ja;
-        }
-        visit(r, k, Ja, -1, empty);
-      }
-    }
-  if (w.overlap > 0) {
-    const double s = std::sqrt(w.overlap);
-    for (size_t v = 0; v < owners_.size(); ++v) {
-      const auto& o = owners_[v];
-      for (size_t i = 0; i < o.size(); ++i)
-        for (size_t j = i + 1; j < o.size(); ++j) {
-          Vec3 xa = predict(o[i].first, o[i].second, jac ? &Ja : nullptr);
-          Vec3 xb = predict(o[j].first, o[j].second, jac ? &Jb : nullptr);
-          r = s * (xa - xb);
-          if (jac) {
-            Ja *= s;
-            Jb *= -s;
-          }
-          visit(r, o[i].first, Ja, o[j].first, Jb);
-        }
-    }
+  for (const Term& t : terms_) {
+    const PatchParams* pb = t.b >= 0 ? &P[t.b] : nullptr;
+    evaluate(t, P[t.a], pb, &r, jac ? &Ja : nullptr, jac && pb ? &Jb : nullptr);
+    visit(r, t.a, Ja, t.b, pb ? Jb : empty);
   }
-  if (w.anatomy > 0) {
-    const double s = std::sqrt(w.anatomy);
-    for (size_t j = 0; j < model_.samples.size(); ++j) {
-      const AnatomicalSample& a = model_.samples[j];
-      Vec3 x = predict(a.patch, a.local, jac ? &Ja : nullptr);
-      const Eigen::VectorXd& al = P[a.patch].alpha;
-      const double d = a.thickness + a.d_thickness.dot(al);
-      const Vec3 b = bone_point_[j] + a.d_point * al, nn = bone_normal_[j] + a.d_normal * al;
-      r = s * (x - b - d * nn);
-      if (jac) {
-        Ja.rightCols(M) -= a.d_point + nn * a.d_thickness.transpose() + d * a.d_normal;
-        Ja *= s;
-      }
-      visit(r, a.patch, Ja, -1, empty);
-    }
-  }
-  if (w.tikhonov > 0)
-    for (int k = 0; k < patches(); ++k) {
-      r.resize(M);
-      for (int m = 0; m < M; ++m) r[m] = tikhonov_[k * M + m] * P[k].alpha[m];
-      if (jac) {
-        Ja = Eigen::MatrixXd::Zero(M, n);
-        for (int m = 0; m < M; ++m) Ja(m, 6 + m) = tikhonov_[k * M + m];
-      }
-      visit(r, k, Ja, -1, empty);
-    }
 }
 
 double AlmProblem::energy(const std::vector<PatchParams>& params) const {

@@ -18,8 +18,20 @@ class AlmProblem {
   int block_size() const { return 6 + model_.modes; }  // d theta, d t, d alpha
   int residual_count() const { return residual_count_; }
 
-  // A residual block of k rows touching patch a (and patch b >= 0 for overlap terms):
-  // r (k), Ja (k x block), Jb (k x block).
+  // One residual block: k rows touching patch a, and patch b >= 0 for an overlap term.
+  struct Term {
+    enum Kind { kPosition, kProjection, kOverlap, kAnatomy, kTikhonov } kind;
+    int a = -1, local_a = -1, b = -1, local_b = -1;
+    int index = -1;  // constraint or sample index
+  };
+  const std::vector<Term>& terms() const { return terms_; }
+  int term_rows(const Term& t) const;
+  // r (k), Ja / Jb (k x block) w.r.t. the patches' updates, and the local vectors
+  // u = U + D alpha of the predicted vertices (ua, ub), for backends with other parameterizations.
+  void evaluate(const Term& t, const PatchParams& pa, const PatchParams* pb, Eigen::VectorXd* r, Eigen::MatrixXd* Ja,
+                Eigen::MatrixXd* Jb, Vec3* ua = nullptr, Vec3* ub = nullptr) const;
+
+  // Every residual block: r (k), Ja (k x block), Jb (k x block) (Jb empty unless b >= 0).
   using Visit = std::function<void(const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b,
                                    const Eigen::MatrixXd& Jb)>;
   void for_each_residual(const std::vector<PatchParams>& params, const Visit& visit, bool jacobians = true) const;
@@ -39,6 +51,7 @@ class AlmProblem {
   std::vector<std::vector<std::pair<int, int>>> owners_;  // vertex -> (patch, local index)
   std::vector<Vec3> bone_point_, bone_normal_;            // per anatomical sample, current bone
   std::vector<double> tikhonov_;                          // per patch and mode: sqrt weight
+  std::vector<Term> terms_;
   int residual_count_ = 0;
 };
 

@@ -8,5 +8,6 @@ int run_corpus(int argc, char** argv);
 int run_render(int argc, char** argv);
 int run_build(int argc, char** argv);
 int run_info(int argc, char** argv);
+int run_bench(int argc, char** argv);
 
 }  // namespace facesculpt::cli

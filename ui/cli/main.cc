@@ -19,6 +19,7 @@ const Subcommand kCommands[] = {
     {"render", "render corpus subjects (face and bones) to a PNG, without a GPU", facesculpt::cli::run_render},
     {"build", "build the anatomical local model from a corpus", facesculpt::cli::run_build},
     {"info", "print a model's figures", facesculpt::cli::run_info},
+    {"bench", "time the ALM solve on the benchmark edits", facesculpt::cli::run_bench},
 };
 
 void usage(FILE* out) {

@@ -1,0 +1,115 @@
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "args.h"
+#include "commands.h"
+#include "model/model_io.h"
+#include "solver/gauss_newton.h"
+#include "solver/scenarios.h"
+
+namespace facesculpt::cli {
+namespace {
+
+const Command kBench = {
+    "bench",
+    "Times the ALM solve on the benchmark edits (each from the mean face, with the paper's weights\n"
+    "for its mode): direct (nose tip 10 mm forward), semantic (age +20 years), anatomical (jaw 5 mm\n"
+    "forward). The median and minimum over --runs timed solves after one warm-up. See\n"
+    "docs/performance.md.",
+    "--model MODEL [--backend cpu] [--scenario direct,semantic,anatomical] [--runs N] [--json]",
+    {{"model", "MODEL", "model file", ""},
+     {"backend", "LIST", "comma-separated backends (cpu)", "cpu"},
+     {"scenario", "LIST", "comma-separated scenarios", "direct,semantic,anatomical"},
+     {"runs", "N", "timed runs per backend and scenario", "5"},
+     {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
+     {"json", "", "one JSON object per line per backend and scenario", ""}}};
+
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string x; std::getline(ss, x, ',');)
+    if (!x.empty()) out.push_back(x);
+  return out;
+}
+
+}  // namespace
+
+int run_bench(int argc, char** argv) {
+  auto args = Args::parse(kBench, argc, argv, 2);
+  if (!args) return std::fprintf(stderr, "%s\n", args.error().c_str()), 2;
+  if (args->help()) return std::printf("%s", help_text(kBench).c_str()), 0;
+  if (!args->has("model")) return std::fprintf(stderr, "facesculpt bench: --model MODEL is required\n"), 2;
+  auto runs = args->get_int("runs", 1, 1000);
+  if (!runs) return std::fprintf(stderr, "%s\n", runs.error().c_str()), 2;
+  auto iters = args->get_int("max-iterations", 1, 1000);
+  if (!iters) return std::fprintf(stderr, "%s\n", iters.error().c_str()), 2;
+  auto model = load_model(args->get("model"));
+  if (!model) return std::fprintf(stderr, "facesculpt bench: %s\n", model.error().c_str()), 1;
+  std::vector<Scenario> scenarios;
+  for (const auto& name : split(args->get("scenario"))) {
+    auto s = make_scenario(*model, name);
+    if (!s) return std::fprintf(stderr, "facesculpt bench: %s\n", s.error().c_str()), 2;
+    scenarios.push_back(std::move(*s));
+  }
+  for (const auto& backend : split(args->get("backend")))
+    if (backend != "cpu")
+      return std::fprintf(stderr, "facesculpt bench: backend '%s' is not available in this build (cpu)\n",
+                          backend.c_str()), 2;
+  const bool json = args->flag("json");
+  if (!json)
+    std::printf("%-8s %-11s %8s %8s %6s %9s %4s %5s %12s %12s %10s %10s\n", "backend", "scenario", "vertices", "unknowns",
+                "resid", "patches", "gn", "pcg", "E initial", "E final", "ms median", "ms min");
+  for (const auto& backend : split(args->get("backend"))) {
+    for (const Scenario& sc : scenarios) {
+      GaussNewtonSolver solver;
+      SolveOptions opt;
+      opt.max_iterations = static_cast<int>(*iters);
+      std::vector<double> ms;
+      SolveReport rep;
+      for (int r = 0; r <= *runs; ++r) {  // run 0 is the warm-up
+        auto params = rest_params(*model);
+        const auto t0 = std::chrono::steady_clock::now();
+        auto out = solver.solve(*model, sc.bones, sc.constraints, &params, opt);
+        const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        if (!out) return std::fprintf(stderr, "facesculpt bench: %s: %s\n", sc.name.c_str(), out.error().c_str()), 1;
+        rep = *out;
+        if (r > 0) ms.push_back(t);
+      }
+      std::sort(ms.begin(), ms.end());
+      const double median = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
+      if (json) {
+        nlohmann::ordered_json j = {{"backend", backend},
+                                    {"scenario", sc.name},
+                                    {"vertices", model->mean_face.size()},
+                                    {"patches", model->patches.size()},
+                                    {"modes", model->modes},
+                                    {"unknowns", rep.unknowns},
+                                    {"residuals", rep.residuals},
+                                    {"gn_iterations", rep.gn_iterations},
+                                    {"pcg_iterations", rep.pcg_iterations},
+                                    {"initial_energy", rep.initial_energy},
+                                    {"final_energy", rep.final_energy},
+                                    {"ms_median", median},
+                                    {"ms_min", ms.front()},
+                                    {"runs", ms.size()},
+                                    {"threads", 1},
+                                    {"h2d_bytes", 0},
+                                    {"d2h_bytes", 0},
+                                    {"dispatches", 0}};
+        std::printf("%s\n", j.dump().c_str());
+      } else {
+        std::printf("%-8s %-11s %8zu %8d %6d %9zu %4d %5d %12.5g %12.5g %10.1f %10.1f\n", backend.c_str(),
+                    sc.name.c_str(), model->mean_face.size(), rep.unknowns, rep.residuals, model->patches.size(),
+                    rep.gn_iterations, rep.pcg_iterations, rep.initial_energy, rep.final_energy, median, ms.front());
+      }
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
+}  // namespace facesculpt::cli
