@@ -39,6 +39,7 @@ add_library(facesculpt_core
   engine/solver/alm_problem.cc
   engine/solver/gauss_newton.cc
   engine/solver/scenarios.cc
+  engine/eval/evaluation.cc
 )
 target_include_directories(facesculpt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/engine)
 target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
@@ -48,6 +49,12 @@ target_compile_definitions(facesculpt_core PUBLIC
   FACESCULPT_ASSETS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets"
   FACESCULPT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
+# Ceres, the off-the-shelf peer for benchmarks and agreement tests, in its own library.
+find_package(Ceres REQUIRED)
+add_library(facesculpt_ceres engine/solver/ceres/ceres_solver.cc)
+target_link_libraries(facesculpt_ceres PUBLIC facesculpt_core PRIVATE Ceres::ceres)
+target_compile_options(facesculpt_ceres PRIVATE -Wall -Wextra)
+
 add_executable(facesculpt
   ui/cli/main.cc
   ui/cli/cmd_corpus.cc
@@ -55,9 +62,10 @@ add_executable(facesculpt
   ui/cli/cmd_build.cc
   ui/cli/cmd_info.cc
   ui/cli/cmd_bench.cc
+  ui/cli/cmd_eval.cc
   ui/cli/args.cc
 )
-target_link_libraries(facesculpt PRIVATE facesculpt_core)
+target_link_libraries(facesculpt PRIVATE facesculpt_core facesculpt_ceres)
 target_compile_options(facesculpt PRIVATE -Wall -Wextra)
 
 include(CTest)

@@ -10,6 +10,7 @@
 #include "corpus/makehuman_head.h"
 #include "corpus/subject_draw.h"
 #include <functional>
+#include "eval/evaluation.h"
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "model/model_io.h"
@@ -356,6 +357,29 @@ TEST(ModelCliTest, BuildThenInfoJson) {
   std::getline(err, line);
   EXPECT_NE(line.find("truncated"), std::string::npos) << line;
   std::filesystem::remove_all(dir);
+}
+
+TEST_F(ModelTest, EvalReproducesHeldOutFacesBetterWithMoreTargets) {
+  auto rows = evaluate_model(*model_, *corpus_);
+  ASSERT_TRUE(rows.ok()) << rows.error();
+  ASSERT_EQ(rows->size(), 12u);  // 4 methods x 3 tasks
+  std::map<std::string, std::map<std::string, double>> e;
+  for (const auto& r : *rows) {
+    EXPECT_EQ(r.subjects, kHoldout);
+    EXPECT_LE(r.rms_mm_mean, r.rms_mm_max);
+    e[r.method][r.task] = r.rms_mm_mean;
+  }
+  // The mean face alone, for scale.
+  double mean_only = 0;
+  for (int h = 0; h < kHoldout; ++h)
+    mean_only += rms(model_->mean_face, corpus_->subjects[corpus_->subjects.size() - kHoldout + h].face) / kHoldout;
+  for (const char* m : {"alm", "alm_no_anatomy", "global_pca", "laplacian"}) {
+    EXPECT_LT(e[m]["dense"], e[m]["landmarks"]) << m;  // more targets, closer
+    EXPECT_LT(e[m]["dense"], 0.5 * mean_only) << m;
+  }
+  EXPECT_LT(e["laplacian"]["dense"], 0.05);        // free-form editing hits dense targets exactly
+  EXPECT_LT(e["alm_no_anatomy"]["dense"], 1.5);    // the ALM's patches can express unseen faces
+  EXPECT_LT(e["global_pca"]["landmarks"], mean_only);  // a prior fills in from a few points
 }
 
 }  // namespace

@@ -7,7 +7,9 @@
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "solver/alm_problem.h"
+#include "solver/ceres/ceres_solver.h"
 #include "solver/gauss_newton.h"
+#include "solver/scenarios.h"
 
 namespace facesculpt {
 namespace {
@@ -219,6 +221,32 @@ TEST_F(SolverTest, BadConstraintsAreRejectedBeforeAnySolve) {
   ConstraintSet empty;
   empty.weights.anatomy = 0;
   expect_error(empty, "empty");
+}
+
+TEST_F(SolverTest, JacobiansAgreeWithCeresNumericDifferentiation) {
+  BoneState bones = rest_bones(*model_);
+  for (Vec3& v : bones.jaw) v += Vec3(0, 0, 2);
+  ConstraintSet c = some_constraints(7);
+  c.weights = {10, 30, 0.8, 500, 1e-3};
+  auto worst = ceres_jacobian_check(*model_, bones, c, jittered(9));
+  ASSERT_TRUE(worst.ok()) << worst.error();
+  EXPECT_LT(*worst, 1e-5);
+}
+
+TEST_F(SolverTest, CpuReferenceAndCeresReachTheSameEnergyOnEachScenario) {
+  for (const char* name : {"direct", "semantic", "anatomical"}) {
+    auto sc = make_scenario(*fine_, name);
+    ASSERT_TRUE(sc.ok()) << sc.error();
+    auto a = rest_params(*fine_), b = rest_params(*fine_);
+    GaussNewtonSolver cpu;
+    CeresAlmSolver ceres;
+    auto ra = cpu.solve(*fine_, sc->bones, sc->constraints, &a, {});
+    auto rb = ceres.solve(*fine_, sc->bones, sc->constraints, &b, {});
+    ASSERT_TRUE(ra.ok() && rb.ok()) << name;
+    EXPECT_NEAR(ra->initial_energy, rb->initial_energy, 1e-9 * ra->initial_energy) << name;
+    EXPECT_LT(ra->final_energy, ra->initial_energy) << name;
+    EXPECT_NEAR(ra->final_energy, rb->final_energy, 0.01 * rb->final_energy) << name;
+  }
 }
 
 }  // namespace

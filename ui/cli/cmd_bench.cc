@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <memory>
 #include <chrono>
 #include <cstdio>
 #include <sstream>
@@ -8,6 +9,7 @@
 #include "args.h"
 #include "commands.h"
 #include "model/model_io.h"
+#include "solver/ceres/ceres_solver.h"
 #include "solver/gauss_newton.h"
 #include "solver/scenarios.h"
 
@@ -22,7 +24,9 @@ const Command kBench = {
     "docs/performance.md.",
     "--model MODEL [--backend cpu] [--scenario direct,semantic,anatomical] [--runs N] [--json]",
     {{"model", "MODEL", "model file", ""},
-     {"backend", "LIST", "comma-separated backends (cpu)", "cpu"},
+     {"backend", "LIST",
+      "comma-separated backends: cpu (the reference), ceres (sparse normal Cholesky), ceres-cgnr, ceres-dense",
+      "cpu,ceres"},
      {"scenario", "LIST", "comma-separated scenarios", "direct,semantic,anatomical"},
      {"runs", "N", "timed runs per backend and scenario", "5"},
      {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
@@ -55,9 +59,16 @@ int run_bench(int argc, char** argv) {
     if (!s) return std::fprintf(stderr, "facesculpt bench: %s\n", s.error().c_str()), 2;
     scenarios.push_back(std::move(*s));
   }
+  auto make_solver = [](const std::string& b) -> std::unique_ptr<Solver> {
+    if (b == "cpu") return std::make_unique<GaussNewtonSolver>();
+    if (b == "ceres") return std::make_unique<CeresAlmSolver>("sparse_normal_cholesky");
+    if (b == "ceres-cgnr") return std::make_unique<CeresAlmSolver>("cgnr");
+    if (b == "ceres-dense") return std::make_unique<CeresAlmSolver>("dense_normal_cholesky");
+    return nullptr;
+  };
   for (const auto& backend : split(args->get("backend")))
-    if (backend != "cpu")
-      return std::fprintf(stderr, "facesculpt bench: backend '%s' is not available in this build (cpu)\n",
+    if (!make_solver(backend))
+      return std::fprintf(stderr, "facesculpt bench: unknown backend '%s' (cpu, ceres, ceres-cgnr, ceres-dense)\n",
                           backend.c_str()), 2;
   const bool json = args->flag("json");
   if (!json)
@@ -65,7 +76,7 @@ int run_bench(int argc, char** argv) {
                 "resid", "patches", "gn", "pcg", "E initial", "E final", "ms median", "ms min");
   for (const auto& backend : split(args->get("backend"))) {
     for (const Scenario& sc : scenarios) {
-      GaussNewtonSolver solver;
+      auto solver = make_solver(backend);
       SolveOptions opt;
       opt.max_iterations = static_cast<int>(*iters);
       std::vector<double> ms;
@@ -73,7 +84,7 @@ int run_bench(int argc, char** argv) {
       for (int r = 0; r <= *runs; ++r) {  // run 0 is the warm-up
         auto params = rest_params(*model);
         const auto t0 = std::chrono::steady_clock::now();
-        auto out = solver.solve(*model, sc.bones, sc.constraints, &params, opt);
+        auto out = solver->solve(*model, sc.bones, sc.constraints, &params, opt);
         const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         if (!out) return std::fprintf(stderr, "facesculpt bench: %s: %s\n", sc.name.c_str(), out.error().c_str()), 1;
         rep = *out;

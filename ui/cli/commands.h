@@ -9,5 +9,6 @@ int run_render(int argc, char** argv);
 int run_build(int argc, char** argv);
 int run_info(int argc, char** argv);
 int run_bench(int argc, char** argv);
+int run_eval(int argc, char** argv);
 
 }  // namespace facesculpt::cli

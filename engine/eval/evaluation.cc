@@ -1,0 +1,178 @@
+#include "eval/evaluation.h"
+
+#include <Eigen/Sparse>
+#include <map>
+#include <random>
+#include <set>
+
+#include "model/pca.h"
+#include "model/subdivision.h"
+#include "solver/gauss_newton.h"
+#include "solver/scenarios.h"
+
+namespace facesculpt {
+namespace {
+
+double rms(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  double s = 0;
+  for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]).squaredNorm();
+  return std::sqrt(s / a.size());
+}
+
+// Global PCA face model (as in MakeHuman-style tools): all S - 1 modes of the training faces,
+// fitted to the targets as a MAP estimate with the modes' own variances as the prior and 1 mm^2
+// of target noise, so that few targets give a plausible face and many give a close fit.
+class GlobalPca {
+ public:
+  explicit GlobalPca(const std::vector<std::vector<Vec3>>& faces) {
+    Eigen::MatrixXd X(3 * faces[0].size(), faces.size());
+    for (size_t s = 0; s < faces.size(); ++s)
+      for (size_t v = 0; v < faces[s].size(); ++v) X.block<3, 1>(3 * v, s) = faces[s][v];
+    pca_ = pca(X, static_cast<int>(faces.size()) - 1);
+  }
+  std::vector<Vec3> fit(const std::vector<int>& verts, const std::vector<Vec3>& targets) const {
+    const int m = static_cast<int>(pca_.modes.cols());
+    Eigen::MatrixXd A(3 * verts.size(), m);
+    Eigen::VectorXd y(3 * verts.size());
+    for (size_t i = 0; i < verts.size(); ++i) {
+      A.middleRows(3 * i, 3) = pca_.modes.middleRows(3 * verts[i], 3);
+      y.segment<3>(3 * i) = targets[i] - pca_.mean.segment<3>(3 * verts[i]);
+    }
+    // (A^T A + diag(1 / var)) c = A^T y   (noise variance 1 mm^2)
+    Eigen::MatrixXd N = A.transpose() * A;
+    N.diagonal() += pca_.variance.cwiseInverse();
+    Eigen::VectorXd c = N.ldlt().solve(A.transpose() * y);
+    Eigen::VectorXd x = pca_.mean + pca_.modes * c;
+    std::vector<Vec3> out(x.size() / 3);
+    for (size_t v = 0; v < out.size(); ++v) out[v] = x.segment<3>(3 * v);
+    return out;
+  }
+
+ private:
+  Pca pca_;
+};
+
+// Laplacian surface editing of the mean face (a free-form sculpting tool's behaviour): keep
+// the mean's uniform Laplacian coordinates while pulling the targets,
+// min |L (x - mean)|^2 + mu sum |x_t - p_t|^2 with mu = 100.
+class LaplacianEditor {
+ public:
+  LaplacianEditor(const std::vector<Vec3>& mean, const std::vector<std::vector<int>>& F) : mean_(mean) {
+    const int n = static_cast<int>(mean.size());
+    std::vector<std::set<int>> nb(n);
+    for (const auto& f : F)
+      for (size_t k = 0; k < f.size(); ++k) {
+        nb[f[k]].insert(f[(k + 1) % f.size()]);
+        nb[f[(k + 1) % f.size()]].insert(f[k]);
+      }
+    std::vector<Eigen::Triplet<double>> t;
+    for (int v = 0; v < n; ++v) {
+      t.emplace_back(v, v, 1.0);
+      for (int u : nb[v]) t.emplace_back(v, u, -1.0 / nb[v].size());
+    }
+    L_.resize(n, n);
+    L_.setFromTriplets(t.begin(), t.end());
+    LtL_ = (L_.transpose() * L_).pruned();
+  }
+  std::vector<Vec3> fit(const std::vector<int>& verts, const std::vector<Vec3>& targets) const {
+    const int n = static_cast<int>(mean_.size());
+    const double mu = 100;
+    Eigen::SparseMatrix<double> A = LtL_;
+    for (int v : verts) A.coeffRef(v, v) += mu;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
+    Eigen::MatrixXd M(n, 3), B(n, 3);
+    for (int v = 0; v < n; ++v) M.row(v) = mean_[v].transpose();
+    B = LtL_ * M;
+    for (size_t i = 0; i < verts.size(); ++i) B.row(verts[i]) += mu * targets[i].transpose();
+    Eigen::MatrixXd X = ldlt.solve(B);
+    std::vector<Vec3> out(n);
+    for (int v = 0; v < n; ++v) out[v] = X.row(v).transpose();
+    return out;
+  }
+
+ private:
+  std::vector<Vec3> mean_;
+  Eigen::SparseMatrix<double> L_, LtL_;
+};
+
+}  // namespace
+
+Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
+                                            const std::function<void(const std::string&)>& progress) {
+  if (model.holdout_ids.empty())
+    return fail("eval: the model has no held-out subjects (build it with --holdout H)");
+  std::map<std::string, const CorpusSubject*> by_id;
+  for (const auto& s : corpus.subjects) by_id[s.id] = &s;
+  const Subdivision sub = catmull_clark(static_cast<int>(corpus.subjects[0].face.size()), corpus.face_F, model.subdivisions);
+  auto face_of = [&](const std::string& id) -> Result<std::vector<Vec3>> {
+    auto it = by_id.find(id);
+    if (it == by_id.end()) return fail("eval: subject " + id + " is not in this corpus (was the model built from it?)");
+    auto f = subdivide_positions(sub, it->second->face);
+    if (f.size() != model.mean_face.size()) return fail("eval: the corpus's face topology does not match the model's");
+    return f;
+  };
+  std::vector<std::vector<Vec3>> training, held;
+  for (const auto& id : model.training_ids) {
+    auto f = face_of(id);
+    if (!f) return fail(f.error());
+    training.push_back(std::move(*f));
+  }
+  for (const auto& id : model.holdout_ids) {
+    auto f = face_of(id);
+    if (!f) return fail(f.error());
+    held.push_back(std::move(*f));
+  }
+  if (progress) progress("baselines from " + std::to_string(training.size()) + " training subjects");
+  const GlobalPca gpca(training);
+  const LaplacianEditor lap(model.mean_face, model.faces);
+
+  // Tasks: which vertices get targets.
+  std::vector<std::pair<std::string, std::vector<int>>> tasks;
+  std::vector<int> all(model.mean_face.size());
+  for (size_t v = 0; v < all.size(); ++v) all[v] = static_cast<int>(v);
+  tasks.push_back({"dense", all});
+  std::vector<int> lm;
+  for (const auto& [name, v] : model.landmarks) lm.push_back(v);
+  tasks.push_back({"landmarks", lm});
+  std::mt19937_64 rng(7);
+  std::vector<int> shuffled = all;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  tasks.push_back({"random50", std::vector<int>(shuffled.begin(), shuffled.begin() + std::min<size_t>(50, all.size()))});
+
+  const std::vector<std::string> methods = {"alm", "alm_no_anatomy", "global_pca", "laplacian"};
+  std::vector<EvalRow> rows;
+  GaussNewtonSolver solver;
+  for (const auto& [task, verts] : tasks) {
+    if (progress) progress("task " + task + " (" + std::to_string(verts.size()) + " target vertices)");
+    for (const auto& method : methods) {
+      EvalRow row{method, task, static_cast<int>(held.size()), 0, 0};
+      for (const auto& truth : held) {
+        std::vector<Vec3> targets(verts.size());
+        for (size_t i = 0; i < verts.size(); ++i) targets[i] = truth[verts[i]];
+        std::vector<Vec3> result;
+        if (method == "global_pca") {
+          result = gpca.fit(verts, targets);
+        } else if (method == "laplacian") {
+          result = lap.fit(verts, targets);
+        } else {
+          ConstraintSet c;
+          for (size_t i = 0; i < verts.size(); ++i) c.positions.push_back({verts[i], targets[i], 1.0});
+          c.weights = direct_weights();
+          c.weights.projection = 0;
+          if (method == "alm_no_anatomy") c.weights.anatomy = 0;
+          auto params = rest_params(model);
+          auto rep = solver.solve(model, rest_bones(model), c, &params, {});
+          if (!rep) return fail(rep.error());
+          result = blend(model, params);
+        }
+        const double e = rms(result, truth);
+        row.rms_mm_mean += e / held.size();
+        row.rms_mm_max = std::max(row.rms_mm_max, e);
+      }
+      rows.push_back(row);
+    }
+  }
+  return rows;
+}
+
+}  // namespace facesculpt
