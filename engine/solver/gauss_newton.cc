@@ -93,13 +93,15 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
     Eigen::VectorXd g = Eigen::VectorXd::Zero(K * n);
     problem.for_each_residual(*params, [&](const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b,
                                            const Eigen::MatrixXd& Jb) {
-      H.at(a, a).noalias() += Ja.transpose() * Ja;
-      g.segment(a * n, n).noalias() += Ja.transpose() * r;
+      // Coefficient-wise (lazy) products: the blocks are tiny (k x 11), and Eigen's general
+      // product would allocate and block them like large matrices.
+      H.at(a, a) += Ja.transpose().lazyProduct(Ja);
+      g.segment(a * n, n) += Ja.transpose().lazyProduct(r);
       if (b >= 0) {
-        H.at(b, b).noalias() += Jb.transpose() * Jb;
-        H.at(a, b).noalias() += Ja.transpose() * Jb;
-        H.at(b, a).noalias() += Jb.transpose() * Ja;
-        g.segment(b * n, n).noalias() += Jb.transpose() * r;
+        H.at(b, b) += Jb.transpose().lazyProduct(Jb);
+        H.at(a, b) += Ja.transpose().lazyProduct(Jb);
+        H.at(b, a) += Jb.transpose().lazyProduct(Ja);
+        g.segment(b * n, n) += Jb.transpose().lazyProduct(r);
       }
     });
     bool accepted = false;
