@@ -99,11 +99,15 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
       g.segment(a * n, n) += Ja.transpose().lazyProduct(r);
       if (b >= 0) {
         H.at(b, b) += Jb.transpose().lazyProduct(Jb);
-        H.at(a, b) += Ja.transpose().lazyProduct(Jb);
-        H.at(b, a) += Jb.transpose().lazyProduct(Ja);
+        // Upper triangle only; the lower one is its transpose, filled below.
+        if (a < b) H.at(a, b) += Ja.transpose().lazyProduct(Jb);
+        else H.at(b, a) += Jb.transpose().lazyProduct(Ja);
         g.segment(b * n, n) += Jb.transpose().lazyProduct(r);
       }
     });
+    for (int i = 0; i < K; ++i)
+      for (int j : H.cols[i])
+        if (j > i) H.at(j, i) = H.at(i, j).transpose();
     bool accepted = false;
     for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
       Eigen::VectorXd dx;
