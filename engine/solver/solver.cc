@@ -20,22 +20,21 @@ Status validate_constraints(const Model& model, const BoneState& bones, const Co
   auto finite = [](const auto& v) { return v.allFinite(); };
   if (c.positions.empty() && c.projections.empty() && c.weights.anatomy <= 0)
     return fail("constraints: the set is empty (no position or projection target, no anatomy)");
-  for (size_t i = 0; i < c.positions.size(); ++i) {
-    const auto& t = c.positions[i];
-    const std::string where = "constraints: position target " + std::to_string(i);
-    if (t.vertex < 0 || t.vertex >= nv)
-      return fail(where + ": vertex " + std::to_string(t.vertex) + " out of range (model has " + std::to_string(nv) + ")");
-    if (!finite(t.target) || !std::isfinite(t.weight)) return fail(where + ": NaN or Inf");
-    if (t.weight < 0) return fail(where + ": negative weight");
-  }
-  for (size_t i = 0; i < c.projections.size(); ++i) {
-    const auto& t = c.projections[i];
-    const std::string where = "constraints: projection target " + std::to_string(i);
-    if (t.vertex < 0 || t.vertex >= nv)
-      return fail(where + ": vertex " + std::to_string(t.vertex) + " out of range (model has " + std::to_string(nv) + ")");
-    if (!finite(t.target) || !std::isfinite(t.weight)) return fail(where + ": NaN or Inf");
-    if (t.weight < 0) return fail(where + ": negative weight");
-  }
+  // Position and projection targets share their checks.
+  auto check = [&](const auto& targets, const char* kind) -> Status {
+    for (size_t i = 0; i < targets.size(); ++i) {
+      const auto& t = targets[i];
+      const std::string where = std::string("constraints: ") + kind + " target " + std::to_string(i);
+      if (t.vertex < 0 || t.vertex >= nv)
+        return fail(where + ": vertex " + std::to_string(t.vertex) + " out of range (model has " + std::to_string(nv) +
+                    ")");
+      if (!finite(t.target) || !std::isfinite(t.weight)) return fail(where + ": NaN or Inf");
+      if (t.weight < 0) return fail(where + ": negative weight");
+    }
+    return Ok{};
+  };
+  if (auto st = check(c.positions, "position"); !st) return st;
+  if (auto st = check(c.projections, "projection"); !st) return st;
   if (!c.projections.empty() && !finite(c.view_projection)) return fail("constraints: view-projection has NaN or Inf");
   const EnergyWeights& w = c.weights;
   for (double x : {w.projection, w.position, w.overlap, w.anatomy, w.tikhonov})
