@@ -36,14 +36,14 @@ SkinToBoneWarp make_warp(const std::vector<Vec3>& bone, const std::vector<Vec3>&
   SkinToBoneWarp w;
   w.start.push_back(0);
   const double inv2s2 = 1.0 / (2 * sigma * sigma);
-  std::vector<double> d2(skin.size());  // distances
+  std::vector<double> dist(skin.size());
   for (const Vec3& b : bone) {
     double dmin = 1e300;
-    for (size_t k = 0; k < skin.size(); ++k) dmin = std::min(dmin, d2[k] = (skin[k] - b).norm());
+    for (size_t k = 0; k < skin.size(); ++k) dmin = std::min(dmin, dist[k] = (skin[k] - b).norm());
     double total = 0;
     size_t first = w.skin.size();
     for (size_t k = 0; k < skin.size(); ++k) {
-      double x = std::exp(-(d2[k] - dmin) * (d2[k] - dmin) * inv2s2);
+      double x = std::exp(-(dist[k] - dmin) * (dist[k] - dmin) * inv2s2);
       if (x < 1e-4) continue;
       w.skin.push_back(static_cast<int>(k));
       w.weight.push_back(x);

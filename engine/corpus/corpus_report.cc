@@ -20,27 +20,25 @@ CorpusSanity measure_corpus(const Corpus& c, const std::map<std::string, double>
   std::atomic<int> done{0};
   std::mutex m;
   parallel_for(S, threads, [&](int s) {
-    {
-      SubjectSanity& r = out.subjects[s];
-      r.id = c.draws[s].labels.id;
-      r.bone_vertices_pushed = c.pushed.empty() ? 0 : c.pushed[s];
-      std::vector<Vec3> B = c.skull[s];
-      B.insert(B.end(), c.jaw[s].begin(), c.jaw[s].end());
-      const ClosedSkin closed(c.face[s], c.face_F);
-      r.bone_vertices = static_cast<int>(B.size());
-      for (const Vec3& p : B) r.bone_vertices_inside += closed.inside(p);
-      std::vector<Vec3> BV;
-      std::vector<Triangle> BT;
-      bone_soup({c.skull[s], c.skull_F}, {c.jaw[s], c.jaw_F}, &BV, &BT);
-      TriangleBvh bvh(BV, BT);
-      for (const auto& [name, mm] : published) {
-        int v = landmark_vertex(c.landmarks, name);
-        if (v >= 0) r.thickness[name] = bvh.closest(c.face[s][v]).distance;
-      }
-      if (progress) {
-        std::lock_guard<std::mutex> lock(m);
-        progress("measuring anatomy", ++done, S);
-      }
+    SubjectSanity& r = out.subjects[s];
+    r.id = c.draws[s].labels.id;
+    r.bone_vertices_pushed = c.pushed.empty() ? 0 : c.pushed[s];
+    std::vector<Vec3> B = c.skull[s];
+    B.insert(B.end(), c.jaw[s].begin(), c.jaw[s].end());
+    const ClosedSkin closed(c.face[s], c.face_F);
+    r.bone_vertices = static_cast<int>(B.size());
+    for (const Vec3& p : B) r.bone_vertices_inside += closed.inside(p);
+    std::vector<Vec3> BV;
+    std::vector<Triangle> BT;
+    bone_soup({c.skull[s], c.skull_F}, {c.jaw[s], c.jaw_F}, &BV, &BT);
+    TriangleBvh bvh(BV, BT);
+    for (const auto& [name, mm] : published) {
+      int v = landmark_vertex(c.landmarks, name);
+      if (v >= 0) r.thickness[name] = bvh.closest(c.face[s][v]).distance;
+    }
+    if (progress) {
+      std::lock_guard<std::mutex> lock(m);
+      progress("measuring anatomy", ++done, S);
     }
   });
 

@@ -246,6 +246,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     struct Site {
       int v, tri;
       Vec3 bary, normal, direction, frame;  // normal: outward triangle normal; direction: bone to skin
+      double thickness;                     // the mean face's, so that the rest state has E_A = 0
     };
     std::vector<Site> sites;
     // Samples at every sample_stride-th corpus vertex (the first nv0 after subdivision, so the
@@ -253,14 +254,18 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     // max_sample_thickness_mm: cartilage (nose tip, ears) and deep tissue are left free.
     for (int v = 0; v < nv0; v += std::max(1, opt.sample_stride)) {
       ClosestPoint c = bvh.closest(m.mean_face[v]);
-      if (c.distance > opt.max_sample_thickness_mm || (m.mean_face[v] - c.point).dot(m.normals[v]) <= 0) continue;
+      // Under 0.5 mm the skin touches bone: no thickness to keep.
+      if (c.distance < 0.5 || c.distance > opt.max_sample_thickness_mm ||
+          (m.mean_face[v] - c.point).dot(m.normals[v]) <= 0)
+        continue;
       const Triangle& t = BT[c.triangle];
       const Vec3 u = (m.mean_face[v] - c.point).normalized();
       Vec3 e1, e2, n;
       triangle_frame(BV[t.a], BV[t.b], BV[t.c], u, &e1, &e2, &n);
-      sites.push_back({v, c.triangle, c.barycentric, n, u, Vec3(u.dot(e1), u.dot(e2), u.dot(n))});
+      sites.push_back({v, c.triangle, c.barycentric, n, u, Vec3(u.dot(e1), u.dot(e2), u.dot(n)), c.distance});
     }
-    // Per subject: bone point (same triangle and weights on the subject's bone), normal, thickness.
+    // Per subject: bone point (same triangle and weights on the subject's bone), direction and
+    // thickness, each centred on its corpus mean (the subspace combines the deviations).
     const size_t ns = sites.size();
     std::vector<Eigen::MatrixXd> bpt(ns, Eigen::MatrixXd(3, S)), bnr(ns, Eigen::MatrixXd(3, S));
     std::vector<Eigen::VectorXd> thk(ns, Eigen::VectorXd(S));
@@ -277,11 +282,11 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       }
     }
     for (size_t i = 0; i < ns; ++i) {
-      const Site& site = sites[i];
-      // The mean face's own thickness, so that the rest state has E_A = 0.
-      const double tmean = (m.mean_face[site.v] - (site.bary[0] * BV[BT[site.tri].a] + site.bary[1] * BV[BT[site.tri].b] +
-                                                   site.bary[2] * BV[BT[site.tri].c])).norm();
-      if (tmean < 0.5) continue;  // skin touching bone: no thickness to keep
+      thk[i].array() -= thk[i].mean();
+      bpt[i].colwise() -= Eigen::Vector3d(bpt[i].rowwise().mean());
+      bnr[i].colwise() -= Eigen::Vector3d(bnr[i].rowwise().mean());
+    }
+    for (const Site& site : sites) {
       for (auto [k, local] : owners[site.v]) {
         AnatomicalSample a;
         a.vertex = site.v;
@@ -292,7 +297,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         a.barycentric = site.bary;
         a.normal = site.direction;
         a.frame = site.frame;
-        a.thickness = tmean;
+        a.thickness = site.thickness;
         a.d_thickness = Eigen::VectorXd::Zero(opt.modes);
         a.d_point = Eigen::MatrixXd::Zero(3, opt.modes);
         a.d_normal = Eigen::MatrixXd::Zero(3, opt.modes);
@@ -314,14 +319,9 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         for (int j : samples_of[k]) {
           AnatomicalSample& a = m.samples[j];
           const int i = site_of_vertex[a.vertex];
-          const double tmean = thk[i].mean();
-          const Eigen::Vector3d bmean = bpt[i].rowwise().mean(), nmean = bnr[i].rowwise().mean();
-          for (int s = 0; s < S; ++s) {
-            if (w[s] == 0) continue;
-            a.d_thickness[mode] += w[s] * (thk[i][s] - tmean);
-            a.d_point.col(mode) += w[s] * (bpt[i].col(s) - bmean);
-            a.d_normal.col(mode) += w[s] * (bnr[i].col(s) - nmean);
-          }
+          a.d_thickness[mode] = thk[i].dot(w);
+          a.d_point.col(mode) = bpt[i] * w;
+          a.d_normal.col(mode) = bnr[i] * w;
         }
       }
     });
