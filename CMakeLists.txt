@@ -55,6 +55,34 @@ add_library(facesculpt_ceres engine/solver/ceres/ceres_solver.cc)
 target_link_libraries(facesculpt_ceres PUBLIC facesculpt_core PRIVATE Ceres::ceres)
 target_compile_options(facesculpt_ceres PRIVATE -Wall -Wextra)
 
+# The Vulkan layer and the compute backend. Shaders are compiled at build time to SPIR-V,
+# emitted as C array text (glslc -mfmt=num) that compute/vulkan_solver.cc includes.
+find_package(Vulkan REQUIRED COMPONENTS glslc)
+file(GLOB FACESCULPT_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/compute/*.comp)
+set(FACESCULPT_SHADER_DIR ${CMAKE_CURRENT_BINARY_DIR}/shaders)
+set(FACESCULPT_SHADER_INCS)
+foreach(src ${FACESCULPT_SHADERS})
+  get_filename_component(name ${src} NAME)
+  set(out ${FACESCULPT_SHADER_DIR}/${name}.inc)
+  add_custom_command(OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${FACESCULPT_SHADER_DIR}
+    COMMAND ${Vulkan_GLSLC_EXECUTABLE} --target-env=vulkan1.1 -O -mfmt=num -o ${out} ${src}
+    DEPENDS ${src} ${CMAKE_CURRENT_SOURCE_DIR}/compute/common.glsl
+    COMMENT "glslc ${name}" VERBATIM)
+  list(APPEND FACESCULPT_SHADER_INCS ${out})
+endforeach()
+add_library(facesculpt_vulkan
+  engine/vulkan/vulkan_context.cc
+  engine/vulkan/kernel_set.cc
+  compute/vulkan_solver.cc
+  ${FACESCULPT_SHADER_INCS}
+)
+target_include_directories(facesculpt_vulkan PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/compute
+  PRIVATE ${FACESCULPT_SHADER_DIR})
+target_link_libraries(facesculpt_vulkan PUBLIC facesculpt_core Vulkan::Vulkan)
+# {VK_STRUCTURE_TYPE_...} initializers leave the other members zero on purpose.
+target_compile_options(facesculpt_vulkan PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+
 add_executable(facesculpt
   ui/cli/main.cc
   ui/cli/cmd_corpus.cc
@@ -65,7 +93,7 @@ add_executable(facesculpt
   ui/cli/cmd_eval.cc
   ui/cli/args.cc
 )
-target_link_libraries(facesculpt PRIVATE facesculpt_core facesculpt_ceres)
+target_link_libraries(facesculpt PRIVATE facesculpt_core facesculpt_ceres facesculpt_vulkan)
 target_compile_options(facesculpt PRIVATE -Wall -Wextra)
 
 include(CTest)

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <cstdint>
 #include <vector>
 
 #include "model/model.h"
@@ -63,6 +64,9 @@ struct SolveReport {
   double initial_energy = 0, final_energy = 0;
   std::vector<double> accepted_energies;  // energy after each accepted step
   int unknowns = 0, residuals = 0;
+  // Device backends: bytes moved host -> device and back, and compute dispatches run (0 on CPU).
+  uint64_t h2d_bytes = 0, d2h_bytes = 0;
+  int dispatches = 0;
 };
 
 // Rejects what no solve should see: vertex out of range, NaN/Inf, negative weights, no

@@ -1,0 +1,133 @@
+// Shared by every kernel of the Vulkan solver: the model's sizes (specialization constants),
+// the buffers (one descriptor set, binding i = buffer i everywhere) and the patch prediction
+// x = R (U + D alpha) + t. Float32 throughout. Shapes: K patches, V face vertices, E patch
+// entries (a patch's local vertices, all patches concatenated), S anatomical samples, P
+// neighbouring patch pairs, M modes, N = 6 + M unknowns per patch (d theta, d t, d alpha).
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_arithmetic : require
+
+layout(constant_id = 0) const uint M = 5;
+layout(constant_id = 1) const uint K = 1;
+layout(constant_id = 2) const uint V = 1;
+layout(constant_id = 3) const uint S = 0;
+layout(constant_id = 4) const uint P = 0;
+const uint N = 6u + M;
+const uint NN = N * N;
+const uint KN = K * N;
+const uint PS = 12u + M;      // floats per patch parameters: R (row-major), t, alpha
+const uint SD = 1u + 7u * M;  // floats per sample: thickness, d_thickness (M), d_point (3M), d_normal (3M)
+
+// What the host writes per solve (112 bytes).
+layout(std430, binding = 0) readonly buffer SolveParams {
+  mat4 view_projection;
+  float w_projection, w_position, w_overlap, w_anatomy;
+  float w_tikhonov, rel_tol, abs_tol, pcg_tol;
+  uint num_constraints, max_gn, max_pcg, reserved;
+} sp;
+
+// The solve's state, decided on the device; the first 32 bytes are what the host reads back.
+layout(std430, binding = 1) coherent buffer State {
+  float e_initial, e_current;
+  uint gn_iterations, pcg_iterations;
+  uint done, steps, accepted, cur;  // cur: which parameter slot (0/1) holds the current solution
+  float mu;
+  uint attempts, need_assembly;
+  float e_trial;
+  uint pad0, pad1, pad2, pad3;
+  uint dispatch_assemble[4], dispatch_energy[4], dispatch_one[4];  // indirect dispatch arguments
+} st;
+
+layout(std430, binding = 2) readonly buffer PatchInfo { uvec4 patch_info[]; };  // entry offset, count, sample offset, count
+layout(std430, binding = 3) readonly buffer EntryMean { vec4 entry_mean[]; };   // U (xyz), blend weight (w)
+layout(std430, binding = 4) readonly buffer EntryModes { vec4 entry_modes[]; }; // [e * M + m]: D column m (xyz)
+layout(std430, binding = 5) readonly buffer EntryInfo { uvec2 entry_info[]; };  // vertex, patch
+layout(std430, binding = 6) readonly buffer OwnerOffset { uint owner_offset[]; }; // V + 1
+layout(std430, binding = 7) readonly buffer OwnerEntry { uint owner_entry[]; };   // entries per vertex
+layout(std430, binding = 8) readonly buffer PairInfo { uvec4 pair_info[]; };      // a < b, shared offset, count
+layout(std430, binding = 9) readonly buffer PairShared { uvec2 pair_shared[]; };  // (entry in a, entry in b)
+layout(std430, binding = 10) readonly buffer BlockRow { uint block_row[]; };      // K + 1
+layout(std430, binding = 11) readonly buffer BlockCol { uvec2 block_col[]; };     // (column patch, block index)
+layout(std430, binding = 12) readonly buffer SampleInfo { uvec4 sample_info[]; }; // entry, patch
+layout(std430, binding = 13) readonly buffer SampleData { float sample_data[]; };
+layout(std430, binding = 14) readonly buffer SampleTarget { vec4 sample_target[]; }; // [2j] bone point, [2j+1] bone normal
+layout(std430, binding = 15) readonly buffer InvVariance { float inv_variance[]; };  // K * M
+layout(std430, binding = 16) buffer Params { float params[]; };                      // 2 slots * K * PS
+layout(std430, binding = 17) buffer Blocks { float blocks[]; };   // (K + 2P) blocks, N x N row-major; 0..K-1 diagonal
+layout(std430, binding = 18) buffer Gradient { float gradient[]; };  // K * N: J^T r
+layout(std430, binding = 19) coherent buffer Cg { float cg[]; };   // x, r, z, p, q, damping: 6 * K * N
+layout(std430, binding = 20) buffer Minv { float minv[]; };        // K blocks: inverse damped diagonal
+layout(std430, binding = 21) buffer Partials { float partials[]; };
+struct Constraint {
+  float tx, ty, tz, weight;  // target (projection: ndc xy) and the constraint's own weight
+  uint vertex_kind;          // vertex | 0x80000000 for a projection target
+};
+layout(std430, binding = 22) readonly buffer Constraints { Constraint constraints[]; };
+struct FaceVertex {
+  vec4 position;
+  vec4 normal;
+};
+layout(std430, binding = 23) buffer Face { FaceVertex face[]; };   // the blended face, bound as a vertex buffer
+layout(std430, binding = 24) readonly buffer Triangles { uvec4 triangles[]; };
+layout(std430, binding = 25) readonly buffer VertexTriOffset { uint vertex_tri_offset[]; };  // V + 1
+layout(std430, binding = 26) readonly buffer VertexTri { uint vertex_tri[]; };
+
+const uint kProjection = 0x80000000u;
+
+uint param_base(uint slot, uint k) { return (slot * K + k) * PS; }
+
+// u = U + D alpha for entry e with parameters at pb.
+vec3 local_shape(uint e, uint pb) {
+  vec3 u = entry_mean[e].xyz;
+  for (uint m = 0; m < M; ++m) u += params[pb + 12u + m] * entry_modes[e * M + m].xyz;
+  return u;
+}
+
+vec3 rotate(uint pb, vec3 u) {
+  return vec3(params[pb + 0] * u.x + params[pb + 1] * u.y + params[pb + 2] * u.z,
+              params[pb + 3] * u.x + params[pb + 4] * u.y + params[pb + 5] * u.z,
+              params[pb + 6] * u.x + params[pb + 7] * u.y + params[pb + 8] * u.z);
+}
+
+vec3 translation(uint pb) { return vec3(params[pb + 9], params[pb + 10], params[pb + 11]); }
+
+// x = R (U + D alpha) + t of entry e in parameter slot `slot`.
+vec3 predict(uint e, uint slot) {
+  uint pb = param_base(slot, entry_info[e].y);
+  return rotate(pb, local_shape(e, pb)) + translation(pb);
+}
+
+float sample_thickness(uint j) { return sample_data[j * SD]; }
+float sample_dthickness(uint j, uint m) { return sample_data[j * SD + 1u + m]; }
+vec3 sample_dpoint(uint j, uint m) {
+  uint b = j * SD + 1u + M + 3u * m;
+  return vec3(sample_data[b], sample_data[b + 1u], sample_data[b + 2u]);
+}
+vec3 sample_dnormal(uint j, uint m) {
+  uint b = j * SD + 1u + 4u * M + 3u * m;
+  return vec3(sample_data[b], sample_data[b + 1u], sample_data[b + 2u]);
+}
+
+// E_A residual direction for sample j (unweighted): r = x - b - B alpha - d (n + N alpha),
+// d = thickness + d_thickness . alpha; also d and n + N alpha for the Jacobian.
+vec3 anatomy_residual(uint j, uint pb, vec3 x, out float d, out vec3 nn) {
+  vec3 b = sample_target[2u * j].xyz;
+  nn = sample_target[2u * j + 1u].xyz;
+  d = sample_thickness(j);
+  for (uint m = 0; m < M; ++m) {
+    float a = params[pb + 12u + m];
+    b += a * sample_dpoint(j, m);
+    nn += a * sample_dnormal(j, m);
+    d += a * sample_dthickness(j, m);
+  }
+  return x - b - d * nn;
+}
+
+// Perspective projection of x to normalized device coordinates, and d proj / d x (2 x 3, rows).
+vec2 project(vec3 x, out vec3 row0, out vec3 row1) {
+  vec4 h = sp.view_projection * vec4(x, 1.0);
+  vec2 q = h.xy / h.w;
+  mat4 A = sp.view_projection;  // A[c][r]: column c, row r
+  row0 = (vec3(A[0][0], A[1][0], A[2][0]) - q.x * vec3(A[0][3], A[1][3], A[2][3])) / h.w;
+  row1 = (vec3(A[0][1], A[1][1], A[2][1]) - q.y * vec3(A[0][3], A[1][3], A[2][3])) / h.w;
+  return q;
+}

@@ -1,0 +1,52 @@
+// Compute pipelines that share one descriptor set of storage buffers and one push-constant
+// range: the solver's kernels all see the same buffers (binding i is buffer i in every
+// shader), so a recorded command buffer binds one set once.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "result.h"
+
+namespace facesculpt {
+
+class KernelSet {
+ public:
+  // `bindings` storage buffers at bindings 0..bindings-1; `push_bytes` of push constants.
+  static Result<std::unique_ptr<KernelSet>> create(VkDevice device, uint32_t bindings, uint32_t push_bytes);
+  ~KernelSet();
+  KernelSet(const KernelSet&) = delete;
+  KernelSet& operator=(const KernelSet&) = delete;
+
+  // A compute pipeline from SPIR-V `words` with specialization constants 0..n-1 = `spec`
+  // (32-bit each). Returns the kernel's index.
+  Result<int> add(const std::string& name, const std::vector<uint32_t>& words, const std::vector<uint32_t>& spec);
+  // Points binding `binding` at `buffer` (whole range). Invalidates recorded command buffers
+  // that use the set, as Vulkan says.
+  void bind(uint32_t binding, VkBuffer buffer);
+
+  VkPipeline pipeline(int kernel) const { return pipelines_[kernel]; }
+  const std::string& name(int kernel) const { return names_[kernel]; }
+  VkPipelineLayout layout() const { return layout_; }
+  VkDescriptorSet set() const { return set_; }
+  uint64_t pipelines_created() const { return pipelines_.size(); }
+
+ private:
+  KernelSet() = default;
+  VkDevice device_ = VK_NULL_HANDLE;
+  uint32_t bindings_ = 0;
+  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
+  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  VkDescriptorPool pool_ = VK_NULL_HANDLE;
+  VkDescriptorSet set_ = VK_NULL_HANDLE;
+  std::vector<VkPipeline> pipelines_;
+  std::vector<std::string> names_;
+};
+
+// Every compute write before it visible to every compute read and indirect-argument read after.
+void compute_barrier(VkCommandBuffer cmd);
+
+}  // namespace facesculpt

@@ -1,0 +1,284 @@
+#include "vulkan/vulkan_context.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+namespace facesculpt {
+
+const char* vk_result_name(VkResult r) {
+  switch (r) {
+#define NAME(x) \
+  case x: return #x;
+    NAME(VK_SUCCESS) NAME(VK_NOT_READY) NAME(VK_TIMEOUT) NAME(VK_INCOMPLETE)
+    NAME(VK_ERROR_OUT_OF_HOST_MEMORY) NAME(VK_ERROR_OUT_OF_DEVICE_MEMORY) NAME(VK_ERROR_INITIALIZATION_FAILED)
+    NAME(VK_ERROR_DEVICE_LOST) NAME(VK_ERROR_MEMORY_MAP_FAILED) NAME(VK_ERROR_LAYER_NOT_PRESENT)
+    NAME(VK_ERROR_EXTENSION_NOT_PRESENT) NAME(VK_ERROR_FEATURE_NOT_PRESENT) NAME(VK_ERROR_INCOMPATIBLE_DRIVER)
+    NAME(VK_ERROR_TOO_MANY_OBJECTS) NAME(VK_ERROR_FORMAT_NOT_SUPPORTED) NAME(VK_ERROR_UNKNOWN)
+#undef NAME
+    default: return "VkResult(unknown)";
+  }
+}
+
+Error vk_fail(const std::string& what, VkResult r) { return fail(what + ": " + vk_result_name(r)); }
+
+Buffer& Buffer::operator=(Buffer&& o) noexcept {
+  if (this != &o) {
+    reset();
+    std::swap(device_, o.device_);
+    std::swap(buffer_, o.buffer_);
+    std::swap(memory_, o.memory_);
+    std::swap(size_, o.size_);
+    std::swap(mapped_, o.mapped_);
+  }
+  return *this;
+}
+
+void Buffer::reset() {
+  if (device_ == VK_NULL_HANDLE) return;
+  if (buffer_) vkDestroyBuffer(device_, buffer_, nullptr);
+  if (memory_) vkFreeMemory(device_, memory_, nullptr);  // unmaps too
+  device_ = VK_NULL_HANDLE;
+  buffer_ = VK_NULL_HANDLE;
+  memory_ = VK_NULL_HANDLE;
+  size_ = 0;
+  mapped_ = nullptr;
+}
+
+VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                         VkDebugUtilsMessageTypeFlagsEXT, const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                         void* user) {
+  if (severity < VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) return VK_FALSE;
+  auto* m = static_cast<Messages*>(user);
+  m->count.fetch_add(1);
+  std::lock_guard<std::mutex> lock(m->mutex);
+  m->last = data && data->pMessage ? data->pMessage : "(no message)";
+  std::fprintf(stderr, "vulkan validation: %s\n", m->last.c_str());
+  return VK_FALSE;
+}
+
+std::string VulkanContext::last_validation_message() const {
+  std::lock_guard<std::mutex> lock(messages_->mutex);
+  return messages_->last;
+}
+
+namespace {
+
+// What the solver's kernels need: Vulkan 1.1 subgroup arithmetic in compute shaders.
+std::string unsuitable(VkPhysicalDevice pd) {
+  VkPhysicalDeviceProperties p;
+  vkGetPhysicalDeviceProperties(pd, &p);
+  if (p.apiVersion < VK_API_VERSION_1_1) return "Vulkan 1.1 is required";
+  VkPhysicalDeviceSubgroupProperties sg{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  p2.pNext = &sg;
+  vkGetPhysicalDeviceProperties2(pd, &p2);
+  if (!(sg.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) ||
+      !(sg.supportedOperations & VK_SUBGROUP_FEATURE_ARITHMETIC_BIT) || sg.subgroupSize < 4)
+    return "subgroup arithmetic in compute shaders (subgroup size >= 4) is required";
+  if (p.limits.maxPerStageDescriptorStorageBuffers < 32) return "32 storage buffers per stage are required";
+  return "";
+}
+
+int compute_family(VkPhysicalDevice pd) {
+  uint32_t n = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, nullptr);
+  std::vector<VkQueueFamilyProperties> f(n);
+  vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, f.data());
+  // A family with graphics too, so that a renderer can share the queue and the buffers.
+  for (uint32_t i = 0; i < n; ++i)
+    if ((f[i].queueFlags & VK_QUEUE_COMPUTE_BIT) && (f[i].queueFlags & VK_QUEUE_GRAPHICS_BIT)) return int(i);
+  for (uint32_t i = 0; i < n; ++i)
+    if (f[i].queueFlags & VK_QUEUE_COMPUTE_BIT) return int(i);
+  return -1;
+}
+
+int type_rank(VkPhysicalDeviceType t) {
+  switch (t) {
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 4;
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 3;
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
+    case VK_PHYSICAL_DEVICE_TYPE_CPU: return 1;
+    default: return 0;
+  }
+}
+
+bool has_layer(const char* name) {
+  uint32_t n = 0;
+  vkEnumerateInstanceLayerProperties(&n, nullptr);
+  std::vector<VkLayerProperties> layers(n);
+  vkEnumerateInstanceLayerProperties(&n, layers.data());
+  for (const auto& l : layers)
+    if (std::strcmp(l.layerName, name) == 0) return true;
+  return false;
+}
+
+}  // namespace
+
+Status VulkanContext::init_device_properties() {
+  vkGetPhysicalDeviceProperties(physical_, &properties_);
+  vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
+  if (std::string why = unsuitable(physical_); !why.empty())
+    return fail(std::string("vulkan: device '") + properties_.deviceName + "' is unsuitable: " + why);
+  return Ok{};
+}
+
+Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOptions& options) {
+  std::unique_ptr<VulkanContext> c(new VulkanContext());
+  c->owns_ = true;
+  const char* kValidation = "VK_LAYER_KHRONOS_validation";
+  if (options.validation && !has_layer(kValidation))
+    return fail("vulkan: validation requested but VK_LAYER_KHRONOS_validation is not installed (vulkan-validationlayers)");
+
+  VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
+  app.pApplicationName = "facesculpt";
+  app.apiVersion = VK_API_VERSION_1_2;
+  std::vector<const char*> layers, extensions;
+  VkDebugUtilsMessengerCreateInfoEXT dbg{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+  dbg.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+  dbg.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                    VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+  dbg.pfnUserCallback = &VulkanContext::on_message;
+  dbg.pUserData = c->messages_.get();
+  VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
+  ici.pApplicationInfo = &app;
+  if (options.validation) {
+    layers.push_back(kValidation);
+    extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
+    ici.pNext = &dbg;  // also covers instance creation and destruction
+  }
+  ici.enabledLayerCount = static_cast<uint32_t>(layers.size());
+  ici.ppEnabledLayerNames = layers.data();
+  ici.enabledExtensionCount = static_cast<uint32_t>(extensions.size());
+  ici.ppEnabledExtensionNames = extensions.data();
+  if (VkResult r = vkCreateInstance(&ici, nullptr, &c->instance_); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkCreateInstance (is a Vulkan driver installed? mesa-vulkan-drivers gives lavapipe)", r);
+  if (options.validation) {
+    auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(c->instance_, "vkCreateDebugUtilsMessengerEXT"));
+    if (!create) return fail("vulkan: vkCreateDebugUtilsMessengerEXT is missing");
+    if (VkResult r = create(c->instance_, &dbg, nullptr, &c->messenger_); r != VK_SUCCESS)
+      return vk_fail("vulkan: vkCreateDebugUtilsMessengerEXT", r);
+  }
+
+  uint32_t n = 0;
+  vkEnumeratePhysicalDevices(c->instance_, &n, nullptr);
+  std::vector<VkPhysicalDevice> devices(n);
+  vkEnumeratePhysicalDevices(c->instance_, &n, devices.data());
+  if (devices.empty()) return fail("vulkan: no physical device (install mesa-vulkan-drivers for lavapipe)");
+  std::string want = options.device;
+  if (want.empty())
+    if (const char* env = std::getenv("FACESCULPT_DEVICE")) want = env;
+  int best = -1, best_rank = -1;
+  std::string names, rejected;
+  for (uint32_t i = 0; i < n; ++i) {
+    VkPhysicalDeviceProperties p;
+    vkGetPhysicalDeviceProperties(devices[i], &p);
+    names += (names.empty() ? "" : ", ") + std::to_string(i) + " '" + p.deviceName + "'";
+    const bool numeric = !want.empty() && want.find_first_not_of("0123456789") == std::string::npos;
+    if (numeric && std::stoul(want) != i) continue;
+    if (!want.empty() && !numeric && std::string(p.deviceName).find(want) == std::string::npos) continue;
+    if (std::string why = unsuitable(devices[i]); !why.empty() || compute_family(devices[i]) < 0) {
+      rejected += std::string(" '") + p.deviceName + "': " + (why.empty() ? "no compute queue" : why) + ";";
+      continue;
+    }
+    if (type_rank(p.deviceType) > best_rank) best = int(i), best_rank = type_rank(p.deviceType);
+  }
+  if (best < 0)
+    return fail("vulkan: no suitable device" + (want.empty() ? std::string() : " matching '" + want + "'") +
+                " (devices: " + names + ")" + (rejected.empty() ? "" : "; rejected:" + rejected));
+  c->physical_ = devices[best];
+  c->queue_family_ = static_cast<uint32_t>(compute_family(c->physical_));
+  if (auto st = c->init_device_properties(); !st) return fail(st.error());
+
+  const float priority = 1;
+  VkDeviceQueueCreateInfo q{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
+  q.queueFamilyIndex = c->queue_family_;
+  q.queueCount = 1;
+  q.pQueuePriorities = &priority;
+  VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
+  dci.queueCreateInfoCount = 1;
+  dci.pQueueCreateInfos = &q;
+  if (VkResult r = vkCreateDevice(c->physical_, &dci, nullptr, &c->device_); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkCreateDevice", r);
+  vkGetDeviceQueue(c->device_, c->queue_family_, 0, &c->queue_);
+  return c;
+}
+
+Result<std::unique_ptr<VulkanContext>> VulkanContext::adopt(const External& e) {
+  if (!e.instance || !e.physical_device || !e.device || !e.queue)
+    return fail("vulkan: adopt needs an instance, a physical device, a device and a queue");
+  std::unique_ptr<VulkanContext> c(new VulkanContext());
+  c->owns_ = false;
+  c->instance_ = e.instance;
+  c->physical_ = e.physical_device;
+  c->device_ = e.device;
+  c->queue_ = e.queue;
+  c->queue_family_ = e.queue_family;
+  uint32_t n = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(c->physical_, &n, nullptr);
+  std::vector<VkQueueFamilyProperties> f(n);
+  vkGetPhysicalDeviceQueueFamilyProperties(c->physical_, &n, f.data());
+  if (e.queue_family >= n || !(f[e.queue_family].queueFlags & VK_QUEUE_COMPUTE_BIT))
+    return fail("vulkan: adopted queue family " + std::to_string(e.queue_family) + " does not support compute");
+  if (auto st = c->init_device_properties(); !st) return fail(st.error());
+  return c;
+}
+
+VulkanContext::~VulkanContext() {
+  if (!owns_) return;
+  if (device_) {
+    vkDeviceWaitIdle(device_);
+    vkDestroyDevice(device_, nullptr);
+  }
+  if (messenger_) {
+    auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
+        vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
+    if (destroy) destroy(instance_, messenger_, nullptr);
+  }
+  if (instance_) vkDestroyInstance(instance_, nullptr);
+}
+
+Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use) {
+  Buffer b;
+  b.device_ = device_;
+  b.size_ = std::max<VkDeviceSize>(size, 16);  // zero-sized buffers are invalid; empty arrays still bind
+  VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+  bci.size = b.size_;
+  bci.usage = usage;
+  bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+  if (VkResult r = vkCreateBuffer(device_, &bci, nullptr, &b.buffer_); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkCreateBuffer of " + std::to_string(size) + " bytes", r);
+  VkMemoryRequirements req;
+  vkGetBufferMemoryRequirements(device_, b.buffer_, &req);
+  const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+  // Preferred properties first, then the acceptable ones.
+  std::vector<VkMemoryPropertyFlags> wants;
+  switch (use) {
+    case MemoryUse::kDevice: wants = {VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0}; break;
+    case MemoryUse::kUpload: wants = {host | VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, host}; break;
+    case MemoryUse::kReadback: wants = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host}; break;
+  }
+  int type = -1;
+  for (VkMemoryPropertyFlags want : wants) {
+    for (uint32_t i = 0; i < memory_.memoryTypeCount && type < 0; ++i)
+      if ((req.memoryTypeBits & (1u << i)) && (memory_.memoryTypes[i].propertyFlags & want) == want) type = int(i);
+    if (type >= 0) break;
+  }
+  if (type < 0) return fail("vulkan: no memory type for a buffer of " + std::to_string(size) + " bytes");
+  VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  mai.allocationSize = req.size;
+  mai.memoryTypeIndex = static_cast<uint32_t>(type);
+  if (VkResult r = vkAllocateMemory(device_, &mai, nullptr, &b.memory_); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkAllocateMemory of " + std::to_string(req.size) + " bytes", r);
+  vkBindBufferMemory(device_, b.buffer_, b.memory_, 0);
+  if (memory_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT)
+    if (VkResult r = vkMapMemory(device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_); r != VK_SUCCESS)
+      return vk_fail("vulkan: vkMapMemory", r);
+  ++buffers_created_;
+  return b;
+}
+
+}  // namespace facesculpt

@@ -1,0 +1,125 @@
+// A thin layer over the Vulkan C API (vk-bootstrap style: builders return Result<T>): the
+// instance, the device and its one compute queue, buffers, and the validation messages. The
+// context either owns everything (create) or borrows a host application's objects (adopt).
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "result.h"
+
+namespace facesculpt {
+
+// "VK_ERROR_OUT_OF_DEVICE_MEMORY" and so on.
+const char* vk_result_name(VkResult r);
+// fail("what: VK_ERROR_...") for a failed call.
+Error vk_fail(const std::string& what, VkResult r);
+
+struct ContextOptions {
+  bool validation = false;  // VK_LAYER_KHRONOS_validation, its warnings and errors counted
+  // Which device: "" picks the best (discrete > integrated > virtual > CPU); a number is an
+  // index into vkEnumeratePhysicalDevices; anything else a substring of the device name.
+  // Empty falls back to $FACESCULPT_DEVICE.
+  std::string device;
+};
+
+// Where a buffer's memory lives. kDevice: device-local (fast for kernels, no host access).
+// kUpload: host-visible and coherent, device-local where the device offers it (the small
+// per-solve data). kReadback: host-visible, cached where offered (what the host reads).
+enum class MemoryUse { kDevice, kUpload, kReadback };
+
+class VulkanContext;
+
+// A buffer and its memory; move-only, released with the context's device.
+class Buffer {
+ public:
+  Buffer() = default;
+  Buffer(Buffer&& o) noexcept { *this = std::move(o); }
+  Buffer& operator=(Buffer&& o) noexcept;
+  ~Buffer() { reset(); }
+  void reset();
+  VkBuffer handle() const { return buffer_; }
+  VkDeviceSize size() const { return size_; }
+  void* mapped() const { return mapped_; }  // null unless host-visible
+  bool host_visible() const { return mapped_ != nullptr; }
+
+ private:
+  friend class VulkanContext;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkBuffer buffer_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  VkDeviceSize size_ = 0;
+  void* mapped_ = nullptr;
+};
+
+class VulkanContext {
+ public:
+  // Creates an instance (with validation on request), picks a physical device with a compute
+  // queue and creates a logical device with one queue.
+  static Result<std::unique_ptr<VulkanContext>> create(const ContextOptions& options);
+
+  // Borrows a host application's objects (a game engine's): nothing adopted is destroyed by
+  // the context. The queue must belong to `queue_family` and support compute.
+  struct External {
+    VkInstance instance = VK_NULL_HANDLE;
+    VkPhysicalDevice physical_device = VK_NULL_HANDLE;
+    VkDevice device = VK_NULL_HANDLE;
+    uint32_t queue_family = 0;
+    VkQueue queue = VK_NULL_HANDLE;
+  };
+  static Result<std::unique_ptr<VulkanContext>> adopt(const External& external);
+
+  ~VulkanContext();
+  VulkanContext(const VulkanContext&) = delete;
+  VulkanContext& operator=(const VulkanContext&) = delete;
+
+  VkInstance instance() const { return instance_; }
+  VkPhysicalDevice physical_device() const { return physical_; }
+  VkDevice device() const { return device_; }
+  VkQueue queue() const { return queue_; }
+  uint32_t queue_family() const { return queue_family_; }
+  const VkPhysicalDeviceProperties& properties() const { return properties_; }
+  std::string device_name() const { return properties_.deviceName; }
+  bool owns_device() const { return owns_; }
+  bool validation_enabled() const { return messenger_ != VK_NULL_HANDLE; }
+
+  // Warnings and errors the validation layer reported so far (0 when validation is off).
+  int validation_messages() const { return messages_->count.load(); }
+  std::string last_validation_message() const;
+
+  // A buffer of `size` bytes; host-visible ones stay mapped for their lifetime.
+  Result<Buffer> create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use);
+  uint64_t buffers_created() const { return buffers_created_; }
+
+ private:
+  VulkanContext() = default;
+  Status init_device_properties();
+
+  struct Messages {
+    std::atomic<int> count{0};
+    std::mutex mutex;
+    std::string last;
+  };
+  static VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                   VkDebugUtilsMessageTypeFlagsEXT type,
+                                                   const VkDebugUtilsMessengerCallbackDataEXT* data, void* user);
+
+  bool owns_ = false;
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  uint32_t queue_family_ = 0;
+  VkPhysicalDeviceProperties properties_{};
+  VkPhysicalDeviceMemoryProperties memory_{};
+  std::unique_ptr<Messages> messages_ = std::make_unique<Messages>();
+  uint64_t buffers_created_ = 0;
+};
+
+}  // namespace facesculpt
