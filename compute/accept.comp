@@ -4,25 +4,30 @@
 //   1 initial: E = sum of the energy partials at the current parameters;
 //   2 accept: E_trial from the partials; accept (swap slots, mu /= 3) when it did not rise,
 //     reject (mu *= 8) otherwise; stop on a small relative decrease, a tiny E, the iteration
-//     cap, or 10 rejections in a row. Then the next step's dispatch sizes: 0 once done.
+//     cap, 10 rejections in a row, or a rise within float rounding (below the relative tolerance). Then the next step's dispatch sizes: 0 once done.
 // The same rules as the CPU reference (engine/solver/gauss_newton.cc).
 #include "common.glsl"
 
-layout(local_size_x = 256) in;
 layout(push_constant) uniform Push { uint mode; } pc;
 
-shared float red[64];
-
-uint energy_groups() { return (V + sp.num_constraints + S + K + 63u) / 64u; }
+// Energy partial sums: one per patch (predict.comp), one per 64 vertices (vertex.comp).
+uint energy_groups() { return K + (V + 63u) / 64u; }
 
 void set_dispatch() {
   const bool live = st.done == 0u;
-  st.dispatch_assemble[0] = live && st.need_assembly != 0u ? K + P : 0u;
-  st.dispatch_energy[0] = live ? energy_groups() : 0u;
+  const bool assemble = live && st.need_assembly != 0u;
+  st.dispatch_diag[0] = assemble ? K : 0u;
+  st.dispatch_pairs[0] = assemble ? P : 0u;
+  st.dispatch_patches[0] = live ? K : 0u;
+  st.dispatch_vertices[0] = live ? (V + 63u) / 64u : 0u;
   st.dispatch_one[0] = live ? 1u : 0u;
-  st.dispatch_assemble[1] = 1u; st.dispatch_assemble[2] = 1u;
-  st.dispatch_energy[1] = 1u; st.dispatch_energy[2] = 1u;
-  st.dispatch_one[1] = 1u; st.dispatch_one[2] = 1u;
+  for (uint i = 1; i < 3u; ++i) {
+    st.dispatch_diag[i] = 1u;
+    st.dispatch_pairs[i] = 1u;
+    st.dispatch_patches[i] = 1u;
+    st.dispatch_vertices[i] = 1u;
+    st.dispatch_one[i] = 1u;
+  }
 }
 
 void main() {
@@ -40,13 +45,9 @@ void main() {
   if (st.done != 0u) return;
   const uint groups = energy_groups();
   float e = 0.0;
-  for (uint g = lid; g < groups; g += 256u) e += partials[g];
-  float s = subgroupAdd(e);
-  if (subgroupElect()) red[gl_SubgroupID] = s;
-  barrier();
+  for (uint g = lid; g < groups; g += LANES) e += partials[g];
+  const float E = workgroup_sum(e);
   if (lid != 0u) return;
-  float E = 0.0;
-  for (uint g = 0; g < gl_NumSubgroups; ++g) E += red[g];
   if (pc.mode == 1u) {
     st.e_initial = E;
     st.e_current = E;
@@ -69,7 +70,10 @@ void main() {
       st.mu *= 8.0;
       st.attempts += 1u;
       st.need_assembly = 0u;
-      if (st.attempts >= 10u) st.done = 1u;
+      // A rise within float32 rounding of E means the step could gain no more than the
+      // relative tolerance anyway: converged, not worth more damped retries.
+      const bool noise = !isnan(E) && !isinf(E) && E - before <= sp.rel_tol * max(before, 1e-30);
+      if (st.attempts >= 10u || noise) st.done = 1u;
     }
   }
   set_dispatch();

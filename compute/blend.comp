@@ -3,16 +3,19 @@
 // current parameters, x_v = sum_k w_vk (R_k u_vk + t_k), into the vertex buffer's positions.
 #include "common.glsl"
 
-layout(local_size_x = 64) in;
-
-void main() {
-  const uint v = gl_GlobalInvocationID.x;
-  if (v >= V) return;
+void vertex(uint v) {
   const uint cur = st.cur;
   vec3 x = vec3(0);
   for (uint o = owner_offset[v]; o < owner_offset[v + 1u]; ++o) {
     const uint e = owner_entry[o];
-    x += entry_mean[e].w * predict(e, cur);
+    x += entry_mean[e].w * load_x(cur, e);
   }
   face[v].position = vec4(x, 1.0);
+}
+
+void main() {  // 64 vertices per workgroup
+  for (uint t = gl_LocalInvocationIndex; t < 64u; t += LANES) {
+    const uint v = gl_WorkGroupID.x * 64u + t;
+    if (v < V) vertex(v);
+  }
 }

@@ -11,6 +11,17 @@ layout(constant_id = 1) const uint K = 1;
 layout(constant_id = 2) const uint V = 1;
 layout(constant_id = 3) const uint S = 0;
 layout(constant_id = 4) const uint P = 0;
+layout(constant_id = 7) const uint ENTRIES = 1;  // E
+// Invocations per workgroup (specialization constant 5): 64 on a GPU; on a CPU device
+// (lavapipe) the subgroup size, 8. lavapipe runs a workgroup's invocations on one thread in
+// SIMD lanes and executes every branch of divergent control flow (masked); inside any loop or
+// branch each loaded component costs a per-lane loop, and a subgroup reduction a loop over the
+// lanes. So the kernels hoist what is uniform (a patch's parameters) to the top level, keep
+// branch bodies small or branch-free, and reduce once per workgroup, not per item.
+layout(local_size_x_id = 5) in;
+const uint LANES = gl_WorkGroupSize.x;
+layout(constant_id = 6) const uint SUBGROUP = 4;  // the device's subgroup size (a lower bound)
+const uint MAXM = 10u;                             // the most modes a model may have here
 const uint N = 6u + M;
 const uint NN = N * N;
 const uint KN = K * N;
@@ -34,7 +45,8 @@ layout(std430, binding = 1) coherent buffer State {
   uint attempts, need_assembly;
   float e_trial;
   uint pad0, pad1, pad2, pad3;
-  uint dispatch_assemble[4], dispatch_energy[4], dispatch_one[4];  // indirect dispatch arguments
+  // Indirect dispatch arguments (x, y, z, unused) of the next step's kernels.
+  uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
 } st;
 
 layout(std430, binding = 2) readonly buffer PatchInfo { uvec4 patch_info[]; };  // entry offset, count, sample offset, count
@@ -70,30 +82,45 @@ layout(std430, binding = 23) buffer Face { FaceVertex face[]; };   // the blende
 layout(std430, binding = 24) readonly buffer Triangles { uvec4 triangles[]; };
 layout(std430, binding = 25) readonly buffer VertexTriOffset { uint vertex_tri_offset[]; };  // V + 1
 layout(std430, binding = 26) readonly buffer VertexTri { uint vertex_tri[]; };
+// Per solve: the constraint terms of each patch, [0, K] offsets then (local entry, constraint) pairs.
+layout(std430, binding = 27) readonly buffer Terms { uint terms[]; };
+layout(std430, binding = 28) buffer Xs { float xs[]; };              // 2 slots * E * 3: predictions
+layout(std430, binding = 29) buffer VertexMean { vec4 vertex_mean[]; };  // 2 slots * V: owners' mean, count
 
 const uint kProjection = 0x80000000u;
 
 uint param_base(uint slot, uint k) { return (slot * K + k) * PS; }
 
-// u = U + D alpha for entry e with parameters at pb.
-vec3 local_shape(uint e, uint pb) {
+// One patch's parameters in registers: load them at a kernel's top level, where uniform loads
+// are cheap.
+struct PatchState {
+  mat3 R;
+  vec3 t;
+  float alpha[MAXM];
+};
+
+PatchState load_patch(uint slot, uint k) {
+  const uint pb = param_base(slot, k);
+  PatchState s;
+  for (uint r = 0; r < 3u; ++r)
+    for (uint c = 0; c < 3u; ++c) s.R[c][r] = params[pb + 3u * r + c];
+  s.t = vec3(params[pb + 9u], params[pb + 10u], params[pb + 11u]);
+  for (uint m = 0; m < MAXM; ++m) s.alpha[m] = m < M ? params[pb + 12u + m] : 0.0;
+  return s;
+}
+
+vec3 entry_mode(uint e, uint m) { return entry_modes[e * M + m].xyz; }
+
+// u = U + D alpha of entry e.
+vec3 shape_of(uint e, PatchState s) {
   vec3 u = entry_mean[e].xyz;
-  for (uint m = 0; m < M; ++m) u += params[pb + 12u + m] * entry_modes[e * M + m].xyz;
+  for (uint m = 0; m < M; ++m) u += s.alpha[m] * entry_mode(e, m);
   return u;
 }
 
-vec3 rotate(uint pb, vec3 u) {
-  return vec3(params[pb + 0] * u.x + params[pb + 1] * u.y + params[pb + 2] * u.z,
-              params[pb + 3] * u.x + params[pb + 4] * u.y + params[pb + 5] * u.z,
-              params[pb + 6] * u.x + params[pb + 7] * u.y + params[pb + 8] * u.z);
-}
-
-vec3 translation(uint pb) { return vec3(params[pb + 9], params[pb + 10], params[pb + 11]); }
-
-// x = R (U + D alpha) + t of entry e in parameter slot `slot`.
-vec3 predict(uint e, uint slot) {
-  uint pb = param_base(slot, entry_info[e].y);
-  return rotate(pb, local_shape(e, pb)) + translation(pb);
+vec3 load_x(uint slot, uint e) {
+  const uint b = (slot * ENTRIES + e) * 3u;
+  return vec3(xs[b], xs[b + 1u], xs[b + 2u]);
 }
 
 float sample_thickness(uint j) { return sample_data[j * SD]; }
@@ -109,12 +136,12 @@ vec3 sample_dnormal(uint j, uint m) {
 
 // E_A residual direction for sample j (unweighted): r = x - b - B alpha - d (n + N alpha),
 // d = thickness + d_thickness . alpha; also d and n + N alpha for the Jacobian.
-vec3 anatomy_residual(uint j, uint pb, vec3 x, out float d, out vec3 nn) {
+vec3 anatomy_residual(uint j, PatchState s, vec3 x, out float d, out vec3 nn) {
   vec3 b = sample_target[2u * j].xyz;
   nn = sample_target[2u * j + 1u].xyz;
   d = sample_thickness(j);
   for (uint m = 0; m < M; ++m) {
-    float a = params[pb + 12u + m];
+    const float a = s.alpha[m];
     b += a * sample_dpoint(j, m);
     nn += a * sample_dnormal(j, m);
     d += a * sample_dthickness(j, m);
@@ -123,11 +150,25 @@ vec3 anatomy_residual(uint j, uint pb, vec3 x, out float d, out vec3 nn) {
 }
 
 // Perspective projection of x to normalized device coordinates, and d proj / d x (2 x 3, rows).
-vec2 project(vec3 x, out vec3 row0, out vec3 row1) {
-  vec4 h = sp.view_projection * vec4(x, 1.0);
+// A = the view-projection (A[c][r]: column c, row r), loaded once at the top level.
+vec2 project(mat4 A, vec3 x, out vec3 row0, out vec3 row1) {
+  const vec4 h = A * vec4(x, 1.0);
   vec2 q = h.xy / h.w;
-  mat4 A = sp.view_projection;  // A[c][r]: column c, row r
   row0 = (vec3(A[0][0], A[1][0], A[2][0]) - q.x * vec3(A[0][3], A[1][3], A[2][3])) / h.w;
   row1 = (vec3(A[0][1], A[1][1], A[2][1]) - q.y * vec3(A[0][3], A[1][3], A[2][3])) / h.w;
   return q;
+}
+
+shared float red_sum[64];
+
+// The sum of v over the workgroup, returned to every invocation. Call in uniform control flow.
+float workgroup_sum(float v) {
+  if (LANES == 1u) return v;
+  const float s = subgroupAdd(v);
+  barrier();  // the previous call's readers are done with red_sum
+  if (subgroupElect()) red_sum[gl_SubgroupID] = s;
+  barrier();
+  float t = 0.0;
+  for (uint g = 0; g < gl_NumSubgroups; ++g) t += red_sum[g];
+  return t;
 }

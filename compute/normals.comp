@@ -3,11 +3,7 @@
 // triangles' normals (cross products), normalized, as engine/mesh vertex_normals.
 #include "common.glsl"
 
-layout(local_size_x = 64) in;
-
-void main() {
-  const uint v = gl_GlobalInvocationID.x;
-  if (v >= V) return;
+void vertex(uint v) {
   vec3 n = vec3(0);
   for (uint i = vertex_tri_offset[v]; i < vertex_tri_offset[v + 1u]; ++i) {
     const uvec4 t = triangles[vertex_tri[i]];
@@ -16,4 +12,11 @@ void main() {
   }
   const float l = length(n);
   face[v].normal = vec4(l > 0.0 ? n / l : vec3(0), 0.0);
+}
+
+void main() {  // 64 vertices per workgroup
+  for (uint t = gl_LocalInvocationIndex; t < 64u; t += LANES) {
+    const uint v = gl_WorkGroupID.x * 64u + t;
+    if (v < V) vertex(v);
+  }
 }

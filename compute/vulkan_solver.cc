@@ -9,17 +9,29 @@
 namespace facesculpt {
 namespace {
 
-const std::vector<uint32_t> kEnergySpv = {
-#include "energy.comp.inc"
+const std::vector<uint32_t> kPredictSpv = {
+#include "predict.comp.inc"
+};
+const std::vector<uint32_t> kVertexSpv = {
+#include "vertex.comp.inc"
 };
 const std::vector<uint32_t> kAcceptSpv = {
 #include "accept.comp.inc"
 };
-const std::vector<uint32_t> kAssembleSpv = {
-#include "assemble.comp.inc"
+const std::vector<uint32_t> kDiagSpv = {
+#include "assemble_diag.comp.inc"
+};
+const std::vector<uint32_t> kPairsSpv = {
+#include "assemble_pairs.comp.inc"
 };
 const std::vector<uint32_t> kPcgSpv = {
 #include "pcg.comp.inc"
+};
+const std::vector<uint32_t> kPreconditionSpv = {
+#include "precondition.comp.inc"
+};
+const std::vector<uint32_t> kUpdateSpv = {
+#include "update.comp.inc"
 };
 const std::vector<uint32_t> kBlendSpv = {
 #include "blend.comp.inc"
@@ -35,7 +47,8 @@ constexpr uint32_t kProjectionBit = 0x80000000u;
 enum Binding : uint32_t {
   kSolveParams, kState, kPatchInfo, kEntryMean, kEntryModes, kEntryInfo, kOwnerOffset, kOwnerEntry, kPairInfo,
   kPairShared, kBlockRow, kBlockCol, kSampleInfo, kSampleData, kSampleTarget, kInvVariance, kParams, kBlocks,
-  kGradient, kCg, kMinv, kPartials, kConstraints, kFace, kTriangles, kVertexTriOffset, kVertexTri, kBindings
+  kGradient, kCg, kMinv, kPartials, kConstraints, kFace, kTriangles, kVertexTriOffset, kVertexTri, kTerms, kXs,
+  kVertexMean, kBindings
 };
 
 // std430 mirrors of the shaders' structs.
@@ -56,9 +69,11 @@ struct GpuState {  // the first 64 bytes of State
   float e_trial;
   uint32_t pad[4];
 };
-constexpr VkDeviceSize kStateBytes = 64 + 3 * 16;
+constexpr VkDeviceSize kStateBytes = 64 + 5 * 16;
 constexpr VkDeviceSize kReportBytes = 32;  // what a solve reads back
-constexpr VkDeviceSize kDispatchAssemble = 64, kDispatchEnergy = 80, kDispatchOne = 96;
+// Indirect dispatch arguments in State.
+constexpr VkDeviceSize kDispatchDiag = 64, kDispatchPairs = 80, kDispatchPatches = 96, kDispatchVertices = 112,
+                       kDispatchOne = 128;
 
 struct GpuConstraint {
   float tx, ty, tz, weight;
@@ -72,8 +87,13 @@ struct GpuTarget {  // bone point and bone-to-skin direction of one sample
   bool operator==(const GpuTarget& o) const { return std::memcmp(this, &o, sizeof(*this)) == 0; }
 };
 
-enum Kernel { kBegin, kEnergy, kInitial, kAssemble, kPcg, kAccept, kBlend, kNormals, kKernelCount };
-const char* kKernelNames[] = {"begin", "energy", "initial", "assemble", "pcg", "accept", "blend", "normals"};
+enum Kernel {
+  kBegin, kPredict, kVertex, kInitial, kDiag, kPairs, kPrecondition, kPcg, kUpdate, kAccept, kBlend, kNormals,
+  kKernelCount
+};
+const char* kKernelNames[] = {"begin", "predict", "vertex", "initial", "assemble_diag", "assemble_pairs",
+                              "precondition", "pcg", "update", "accept", "blend", "normals"};
+constexpr int kPreamble = 4, kStepDispatches = 8;  // begin, predict, vertex, initial; per step
 
 }  // namespace
 
@@ -102,7 +122,10 @@ struct VulkanSolver::Impl {
   uint64_t overlap_rows = 0;             // 3 per pair of patches sharing a vertex
   std::vector<int> owners;               // per vertex: patches holding it
 
-  uint32_t energy_groups(uint32_t C) const { return (V + C + S + K + 63) / 64; }
+  uint32_t partial_count() const { return K + (V + 63) / 64; }  // predict: one per patch; vertex: per 64
+  uint32_t terms_capacity = 0;     // uint32 words
+  std::vector<uint32_t> terms_cache;
+  std::vector<std::vector<std::pair<uint32_t, uint32_t>>> owner_of;  // per vertex: (patch, local)
 };
 
 namespace {
@@ -218,18 +241,18 @@ struct VulkanSolverAccess {
   }
 
   // Dispatch `kernel` with push value `push`: `groups` workgroups, or indirectly from the
-  // State buffer at `indirect` when groups == 0.
+  // State buffer at offset `indirect` when that is not 0.
   void dispatch(VkCommandBuffer c, Kernel kernel, uint32_t push, uint32_t groups, VkDeviceSize indirect,
                 bool timestamps) {
     vkCmdBindPipeline(c, VK_PIPELINE_BIND_POINT_COMPUTE, s.kernels_->pipeline(I().pipeline[kernel]));
     vkCmdPushConstants(c, s.kernels_->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, 4, &push);
-    if (groups) vkCmdDispatch(c, groups, 1, 1);
-    else vkCmdDispatchIndirect(c, I().buffers[kState].handle(), indirect);
+    if (indirect) vkCmdDispatchIndirect(c, I().buffers[kState].handle(), indirect);
+    else if (groups) vkCmdDispatch(c, groups, 1, 1);
     compute_barrier(c);
     if (timestamps) {
       vkCmdWriteTimestamp(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, I().queries,
                           static_cast<uint32_t>(I().timed.size()) + 1);
-      I().timed.push_back({kernel, groups == 0});
+      I().timed.push_back({kernel, indirect != 0});
     }
   }
 
@@ -248,7 +271,7 @@ struct VulkanSolverAccess {
     VkCommandBuffer c = I().solve_cmd;
     if (auto st = begin_record(c); !st) return st;
     const bool ts = I().options.profile;
-    const int dispatches = 3 + 4 * steps + 2;
+    const int dispatches = kPreamble + kStepDispatches * steps + 2;
     I().timed.clear();
     if (ts) {
       if (I().queries) vkDestroyQueryPool(dev(), I().queries, nullptr);
@@ -261,12 +284,17 @@ struct VulkanSolverAccess {
     }
     const uint32_t vgroups = (I().V + 63) / 64;
     dispatch(c, kBegin, 0, 1, 0, ts);
-    dispatch(c, kEnergy, 0, 0, kDispatchEnergy, ts);
+    dispatch(c, kPredict, 0, I().K, 0, ts);
+    dispatch(c, kVertex, 0, vgroups, 0, ts);
     dispatch(c, kInitial, 1, 1, 0, ts);
     for (int i = 0; i < steps; ++i) {
-      dispatch(c, kAssemble, 0, 0, kDispatchAssemble, ts);
+      dispatch(c, kDiag, 0, 0, kDispatchDiag, ts);
+      dispatch(c, kPairs, 0, 0, kDispatchPairs, ts);
+      dispatch(c, kPrecondition, 0, 0, kDispatchOne, ts);
       dispatch(c, kPcg, 0, 0, kDispatchOne, ts);
-      dispatch(c, kEnergy, 1, 0, kDispatchEnergy, ts);
+      dispatch(c, kUpdate, 0, 0, kDispatchOne, ts);
+      dispatch(c, kPredict, 1, 0, kDispatchPatches, ts);
+      dispatch(c, kVertex, 1, 0, kDispatchVertices, ts);
       dispatch(c, kAccept, 2, 0, kDispatchOne, ts);
     }
     dispatch(c, kBlend, 0, vgroups, 0, ts);
@@ -284,7 +312,8 @@ struct VulkanSolverAccess {
       VkCommandBuffer c = I().energy_cmd;
       if (auto st = begin_record(c); !st) return st;
       dispatch(c, kBegin, 0, 1, 0, false);
-      dispatch(c, kEnergy, 0, 0, kDispatchEnergy, false);
+      dispatch(c, kPredict, 0, I().K, 0, false);
+      dispatch(c, kVertex, 0, (I().V + 63) / 64, 0, false);
       dispatch(c, kInitial, 1, 1, 0, false);
       host_barrier(c);
       if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
@@ -292,14 +321,17 @@ struct VulkanSolverAccess {
     {
       VkCommandBuffer c = I().assemble_cmd;
       if (auto st = begin_record(c); !st) return st;
-      dispatch(c, kAssemble, 0, I().K + I().P, 0, false);
+      dispatch(c, kDiag, 0, I().K, 0, false);
+      dispatch(c, kPairs, 0, I().P, 0, false);
       host_barrier(c);
       if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
     }
     {
       VkCommandBuffer c = I().pcg_cmd;
       if (auto st = begin_record(c); !st) return st;
+      dispatch(c, kPrecondition, 0, 1, 0, false);
       dispatch(c, kPcg, 0, 1, 0, false);
+      dispatch(c, kUpdate, 0, 1, 0, false);
       host_barrier(c);
       if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
     }
@@ -322,7 +354,6 @@ struct VulkanSolverAccess {
     if (C > im.constraint_capacity) {  // grow: new buffers, and the recorded commands re-recorded
       uint32_t cap = std::max<uint32_t>(im.constraint_capacity * 2, C);
       if (auto st = make_buffer(kConstraints, VkDeviceSize(cap) * sizeof(GpuConstraint), MemoryUse::kUpload); !st) return st;
-      if (auto st = make_buffer(kPartials, VkDeviceSize(im.energy_groups(cap)) * 4, MemoryUse::kDevice); !st) return st;
       im.constraint_capacity = cap;
       im.constraint_cache.clear();
       im.recorded_steps = 0;
@@ -335,6 +366,35 @@ struct VulkanSolverAccess {
         *bytes += sizeof(GpuConstraint);
       }
     im.constraint_cache = std::move(records);
+
+    // Each patch's terms: (local entry, constraint) for every constraint on one of its vertices.
+    std::vector<std::vector<std::pair<uint32_t, uint32_t>>> per_patch(im.K);
+    const EnergyWeights& cw = c.weights;
+    for (uint32_t i = 0; i < C; ++i) {
+      const bool projection = im.constraint_cache[i].vertex_kind & kProjectionBit;
+      if ((projection ? cw.projection : cw.position) <= 0) continue;  // as the CPU reference: no term
+      for (auto [k, local] : im.owner_of[im.constraint_cache[i].vertex_kind & ~kProjectionBit])
+        per_patch[k].push_back({local, i});
+    }
+    std::vector<uint32_t> terms(im.K + 1, 0);
+    for (uint32_t k = 0; k < im.K; ++k) terms[k + 1] = terms[k] + uint32_t(per_patch[k].size());
+    for (const auto& list : per_patch)
+      for (auto [local, i] : list) terms.insert(terms.end(), {local, i});
+    if (terms.size() > im.terms_capacity) {
+      const uint32_t cap = std::max<uint32_t>(im.terms_capacity * 2, uint32_t(terms.size()));
+      if (auto st = make_buffer(kTerms, VkDeviceSize(cap) * 4, MemoryUse::kUpload); !st) return st;
+      im.terms_capacity = cap;
+      im.terms_cache.clear();
+      im.recorded_steps = 0;
+      im.aux_recorded = false;
+    }
+    auto* tw = static_cast<uint32_t*>(im.buffers[kTerms].mapped());
+    for (size_t i = 0; i < terms.size(); ++i)
+      if (i >= im.terms_cache.size() || im.terms_cache[i] != terms[i]) {
+        tw[i] = terms[i];
+        *bytes += 4;
+      }
+    im.terms_cache = std::move(terms);
 
     // Bone targets: the sample's point on the current bone and its direction in the triangle frame.
     std::vector<GpuTarget> targets(im.S);
@@ -367,7 +427,7 @@ struct VulkanSolverAccess {
     p.abs_tol = float(opt.absolute_tolerance);
     // Float32 CG cannot reach a relative residual much below 1e-6; a tighter request only
     // spends iterations on rounding noise.
-    p.pcg_tol = float(std::max(opt.pcg_tolerance, 1e-6));
+    p.pcg_tol = float(std::max(opt.pcg_tolerance, 1e-5));
     p.num_constraints = C;
     p.max_gn = uint32_t(std::max(opt.max_iterations, 1));
     p.max_pcg = uint32_t(std::max(opt.max_pcg_iterations, 1));
@@ -429,6 +489,8 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
       entry_info[2 * e] = uint32_t(p.vertices[i]);
       entry_info[2 * e + 1] = k;
       owners[p.vertices[i]].push_back(e);
+      im.owner_of.resize(V);
+      im.owner_of[p.vertices[i]].push_back({k, uint32_t(i)});
     }
   }
   std::vector<uint32_t> owner_offset(V + 1, 0), owner_entry;
@@ -524,15 +586,32 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   auto ks = KernelSet::create(context->device(), kBindings, 16);
   if (!ks) return fail(ks.error());
   s->kernels_ = std::move(*ks);
-  const std::vector<uint32_t> spec = {M, K, V, im.S, im.P};
-  const std::vector<uint32_t>* spv[kKernelCount] = {&kAcceptSpv, &kEnergySpv, &kAcceptSpv, &kAssembleSpv,
-                                                    &kPcgSpv,    &kAcceptSpv, &kBlendSpv,  &kNormalsSpv};
+  VkPhysicalDeviceSubgroupProperties sg{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  p2.pNext = &sg;
+  vkGetPhysicalDeviceProperties2(context->physical_device(), &p2);
+  const uint32_t subgroup = sg.subgroupSize;
+  const VkPhysicalDeviceLimits& lim = context->properties().limits;
+  const uint32_t max_group = std::min(lim.maxComputeWorkGroupSize[0], lim.maxComputeWorkGroupInvocations);
+  if (K > max_group)  // precondition and update run one workgroup of K invocations
+    return fail("vulkan solver: " + std::to_string(K) + " patches; this device allows at most " +
+                std::to_string(max_group));
+  const bool cpu_device = context->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+  const uint32_t lanes = std::min(max_group, options.lanes > 0 ? uint32_t(options.lanes) : cpu_device ? subgroup : 64u);
+  const uint32_t pcg_lanes =
+      std::min(max_group, options.lanes > 0 ? uint32_t(options.lanes) : cpu_device ? subgroup : 256u);
+  const std::vector<uint32_t>* spv[kKernelCount] = {
+      &kAcceptSpv, &kPredictSpv, &kVertexSpv, &kAcceptSpv, &kDiagSpv,  &kPairsSpv,
+      &kPreconditionSpv, &kPcgSpv, &kUpdateSpv, &kAcceptSpv, &kBlendSpv, &kNormalsSpv};
   for (int k = 0; k < kKernelCount; ++k) {
     // begin, initial and accept are one kernel with a push-constant mode.
     if (k == kInitial || k == kAccept) {
       im.pipeline.push_back(im.pipeline[kBegin]);
       continue;
     }
+    // precondition and update: one invocation per patch, in one workgroup.
+    const uint32_t l = k == kPcg ? pcg_lanes : (k == kUpdate || k == kPrecondition) ? K : lanes;
+    const std::vector<uint32_t> spec = {M, K, V, im.S, im.P, l, subgroup, im.E};
     auto idx = s->kernels_->add(kKernelNames[k], *spv[k], spec);
     if (!idx) return fail(idx.error());
     im.pipeline.push_back(*idx);
@@ -566,6 +645,8 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
       {kMinv, VkDeviceSize(K) * N * N * f, MemoryUse::kDevice, 0},
       {kFace, VkDeviceSize(V) * 32, MemoryUse::kDevice, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT},
       {kTriangles, tri.size() * f, MemoryUse::kDevice, 0},
+      {kXs, 2ull * im.E * 3 * f, MemoryUse::kDevice, 0},
+      {kVertexMean, 2ull * V * 16, MemoryUse::kDevice, 0},
       {kVertexTriOffset, vt_offset.size() * f, MemoryUse::kDevice, 0},
       {kVertexTri, vt.size() * f, MemoryUse::kDevice, 0},
   };
@@ -576,7 +657,10 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
     im.constraint_capacity = 1024;
     if (auto st = a.make_buffer(kConstraints, VkDeviceSize(1024) * sizeof(GpuConstraint), MemoryUse::kUpload); !st)
       return fail(st.error());
-    if (auto st = a.make_buffer(kPartials, VkDeviceSize(im.energy_groups(1024)) * 4, MemoryUse::kDevice); !st)
+    if (auto st = a.make_buffer(kPartials, VkDeviceSize(im.partial_count()) * 4, MemoryUse::kDevice); !st)
+      return fail(st.error());
+    im.terms_capacity = (K + 1) + 2 * 2048;
+    if (auto st = a.make_buffer(kTerms, VkDeviceSize(im.terms_capacity) * 4, MemoryUse::kUpload); !st)
       return fail(st.error());
   }
   Status up = Ok{};
@@ -713,8 +797,8 @@ Result<SolveReport> VulkanSolver::solve_resident(const BoneState& bones, const C
   if (auto st = a.submit(im.solve_cmd); !st) return fail(st.error());
   const GpuState g = a.state();
   traffic_.d2h_bytes += kReportBytes;
-  traffic_.dispatches_recorded = 3 + 4 * steps + 2;
-  traffic_.dispatches_run = 3 + int(g.gn_iterations) + 3 * int(g.steps) + 2;
+  traffic_.dispatches_recorded = kPreamble + kStepDispatches * steps + 2;
+  traffic_.dispatches_run = kPreamble + 2 * int(g.gn_iterations) + 6 * int(g.steps) + 2;
   im.params_known = false;
   kernel_times_.clear();
   if (im.options.profile && im.queries) {
@@ -732,9 +816,10 @@ Result<SolveReport> VulkanSolver::solve_resident(const BoneState& bones, const C
     times[kKernelCount].kernel = "idle";
     for (size_t i = 0; i < im.timed.size(); ++i) {
       const Kernel k = im.timed[i].first;
-      const bool in_steps = i >= 3 && i < 3 + 4 * size_t(im.recorded_steps);
-      const bool live = !in_steps || (i - 3) / 4 < g.steps;
-      const bool ran = live && !(k == kAssemble && times[k].dispatches >= int(g.gn_iterations));
+      const bool in_steps = i >= kPreamble && i < kPreamble + kStepDispatches * size_t(im.recorded_steps);
+      const bool live = !in_steps || (i - kPreamble) / kStepDispatches < g.steps;
+      const bool assembly = k == kDiag || k == kPairs;
+      const bool ran = live && !(assembly && times[k].dispatches >= int(g.gn_iterations));
       KernelTime& t = live ? times[k] : times[kKernelCount];
       t.dispatches += ran ? 1 : 0;
       t.ms += (ts[i + 1] - ts[i]) * period;
@@ -797,6 +882,7 @@ Result<VulkanSolver::NormalEquations> VulkanSolver::assemble(const BoneState& bo
   if (auto st = a.upload_problem(bones, constraints, opt, &bytes); !st) return fail(st.error());
   if (!im.aux_recorded)
     if (auto st = a.record_aux(); !st) return fail(st.error());
+  if (auto st = a.submit(im.energy_cmd); !st) return fail(st.error());  // predictions and vertex means
   if (auto st = a.submit(im.assemble_cmd); !st) return fail(st.error());
   const uint32_t N = im.N, NN = N * N;
   std::vector<float> blocks(size_t(im.K + 2 * im.P) * NN), g(size_t(im.K) * N);
@@ -824,19 +910,20 @@ Result<VulkanSolver::NormalEquations> VulkanSolver::assemble(const BoneState& bo
   return ne;
 }
 
-Result<Eigen::VectorXd> VulkanSolver::pcg(double mu, int iterations) {
+Result<Eigen::VectorXd> VulkanSolver::pcg(double mu, int iterations, double tolerance, int* used) {
   Impl& im = *impl_;
   VulkanSolverAccess a{*this};
   if (!im.aux_recorded)
     if (auto st = a.record_aux(); !st) return fail(st.error());
   auto* p = static_cast<GpuSolveParams*>(im.buffers[kSolveParams].mapped());
   p->max_pcg = uint32_t(iterations);
-  p->pcg_tol = 0;
+  p->pcg_tol = float(tolerance);
   auto* g = static_cast<GpuState*>(im.buffers[kState].mapped());
   g->done = 0;
   g->mu = float(mu);
   g->pcg_iterations = 0;
   if (auto st = a.submit(im.pcg_cmd); !st) return fail(st.error());
+  if (used) *used = int(a.state().pcg_iterations);
   std::vector<float> x(size_t(im.K) * im.N);
   if (auto st = a.download(im.buffers[kCg], 0, x.data(), x.size() * 4); !st) return fail(st.error());
   return Eigen::VectorXd(Eigen::Map<Eigen::VectorXf>(x.data(), x.size()).cast<double>());

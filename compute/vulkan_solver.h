@@ -19,6 +19,9 @@ namespace facesculpt {
 
 struct VulkanSolverOptions {
   bool profile = false;  // a timestamp after every dispatch, for last_kernel_times()
+  // Invocations per workgroup: 0 picks 1 on a CPU device (lavapipe: see compute/common.glsl)
+  // and 64 (256 for the PCG) on a GPU.
+  int lanes = 0;
 };
 
 // What one call moved across the bus and ran.
@@ -79,8 +82,9 @@ class VulkanSolver : public Solver {
     Eigen::VectorXd g;    // K N
   };
   Result<NormalEquations> assemble(const BoneState& bones, const ConstraintSet& constraints);
-  // `iterations` PCG iterations with Levenberg mu on the last assembled system (no tolerance stop).
-  Result<Eigen::VectorXd> pcg(double mu, int iterations);
+  // PCG with Levenberg mu on the last assembled system: at most `iterations`, stopping at a
+  // relative residual of `tolerance` (0: never); the iterations used in *used.
+  Result<Eigen::VectorXd> pcg(double mu, int iterations, double tolerance = 0, int* used = nullptr);
   Result<double> energy(const BoneState& bones, const ConstraintSet& constraints);
 
  private:

@@ -60,17 +60,8 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
   return it;
 }
 
-Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
-                                              std::vector<PatchParams>* params, const SolveOptions& opt) {
-  if (auto st = validate_constraints(model, bones, c); !st) return fail(st.error());
-  if (params->size() != model.patches.size()) return fail("solve: parameters do not match the model's patches");
-  const AlmProblem problem(model, bones, c);
-  const int K = problem.patches(), n = problem.block_size();
-  SolveReport rep;
-  rep.unknowns = K * n;
-  rep.residuals = problem.residual_count();
-
-  // Structure: diagonal blocks and one block per neighbouring pair.
+BlockSparseMatrix normal_equations_structure(const Model& model, int n) {
+  const int K = static_cast<int>(model.patches.size());
   BlockSparseMatrix H;
   H.n = n;
   H.cols.resize(K);
@@ -81,33 +72,55 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
   }
   H.blocks.resize(K);
   for (int i = 0; i < K; ++i) H.blocks[i].assign(H.cols[i].size(), Eigen::MatrixXd::Zero(n, n));
+  return H;
+}
+
+void assemble_normal_equations(const AlmProblem& problem, const std::vector<PatchParams>& params,
+                               BlockSparseMatrix* Hp, Eigen::VectorXd* gp) {
+  BlockSparseMatrix& H = *Hp;
+  Eigen::VectorXd& g = *gp;
+  const int K = problem.patches(), n = problem.block_size();
+  for (auto& row : H.blocks)
+    for (auto& b : row) b.setZero();
+  g = Eigen::VectorXd::Zero(K * n);
+  problem.for_each_residual(params, [&](const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b,
+                                         const Eigen::MatrixXd& Jb) {
+    // Coefficient-wise (lazy) products: the blocks are tiny (k x 11), and Eigen's general
+    // product would allocate and block them like large matrices.
+    H.at(a, a) += Ja.transpose().lazyProduct(Ja);
+    g.segment(a * n, n) += Ja.transpose().lazyProduct(r);
+    if (b >= 0) {
+      H.at(b, b) += Jb.transpose().lazyProduct(Jb);
+      // Upper triangle only; the lower one is its transpose, filled below.
+      if (a < b) H.at(a, b) += Ja.transpose().lazyProduct(Jb);
+      else H.at(b, a) += Jb.transpose().lazyProduct(Ja);
+      g.segment(b * n, n) += Jb.transpose().lazyProduct(r);
+    }
+  });
+  for (int i = 0; i < K; ++i)
+    for (int j : H.cols[i])
+      if (j > i) H.at(j, i) = H.at(i, j).transpose();
+}
+
+Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
+                                              std::vector<PatchParams>* params, const SolveOptions& opt) {
+  if (auto st = validate_constraints(model, bones, c); !st) return fail(st.error());
+  if (params->size() != model.patches.size()) return fail("solve: parameters do not match the model's patches");
+  const AlmProblem problem(model, bones, c);
+  const int K = problem.patches(), n = problem.block_size();
+  SolveReport rep;
+  rep.unknowns = K * n;
+  rep.residuals = problem.residual_count();
+
+  BlockSparseMatrix H = normal_equations_structure(model, n);
 
   double energy = problem.energy(*params);
   rep.initial_energy = energy;
   double mu = 1e-4;
   for (int it = 0; it < opt.max_iterations; ++it) {
     ++rep.gn_iterations;
-    // H = J^T J (block-sparse), g = J^T r
-    for (auto& row : H.blocks)
-      for (auto& b : row) b.setZero();
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(K * n);
-    problem.for_each_residual(*params, [&](const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b,
-                                           const Eigen::MatrixXd& Jb) {
-      // Coefficient-wise (lazy) products: the blocks are tiny (k x 11), and Eigen's general
-      // product would allocate and block them like large matrices.
-      H.at(a, a) += Ja.transpose().lazyProduct(Ja);
-      g.segment(a * n, n) += Ja.transpose().lazyProduct(r);
-      if (b >= 0) {
-        H.at(b, b) += Jb.transpose().lazyProduct(Jb);
-        // Upper triangle only; the lower one is its transpose, filled below.
-        if (a < b) H.at(a, b) += Ja.transpose().lazyProduct(Jb);
-        else H.at(b, a) += Jb.transpose().lazyProduct(Ja);
-        g.segment(b * n, n) += Jb.transpose().lazyProduct(r);
-      }
-    });
-    for (int i = 0; i < K; ++i)
-      for (int j : H.cols[i])
-        if (j > i) H.at(j, i) = H.at(i, j).transpose();
+    Eigen::VectorXd g;
+    assemble_normal_equations(problem, *params, &H, &g);
     bool accepted = false;
     for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
       Eigen::VectorXd dx;

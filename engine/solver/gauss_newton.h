@@ -7,6 +7,8 @@
 
 namespace facesculpt {
 
+class AlmProblem;
+
 // Block-sparse symmetric matrix over the patch graph: one dense n x n block per patch pair
 // that shares a residual (the diagonal and the adjacency).
 struct BlockSparseMatrix {
@@ -20,6 +22,13 @@ struct BlockSparseMatrix {
 
 // Preconditioned CG on (A + mu diag(A)) x = b with the inverse diagonal blocks as
 // preconditioner; returns the iterations used.
+// The structure of H for `model`: per patch its diagonal block and one per neighbour, zero.
+BlockSparseMatrix normal_equations_structure(const Model& model, int block_size);
+
+// H = J^T J and g = J^T r of `problem` at `params` (H must have the problem's structure).
+void assemble_normal_equations(const AlmProblem& problem, const std::vector<PatchParams>& params,
+                               BlockSparseMatrix* H, Eigen::VectorXd* g);
+
 int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
         double tolerance);
 

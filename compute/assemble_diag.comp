@@ -1,0 +1,67 @@
+#version 450
+// Gauss-Newton normal equations at the current parameters, diagonal part: one workgroup per
+// patch k writes its N x N block of H = J^T J and its part of g = J^T r, from
+//   its vertices' overlap pairs: c owners of a vertex with mean m give
+//     H += w_O (c - 1) P^T P,  g += w_O c P^T (x - m);
+//   the position / projection constraints on its vertices, its anatomical samples, and its
+//   Tikhonov term (diagonal). P = [-[R u]x, I, R D] for R <- exp([dtheta]x) R.
+// The neighbour blocks are assemble_pairs.comp; each block has one owner, so no atomics.
+#include "common.glsl"
+#include "assembly.glsl"
+
+void main() {
+  const uint k = gl_WorkGroupID.x, lid = gl_LocalInvocationIndex;
+  const uint cur = st.cur;
+  const PatchState ps = load_patch(cur, k);
+  const uvec4 info = patch_info[k];
+  const mat4 VP = sp.view_projection;
+  const float wo = sp.w_overlap, wa = sp.w_anatomy, wp = sp.w_position, wm = sp.w_projection;
+  clear_acc();
+  for (uint i = lid; i < info.y; i += LANES) {
+    const uint e = info.x + i;
+    const vec4 vm = vertex_mean[cur * V + entry_info[e].x];
+    const vec3 x = load_x(cur, e);
+    jacobian(e, x - ps.t, ps.R);
+    const float c = vm.w;
+    add_isotropic(c >= 2.0 ? wo * (c - 1.0) : 0.0, c >= 2.0 ? wo * c * (x - vm.xyz) : vec3(0));
+  }
+  const uint t0 = terms[k], t1 = terms[k + 1u];
+  for (uint q = t0 + lid; q < t1; q += LANES) {
+    const uint e = info.x + terms[K + 1u + 2u * q];
+    const Constraint cs = constraints[terms[K + 2u + 2u * q]];
+    const vec3 x = load_x(cur, e);
+    jacobian(e, x - ps.t, ps.R);
+    // Both kinds computed, one kept (lavapipe runs both sides of a branch anyway):
+    // position: H += l P^T P, g += l P^T (x - p); projection: J = sqrt(l) dp P.
+    vec3 r0, r1;
+    const vec2 d = project(VP, x, r0, r1) - vec2(cs.tx, cs.ty);
+    const bool projection = (cs.vertex_kind & kProjection) != 0u;
+    const float l = cs.weight * (projection ? wm : wp);
+    const mat3 W = projection ? l * (outerProduct(r0, r0) + outerProduct(r1, r1)) : mat3(l);
+    add_weighted(W, projection ? l * (d.x * r0 + d.y * r1) : l * (x - vec3(cs.tx, cs.ty, cs.tz)));
+  }
+  for (uint j = info.z + lid; j < info.z + info.w; j += LANES) {
+    const uint e = sample_info[j].x;
+    const vec3 x = load_x(cur, e);
+    jacobian(e, x - ps.t, ps.R);
+    float d;
+    vec3 nn;
+    const vec3 r = anatomy_residual(j, ps, x, d, nn);
+    // The target moves with alpha: d(b + B a + d(a) (n + N a))/d a_m = B_m + (n + N a) dd_m + d N_m.
+    [[unroll]] for (uint m = 0; m < M; ++m)
+      Q[6u + m] -= sample_dpoint(j, m) + nn * sample_dthickness(j, m) + d * sample_dnormal(j, m);
+    add_isotropic(wa, wa * r);
+  }
+  reduce_acc();
+  if (lid != 0u) return;
+  const uint base = k * NN;
+  for (uint r = 0; r < N; ++r) {
+    const float tik = r >= 6u ? sp.w_tikhonov * inv_variance[k * M + r - 6u] : 0.0;  // r = sqrt(w_T / var) alpha
+    gradient[k * N + r] = acc[NN + r] + (r >= 6u ? tik * ps.alpha[r - 6u] : 0.0);
+    for (uint c = r; c < N; ++c) {
+      const float h = acc[r * N + c] + (c == r ? tik : 0.0);
+      blocks[base + r * N + c] = h;
+      blocks[base + c * N + r] = h;
+    }
+  }
+}

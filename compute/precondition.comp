@@ -1,0 +1,49 @@
+#version 450
+// The Levenberg-damped diagonal blocks D_k = H_kk + mu diag(H_kk) and their inverses, the
+// PCG's block-Jacobi preconditioner, one invocation per patch: Cholesky D = L L^T, then
+// D^-1 = L^-T L^-1. Fully unrolled, so that the N x N arrays stay in registers (on lavapipe a
+// dynamically indexed private array costs a loop over the SIMD lanes per access).
+#extension GL_EXT_control_flow_attributes : require
+#include "common.glsl"
+
+const uint DAMP = 5u * KN;  // in Cg: x, r, z, p, q, damping
+
+void main() {
+  const uint k = gl_GlobalInvocationID.x;
+  if (k >= K || st.done != 0u) return;
+  const float mu = st.mu;
+  float A[NN];
+  [[unroll]] for (uint i = 0; i < NN; ++i) A[i] = blocks[k * NN + i];
+  [[unroll]] for (uint i = 0; i < N; ++i) {
+    const float d = mu * max(A[i * N + i], 1e-9);
+    cg[DAMP + k * N + i] = d;
+    A[i * N + i] += d;
+  }
+  [[unroll]] for (uint j = 0; j < N; ++j) {  // lower Cholesky factor in place
+    float s = A[j * N + j];
+    [[unroll]] for (uint p = 0; p < j; ++p) s -= A[j * N + p] * A[j * N + p];
+    const float ljj = sqrt(max(s, 1e-20));
+    A[j * N + j] = ljj;
+    [[unroll]] for (uint i = j + 1u; i < N; ++i) {
+      float t = A[i * N + j];
+      [[unroll]] for (uint p = 0; p < j; ++p) t -= A[i * N + p] * A[j * N + p];
+      A[i * N + j] = t / ljj;
+    }
+  }
+  float L[NN];  // L^-1, lower
+  [[unroll]] for (uint i = 0; i < NN; ++i) L[i] = 0.0;
+  [[unroll]] for (uint j = 0; j < N; ++j) {
+    L[j * N + j] = 1.0 / A[j * N + j];
+    [[unroll]] for (uint i = j + 1u; i < N; ++i) {
+      float t = 0.0;
+      [[unroll]] for (uint p = j; p < i; ++p) t -= A[i * N + p] * L[p * N + j];
+      L[i * N + j] = t / A[i * N + i];
+    }
+  }
+  [[unroll]] for (uint i = 0; i < N; ++i)
+    [[unroll]] for (uint j = 0; j < N; ++j) {
+      float t = 0.0;
+      [[unroll]] for (uint p = max(i, j); p < N; ++p) t += L[p * N + i] * L[p * N + j];
+      minv[k * NN + i * N + j] = t;
+    }
+}

@@ -1,0 +1,52 @@
+#version 450
+// Per patch (one workgroup each) at the current (push which = 0) or the trial (1) parameters:
+// the predictions x = R (U + D alpha) + t of all its vertices, stored for the other kernels,
+// and the energy of the terms that belong to the patch alone: its anatomical samples (E_A),
+// the position and projection constraints on its vertices (E_P, E_M: a constraint counts once
+// per patch that holds its vertex, as in the CPU reference) and its Tikhonov term.
+// One partial sum per patch: partials[k].
+#include "common.glsl"
+
+layout(push_constant) uniform Push { uint which; } pc;
+
+void main() {
+  const uint k = gl_WorkGroupID.x, lid = gl_LocalInvocationIndex;
+  const uint slot = pc.which == 0u ? st.cur : 1u - st.cur;
+  const PatchState ps = load_patch(slot, k);
+  const uvec4 info = patch_info[k];
+  const mat4 VP = sp.view_projection;
+  const float wa = sp.w_anatomy, wp = sp.w_position, wm = sp.w_projection;
+  for (uint i = lid; i < info.y; i += LANES) {
+    const uint e = info.x + i;
+    const vec3 x = ps.R * shape_of(e, ps) + ps.t;
+    const uint b = (slot * ENTRIES + e) * 3u;
+    xs[b] = x.x;
+    xs[b + 1u] = x.y;
+    xs[b + 2u] = x.z;
+  }
+  float en = 0.0;
+  for (uint j = info.z + lid; j < info.z + info.w; j += LANES) {
+    const vec3 x = ps.R * shape_of(sample_info[j].x, ps) + ps.t;
+    float d;
+    vec3 nn;
+    const vec3 r = anatomy_residual(j, ps, x, d, nn);
+    en += wa * dot(r, r);
+  }
+  const uint t0 = terms[k], t1 = terms[k + 1u];
+  for (uint q = t0 + lid; q < t1; q += LANES) {
+    const uint local = terms[K + 1u + 2u * q], c = terms[K + 2u + 2u * q];
+    const Constraint cs = constraints[c];
+    const vec3 x = ps.R * shape_of(info.x + local, ps) + ps.t;
+    // Both kinds computed, one kept: lavapipe would run both branches anyway.
+    vec3 r0, r1;
+    const vec2 dp = project(VP, x, r0, r1) - vec2(cs.tx, cs.ty);
+    const vec3 dx = x - vec3(cs.tx, cs.ty, cs.tz);
+    const bool projection = (cs.vertex_kind & kProjection) != 0u;
+    en += cs.weight * (projection ? wm * dot(dp, dp) : wp * dot(dx, dx));
+  }
+  float tik = 0.0;
+  for (uint m = 0; m < M; ++m) tik += sp.w_tikhonov * inv_variance[k * M + m] * ps.alpha[m] * ps.alpha[m];
+  en += lid == 0u ? tik : 0.0;
+  en = workgroup_sum(en);
+  if (lid == 0u) partials[k] = en;
+}

@@ -1,0 +1,32 @@
+#version 450
+// Per face vertex at the current (push which = 0) or the trial (1) parameters: the mean of its
+// patches' predictions and their number (stored for the assembly's overlap gradient), and its
+// overlap energy w_O sum_{i<j} |x_i - x_j|^2 = w_O c sum_i |x_i - mean|^2. One partial sum per
+// workgroup of 64 vertices: partials[K + group].
+#include "common.glsl"
+
+layout(push_constant) uniform Push { uint which; } pc;
+
+void main() {
+  const uint slot = pc.which == 0u ? st.cur : 1u - st.cur;
+  const uint lid = gl_LocalInvocationIndex;
+  float en = 0.0;
+  for (uint t = lid; t < 64u; t += LANES) {
+    const uint v = min(gl_WorkGroupID.x * 64u + t, V - 1u);
+    const bool valid = gl_WorkGroupID.x * 64u + t < V;
+    const uint o0 = owner_offset[v], o1 = owner_offset[v + 1u];
+    vec3 mean = vec3(0);
+    for (uint o = o0; o < o1; ++o) mean += load_x(slot, owner_entry[o]);
+    const float c = float(o1 - o0);
+    mean /= max(c, 1.0);
+    float s = 0.0;
+    for (uint o = o0; o < o1; ++o) {
+      const vec3 d = load_x(slot, owner_entry[o]) - mean;
+      s += dot(d, d);
+    }
+    if (valid) vertex_mean[slot * V + v] = vec4(mean, c);
+    en += valid ? sp.w_overlap * c * s : 0.0;
+  }
+  en = workgroup_sum(en);
+  if (lid == 0u) partials[K + gl_WorkGroupID.x] = en;
+}
