@@ -315,6 +315,8 @@ struct VulkanSolverAccess {
       dispatch(c, kPredict, 0, I().K, 0, false);
       dispatch(c, kVertex, 0, (I().V + 63) / 64, 0, false);
       dispatch(c, kInitial, 1, 1, 0, false);
+      dispatch(c, kBlend, 0, (I().V + 63) / 64, 0, false);
+      dispatch(c, kNormals, 0, (I().V + 63) / 64, 0, false);
       host_barrier(c);
       if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
     }

@@ -85,6 +85,7 @@ class VulkanSolver : public Solver {
   // PCG with Levenberg mu on the last assembled system: at most `iterations`, stopping at a
   // relative residual of `tolerance` (0: never); the iterations used in *used.
   Result<Eigen::VectorXd> pcg(double mu, int iterations, double tolerance = 0, int* used = nullptr);
+  // E at the current parameters; also blends them into the face buffer.
   Result<double> energy(const BoneState& bones, const ConstraintSet& constraints);
 
  private:

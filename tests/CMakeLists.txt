@@ -36,3 +36,9 @@ target_compile_definitions(model_tests PRIVATE TEST_CORPUS_DIR="${TEST_CORPUS}" 
   FACESCULPT_BINARY="$<TARGET_FILE:facesculpt>")
 add_dependencies(model_tests facesculpt)
 gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_corpus TIMEOUT 600)
+
+# The Vulkan backend on lavapipe, validation layers on (tools/test pins the lavapipe driver).
+add_executable(vulkan_tests vulkan_solver_test.cc)
+target_link_libraries(vulkan_tests PRIVATE facesculpt_vulkan facesculpt_core GTest::gtest_main)
+target_compile_definitions(vulkan_tests PRIVATE TEST_CORPUS_DIR="${TEST_CORPUS}")
+gtest_discover_tests(vulkan_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_corpus TIMEOUT 900)

@@ -1,0 +1,248 @@
+// The Vulkan backend on lavapipe with the Khronos validation layer on (any message fails the
+// test): each kernel against the CPU reference on the same data, whole solves against the CPU
+// solve, replayed command buffers, the bytes each solve moves, and bad input.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "model/corpus_reader.h"
+#include "model/model_builder.h"
+#include "solver/alm_problem.h"
+#include "solver/gauss_newton.h"
+#include "solver/scenarios.h"
+#include "vulkan_solver.h"
+
+namespace facesculpt {
+namespace {
+
+class VulkanSolverTest : public ::testing::TestWithParam<int> {
+ protected:
+  static void SetUpTestSuite() {
+    auto c = read_corpus(TEST_CORPUS_DIR);
+    ASSERT_TRUE(c.ok()) << c.error();
+    BuildOptions o;
+    o.patches = 60;
+    auto m = build_model(*c, o);
+    ASSERT_TRUE(m.ok()) << m.error();
+    model_ = new Model(std::move(*m));
+  }
+  static void TearDownTestSuite() { delete model_; }
+
+  // lanes: 0 = the device's choice (lavapipe: the subgroup size), 64 = the GPU shape.
+  void SetUp() override {
+    ContextOptions co;
+    co.validation = true;
+    auto ctx = VulkanContext::create(co);
+    ASSERT_TRUE(ctx.ok()) << ctx.error();
+    context_ = std::move(*ctx);
+    VulkanSolverOptions vo;
+    vo.lanes = GetParam();
+    auto s = VulkanSolver::create(context_.get(), *model_, vo);
+    ASSERT_TRUE(s.ok()) << s.error();
+    solver_ = std::move(*s);
+  }
+  void TearDown() override {
+    solver_.reset();
+    if (context_) {
+      EXPECT_EQ(context_->validation_messages(), 0) << context_->last_validation_message();
+      context_.reset();
+    }
+  }
+
+  static std::vector<PatchParams> jittered(uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> g(0, 1);
+    auto p = rest_params(*model_);
+    for (size_t k = 0; k < p.size(); ++k) {
+      Vec3 w(g(rng), g(rng), g(rng));
+      p[k].R = Eigen::AngleAxisd(0.03 * w.norm(), w.normalized()).toRotationMatrix();
+      p[k].t += 0.5 * Vec3(g(rng), g(rng), g(rng));
+      for (int m = 0; m < model_->modes; ++m) p[k].alpha[m] = g(rng) * std::sqrt(model_->patches[k].variance[m]);
+    }
+    return p;
+  }
+
+  // Position targets, and projection targets through a perspective camera 750 mm away.
+  static ConstraintSet some_constraints(uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_int_distribution<int> v(0, static_cast<int>(model_->mean_face.size()) - 1);
+    std::normal_distribution<double> g(0, 2);
+    ConstraintSet c;
+    for (int i = 0; i < 40; ++i) {
+      const int k = v(rng);
+      c.positions.push_back({k, model_->mean_face[k] + Vec3(g(rng), g(rng), g(rng)), 0.5 + 0.01 * i});
+    }
+    Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
+    view(2, 3) = -750;
+    Eigen::Matrix4d proj = Eigen::Matrix4d::Zero();
+    const double f = 3.0, near = 10, far = 2000;
+    proj(0, 0) = f;
+    proj(1, 1) = f;
+    proj(2, 2) = -(far + near) / (far - near);
+    proj(2, 3) = -2 * far * near / (far - near);
+    proj(3, 2) = -1;
+    c.view_projection = proj * view;
+    for (int i = 0; i < 30; ++i) {
+      const int k = v(rng);
+      Eigen::Vector4d h = c.view_projection * model_->mean_face[k].homogeneous();
+      c.projections.push_back({k, h.head<2>() / h.w() + Eigen::Vector2d(0.003 * g(rng), 0.003 * g(rng)), 1.0});
+    }
+    return c;
+  }
+
+  static double rms(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+    double s = 0;
+    for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]).squaredNorm();
+    return std::sqrt(s / a.size());
+  }
+
+  static Model* model_;
+  std::unique_ptr<VulkanContext> context_;
+  std::unique_ptr<VulkanSolver> solver_;
+};
+Model* VulkanSolverTest::model_ = nullptr;
+
+TEST_P(VulkanSolverTest, EnergyAndBlendMatchTheCpuReference) {
+  const auto params = jittered(5);
+  const ConstraintSet c = some_constraints(6);
+  const BoneState bones = rest_bones(*model_);
+  ASSERT_TRUE(solver_->set_params(params).ok());
+  auto e = solver_->energy(bones, c);
+  ASSERT_TRUE(e.ok()) << e.error();
+  const double cpu = AlmProblem(*model_, bones, c).energy(params);
+  EXPECT_NEAR(*e, cpu, 1e-4 * cpu);
+  std::vector<Vec3> normals;
+  auto face = solver_->read_face(&normals);
+  ASSERT_TRUE(face.ok()) << face.error();
+  const auto X = blend(*model_, params);
+  EXPECT_LT(rms(*face, X), 1e-4);  // mm
+  const auto n = vertex_normals(X, model_->faces);
+  double worst = 0;
+  for (size_t v = 0; v < n.size(); ++v) worst = std::max(worst, (normals[v] - n[v]).norm());
+  EXPECT_LT(worst, 1e-3);
+}
+
+TEST_P(VulkanSolverTest, NormalEquationsMatchTheCpuReference) {
+  const auto params = jittered(7);
+  const ConstraintSet c = some_constraints(8);
+  const BoneState bones = rest_bones(*model_);
+  ASSERT_TRUE(solver_->set_params(params).ok());
+  auto gpu = solver_->assemble(bones, c);
+  ASSERT_TRUE(gpu.ok()) << gpu.error();
+  const AlmProblem problem(*model_, bones, c);
+  BlockSparseMatrix H = normal_equations_structure(*model_, problem.block_size());
+  Eigen::VectorXd g;
+  assemble_normal_equations(problem, params, &H, &g);
+  double hmax = 0, herr = 0;
+  ASSERT_EQ(gpu->H.cols, H.cols);
+  for (size_t i = 0; i < H.cols.size(); ++i)
+    for (size_t b = 0; b < H.cols[i].size(); ++b) {
+      hmax = std::max(hmax, H.blocks[i][b].cwiseAbs().maxCoeff());
+      herr = std::max(herr, (gpu->H.blocks[i][b] - H.blocks[i][b]).cwiseAbs().maxCoeff());
+    }
+  EXPECT_LT(herr, 1e-5 * hmax) << "H max " << hmax;
+  // g sums residuals that nearly cancel (overlaps of 0.1 mm on coordinates of 100 mm), so
+  // float32 keeps fewer of its digits.
+  const double gmax = g.cwiseAbs().maxCoeff();
+  EXPECT_LT((gpu->g - g).cwiseAbs().maxCoeff(), 2e-3 * gmax) << "g max " << gmax;
+
+  // One and ten CG iterations from the same system.
+  for (int iterations : {1, 10}) {
+    Eigen::VectorXd x;
+    pcg(H, 1e-4, -g, &x, iterations, 0);
+    auto y = solver_->pcg(1e-4, iterations);
+    ASSERT_TRUE(y.ok()) << y.error();
+    EXPECT_LT((*y - x).cwiseAbs().maxCoeff(), 2e-3 * x.cwiseAbs().maxCoeff()) << iterations << " iterations";
+  }
+}
+
+TEST_P(VulkanSolverTest, SolvesReachTheCpuEnergyAndFace) {
+  for (const char* name : {"direct", "semantic", "anatomical"}) {
+    auto sc = make_scenario(*model_, name);
+    ASSERT_TRUE(sc.ok()) << sc.error();
+    SolveOptions opt;
+    GaussNewtonSolver cpu;
+    auto p_cpu = rest_params(*model_), p_gpu = rest_params(*model_);
+    auto r_cpu = cpu.solve(*model_, sc->bones, sc->constraints, &p_cpu, opt);
+    ASSERT_TRUE(r_cpu.ok()) << r_cpu.error();
+    auto r_gpu = solver_->solve(*model_, sc->bones, sc->constraints, &p_gpu, opt);
+    ASSERT_TRUE(r_gpu.ok()) << r_gpu.error();
+    // Both results in the CPU's double-precision energy.
+    const AlmProblem problem(*model_, sc->bones, sc->constraints);
+    const double e_cpu = problem.energy(p_cpu), e_gpu = problem.energy(p_gpu);
+    EXPECT_LT(std::abs(e_gpu - e_cpu), 1e-3 * e_cpu) << name << ": cpu " << e_cpu << " vulkan " << e_gpu;
+    EXPECT_LT(e_gpu, 0.99 * problem.energy(rest_params(*model_))) << name;  // it did move
+    EXPECT_LT(rms(blend(*model_, p_gpu), blend(*model_, p_cpu)), 0.05) << name;
+    auto face = solver_->read_face();
+    ASSERT_TRUE(face.ok());
+    EXPECT_LT(rms(*face, blend(*model_, p_gpu)), 1e-3) << name;  // the face buffer is the result
+  }
+}
+
+TEST_P(VulkanSolverTest, RepeatedSolvesReplayAndMoveOnlyWhatChanged) {
+  auto sc = make_scenario(*model_, "direct");
+  ASSERT_TRUE(sc.ok());
+  SolveOptions opt;
+  ASSERT_TRUE(solver_->reset_to_rest().ok());
+  auto first = solver_->solve_resident(sc->bones, sc->constraints, opt);
+  ASSERT_TRUE(first.ok()) << first.error();
+  const uint64_t buffers = solver_->buffers_created(), pipelines = solver_->pipelines_created();
+  const int recordings = solver_->recordings();
+  EXPECT_EQ(recordings, 1);
+  // The same constraints again, warm: only the 112 bytes of settings go up, 32 come back.
+  auto again = solver_->solve_resident(sc->bones, sc->constraints, opt);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->h2d_bytes, 112u);
+  EXPECT_EQ(again->d2h_bytes, 32u);
+  EXPECT_LE(again->final_energy, first->final_energy * (1 + 1e-5));
+  // The dragged target moves: one 20-byte record more.
+  ConstraintSet moved = sc->constraints;
+  moved.positions[0].target += Vec3(0, 0, 1);
+  auto drag = solver_->solve_resident(sc->bones, moved, opt);
+  ASSERT_TRUE(drag.ok());
+  EXPECT_EQ(drag->h2d_bytes, 112u + 20u);
+  EXPECT_EQ(drag->d2h_bytes, 32u);
+  EXPECT_GT(drag->dispatches, 0);
+  EXPECT_EQ(solver_->buffers_created(), buffers);
+  EXPECT_EQ(solver_->pipelines_created(), pipelines);
+  EXPECT_EQ(solver_->recordings(), recordings);
+}
+
+TEST_P(VulkanSolverTest, RejectsBadInputWithoutTouchingTheDevice) {
+  auto sc = make_scenario(*model_, "direct");
+  ASSERT_TRUE(sc.ok());
+  ConstraintSet bad = sc->constraints;
+  bad.positions[3].target.x() = std::nan("");
+  auto params = rest_params(*model_);
+  auto r = solver_->solve(*model_, sc->bones, bad, &params, SolveOptions());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("position target 3"), std::string::npos) << r.error();
+  bad = sc->constraints;
+  bad.positions[0].vertex = 1 << 30;
+  EXPECT_FALSE(solver_->solve_resident(sc->bones, bad, SolveOptions()).ok());
+  params.pop_back();
+  EXPECT_FALSE(solver_->set_params(params).ok());
+  Model other = *model_;
+  other.patches.pop_back();
+  params = rest_params(other);
+  EXPECT_FALSE(solver_->solve(other, sc->bones, sc->constraints, &params, SolveOptions()).ok());
+}
+
+INSTANTIATE_TEST_SUITE_P(Lanes, VulkanSolverTest, ::testing::Values(0, 64),
+                         [](const auto& info) { return info.param == 0 ? std::string("Device") : std::string("Gpu64"); });
+
+TEST(VulkanContextTest, AdoptRefusesMissingHandlesAndPicksDevicesByName) {
+  EXPECT_FALSE(VulkanContext::adopt({}).ok());
+  ContextOptions co;
+  co.device = "no such device";
+  auto c = VulkanContext::create(co);
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.error().find("no suitable device matching 'no such device'"), std::string::npos) << c.error();
+  co.device = "0";
+  auto first = VulkanContext::create(co);
+  ASSERT_TRUE(first.ok()) << first.error();
+  EXPECT_FALSE((*first)->device_name().empty());
+}
+
+}  // namespace
+}  // namespace facesculpt
