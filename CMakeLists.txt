@@ -96,6 +96,11 @@ add_executable(facesculpt
 target_link_libraries(facesculpt PRIVATE facesculpt_core facesculpt_ceres facesculpt_vulkan)
 target_compile_options(facesculpt PRIVATE -Wall -Wextra)
 
+# A host application that owns the Vulkan device and embeds the solver (docs/embedding.md).
+add_executable(embed_vulkan ui/examples/embed_vulkan.cc)
+target_link_libraries(embed_vulkan PRIVATE facesculpt_vulkan facesculpt_core)
+target_compile_options(embed_vulkan PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+
 include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)

@@ -42,3 +42,10 @@ add_executable(vulkan_tests vulkan_solver_test.cc)
 target_link_libraries(vulkan_tests PRIVATE facesculpt_vulkan facesculpt_core GTest::gtest_main)
 target_compile_definitions(vulkan_tests PRIVATE TEST_CORPUS_DIR="${TEST_CORPUS}")
 gtest_discover_tests(vulkan_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_corpus TIMEOUT 900)
+
+# The embedding example on a device it creates itself (a model of the fixture corpus).
+add_test(NAME make_test_model
+  COMMAND facesculpt build --corpus ${TEST_CORPUS} --patches 60 --quiet --force --out ${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm)
+set_tests_properties(make_test_model PROPERTIES FIXTURES_REQUIRED test_corpus FIXTURES_SETUP test_model TIMEOUT 600)
+add_test(NAME embed_vulkan COMMAND embed_vulkan ${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm)
+set_tests_properties(embed_vulkan PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)

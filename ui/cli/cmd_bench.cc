@@ -12,6 +12,7 @@
 #include "solver/ceres/ceres_solver.h"
 #include "solver/gauss_newton.h"
 #include "solver/scenarios.h"
+#include "vulkan_solver.h"
 
 namespace facesculpt::cli {
 namespace {
@@ -20,13 +21,18 @@ const Command kBench = {
     "bench",
     "Times the ALM solve on the benchmark edits (each from the mean face, with the paper's weights\n"
     "for its mode): direct (nose tip 10 mm forward), semantic (age +20 years), anatomical (jaw 5 mm\n"
-    "forward). The median and minimum over --runs timed solves after one warm-up. See\n"
+    "forward). The median and minimum over --runs timed solves after one warm-up. The vulkan\n"
+    "backend keeps the parameters on the device (each run starts from the rest parameters by a\n"
+    "device copy) and also reports the bytes it moved, its dispatches and per-kernel times. See\n"
     "docs/performance.md.",
-    "--model MODEL [--backend cpu] [--scenario direct,semantic,anatomical] [--runs N] [--json]",
+    "--model MODEL [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical] [--runs N] [--json]",
     {{"model", "MODEL", "model file", ""},
      {"backend", "LIST",
-      "comma-separated backends: cpu (the reference), ceres (sparse normal Cholesky), ceres-cgnr, ceres-dense",
+      "comma-separated backends: cpu (the reference), vulkan, ceres (sparse normal Cholesky), ceres-cgnr, "
+      "ceres-dense",
       "cpu,ceres"},
+     {"device", "NAME", "vulkan device: index or part of its name (default: the best; $FACESCULPT_DEVICE)", ""},
+     {"validation", "", "vulkan: enable the Khronos validation layer (slower; fails on any message)", ""},
      {"scenario", "LIST", "comma-separated scenarios", "direct,semantic,anatomical"},
      {"runs", "N", "timed runs per backend and scenario", "5"},
      {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
@@ -59,6 +65,31 @@ int run_bench(int argc, char** argv) {
     if (!s) return std::fprintf(stderr, "facesculpt bench: %s\n", s.error().c_str()), 2;
     scenarios.push_back(std::move(*s));
   }
+  auto known = [](const std::string& b) {
+    return b == "cpu" || b == "vulkan" || b == "ceres" || b == "ceres-cgnr" || b == "ceres-dense";
+  };
+  for (const auto& backend : split(args->get("backend")))
+    if (!known(backend))
+      return std::fprintf(stderr,
+                          "facesculpt bench: unknown backend '%s' (cpu, vulkan, ceres, ceres-cgnr, ceres-dense)\n",
+                          backend.c_str()), 2;
+  // The Vulkan context and solver are made once: creating them compiles the kernels.
+  std::unique_ptr<VulkanContext> context;
+  std::unique_ptr<VulkanSolver> vulkan;
+  const auto backends = split(args->get("backend"));
+  if (std::find(backends.begin(), backends.end(), "vulkan") != backends.end()) {
+    ContextOptions co;
+    co.validation = args->flag("validation");
+    co.device = args->get("device");
+    auto ctx = VulkanContext::create(co);
+    if (!ctx) return std::fprintf(stderr, "facesculpt bench: %s\n", ctx.error().c_str()), 1;
+    context = std::move(*ctx);
+    VulkanSolverOptions vo;
+    vo.profile = true;
+    auto vs = VulkanSolver::create(context.get(), *model, vo);
+    if (!vs) return std::fprintf(stderr, "facesculpt bench: %s\n", vs.error().c_str()), 1;
+    vulkan = std::move(*vs);
+  }
   auto make_solver = [](const std::string& b) -> std::unique_ptr<Solver> {
     if (b == "cpu") return std::make_unique<GaussNewtonSolver>();
     if (b == "ceres") return std::make_unique<CeresAlmSolver>("sparse_normal_cholesky");
@@ -66,28 +97,31 @@ int run_bench(int argc, char** argv) {
     if (b == "ceres-dense") return std::make_unique<CeresAlmSolver>("dense_normal_cholesky");
     return nullptr;
   };
-  for (const auto& backend : split(args->get("backend")))
-    if (!make_solver(backend))
-      return std::fprintf(stderr, "facesculpt bench: unknown backend '%s' (cpu, ceres, ceres-cgnr, ceres-dense)\n",
-                          backend.c_str()), 2;
   const bool json = args->flag("json");
   if (!json)
-    std::printf("%-8s %-11s %8s %8s %6s %9s %4s %5s %12s %12s %10s %10s\n", "backend", "scenario", "vertices", "unknowns",
-                "resid", "patches", "gn", "pcg", "E initial", "E final", "ms median", "ms min");
-  for (const auto& backend : split(args->get("backend"))) {
+    std::printf("%-8s %-11s %8s %8s %6s %9s %4s %5s %12s %12s %10s %10s %8s %8s\n", "backend", "scenario", "vertices",
+                "unknowns", "resid", "patches", "gn", "pcg", "E initial", "E final", "ms median", "ms min", "h2d B",
+                "d2h B");
+  for (const auto& backend : backends) {
     for (const Scenario& sc : scenarios) {
-      auto solver = make_solver(backend);
+      auto solver = backend == "vulkan" ? nullptr : make_solver(backend);
       SolveOptions opt;
       opt.max_iterations = static_cast<int>(*iters);
       std::vector<double> ms;
       SolveReport rep;
+      uint64_t first_h2d = 0;  // the warm-up's upload: the whole constraint set, new to the device
       for (int r = 0; r <= *runs; ++r) {  // run 0 is the warm-up
         auto params = rest_params(*model);
+        if (vulkan)
+          if (auto st = vulkan->reset_to_rest(); !st)
+            return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
         const auto t0 = std::chrono::steady_clock::now();
-        auto out = solver->solve(*model, sc.bones, sc.constraints, &params, opt);
+        auto out = solver ? solver->solve(*model, sc.bones, sc.constraints, &params, opt)
+                          : vulkan->solve_resident(sc.bones, sc.constraints, opt);
         const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         if (!out) return std::fprintf(stderr, "facesculpt bench: %s: %s\n", sc.name.c_str(), out.error().c_str()), 1;
         rep = *out;
+        if (r == 0) first_h2d = rep.h2d_bytes;
         if (r > 0) ms.push_back(t);
       }
       std::sort(ms.begin(), ms.end());
@@ -108,14 +142,26 @@ int run_bench(int argc, char** argv) {
                                     {"ms_min", ms.front()},
                                     {"runs", ms.size()},
                                     {"threads", 1},
-                                    {"h2d_bytes", 0},
-                                    {"d2h_bytes", 0},
-                                    {"dispatches", 0}};
+                                    {"h2d_bytes", rep.h2d_bytes},
+                                    {"d2h_bytes", rep.d2h_bytes},
+                                    {"dispatches", rep.dispatches}};
+        if (solver) {
+          j["device"] = "CPU (1 thread)";
+        } else {
+          j["device"] = vulkan->device_name();
+          j["h2d_bytes_first"] = first_h2d;
+          j["dispatches_recorded"] = vulkan->last_traffic().dispatches_recorded;
+          nlohmann::ordered_json kernels;
+          for (const KernelTime& k : vulkan->last_kernel_times())
+            kernels[k.kernel] = {{"dispatches", k.dispatches}, {"ms", k.ms}};
+          j["kernels"] = kernels;
+        }
         std::printf("%s\n", j.dump().c_str());
       } else {
-        std::printf("%-8s %-11s %8zu %8d %6d %9zu %4d %5d %12.5g %12.5g %10.1f %10.1f\n", backend.c_str(),
+        std::printf("%-8s %-11s %8zu %8d %6d %9zu %4d %5d %12.5g %12.5g %10.1f %10.1f %8llu %8llu\n", backend.c_str(),
                     sc.name.c_str(), model->mean_face.size(), rep.unknowns, rep.residuals, model->patches.size(),
-                    rep.gn_iterations, rep.pcg_iterations, rep.initial_energy, rep.final_energy, median, ms.front());
+                    rep.gn_iterations, rep.pcg_iterations, rep.initial_energy, rep.final_energy, median, ms.front(),
+                    (unsigned long long)rep.h2d_bytes, (unsigned long long)rep.d2h_bytes);
       }
       std::fflush(stdout);
     }
