@@ -21,7 +21,9 @@ void set_dispatch() {
   st.dispatch_patches[0] = live ? K : 0u;
   st.dispatch_vertices[0] = live ? (V + 63u) / 64u : 0u;
   st.dispatch_one[0] = live ? 1u : 0u;
+  st.dispatch_final[0] = live ? 0u : (V + 63u) / 64u;
   for (uint i = 1; i < 3u; ++i) {
+    st.dispatch_final[i] = 1u;
     st.dispatch_diag[i] = 1u;
     st.dispatch_pairs[i] = 1u;
     st.dispatch_patches[i] = 1u;
@@ -70,8 +72,8 @@ void main() {
       st.mu *= 8.0;
       st.attempts += 1u;
       st.need_assembly = 0u;
-      // A rise within float32 rounding of E means the step could gain no more than the
-      // relative tolerance anyway: converged, not worth more damped retries.
+      // A rise within the relative tolerance is float32 rounding of E (the host floors the
+      // tolerance at that resolution): converged, not worth more damped retries.
       const bool noise = !isnan(E) && !isinf(E) && E - before <= sp.rel_tol * max(before, 1e-30);
       if (st.attempts >= 10u || noise) st.done = 1u;
     }

@@ -47,6 +47,7 @@ layout(std430, binding = 1) coherent buffer State {
   uint pad0, pad1, pad2, pad3;
   // Indirect dispatch arguments (x, y, z, unused) of the next step's kernels.
   uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
+  uint dispatch_final[4];  // the blend: once done
 } st;
 
 layout(std430, binding = 2) readonly buffer PatchInfo { uvec4 patch_info[]; };  // entry offset, count, sample offset, count

@@ -69,11 +69,11 @@ struct GpuState {  // the first 64 bytes of State
   float e_trial;
   uint32_t pad[4];
 };
-constexpr VkDeviceSize kStateBytes = 64 + 5 * 16;
+constexpr VkDeviceSize kStateBytes = 64 + 6 * 16;
 constexpr VkDeviceSize kReportBytes = 32;  // what a solve reads back
 // Indirect dispatch arguments in State.
 constexpr VkDeviceSize kDispatchDiag = 64, kDispatchPairs = 80, kDispatchPatches = 96, kDispatchVertices = 112,
-                       kDispatchOne = 128;
+                       kDispatchOne = 128, kDispatchFinal = 144;
 
 struct GpuConstraint {
   float tx, ty, tz, weight;
@@ -94,6 +94,9 @@ enum Kernel {
 const char* kKernelNames[] = {"begin", "predict", "vertex", "initial", "assemble_diag", "assemble_pairs",
                               "precondition", "pcg", "update", "accept", "blend", "normals"};
 constexpr int kPreamble = 4, kStepDispatches = 8;  // begin, predict, vertex, initial; per step
+// Steps per command buffer: after each chunk the host reads the 4-byte done flag; a chunk's
+// unneeded steps still cost an empty dispatch each (~50 us on lavapipe), so chunks are short.
+constexpr int kFirstSteps = 4, kMoreSteps = 6;
 
 }  // namespace
 
@@ -106,13 +109,21 @@ struct VulkanSolver::Impl {
   Buffer rest_params;                    // K * PS floats
   Buffer staging_up, staging_down;       // utility transfers
   VkCommandPool pool = VK_NULL_HANDLE;
-  VkCommandBuffer solve_cmd = VK_NULL_HANDLE, energy_cmd = VK_NULL_HANDLE, assemble_cmd = VK_NULL_HANDLE,
+  // A solve is the first chunk (the start and kFirstSteps steps), then as many further chunks
+  // of kMoreSteps steps as the device still needs, then the finish (blend) only if the step
+  // cap stopped it. Each chunk ends with the blend, dispatched only once the device is done.
+  struct Chunk {
+    VkCommandBuffer cmd = VK_NULL_HANDLE;
+    VkQueryPool queries = VK_NULL_HANDLE;
+    std::vector<Kernel> timed;  // per dispatch, when profiling
+    int dispatches = 0;
+  };
+  Chunk first, more, finish;
+  bool chunks_recorded = false;
+  VkCommandBuffer energy_cmd = VK_NULL_HANDLE, assemble_cmd = VK_NULL_HANDLE,
                   pcg_cmd = VK_NULL_HANDLE, util_cmd = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
-  VkQueryPool queries = VK_NULL_HANDLE;
-  int recorded_steps = 0;                // steps in solve_cmd (0: not recorded)
   bool aux_recorded = false;
-  std::vector<std::pair<Kernel, bool>> timed;  // per dispatch in solve_cmd: kernel, indirect
   uint32_t constraint_capacity = 0;
   std::vector<GpuConstraint> constraint_cache;
   std::vector<GpuTarget> target_cache;
@@ -141,7 +152,8 @@ VulkanSolver::~VulkanSolver() {
   if (!impl_ || !context_) return;
   VkDevice d = context_->device();
   vkQueueWaitIdle(context_->queue());
-  if (impl_->queries) vkDestroyQueryPool(d, impl_->queries, nullptr);
+  for (auto* c : {&impl_->first, &impl_->more, &impl_->finish})
+    if (c->queries) vkDestroyQueryPool(d, c->queries, nullptr);
   if (impl_->fence) vkDestroyFence(d, impl_->fence, nullptr);
   if (impl_->pool) vkDestroyCommandPool(d, impl_->pool, nullptr);
 }
@@ -243,16 +255,16 @@ struct VulkanSolverAccess {
   // Dispatch `kernel` with push value `push`: `groups` workgroups, or indirectly from the
   // State buffer at offset `indirect` when that is not 0.
   void dispatch(VkCommandBuffer c, Kernel kernel, uint32_t push, uint32_t groups, VkDeviceSize indirect,
-                bool timestamps) {
+                VulkanSolver::Impl::Chunk* timed = nullptr) {
     vkCmdBindPipeline(c, VK_PIPELINE_BIND_POINT_COMPUTE, s.kernels_->pipeline(I().pipeline[kernel]));
     vkCmdPushConstants(c, s.kernels_->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, 4, &push);
     if (indirect) vkCmdDispatchIndirect(c, I().buffers[kState].handle(), indirect);
     else if (groups) vkCmdDispatch(c, groups, 1, 1);
     compute_barrier(c);
-    if (timestamps) {
-      vkCmdWriteTimestamp(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, I().queries,
-                          static_cast<uint32_t>(I().timed.size()) + 1);
-      I().timed.push_back({kernel, indirect != 0});
+    if (timed) {
+      vkCmdWriteTimestamp(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, timed->queries,
+                          static_cast<uint32_t>(timed->timed.size()) + 1);
+      timed->timed.push_back(kernel);
     }
   }
 
@@ -265,28 +277,31 @@ struct VulkanSolverAccess {
     return Ok{};
   }
 
-  // The whole solve: begin, E(current), then `steps` x (assemble, pcg, E(trial), accept), then
-  // the blend. Indirect sizes let the device skip what is no longer needed.
-  Status record_solve(int steps) {
-    VkCommandBuffer c = I().solve_cmd;
+  // One chunk of a solve: the start (when `start`), `steps` Gauss-Newton steps, and the blend
+  // (indirect: it runs once the device is done; always when `steps` is 0). Indirect sizes let
+  // the device skip the steps it no longer needs.
+  Status record_chunk(VulkanSolver::Impl::Chunk* ch, bool start, int steps) {
+    VkCommandBuffer c = ch->cmd;
     if (auto st = begin_record(c); !st) return st;
-    const bool ts = I().options.profile;
-    const int dispatches = kPreamble + kStepDispatches * steps + 2;
-    I().timed.clear();
+    ch->dispatches = (start ? kPreamble : 0) + kStepDispatches * steps + 2;
+    ch->timed.clear();
+    VulkanSolver::Impl::Chunk* ts = I().options.profile ? ch : nullptr;
     if (ts) {
-      if (I().queries) vkDestroyQueryPool(dev(), I().queries, nullptr);
+      if (ch->queries) vkDestroyQueryPool(dev(), ch->queries, nullptr);
       VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
       qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
-      qi.queryCount = dispatches + 1;
-      if (auto st = check(vkCreateQueryPool(dev(), &qi, nullptr, &I().queries), "vkCreateQueryPool"); !st) return st;
-      vkCmdResetQueryPool(c, I().queries, 0, qi.queryCount);
-      vkCmdWriteTimestamp(c, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, I().queries, 0);
+      qi.queryCount = ch->dispatches + 1;
+      if (auto st = check(vkCreateQueryPool(dev(), &qi, nullptr, &ch->queries), "vkCreateQueryPool"); !st) return st;
+      vkCmdResetQueryPool(c, ch->queries, 0, qi.queryCount);
+      vkCmdWriteTimestamp(c, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, ch->queries, 0);
     }
     const uint32_t vgroups = (I().V + 63) / 64;
-    dispatch(c, kBegin, 0, 1, 0, ts);
-    dispatch(c, kPredict, 0, I().K, 0, ts);
-    dispatch(c, kVertex, 0, vgroups, 0, ts);
-    dispatch(c, kInitial, 1, 1, 0, ts);
+    if (start) {
+      dispatch(c, kBegin, 0, 1, 0, ts);
+      dispatch(c, kPredict, 0, I().K, 0, ts);
+      dispatch(c, kVertex, 0, vgroups, 0, ts);
+      dispatch(c, kInitial, 1, 1, 0, ts);
+    }
     for (int i = 0; i < steps; ++i) {
       dispatch(c, kDiag, 0, 0, kDispatchDiag, ts);
       dispatch(c, kPairs, 0, 0, kDispatchPairs, ts);
@@ -297,11 +312,17 @@ struct VulkanSolverAccess {
       dispatch(c, kVertex, 1, 0, kDispatchVertices, ts);
       dispatch(c, kAccept, 2, 0, kDispatchOne, ts);
     }
-    dispatch(c, kBlend, 0, vgroups, 0, ts);
-    dispatch(c, kNormals, 0, vgroups, 0, ts);
+    dispatch(c, kBlend, 0, steps ? 0 : vgroups, steps ? kDispatchFinal : 0, ts);
+    dispatch(c, kNormals, 0, steps ? 0 : vgroups, steps ? kDispatchFinal : 0, ts);
     host_barrier(c);
-    if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
-    I().recorded_steps = steps;
+    return check(vkEndCommandBuffer(c), "vkEndCommandBuffer");
+  }
+
+  Status record_solve() {
+    if (auto st = record_chunk(&I().first, true, kFirstSteps); !st) return st;
+    if (auto st = record_chunk(&I().more, false, kMoreSteps); !st) return st;
+    if (auto st = record_chunk(&I().finish, false, 0); !st) return st;
+    I().chunks_recorded = true;
     ++s.recordings_;
     return Ok{};
   }
@@ -311,29 +332,29 @@ struct VulkanSolverAccess {
     {
       VkCommandBuffer c = I().energy_cmd;
       if (auto st = begin_record(c); !st) return st;
-      dispatch(c, kBegin, 0, 1, 0, false);
-      dispatch(c, kPredict, 0, I().K, 0, false);
-      dispatch(c, kVertex, 0, (I().V + 63) / 64, 0, false);
-      dispatch(c, kInitial, 1, 1, 0, false);
-      dispatch(c, kBlend, 0, (I().V + 63) / 64, 0, false);
-      dispatch(c, kNormals, 0, (I().V + 63) / 64, 0, false);
+      dispatch(c, kBegin, 0, 1, 0);
+      dispatch(c, kPredict, 0, I().K, 0);
+      dispatch(c, kVertex, 0, (I().V + 63) / 64, 0);
+      dispatch(c, kInitial, 1, 1, 0);
+      dispatch(c, kBlend, 0, (I().V + 63) / 64, 0);
+      dispatch(c, kNormals, 0, (I().V + 63) / 64, 0);
       host_barrier(c);
       if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
     }
     {
       VkCommandBuffer c = I().assemble_cmd;
       if (auto st = begin_record(c); !st) return st;
-      dispatch(c, kDiag, 0, I().K, 0, false);
-      dispatch(c, kPairs, 0, I().P, 0, false);
+      dispatch(c, kDiag, 0, I().K, 0);
+      dispatch(c, kPairs, 0, I().P, 0);
       host_barrier(c);
       if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
     }
     {
       VkCommandBuffer c = I().pcg_cmd;
       if (auto st = begin_record(c); !st) return st;
-      dispatch(c, kPrecondition, 0, 1, 0, false);
-      dispatch(c, kPcg, 0, 1, 0, false);
-      dispatch(c, kUpdate, 0, 1, 0, false);
+      dispatch(c, kPrecondition, 0, 1, 0);
+      dispatch(c, kPcg, 0, 1, 0);
+      dispatch(c, kUpdate, 0, 1, 0);
       host_barrier(c);
       if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
     }
@@ -358,7 +379,7 @@ struct VulkanSolverAccess {
       if (auto st = make_buffer(kConstraints, VkDeviceSize(cap) * sizeof(GpuConstraint), MemoryUse::kUpload); !st) return st;
       im.constraint_capacity = cap;
       im.constraint_cache.clear();
-      im.recorded_steps = 0;
+      im.chunks_recorded = false;
       im.aux_recorded = false;
     }
     auto* dst = static_cast<GpuConstraint*>(im.buffers[kConstraints].mapped());
@@ -387,7 +408,7 @@ struct VulkanSolverAccess {
       if (auto st = make_buffer(kTerms, VkDeviceSize(cap) * 4, MemoryUse::kUpload); !st) return st;
       im.terms_capacity = cap;
       im.terms_cache.clear();
-      im.recorded_steps = 0;
+      im.chunks_recorded = false;
       im.aux_recorded = false;
     }
     auto* tw = static_cast<uint32_t*>(im.buffers[kTerms].mapped());
@@ -425,7 +446,10 @@ struct VulkanSolverAccess {
     p.w_overlap = float(w.overlap);
     p.w_anatomy = float(w.anatomy);
     p.w_tikhonov = float(w.tikhonov);
-    p.rel_tol = float(opt.relative_tolerance);
+    // A float32 energy resolves relative changes of about 1e-5 (overlap residuals of 0.01 mm
+    // on coordinates of 100 mm), so smaller decreases are stopped on, and rises that small are
+    // taken for convergence rather than retried with more damping.
+    p.rel_tol = float(std::max(opt.relative_tolerance, 1e-5));
     p.abs_tol = float(opt.absolute_tolerance);
     // Float32 CG cannot reach a relative residual much below 1e-6; a tighter request only
     // spends iterations on rounding noise.
@@ -674,18 +698,20 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   pci.queueFamilyIndex = context->queue_family();
   if (auto st = check(vkCreateCommandPool(context->device(), &pci, nullptr, &im.pool), "vkCreateCommandPool"); !st)
     return fail(st.error());
-  VkCommandBuffer cmds[5];
+  VkCommandBuffer cmds[7];
   VkCommandBufferAllocateInfo cai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
   cai.commandPool = im.pool;
   cai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  cai.commandBufferCount = 5;
+  cai.commandBufferCount = 7;
   if (auto st = check(vkAllocateCommandBuffers(context->device(), &cai, cmds), "vkAllocateCommandBuffers"); !st)
     return fail(st.error());
-  im.solve_cmd = cmds[0];
+  im.first.cmd = cmds[0];
   im.energy_cmd = cmds[1];
   im.assemble_cmd = cmds[2];
   im.pcg_cmd = cmds[3];
   im.util_cmd = cmds[4];
+  im.more.cmd = cmds[5];
+  im.finish.cmd = cmds[6];
   VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
   if (auto st = check(vkCreateFence(context->device(), &fci, nullptr, &im.fence), "vkCreateFence"); !st)
     return fail(st.error());
@@ -793,41 +819,63 @@ Result<SolveReport> VulkanSolver::solve_resident(const BoneState& bones, const C
   VulkanSolverAccess a{*this};
   traffic_ = {};
   if (auto st = a.upload_problem(bones, constraints, options, &traffic_.h2d_bytes); !st) return fail(st.error());
-  const int steps = std::max(options.max_iterations, 1) + 10;  // room for rejected steps
-  if (im.recorded_steps != steps)
-    if (auto st = a.record_solve(steps); !st) return fail(st.error());
-  if (auto st = a.submit(im.solve_cmd); !st) return fail(st.error());
+  if (!im.chunks_recorded)
+    if (auto st = a.record_solve(); !st) return fail(st.error());
+  // Room for rejected steps: the cap, plus 10.
+  const int max_steps = std::max(options.max_iterations, 1) + 10;
+  std::vector<Impl::Chunk*> ran = {&im.first};
+  if (auto st = a.submit(im.first.cmd); !st) return fail(st.error());
+  int steps = kFirstSteps;
+  auto done = [&] { return static_cast<const GpuState*>(im.buffers[kState].mapped())->done != 0; };
+  while (!done() && steps < max_steps) {
+    traffic_.d2h_bytes += 4;  // the done flag
+    if (auto st = a.submit(im.more.cmd); !st) return fail(st.error());
+    ran.push_back(&im.more);
+    steps += kMoreSteps;
+  }
+  if (!done()) {  // the step cap stopped it: blend what it has
+    if (auto st = a.submit(im.finish.cmd); !st) return fail(st.error());
+    ran.push_back(&im.finish);
+  }
   const GpuState g = a.state();
   traffic_.d2h_bytes += kReportBytes;
-  traffic_.dispatches_recorded = kPreamble + kStepDispatches * steps + 2;
+  traffic_.dispatches_recorded = 0;
+  for (const Impl::Chunk* c : ran) traffic_.dispatches_recorded += c->dispatches;
   traffic_.dispatches_run = kPreamble + 2 * int(g.gn_iterations) + 6 * int(g.steps) + 2;
   im.params_known = false;
   kernel_times_.clear();
-  if (im.options.profile && im.queries) {
-    std::vector<uint64_t> ts(im.timed.size() + 1);
-    if (auto st = check(vkGetQueryPoolResults(context_->device(), im.queries, 0, uint32_t(ts.size()), ts.size() * 8,
-                                              ts.data(), 8, VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
-                        "vkGetQueryPoolResults");
-        !st)
-      return fail(st.error());
+  if (im.options.profile) {
     const double period = context_->properties().limits.timestampPeriod * 1e-6;  // ms per tick
     // Per kernel: the dispatches that ran and their time; the empty dispatches of the steps
     // after the device stopped are summed as "idle" (their cost is real too).
     std::vector<KernelTime> times(kKernelCount + 1);
     for (int k = 0; k < kKernelCount; ++k) times[k].kernel = kKernelNames[k];
     times[kKernelCount].kernel = "idle";
-    for (size_t i = 0; i < im.timed.size(); ++i) {
-      const Kernel k = im.timed[i].first;
-      const bool in_steps = i >= kPreamble && i < kPreamble + kStepDispatches * size_t(im.recorded_steps);
-      const bool live = !in_steps || (i - kPreamble) / kStepDispatches < g.steps;
-      const bool assembly = k == kDiag || k == kPairs;
-      const bool ran = live && !(assembly && times[k].dispatches >= int(g.gn_iterations));
-      KernelTime& t = live ? times[k] : times[kKernelCount];
-      t.dispatches += ran ? 1 : 0;
-      t.ms += (ts[i + 1] - ts[i]) * period;
+    int step = 0;  // global step index of the dispatches below
+    for (const Impl::Chunk* c : ran) {
+      std::vector<uint64_t> ts(c->timed.size() + 1);
+      if (auto st = check(vkGetQueryPoolResults(context_->device(), c->queries, 0, uint32_t(ts.size()), ts.size() * 8,
+                                                ts.data(), 8, VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+                          "vkGetQueryPoolResults");
+          !st)
+        return fail(st.error());
+      const size_t start = c == &im.first ? kPreamble : 0;
+      for (size_t i = 0; i < c->timed.size(); ++i) {
+        const Kernel k = c->timed[i];
+        const bool in_steps = i >= start && i < c->timed.size() - 2;
+        const int s = step + int(i - start) / kStepDispatches;
+        const bool blend = k == kBlend || k == kNormals;
+        const bool live = in_steps ? s < int(g.steps) : !blend || (c == ran.back());
+        const bool assembly = k == kDiag || k == kPairs;
+        const bool counted = live && !(assembly && times[k].dispatches >= int(g.gn_iterations));
+        KernelTime& t = live ? times[k] : times[kKernelCount];
+        t.dispatches += counted ? 1 : 0;
+        t.ms += (ts[i + 1] - ts[i]) * period;
+      }
+      step += int(c->timed.size() - start - 2) / kStepDispatches;
     }
     for (auto& t : times)
-      if (t.dispatches) kernel_times_.push_back(t);
+      if (t.dispatches || t.ms > 0) kernel_times_.push_back(t);
   }
   SolveReport rep;
   rep.initial_energy = g.e_initial;

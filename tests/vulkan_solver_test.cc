@@ -208,6 +208,22 @@ TEST_P(VulkanSolverTest, RepeatedSolvesReplayAndMoveOnlyWhatChanged) {
   EXPECT_EQ(solver_->recordings(), recordings);
 }
 
+TEST_P(VulkanSolverTest, HonoursTheIterationCapAndBlendsWhatItHas) {
+  auto sc = make_scenario(*model_, "semantic");
+  ASSERT_TRUE(sc.ok());
+  SolveOptions opt;
+  opt.max_iterations = 2;
+  ASSERT_TRUE(solver_->reset_to_rest().ok());
+  auto r = solver_->solve_resident(sc->bones, sc->constraints, opt);
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_LE(r->gn_iterations, 2);
+  EXPECT_LT(r->final_energy, r->initial_energy);
+  auto params = solver_->read_params();
+  auto face = solver_->read_face();
+  ASSERT_TRUE(params.ok() && face.ok());
+  EXPECT_LT(rms(*face, blend(*model_, *params)), 1e-3);
+}
+
 TEST_P(VulkanSolverTest, RejectsBadInputWithoutTouchingTheDevice) {
   auto sc = make_scenario(*model_, "direct");
   ASSERT_TRUE(sc.ok());
