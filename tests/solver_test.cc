@@ -10,6 +10,7 @@
 #include "solver/ceres/ceres_solver.h"
 #include "solver/gauss_newton.h"
 #include "solver/scenarios.h"
+#include "solver_fixtures.h"
 
 namespace facesculpt {
 namespace {
@@ -36,47 +37,8 @@ class SolverTest : public ::testing::Test {
     delete fine_;
   }
 
-  // Random but plausible parameters: small rotations, alphas within a standard deviation.
-  static std::vector<PatchParams> jittered(uint32_t seed) {
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> g(0, 1);
-    auto p = rest_params(*model_);
-    for (size_t k = 0; k < p.size(); ++k) {
-      Vec3 w(g(rng), g(rng), g(rng));
-      p[k].R = Eigen::AngleAxisd(0.05 * w.norm(), w.normalized()).toRotationMatrix();
-      p[k].t += Vec3(g(rng), g(rng), g(rng));
-      for (int m = 0; m < model_->modes; ++m) p[k].alpha[m] = g(rng) * std::sqrt(model_->patches[k].variance[m]);
-    }
-    return p;
-  }
-
-  static ConstraintSet some_constraints(uint32_t seed) {
-    std::mt19937 rng(seed);
-    std::uniform_int_distribution<int> v(0, static_cast<int>(model_->mean_face.size()) - 1);
-    std::normal_distribution<double> g(0, 2);
-    ConstraintSet c;
-    for (int i = 0; i < 40; ++i) {
-      int k = v(rng);
-      c.positions.push_back({k, model_->mean_face[k] + Vec3(g(rng), g(rng), g(rng)), 0.5 + 0.01 * i});
-    }
-    // A perspective camera 600 mm in front of the face.
-    Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
-    view(2, 3) = -600 - 150;
-    Eigen::Matrix4d proj = Eigen::Matrix4d::Zero();
-    const double f = 3.0, near = 10, far = 2000;
-    proj(0, 0) = f;
-    proj(1, 1) = f;
-    proj(2, 2) = -(far + near) / (far - near);
-    proj(2, 3) = -2 * far * near / (far - near);
-    proj(3, 2) = -1;
-    c.view_projection = proj * view;
-    for (int i = 0; i < 30; ++i) {
-      int k = v(rng);
-      Eigen::Vector4d h = c.view_projection * model_->mean_face[k].homogeneous();
-      c.projections.push_back({k, h.head<2>() / h.w() + Eigen::Vector2d(0.003 * g(rng), 0.003 * g(rng)), 1.0});
-    }
-    return c;
-  }
+  static std::vector<PatchParams> jittered(uint32_t seed) { return testing::jittered_params(*model_, seed); }
+  static ConstraintSet some_constraints(uint32_t seed) { return testing::mixed_constraints(*model_, seed); }
 
   // A direct edit (SPEC 4): the nose tip dragged 10 mm forward, 5% of the vertices beyond 40 mm
   // held where they are.

@@ -3,13 +3,12 @@
 // solve, replayed command buffers, the bytes each solve moves, and bad input.
 #include <gtest/gtest.h>
 
-#include <random>
-
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "solver/alm_problem.h"
 #include "solver/gauss_newton.h"
 #include "solver/scenarios.h"
+#include "solver_fixtures.h"
 #include "vulkan_solver.h"
 
 namespace facesculpt {
@@ -49,46 +48,8 @@ class VulkanSolverTest : public ::testing::TestWithParam<int> {
     }
   }
 
-  static std::vector<PatchParams> jittered(uint32_t seed) {
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> g(0, 1);
-    auto p = rest_params(*model_);
-    for (size_t k = 0; k < p.size(); ++k) {
-      Vec3 w(g(rng), g(rng), g(rng));
-      p[k].R = Eigen::AngleAxisd(0.03 * w.norm(), w.normalized()).toRotationMatrix();
-      p[k].t += 0.5 * Vec3(g(rng), g(rng), g(rng));
-      for (int m = 0; m < model_->modes; ++m) p[k].alpha[m] = g(rng) * std::sqrt(model_->patches[k].variance[m]);
-    }
-    return p;
-  }
-
-  // Position targets, and projection targets through a perspective camera 750 mm away.
-  static ConstraintSet some_constraints(uint32_t seed) {
-    std::mt19937 rng(seed);
-    std::uniform_int_distribution<int> v(0, static_cast<int>(model_->mean_face.size()) - 1);
-    std::normal_distribution<double> g(0, 2);
-    ConstraintSet c;
-    for (int i = 0; i < 40; ++i) {
-      const int k = v(rng);
-      c.positions.push_back({k, model_->mean_face[k] + Vec3(g(rng), g(rng), g(rng)), 0.5 + 0.01 * i});
-    }
-    Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
-    view(2, 3) = -750;
-    Eigen::Matrix4d proj = Eigen::Matrix4d::Zero();
-    const double f = 3.0, near = 10, far = 2000;
-    proj(0, 0) = f;
-    proj(1, 1) = f;
-    proj(2, 2) = -(far + near) / (far - near);
-    proj(2, 3) = -2 * far * near / (far - near);
-    proj(3, 2) = -1;
-    c.view_projection = proj * view;
-    for (int i = 0; i < 30; ++i) {
-      const int k = v(rng);
-      Eigen::Vector4d h = c.view_projection * model_->mean_face[k].homogeneous();
-      c.projections.push_back({k, h.head<2>() / h.w() + Eigen::Vector2d(0.003 * g(rng), 0.003 * g(rng)), 1.0});
-    }
-    return c;
-  }
+  static std::vector<PatchParams> jittered(uint32_t seed) { return testing::jittered_params(*model_, seed, 0.03, 0.5); }
+  static ConstraintSet some_constraints(uint32_t seed) { return testing::mixed_constraints(*model_, seed); }
 
   static double rms(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
     double s = 0;
