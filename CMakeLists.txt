@@ -40,6 +40,7 @@ add_library(facesculpt_core
   engine/solver/gauss_newton.cc
   engine/solver/scenarios.cc
   engine/eval/evaluation.cc
+  engine/editor/editor.cc
 )
 target_include_directories(facesculpt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/engine)
 target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json

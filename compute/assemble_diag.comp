@@ -50,7 +50,8 @@ void main() {
     // The target moves with alpha: d(b + B a + d(a) (n + N a))/d a_m = B_m + (n + N a) dd_m + d N_m.
     [[unroll]] for (uint m = 0; m < M; ++m)
       Q[6u + m] -= sample_dpoint(j, m) + nn * sample_dthickness(j, m) + d * sample_dnormal(j, m);
-    add_isotropic(wa, wa * r);
+    const float w = wa * sample_target[2u * j].w;
+    add_isotropic(w, w * r);
   }
   reduce_acc();
   if (lid != 0u) return;

@@ -82,7 +82,7 @@ struct GpuConstraint {
 };
 static_assert(sizeof(GpuConstraint) == 20);
 
-struct GpuTarget {  // bone point and bone-to-skin direction of one sample
+struct GpuTarget {  // bone point (w: the E_A weight's factor) and bone-to-skin direction of one sample
   float p[4], n[4];
   bool operator==(const GpuTarget& o) const { return std::memcmp(this, &o, sizeof(*this)) == 0; }
 };
@@ -423,12 +423,10 @@ struct VulkanSolverAccess {
     std::vector<GpuTarget> targets(im.S);
     for (uint32_t j = 0; j < im.S; ++j) {
       const AnatomicalSample& a = model.samples[im.sample_order[j]];
-      const BoneModel& b = a.bone == 0 ? model.skull : model.jaw;
-      const std::vector<Vec3>& Vb = a.bone == 0 ? bones.skull : bones.jaw;
-      const Triangle& t = b.triangles[a.triangle];
-      const Vec3 p = a.barycentric[0] * Vb[t.a] + a.barycentric[1] * Vb[t.b] + a.barycentric[2] * Vb[t.c];
-      const Vec3 n = frame_direction(Vb[t.a], Vb[t.b], Vb[t.c], a.normal, a.frame);
-      targets[j] = {{float(p.x()), float(p.y()), float(p.z()), 0}, {float(n.x()), float(n.y()), float(n.z()), 0}};
+      Vec3 p, n;
+      sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &p, &n);
+      const double scale = c.anatomy_scale.empty() ? 1.0 : c.anatomy_scale[im.sample_order[j]];
+      targets[j] = {{float(p.x()), float(p.y()), float(p.z()), float(scale)}, {float(n.x()), float(n.y()), float(n.z()), 0}};
     }
     auto* tdst = static_cast<GpuTarget*>(im.buffers[kSampleTarget].mapped());
     for (uint32_t j = 0; j < im.S; ++j)
@@ -742,6 +740,19 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   if (auto st = a.upload(im.rest_params, 0, rest.data(), rest.size() * 4); !st) return fail(st.error());
   if (auto st = s->reset_to_rest(); !st) return fail(st.error());
   return s;
+}
+
+Status VulkanSolver::model_changed(const Model& model) {
+  Impl& im = *impl_;
+  if (&model != im.model) return fail("vulkan solver: model_changed with a model other than its own");
+  std::vector<float> entry_mean;
+  entry_mean.reserve(size_t(im.E) * 4);
+  for (const Patch& p : model.patches)
+    for (size_t i = 0; i < p.vertices.size(); ++i)
+      entry_mean.insert(entry_mean.end(), {float(p.mean(i, 0)), float(p.mean(i, 1)), float(p.mean(i, 2)), float(p.weight[i])});
+  if (entry_mean.size() != size_t(im.E) * 4) return fail("vulkan solver: the model's patches changed shape");
+  VulkanSolverAccess a{*this};
+  return a.upload(im.buffers[kEntryMean], 0, entry_mean.data(), entry_mean.size() * 4);
 }
 
 Status VulkanSolver::reset_to_rest() {

@@ -51,6 +51,9 @@ class VulkanSolver : public Solver {
   Result<SolveReport> solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
                             std::vector<PatchParams>* params, const SolveOptions& options) override;
 
+  // Re-uploads the patch means (after baking rewrote them in the model this solver was made for).
+  Status model_changed(const Model& model) override;
+
   // Warm-starts from the parameters on the device and leaves the result there; the face
   // buffer holds the blended result when it returns. Uploads only constraint records and bone
   // targets that changed since the last solve, plus 112 bytes of settings; reads 32 bytes.

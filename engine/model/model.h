@@ -36,6 +36,9 @@ struct AnatomicalSample {
   // subjects expressing mode k brings to thickness, bone point and bone normal.
   Eigen::VectorXd d_thickness;              // M
   Eigen::MatrixXd d_point, d_normal;        // 3 x M
+  // Set by baking (not stored in model files): the residual left against the bone at the bake,
+  // in the triangle's frame (e1, e2, n), added to the bone point so that it turns with the bone.
+  Vec3 offset = Vec3::Zero();
 };
 
 struct BoneModel {

@@ -24,11 +24,10 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
   // The anatomical targets follow the current bone: the sample's triangle and barycentric
   // weights on the edited, posed bone, and the bone-to-skin direction in that triangle's frame.
   for (const AnatomicalSample& a : model.samples) {
-    const BoneModel& b = a.bone == 0 ? model.skull : model.jaw;
-    const std::vector<Vec3>& V = a.bone == 0 ? bones.skull : bones.jaw;
-    const Triangle& t = b.triangles[a.triangle];
-    bone_point_.push_back(a.barycentric[0] * V[t.a] + a.barycentric[1] * V[t.b] + a.barycentric[2] * V[t.c]);
-    bone_normal_.push_back(frame_direction(V[t.a], V[t.b], V[t.c], a.normal, a.frame));
+    Vec3 p, n;
+    sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &p, &n);
+    bone_point_.push_back(p);
+    bone_normal_.push_back(n);
   }
   const EnergyWeights& w = constraints.weights;
   for (const Patch& p : model.patches)
@@ -49,7 +48,8 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
           terms_.push_back({Term::kOverlap, o[i].first, o[i].second, o[j].first, o[j].second, -1});
   if (w.anatomy > 0)
     for (size_t j = 0; j < model.samples.size(); ++j)
-      terms_.push_back({Term::kAnatomy, model.samples[j].patch, model.samples[j].local, -1, -1, static_cast<int>(j)});
+      if (constraints.anatomy_scale.empty() || constraints.anatomy_scale[j] > 0)
+        terms_.push_back({Term::kAnatomy, model.samples[j].patch, model.samples[j].local, -1, -1, static_cast<int>(j)});
   if (w.tikhonov > 0)
     for (int k = 0; k < patches(); ++k) terms_.push_back({Term::kTikhonov, k, -1, -1, -1, k});
   int rows = 0;
@@ -121,7 +121,8 @@ void AlmProblem::evaluate(const Term& term, const PatchParams& pa, const PatchPa
     }
     case Term::kAnatomy: {
       const AnatomicalSample& a = model_.samples[term.index];
-      const double s = std::sqrt(w.anatomy);
+      const double scale = constraints_.anatomy_scale.empty() ? 1.0 : constraints_.anatomy_scale[term.index];
+      const double s = std::sqrt(w.anatomy * scale);
       Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
       // Target: the current bone point plus the subspace's bone offset, then the thickness
       // along the (subspace-adjusted) bone-to-skin direction: b + B alpha + d(alpha) (n + N alpha).

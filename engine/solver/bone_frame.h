@@ -4,6 +4,7 @@
 #pragma once
 
 #include "mesh.h"
+#include "model/model.h"
 
 namespace facesculpt {
 
@@ -21,6 +22,16 @@ inline Vec3 frame_direction(const Vec3& a, const Vec3& b, const Vec3& c, const V
   Vec3 e1, e2, n;
   triangle_frame(a, b, c, outward, &e1, &e2, &n);
   return f[0] * e1 + f[1] * e2 + f[2] * n;
+}
+
+// An anatomical sample's point on bone V (#B, the sample's bone in its current shape and
+// pose) plus its bake offset, and its bone-to-skin direction there.
+inline void sample_on_bone(const AnatomicalSample& a, const BoneModel& bone, const std::vector<Vec3>& V, Vec3* point,
+                           Vec3* direction) {
+  const Triangle& t = bone.triangles[a.triangle];
+  *point = a.barycentric[0] * V[t.a] + a.barycentric[1] * V[t.b] + a.barycentric[2] * V[t.c] +
+           frame_direction(V[t.a], V[t.b], V[t.c], a.normal, a.offset);
+  *direction = frame_direction(V[t.a], V[t.b], V[t.c], a.normal, a.frame);
 }
 
 }  // namespace facesculpt

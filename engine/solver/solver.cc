@@ -36,6 +36,14 @@ Status validate_constraints(const Model& model, const BoneState& bones, const Co
   if (auto st = check(c.positions, "position"); !st) return st;
   if (auto st = check(c.projections, "projection"); !st) return st;
   if (!c.projections.empty() && !finite(c.view_projection)) return fail("constraints: view-projection has NaN or Inf");
+  if (!c.anatomy_scale.empty()) {
+    if (c.anatomy_scale.size() != model.samples.size())
+      return fail("constraints: anatomy_scale has " + std::to_string(c.anatomy_scale.size()) + " entries, the model " +
+                  std::to_string(model.samples.size()) + " samples");
+    for (size_t j = 0; j < c.anatomy_scale.size(); ++j)
+      if (!(c.anatomy_scale[j] >= 0 && c.anatomy_scale[j] <= 1))
+        return fail("constraints: anatomy_scale " + std::to_string(j) + " is not in [0, 1]");
+  }
   const EnergyWeights& w = c.weights;
   for (double x : {w.projection, w.position, w.overlap, w.anatomy, w.tikhonov})
     if (!std::isfinite(x) || x < 0) return fail("constraints: energy weights must be finite and non-negative");

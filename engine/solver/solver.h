@@ -33,6 +33,9 @@ struct ConstraintSet {
   std::vector<ProjectionTarget> projections;
   Eigen::Matrix4d view_projection = Eigen::Matrix4d::Identity();
   EnergyWeights weights;
+  // Per anatomical sample, a factor in [0, 1] on its E_A weight (empty: all 1). A direct drag
+  // releases the anatomy inside its region of influence, where the user overrides it.
+  std::vector<double> anatomy_scale;
 };
 
 // Current bone shapes and poses: skull and jaw vertex positions in the head frame.
@@ -80,6 +83,8 @@ class Solver {
  public:
   virtual ~Solver() = default;
   virtual const char* name() const = 0;
+  // The model's patch means changed in place (baking): backends that keep a copy refresh it.
+  virtual Status model_changed(const Model&) { return Ok{}; }
   // Solves from `params` (warm start) and leaves the result there.
   virtual Result<SolveReport> solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
                                     std::vector<PatchParams>* params, const SolveOptions& options) = 0;
