@@ -12,6 +12,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)
 
 # Core library: corpus, geometry and I/O. Later issues add model, solver and Vulkan modules.
 add_library(facesculpt_core
@@ -41,10 +42,11 @@ add_library(facesculpt_core
   engine/solver/scenarios.cc
   engine/eval/evaluation.cc
   engine/editor/editor.cc
+  engine/editor/face_export.cc
 )
 target_include_directories(facesculpt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/engine)
 target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  ZLIB::ZLIB PNG::PNG Threads::Threads)
+  ZLIB::ZLIB PNG::PNG Threads::Threads TinyGLTF::TinyGLTF)
 target_compile_options(facesculpt_core PRIVATE -Wall -Wextra)
 target_compile_definitions(facesculpt_core PUBLIC
   FACESCULPT_ASSETS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets"
@@ -92,6 +94,7 @@ add_executable(facesculpt
   ui/cli/cmd_info.cc
   ui/cli/cmd_bench.cc
   ui/cli/cmd_eval.cc
+  ui/cli/cmd_sculpt.cc
   ui/cli/args.cc
 )
 target_link_libraries(facesculpt PRIVATE facesculpt_core facesculpt_ceres facesculpt_vulkan)

@@ -30,7 +30,7 @@ set(TEST_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/test-corpus)
 add_test(NAME make_test_corpus
   COMMAND facesculpt corpus --subjects 24 --seed 3 --quiet --force --out ${TEST_CORPUS})
 set_tests_properties(make_test_corpus PROPERTIES FIXTURES_SETUP test_corpus TIMEOUT 600)
-add_executable(model_tests model_test.cc subdivision_test.cc solver_test.cc editor_test.cc)
+add_executable(model_tests model_test.cc subdivision_test.cc solver_test.cc editor_test.cc sculpt_cli_test.cc)
 target_link_libraries(model_tests PRIVATE facesculpt_core facesculpt_ceres GTest::gtest_main)
 target_compile_definitions(model_tests PRIVATE TEST_CORPUS_DIR="${TEST_CORPUS}" TEST_CORPUS_SEED=3
   FACESCULPT_BINARY="$<TARGET_FILE:facesculpt>")

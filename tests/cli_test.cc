@@ -10,33 +10,13 @@
 #include <nlohmann/json.hpp>
 
 #include "obj_io.h"
+#include "cli_run.h"
 #include "test_data.h"
 
 namespace facesculpt {
 namespace {
 
 namespace stdfs = std::filesystem;
-
-struct CliRun {
-  int status = -1;
-  std::string out, err;
-};
-
-// Runs `facesculpt ARGS` with stdout and stderr captured to files.
-CliRun facesculpt(const std::string& args, const stdfs::path& scratch) {
-  const auto out = scratch / "stdout.txt", err = scratch / "stderr.txt";
-  std::string cmd = std::string(FACESCULPT_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
-  CliRun r;
-  int st = std::system(cmd.c_str());
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  auto slurp = [](const stdfs::path& p) {
-    std::ifstream in(p);
-    return std::string((std::istreambuf_iterator<char>(in)), {});
-  };
-  r.out = slurp(out);
-  r.err = slurp(err);
-  return r;
-}
 
 std::string slurp(const stdfs::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -10,5 +10,6 @@ int run_build(int argc, char** argv);
 int run_info(int argc, char** argv);
 int run_bench(int argc, char** argv);
 int run_eval(int argc, char** argv);
+int run_sculpt(int argc, char** argv);
 
 }  // namespace facesculpt::cli

@@ -20,6 +20,7 @@ const Subcommand kCommands[] = {
     {"build", "build the anatomical local model from a corpus", facesculpt::cli::run_build},
     {"info", "print a model's figures", facesculpt::cli::run_info},
     {"bench", "time the ALM solve on the benchmark edits", facesculpt::cli::run_bench},
+    {"sculpt", "apply a sculpt script; write the face and bones, a session, a report", facesculpt::cli::run_sculpt},
     {"eval", "reproduce held-out faces, beside baselines", facesculpt::cli::run_eval},
 };
 
