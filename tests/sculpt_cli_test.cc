@@ -89,6 +89,20 @@ TEST_F(SculptCliTest, Fig8WritesGltfAndObjThatReadBackAsTheFace) {
   EXPECT_LT(report["ops"][1]["energy_after"].get<double>(), report["ops"][1]["energy_before"].get<double>());
 }
 
+// The Khronos validator (tools/gltf_validate.js; tools/setup fetches it when it can).
+TEST_F(SculptCliTest, ExportedGltfAndGlbPassTheKhronosValidator) {
+  for (const char* name : {"v.gltf", "v.glb"}) {
+    ASSERT_EQ(sculpt("--script " + fig8() + " --out " + path(name)).status, 0);
+    const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path(name) +
+                            " > " + path("validator.txt") + " 2>&1";
+    const int st = std::system(cmd.c_str());
+    const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    if (rc == 2 || rc == 127) GTEST_SKIP() << "the glTF validator is not installed: " << testing::slurp_file(path("validator.txt"));
+    EXPECT_EQ(rc, 0) << testing::slurp_file(path("validator.txt"));
+    EXPECT_NE(testing::slurp_file(path("validator.txt")).find(": 0 errors"), std::string::npos);
+  }
+}
+
 TEST_F(SculptCliTest, SessionsContinueExactlyAndUndoRedoRoundTrips) {
   write("a.json", R"({"version": 1, "ops": [{"op": "semantic", "feature": "age", "value": 15},
                      {"op": "drag", "landmark": "nose_tip", "by": [0, 0, 4]}]})");
