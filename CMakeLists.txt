@@ -44,11 +44,15 @@ add_library(facesculpt_core
   engine/editor/editor.cc
   engine/editor/face_export.cc
 )
-target_include_directories(facesculpt_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/engine)
+target_include_directories(facesculpt_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/engine> $<INSTALL_INTERFACE:include/facesculpt>)
 target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   ZLIB::ZLIB PNG::PNG Threads::Threads TinyGLTF::TinyGLTF)
 target_compile_options(facesculpt_core PRIVATE -Wall -Wextra)
-target_compile_definitions(facesculpt_core PUBLIC
+# Where the checkout's assets and data are, for the programs and tests built here (not for
+# installed consumers).
+add_library(facesculpt_source_paths INTERFACE)
+target_compile_definitions(facesculpt_source_paths INTERFACE
   FACESCULPT_ASSETS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets"
   FACESCULPT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
@@ -80,7 +84,8 @@ add_library(facesculpt_vulkan
   compute/vulkan_solver.cc
   ${FACESCULPT_SHADER_INCS}
 )
-target_include_directories(facesculpt_vulkan PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/compute
+target_include_directories(facesculpt_vulkan PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/compute> $<INSTALL_INTERFACE:include/facesculpt>
   PRIVATE ${FACESCULPT_SHADER_DIR})
 target_link_libraries(facesculpt_vulkan PUBLIC facesculpt_core Vulkan::Vulkan)
 # {VK_STRUCTURE_TYPE_...} initializers leave the other members zero on purpose.
@@ -97,13 +102,32 @@ add_executable(facesculpt
   ui/cli/cmd_sculpt.cc
   ui/cli/args.cc
 )
-target_link_libraries(facesculpt PRIVATE facesculpt_core facesculpt_ceres facesculpt_vulkan)
+target_link_libraries(facesculpt PRIVATE facesculpt_core facesculpt_ceres facesculpt_vulkan facesculpt_source_paths)
 target_compile_options(facesculpt PRIVATE -Wall -Wextra)
 
 # A host application that owns the Vulkan device and embeds the solver (docs/embedding.md).
 add_executable(embed_vulkan ui/examples/embed_vulkan.cc)
 target_link_libraries(embed_vulkan PRIVATE facesculpt_vulkan facesculpt_core)
 target_compile_options(embed_vulkan PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+
+# The library as a CMake package: find_package(facesculpt) gives facesculpt::facesculpt (the
+# core and the Vulkan backend), public headers under include/facesculpt.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+add_library(facesculpt_library INTERFACE)
+set_target_properties(facesculpt_library PROPERTIES EXPORT_NAME facesculpt)
+target_link_libraries(facesculpt_library INTERFACE facesculpt_core facesculpt_vulkan)
+install(TARGETS facesculpt_core facesculpt_vulkan facesculpt_library EXPORT facesculptTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY engine/ DESTINATION include/facesculpt FILES_MATCHING PATTERN "*.h")
+install(FILES compute/vulkan_solver.h DESTINATION include/facesculpt)
+install(EXPORT facesculptTargets NAMESPACE facesculpt:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facesculpt)
+configure_package_config_file(tools/facesculptConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/facesculptConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facesculpt)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/facesculptConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/facesculptConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/facesculptConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facesculpt)
 
 include(CTest)
 if(BUILD_TESTING)

@@ -1,5 +1,6 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
+link_libraries(facesculpt_source_paths)  # every test finds the checkout's assets and data
 
 # Geometry and file formats: no data, no GPU.
 add_executable(unit_tests
@@ -49,3 +50,11 @@ add_test(NAME make_test_model
 set_tests_properties(make_test_model PROPERTIES FIXTURES_REQUIRED test_corpus FIXTURES_SETUP test_model TIMEOUT 600)
 add_test(NAME embed_vulkan COMMAND embed_vulkan ${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm)
 set_tests_properties(embed_vulkan PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+
+# The installed package, as a game engine's build would use it: install into a scratch prefix,
+# configure and build tests/consumer against it, run it on the test model.
+add_test(NAME installed_package_consumer
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}/tests/consumer
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -DMODEL=${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm
+          -P ${CMAKE_SOURCE_DIR}/tests/consumer/run.cmake)
+set_tests_properties(installed_package_consumer PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
