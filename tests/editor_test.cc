@@ -186,6 +186,25 @@ TEST_F(EditorTest, SymmetricDragMovesTheMirroredSideByTheMirroredAmount) {
   EXPECT_GT(dl.norm(), 1.0);
 }
 
+TEST_F(EditorTest, RandomFacesAreReproducibleAndWithinTheCorpus) {
+  const auto mean = editor_->face();
+  ASSERT_TRUE(editor_->random_face(11, 1.0).ok());
+  const auto a = editor_->face();
+  Editor other(*model_, 7);
+  other.set_solver(&solver_);
+  ASSERT_TRUE(other.random_face(11, 1.0).ok());
+  EXPECT_EQ(other.face(), a);
+  ASSERT_TRUE(other.random_face(12, 1.0).ok());
+  double most = 0, apart = 0;
+  for (size_t v = 0; v < a.size(); ++v) {
+    most = std::max(most, (a[v] - mean[v]).norm());
+    apart = std::max(apart, (other.face()[v] - a[v]).norm());
+  }
+  EXPECT_GT(most, 1.0);   // a different face
+  EXPECT_LT(most, 40.0);  // of human proportions
+  EXPECT_GT(apart, 1.0);  // another seed, another face
+}
+
 TEST_F(EditorTest, BadEditsAreRefusedAndChangeNothing) {
   const auto f0 = editor_->face();
   EXPECT_FALSE(editor_->drag(-1, Vec3::Zero(), 10, 20).ok());

@@ -8,6 +8,7 @@
 #include "solver/alm_problem.h"
 #include "solver/gauss_newton.h"
 #include "solver/scenarios.h"
+#include "editor/editor.h"
 #include "solver_fixtures.h"
 #include "vulkan_solver.h"
 
@@ -203,6 +204,30 @@ TEST_P(VulkanSolverTest, RejectsBadInputWithoutTouchingTheDevice) {
   other.patches.pop_back();
   params = rest_params(other);
   EXPECT_FALSE(solver_->solve(other, sc->bones, sc->constraints, &params, SolveOptions()).ok());
+}
+
+// The sculpting core on the Vulkan backend: edits across a bake (which re-uploads the patch
+// means) land where the CPU reference puts them.
+TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
+  auto run = [&](Solver* solver, Editor* e) {
+    e->set_solver(solver);
+    const int v = model_->landmarks.at("nose_tip");
+    EXPECT_TRUE(e->drag(v, e->face()[v] + Vec3(0, 2, 5), 15, 40).ok());
+    EXPECT_TRUE(e->bake().ok());
+    EXPECT_TRUE(e->semantic("age", 12, std::nullopt).ok());
+    EXPECT_TRUE(e->move_jaw(Vec3(0, 0, 3), Vec3::Zero()).ok());
+  };
+  GaussNewtonSolver cpu;
+  Editor on_cpu(*model_, 3);
+  run(&cpu, &on_cpu);
+  Editor on_gpu(*model_, 3);
+  auto vs = VulkanSolver::create(context_.get(), on_gpu.model(), VulkanSolverOptions{false, GetParam()});
+  ASSERT_TRUE(vs.ok()) << vs.error();
+  run(vs->get(), &on_gpu);
+  EXPECT_LT(rms(on_gpu.face(), on_cpu.face()), 0.05);
+  double moved = 0;
+  for (size_t i = 0; i < model_->mean_face.size(); ++i) moved = std::max(moved, (on_gpu.face()[i] - model_->mean_face[i]).norm());
+  EXPECT_GT(moved, 2.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Lanes, VulkanSolverTest, ::testing::Values(0, 64),
