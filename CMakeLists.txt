@@ -91,6 +91,11 @@ target_link_libraries(facesculpt_vulkan PUBLIC facesculpt_core Vulkan::Vulkan)
 # {VK_STRUCTURE_TYPE_...} initializers leave the other members zero on purpose.
 target_compile_options(facesculpt_vulkan PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
 
+# Option parsing and sculpt-script ops, shared by the CLI and the studio.
+add_library(facesculpt_ui_common ui/cli/args.cc ui/cli/script_ops.cc)
+target_link_libraries(facesculpt_ui_common PUBLIC facesculpt_core)
+target_compile_options(facesculpt_ui_common PRIVATE -Wall -Wextra)
+
 add_executable(facesculpt
   ui/cli/main.cc
   ui/cli/cmd_corpus.cc
@@ -100,10 +105,30 @@ add_executable(facesculpt
   ui/cli/cmd_bench.cc
   ui/cli/cmd_eval.cc
   ui/cli/cmd_sculpt.cc
-  ui/cli/args.cc
 )
-target_link_libraries(facesculpt PRIVATE facesculpt_core facesculpt_ceres facesculpt_vulkan facesculpt_source_paths)
+target_link_libraries(facesculpt PRIVATE facesculpt_ui_common facesculpt_core facesculpt_ceres facesculpt_vulkan
+  facesculpt_source_paths)
 target_compile_options(facesculpt PRIVATE -Wall -Wextra)
+
+# The studio: Dear ImGui (Debian's static libimgui, with its Vulkan backend) over the renderer;
+# its mesh shaders compiled like the compute kernels.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
+set(FACESCULPT_STUDIO_SHADER_INCS)
+foreach(src ${CMAKE_CURRENT_SOURCE_DIR}/ui/studio/mesh.vert ${CMAKE_CURRENT_SOURCE_DIR}/ui/studio/mesh.frag)
+  get_filename_component(name ${src} NAME)
+  set(out ${FACESCULPT_SHADER_DIR}/${name}.inc)
+  add_custom_command(OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${FACESCULPT_SHADER_DIR}
+    COMMAND ${Vulkan_GLSLC_EXECUTABLE} --target-env=vulkan1.1 -O -mfmt=num -o ${out} ${src}
+    DEPENDS ${src} COMMENT "glslc ${name}" VERBATIM)
+  list(APPEND FACESCULPT_STUDIO_SHADER_INCS ${out})
+endforeach()
+add_executable(facesculpt-studio ui/studio/studio_main.cc ui/studio/renderer.cc ${FACESCULPT_STUDIO_SHADER_INCS})
+target_include_directories(facesculpt-studio PRIVATE ${FACESCULPT_SHADER_DIR} /usr/include/imgui/backends)
+target_link_libraries(facesculpt-studio PRIVATE facesculpt_ui_common facesculpt_vulkan facesculpt_core
+  facesculpt_source_paths PkgConfig::IMGUI Vulkan::Vulkan)
+target_compile_options(facesculpt-studio PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
 
 # A host application that owns the Vulkan device and embeds the solver (docs/embedding.md).
 add_executable(embed_vulkan ui/examples/embed_vulkan.cc)

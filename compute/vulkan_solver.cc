@@ -120,6 +120,7 @@ struct VulkanSolver::Impl {
   };
   Chunk first, more, finish;
   bool chunks_recorded = false;
+  VkCommandBuffer show_cmd = VK_NULL_HANDLE;  // predictions and the blend of the current parameters
   VkCommandBuffer energy_cmd = VK_NULL_HANDLE, assemble_cmd = VK_NULL_HANDLE,
                   pcg_cmd = VK_NULL_HANDLE, util_cmd = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
@@ -355,6 +356,15 @@ struct VulkanSolverAccess {
       dispatch(c, kPrecondition, 0, 1, 0);
       dispatch(c, kPcg, 0, 1, 0);
       dispatch(c, kUpdate, 0, 1, 0);
+      host_barrier(c);
+      if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
+    }
+    {
+      VkCommandBuffer c = I().show_cmd;
+      if (auto st = begin_record(c); !st) return st;
+      dispatch(c, kPredict, 0, I().K, 0);
+      dispatch(c, kBlend, 0, (I().V + 63) / 64, 0);
+      dispatch(c, kNormals, 0, (I().V + 63) / 64, 0);
       host_barrier(c);
       if (auto st = check(vkEndCommandBuffer(c), "vkEndCommandBuffer"); !st) return st;
     }
@@ -696,11 +706,11 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   pci.queueFamilyIndex = context->queue_family();
   if (auto st = check(vkCreateCommandPool(context->device(), &pci, nullptr, &im.pool), "vkCreateCommandPool"); !st)
     return fail(st.error());
-  VkCommandBuffer cmds[7];
+  VkCommandBuffer cmds[8];
   VkCommandBufferAllocateInfo cai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
   cai.commandPool = im.pool;
   cai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  cai.commandBufferCount = 7;
+  cai.commandBufferCount = 8;
   if (auto st = check(vkAllocateCommandBuffers(context->device(), &cai, cmds), "vkAllocateCommandBuffers"); !st)
     return fail(st.error());
   im.first.cmd = cmds[0];
@@ -710,6 +720,7 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   im.util_cmd = cmds[4];
   im.more.cmd = cmds[5];
   im.finish.cmd = cmds[6];
+  im.show_cmd = cmds[7];
   VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
   if (auto st = check(vkCreateFence(context->device(), &fci, nullptr, &im.fence), "vkCreateFence"); !st)
     return fail(st.error());
@@ -768,6 +779,15 @@ Status VulkanSolver::reset_to_rest() {
   im.params_cache = rest_params(*im.model);
   im.params_known = true;
   return Ok{};
+}
+
+Status VulkanSolver::show(const std::vector<PatchParams>& params) {
+  if (auto st = set_params(params); !st) return st;
+  Impl& im = *impl_;
+  VulkanSolverAccess a{*this};
+  if (!im.aux_recorded)
+    if (auto st = a.record_aux(); !st) return st;
+  return a.submit(im.show_cmd);
 }
 
 Status VulkanSolver::set_params(const std::vector<PatchParams>& params) {

@@ -61,6 +61,9 @@ class VulkanSolver : public Solver {
                                      const SolveOptions& options);
 
   Status reset_to_rest();  // the model's rest parameters, copied on the device (no host bytes)
+  // Uploads `params` and blends them into the face buffer (after an undo, say, which changes
+  // the face without a solve).
+  Status show(const std::vector<PatchParams>& params);
   Status set_params(const std::vector<PatchParams>& params);
   Result<std::vector<PatchParams>> read_params();
   // The blended face read back (#V positions; normals too when asked): for export and tests.

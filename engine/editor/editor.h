@@ -86,6 +86,15 @@ class Editor {
   bool symmetry() const { return state_.symmetry; }
   const std::vector<PatchParams>& params() const { return state_.params; }
   ConstraintSet constraints() const;  // of the current mode, with its weights
+  // A slider's value (0 when unset), a bone PCA coefficient, the jaw's pose: for a UI.
+  double slider(const std::string& feature) const {
+    auto it = state_.sliders.find(feature);
+    return it == state_.sliders.end() ? 0.0 : it->second.first;
+  }
+  double bone_coefficient(int bone, int pc) const {
+    const Eigen::VectorXd& c = bone == 0 ? state_.skull_pc : state_.jaw_pc;
+    return pc >= 0 && pc < c.size() ? c[pc] : 0.0;
+  }
   size_t undo_depth() const { return undo_.size(); }
   size_t redo_depth() const { return redo_.size(); }
 

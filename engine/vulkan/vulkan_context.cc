@@ -241,6 +241,12 @@ VulkanContext::~VulkanContext() {
   if (instance_) vkDestroyInstance(instance_, nullptr);
 }
 
+int VulkanContext::find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags want) const {
+  for (uint32_t i = 0; i < memory_.memoryTypeCount; ++i)
+    if ((type_bits & (1u << i)) && (memory_.memoryTypes[i].propertyFlags & want) == want) return int(i);
+  return -1;
+}
+
 Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use) {
   Buffer b;
   b.device_ = device_;

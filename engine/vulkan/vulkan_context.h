@@ -95,6 +95,8 @@ class VulkanContext {
   // A buffer of `size` bytes; host-visible ones stay mapped for their lifetime.
   Result<Buffer> create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use);
   uint64_t buffers_created() const { return buffers_created_; }
+  // A memory type allowed by `type_bits` with all of `want`, or -1.
+  int find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags want) const;
 
  private:
   VulkanContext() = default;

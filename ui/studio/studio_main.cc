@@ -1,0 +1,340 @@
+// facesculpt-studio: the sculpting UI (issue 7). This first slice renders offscreen: the face
+// from the solver's own device buffer, the skull and jaw beside it, the Dear ImGui panel on the
+// left; it applies a sculpt script through the same Editor, runs frames, writes a screenshot,
+// and picks the vertex under a pixel. The GLFW window is the next step (docs/studio.md).
+#include <imgui.h>
+#include <imgui_impl_vulkan.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "../cli/args.h"
+#include "../cli/script_ops.h"
+#include "bvh.h"
+#include "editor/editor.h"
+#include "model/model_io.h"
+#include "renderer.h"
+#include "solver/gauss_newton.h"
+#include "vulkan_solver.h"
+
+namespace facesculpt {
+namespace {
+
+using cli::Args;
+using cli::Command;
+
+const Command kStudio = {
+    "facesculpt-studio",
+    "Interactive face sculpting. This build renders offscreen: --script applies a sculpt script\n"
+    "(docs/script.md) through the studio's editor, --frames N runs N frames and prints their\n"
+    "timings as JSON, --screenshot writes the last frame (UI included) to a PNG, --pick X,Y prints\n"
+    "the vertex under that pixel. See docs/studio.md.",
+    "[--model MODEL] [--open SESSION] [--script EDITS.json] [--screenshot OUT.png] [--frames N] [--pick X,Y]",
+    {{"model", "MODEL", "model file", std::string(FACESCULPT_SOURCE_DIR) + "/build/default.fsm"},
+     {"script", "EDITS.json", "sculpt script applied before the frames", ""},
+     {"screenshot", "OUT.png", "write the last frame to a PNG", ""},
+     {"frames", "N", "frames to run", "1"},
+     {"pick", "X,Y", "print the face vertex under pixel (X, Y)", ""},
+     {"width", "W", "window width (pixels)", "1280"},
+     {"height", "H", "window height (pixels)", "800"},
+     {"backend", "B", "vulkan (falls back to cpu) or cpu", "vulkan"},
+     {"validation", "", "enable the Khronos validation layer; any message fails the run", ""}}};
+
+constexpr int kPanelWidth = 320;  // the UI panel on the left; the 3D view fills the rest
+constexpr double kBonesBeside = 230;  // mm: the skull and jaw to the right of the face
+
+// The camera of the 3D view: looking at the face and the bones beside it, from the front.
+View camera_view(const Model& m, int width, int height) {
+  Vec3 lo, hi;
+  bounds(m.mean_face, &lo, &hi);
+  View v;
+  v.target = 0.5 * (lo + hi) + Vec3(0.5 * kBonesBeside, 0, 0);
+  v.eye = v.target + Vec3(0, 0, 1000);
+  v.fov_deg = 30;
+  v.width = std::max(1, width - kPanelWidth);
+  v.height = std::max(1, height);
+  return v;
+}
+
+// {vec4 position, vec4 normal} rows for a mesh.
+std::vector<float> vertex_rows(const std::vector<Vec3>& V, const std::vector<Vec3>& N) {
+  std::vector<float> f(V.size() * 8);
+  for (size_t i = 0; i < V.size(); ++i) {
+    for (int c = 0; c < 3; ++c) f[8 * i + c] = float(V[i][c]), f[8 * i + 4 + c] = float(N[i][c]);
+    f[8 * i + 3] = 1;
+    f[8 * i + 7] = 0;
+  }
+  return f;
+}
+
+std::vector<std::vector<int>> polygons(const std::vector<Triangle>& T) {
+  std::vector<std::vector<int>> F;
+  for (const Triangle& t : T) F.push_back({t.a, t.b, t.c});
+  return F;
+}
+
+struct GpuMesh {
+  Buffer vertices, indices;
+  uint32_t count = 0;
+};
+
+Result<Buffer> upload_buffer(VulkanContext* ctx, const void* data, size_t bytes, VkBufferUsageFlags usage) {
+  auto b = ctx->create_buffer(bytes, usage, MemoryUse::kUpload);
+  if (!b) return b;
+  std::memcpy(b->mapped(), data, bytes);
+  return b;
+}
+
+// The face vertex under pixel (x, y) of the window, or -1: a ray through the 3D view.
+int pick(const View& view, const std::vector<Vec3>& face, const std::vector<Triangle>& tris, double x, double y) {
+  const double px = x - kPanelWidth, py = y;
+  if (px < 0 || px >= view.width || py < 0 || py >= view.height) return -1;
+  const Eigen::Matrix4d inv = view_projection(view).inverse();
+  const Eigen::Vector2d ndc = pixels_to_ndc(view, {px, py});
+  Eigen::Vector4d a = inv * Eigen::Vector4d(ndc.x(), ndc.y(), -1, 1), b = inv * Eigen::Vector4d(ndc.x(), ndc.y(), 1, 1);
+  const Vec3 o = a.head<3>() / a.w(), d = (b.head<3>() / b.w() - o).normalized();
+  TriangleBvh bvh(face, tris);
+  int t = -1;
+  const double hit = bvh.first_hit(o, d, 0, &t);
+  if (t < 0 || !std::isfinite(hit)) return -1;
+  const Vec3 p = o + hit * d;
+  int best = tris[t].a;
+  for (int v : {tris[t].b, tris[t].c})
+    if ((face[v] - p).norm() < (face[best] - p).norm()) best = v;
+  return best;
+}
+
+int run(int argc, char** argv) {
+  auto args = Args::parse(kStudio, argc, argv, 1);
+  if (!args) return std::fprintf(stderr, "%s\n", args.error().c_str()), 2;
+  if (args->help()) return std::printf("%s", cli::help_text(kStudio).c_str()), 0;
+  auto frames = args->get_int("frames", 0, 1000000);
+  auto width = args->get_int("width", 64, 8192), height = args->get_int("height", 64, 8192);
+  if (!frames || !width || !height)
+    return std::fprintf(stderr, "%s\n", (!frames ? frames : !width ? width : height).error().c_str()), 2;
+  double pick_x = -1, pick_y = -1;
+  if (args->has("pick") && std::sscanf(args->get("pick").c_str(), "%lf,%lf", &pick_x, &pick_y) != 2)
+    return std::fprintf(stderr, "facesculpt-studio: --pick wants X,Y\n"), 2;
+  auto model = load_model(args->get("model"));
+  if (!model) return std::fprintf(stderr, "facesculpt-studio: %s\n", model.error().c_str()), 1;
+  nlohmann::json ops = nlohmann::json::array();
+  if (args->has("script")) {
+    std::ifstream f(args->get("script"));
+    nlohmann::json s;
+    try {
+      s = nlohmann::json::parse(f);
+    } catch (const nlohmann::json::exception& e) {
+      return std::fprintf(stderr, "facesculpt-studio: script %s: not JSON: %s\n", args->get("script").c_str(), e.what()), 1;
+    }
+    if (!s.is_object() || s.value("version", 0) != 1 || !s["ops"].is_array())
+      return std::fprintf(stderr, "facesculpt-studio: script %s: needs {\"version\": 1, \"ops\": [...]}\n",
+                          args->get("script").c_str()), 1;
+    ops = s["ops"];
+    const cli::OpRunner checker(*model);
+    for (size_t i = 0; i < ops.size(); ++i)
+      if (auto st = checker.check(i, ops[i]); !st)
+        return std::fprintf(stderr, "facesculpt-studio: script %s: %s\n", args->get("script").c_str(), st.error().c_str()), 1;
+  }
+
+  ContextOptions co;
+  co.validation = args->flag("validation");
+  auto ctx = VulkanContext::create(co);
+  if (!ctx) return std::fprintf(stderr, "facesculpt-studio: %s\n", ctx.error().c_str()), 1;
+  VulkanContext* context = ctx->get();
+  Editor editor(std::move(*model));
+  GaussNewtonSolver cpu;
+  std::unique_ptr<VulkanSolver> vulkan;
+  if (args->get("backend") == "vulkan") {
+    auto vs = VulkanSolver::create(context, editor.model());
+    if (vs) vulkan = std::move(*vs);
+    else std::fprintf(stderr, "facesculpt-studio: vulkan solver unavailable (%s); using the cpu backend\n", vs.error().c_str());
+  }
+  editor.set_solver(vulkan ? static_cast<Solver*>(vulkan.get()) : &cpu);
+  const std::string backend = vulkan ? "vulkan" : "cpu";
+  const std::string path = vulkan ? "face drawn from the solver's device buffer" : "face uploaded each change (cpu backend)";
+
+  auto renderer = Renderer::create(context, int(*width), int(*height));
+  if (!renderer) return std::fprintf(stderr, "facesculpt-studio: %s\n", renderer.error().c_str()), 1;
+  Renderer& R = **renderer;
+
+  // Dear ImGui with its Vulkan backend on the renderer's pass; no platform window yet.
+  ImGui::CreateContext();
+  ImGuiIO& io = ImGui::GetIO();
+  io.IniFilename = nullptr;
+  io.DisplaySize = ImVec2(float(*width), float(*height));
+  VkDescriptorPoolSize ps{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 8};
+  VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  dpi.flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT;
+  dpi.maxSets = 8;
+  dpi.poolSizeCount = 1;
+  dpi.pPoolSizes = &ps;
+  VkDescriptorPool ui_pool;
+  vkCreateDescriptorPool(context->device(), &dpi, nullptr, &ui_pool);
+  ImGui_ImplVulkan_InitInfo ii{};
+  ii.Instance = context->instance();
+  ii.PhysicalDevice = context->physical_device();
+  ii.Device = context->device();
+  ii.QueueFamily = context->queue_family();
+  ii.Queue = context->queue();
+  ii.DescriptorPool = ui_pool;
+  ii.MinImageCount = 2;
+  ii.ImageCount = 2;
+  ii.MSAASamples = VK_SAMPLE_COUNT_1_BIT;
+  ImGui_ImplVulkan_Init(&ii, R.render_pass());
+  {
+    auto c = R.begin_once();
+    if (!c) return std::fprintf(stderr, "facesculpt-studio: %s\n", c.error().c_str()), 1;
+    ImGui_ImplVulkan_CreateFontsTexture(*c);
+    if (auto st = R.end_once(*c); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+    ImGui_ImplVulkan_DestroyFontUploadObjects();
+  }
+
+  // Meshes: index buffers once; the face from the solver (vulkan) or uploaded; bones uploaded.
+  const std::vector<Triangle> face_tris = triangulate(editor.model().faces);
+  auto index_buffer = [&](const std::vector<Triangle>& T) {
+    std::vector<uint32_t> idx;
+    for (const Triangle& t : T) idx.insert(idx.end(), {uint32_t(t.a), uint32_t(t.b), uint32_t(t.c)});
+    return upload_buffer(context, idx.data(), idx.size() * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
+  };
+  GpuMesh face, skull, jaw;
+  auto fi = index_buffer(face_tris), si = index_buffer(editor.model().skull.triangles),
+       ji = index_buffer(editor.model().jaw.triangles);
+  if (!fi || !si || !ji) return std::fprintf(stderr, "facesculpt-studio: index buffers\n"), 1;
+  face.indices = std::move(*fi);
+  skull.indices = std::move(*si);
+  jaw.indices = std::move(*ji);
+  face.count = uint32_t(face_tris.size() * 3);
+  skull.count = uint32_t(editor.model().skull.triangles.size() * 3);
+  jaw.count = uint32_t(editor.model().jaw.triangles.size() * 3);
+  auto refresh = [&]() -> Status {  // after an edit: the bones, and the face on the cpu backend
+    const BoneState& b = editor.bones();
+    for (auto [mesh, V, bm] : {std::tuple{&skull, &b.skull, &editor.model().skull}, std::tuple{&jaw, &b.jaw, &editor.model().jaw}}) {
+      auto rows = vertex_rows(*V, vertex_normals(*V, polygons(bm->triangles)));
+      auto buf = upload_buffer(context, rows.data(), rows.size() * 4, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+      if (!buf) return fail(buf.error());
+      mesh->vertices = std::move(*buf);
+    }
+    if (vulkan) return vulkan->show(editor.params());
+    const auto X = editor.face();
+    auto rows = vertex_rows(X, vertex_normals(X, editor.model().faces));
+    auto buf = upload_buffer(context, rows.data(), rows.size() * 4, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+    if (!buf) return fail(buf.error());
+    face.vertices = std::move(*buf);
+    return Ok{};
+  };
+  if (auto st = refresh(); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+
+  // The script, through the same editor (each op then refreshes the view, as a UI action would).
+  const cli::OpRunner runner(editor.model());
+  OpReport last;
+  for (size_t i = 0; i < ops.size(); ++i) {
+    auto r = runner.apply(i, ops[i], &editor);
+    if (!r) return std::fprintf(stderr, "facesculpt-studio: script: %s\n", r.error().c_str()), 1;
+    if (r->solved) last = *r;
+    if (auto st = refresh(); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+  }
+
+  const View view = camera_view(editor.model(), int(*width), int(*height));
+  std::vector<double> frame_ms;
+  for (long f = 0; f < std::max<long>(*frames, 1); ++f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    io.DeltaTime = 1.0f / 60;
+    ImGui_ImplVulkan_NewFrame();
+    ImGui::NewFrame();
+    ImGui::SetNextWindowPos(ImVec2(0, 0));
+    ImGui::SetNextWindowSize(ImVec2(float(kPanelWidth), float(*height)));
+    ImGui::Begin("facesculpt", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+    ImGui::Text("backend: %s%s%s", backend.c_str(), vulkan ? " on " : "", vulkan ? context->device_name().c_str() : "");
+    ImGui::TextWrapped("%s", path.c_str());
+    ImGui::Text("last solve: %.1f ms, %d GN / %d CG iterations", last.solve_ms, last.gn_iterations, last.pcg_iterations);
+    ImGui::Separator();
+    int mode = int(editor.mode());
+    ImGui::RadioButton("direct", &mode, 0);
+    ImGui::SameLine();
+    ImGui::RadioButton("semantic", &mode, 1);
+    ImGui::SameLine();
+    ImGui::RadioButton("anatomical", &mode, 2);
+    ImGui::Separator();
+    ImGui::Text("Semantic (relative to the baked face)");
+    for (const SemanticDirection& s : editor.model().semantics) {
+      float v = float(editor.slider(s.name));
+      const float span = float(s.hi - s.lo);
+      ImGui::SliderFloat(s.name.c_str(), &v, -span, span, s.unit == "fraction" ? "%.2f" : "%.1f");
+    }
+    ImGui::Text("Bones (standard deviations)");
+    for (int b = 0; b < 2; ++b)
+      for (int k = 0; k < 3; ++k) {
+        float v = float(editor.bone_coefficient(b, k));
+        const std::string label = std::string(b == 0 ? "skull" : "jaw") + " pc " + std::to_string(k);
+        ImGui::SliderFloat(label.c_str(), &v, -3, 3, "%.2f");
+      }
+    ImGui::Separator();
+    float inner = 15, outer = 40;
+    ImGui::SliderFloat("inner (mm)", &inner, 1, 60);
+    ImGui::SliderFloat("outer (mm)", &outer, 2, 120);
+    bool symmetry = editor.symmetry();
+    ImGui::Checkbox("symmetry", &symmetry);
+    ImGui::Button("bake");
+    ImGui::SameLine();
+    ImGui::Button("undo");
+    ImGui::SameLine();
+    ImGui::Button("redo");
+    ImGui::SameLine();
+    ImGui::Button("random");
+    ImGui::Separator();
+    ImGui::TextWrapped("Keys: Ctrl+Z undo, Ctrl+Shift+Z redo, B bake, S symmetry. Drag on the skin to sculpt; the "
+                       "wheel sets the region of influence.");
+    ImGui::Text("frame %ld", f);
+    ImGui::End();
+    ImGui::Render();
+
+    VkCommandBuffer cmd = R.frame_command_buffer();
+    vkResetCommandBuffer(cmd, 0);
+    VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+    vkBeginCommandBuffer(cmd, &bi);
+    std::vector<MeshDraw> draws(3);
+    draws[0] = {vulkan ? vulkan->face_buffer() : face.vertices.handle(), face.indices.handle(), face.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}};
+    draws[1] = {skull.vertices.handle(), skull.indices.handle(), skull.count, {0.90f, 0.88f, 0.80f, 1}, {float(kBonesBeside), 0, 0}};
+    draws[2] = {jaw.vertices.handle(), jaw.indices.handle(), jaw.count, {0.82f, 0.80f, 0.72f, 1}, {float(kBonesBeside), 0, 0}};
+    const VkRect2D vp{{kPanelWidth, 0}, {uint32_t(view.width), uint32_t(view.height)}};
+    if (auto st = R.draw(draws, view_projection(view), (view.eye - view.target).normalized(), vp, ImGui::GetDrawData(), cmd); !st)
+      return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+    vkEndCommandBuffer(cmd);
+    if (auto st = R.submit(cmd); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+    frame_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+
+  int status = 0;
+  if (args->has("pick"))
+    std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", pick_x, pick_y, pick(view, editor.face(), face_tris, pick_x, pick_y));
+  if (args->has("frames")) {
+    std::vector<double> s = frame_ms;
+    std::sort(s.begin(), s.end());
+    std::printf("{\"frames\": %zu, \"frame_ms_median\": %.3f, \"frame_ms_max\": %.3f, \"solve_ms_last\": %.3f, \"backend\": \"%s\"}\n",
+                frame_ms.size(), s[s.size() / 2], s.back(), last.solve_ms, backend.c_str());
+  }
+  if (args->has("screenshot")) {
+    auto img = R.read_pixels();
+    if (!img) return std::fprintf(stderr, "facesculpt-studio: %s\n", img.error().c_str()), 1;
+    if (auto st = write_png(args->get("screenshot"), *img); !st)
+      return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+  }
+  vkDeviceWaitIdle(context->device());
+  ImGui_ImplVulkan_Shutdown();
+  ImGui::DestroyContext();
+  vkDestroyDescriptorPool(context->device(), ui_pool, nullptr);
+  if (co.validation && context->validation_messages() > 0) {
+    std::fprintf(stderr, "facesculpt-studio: %d validation messages\n", context->validation_messages());
+    status = 1;
+  }
+  return status;
+}
+
+}  // namespace
+}  // namespace facesculpt
+
+int main(int argc, char** argv) { return facesculpt::run(argc, argv); }
