@@ -114,4 +114,37 @@ Status write_png(const std::filesystem::path& path, const Image& img) {
   return write_file_atomic(path, bytes);
 }
 
+Result<Image> read_png(const std::filesystem::path& path) {
+  FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return fail("cannot read " + path.string());
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!png || !info) {
+    std::fclose(f);
+    return fail("cannot read " + path.string() + ": libpng initialisation failed");
+  }
+  Image img;
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, &info, nullptr);
+    std::fclose(f);
+    return fail(path.string() + ": not a readable PNG");
+  }
+  png_init_io(png, f);
+  png_read_info(png, info);
+  // Any PNG to 8-bit RGB.
+  png_set_strip_16(png);
+  png_set_palette_to_rgb(png);
+  png_set_gray_to_rgb(png);
+  png_set_strip_alpha(png);
+  png_read_update_info(png, info);
+  img.width = static_cast<int>(png_get_image_width(png, info));
+  img.height = static_cast<int>(png_get_image_height(png, info));
+  img.rgb.resize(static_cast<size_t>(img.width) * img.height * 3);
+  for (int y = 0; y < img.height; ++y) png_read_row(png, &img.rgb[static_cast<size_t>(y) * img.width * 3], nullptr);
+  png_read_end(png, nullptr);
+  png_destroy_read_struct(&png, &info, nullptr);
+  std::fclose(f);
+  return img;
+}
+
 }  // namespace facesculpt

@@ -36,5 +36,7 @@ Image tile_images(const std::vector<Image>& tiles, int columns, const Vec3& back
 
 // PNG (8-bit RGB) through libpng, written atomically.
 Status write_png(const std::filesystem::path& path, const Image& image);
+// Reads a PNG as 8-bit RGB.
+Result<Image> read_png(const std::filesystem::path& path);
 
 }  // namespace facesculpt

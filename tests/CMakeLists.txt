@@ -58,3 +58,11 @@ add_test(NAME installed_package_consumer
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -DMODEL=${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm
           -P ${CMAKE_SOURCE_DIR}/tests/consumer/run.cmake)
 set_tests_properties(installed_package_consumer PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+
+# The studio without a display: frames, screenshots, picking (validation layer on).
+add_executable(studio_tests studio_test.cc)
+target_link_libraries(studio_tests PRIVATE facesculpt_core GTest::gtest_main)
+target_compile_definitions(studio_tests PRIVATE FACESCULPT_STUDIO_BINARY="$<TARGET_FILE:facesculpt-studio>"
+  TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
+add_dependencies(studio_tests facesculpt-studio)
+gtest_discover_tests(studio_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)

@@ -39,6 +39,7 @@ const Command kStudio = {
      {"screenshot", "OUT.png", "write the last frame to a PNG", ""},
      {"frames", "N", "frames to run", "1"},
      {"pick", "X,Y", "print the face vertex under pixel (X, Y)", ""},
+     {"project", "VERTEX", "print the pixel where a face vertex is drawn", ""},
      {"width", "W", "window width (pixels)", "1280"},
      {"height", "H", "window height (pixels)", "800"},
      {"backend", "B", "vulkan (falls back to cpu) or cpu", "vulkan"},
@@ -311,6 +312,12 @@ int run(int argc, char** argv) {
   int status = 0;
   if (args->has("pick"))
     std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", pick_x, pick_y, pick(view, editor.face(), face_tris, pick_x, pick_y));
+  if (args->has("project")) {
+    auto v = args->get_int("project", 0, long(editor.model().mean_face.size()) - 1);
+    if (!v) return std::fprintf(stderr, "%s\n", v.error().c_str()), 2;
+    const Eigen::Vector2d px = project_to_pixels(view, editor.face()[*v]);
+    std::printf("{\"vertex\": %ld, \"pixel\": [%.2f, %.2f]}\n", *v, px.x() + kPanelWidth, px.y());
+  }
   if (args->has("frames")) {
     std::vector<double> s = frame_ms;
     std::sort(s.begin(), s.end());

@@ -1,0 +1,141 @@
+// facesculpt-studio without a display (offscreen, lavapipe, validation layer on): it runs frames
+// and exits cleanly, its screenshot shows the face, the bones and the panel and follows an edit,
+// and picking a projected vertex returns it.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "model/model_io.h"
+#include "software_render.h"
+#include "test_data.h"
+
+namespace facesculpt {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct StudioRun {
+  int status = -1;
+  std::string out, err;
+};
+
+class StudioTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(testing::fresh_temp_dir("studio"));
+    auto m = load_model(TEST_MODEL);
+    ASSERT_TRUE(m.ok()) << m.error();
+    model_ = new Model(std::move(*m));
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+    delete model_;
+  }
+  static std::string path(const std::string& name) { return (*dir_ / name).string(); }
+  // No DISPLAY: the studio must not need one for these modes.
+  static StudioRun studio(const std::string& args) {
+    const std::string cmd = "env -u DISPLAY " + std::string(FACESCULPT_STUDIO_BINARY) + " --model " + TEST_MODEL +
+                            " --validation " + args + " >" + path("out.txt") + " 2>" + path("err.txt");
+    const int st = std::system(cmd.c_str());
+    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, testing::slurp_file(path("out.txt")), testing::slurp_file(path("err.txt"))};
+  }
+  static nlohmann::json line(const std::string& out, const std::string& key) {
+    std::istringstream in(out);
+    for (std::string l; std::getline(in, l);) {
+      auto j = nlohmann::json::parse(l, nullptr, false);
+      if (!j.is_discarded() && j.contains(key)) return j;
+    }
+    return {};
+  }
+  static fs::path* dir_;
+  static Model* model_;
+};
+fs::path* StudioTest::dir_ = nullptr;
+Model* StudioTest::model_ = nullptr;
+
+const uint8_t kBackground[3] = {33, 36, 41};  // the clear colour (0.13, 0.14, 0.16)
+
+bool background(const Image& img, int x, int y) {
+  const uint8_t* p = &img.rgb[(size_t(y) * img.width + x) * 3];
+  return std::abs(p[0] - kBackground[0]) + std::abs(p[1] - kBackground[1]) + std::abs(p[2] - kBackground[2]) < 6;
+}
+
+TEST_F(StudioTest, RunsFramesAndExitsCleanly) {
+  auto r = studio("--frames 5");
+  ASSERT_EQ(r.status, 0) << r.err;
+  auto j = line(r.out, "frames");
+  ASSERT_FALSE(j.empty()) << r.out;
+  EXPECT_EQ(j["frames"], 5);
+  EXPECT_GT(j["frame_ms_median"].get<double>(), 0);
+  EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
+}
+
+TEST_F(StudioTest, ScreenshotShowsFaceBonesAndPanelAndFollowsAnEdit) {
+  const int nose = model_->landmarks.at("nose_tip");
+  auto before = studio("--screenshot " + path("a.png") + " --project " + std::to_string(nose));
+  ASSERT_EQ(before.status, 0) << before.err;
+  std::ofstream(path("edit.json")) << R"({"version": 1, "ops": [{"op": "drag", "landmark": "nose_tip", "by": [14, 0, 0], "inner": 20, "outer": 50}]})";
+  auto after = studio("--script " + path("edit.json") + " --screenshot " + path("b.png"));
+  ASSERT_EQ(after.status, 0) << after.err;
+  auto a = read_png(path("a.png")), b = read_png(path("b.png"));
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->width, 1280);
+  ASSERT_EQ(a->height, 800);
+  auto px = line(before.out, "pixel")["pixel"];
+  const int nx = int(px[0].template get<double>()), ny = int(px[1].template get<double>());
+  // The face: lit (brighter than the background) at the nose tip.
+  EXPECT_FALSE(background(*a, nx, ny));
+  const uint8_t* n = &a->rgb[(size_t(ny) * a->width + nx) * 3];
+  EXPECT_GT(n[0] + n[1] + n[2], 3 * 90);
+  // The bones: scene pixels well to the right of the face.
+  int bone = 0, panel_text = 0;
+  for (int y = 0; y < a->height; ++y)
+    for (int x = nx + 200; x < std::min(a->width, nx + 450); ++x) bone += !background(*a, x, y);
+  EXPECT_GT(bone, 20000);
+  // The panel: on the left, not the scene's background, with text in it.
+  for (int y = 0; y < a->height; ++y)
+    for (int x = 0; x < 300; ++x) {
+      const uint8_t* p = &a->rgb[(size_t(y) * a->width + x) * 3];
+      panel_text += p[0] > 180 && p[1] > 180 && p[2] > 180;
+    }
+  EXPECT_FALSE(background(*a, 150, 700));
+  EXPECT_GT(panel_text, 500);
+  // The edit moved the nose: pixels change around it, not at the far edge of the scene.
+  int near_changed = 0, far_changed = 0;
+  for (int y = 0; y < a->height; ++y)
+    for (int x = 320; x < a->width; ++x) {
+      const size_t i = (size_t(y) * a->width + x) * 3;
+      const bool changed = std::abs(a->rgb[i] - b->rgb[i]) + std::abs(a->rgb[i + 1] - b->rgb[i + 1]) > 30;
+      const int d2 = (x - nx) * (x - nx) + (y - ny) * (y - ny);
+      if (d2 < 60 * 60) near_changed += changed;
+      if (x > nx + 200) far_changed += changed;
+    }
+  EXPECT_GT(near_changed, 300);
+  EXPECT_LT(far_changed, 50);
+}
+
+TEST_F(StudioTest, PickingAProjectedVertexReturnsIt) {
+  for (const char* name : {"nose_tip", "mouth_corner_l", "glabella"}) {
+    const int v = model_->landmarks.at(name);
+    auto p = studio("--project " + std::to_string(v));
+    ASSERT_EQ(p.status, 0) << p.err;
+    const nlohmann::json px = line(p.out, "pixel")["pixel"];
+    char at[64];
+    std::snprintf(at, sizeof at, "%.2f,%.2f", px[0].template get<double>(), px[1].template get<double>());
+    auto r = studio(std::string("--pick ") + at);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const int picked = line(r.out, "vertex")["vertex"];
+    ASSERT_GE(picked, 0) << name;
+    // The vertex under the pixel: drawn within a few pixels of it (the corner of the hit
+    // triangle nearest the hit); for the nose tip, which nothing hides, the landmark itself.
+    auto back = studio("--project " + std::to_string(picked));
+    const nlohmann::json q = line(back.out, "pixel")["pixel"];
+    EXPECT_LT(std::hypot(q[0].template get<double>() - px[0].template get<double>(),
+                         q[1].template get<double>() - px[1].template get<double>()), 4.0) << name << ": picked " << picked;
+    if (std::string(name) == "nose_tip") EXPECT_LT((model_->mean_face[picked] - model_->mean_face[v]).norm(), 2.0);
+  }
+}
+
+}  // namespace
+}  // namespace facesculpt
