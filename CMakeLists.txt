@@ -124,10 +124,12 @@ foreach(src ${CMAKE_CURRENT_SOURCE_DIR}/ui/studio/mesh.vert ${CMAKE_CURRENT_SOUR
     DEPENDS ${src} COMMENT "glslc ${name}" VERBATIM)
   list(APPEND FACESCULPT_STUDIO_SHADER_INCS ${out})
 endforeach()
-add_executable(facesculpt-studio ui/studio/studio_main.cc ui/studio/renderer.cc ${FACESCULPT_STUDIO_SHADER_INCS})
+find_package(glfw3 3.3 REQUIRED)
+add_executable(facesculpt-studio ui/studio/studio_main.cc ui/studio/renderer.cc ui/studio/swapchain.cc
+  ${FACESCULPT_STUDIO_SHADER_INCS})
 target_include_directories(facesculpt-studio PRIVATE ${FACESCULPT_SHADER_DIR} /usr/include/imgui/backends)
 target_link_libraries(facesculpt-studio PRIVATE facesculpt_ui_common facesculpt_vulkan facesculpt_core
-  facesculpt_source_paths PkgConfig::IMGUI Vulkan::Vulkan)
+  facesculpt_source_paths PkgConfig::IMGUI glfw Vulkan::Vulkan)
 target_compile_options(facesculpt-studio PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
 
 # A host application that owns the Vulkan device and embeds the solver (docs/embedding.md).

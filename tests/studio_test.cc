@@ -115,6 +115,26 @@ TEST_F(StudioTest, ScreenshotShowsFaceBonesAndPanelAndFollowsAnEdit) {
   EXPECT_LT(far_changed, 50);
 }
 
+// A real window (Xvfb's X server, the swapchain on lavapipe): frames run, the window is
+// resized, minimized and restored during them, and the studio exits cleanly.
+TEST_F(StudioTest, WindowUnderXvfbSurvivesResizeAndMinimize) {
+  const std::string cmd = "xvfb-run -a -s '-screen 0 1280x800x24' " + std::string(FACESCULPT_STUDIO_BINARY) +
+                          " --model " + TEST_MODEL + " --validation --frames 12 --exercise-window --screenshot " +
+                          path("w.png") + " >" + path("out.txt") + " 2>" + path("err.txt");
+  const int st = std::system(cmd.c_str());
+  ASSERT_EQ(WIFEXITED(st) ? WEXITSTATUS(st) : -1, 0) << testing::slurp_file(path("err.txt"));
+  auto j = line(testing::slurp_file(path("out.txt")), "frames");
+  ASSERT_FALSE(j.empty());
+  EXPECT_GT(j["frames"].get<int>(), 5);
+  auto img = read_png(path("w.png"));
+  ASSERT_TRUE(img.ok()) << img.error();
+  EXPECT_EQ(img->width, 900);  // the last size the window was given
+  int scene = 0;
+  for (int y = 0; y < img->height; ++y)
+    for (int x = 330; x < img->width; ++x) scene += !background(*img, x, y);
+  EXPECT_GT(scene, 10000);  // the face and bones are drawn at the new size
+}
+
 TEST_F(StudioTest, PickingAProjectedVertexReturnsIt) {
   for (const char* name : {"nose_tip", "mouth_corner_l", "glabella"}) {
     const int v = model_->landmarks.at(name);

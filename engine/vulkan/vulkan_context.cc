@@ -149,6 +149,7 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOption
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
     ici.pNext = &dbg;  // also covers instance creation and destruction
   }
+  for (const std::string& e : options.instance_extensions) extensions.push_back(e.c_str());
   ici.enabledLayerCount = static_cast<uint32_t>(layers.size());
   ici.ppEnabledLayerNames = layers.data();
   ici.enabledExtensionCount = static_cast<uint32_t>(extensions.size());
@@ -201,6 +202,10 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOption
   VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   dci.queueCreateInfoCount = 1;
   dci.pQueueCreateInfos = &q;
+  std::vector<const char*> device_extensions;
+  for (const std::string& e : options.device_extensions) device_extensions.push_back(e.c_str());
+  dci.enabledExtensionCount = static_cast<uint32_t>(device_extensions.size());
+  dci.ppEnabledExtensionNames = device_extensions.data();
   if (VkResult r = vkCreateDevice(c->physical_, &dci, nullptr, &c->device_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateDevice", r);
   vkGetDeviceQueue(c->device_, c->queue_family_, 0, &c->queue_);

@@ -10,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "result.h"
 
@@ -26,6 +27,8 @@ struct ContextOptions {
   // index into vkEnumeratePhysicalDevices; anything else a substring of the device name.
   // Empty falls back to $FACESCULPT_DEVICE.
   std::string device;
+  // Extensions a window system needs (glfwGetRequiredInstanceExtensions; VK_KHR_swapchain).
+  std::vector<std::string> instance_extensions, device_extensions;
 };
 
 // Where a buffer's memory lives. kDevice: device-local (fast for kernels, no host access).

@@ -2,7 +2,10 @@
 // from the solver's own device buffer, the skull and jaw beside it, the Dear ImGui panel on the
 // left; it applies a sculpt script through the same Editor, runs frames, writes a screenshot,
 // and picks the vertex under a pixel. The GLFW window is the next step (docs/studio.md).
+#define GLFW_INCLUDE_VULKAN
+#include <GLFW/glfw3.h>
 #include <imgui.h>
+#include <imgui_impl_glfw.h>
 #include <imgui_impl_vulkan.h>
 
 #include <algorithm>
@@ -18,6 +21,7 @@
 #include "editor/editor.h"
 #include "model/model_io.h"
 #include "renderer.h"
+#include "swapchain.h"
 #include "solver/gauss_newton.h"
 #include "vulkan_solver.h"
 
@@ -43,18 +47,21 @@ const Command kStudio = {
      {"width", "W", "window width (pixels)", "1280"},
      {"height", "H", "window height (pixels)", "800"},
      {"backend", "B", "vulkan (falls back to cpu) or cpu", "vulkan"},
-     {"validation", "", "enable the Khronos validation layer; any message fails the run", ""}}};
+     {"validation", "", "enable the Khronos validation layer; any message fails the run", ""},
+     {"headless", "", "render offscreen even when a display is present", ""},
+     {"exercise-window", "", "resize, minimize and restore the window during the frames (for tests)", ""}}};
 
 constexpr int kPanelWidth = 320;  // the UI panel on the left; the 3D view fills the rest
 constexpr double kBonesBeside = 230;  // mm: the skull and jaw to the right of the face
 
-// The camera of the 3D view: looking at the face and the bones beside it, from the front.
-View camera_view(const Model& m, int width, int height) {
+// The camera of the 3D view: looking at the face and the bones beside it, from the front,
+// turned by `yaw` and `pitch` (radians) about its target.
+View camera_view(const Model& m, int width, int height, double yaw = 0, double pitch = 0, double distance = 1000) {
   Vec3 lo, hi;
   bounds(m.mean_face, &lo, &hi);
   View v;
   v.target = 0.5 * (lo + hi) + Vec3(0.5 * kBonesBeside, 0, 0);
-  v.eye = v.target + Vec3(0, 0, 1000);
+  v.eye = v.target + distance * Vec3(std::sin(yaw) * std::cos(pitch), std::sin(pitch), std::cos(yaw) * std::cos(pitch));
   v.fov_deg = 30;
   v.width = std::max(1, width - kPanelWidth);
   v.height = std::max(1, height);
@@ -141,8 +148,19 @@ int run(int argc, char** argv) {
         return std::fprintf(stderr, "facesculpt-studio: script %s: %s\n", args->get("script").c_str(), st.error().c_str()), 1;
   }
 
+  // A window when there is a display (and GLFW can open one); offscreen otherwise.
+  const char* display = std::getenv("DISPLAY");
+  bool windowed = display && *display && !args->flag("headless") && glfwInit();
   ContextOptions co;
   co.validation = args->flag("validation");
+  if (windowed) {
+    glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
+    uint32_t n = 0;
+    const char** ext = glfwGetRequiredInstanceExtensions(&n);
+    if (!ext) windowed = false;
+    for (uint32_t i = 0; windowed && i < n; ++i) co.instance_extensions.push_back(ext[i]);
+    if (windowed) co.device_extensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
+  }
   auto ctx = VulkanContext::create(co);
   if (!ctx) return std::fprintf(stderr, "facesculpt-studio: %s\n", ctx.error().c_str()), 1;
   VulkanContext* context = ctx->get();
@@ -163,6 +181,21 @@ int run(int argc, char** argv) {
   Renderer& R = **renderer;
 
   // Dear ImGui with its Vulkan backend on the renderer's pass; no platform window yet.
+  GLFWwindow* window = nullptr;
+  VkSurfaceKHR surface = VK_NULL_HANDLE;
+  std::unique_ptr<Swapchain> swapchain;
+  VkFence present_fence = VK_NULL_HANDLE;
+  if (windowed) {
+    window = glfwCreateWindow(int(*width), int(*height), "facesculpt studio", nullptr, nullptr);
+    if (!window) return std::fprintf(stderr, "facesculpt-studio: cannot open a window on %s\n", display), 1;
+    if (glfwCreateWindowSurface(context->instance(), window, nullptr, &surface) != VK_SUCCESS)
+      return std::fprintf(stderr, "facesculpt-studio: cannot make a Vulkan surface for the window\n"), 1;
+    auto sc = Swapchain::create(context, surface, int(*width), int(*height));
+    if (!sc) return std::fprintf(stderr, "facesculpt-studio: %s\n", sc.error().c_str()), 1;
+    swapchain = std::move(*sc);
+    VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
+    vkCreateFence(context->device(), &fi, nullptr, &present_fence);
+  }
   ImGui::CreateContext();
   ImGuiIO& io = ImGui::GetIO();
   io.IniFilename = nullptr;
@@ -186,6 +219,7 @@ int run(int argc, char** argv) {
   ii.ImageCount = 2;
   ii.MSAASamples = VK_SAMPLE_COUNT_1_BIT;
   ImGui_ImplVulkan_Init(&ii, R.render_pass());
+  if (window) ImGui_ImplGlfw_InitForVulkan(window, true);
   {
     auto c = R.begin_once();
     if (!c) return std::fprintf(stderr, "facesculpt-studio: %s\n", c.error().c_str()), 1;
@@ -239,32 +273,75 @@ int run(int argc, char** argv) {
     if (auto st = refresh(); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
   }
 
-  const View view = camera_view(editor.model(), int(*width), int(*height));
+  double yaw = 0, pitch = 0, distance = 1000;
+  View view = camera_view(editor.model(), R.width(), R.height(), yaw, pitch, distance);
   std::vector<double> frame_ms;
-  for (long f = 0; f < std::max<long>(*frames, 1); ++f) {
+  float inner = 15, outer = 40;
+  int picked = -1;
+  double press_x = 0, press_y = 0, last_x = 0, last_y = 0;
+  bool keys[512] = {};
+  // An edit from the UI: applied, then the view refreshed; errors go to the panel.
+  std::string ui_error;
+  auto act = [&](Result<OpReport> r) {
+    if (!r) {
+      ui_error = r.error();
+      return;
+    }
+    ui_error.clear();
+    if (r->solved) last = *r;
+    if (auto st = refresh(); !st) ui_error = st.error();
+  };
+  const long want = *frames;
+  for (long f = 0; window ? !glfwWindowShouldClose(window) && (!args->has("frames") || f < want) : f < std::max<long>(want, 1); ++f) {
     const auto t0 = std::chrono::steady_clock::now();
+    if (window) {
+      glfwPollEvents();
+      if (args->flag("exercise-window")) {  // for the tests: resize, minimize, restore
+        if (f == 2) glfwSetWindowSize(window, 900, 600);
+        if (f == 4) glfwIconifyWindow(window);
+        if (f == 6) glfwRestoreWindow(window);
+      }
+      int fw = 0, fh = 0;
+      glfwGetFramebufferSize(window, &fw, &fh);
+      if (fw == 0 || fh == 0) {  // minimized: nothing to draw
+        glfwWaitEventsTimeout(0.05);
+        continue;
+      }
+      if (fw != R.width() || fh != R.height() || fw != swapchain->width() || fh != swapchain->height()) {
+        if (auto st = R.resize(fw, fh); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+        if (auto st = swapchain->recreate(fw, fh); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+      }
+      ImGui_ImplGlfw_NewFrame();
+    } else {
+      io.DisplaySize = ImVec2(float(R.width()), float(R.height()));
+    }
+    view = camera_view(editor.model(), R.width(), R.height(), yaw, pitch, distance);
     io.DeltaTime = 1.0f / 60;
     ImGui_ImplVulkan_NewFrame();
     ImGui::NewFrame();
     ImGui::SetNextWindowPos(ImVec2(0, 0));
-    ImGui::SetNextWindowSize(ImVec2(float(kPanelWidth), float(*height)));
+    ImGui::SetNextWindowSize(ImVec2(float(kPanelWidth), float(R.height())));
     ImGui::Begin("facesculpt", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
     ImGui::Text("backend: %s%s%s", backend.c_str(), vulkan ? " on " : "", vulkan ? context->device_name().c_str() : "");
     ImGui::TextWrapped("%s", path.c_str());
     ImGui::Text("last solve: %.1f ms, %d GN / %d CG iterations", last.solve_ms, last.gn_iterations, last.pcg_iterations);
+    ImGui::Text("frame: %.1f ms", frame_ms.empty() ? 0.0 : frame_ms.back());
+    if (!ui_error.empty()) ImGui::TextColored(ImVec4(1, 0.4f, 0.3f, 1), "%s", ui_error.c_str());
     ImGui::Separator();
     int mode = int(editor.mode());
-    ImGui::RadioButton("direct", &mode, 0);
+    bool mode_changed = ImGui::RadioButton("direct", &mode, 0);
     ImGui::SameLine();
-    ImGui::RadioButton("semantic", &mode, 1);
+    mode_changed |= ImGui::RadioButton("semantic", &mode, 1);
     ImGui::SameLine();
-    ImGui::RadioButton("anatomical", &mode, 2);
+    mode_changed |= ImGui::RadioButton("anatomical", &mode, 2);
+    if (mode_changed) act(editor.set_mode(EditMode(mode)));
     ImGui::Separator();
     ImGui::Text("Semantic (relative to the baked face)");
     for (const SemanticDirection& s : editor.model().semantics) {
       float v = float(editor.slider(s.name));
       const float span = float(s.hi - s.lo);
       ImGui::SliderFloat(s.name.c_str(), &v, -span, span, s.unit == "fraction" ? "%.2f" : "%.1f");
+      if (ImGui::IsItemDeactivatedAfterEdit()) act(editor.semantic(s.name, v, std::nullopt));
     }
     ImGui::Text("Bones (standard deviations)");
     for (int b = 0; b < 2; ++b)
@@ -272,27 +349,72 @@ int run(int argc, char** argv) {
         float v = float(editor.bone_coefficient(b, k));
         const std::string label = std::string(b == 0 ? "skull" : "jaw") + " pc " + std::to_string(k);
         ImGui::SliderFloat(label.c_str(), &v, -3, 3, "%.2f");
+        if (ImGui::IsItemDeactivatedAfterEdit()) act(editor.bone_pc(b, k, v));
       }
     ImGui::Separator();
-    float inner = 15, outer = 40;
     ImGui::SliderFloat("inner (mm)", &inner, 1, 60);
     ImGui::SliderFloat("outer (mm)", &outer, 2, 120);
+    outer = std::max(outer, inner + 1);
     bool symmetry = editor.symmetry();
-    ImGui::Checkbox("symmetry", &symmetry);
-    ImGui::Button("bake");
+    if (ImGui::Checkbox("symmetry", &symmetry)) act(editor.set_symmetry(symmetry));
+    if (ImGui::Button("bake")) act(editor.bake());
     ImGui::SameLine();
-    ImGui::Button("undo");
+    if (ImGui::Button("undo")) act(editor.undo());
     ImGui::SameLine();
-    ImGui::Button("redo");
+    if (ImGui::Button("redo")) act(editor.redo());
     ImGui::SameLine();
-    ImGui::Button("random");
+    if (ImGui::Button("random")) act(editor.random_face(uint64_t(f) + 1, 1.0));
     ImGui::Separator();
-    ImGui::TextWrapped("Keys: Ctrl+Z undo, Ctrl+Shift+Z redo, B bake, S symmetry. Drag on the skin to sculpt; the "
-                       "wheel sets the region of influence.");
+    ImGui::TextWrapped("Keys: Ctrl+Z undo, Ctrl+Shift+Z redo, B bake, S symmetry. Left-drag on the skin drags it "
+                       "(applied on release); the wheel sets the region of influence; right-drag turns the view, "
+                       "Ctrl+wheel zooms.");
     ImGui::Text("frame %ld", f);
     ImGui::End();
     ImGui::Render();
-
+    if (window && !io.WantCaptureKeyboard) {  // shortcuts, on key press
+      auto pressed = [&](int key) {
+        const bool down = glfwGetKey(window, key) == GLFW_PRESS, edge = down && !keys[key];
+        keys[key] = down;
+        return edge;
+      };
+      const bool ctrl = glfwGetKey(window, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS || glfwGetKey(window, GLFW_KEY_RIGHT_CONTROL) == GLFW_PRESS;
+      const bool shift = glfwGetKey(window, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS || glfwGetKey(window, GLFW_KEY_RIGHT_SHIFT) == GLFW_PRESS;
+      if (pressed(GLFW_KEY_Z) && ctrl) act(shift ? editor.redo() : editor.undo());
+      if (pressed(GLFW_KEY_B)) act(editor.bake());
+      if (pressed(GLFW_KEY_S)) act(editor.set_symmetry(!editor.symmetry()));
+    }
+    if (window && !io.WantCaptureMouse) {  // the 3D view: drag on the skin, orbit, region size
+      double x, y;
+      glfwGetCursorPos(window, &x, &y);
+      if (ImGui::IsMouseClicked(0)) {
+        picked = pick(view, editor.face(), face_tris, x, y);
+        press_x = x, press_y = y;
+      }
+      if (ImGui::IsMouseReleased(0) && picked >= 0) {
+        if (std::hypot(x - press_x, y - press_y) > 2) {
+          // The target: the release pixel at the picked vertex's depth.
+          const Eigen::Matrix4d vp = view_projection(view);
+          Eigen::Vector4d h = vp * editor.face()[picked].homogeneous();
+          const Eigen::Vector2d ndc = pixels_to_ndc(view, {x - kPanelWidth, y});
+          Eigen::Vector4d q = vp.inverse() * Eigen::Vector4d(ndc.x(), ndc.y(), h.z() / h.w(), 1);
+          act(editor.drag(picked, q.head<3>() / q.w(), inner, outer));
+        }
+        picked = -1;
+      }
+      if (ImGui::IsMouseDown(1)) {
+        yaw -= 0.005 * (x - last_x);
+        pitch = std::clamp(pitch + 0.005 * (y - last_y), -1.4, 1.4);
+      }
+      if (io.MouseWheel != 0) {
+        if (io.KeyCtrl) distance = std::clamp(distance * std::pow(0.9, io.MouseWheel), 200.0, 4000.0);
+        else {
+          const float k = float(std::pow(1.1, io.MouseWheel));
+          inner = std::clamp(inner * k, 1.0f, 60.0f);
+          outer = std::clamp(outer * k, inner + 1, 120.0f);
+        }
+      }
+      last_x = x, last_y = y;
+    }
     VkCommandBuffer cmd = R.frame_command_buffer();
     vkResetCommandBuffer(cmd, 0);
     VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
@@ -301,11 +423,22 @@ int run(int argc, char** argv) {
     draws[0] = {vulkan ? vulkan->face_buffer() : face.vertices.handle(), face.indices.handle(), face.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}};
     draws[1] = {skull.vertices.handle(), skull.indices.handle(), skull.count, {0.90f, 0.88f, 0.80f, 1}, {float(kBonesBeside), 0, 0}};
     draws[2] = {jaw.vertices.handle(), jaw.indices.handle(), jaw.count, {0.82f, 0.80f, 0.72f, 1}, {float(kBonesBeside), 0, 0}};
-    const VkRect2D vp{{kPanelWidth, 0}, {uint32_t(view.width), uint32_t(view.height)}};
+    const VkRect2D vp{{kPanelWidth, 0}, {uint32_t(std::max(0, R.width() - kPanelWidth)), uint32_t(R.height())}};
     if (auto st = R.draw(draws, view_projection(view), (view.eye - view.target).normalized(), vp, ImGui::GetDrawData(), cmd); !st)
       return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
-    vkEndCommandBuffer(cmd);
-    if (auto st = R.submit(cmd); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+    if (window) {
+      auto ok = swapchain->present(cmd, R.color_image(), R.width(), R.height(), present_fence);
+      if (!ok) return std::fprintf(stderr, "facesculpt-studio: %s\n", ok.error().c_str()), 1;
+      if (!*ok) {
+        int fw = 0, fh = 0;
+        glfwGetFramebufferSize(window, &fw, &fh);
+        if (fw > 0 && fh > 0)
+          if (auto st = swapchain->recreate(fw, fh); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+      }
+    } else {
+      vkEndCommandBuffer(cmd);
+      if (auto st = R.submit(cmd); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+    }
     frame_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
 
@@ -332,8 +465,16 @@ int run(int argc, char** argv) {
   }
   vkDeviceWaitIdle(context->device());
   ImGui_ImplVulkan_Shutdown();
+  if (window) ImGui_ImplGlfw_Shutdown();
   ImGui::DestroyContext();
   vkDestroyDescriptorPool(context->device(), ui_pool, nullptr);
+  if (window) {
+    swapchain.reset();
+    vkDestroyFence(context->device(), present_fence, nullptr);
+    vkDestroySurfaceKHR(context->instance(), surface, nullptr);
+    glfwDestroyWindow(window);
+    glfwTerminate();
+  }
   if (co.validation && context->validation_messages() > 0) {
     std::fprintf(stderr, "facesculpt-studio: %d validation messages\n", context->validation_messages());
     status = 1;
