@@ -69,6 +69,20 @@ TEST_F(EditorTest, DragReachesItsTargetAndStaysInsideItsRegion) {
   EXPECT_EQ(flipped, 0);
 }
 
+TEST_F(EditorTest, ADragGestureIsOneUndoStepAndEndsOnItsTarget) {
+  const int v = landmark("nose_tip");
+  const auto before = editor_->face();
+  ASSERT_TRUE(editor_->drag(v, before[v] + Vec3(0, 0, 2), 15, 40).ok());
+  for (int i = 2; i <= 8; i += 2) ASSERT_TRUE(editor_->drag_move(v, before[v] + Vec3(0, 0.5 * i, i), 2).ok());
+  const Vec3 target = before[v] + Vec3(0, 4, 8);
+  ASSERT_TRUE(editor_->drag_move(v, target, 30).ok());
+  EXPECT_LT((editor_->face()[v] - target).norm(), 1.0);
+  EXPECT_EQ(editor_->undo_depth(), 1u);
+  ASSERT_TRUE(editor_->undo().ok());
+  EXPECT_EQ(editor_->face(), before);
+  EXPECT_FALSE(editor_->drag_move(v, target, 2).ok());  // the gesture ended with the undo
+}
+
 TEST_F(EditorTest, DragInTwoDimensionsLandsOnItsPixel) {
   View view;
   view.eye = Vec3(150, 40, 650);

@@ -191,7 +191,7 @@ void Editor::update_bones() {
   state_.bones = std::move(b);
 }
 
-Result<OpReport> Editor::solve(const std::string& op) {
+Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   OpReport r;
   r.op = op;
   if (!solver_) return fail(op + ": no solver");
@@ -201,7 +201,9 @@ Result<OpReport> Editor::solve(const std::string& op) {
     return r;
   }
   const auto t0 = std::chrono::steady_clock::now();
-  auto rep = solver_->solve(model_, state_.bones, c, &state_.params, SolveOptions());
+  SolveOptions opt;
+  opt.max_iterations = max_iterations;
+  auto rep = solver_->solve(model_, state_.bones, c, &state_.params, opt);
   r.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (!rep) return fail(op + ": " + rep.error());
   r.solved = true;
@@ -240,10 +242,24 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
     std::erase_if(state_.holds, [&](const PositionTarget& t) { return t.vertex == v; });
     state_.drags.push_back({v, p, kHandleWeight});
   }
+  gesture_vertex_ = vertex;
   return solve("drag");
 }
 
+Result<OpReport> Editor::drag_move(int vertex, const Vec3& target, int max_iterations) {
+  if (vertex != gesture_vertex_ || state_.mode != EditMode::kDirect || undo_.empty())
+    return fail("drag_move: no drag of vertex " + std::to_string(vertex) + " to continue");
+  if (!target.allFinite() || max_iterations < 1) return fail("drag_move: the target must be finite");
+  const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
+  for (PositionTarget& t : state_.drags) {
+    if (t.vertex == vertex) t.target = target;
+    if (state_.symmetry && m != vertex && t.vertex == m) t.target = mirrored(target);
+  }
+  return solve("drag", max_iterations);
+}
+
 Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer) {
+  gesture_vertex_ = -1;
   if (auto st = check_vertex(vertex); !st) return fail("drag2d: " + st.error());
   if (!px.allFinite() || view.width <= 0 || view.height <= 0 || !(view.fov_deg > 0 && view.fov_deg < 180) ||
       !view.eye.allFinite() || !view.target.allFinite() || !view.up.allFinite() || (view.eye - view.target).norm() == 0)
@@ -270,6 +286,7 @@ Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vecto
 }
 
 Result<OpReport> Editor::semantic(const std::string& feature, double value, const std::optional<Region>& region) {
+  gesture_vertex_ = -1;
   bool known = false;
   for (const SemanticDirection& s : model_.semantics) known |= s.name == feature;
   if (!known) return fail("semantic: unknown feature '" + feature + "'");
@@ -290,6 +307,7 @@ Result<OpReport> Editor::semantic(const std::string& feature, double value, cons
 }
 
 Result<OpReport> Editor::bone_pc(int bone, int pc, double value) {
+  gesture_vertex_ = -1;
   if (bone != 0 && bone != 1) return fail("bone: unknown bone (skull or jaw)");
   Eigen::VectorXd& c = bone == 0 ? state_.skull_pc : state_.jaw_pc;
   if (pc < 0 || pc >= c.size())
@@ -303,6 +321,7 @@ Result<OpReport> Editor::bone_pc(int bone, int pc, double value) {
 }
 
 Result<OpReport> Editor::move_jaw(const Vec3& translate, const Vec3& rotate_deg) {
+  gesture_vertex_ = -1;
   if (!translate.allFinite() || !rotate_deg.allFinite()) return fail("bone_move: NaN or Inf");
   push_history();
   if (auto st = ensure_mode(EditMode::kAnatomical); !st) return fail(st.error());
@@ -353,6 +372,7 @@ Status Editor::bake_now() {
 }
 
 Result<OpReport> Editor::bake() {
+  gesture_vertex_ = -1;
   push_history();
   if (auto st = bake_now(); !st) return fail("bake: " + st.error());
   OpReport r;
@@ -369,6 +389,7 @@ Status Editor::ensure_mode(EditMode mode) {
 }
 
 Result<OpReport> Editor::set_mode(EditMode mode) {
+  gesture_vertex_ = -1;
   OpReport r;
   r.op = "mode";
   if (mode == state_.mode) return r;
@@ -378,6 +399,7 @@ Result<OpReport> Editor::set_mode(EditMode mode) {
 }
 
 Result<OpReport> Editor::set_symmetry(bool on) {
+  gesture_vertex_ = -1;
   push_history();
   state_.symmetry = on;
   OpReport r;
@@ -386,6 +408,7 @@ Result<OpReport> Editor::set_symmetry(bool on) {
 }
 
 Result<OpReport> Editor::undo() {
+  gesture_vertex_ = -1;
   if (undo_.empty()) return fail("undo: nothing to undo");
   redo_.push_back(state_);
   State s = std::move(undo_.back());
@@ -397,6 +420,7 @@ Result<OpReport> Editor::undo() {
 }
 
 Result<OpReport> Editor::redo() {
+  gesture_vertex_ = -1;
   if (redo_.empty()) return fail("redo: nothing to redo");
   undo_.push_back(state_);
   State s = std::move(redo_.back());
@@ -408,6 +432,7 @@ Result<OpReport> Editor::redo() {
 }
 
 Result<OpReport> Editor::random_face(uint64_t seed, double scale) {
+  gesture_vertex_ = -1;
   if (!std::isfinite(scale) || scale < 0) return fail("random: scale must be finite and >= 0");
   push_history();
   if (auto st = ensure_mode(EditMode::kSemantic); !st) return fail(st.error());

@@ -61,6 +61,10 @@ class Editor {
   // Drags `vertex` to `target`; vertices within `inner` mm are free, between inner and outer
   // held with a weight rising smoothly to 1, and a random 5% beyond `outer` held in place.
   Result<OpReport> drag(int vertex, const Vec3& target, double inner, double outer);
+  // Moves the target of the gesture begun by the last drag (same vertex), without a new undo
+  // step or region: the studio calls it as the mouse moves, with few iterations per frame
+  // (warm-started), and once more with the full count on release.
+  Result<OpReport> drag_move(int vertex, const Vec3& target, int max_iterations);
   // As drag, but the vertex's projection in `view` is pulled to pixel `px` (it may slide along
   // its ray). Earlier 2D targets of another view become 3D targets where they are.
   Result<OpReport> drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer);
@@ -126,13 +130,14 @@ class Editor {
   void restore(State s);
   void update_bones();
   void add_drag_region(int vertex, double inner, double outer, const std::vector<Vec3>& X);
-  Result<OpReport> solve(const std::string& op);
+  Result<OpReport> solve(const std::string& op, int max_iterations = 30);
   Status bake_now();
 
   Model model_;
   Solver* solver_ = nullptr;
   uint64_t seed_;
   uint64_t draws_ = 0;  // random draws so far: each region's holds differ, reproducibly
+  int gesture_vertex_ = -1;  // the vertex of the last drag, while drag_move may continue it
   State state_;
   std::vector<State> undo_, redo_;
 };

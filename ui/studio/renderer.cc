@@ -147,6 +147,18 @@ Result<std::unique_ptr<Renderer>> Renderer::create(VulkanContext* ctx, int width
   gp.layout = r->layout_;
   gp.renderPass = r->pass_;
   VkResult res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &r->pipeline_);
+  // The same, alpha-blended without depth writes.
+  VkPipelineColorBlendAttachmentState over = blend;
+  over.blendEnable = VK_TRUE;
+  over.srcColorBlendFactor = VK_BLEND_FACTOR_SRC_ALPHA;
+  over.dstColorBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+  over.colorBlendOp = VK_BLEND_OP_ADD;
+  over.srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
+  over.dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+  over.alphaBlendOp = VK_BLEND_OP_ADD;
+  cb.pAttachments = &over;
+  ds.depthWriteEnable = VK_FALSE;
+  if (res == VK_SUCCESS) res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &r->blended_);
   vkDestroyShaderModule(d, vs, nullptr);
   vkDestroyShaderModule(d, fs, nullptr);
   if (auto st = check(res, "vkCreateGraphicsPipelines"); !st) return fail(st.error());
@@ -177,6 +189,7 @@ Renderer::~Renderer() {
   if (fence_) vkDestroyFence(d, fence_, nullptr);
   if (pool_) vkDestroyCommandPool(d, pool_, nullptr);
   if (pipeline_) vkDestroyPipeline(d, pipeline_, nullptr);
+  if (blended_) vkDestroyPipeline(d, blended_, nullptr);
   if (layout_) vkDestroyPipelineLayout(d, layout_, nullptr);
   if (pass_) vkDestroyRenderPass(d, pass_, nullptr);
 }
@@ -283,17 +296,24 @@ Status Renderer::draw(const std::vector<MeshDraw>& meshes, const Eigen::Matrix4d
                  float(viewport.extent.height), 0, 1};
     vkCmdSetViewport(cmd, 0, 1, &v);
     vkCmdSetScissor(cmd, 0, 1, &viewport);
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_);
     // OpenGL clip space (y up, z in [-1, 1]) to Vulkan's (y down, z in [0, 1]).
     Eigen::Matrix4d gl_to_vk;
     gl_to_vk << 1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 0.5, 0.5, 0, 0, 0, 1;
     const Eigen::Matrix4f clip = (gl_to_vk * clip_from_head).cast<float>();
-    for (const MeshDraw& m : meshes) {
+    // Opaque meshes first, then the transparent ones over them.
+    std::vector<const MeshDraw*> order;
+    for (const MeshDraw& m : meshes)
+      if (!m.transparent) order.push_back(&m);
+    for (const MeshDraw& m : meshes)
+      if (m.transparent) order.push_back(&m);
+    for (const MeshDraw* mp : order) {
+      const MeshDraw& m = *mp;
       if (!m.vertices || !m.indices || !m.index_count) continue;
+      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, m.transparent ? blended_ : pipeline_);
       Push p;
       std::memcpy(p.clip_from_head, clip.data(), sizeof p.clip_from_head);  // column-major, as GLSL
       std::memcpy(p.color, m.color, sizeof p.color);
-      p.offset[0] = m.offset[0], p.offset[1] = m.offset[1], p.offset[2] = m.offset[2], p.offset[3] = 0;
+      p.offset[0] = m.offset[0], p.offset[1] = m.offset[1], p.offset[2] = m.offset[2], p.offset[3] = m.scale;
       p.light[0] = float(light.x()), p.light[1] = float(light.y()), p.light[2] = float(light.z()), p.light[3] = 0;
       vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof p, &p);
       const VkDeviceSize zero = 0;

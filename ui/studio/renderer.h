@@ -20,6 +20,8 @@ struct MeshDraw {
   uint32_t index_count = 0;
   float color[4] = {0.8f, 0.8f, 0.8f, 1};
   float offset[3] = {0, 0, 0};
+  float scale = 1;
+  bool transparent = false;  // blended over the scene, not writing depth (the region spheres)
 };
 
 class Renderer {
@@ -54,7 +56,7 @@ class Renderer {
   int width_ = 0, height_ = 0;
   VkRenderPass pass_ = VK_NULL_HANDLE;
   VkPipelineLayout layout_ = VK_NULL_HANDLE;
-  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  VkPipeline pipeline_ = VK_NULL_HANDLE, blended_ = VK_NULL_HANDLE;
   VkImage color_ = VK_NULL_HANDLE, depth_ = VK_NULL_HANDLE;
   VkDeviceMemory color_mem_ = VK_NULL_HANDLE, depth_mem_ = VK_NULL_HANDLE;
   VkImageView color_view_ = VK_NULL_HANDLE, depth_view_ = VK_NULL_HANDLE;

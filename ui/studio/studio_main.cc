@@ -85,6 +85,23 @@ std::vector<std::vector<int>> polygons(const std::vector<Triangle>& T) {
   return F;
 }
 
+// A unit sphere (#V x {position, normal} rows; triangles), for the region of influence.
+void unit_sphere(std::vector<float>* rows, std::vector<uint32_t>* tris) {
+  const int rings = 16, segments = 32;
+  std::vector<Vec3> V, N;
+  for (int i = 0; i <= rings; ++i)
+    for (int j = 0; j <= segments; ++j) {
+      const double th = M_PI * i / rings, ph = 2 * M_PI * j / segments;
+      V.push_back(Vec3(std::sin(th) * std::cos(ph), std::cos(th), std::sin(th) * std::sin(ph)));
+    }
+  *rows = vertex_rows(V, V);
+  for (int i = 0; i < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      const uint32_t a = i * (segments + 1) + j, b = a + segments + 1;
+      tris->insert(tris->end(), {a, b, a + 1, a + 1, b, b + 1});
+    }
+}
+
 struct GpuMesh {
   Buffer vertices, indices;
   uint32_t count = 0;
@@ -98,14 +115,14 @@ Result<Buffer> upload_buffer(VulkanContext* ctx, const void* data, size_t bytes,
 }
 
 // The face vertex under pixel (x, y) of the window, or -1: a ray through the 3D view.
-int pick(const View& view, const std::vector<Vec3>& face, const std::vector<Triangle>& tris, double x, double y) {
+int pick(const View& view, const std::vector<Vec3>& face, const std::vector<Triangle>& tris, const TriangleBvh& bvh,
+         double x, double y) {
   const double px = x - kPanelWidth, py = y;
   if (px < 0 || px >= view.width || py < 0 || py >= view.height) return -1;
   const Eigen::Matrix4d inv = view_projection(view).inverse();
   const Eigen::Vector2d ndc = pixels_to_ndc(view, {px, py});
   Eigen::Vector4d a = inv * Eigen::Vector4d(ndc.x(), ndc.y(), -1, 1), b = inv * Eigen::Vector4d(ndc.x(), ndc.y(), 1, 1);
   const Vec3 o = a.head<3>() / a.w(), d = (b.head<3>() / b.w() - o).normalized();
-  TriangleBvh bvh(face, tris);
   int t = -1;
   const double hit = bvh.first_hit(o, d, 0, &t);
   if (t < 0 || !std::isfinite(hit)) return -1;
@@ -245,7 +262,23 @@ int run(int argc, char** argv) {
   face.count = uint32_t(face_tris.size() * 3);
   skull.count = uint32_t(editor.model().skull.triangles.size() * 3);
   jaw.count = uint32_t(editor.model().jaw.triangles.size() * 3);
-  auto refresh = [&]() -> Status {  // after an edit: the bones, and the face on the cpu backend
+  GpuMesh sphere;
+  {
+    std::vector<float> rows;
+    std::vector<uint32_t> tris;
+    unit_sphere(&rows, &tris);
+    auto vb = upload_buffer(context, rows.data(), rows.size() * 4, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+    auto ib = upload_buffer(context, tris.data(), tris.size() * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
+    if (!vb || !ib) return std::fprintf(stderr, "facesculpt-studio: sphere buffers\n"), 1;
+    sphere.vertices = std::move(*vb);
+    sphere.indices = std::move(*ib);
+    sphere.count = uint32_t(tris.size());
+  }
+  std::vector<Vec3> face_now;      // the current face, and its BVH for picking
+  std::unique_ptr<TriangleBvh> bvh;
+  auto refresh = [&]() -> Status {  // after an edit: the bones, the picking BVH, the face on the cpu backend
+    face_now = editor.face();
+    bvh = std::make_unique<TriangleBvh>(face_now, face_tris);
     const BoneState& b = editor.bones();
     for (auto [mesh, V, bm] : {std::tuple{&skull, &b.skull, &editor.model().skull}, std::tuple{&jaw, &b.jaw, &editor.model().jaw}}) {
       auto rows = vertex_rows(*V, vertex_normals(*V, polygons(bm->triangles)));
@@ -277,8 +310,10 @@ int run(int argc, char** argv) {
   View view = camera_view(editor.model(), R.width(), R.height(), yaw, pitch, distance);
   std::vector<double> frame_ms;
   float inner = 15, outer = 40;
-  int picked = -1;
-  double press_x = 0, press_y = 0, last_x = 0, last_y = 0;
+  int picked = -1, hover = -1;
+  bool dragging = false;
+  double press_x = 0, press_y = 0, last_x = 0, last_y = 0, press_depth = 0;
+  Vec3 drag_target = Vec3::Zero();
   bool keys[512] = {};
   // An edit from the UI: applied, then the view refreshed; errors go to the panel.
   std::string ui_error;
@@ -366,7 +401,7 @@ int run(int argc, char** argv) {
     if (ImGui::Button("random")) act(editor.random_face(uint64_t(f) + 1, 1.0));
     ImGui::Separator();
     ImGui::TextWrapped("Keys: Ctrl+Z undo, Ctrl+Shift+Z redo, B bake, S symmetry. Left-drag on the skin drags it "
-                       "(applied on release); the wheel sets the region of influence; right-drag turns the view, "
+                       "(the blue spheres: the region of influence, sized by the wheel); right-drag turns the view, "
                        "Ctrl+wheel zooms.");
     ImGui::Text("frame %ld", f);
     ImGui::End();
@@ -386,20 +421,30 @@ int run(int argc, char** argv) {
     if (window && !io.WantCaptureMouse) {  // the 3D view: drag on the skin, orbit, region size
       double x, y;
       glfwGetCursorPos(window, &x, &y);
+      hover = pick(view, face_now, face_tris, *bvh, x, y);
       if (ImGui::IsMouseClicked(0)) {
-        picked = pick(view, editor.face(), face_tris, x, y);
+        picked = hover;
         press_x = x, press_y = y;
-      }
-      if (ImGui::IsMouseReleased(0) && picked >= 0) {
-        if (std::hypot(x - press_x, y - press_y) > 2) {
-          // The target: the release pixel at the picked vertex's depth.
-          const Eigen::Matrix4d vp = view_projection(view);
-          Eigen::Vector4d h = vp * editor.face()[picked].homogeneous();
-          const Eigen::Vector2d ndc = pixels_to_ndc(view, {x - kPanelWidth, y});
-          Eigen::Vector4d q = vp.inverse() * Eigen::Vector4d(ndc.x(), ndc.y(), h.z() / h.w(), 1);
-          act(editor.drag(picked, q.head<3>() / q.w(), inner, outer));
+        dragging = false;
+        if (picked >= 0) {
+          const Eigen::Vector4d h = view_projection(view) * editor.face()[picked].homogeneous();
+          press_depth = h.z() / h.w();
         }
+      }
+      if (ImGui::IsMouseDown(0) && picked >= 0 && (dragging || std::hypot(x - press_x, y - press_y) > 2)) {
+        // The target: the cursor at the picked vertex's depth. A gesture is one undo step,
+        // solved a little each frame (warm-started) so that the window stays responsive, and
+        // converging while the mouse is still.
+        const Eigen::Vector2d ndc = pixels_to_ndc(view, {x - kPanelWidth, y});
+        const Eigen::Vector4d q = view_projection(view).inverse() * Eigen::Vector4d(ndc.x(), ndc.y(), press_depth, 1);
+        drag_target = q.head<3>() / q.w();
+        act(dragging ? editor.drag_move(picked, drag_target, 2) : editor.drag(picked, drag_target, inner, outer));
+        dragging = true;
+      }
+      if (ImGui::IsMouseReleased(0)) {
+        if (dragging) act(editor.drag_move(picked, drag_target, 30));
         picked = -1;
+        dragging = false;
       }
       if (ImGui::IsMouseDown(1)) {
         yaw -= 0.005 * (x - last_x);
@@ -420,9 +465,17 @@ int run(int argc, char** argv) {
     VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
     vkBeginCommandBuffer(cmd, &bi);
     std::vector<MeshDraw> draws(3);
-    draws[0] = {vulkan ? vulkan->face_buffer() : face.vertices.handle(), face.indices.handle(), face.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}};
-    draws[1] = {skull.vertices.handle(), skull.indices.handle(), skull.count, {0.90f, 0.88f, 0.80f, 1}, {float(kBonesBeside), 0, 0}};
-    draws[2] = {jaw.vertices.handle(), jaw.indices.handle(), jaw.count, {0.82f, 0.80f, 0.72f, 1}, {float(kBonesBeside), 0, 0}};
+    draws[0] = {vulkan ? vulkan->face_buffer() : face.vertices.handle(), face.indices.handle(), face.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false};
+    draws[1] = {skull.vertices.handle(), skull.indices.handle(), skull.count, {0.90f, 0.88f, 0.80f, 1}, {float(kBonesBeside), 0, 0}, 1, false};
+    draws[2] = {jaw.vertices.handle(), jaw.indices.handle(), jaw.count, {0.82f, 0.80f, 0.72f, 1}, {float(kBonesBeside), 0, 0}, 1, false};
+    // The region of influence around the vertex under the cursor (or being dragged).
+    const int centre = dragging ? picked : hover;
+    if (window && centre >= 0 && editor.mode() == EditMode::kDirect) {
+      const Vec3 c = editor.face()[centre];
+      for (auto [r, a] : {std::pair{inner, 0.28f}, std::pair{outer, 0.12f}})
+        draws.push_back({sphere.vertices.handle(), sphere.indices.handle(), sphere.count, {0.35f, 0.6f, 1.0f, a},
+                         {float(c.x()), float(c.y()), float(c.z())}, r, true});
+    }
     const VkRect2D vp{{kPanelWidth, 0}, {uint32_t(std::max(0, R.width() - kPanelWidth)), uint32_t(R.height())}};
     if (auto st = R.draw(draws, view_projection(view), (view.eye - view.target).normalized(), vp, ImGui::GetDrawData(), cmd); !st)
       return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
@@ -444,7 +497,7 @@ int run(int argc, char** argv) {
 
   int status = 0;
   if (args->has("pick"))
-    std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", pick_x, pick_y, pick(view, editor.face(), face_tris, pick_x, pick_y));
+    std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", pick_x, pick_y, pick(view, face_now, face_tris, *bvh, pick_x, pick_y));
   if (args->has("project")) {
     auto v = args->get_int("project", 0, long(editor.model().mean_face.size()) - 1);
     if (!v) return std::fprintf(stderr, "%s\n", v.error().c_str()), 2;
