@@ -63,6 +63,7 @@ set_tests_properties(installed_package_consumer PROPERTIES FIXTURES_REQUIRED tes
 add_executable(studio_tests studio_test.cc)
 target_link_libraries(studio_tests PRIVATE facesculpt_core GTest::gtest_main)
 target_compile_definitions(studio_tests PRIVATE FACESCULPT_STUDIO_BINARY="$<TARGET_FILE:facesculpt-studio>"
+  FACESCULPT_BINARY="$<TARGET_FILE:facesculpt>"
   TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
-add_dependencies(studio_tests facesculpt-studio)
+add_dependencies(studio_tests facesculpt-studio facesculpt)
 gtest_discover_tests(studio_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)

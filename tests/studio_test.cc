@@ -135,6 +135,20 @@ TEST_F(StudioTest, WindowUnderXvfbSurvivesResizeAndMinimize) {
   EXPECT_GT(scene, 10000);  // the face and bones are drawn at the new size
 }
 
+// Sessions: the studio saves what it did; facesculpt sculpt (and the studio) continue from it.
+TEST_F(StudioTest, SessionsSavedByTheStudioOpenInTheCliExactly) {
+  std::ofstream(path("s.json")) << R"({"version": 1, "ops": [{"op": "semantic", "feature": "age", "value": 10},
+                                    {"op": "drag", "landmark": "nose_tip", "by": [0, 0, 4]}]})";
+  auto r = studio("--backend cpu --script " + path("s.json") + " --save " + path("s.session"));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string sculpt = std::string(FACESCULPT_BINARY) + " sculpt --quiet --backend cpu --model " + TEST_MODEL;
+  ASSERT_EQ(std::system((sculpt + " --open " + path("s.session") + " --out " + path("a.obj")).c_str()), 0);
+  ASSERT_EQ(std::system((sculpt + " --script " + path("s.json") + " --out " + path("b.obj")).c_str()), 0);
+  EXPECT_EQ(testing::slurp_file(path("a.obj")), testing::slurp_file(path("b.obj")));
+  auto again = studio("--backend cpu --open " + path("s.session") + " --screenshot " + path("s.png"));
+  EXPECT_EQ(again.status, 0) << again.err;
+}
+
 TEST_F(StudioTest, PickingAProjectedVertexReturnsIt) {
   for (const char* name : {"nose_tip", "mouth_corner_l", "glabella"}) {
     const int v = model_->landmarks.at(name);

@@ -52,35 +52,6 @@ Result<json> read_json(const std::string& path, const char* what) {
   }
 }
 
-uint64_t fnv_file(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  uint64_t h = 1469598103934665603ull;
-  char buf[1 << 16];
-  while (f.read(buf, sizeof buf) || f.gcount() > 0) {
-    for (std::streamsize i = 0; i < f.gcount(); ++i) h = (h ^ uint8_t(buf[i])) * 1099511628211ull;
-    if (!f) break;
-  }
-  return h;
-}
-
-uint64_t fnv_face(const std::vector<Vec3>& X) {
-  uint64_t h = 1469598103934665603ull;
-  for (const Vec3& v : X)
-    for (int c = 0; c < 3; ++c) {
-      double d = v[c];
-      uint64_t bits;
-      std::memcpy(&bits, &d, 8);
-      for (int b = 0; b < 8; ++b) h = (h ^ ((bits >> (8 * b)) & 0xff)) * 1099511628211ull;
-    }
-  return h;
-}
-
-std::string hex(uint64_t h) {
-  char s[17];
-  std::snprintf(s, sizeof s, "%016llx", (unsigned long long)h);
-  return s;
-}
-
 }  // namespace
 
 int run_sculpt(int argc, char** argv) {
@@ -96,25 +67,18 @@ int run_sculpt(int argc, char** argv) {
   const bool quiet = args->flag("quiet");
   auto model = load_model(args->get("model"));
   if (!model) return std::fprintf(stderr, "facesculpt sculpt: %s\n", model.error().c_str()), 1;
-  const std::string model_id = hex(fnv_file(args->get("model")));
+  const std::string model_id = model_identity(args->get("model"));
 
   // Everything to run: the session's ops, then the script's; all checked before any runs.
   json prior = json::array(), script_ops = json::array();
   std::string session_face;
   uint64_t session_seed = uint64_t(*seed);
   if (args->has("open")) {
-    auto s = read_json(args->get("open"), "session");
+    auto s = read_session(args->get("open"), model_id);
     if (!s) return std::fprintf(stderr, "facesculpt sculpt: %s\n", s.error().c_str()), 1;
-    if (!s->is_object() || s->value("format", "") != "facesculpt-session" || s->value("version", 0) != 1 ||
-        !(*s)["ops"].is_array())
-      return std::fprintf(stderr, "facesculpt sculpt: session %s: not a facesculpt session (version 1)\n",
-                          args->get("open").c_str()), 1;
-    if (s->value("model", "") != model_id)
-      return std::fprintf(stderr, "facesculpt sculpt: session %s was made with another model (%s, this one is %s)\n",
-                          args->get("open").c_str(), s->value("model", "?").c_str(), model_id.c_str()), 1;
-    prior = (*s)["ops"];
-    session_face = s->value("face", "");
-    session_seed = s->value("seed", uint64_t(1));
+    prior = s->ops;
+    session_face = s->face;
+    session_seed = s->seed;
   }
   if (args->has("script")) {
     auto s = read_json(args->get("script"), "script");
@@ -174,7 +138,7 @@ int run_sculpt(int argc, char** argv) {
   for (size_t i = 0; i < prior.size(); ++i)
     if (auto r = runner.apply(i, prior[i], &editor); !r)
       return std::fprintf(stderr, "facesculpt sculpt: session %s: %s\n", args->get("open").c_str(), r.error().c_str()), 1;
-  if (!session_face.empty() && hex(fnv_face(editor.face())) != session_face && !quiet)
+  if (!session_face.empty() && face_hash(editor.face()) != session_face && !quiet)
     std::fprintf(stderr, "facesculpt sculpt: note: the session was saved with another backend or build; its face is "
                          "reproduced by re-solving, not bit for bit\n");
   json report = json::array();
@@ -204,11 +168,9 @@ int run_sculpt(int argc, char** argv) {
       return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   }
   if (args->has("save")) {
-    json all = prior;
-    for (const auto& op : script_ops) all.push_back(op);
-    json session = {{"format", "facesculpt-session"}, {"version", 1}, {"model", model_id}, {"seed", session_seed},
-                    {"backend", vulkan ? "vulkan" : "cpu"}, {"face", hex(fnv_face(editor.face()))}, {"ops", all}};
-    if (auto st = write_file_atomic(args->get("save"), session.dump(1) + "\n"); !st)
+    Session session{session_seed, face_hash(editor.face()), prior};
+    for (const auto& op : script_ops) session.ops.push_back(op);
+    if (auto st = write_session(args->get("save"), model_id, session, vulkan ? "vulkan" : "cpu"); !st)
       return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   }
   if (args->has("report")) {

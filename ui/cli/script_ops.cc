@@ -1,8 +1,12 @@
 #include "script_ops.h"
 
 #include <cmath>
+#include <cstring>
+#include <fstream>
 #include <map>
 #include <set>
+
+#include "atomic_output.h"
 
 namespace facesculpt::cli {
 
@@ -201,6 +205,67 @@ Status OpRunner::run(size_t i, const json& op, Editor* e, OpReport* rep) const {
   if (!r) return fail(where + ": " + r.error());
   if (rep) *rep = *r;
   return Ok{};
+}
+
+namespace {
+
+std::string hex(uint64_t h) {
+  char s[17];
+  std::snprintf(s, sizeof s, "%016llx", (unsigned long long)h);
+  return s;
+}
+
+}  // namespace
+
+std::string model_identity(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  uint64_t h = 1469598103934665603ull;
+  char buf[1 << 16];
+  while (f.read(buf, sizeof buf) || f.gcount() > 0) {
+    for (std::streamsize i = 0; i < f.gcount(); ++i) h = (h ^ uint8_t(buf[i])) * 1099511628211ull;
+    if (!f) break;
+  }
+  return hex(h);
+}
+
+std::string face_hash(const std::vector<Vec3>& X) {
+  uint64_t h = 1469598103934665603ull;
+  for (const Vec3& v : X)
+    for (int c = 0; c < 3; ++c) {
+      const double d = v[c];
+      uint64_t bits;
+      std::memcpy(&bits, &d, 8);
+      for (int b = 0; b < 8; ++b) h = (h ^ ((bits >> (8 * b)) & 0xff)) * 1099511628211ull;
+    }
+  return hex(h);
+}
+
+Result<Session> read_session(const std::string& path, const std::string& model_id) {
+  std::ifstream f(path);
+  if (!f) return fail("session " + path + ": cannot open");
+  json s;
+  try {
+    s = json::parse(f);
+  } catch (const json::exception& e) {
+    return fail("session " + path + ": not JSON: " + e.what());
+  }
+  if (!s.is_object() || s.value("format", "") != "facesculpt-session" || s.value("version", 0) != 1 ||
+      !s.contains("ops") || !s["ops"].is_array())
+    return fail("session " + path + ": not a facesculpt session (version 1)");
+  if (s.value("model", "") != model_id)
+    return fail("session " + path + " was made with another model (" + s.value("model", "?") + ", this one is " +
+                model_id + ")");
+  Session out;
+  out.seed = s.value("seed", uint64_t(1));
+  out.face = s.value("face", "");
+  out.ops = s["ops"];
+  return out;
+}
+
+Status write_session(const std::string& path, const std::string& model_id, const Session& s, const std::string& backend) {
+  const json j = {{"format", "facesculpt-session"}, {"version", 1}, {"model", model_id}, {"seed", s.seed},
+                  {"backend", backend}, {"face", s.face}, {"ops", s.ops}};
+  return write_file_atomic(path, j.dump(1) + "\n");
 }
 
 }  // namespace facesculpt::cli

@@ -21,4 +21,16 @@ class OpRunner {
   const Model& model_;
 };
 
+// Sessions (docs/script.md): the model file's identity and every op so far.
+std::string model_identity(const std::string& model_path);  // FNV-1a of the file, hex
+std::string face_hash(const std::vector<Vec3>& face);        // FNV-1a of the coordinates, hex
+struct Session {
+  uint64_t seed = 1;
+  std::string face;  // the face's hash when saved
+  nlohmann::json ops = nlohmann::json::array();
+};
+// Refuses anything but a version-1 session made with the model `model_id`.
+Result<Session> read_session(const std::string& path, const std::string& model_id);
+Status write_session(const std::string& path, const std::string& model_id, const Session& s, const std::string& backend);
+
 }  // namespace facesculpt::cli

@@ -19,6 +19,7 @@
 #include "../cli/script_ops.h"
 #include "bvh.h"
 #include "editor/editor.h"
+#include "editor/face_export.h"
 #include "model/model_io.h"
 #include "renderer.h"
 #include "swapchain.h"
@@ -39,6 +40,8 @@ const Command kStudio = {
     "the vertex under that pixel. See docs/studio.md.",
     "[--model MODEL] [--open SESSION] [--script EDITS.json] [--screenshot OUT.png] [--frames N] [--pick X,Y]",
     {{"model", "MODEL", "model file", std::string(FACESCULPT_SOURCE_DIR) + "/build/default.fsm"},
+     {"open", "SESSION", "continue a session saved by the studio or facesculpt sculpt", ""},
+     {"save", "SESSION", "save the session (every op, the UI's included) when the studio exits", ""},
      {"script", "EDITS.json", "sculpt script applied before the frames", ""},
      {"screenshot", "OUT.png", "write the last frame to a PNG", ""},
      {"frames", "N", "frames to run", "1"},
@@ -146,6 +149,14 @@ int run(int argc, char** argv) {
     return std::fprintf(stderr, "facesculpt-studio: --pick wants X,Y\n"), 2;
   auto model = load_model(args->get("model"));
   if (!model) return std::fprintf(stderr, "facesculpt-studio: %s\n", model.error().c_str()), 1;
+  const std::string model_id = cli::model_identity(args->get("model"));
+  cli::Session session;  // what --save writes: every op so far
+  if (args->has("open")) {
+    auto s = cli::read_session(args->get("open"), model_id);
+    if (!s) return std::fprintf(stderr, "facesculpt-studio: %s\n", s.error().c_str()), 1;
+    session = *s;
+  }
+  const nlohmann::json prior = session.ops;
   nlohmann::json ops = nlohmann::json::array();
   if (args->has("script")) {
     std::ifstream f(args->get("script"));
@@ -181,7 +192,7 @@ int run(int argc, char** argv) {
   auto ctx = VulkanContext::create(co);
   if (!ctx) return std::fprintf(stderr, "facesculpt-studio: %s\n", ctx.error().c_str()), 1;
   VulkanContext* context = ctx->get();
-  Editor editor(std::move(*model));
+  Editor editor(std::move(*model), session.seed);
   GaussNewtonSolver cpu;
   std::unique_ptr<VulkanSolver> vulkan;
   if (args->get("backend") == "vulkan") {
@@ -296,10 +307,15 @@ int run(int argc, char** argv) {
   };
   if (auto st = refresh(); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
 
-  // The script, through the same editor (each op then refreshes the view, as a UI action would).
+  // The session's ops, then the script, through the same editor (each op then refreshes the
+  // view, as a UI action would).
   const cli::OpRunner runner(editor.model());
   OpReport last;
+  for (size_t i = 0; i < prior.size(); ++i)
+    if (auto r = runner.apply(i, prior[i], &editor); !r)
+      return std::fprintf(stderr, "facesculpt-studio: session: %s\n", r.error().c_str()), 1;
   for (size_t i = 0; i < ops.size(); ++i) {
+    session.ops.push_back(ops[i]);
     auto r = runner.apply(i, ops[i], &editor);
     if (!r) return std::fprintf(stderr, "facesculpt-studio: script: %s\n", r.error().c_str()), 1;
     if (r->solved) last = *r;
@@ -317,7 +333,9 @@ int run(int argc, char** argv) {
   bool keys[512] = {};
   // An edit from the UI: applied, then the view refreshed; errors go to the panel.
   std::string ui_error;
-  auto act = [&](Result<OpReport> r) {
+  char session_path[256] = "studio.session", export_path[256] = "studio.glb";
+  auto act = [&](Result<OpReport> r, nlohmann::json op = nullptr) {
+    if (r && !op.is_null()) session.ops.push_back(op);
     if (!r) {
       ui_error = r.error();
       return;
@@ -369,14 +387,15 @@ int run(int argc, char** argv) {
     mode_changed |= ImGui::RadioButton("semantic", &mode, 1);
     ImGui::SameLine();
     mode_changed |= ImGui::RadioButton("anatomical", &mode, 2);
-    if (mode_changed) act(editor.set_mode(EditMode(mode)));
+    if (mode_changed) act(editor.set_mode(EditMode(mode)), {{"op", "mode"}, {"mode", mode_name(EditMode(mode))}});
     ImGui::Separator();
     ImGui::Text("Semantic (relative to the baked face)");
     for (const SemanticDirection& s : editor.model().semantics) {
       float v = float(editor.slider(s.name));
       const float span = float(s.hi - s.lo);
       ImGui::SliderFloat(s.name.c_str(), &v, -span, span, s.unit == "fraction" ? "%.2f" : "%.1f");
-      if (ImGui::IsItemDeactivatedAfterEdit()) act(editor.semantic(s.name, v, std::nullopt));
+      if (ImGui::IsItemDeactivatedAfterEdit())
+        act(editor.semantic(s.name, v, std::nullopt), {{"op", "semantic"}, {"feature", s.name}, {"value", v}});
     }
     ImGui::Text("Bones (standard deviations)");
     for (int b = 0; b < 2; ++b)
@@ -384,21 +403,37 @@ int run(int argc, char** argv) {
         float v = float(editor.bone_coefficient(b, k));
         const std::string label = std::string(b == 0 ? "skull" : "jaw") + " pc " + std::to_string(k);
         ImGui::SliderFloat(label.c_str(), &v, -3, 3, "%.2f");
-        if (ImGui::IsItemDeactivatedAfterEdit()) act(editor.bone_pc(b, k, v));
+        if (ImGui::IsItemDeactivatedAfterEdit())
+          act(editor.bone_pc(b, k, v), {{"op", "bone"}, {"bone", b == 0 ? "skull" : "jaw"}, {"pc", k}, {"value", v}});
       }
     ImGui::Separator();
     ImGui::SliderFloat("inner (mm)", &inner, 1, 60);
     ImGui::SliderFloat("outer (mm)", &outer, 2, 120);
     outer = std::max(outer, inner + 1);
     bool symmetry = editor.symmetry();
-    if (ImGui::Checkbox("symmetry", &symmetry)) act(editor.set_symmetry(symmetry));
-    if (ImGui::Button("bake")) act(editor.bake());
+    if (ImGui::Checkbox("symmetry", &symmetry)) act(editor.set_symmetry(symmetry), {{"op", "symmetry"}, {"on", symmetry}});
+    if (ImGui::Button("bake")) act(editor.bake(), {{"op", "bake"}});
     ImGui::SameLine();
-    if (ImGui::Button("undo")) act(editor.undo());
+    if (ImGui::Button("undo")) act(editor.undo(), {{"op", "undo"}});
     ImGui::SameLine();
-    if (ImGui::Button("redo")) act(editor.redo());
+    if (ImGui::Button("redo")) act(editor.redo(), {{"op", "redo"}});
     ImGui::SameLine();
-    if (ImGui::Button("random")) act(editor.random_face(uint64_t(f) + 1, 1.0));
+    if (ImGui::Button("random")) act(editor.random_face(uint64_t(f) + 1, 1.0), {{"op", "random"}, {"seed", f + 1}, {"scale", 1}});
+    ImGui::Separator();
+    ImGui::InputText("##session", session_path, sizeof session_path);
+    ImGui::SameLine();
+    if (ImGui::Button("save session")) {
+      session.face = cli::face_hash(editor.face());
+      auto st = cli::write_session(session_path, model_id, session, backend);
+      ui_error = st ? std::string("saved ") + session_path : st.error();
+    }
+    ImGui::InputText("##export", export_path, sizeof export_path);
+    ImGui::SameLine();
+    if (ImGui::Button("export")) {
+      auto st = export_head(export_path, {editor.face(), editor.model().faces, editor.bones(), &editor.model().skull,
+                                          &editor.model().jaw});
+      ui_error = st ? std::string("exported ") + export_path : st.error();
+    }
     ImGui::Separator();
     ImGui::TextWrapped("Keys: Ctrl+Z undo, Ctrl+Shift+Z redo, B bake, S symmetry. Left-drag on the skin drags it "
                        "(the blue spheres: the region of influence, sized by the wheel); right-drag turns the view, "
@@ -414,9 +449,12 @@ int run(int argc, char** argv) {
       };
       const bool ctrl = glfwGetKey(window, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS || glfwGetKey(window, GLFW_KEY_RIGHT_CONTROL) == GLFW_PRESS;
       const bool shift = glfwGetKey(window, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS || glfwGetKey(window, GLFW_KEY_RIGHT_SHIFT) == GLFW_PRESS;
-      if (pressed(GLFW_KEY_Z) && ctrl) act(shift ? editor.redo() : editor.undo());
-      if (pressed(GLFW_KEY_B)) act(editor.bake());
-      if (pressed(GLFW_KEY_S)) act(editor.set_symmetry(!editor.symmetry()));
+      if (pressed(GLFW_KEY_Z) && ctrl) act(shift ? editor.redo() : editor.undo(), {{"op", shift ? "redo" : "undo"}});
+      if (pressed(GLFW_KEY_B)) act(editor.bake(), {{"op", "bake"}});
+      if (pressed(GLFW_KEY_S)) {
+        const bool on = !editor.symmetry();
+        act(editor.set_symmetry(on), {{"op", "symmetry"}, {"on", on}});
+      }
     }
     if (window && !io.WantCaptureMouse) {  // the 3D view: drag on the skin, orbit, region size
       double x, y;
@@ -442,7 +480,11 @@ int run(int argc, char** argv) {
         dragging = true;
       }
       if (ImGui::IsMouseReleased(0)) {
-        if (dragging) act(editor.drag_move(picked, drag_target, 30));
+        // One op in the session for the gesture: its vertex, final target and region.
+        if (dragging)
+          act(editor.drag_move(picked, drag_target, 30),
+              {{"op", "drag"}, {"vertex", picked}, {"to", {drag_target.x(), drag_target.y(), drag_target.z()}},
+               {"inner", inner}, {"outer", outer}});
         picked = -1;
         dragging = false;
       }
@@ -496,6 +538,11 @@ int run(int argc, char** argv) {
   }
 
   int status = 0;
+  if (args->has("save")) {
+    session.face = cli::face_hash(editor.face());
+    if (auto st = cli::write_session(args->get("save"), model_id, session, backend); !st)
+      return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+  }
   if (args->has("pick"))
     std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", pick_x, pick_y, pick(view, face_now, face_tris, *bvh, pick_x, pick_y));
   if (args->has("project")) {
