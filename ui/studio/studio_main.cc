@@ -59,11 +59,12 @@ constexpr double kBonesBeside = 230;  // mm: the skull and jaw to the right of t
 
 // The camera of the 3D view: looking at the face and the bones beside it, from the front,
 // turned by `yaw` and `pitch` (radians) about its target.
-View camera_view(const Model& m, int width, int height, double yaw = 0, double pitch = 0, double distance = 1000) {
+View camera_view(const Model& m, int width, int height, double yaw = 0, double pitch = 0, double distance = 1000,
+                 const Vec3& pan = Vec3::Zero()) {
   Vec3 lo, hi;
   bounds(m.mean_face, &lo, &hi);
   View v;
-  v.target = 0.5 * (lo + hi) + Vec3(0.5 * kBonesBeside, 0, 0);
+  v.target = 0.5 * (lo + hi) + Vec3(0.5 * kBonesBeside, 0, 0) + pan;
   v.eye = v.target + distance * Vec3(std::sin(yaw) * std::cos(pitch), std::sin(pitch), std::cos(yaw) * std::cos(pitch));
   v.fov_deg = 30;
   v.width = std::max(1, width - kPanelWidth);
@@ -323,6 +324,8 @@ int run(int argc, char** argv) {
   }
 
   double yaw = 0, pitch = 0, distance = 1000;
+  Vec3 pan = Vec3::Zero();
+  bool drag_2d = false;  // a drag pulls the vertex's projection (it may slide along its ray)
   View view = camera_view(editor.model(), R.width(), R.height(), yaw, pitch, distance);
   std::vector<double> frame_ms;
   float inner = 15, outer = 40;
@@ -368,7 +371,7 @@ int run(int argc, char** argv) {
     } else {
       io.DisplaySize = ImVec2(float(R.width()), float(R.height()));
     }
-    view = camera_view(editor.model(), R.width(), R.height(), yaw, pitch, distance);
+    view = camera_view(editor.model(), R.width(), R.height(), yaw, pitch, distance, pan);
     io.DeltaTime = 1.0f / 60;
     ImGui_ImplVulkan_NewFrame();
     ImGui::NewFrame();
@@ -412,6 +415,8 @@ int run(int argc, char** argv) {
     outer = std::max(outer, inner + 1);
     bool symmetry = editor.symmetry();
     if (ImGui::Checkbox("symmetry", &symmetry)) act(editor.set_symmetry(symmetry), {{"op", "symmetry"}, {"on", symmetry}});
+    ImGui::SameLine();
+    ImGui::Checkbox("2D drag", &drag_2d);
     if (ImGui::Button("bake")) act(editor.bake(), {{"op", "bake"}});
     ImGui::SameLine();
     if (ImGui::Button("undo")) act(editor.undo(), {{"op", "undo"}});
@@ -421,6 +426,29 @@ int run(int argc, char** argv) {
     if (ImGui::Button("random")) act(editor.random_face(uint64_t(f) + 1, 1.0), {{"op", "random"}, {"seed", f + 1}, {"scale", 1}});
     ImGui::Separator();
     ImGui::InputText("##session", session_path, sizeof session_path);
+    ImGui::SameLine();
+    if (ImGui::Button("open")) {
+      // Back to the model's mean face (undo everything), then the session's ops.
+      auto s = cli::read_session(session_path, model_id);
+      if (!s) {
+        ui_error = s.error();
+      } else {
+        while (editor.undo()) {
+        }
+        session = *s;
+        session.ops = nlohmann::json::array();
+        ui_error = std::string("opened ") + session_path;
+        for (size_t i = 0; i < s->ops.size(); ++i) {
+          auto r = runner.apply(i, s->ops[i], &editor);
+          if (!r) {
+            ui_error = r.error();
+            break;
+          }
+          session.ops.push_back(s->ops[i]);
+        }
+        if (auto st = refresh(); !st) ui_error = st.error();
+      }
+    }
     ImGui::SameLine();
     if (ImGui::Button("save session")) {
       session.face = cli::face_hash(editor.face());
@@ -436,10 +464,16 @@ int run(int argc, char** argv) {
     }
     ImGui::Separator();
     ImGui::TextWrapped("Keys: Ctrl+Z undo, Ctrl+Shift+Z redo, B bake, S symmetry. Left-drag on the skin drags it "
-                       "(the blue spheres: the region of influence, sized by the wheel); right-drag turns the view, "
-                       "Ctrl+wheel zooms.");
+                       "(the blue spheres: the region of influence, sized by the wheel; '2D drag': along the view "
+                       "ray, on release); right-drag turns the view, middle-drag pans, Ctrl+wheel zooms.");
     ImGui::Text("frame %ld", f);
     ImGui::End();
+    {  // the frame- and solve-time overlay in the 3D view's corner
+      char overlay[160];
+      std::snprintf(overlay, sizeof overlay, "frame %.1f ms   solve %.1f ms (%d GN its)",
+                    frame_ms.empty() ? 0.0 : frame_ms.back(), last.solve_ms, last.gn_iterations);
+      ImGui::GetForegroundDrawList()->AddText(ImVec2(float(kPanelWidth + 12), 10), IM_COL32(230, 230, 230, 255), overlay);
+    }
     ImGui::Render();
     if (window && !io.WantCaptureKeyboard) {  // shortcuts, on key press
       auto pressed = [&](int key) {
@@ -469,7 +503,7 @@ int run(int argc, char** argv) {
           press_depth = h.z() / h.w();
         }
       }
-      if (ImGui::IsMouseDown(0) && picked >= 0 && (dragging || std::hypot(x - press_x, y - press_y) > 2)) {
+      if (ImGui::IsMouseDown(0) && picked >= 0 && !drag_2d && (dragging || std::hypot(x - press_x, y - press_y) > 2)) {
         // The target: the cursor at the picked vertex's depth. A gesture is one undo step,
         // solved a little each frame (warm-started) so that the window stays responsive, and
         // converging while the mouse is still.
@@ -479,6 +513,16 @@ int run(int argc, char** argv) {
         act(dragging ? editor.drag_move(picked, drag_target, 2) : editor.drag(picked, drag_target, inner, outer));
         dragging = true;
       }
+      if (ImGui::IsMouseReleased(0) && drag_2d && picked >= 0 && std::hypot(x - press_x, y - press_y) > 2) {
+        // A 2D drag: the vertex's projection to the release pixel, solved on release.
+        const Eigen::Vector2d px(x - kPanelWidth, y);
+        act(editor.drag2d(picked, view, px, inner, outer),
+            {{"op", "drag2d"}, {"vertex", picked},
+             {"view", {{"eye", {view.eye.x(), view.eye.y(), view.eye.z()}}, {"target", {view.target.x(), view.target.y(), view.target.z()}},
+                       {"up", {view.up.x(), view.up.y(), view.up.z()}}, {"fov_deg", view.fov_deg}, {"width", view.width}, {"height", view.height}}},
+             {"to_px", {px.x(), px.y()}}, {"inner", inner}, {"outer", outer}});
+        picked = -1;
+      }
       if (ImGui::IsMouseReleased(0)) {
         // One op in the session for the gesture: its vertex, final target and region.
         if (dragging)
@@ -487,6 +531,10 @@ int run(int argc, char** argv) {
                {"inner", inner}, {"outer", outer}});
         picked = -1;
         dragging = false;
+      }
+      if (ImGui::IsMouseDown(2)) {  // pan in the view plane, about 1 mm per pixel at arm's length
+        const Vec3 f = (view.target - view.eye).normalized(), r = f.cross(view.up).normalized(), u = r.cross(f);
+        pan += (distance / 1000) * (-(x - last_x) * r + (y - last_y) * u);
       }
       if (ImGui::IsMouseDown(1)) {
         yaw -= 0.005 * (x - last_x);
