@@ -99,6 +99,8 @@ class Editor {
     const Eigen::VectorXd& c = bone == 0 ? state_.skull_pc : state_.jaw_pc;
     return pc >= 0 && pc < c.size() ? c[pc] : 0.0;
   }
+  const Vec3& jaw_translate() const { return state_.jaw_translate; }
+  const Vec3& jaw_rotate_deg() const { return state_.jaw_rotate; }
   size_t undo_depth() const { return undo_.size(); }
   size_t redo_depth() const { return redo_.size(); }
 

@@ -287,10 +287,13 @@ int run(int argc, char** argv) {
     sphere.count = uint32_t(tris.size());
   }
   std::vector<Vec3> face_now;      // the current face, and its BVH for picking
-  std::unique_ptr<TriangleBvh> bvh;
+  std::unique_ptr<TriangleBvh> bvh, jaw_bvh;  // the jaw as drawn (beside the face), for dragging it
   auto refresh = [&]() -> Status {  // after an edit: the bones, the picking BVH, the face on the cpu backend
     face_now = editor.face();
     bvh = std::make_unique<TriangleBvh>(face_now, face_tris);
+    std::vector<Vec3> jaw_drawn = editor.bones().jaw;
+    for (Vec3& v : jaw_drawn) v.x() += kBonesBeside;
+    jaw_bvh = std::make_unique<TriangleBvh>(jaw_drawn, editor.model().jaw.triangles);
     const BoneState& b = editor.bones();
     for (auto [mesh, V, bm] : {std::tuple{&skull, &b.skull, &editor.model().skull}, std::tuple{&jaw, &b.jaw, &editor.model().jaw}}) {
       auto rows = vertex_rows(*V, vertex_normals(*V, polygons(bm->triangles)));
@@ -333,6 +336,8 @@ int run(int argc, char** argv) {
   bool dragging = false;
   double press_x = 0, press_y = 0, last_x = 0, last_y = 0, press_depth = 0;
   Vec3 drag_target = Vec3::Zero();
+  bool jaw_drag = false;  // dragging the jaw in the bone view moves it (applied on release)
+  Vec3 jaw_grab = Vec3::Zero();
   bool keys[512] = {};
   // An edit from the UI: applied, then the view refreshed; errors go to the panel.
   std::string ui_error;
@@ -494,10 +499,31 @@ int run(int argc, char** argv) {
       double x, y;
       glfwGetCursorPos(window, &x, &y);
       hover = pick(view, face_now, face_tris, *bvh, x, y);
+      // The point under the cursor at clip depth `depth`.
+      auto cursor_at = [&](double depth) {
+        const Eigen::Vector2d ndc = pixels_to_ndc(view, {x - kPanelWidth, y});
+        const Eigen::Vector4d q = view_projection(view).inverse() * Eigen::Vector4d(ndc.x(), ndc.y(), depth, 1);
+        return Vec3(q.head<3>() / q.w());
+      };
       if (ImGui::IsMouseClicked(0)) {
         picked = hover;
         press_x = x, press_y = y;
         dragging = false;
+        jaw_drag = false;
+        if (picked < 0 && x >= kPanelWidth) {  // not the skin: the jaw in the bone view?
+          const Eigen::Matrix4d inv = view_projection(view).inverse();
+          const Eigen::Vector2d ndc = pixels_to_ndc(view, {x - kPanelWidth, y});
+          Eigen::Vector4d a = inv * Eigen::Vector4d(ndc.x(), ndc.y(), -1, 1), b = inv * Eigen::Vector4d(ndc.x(), ndc.y(), 1, 1);
+          const Vec3 o = a.head<3>() / a.w(), d = (b.head<3>() / b.w() - o).normalized();
+          int t = -1;
+          const double hit = jaw_bvh->first_hit(o, d, 0, &t);
+          if (t >= 0 && std::isfinite(hit)) {
+            jaw_drag = true;
+            jaw_grab = o + hit * d;
+            const Eigen::Vector4d h = view_projection(view) * jaw_grab.homogeneous();
+            press_depth = h.z() / h.w();
+          }
+        }
         if (picked >= 0) {
           const Eigen::Vector4d h = view_projection(view) * editor.face()[picked].homogeneous();
           press_depth = h.z() / h.w();
@@ -512,6 +538,15 @@ int run(int argc, char** argv) {
         drag_target = q.head<3>() / q.w();
         act(dragging ? editor.drag_move(picked, drag_target, 2) : editor.drag(picked, drag_target, inner, outer));
         dragging = true;
+      }
+      if (ImGui::IsMouseReleased(0) && jaw_drag) {
+        // The jaw follows the cursor in the view plane at the grabbed point's depth.
+        const Vec3 t = editor.jaw_translate() + (cursor_at(press_depth) - jaw_grab);
+        const Vec3 r = editor.jaw_rotate_deg();
+        if (std::hypot(x - press_x, y - press_y) > 2)
+          act(editor.move_jaw(t, r), {{"op", "bone_move"}, {"bone", "jaw"}, {"translate", {t.x(), t.y(), t.z()}},
+                                      {"rotate_deg", {r.x(), r.y(), r.z()}}});
+        jaw_drag = false;
       }
       if (ImGui::IsMouseReleased(0) && drag_2d && picked >= 0 && std::hypot(x - press_x, y - press_y) > 2) {
         // A 2D drag: the vertex's projection to the release pixel, solved on release.
