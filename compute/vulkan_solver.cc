@@ -470,6 +470,17 @@ struct VulkanSolverAccess {
     return Ok{};
   }
 
+  // For the stage hooks: the problem uploaded, then the start of a solve (energy, predictions,
+  // vertex means) and the blend at the current parameters.
+  Status stage(const BoneState& bones, const ConstraintSet& constraints) {
+    if (auto st = validate_constraints(*I().model, bones, constraints); !st) return st;
+    uint64_t bytes = 0;
+    if (auto st = upload_problem(bones, constraints, SolveOptions(), &bytes); !st) return st;
+    if (!I().aux_recorded)
+      if (auto st = record_aux(); !st) return st;
+    return submit(I().energy_cmd);
+  }
+
   void pack_params(const std::vector<PatchParams>& params, std::vector<float>* out) {
     const auto& im = I();
     out->assign(size_t(im.K) * im.PS, 0.0f);
@@ -956,14 +967,8 @@ Result<SolveReport> VulkanSolver::solve(const Model& model, const BoneState& bon
 
 Result<VulkanSolver::NormalEquations> VulkanSolver::assemble(const BoneState& bones, const ConstraintSet& constraints) {
   Impl& im = *impl_;
-  if (auto st = validate_constraints(*im.model, bones, constraints); !st) return fail(st.error());
   VulkanSolverAccess a{*this};
-  uint64_t bytes = 0;
-  SolveOptions opt;
-  if (auto st = a.upload_problem(bones, constraints, opt, &bytes); !st) return fail(st.error());
-  if (!im.aux_recorded)
-    if (auto st = a.record_aux(); !st) return fail(st.error());
-  if (auto st = a.submit(im.energy_cmd); !st) return fail(st.error());  // predictions and vertex means
+  if (auto st = a.stage(bones, constraints); !st) return fail(st.error());  // predictions and vertex means
   if (auto st = a.submit(im.assemble_cmd); !st) return fail(st.error());
   const uint32_t N = im.N, NN = N * N;
   std::vector<float> blocks(size_t(im.K + 2 * im.P) * NN), g(size_t(im.K) * N);
@@ -1011,15 +1016,8 @@ Result<Eigen::VectorXd> VulkanSolver::pcg(double mu, int iterations, double tole
 }
 
 Result<double> VulkanSolver::energy(const BoneState& bones, const ConstraintSet& constraints) {
-  Impl& im = *impl_;
-  if (auto st = validate_constraints(*im.model, bones, constraints); !st) return fail(st.error());
   VulkanSolverAccess a{*this};
-  uint64_t bytes = 0;
-  SolveOptions opt;
-  if (auto st = a.upload_problem(bones, constraints, opt, &bytes); !st) return fail(st.error());
-  if (!im.aux_recorded)
-    if (auto st = a.record_aux(); !st) return fail(st.error());
-  if (auto st = a.submit(im.energy_cmd); !st) return fail(st.error());
+  if (auto st = a.stage(bones, constraints); !st) return fail(st.error());
   return double(a.state().e_initial);
 }
 
