@@ -83,6 +83,30 @@ TEST_F(EditorTest, ADragGestureIsOneUndoStepAndEndsOnItsTarget) {
   EXPECT_FALSE(editor_->drag_move(v, target, 2).ok());  // the gesture ended with the undo
 }
 
+TEST_F(EditorTest, ASliderGestureIsOneUndoStepAndEndsNearASingleEdit) {
+  const auto before = editor_->face();
+  ASSERT_TRUE(editor_->semantic("age", 5, std::nullopt).ok());
+  for (double v : {10.0, 15.0}) ASSERT_TRUE(editor_->semantic_move("age", v, 2).ok());
+  ASSERT_TRUE(editor_->semantic_move("age", 20, 30).ok());
+  EXPECT_EQ(editor_->undo_depth(), 1u);
+  const auto gesture = editor_->face();
+  Editor single(*model_, 7);
+  single.set_solver(&solver_);
+  ASSERT_TRUE(single.semantic("age", 20, std::nullopt).ok());
+  double worst = 0, ss = 0;
+  for (size_t v = 0; v < gesture.size(); ++v) {
+    worst = std::max(worst, (gesture[v] - single.face()[v]).norm());
+    ss += (gesture[v] - single.face()[v]).squaredNorm();
+  }
+  // The same edit reached by another path (warm starts through 5, 10, 15 years): 0.017 mm RMS
+  // here, 0.7 mm at the worst vertex (flat directions of the energy).
+  EXPECT_LT(std::sqrt(ss / gesture.size()), 0.1) << "worst " << worst;
+  EXPECT_FALSE(editor_->semantic_move("bmi", 3, 2).ok());
+  ASSERT_TRUE(editor_->bone_pc(1, 0, 0.5).ok());
+  ASSERT_TRUE(editor_->bone_pc_move(1, 0, 1.0, 30).ok());
+  EXPECT_EQ(editor_->undo_depth(), 2u);  // the switch to anatomical mode is part of the bone edit's step
+}
+
 TEST_F(EditorTest, DragInTwoDimensionsLandsOnItsPixel) {
   View view;
   view.eye = Vec3(150, 40, 650);

@@ -243,6 +243,7 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
     state_.drags.push_back({v, p, kHandleWeight});
   }
   gesture_vertex_ = vertex;
+  gesture_.clear();
   return solve("drag");
 }
 
@@ -260,6 +261,7 @@ Result<OpReport> Editor::drag_move(int vertex, const Vec3& target, int max_itera
 
 Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer) {
   gesture_vertex_ = -1;
+  gesture_.clear();
   if (auto st = check_vertex(vertex); !st) return fail("drag2d: " + st.error());
   if (!px.allFinite() || view.width <= 0 || view.height <= 0 || !(view.fov_deg > 0 && view.fov_deg < 180) ||
       !view.eye.allFinite() || !view.target.allFinite() || !view.up.allFinite() || (view.eye - view.target).norm() == 0)
@@ -287,6 +289,7 @@ Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vecto
 
 Result<OpReport> Editor::semantic(const std::string& feature, double value, const std::optional<Region>& region) {
   gesture_vertex_ = -1;
+  gesture_.clear();
   bool known = false;
   for (const SemanticDirection& s : model_.semantics) known |= s.name == feature;
   if (!known) return fail("semantic: unknown feature '" + feature + "'");
@@ -303,11 +306,23 @@ Result<OpReport> Editor::semantic(const std::string& feature, double value, cons
     state_.sliders[feature + kMirrorSuffix] = {value, m};
   }
   update_bones();
+  gesture_ = "semantic:" + feature;
   return solve("semantic");
+}
+
+Result<OpReport> Editor::semantic_move(const std::string& feature, double value, int max_iterations) {
+  if (gesture_ != "semantic:" + feature) return fail("semantic_move: no slider gesture of '" + feature + "' to continue");
+  if (!std::isfinite(value) || max_iterations < 1) return fail("semantic_move: value is NaN or Inf");
+  state_.sliders[feature].first = value;
+  auto m = state_.sliders.find(feature + kMirrorSuffix);
+  if (m != state_.sliders.end()) m->second.first = value;
+  update_bones();
+  return solve("semantic", max_iterations);
 }
 
 Result<OpReport> Editor::bone_pc(int bone, int pc, double value) {
   gesture_vertex_ = -1;
+  gesture_.clear();
   if (bone != 0 && bone != 1) return fail("bone: unknown bone (skull or jaw)");
   Eigen::VectorXd& c = bone == 0 ? state_.skull_pc : state_.jaw_pc;
   if (pc < 0 || pc >= c.size())
@@ -317,11 +332,22 @@ Result<OpReport> Editor::bone_pc(int bone, int pc, double value) {
   if (auto st = ensure_mode(EditMode::kAnatomical); !st) return fail(st.error());
   (bone == 0 ? state_.skull_pc : state_.jaw_pc)[pc] = value;
   update_bones();
+  gesture_ = "bone:" + std::to_string(bone) + ":" + std::to_string(pc);
   return solve("bone");
+}
+
+Result<OpReport> Editor::bone_pc_move(int bone, int pc, double value, int max_iterations) {
+  if (gesture_ != "bone:" + std::to_string(bone) + ":" + std::to_string(pc))
+    return fail("bone_move: no bone slider gesture to continue");
+  if (!std::isfinite(value) || max_iterations < 1) return fail("bone: value is NaN or Inf");
+  (bone == 0 ? state_.skull_pc : state_.jaw_pc)[pc] = value;
+  update_bones();
+  return solve("bone", max_iterations);
 }
 
 Result<OpReport> Editor::move_jaw(const Vec3& translate, const Vec3& rotate_deg) {
   gesture_vertex_ = -1;
+  gesture_.clear();
   if (!translate.allFinite() || !rotate_deg.allFinite()) return fail("bone_move: NaN or Inf");
   push_history();
   if (auto st = ensure_mode(EditMode::kAnatomical); !st) return fail(st.error());
@@ -373,6 +399,7 @@ Status Editor::bake_now() {
 
 Result<OpReport> Editor::bake() {
   gesture_vertex_ = -1;
+  gesture_.clear();
   push_history();
   if (auto st = bake_now(); !st) return fail("bake: " + st.error());
   OpReport r;
@@ -390,6 +417,7 @@ Status Editor::ensure_mode(EditMode mode) {
 
 Result<OpReport> Editor::set_mode(EditMode mode) {
   gesture_vertex_ = -1;
+  gesture_.clear();
   OpReport r;
   r.op = "mode";
   if (mode == state_.mode) return r;
@@ -400,6 +428,7 @@ Result<OpReport> Editor::set_mode(EditMode mode) {
 
 Result<OpReport> Editor::set_symmetry(bool on) {
   gesture_vertex_ = -1;
+  gesture_.clear();
   push_history();
   state_.symmetry = on;
   OpReport r;
@@ -409,6 +438,7 @@ Result<OpReport> Editor::set_symmetry(bool on) {
 
 Result<OpReport> Editor::undo() {
   gesture_vertex_ = -1;
+  gesture_.clear();
   if (undo_.empty()) return fail("undo: nothing to undo");
   redo_.push_back(state_);
   State s = std::move(undo_.back());
@@ -421,6 +451,7 @@ Result<OpReport> Editor::undo() {
 
 Result<OpReport> Editor::redo() {
   gesture_vertex_ = -1;
+  gesture_.clear();
   if (redo_.empty()) return fail("redo: nothing to redo");
   undo_.push_back(state_);
   State s = std::move(redo_.back());
@@ -433,6 +464,7 @@ Result<OpReport> Editor::redo() {
 
 Result<OpReport> Editor::random_face(uint64_t seed, double scale) {
   gesture_vertex_ = -1;
+  gesture_.clear();
   if (!std::isfinite(scale) || scale < 0) return fail("random: scale must be finite and >= 0");
   push_history();
   if (auto st = ensure_mode(EditMode::kSemantic); !st) return fail(st.error());

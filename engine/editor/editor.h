@@ -71,8 +71,12 @@ class Editor {
   // A semantic slider, in the feature's unit relative to the baked face (age: years, bmi:
   // kg/m^2, gender and ethnicities: fractions), globally (the bones follow) or in a region.
   Result<OpReport> semantic(const std::string& feature, double value, const std::optional<Region>& region);
+  // Moves the slider of the gesture begun by the last semantic() of the same feature (a slider
+  // being dragged), without a new undo step, solved with `max_iterations` (warm start).
+  Result<OpReport> semantic_move(const std::string& feature, double value, int max_iterations);
   // A bone PCA slider in standard deviations: bone 0 the skull, 1 the jaw.
   Result<OpReport> bone_pc(int bone, int pc, double value);
+  Result<OpReport> bone_pc_move(int bone, int pc, double value, int max_iterations);  // as semantic_move
   // The jaw's rigid pose relative to the baked one: rotation (degrees, about x, y, z) about
   // the condyle pivot, then translation (mm).
   Result<OpReport> move_jaw(const Vec3& translate, const Vec3& rotate_deg);
@@ -140,6 +144,7 @@ class Editor {
   uint64_t seed_;
   uint64_t draws_ = 0;  // random draws so far: each region's holds differ, reproducibly
   int gesture_vertex_ = -1;  // the vertex of the last drag, while drag_move may continue it
+  std::string gesture_;      // "semantic:FEATURE" or "bone:B:PC" while a slider gesture may continue
   State state_;
   std::vector<State> undo_, redo_;
 };

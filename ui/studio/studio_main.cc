@@ -342,6 +342,7 @@ int run(int argc, char** argv) {
   // An edit from the UI: applied, then the view refreshed; errors go to the panel.
   std::string ui_error;
   char session_path[256] = "studio.session", export_path[256] = "studio.glb";
+  std::string active_slider;  // the slider being dragged (its gesture continues)
   auto act = [&](Result<OpReport> r, nlohmann::json op = nullptr) {
     if (r && !op.is_null()) session.ops.push_back(op);
     if (!r) {
@@ -401,18 +402,32 @@ int run(int argc, char** argv) {
     for (const SemanticDirection& s : editor.model().semantics) {
       float v = float(editor.slider(s.name));
       const float span = float(s.hi - s.lo);
-      ImGui::SliderFloat(s.name.c_str(), &v, -span, span, s.unit == "fraction" ? "%.2f" : "%.1f");
-      if (ImGui::IsItemDeactivatedAfterEdit())
-        act(editor.semantic(s.name, v, std::nullopt), {{"op", "semantic"}, {"feature", s.name}, {"value", v}});
+      // While the slider moves: re-solved each frame with 2 iterations (one undo step for the
+      // gesture); on release, to convergence.
+      const std::string key = "semantic:" + s.name;
+      if (ImGui::SliderFloat(s.name.c_str(), &v, -span, span, s.unit == "fraction" ? "%.2f" : "%.1f")) {
+        act(active_slider == key ? editor.semantic_move(s.name, v, 2) : editor.semantic(s.name, v, std::nullopt));
+        active_slider = key;
+      }
+      if (ImGui::IsItemDeactivatedAfterEdit()) {
+        act(editor.semantic_move(s.name, v, 30), {{"op", "semantic"}, {"feature", s.name}, {"value", v}});
+        active_slider.clear();
+      }
     }
     ImGui::Text("Bones (standard deviations)");
     for (int b = 0; b < 2; ++b)
       for (int k = 0; k < 3; ++k) {
         float v = float(editor.bone_coefficient(b, k));
         const std::string label = std::string(b == 0 ? "skull" : "jaw") + " pc " + std::to_string(k);
-        ImGui::SliderFloat(label.c_str(), &v, -3, 3, "%.2f");
-        if (ImGui::IsItemDeactivatedAfterEdit())
-          act(editor.bone_pc(b, k, v), {{"op", "bone"}, {"bone", b == 0 ? "skull" : "jaw"}, {"pc", k}, {"value", v}});
+        const std::string key = "bone:" + label;
+        if (ImGui::SliderFloat(label.c_str(), &v, -3, 3, "%.2f")) {
+          act(active_slider == key ? editor.bone_pc_move(b, k, v, 2) : editor.bone_pc(b, k, v));
+          active_slider = key;
+        }
+        if (ImGui::IsItemDeactivatedAfterEdit()) {
+          act(editor.bone_pc_move(b, k, v, 30), {{"op", "bone"}, {"bone", b == 0 ? "skull" : "jaw"}, {"pc", k}, {"value", v}});
+          active_slider.clear();
+        }
       }
     ImGui::Separator();
     ImGui::SliderFloat("inner (mm)", &inner, 1, 60);
