@@ -132,7 +132,6 @@ struct VulkanSolver::Impl {
   std::vector<PatchParams> params_cache; // what the device holds, when known
   bool params_known = false;
   uint64_t overlap_rows = 0;             // 3 per pair of patches sharing a vertex
-  std::vector<int> owners;               // per vertex: patches holding it
 
   uint32_t partial_count() const { return K + (V + 63) / 64; }  // predict: one per patch; vertex: per 64
   uint32_t terms_capacity = 0;     // uint32 words
@@ -523,6 +522,7 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   std::vector<float> entry_mean(size_t(im.E) * 4), entry_modes(size_t(im.E) * M * 4, 0.0f);
   std::vector<uint32_t> entry_info(size_t(im.E) * 2);
   std::vector<std::vector<uint32_t>> owners(V);
+  im.owner_of.resize(V);
   for (uint32_t k = 0; k < K; ++k) {
     const Patch& p = model.patches[k];
     for (size_t i = 0; i < p.vertices.size(); ++i) {
@@ -534,7 +534,6 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
       entry_info[2 * e] = uint32_t(p.vertices[i]);
       entry_info[2 * e + 1] = k;
       owners[p.vertices[i]].push_back(e);
-      im.owner_of.resize(V);
       im.owner_of[p.vertices[i]].push_back({k, uint32_t(i)});
     }
   }
@@ -544,8 +543,7 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
     owner_offset[v + 1] = owner_offset[v] + uint32_t(owners[v].size());
     owner_entry.insert(owner_entry.end(), owners[v].begin(), owners[v].end());
     const uint64_t c = owners[v].size();
-    im.overlap_rows += 3 * c * (c - (c > 0)) / 2;
-    im.owners.push_back(int(c));
+    if (c > 1) im.overlap_rows += 3 * c * (c - 1) / 2;  // a residual per pair of owners
   }
   // Neighbouring pairs and the vertices they share (entries in a, in b).
   std::vector<uint32_t> pair_info, pair_shared;
@@ -929,9 +927,9 @@ Result<SolveReport> VulkanSolver::solve_resident(const BoneState& bones, const C
   uint64_t rows = (w.overlap > 0 ? im.overlap_rows : 0) + (w.anatomy > 0 ? 3ull * im.S : 0) +
                   (w.tikhonov > 0 ? uint64_t(im.K) * im.M : 0);
   if (w.position > 0)
-    for (const auto& t : constraints.positions) rows += 3ull * im.owners[t.vertex];
+    for (const auto& t : constraints.positions) rows += 3ull * im.owner_of[t.vertex].size();
   if (w.projection > 0)
-    for (const auto& t : constraints.projections) rows += 2ull * im.owners[t.vertex];
+    for (const auto& t : constraints.projections) rows += 2ull * im.owner_of[t.vertex].size();
   rep.residuals = int(rows);
   rep.h2d_bytes = traffic_.h2d_bytes;
   rep.d2h_bytes = traffic_.d2h_bytes;

@@ -136,31 +136,31 @@ ConstraintSet Editor::constraints() const {
   c.positions.insert(c.positions.end(), state_.holds.begin(), state_.holds.end());
   c.projections = state_.projections;
   c.view_projection = state_.view_projection;
-  if (!state_.drag_regions.empty()) {
-    // Inside a drag's region the user overrides the anatomy: E_A fades out towards the centre
-    // (it would otherwise hold the skin at the corpus' thickness against the drag).
-    c.anatomy_scale.assign(model_.samples.size(), 1.0);
-    for (size_t j = 0; j < model_.samples.size(); ++j)
-      for (const Region& r : state_.drag_regions)
-        c.anatomy_scale[j] = std::min(c.anatomy_scale[j], 1 - region_weight(r, state_.baked_face[model_.samples[j].vertex]));
-  }
+  c.anatomy_scale = state_.anatomy_scale;
   if (state_.mode == EditMode::kSemantic) {
     // Targets: the baked face plus the sliders' differentials at the random 5% (and, for a
     // local slider, every vertex of its region), the rest of those vertices held.
     std::mt19937_64 rng(seed_ ^ 0x5e3a);
     std::uniform_real_distribution<double> u(0, 1);
     const auto& X = state_.baked_face;
+    struct Active {
+      const SemanticDirection* direction;
+      double value;
+      const std::optional<Region>* region;
+    };
+    std::vector<Active> active;
+    for (const auto& [name, slider] : state_.sliders)
+      for (const SemanticDirection& s : model_.semantics)
+        if (s.name == feature_of(name)) active.push_back({&s, slider.first, &slider.second});
     for (size_t v = 0; v < X.size(); ++v) {
       const bool sampled = u(rng) < kHoldFraction;
       Vec3 d = Vec3::Zero();
       bool in_region = false;
-      for (const auto& [name, slider] : state_.sliders)
-        for (const SemanticDirection& s : model_.semantics)
-          if (s.name == feature_of(name)) {
-            const double w = slider.second ? region_weight(*slider.second, X[v]) : 1.0;
-            in_region |= slider.second && w > 0;
-            d += slider.first * w * s.face[v];
-          }
+      for (const Active& a : active) {
+        const double w = *a.region ? region_weight(**a.region, X[v]) : 1.0;
+        in_region |= a.region->has_value() && w > 0;
+        d += a.value * w * a.direction->face[v];
+      }
       if (sampled || in_region) c.positions.push_back({static_cast<int>(v), X[v] + d, 1.0});
     }
   }
@@ -222,7 +222,12 @@ void Editor::add_drag_region(int vertex, double inner, double outer, const std::
     if ((X[t.vertex] - c).norm() >= outer) kept.push_back(t);
   state_.holds = std::move(kept);
   auto targets = drag_targets(X, vertex, X[vertex], inner, outer, kHoldFraction, seed_ + ++draws_);
-  state_.drag_regions.push_back({c, inner, outer});
+  // Inside the region the user overrides the anatomy: E_A fades out towards the centre (it
+  // would otherwise hold the skin at the corpus' thickness against the drag).
+  const Region region{c, inner, outer};
+  if (state_.anatomy_scale.empty()) state_.anatomy_scale.assign(model_.samples.size(), 1.0);
+  for (size_t j = 0; j < model_.samples.size(); ++j)
+    state_.anatomy_scale[j] = std::min(state_.anatomy_scale[j], 1 - region_weight(region, X[model_.samples[j].vertex]));
   state_.holds.insert(state_.holds.end(), targets.begin() + 1, targets.end());
 }
 
@@ -242,13 +247,12 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
     std::erase_if(state_.holds, [&](const PositionTarget& t) { return t.vertex == v; });
     state_.drags.push_back({v, p, kHandleWeight});
   }
-  gesture_vertex_ = vertex;
-  gesture_.clear();
+  gesture_ = "drag:" + std::to_string(vertex);
   return solve("drag");
 }
 
 Result<OpReport> Editor::drag_move(int vertex, const Vec3& target, int max_iterations) {
-  if (vertex != gesture_vertex_ || state_.mode != EditMode::kDirect || undo_.empty())
+  if (gesture_ != "drag:" + std::to_string(vertex))
     return fail("drag_move: no drag of vertex " + std::to_string(vertex) + " to continue");
   if (!target.allFinite() || max_iterations < 1) return fail("drag_move: the target must be finite");
   const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
@@ -260,7 +264,6 @@ Result<OpReport> Editor::drag_move(int vertex, const Vec3& target, int max_itera
 }
 
 Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer) {
-  gesture_vertex_ = -1;
   gesture_.clear();
   if (auto st = check_vertex(vertex); !st) return fail("drag2d: " + st.error());
   if (!px.allFinite() || view.width <= 0 || view.height <= 0 || !(view.fov_deg > 0 && view.fov_deg < 180) ||
@@ -288,7 +291,6 @@ Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vecto
 }
 
 Result<OpReport> Editor::semantic(const std::string& feature, double value, const std::optional<Region>& region) {
-  gesture_vertex_ = -1;
   gesture_.clear();
   bool known = false;
   for (const SemanticDirection& s : model_.semantics) known |= s.name == feature;
@@ -321,7 +323,6 @@ Result<OpReport> Editor::semantic_move(const std::string& feature, double value,
 }
 
 Result<OpReport> Editor::bone_pc(int bone, int pc, double value) {
-  gesture_vertex_ = -1;
   gesture_.clear();
   if (bone != 0 && bone != 1) return fail("bone: unknown bone (skull or jaw)");
   Eigen::VectorXd& c = bone == 0 ? state_.skull_pc : state_.jaw_pc;
@@ -346,7 +347,6 @@ Result<OpReport> Editor::bone_pc_move(int bone, int pc, double value, int max_it
 }
 
 Result<OpReport> Editor::move_jaw(const Vec3& translate, const Vec3& rotate_deg) {
-  gesture_vertex_ = -1;
   gesture_.clear();
   if (!translate.allFinite() || !rotate_deg.allFinite()) return fail("bone_move: NaN or Inf");
   push_history();
@@ -384,7 +384,7 @@ Status Editor::bake_now() {
   state_.baked_face = X;
   state_.drags.clear();
   state_.holds.clear();
-  state_.drag_regions.clear();
+  state_.anatomy_scale.clear();
   state_.projections.clear();
   state_.sliders.clear();
   state_.skull_pc.setZero();
@@ -398,7 +398,6 @@ Status Editor::bake_now() {
 }
 
 Result<OpReport> Editor::bake() {
-  gesture_vertex_ = -1;
   gesture_.clear();
   push_history();
   if (auto st = bake_now(); !st) return fail("bake: " + st.error());
@@ -416,7 +415,6 @@ Status Editor::ensure_mode(EditMode mode) {
 }
 
 Result<OpReport> Editor::set_mode(EditMode mode) {
-  gesture_vertex_ = -1;
   gesture_.clear();
   OpReport r;
   r.op = "mode";
@@ -427,7 +425,6 @@ Result<OpReport> Editor::set_mode(EditMode mode) {
 }
 
 Result<OpReport> Editor::set_symmetry(bool on) {
-  gesture_vertex_ = -1;
   gesture_.clear();
   push_history();
   state_.symmetry = on;
@@ -437,7 +434,6 @@ Result<OpReport> Editor::set_symmetry(bool on) {
 }
 
 Result<OpReport> Editor::undo() {
-  gesture_vertex_ = -1;
   gesture_.clear();
   if (undo_.empty()) return fail("undo: nothing to undo");
   redo_.push_back(state_);
@@ -450,7 +446,6 @@ Result<OpReport> Editor::undo() {
 }
 
 Result<OpReport> Editor::redo() {
-  gesture_vertex_ = -1;
   gesture_.clear();
   if (redo_.empty()) return fail("redo: nothing to redo");
   undo_.push_back(state_);
@@ -463,7 +458,6 @@ Result<OpReport> Editor::redo() {
 }
 
 Result<OpReport> Editor::random_face(uint64_t seed, double scale) {
-  gesture_vertex_ = -1;
   gesture_.clear();
   if (!std::isfinite(scale) || scale < 0) return fail("random: scale must be finite and >= 0");
   push_history();

@@ -119,7 +119,7 @@ class Editor {
     std::vector<Vec3> baked_face;
     // The current mode's edits.
     std::vector<PositionTarget> drags, holds;  // dragged vertices; region holds
-    std::vector<Region> drag_regions;          // where E_A is released
+    std::vector<double> anatomy_scale;         // per sample: E_A released in drag regions (empty: none)
     std::vector<ProjectionTarget> projections;
     Eigen::Matrix4d view_projection = Eigen::Matrix4d::Identity();
     std::map<std::string, std::pair<double, std::optional<Region>>> sliders;
@@ -143,8 +143,9 @@ class Editor {
   Solver* solver_ = nullptr;
   uint64_t seed_;
   uint64_t draws_ = 0;  // random draws so far: each region's holds differ, reproducibly
-  int gesture_vertex_ = -1;  // the vertex of the last drag, while drag_move may continue it
-  std::string gesture_;      // "semantic:FEATURE" or "bone:B:PC" while a slider gesture may continue
+  // The gesture the last op began, which the *_move calls may continue: "drag:V",
+  // "semantic:FEATURE" or "bone:B:PC"; empty after any other op.
+  std::string gesture_;
   State state_;
   std::vector<State> undo_, redo_;
 };

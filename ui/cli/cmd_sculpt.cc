@@ -42,15 +42,6 @@ const Command kSculpt = {
      {"seed", "S", "seed of the random holds", "1"},
      {"quiet", "", "no progress on stderr", ""}}};
 
-Result<json> read_json(const std::string& path, const char* what) {
-  std::ifstream f(path);
-  if (!f) return fail(std::string(what) + " " + path + ": cannot open");
-  try {
-    return json::parse(f);
-  } catch (const json::exception& e) {
-    return fail(std::string(what) + " " + path + ": not JSON: " + e.what());
-  }
-}
 
 }  // namespace
 
@@ -81,21 +72,10 @@ int run_sculpt(int argc, char** argv) {
     session_seed = s->seed;
   }
   if (args->has("script")) {
-    auto s = read_json(args->get("script"), "script");
-    if (!s) return std::fprintf(stderr, "facesculpt sculpt: %s\n", s.error().c_str()), 1;
-    if (!s->is_object() || !s->contains("version") || (*s)["version"] != 1 || !s->contains("ops") || !(*s)["ops"].is_array())
-      return std::fprintf(stderr, "facesculpt sculpt: script %s: needs {\"version\": 1, \"ops\": [...]}\n",
-                          args->get("script").c_str()), 1;
-    for (auto it = s->begin(); it != s->end(); ++it)
-      if (it.key() != "version" && it.key() != "ops")
-        return std::fprintf(stderr, "facesculpt sculpt: script %s: unknown field '%s'\n", args->get("script").c_str(),
-                            it.key().c_str()), 1;
-    script_ops = (*s)["ops"];
+    auto ops = read_script(args->get("script"), *model);
+    if (!ops) return std::fprintf(stderr, "facesculpt sculpt: %s\n", ops.error().c_str()), 1;
+    script_ops = std::move(*ops);
   }
-  const OpRunner checker(*model);
-  for (size_t i = 0; i < script_ops.size(); ++i)
-    if (auto st = checker.check(i, script_ops[i]); !st)
-      return std::fprintf(stderr, "facesculpt sculpt: script %s: %s\n", args->get("script").c_str(), st.error().c_str()), 1;
   for (const char* out : {"out", "save", "report"})
     if (args->has(out)) {
       const std::filesystem::path p = args->get(out);

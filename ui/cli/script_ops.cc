@@ -217,6 +217,26 @@ std::string hex(uint64_t h) {
 
 }  // namespace
 
+Result<json> read_script(const std::string& path, const Model& model) {
+  const std::string where = "script " + path;
+  std::ifstream f(path);
+  if (!f) return fail(where + ": cannot open");
+  json s;
+  try {
+    s = json::parse(f);
+  } catch (const json::exception& e) {
+    return fail(where + ": not JSON: " + e.what());
+  }
+  if (!s.is_object() || !s.contains("version") || s["version"] != 1 || !s.contains("ops") || !s["ops"].is_array())
+    return fail(where + ": needs {\"version\": 1, \"ops\": [...]}");
+  for (auto it = s.begin(); it != s.end(); ++it)
+    if (it.key() != "version" && it.key() != "ops") return fail(where + ": unknown field '" + it.key() + "'");
+  const OpRunner checker(model);
+  for (size_t i = 0; i < s["ops"].size(); ++i)
+    if (auto st = checker.check(i, s["ops"][i]); !st) return fail(where + ": " + st.error());
+  return s["ops"];
+}
+
 std::string model_identity(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   uint64_t h = 1469598103934665603ull;

@@ -21,6 +21,10 @@ class OpRunner {
   const Model& model_;
 };
 
+// The ops of the script file `path` ({"version": 1, "ops": [...]}), every one checked against
+// `model`; errors start "script PATH: ".
+Result<nlohmann::json> read_script(const std::string& path, const Model& model);
+
 // Sessions (docs/script.md): the model file's identity and every op so far.
 std::string model_identity(const std::string& model_path);  // FNV-1a of the file, hex
 std::string face_hash(const std::vector<Vec3>& face);        // FNV-1a of the coordinates, hex

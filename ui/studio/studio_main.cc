@@ -160,21 +160,9 @@ int run(int argc, char** argv) {
   const nlohmann::json prior = session.ops;
   nlohmann::json ops = nlohmann::json::array();
   if (args->has("script")) {
-    std::ifstream f(args->get("script"));
-    nlohmann::json s;
-    try {
-      s = nlohmann::json::parse(f);
-    } catch (const nlohmann::json::exception& e) {
-      return std::fprintf(stderr, "facesculpt-studio: script %s: not JSON: %s\n", args->get("script").c_str(), e.what()), 1;
-    }
-    if (!s.is_object() || s.value("version", 0) != 1 || !s["ops"].is_array())
-      return std::fprintf(stderr, "facesculpt-studio: script %s: needs {\"version\": 1, \"ops\": [...]}\n",
-                          args->get("script").c_str()), 1;
-    ops = s["ops"];
-    const cli::OpRunner checker(*model);
-    for (size_t i = 0; i < ops.size(); ++i)
-      if (auto st = checker.check(i, ops[i]); !st)
-        return std::fprintf(stderr, "facesculpt-studio: script %s: %s\n", args->get("script").c_str(), st.error().c_str()), 1;
+    auto checked = cli::read_script(args->get("script"), *model);
+    if (!checked) return std::fprintf(stderr, "facesculpt-studio: %s\n", checked.error().c_str()), 1;
+    ops = std::move(*checked);
   }
 
   // A window when there is a display (and GLFW can open one); offscreen otherwise.
@@ -288,28 +276,41 @@ int run(int argc, char** argv) {
   }
   std::vector<Vec3> face_now;      // the current face, and its BVH for picking
   std::unique_ptr<TriangleBvh> bvh, jaw_bvh;  // the jaw as drawn (beside the face), for dragging it
-  auto refresh = [&]() -> Status {  // after an edit: the bones, the picking BVH, the face on the cpu backend
-    face_now = editor.face();
-    bvh = std::make_unique<TriangleBvh>(face_now, face_tris);
-    std::vector<Vec3> jaw_drawn = editor.bones().jaw;
-    for (Vec3& v : jaw_drawn) v.x() += kBonesBeside;
-    jaw_bvh = std::make_unique<TriangleBvh>(jaw_drawn, editor.model().jaw.triangles);
-    const BoneState& b = editor.bones();
-    for (auto [mesh, V, bm] : {std::tuple{&skull, &b.skull, &editor.model().skull}, std::tuple{&jaw, &b.jaw, &editor.model().jaw}}) {
-      auto rows = vertex_rows(*V, vertex_normals(*V, polygons(bm->triangles)));
-      auto buf = upload_buffer(context, rows.data(), rows.size() * 4, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
-      if (!buf) return fail(buf.error());
-      mesh->vertices = std::move(*buf);
+  // Writes {position, normal} rows into a mesh's vertex buffer, reusing it when the size fits
+  // (frames wait for their fence, so nothing reads it meanwhile).
+  auto write_vertices = [&](GpuMesh* mesh, const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F) -> Status {
+    const auto rows = vertex_rows(V, vertex_normals(V, F));
+    const size_t bytes = rows.size() * 4;
+    if (mesh->vertices.handle() && mesh->vertices.size() >= bytes) {
+      std::memcpy(mesh->vertices.mapped(), rows.data(), bytes);
+      return Ok{};
     }
-    if (vulkan) return vulkan->show(editor.params());
-    const auto X = editor.face();
-    auto rows = vertex_rows(X, vertex_normals(X, editor.model().faces));
-    auto buf = upload_buffer(context, rows.data(), rows.size() * 4, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+    auto buf = upload_buffer(context, rows.data(), bytes, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
     if (!buf) return fail(buf.error());
-    face.vertices = std::move(*buf);
+    mesh->vertices = std::move(*buf);
     return Ok{};
   };
-  if (auto st = refresh(); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+  const auto skull_polygons = polygons(editor.model().skull.triangles), jaw_polygons = polygons(editor.model().jaw.triangles);
+  BoneState shown_bones;  // what the bone buffers hold
+  // After an edit: the picking BVHs, the bones when they moved, and the face: re-blended on
+  // the device after an op that changed it without a solve (a solve leaves the blend in the
+  // face buffer already), uploaded on the cpu backend.
+  auto refresh = [&](bool solved) -> Status {
+    face_now = editor.face();
+    bvh = std::make_unique<TriangleBvh>(face_now, face_tris);
+    const BoneState& b = editor.bones();
+    if (b.skull != shown_bones.skull || b.jaw != shown_bones.jaw) {
+      if (auto st = write_vertices(&skull, b.skull, skull_polygons); !st) return st;
+      if (auto st = write_vertices(&jaw, b.jaw, jaw_polygons); !st) return st;
+      std::vector<Vec3> jaw_drawn = b.jaw;
+      for (Vec3& v : jaw_drawn) v.x() += kBonesBeside;
+      jaw_bvh = std::make_unique<TriangleBvh>(jaw_drawn, editor.model().jaw.triangles);
+      shown_bones = b;
+    }
+    if (vulkan) return solved ? Status(Ok{}) : vulkan->show(editor.params());
+    return write_vertices(&face, face_now, editor.model().faces);
+  };
+  if (auto st = refresh(false); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
 
   // The session's ops, then the script, through the same editor (each op then refreshes the
   // view, as a UI action would).
@@ -318,12 +319,13 @@ int run(int argc, char** argv) {
   for (size_t i = 0; i < prior.size(); ++i)
     if (auto r = runner.apply(i, prior[i], &editor); !r)
       return std::fprintf(stderr, "facesculpt-studio: session: %s\n", r.error().c_str()), 1;
+  if (auto st = refresh(false); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
   for (size_t i = 0; i < ops.size(); ++i) {
     session.ops.push_back(ops[i]);
     auto r = runner.apply(i, ops[i], &editor);
     if (!r) return std::fprintf(stderr, "facesculpt-studio: script: %s\n", r.error().c_str()), 1;
     if (r->solved) last = *r;
-    if (auto st = refresh(); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+    if (auto st = refresh(r->solved); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
   }
 
   double yaw = 0, pitch = 0, distance = 1000;
@@ -351,7 +353,7 @@ int run(int argc, char** argv) {
     }
     ui_error.clear();
     if (r->solved) last = *r;
-    if (auto st = refresh(); !st) ui_error = st.error();
+    if (auto st = refresh(r->solved); !st) ui_error = st.error();
   };
   const long want = *frames;
   for (long f = 0; window ? !glfwWindowShouldClose(window) && (!args->has("frames") || f < want) : f < std::max<long>(want, 1); ++f) {
@@ -466,7 +468,7 @@ int run(int argc, char** argv) {
           }
           session.ops.push_back(s->ops[i]);
         }
-        if (auto st = refresh(); !st) ui_error = st.error();
+        if (auto st = refresh(false); !st) ui_error = st.error();
       }
     }
     ImGui::SameLine();
@@ -540,7 +542,7 @@ int run(int argc, char** argv) {
           }
         }
         if (picked >= 0) {
-          const Eigen::Vector4d h = view_projection(view) * editor.face()[picked].homogeneous();
+          const Eigen::Vector4d h = view_projection(view) * face_now[picked].homogeneous();
           press_depth = h.z() / h.w();
         }
       }
@@ -611,7 +613,7 @@ int run(int argc, char** argv) {
     // The region of influence around the vertex under the cursor (or being dragged).
     const int centre = dragging ? picked : hover;
     if (window && centre >= 0 && editor.mode() == EditMode::kDirect) {
-      const Vec3 c = editor.face()[centre];
+      const Vec3 c = face_now[centre];
       for (auto [r, a] : {std::pair{inner, 0.28f}, std::pair{outer, 0.12f}})
         draws.push_back({sphere.vertices.handle(), sphere.indices.handle(), sphere.count, {0.35f, 0.6f, 1.0f, a},
                          {float(c.x()), float(c.y()), float(c.z())}, r, true});
