@@ -7,6 +7,13 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# Optional parts. An option that is ON but whose dependency is missing does not fail the
+# configure: what remains is built, and a warning says what was left out and why. The core,
+# the CLI (on the cpu backend) and their tests need none of them.
+option(FACESCULPT_WITH_CERES "Ceres peer solver (bench --backend ceres, agreement tests)" ON)
+option(FACESCULPT_WITH_VULKAN "Vulkan compute backend (needs the Vulkan SDK and glslc)" ON)
+option(FACESCULPT_WITH_STUDIO "facesculpt-studio (needs Vulkan, GLFW and Dear ImGui)" ON)
+
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json REQUIRED)
@@ -39,9 +46,14 @@ add_library(facesculpt_core
   engine/solver/solver.cc
   engine/solver/alm_problem.cc
   engine/solver/gauss_newton.cc
-  engine/solver/scenarios.cc
+  engine/bench/scenarios.cc
   engine/eval/evaluation.cc
+  engine/editor/edit_mode.cc
+  engine/editor/view.cc
+  engine/editor/region.cc
+  engine/editor/edit_op.cc
   engine/editor/editor.cc
+  engine/editor/session.cc
   engine/editor/face_export.cc
 )
 target_include_directories(facesculpt_core PUBLIC
@@ -49,6 +61,8 @@ target_include_directories(facesculpt_core PUBLIC
 target_link_libraries(facesculpt_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   ZLIB::ZLIB PNG::PNG Threads::Threads TinyGLTF::TinyGLTF)
 target_compile_options(facesculpt_core PRIVATE -Wall -Wextra)
+# PUBLIC, so that a project using the installed package gets C++20 without setting it.
+target_compile_features(facesculpt_core PUBLIC cxx_std_20)
 # Where the checkout's assets and data are, for the programs and tests built here (not for
 # installed consumers).
 add_library(facesculpt_source_paths INTERFACE)
@@ -56,32 +70,82 @@ target_compile_definitions(facesculpt_source_paths INTERFACE
   FACESCULPT_ASSETS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets"
   FACESCULPT_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
-# Ceres, the off-the-shelf peer for benchmarks and agreement tests, in its own library.
-find_package(Ceres REQUIRED)
-add_library(facesculpt_ceres engine/solver/ceres/ceres_solver.cc)
-target_link_libraries(facesculpt_ceres PUBLIC facesculpt_core PRIVATE Ceres::ceres)
-target_compile_options(facesculpt_ceres PRIVATE -Wall -Wextra)
+# Which optional parts this build has, as FACESCULPT_HAVE_X=0|1 for the CLI, the studio and the
+# tests (set below, once each part's dependencies are known). Not installed: the installed
+# package says what it has through its targets and components.
+add_library(facesculpt_features INTERFACE)
 
-# The Vulkan layer and the compute backend. Shaders are compiled at build time to SPIR-V,
-# emitted as C array text (glslc -mfmt=num) that compute/vulkan_solver.cc includes.
-find_package(Vulkan REQUIRED COMPONENTS glslc)
-file(GLOB FACESCULPT_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/compute/*.comp)
+# Ceres, the off-the-shelf peer for benchmarks and agreement tests, in its own library.
+set(FACESCULPT_HAVE_CERES OFF)
+if(NOT FACESCULPT_WITH_CERES)
+  message(STATUS "facesculpt: built without Ceres because FACESCULPT_WITH_CERES is OFF (no bench --backend ceres*, no Ceres agreement tests)")
+else()
+  find_package(Ceres QUIET)
+  if(Ceres_FOUND)
+    set(FACESCULPT_HAVE_CERES ON)
+  else()
+    message(WARNING "facesculpt: built without Ceres because find_package(Ceres) found none (install libceres-dev, or pass -DFACESCULPT_WITH_CERES=OFF to silence this)")
+  endif()
+endif()
+if(FACESCULPT_HAVE_CERES)
+  add_library(facesculpt_ceres engine/solver/ceres/ceres_solver.cc)
+  target_link_libraries(facesculpt_ceres PUBLIC facesculpt_core PRIVATE Ceres::ceres)
+  target_compile_options(facesculpt_ceres PRIVATE -Wall -Wextra)
+endif()
+
+# The Vulkan layer and the compute backend.
+set(FACESCULPT_HAVE_VULKAN OFF)
+if(NOT FACESCULPT_WITH_VULKAN)
+  message(STATUS "facesculpt: built without Vulkan because FACESCULPT_WITH_VULKAN is OFF (cpu backend only; no facesculpt_vulkan, embed_vulkan or studio)")
+else()
+  find_package(Vulkan QUIET OPTIONAL_COMPONENTS glslc)
+  if(NOT Vulkan_FOUND)
+    message(WARNING "facesculpt: built without Vulkan because find_package(Vulkan) found no headers and loader (install libvulkan-dev, or pass -DFACESCULPT_WITH_VULKAN=OFF to silence this)")
+  elseif(NOT Vulkan_glslc_FOUND)
+    message(WARNING "facesculpt: built without Vulkan because glslc, which compiles the compute kernels, was not found (install glslc, or pass -DFACESCULPT_WITH_VULKAN=OFF to silence this)")
+  else()
+    set(FACESCULPT_HAVE_VULKAN ON)
+  endif()
+endif()
+
+# facesculpt_add_shaders(<var> <shader>...): compiles each GLSL shader to SPIR-V emitted as C
+# array text, ${FACESCULPT_SHADER_DIR}/<file name>.inc, for a C++ source to #include inside an
+# initializer; <var> gets the .inc paths, to list in that source's target. glslc writes a
+# depfile of every file the shader #includes (compute/ is on the include path, for headers
+# shared with C++), so editing one rebuilds exactly the shaders that use it.
 set(FACESCULPT_SHADER_DIR ${CMAKE_CURRENT_BINARY_DIR}/shaders)
-set(FACESCULPT_SHADER_INCS)
-foreach(src ${FACESCULPT_SHADERS})
-  get_filename_component(name ${src} NAME)
-  set(out ${FACESCULPT_SHADER_DIR}/${name}.inc)
-  add_custom_command(OUTPUT ${out}
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${FACESCULPT_SHADER_DIR}
-    COMMAND ${Vulkan_GLSLC_EXECUTABLE} --target-env=vulkan1.1 -O -mfmt=num -o ${out} ${src}
-    DEPENDS ${src} ${CMAKE_CURRENT_SOURCE_DIR}/compute/common.glsl
-    COMMENT "glslc ${name}" VERBATIM)
-  list(APPEND FACESCULPT_SHADER_INCS ${out})
-endforeach()
+function(facesculpt_add_shaders out_var)
+  set(incs)
+  foreach(src IN LISTS ARGN)
+    get_filename_component(src ${src} ABSOLUTE)
+    get_filename_component(name ${src} NAME)
+    set(out ${FACESCULPT_SHADER_DIR}/${name}.inc)
+    add_custom_command(OUTPUT ${out}
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${FACESCULPT_SHADER_DIR}
+      COMMAND ${Vulkan_GLSLC_EXECUTABLE} --target-env=vulkan1.1 -O -mfmt=num
+              -I ${PROJECT_SOURCE_DIR}/compute -MD -MF ${out}.d -o ${out} ${src}
+      DEPENDS ${src}
+      DEPFILE ${out}.d
+      COMMENT "glslc ${name}" VERBATIM)
+    list(APPEND incs ${out})
+  endforeach()
+  set(${out_var} ${incs} PARENT_SCOPE)
+endfunction()
+
+if(FACESCULPT_HAVE_VULKAN)
+file(GLOB FACESCULPT_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/compute/*.comp)
+facesculpt_add_shaders(FACESCULPT_SHADER_INCS ${FACESCULPT_SHADERS})
 add_library(facesculpt_vulkan
   engine/vulkan/vulkan_context.cc
   engine/vulkan/kernel_set.cc
+  engine/vulkan/command_pool.cc
+  engine/vulkan/transfer.cc
+  compute/device_layout.cc
+  compute/solve_inputs.cc
+  compute/solver_kernels.cc
+  compute/command_program.cc
   compute/vulkan_solver.cc
+  compute/vulkan_solver_testing.cc
   ${FACESCULPT_SHADER_INCS}
 )
 target_include_directories(facesculpt_vulkan PUBLIC
@@ -90,10 +154,20 @@ target_include_directories(facesculpt_vulkan PUBLIC
 target_link_libraries(facesculpt_vulkan PUBLIC facesculpt_core Vulkan::Vulkan)
 # {VK_STRUCTURE_TYPE_...} initializers leave the other members zero on purpose.
 target_compile_options(facesculpt_vulkan PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+target_compile_features(facesculpt_vulkan PUBLIC cxx_std_20)
+endif()
 
-# Option parsing and sculpt-script ops, shared by the CLI and the studio.
-add_library(facesculpt_ui_common ui/cli/args.cc ui/cli/script_ops.cc)
-target_link_libraries(facesculpt_ui_common PUBLIC facesculpt_core)
+target_compile_definitions(facesculpt_features INTERFACE
+  FACESCULPT_HAVE_CERES=$<BOOL:${FACESCULPT_HAVE_CERES}> FACESCULPT_HAVE_VULKAN=$<BOOL:${FACESCULPT_HAVE_VULKAN}>)
+
+# Option parsing, sculpt-script ops and the choice of solver backend, shared by the CLI and
+# the studio.
+add_library(facesculpt_ui_common ui/cli/args.cc ui/common/solver_backend.cc)
+target_include_directories(facesculpt_ui_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ui/common)
+target_link_libraries(facesculpt_ui_common PUBLIC facesculpt_core facesculpt_features)
+if(FACESCULPT_HAVE_VULKAN)
+  target_link_libraries(facesculpt_ui_common PUBLIC facesculpt_vulkan)
+endif()
 target_compile_options(facesculpt_ui_common PRIVATE -Wall -Wextra)
 
 add_executable(facesculpt
@@ -106,48 +180,100 @@ add_executable(facesculpt
   ui/cli/cmd_eval.cc
   ui/cli/cmd_sculpt.cc
 )
-target_link_libraries(facesculpt PRIVATE facesculpt_ui_common facesculpt_core facesculpt_ceres facesculpt_vulkan
+target_link_libraries(facesculpt PRIVATE facesculpt_ui_common facesculpt_core facesculpt_features
   facesculpt_source_paths)
+if(FACESCULPT_HAVE_CERES)
+  target_link_libraries(facesculpt PRIVATE facesculpt_ceres)
+endif()
+if(FACESCULPT_HAVE_VULKAN)
+  target_link_libraries(facesculpt PRIVATE facesculpt_vulkan)
+endif()
 target_compile_options(facesculpt PRIVATE -Wall -Wextra)
 
 # The studio: Dear ImGui (Debian's static libimgui, with its Vulkan backend) over the renderer;
 # its mesh shaders compiled like the compute kernels.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
-set(FACESCULPT_STUDIO_SHADER_INCS)
-foreach(src ${CMAKE_CURRENT_SOURCE_DIR}/ui/studio/mesh.vert ${CMAKE_CURRENT_SOURCE_DIR}/ui/studio/mesh.frag)
-  get_filename_component(name ${src} NAME)
-  set(out ${FACESCULPT_SHADER_DIR}/${name}.inc)
-  add_custom_command(OUTPUT ${out}
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${FACESCULPT_SHADER_DIR}
-    COMMAND ${Vulkan_GLSLC_EXECUTABLE} --target-env=vulkan1.1 -O -mfmt=num -o ${out} ${src}
-    DEPENDS ${src} COMMENT "glslc ${name}" VERBATIM)
-  list(APPEND FACESCULPT_STUDIO_SHADER_INCS ${out})
-endforeach()
-find_package(glfw3 3.3 REQUIRED)
-add_executable(facesculpt-studio ui/studio/studio_main.cc ui/studio/renderer.cc ui/studio/swapchain.cc
+set(FACESCULPT_HAVE_STUDIO OFF)
+if(NOT FACESCULPT_WITH_STUDIO)
+  message(STATUS "facesculpt: built without the studio because FACESCULPT_WITH_STUDIO is OFF")
+elseif(NOT FACESCULPT_HAVE_VULKAN)
+  message(STATUS "facesculpt: built without the studio because it needs Vulkan, which this build does not have")
+else()
+  set(studio_missing)
+  find_package(glfw3 3.3 QUIET)
+  if(NOT glfw3_FOUND)
+    list(APPEND studio_missing "GLFW 3.3 (libglfw3-dev)")
+  endif()
+  find_package(PkgConfig QUIET)
+  if(PKG_CONFIG_FOUND)
+    pkg_check_modules(IMGUI QUIET IMPORTED_TARGET imgui)
+  endif()
+  if(NOT IMGUI_FOUND)
+    list(APPEND studio_missing "Dear ImGui's pkg-config module imgui (libimgui-dev)")
+  else()
+    # The platform and renderer backends' headers, wherever the distribution puts them.
+    find_path(FACESCULPT_IMGUI_BACKENDS_DIR imgui_impl_vulkan.h HINTS ${IMGUI_INCLUDE_DIRS}
+      PATH_SUFFIXES imgui/backends backends)
+    if(NOT FACESCULPT_IMGUI_BACKENDS_DIR)
+      list(APPEND studio_missing "Dear ImGui's backend header imgui_impl_vulkan.h")
+    endif()
+  endif()
+  if(studio_missing)
+    list(JOIN studio_missing ", " studio_missing)
+    message(WARNING "facesculpt: built without the studio because it needs ${studio_missing}, not found (or pass -DFACESCULPT_WITH_STUDIO=OFF to silence this)")
+  else()
+    set(FACESCULPT_HAVE_STUDIO ON)
+  endif()
+endif()
+
+if(FACESCULPT_HAVE_STUDIO)
+facesculpt_add_shaders(FACESCULPT_STUDIO_SHADER_INCS ui/studio/mesh.vert ui/studio/mesh.frag)
+# The studio's input controllers, without a window or a GPU, for its executable and its tests.
+add_library(facesculpt_studio_ui STATIC ui/studio/camera.cc ui/studio/viewport.cc)
+target_include_directories(facesculpt_studio_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ui/studio)
+target_link_libraries(facesculpt_studio_ui PUBLIC facesculpt_core)
+target_compile_options(facesculpt_studio_ui PRIVATE -Wall -Wextra)
+add_executable(facesculpt-studio ui/studio/studio_main.cc ui/studio/app.cc ui/studio/panel.cc
+  ui/studio/workspace.cc ui/studio/scene_meshes.cc ui/studio/renderer.cc ui/studio/swapchain.cc
   ${FACESCULPT_STUDIO_SHADER_INCS})
-target_include_directories(facesculpt-studio PRIVATE ${FACESCULPT_SHADER_DIR} /usr/include/imgui/backends)
-target_link_libraries(facesculpt-studio PRIVATE facesculpt_ui_common facesculpt_vulkan facesculpt_core
+target_include_directories(facesculpt-studio PRIVATE ${FACESCULPT_SHADER_DIR} ${FACESCULPT_IMGUI_BACKENDS_DIR})
+target_link_libraries(facesculpt-studio PRIVATE facesculpt_studio_ui facesculpt_ui_common facesculpt_vulkan facesculpt_core
   facesculpt_source_paths PkgConfig::IMGUI glfw Vulkan::Vulkan)
 target_compile_options(facesculpt-studio PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+endif()
 
-# A host application that owns the Vulkan device and embeds the solver (docs/embedding.md).
-add_executable(embed_vulkan ui/examples/embed_vulkan.cc)
-target_link_libraries(embed_vulkan PRIVATE facesculpt_vulkan facesculpt_core)
-target_compile_options(embed_vulkan PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+if(FACESCULPT_HAVE_VULKAN)
+  # A host application that owns the Vulkan device and embeds the solver (docs/embedding.md).
+  add_executable(embed_vulkan ui/examples/embed_vulkan.cc)
+  target_link_libraries(embed_vulkan PRIVATE facesculpt_vulkan facesculpt_core)
+  target_compile_options(embed_vulkan PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+endif()
 
 # The library as a CMake package: find_package(facesculpt) gives facesculpt::facesculpt (the
-# core and the Vulkan backend), public headers under include/facesculpt.
+# core, and the Vulkan backend when this build has it: component "vulkan"), public headers
+# under include/facesculpt. Each installed library installs its own headers and no others, so
+# nothing installed names a header or a dependency that is not installed: the core has
+# engine/ less the Ceres peer and the Vulkan layer; the Vulkan backend engine/vulkan/ and
+# compute/ (installed at the top, where vulkan_solver.h always was).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
+file(GLOB_RECURSE FACESCULPT_CORE_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/engine/*.h)
+list(FILTER FACESCULPT_CORE_HEADERS EXCLUDE REGEX "/engine/(solver/ceres|vulkan)/")
+target_sources(facesculpt_core PUBLIC FILE_SET HEADERS BASE_DIRS engine FILES ${FACESCULPT_CORE_HEADERS})
+set(FACESCULPT_INSTALLED_TARGETS facesculpt_core)
 add_library(facesculpt_library INTERFACE)
 set_target_properties(facesculpt_library PROPERTIES EXPORT_NAME facesculpt)
-target_link_libraries(facesculpt_library INTERFACE facesculpt_core facesculpt_vulkan)
-install(TARGETS facesculpt_core facesculpt_vulkan facesculpt_library EXPORT facesculptTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY engine/ DESTINATION include/facesculpt FILES_MATCHING PATTERN "*.h")
-install(FILES compute/vulkan_solver.h DESTINATION include/facesculpt)
+target_link_libraries(facesculpt_library INTERFACE facesculpt_core)
+target_compile_features(facesculpt_library INTERFACE cxx_std_20)
+if(FACESCULPT_HAVE_VULKAN)
+  file(GLOB FACESCULPT_VULKAN_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/engine/vulkan/*.h
+    ${CMAKE_CURRENT_SOURCE_DIR}/compute/*.h)
+  target_sources(facesculpt_vulkan PUBLIC FILE_SET HEADERS BASE_DIRS engine compute FILES ${FACESCULPT_VULKAN_HEADERS})
+  target_link_libraries(facesculpt_library INTERFACE facesculpt_vulkan)
+  list(APPEND FACESCULPT_INSTALLED_TARGETS facesculpt_vulkan)
+endif()
+install(TARGETS ${FACESCULPT_INSTALLED_TARGETS} facesculpt_library EXPORT facesculptTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  FILE_SET HEADERS DESTINATION include/facesculpt)
 install(EXPORT facesculptTargets NAMESPACE facesculpt:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facesculpt)
 configure_package_config_file(tools/facesculptConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/facesculptConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facesculpt)

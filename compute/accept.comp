@@ -1,17 +1,20 @@
 #version 450
 // The Gauss-Newton driver, decided on the device (one workgroup). Push mode:
-//   0 begin: reset the counters, Levenberg mu = 1e-4, and the indirect dispatch sizes;
-//   1 initial: E = sum of the energy partials at the current parameters;
-//   2 accept: E_trial from the partials; accept (swap slots, mu /= 3) when it did not rise,
-//     reject (mu *= 8) otherwise; stop on a small relative decrease, a tiny E, the iteration
-//     cap, 10 rejections in a row, or a rise within float rounding (below the relative tolerance). Then the next step's dispatch sizes: 0 once done.
-// The same rules as the CPU reference (engine/solver/gauss_newton.cc).
+//   kAcceptBegin: reset the counters, Levenberg mu = lm_initial_mu, the indirect dispatch sizes;
+//   kAcceptInitial: E = sum of the energy partials at the current parameters;
+//   kAcceptStep: E_trial from the partials; accept (swap slots, mu = max(mu / lm_decrease,
+//     lm_min_mu)) when it did not rise, reject (mu *= lm_increase) otherwise; stop on a small
+//     relative decrease, a tiny E, the iteration cap, lm_max_rejections rejections in a row, or
+//     a rise within float rounding (below the relative tolerance). Then the next step's
+//     dispatch sizes: 0 once done.
+// The same rules and schedule as the CPU reference (engine/solver/gauss_newton.cc,
+// docs/design.md#levenberg); the host writes the schedule into the settings block per solve.
 #include "common.glsl"
 
 layout(push_constant) uniform Push { uint mode; } pc;
 
-// Energy partial sums: one per patch (predict.comp), one per 64 vertices (vertex.comp).
-uint energy_groups() { return K + (V + 63u) / 64u; }
+// Energy partial sums: one per patch (predict.comp), one per kVertexGroup vertices (vertex.comp).
+uint energy_groups() { return K + VERTEX_GROUPS; }
 
 void set_dispatch() {
   const bool live = st.done == 0u;
@@ -19,9 +22,9 @@ void set_dispatch() {
   st.dispatch_diag[0] = assemble ? K : 0u;
   st.dispatch_pairs[0] = assemble ? P : 0u;
   st.dispatch_patches[0] = live ? K : 0u;
-  st.dispatch_vertices[0] = live ? (V + 63u) / 64u : 0u;
+  st.dispatch_vertices[0] = live ? VERTEX_GROUPS : 0u;
   st.dispatch_one[0] = live ? 1u : 0u;
-  st.dispatch_final[0] = live ? 0u : (V + 63u) / 64u;
+  st.dispatch_final[0] = live ? 0u : VERTEX_GROUPS;
   for (uint i = 1; i < 3u; ++i) {
     st.dispatch_final[i] = 1u;
     st.dispatch_diag[i] = 1u;
@@ -34,12 +37,12 @@ void set_dispatch() {
 
 void main() {
   const uint lid = gl_LocalInvocationIndex;
-  if (pc.mode == 0u) {
+  if (pc.mode == kAcceptBegin) {
     if (lid == 0u) {
       st.e_initial = 0.0; st.e_current = 0.0; st.e_trial = 0.0;
       st.gn_iterations = 0u; st.pcg_iterations = 0u;
       st.done = 0u; st.steps = 0u; st.accepted = 0u; st.attempts = 0u;
-      st.mu = 1e-4; st.need_assembly = 1u;
+      st.mu = sp.lm_initial_mu; st.need_assembly = 1u;
       set_dispatch();
     }
     return;
@@ -50,7 +53,7 @@ void main() {
   for (uint g = lid; g < groups; g += LANES) e += partials[g];
   const float E = workgroup_sum(e);
   if (lid != 0u) return;
-  if (pc.mode == 1u) {
+  if (pc.mode == kAcceptInitial) {
     st.e_initial = E;
     st.e_current = E;
     if (isnan(E) || isinf(E)) st.done = 1u;
@@ -64,18 +67,18 @@ void main() {
       st.cur = 1u - st.cur;
       st.e_current = E;
       st.accepted += 1u;
-      st.mu = max(st.mu / 3.0, 1e-8);
+      st.mu = max(st.mu / sp.lm_decrease, sp.lm_min_mu);
       st.attempts = 0u;
       st.need_assembly = 1u;
       if (decrease < sp.rel_tol || E <= sp.abs_tol || st.gn_iterations >= sp.max_gn) st.done = 1u;
     } else {
-      st.mu *= 8.0;
+      st.mu *= sp.lm_increase;
       st.attempts += 1u;
       st.need_assembly = 0u;
       // A rise within the relative tolerance is float32 rounding of E (the host floors the
       // tolerance at that resolution): converged, not worth more damped retries.
       const bool noise = !isnan(E) && !isinf(E) && E - before <= sp.rel_tol * max(before, 1e-30);
-      if (st.attempts >= 10u || noise) st.done = 1u;
+      if (st.attempts >= sp.lm_max_rejections || noise) st.done = 1u;
     }
   }
   set_dispatch();

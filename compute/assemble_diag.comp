@@ -35,7 +35,7 @@ void main() {
     // position: H += l P^T P, g += l P^T (x - p); projection: J = sqrt(l) dp P.
     vec3 r0, r1;
     const vec2 d = project(VP, x, r0, r1) - vec2(cs.tx, cs.ty);
-    const bool projection = (cs.vertex_kind & kProjection) != 0u;
+    const bool projection = (cs.vertex_kind & kProjectionBit) != 0u;
     const float l = cs.weight * (projection ? wm : wp);
     const mat3 W = projection ? l * (outerProduct(r0, r0) + outerProduct(r1, r1)) : mat3(l);
     add_weighted(W, projection ? l * (d.x * r0 + d.y * r1) : l * (x - vec3(cs.tx, cs.ty, cs.tz)));

@@ -14,8 +14,8 @@ void vertex(uint v) {
 }
 
 void main() {  // 64 vertices per workgroup
-  for (uint t = gl_LocalInvocationIndex; t < 64u; t += LANES) {
-    const uint v = gl_WorkGroupID.x * 64u + t;
+  for (uint t = gl_LocalInvocationIndex; t < kVertexGroup; t += LANES) {
+    const uint v = gl_WorkGroupID.x * kVertexGroup + t;
     if (v < V) vertex(v);
   }
 }

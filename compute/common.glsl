@@ -6,89 +6,65 @@
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_arithmetic : require
 
-layout(constant_id = 0) const uint M = 5;
-layout(constant_id = 1) const uint K = 1;
-layout(constant_id = 2) const uint V = 1;
-layout(constant_id = 3) const uint S = 0;
-layout(constant_id = 4) const uint P = 0;
-layout(constant_id = 7) const uint ENTRIES = 1;  // E
-// Invocations per workgroup (specialization constant 5): 64 on a GPU; on a CPU device
+#include "shader_interface.h"
+
+layout(constant_id = kSpecModes) const uint M = 5;
+layout(constant_id = kSpecPatches) const uint K = 1;
+layout(constant_id = kSpecVertices) const uint V = 1;
+layout(constant_id = kSpecSamples) const uint S = 0;
+layout(constant_id = kSpecPairs) const uint P = 0;
+layout(constant_id = kSpecEntries) const uint ENTRIES = 1;  // E
+// Invocations per workgroup (specialization constant kSpecLanes): 64 on a GPU; on a CPU device
 // (lavapipe) the subgroup size, 8. lavapipe runs a workgroup's invocations on one thread in
 // SIMD lanes and executes every branch of divergent control flow (masked); inside any loop or
 // branch each loaded component costs a per-lane loop, and a subgroup reduction a loop over the
 // lanes. So the kernels hoist what is uniform (a patch's parameters) to the top level, keep
 // branch bodies small or branch-free, and reduce once per workgroup, not per item.
-layout(local_size_x_id = 5) in;
+layout(local_size_x_id = kSpecLanes) in;
 const uint LANES = gl_WorkGroupSize.x;
-layout(constant_id = 6) const uint SUBGROUP = 4;  // the device's subgroup size (a lower bound)
-const uint MAXM = 10u;                             // the most modes a model may have here
+layout(constant_id = kSpecSubgroup) const uint SUBGROUP = 4;  // the device's subgroup size (a lower bound)
+const uint MAXM = kMaxModes;                                  // the most modes a model may have here
 const uint N = 6u + M;
 const uint NN = N * N;
 const uint KN = K * N;
 const uint PS = 12u + M;      // floats per patch parameters: R (row-major), t, alpha
 const uint SD = 1u + 7u * M;  // floats per sample: thickness, d_thickness (M), d_point (3M), d_normal (3M)
+const uint VERTEX_GROUPS = (V + kVertexGroup - 1u) / kVertexGroup;  // workgroups of vertex.comp, blend, normals
 
-// What the host writes per solve (112 bytes).
-layout(std430, binding = 0) readonly buffer SolveParams {
-  mat4 view_projection;
-  float w_projection, w_position, w_overlap, w_anatomy;
-  float w_tikhonov, rel_tol, abs_tol, pcg_tol;
-  uint num_constraints, max_gn, max_pcg, reserved;
-} sp;
-
-// The solve's state, decided on the device; the first 32 bytes are what the host reads back.
-layout(std430, binding = 1) coherent buffer State {
-  float e_initial, e_current;
-  uint gn_iterations, pcg_iterations;
-  uint done, steps, accepted, cur;  // cur: which parameter slot (0/1) holds the current solution
-  float mu;
-  uint attempts, need_assembly;
-  float e_trial;
-  uint pad0, pad1, pad2, pad3;
-  // Indirect dispatch arguments (x, y, z, unused) of the next step's kernels.
-  uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
-  uint dispatch_final[4];  // the blend: once done
-} st;
-
-layout(std430, binding = 2) readonly buffer PatchInfo { uvec4 patch_info[]; };  // entry offset, count, sample offset, count
-layout(std430, binding = 3) readonly buffer EntryMean { vec4 entry_mean[]; };   // U (xyz), blend weight (w)
-layout(std430, binding = 4) readonly buffer EntryModes { vec4 entry_modes[]; }; // [e * M + m]: D column m (xyz)
-layout(std430, binding = 5) readonly buffer EntryInfo { uvec2 entry_info[]; };  // vertex, patch
-layout(std430, binding = 6) readonly buffer OwnerOffset { uint owner_offset[]; }; // V + 1
-layout(std430, binding = 7) readonly buffer OwnerEntry { uint owner_entry[]; };   // entries per vertex
-layout(std430, binding = 8) readonly buffer PairInfo { uvec4 pair_info[]; };      // a < b, shared offset, count
-layout(std430, binding = 9) readonly buffer PairShared { uvec2 pair_shared[]; };  // (entry in a, entry in b)
-layout(std430, binding = 10) readonly buffer BlockRow { uint block_row[]; };      // K + 1
-layout(std430, binding = 11) readonly buffer BlockCol { uvec2 block_col[]; };     // (column patch, block index)
-layout(std430, binding = 12) readonly buffer SampleInfo { uvec4 sample_info[]; }; // entry, patch
-layout(std430, binding = 13) readonly buffer SampleData { float sample_data[]; };
-layout(std430, binding = 14) readonly buffer SampleTarget { vec4 sample_target[]; }; // [2j] bone point (w: E_A factor), [2j+1] bone normal
-layout(std430, binding = 15) readonly buffer InvVariance { float inv_variance[]; };  // K * M
-layout(std430, binding = 16) buffer Params { float params[]; };                      // 2 slots * K * PS
-layout(std430, binding = 17) buffer Blocks { float blocks[]; };   // (K + 2P) blocks, N x N row-major; 0..K-1 diagonal
-layout(std430, binding = 18) buffer Gradient { float gradient[]; };  // K * N: J^T r
-layout(std430, binding = 19) coherent buffer Cg { float cg[]; };   // x, r, z, p, q, damping: 6 * K * N
-layout(std430, binding = 20) buffer Minv { float minv[]; };        // K blocks: inverse damped diagonal
-layout(std430, binding = 21) buffer Partials { float partials[]; };
-struct Constraint {
-  float tx, ty, tz, weight;  // target (projection: ndc xy) and the constraint's own weight
-  uint vertex_kind;          // vertex | 0x80000000 for a projection target
-};
-layout(std430, binding = 22) readonly buffer Constraints { Constraint constraints[]; };
+// The settings block (sp) and the state block (st) are declared in shader_interface.h.
+layout(std430, binding = kBindingPatchInfo) readonly buffer PatchInfo { uvec4 patch_info[]; };  // entry offset, count, sample offset, count
+layout(std430, binding = kBindingEntryMean) readonly buffer EntryMean { vec4 entry_mean[]; };   // U (xyz), blend weight (w)
+layout(std430, binding = kBindingEntryModes) readonly buffer EntryModes { vec4 entry_modes[]; }; // [e * M + m]: D column m (xyz)
+layout(std430, binding = kBindingEntryInfo) readonly buffer EntryInfo { uvec2 entry_info[]; };  // vertex, patch
+layout(std430, binding = kBindingOwnerOffset) readonly buffer OwnerOffset { uint owner_offset[]; }; // V + 1
+layout(std430, binding = kBindingOwnerEntry) readonly buffer OwnerEntry { uint owner_entry[]; };   // entries per vertex
+layout(std430, binding = kBindingPairInfo) readonly buffer PairInfo { uvec4 pair_info[]; };      // a < b, shared offset, count
+layout(std430, binding = kBindingPairShared) readonly buffer PairShared { uvec2 pair_shared[]; };  // (entry in a, entry in b)
+layout(std430, binding = kBindingBlockRow) readonly buffer BlockRow { uint block_row[]; };      // K + 1
+layout(std430, binding = kBindingBlockCol) readonly buffer BlockCol { uvec2 block_col[]; };     // (column patch, block index)
+layout(std430, binding = kBindingSampleInfo) readonly buffer SampleInfo { uvec4 sample_info[]; }; // entry, patch
+layout(std430, binding = kBindingSampleData) readonly buffer SampleData { float sample_data[]; };
+layout(std430, binding = kBindingSampleTarget) readonly buffer SampleTarget { vec4 sample_target[]; }; // [2j] bone point (w: E_A factor), [2j+1] bone normal
+layout(std430, binding = kBindingInvVariance) readonly buffer InvVariance { float inv_variance[]; };  // K * M
+layout(std430, binding = kBindingParams) buffer Params { float params[]; };                      // 2 slots * K * PS
+layout(std430, binding = kBindingBlocks) buffer Blocks { float blocks[]; };   // (K + 2P) blocks, N x N row-major; 0..K-1 diagonal
+layout(std430, binding = kBindingGradient) buffer Gradient { float gradient[]; };  // K * N: J^T r
+layout(std430, binding = kBindingCg) coherent buffer Cg { float cg[]; };   // x, r, z, p, q, damping: 6 * K * N
+layout(std430, binding = kBindingMinv) buffer Minv { float minv[]; };        // K blocks: inverse damped diagonal
+layout(std430, binding = kBindingPartials) buffer Partials { float partials[]; };
+layout(std430, binding = kBindingConstraints) readonly buffer Constraints { Constraint constraints[]; };
 struct FaceVertex {
   vec4 position;
   vec4 normal;
 };
-layout(std430, binding = 23) buffer Face { FaceVertex face[]; };   // the blended face, bound as a vertex buffer
-layout(std430, binding = 24) readonly buffer Triangles { uvec4 triangles[]; };
-layout(std430, binding = 25) readonly buffer VertexTriOffset { uint vertex_tri_offset[]; };  // V + 1
-layout(std430, binding = 26) readonly buffer VertexTri { uint vertex_tri[]; };
+layout(std430, binding = kBindingFace) buffer Face { FaceVertex face[]; };   // the blended face, bound as a vertex buffer
+layout(std430, binding = kBindingTriangles) readonly buffer Triangles { uvec4 triangles[]; };
+layout(std430, binding = kBindingVertexTriOffset) readonly buffer VertexTriOffset { uint vertex_tri_offset[]; };  // V + 1
+layout(std430, binding = kBindingVertexTri) readonly buffer VertexTri { uint vertex_tri[]; };
 // Per solve: the constraint terms of each patch, [0, K] offsets then (local entry, constraint) pairs.
-layout(std430, binding = 27) readonly buffer Terms { uint terms[]; };
-layout(std430, binding = 28) buffer Xs { float xs[]; };              // 2 slots * E * 3: predictions
-layout(std430, binding = 29) buffer VertexMean { vec4 vertex_mean[]; };  // 2 slots * V: owners' mean, count
-
-const uint kProjection = 0x80000000u;
+layout(std430, binding = kBindingTerms) readonly buffer Terms { uint terms[]; };
+layout(std430, binding = kBindingXs) buffer Xs { float xs[]; };              // 2 slots * E * 3: predictions
+layout(std430, binding = kBindingVertexMean) buffer VertexMean { vec4 vertex_mean[]; };  // 2 slots * V: owners' mean, count
 
 uint param_base(uint slot, uint k) { return (slot * K + k) * PS; }
 

@@ -11,7 +11,7 @@ layout(push_constant) uniform Push { uint which; } pc;
 
 void main() {
   const uint k = gl_WorkGroupID.x, lid = gl_LocalInvocationIndex;
-  const uint slot = pc.which == 0u ? st.cur : 1u - st.cur;
+  const uint slot = pc.which == kSlotCurrent ? st.cur : 1u - st.cur;
   const PatchState ps = load_patch(slot, k);
   const uvec4 info = patch_info[k];
   const mat4 VP = sp.view_projection;
@@ -41,7 +41,7 @@ void main() {
     vec3 r0, r1;
     const vec2 dp = project(VP, x, r0, r1) - vec2(cs.tx, cs.ty);
     const vec3 dx = x - vec3(cs.tx, cs.ty, cs.tz);
-    const bool projection = (cs.vertex_kind & kProjection) != 0u;
+    const bool projection = (cs.vertex_kind & kProjectionBit) != 0u;
     en += cs.weight * (projection ? wm * dot(dp, dp) : wp * dot(dx, dx));
   }
   float tik = 0.0;

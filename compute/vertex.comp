@@ -8,12 +8,12 @@
 layout(push_constant) uniform Push { uint which; } pc;
 
 void main() {
-  const uint slot = pc.which == 0u ? st.cur : 1u - st.cur;
+  const uint slot = pc.which == kSlotCurrent ? st.cur : 1u - st.cur;
   const uint lid = gl_LocalInvocationIndex;
   float en = 0.0;
-  for (uint t = lid; t < 64u; t += LANES) {
-    const uint v = min(gl_WorkGroupID.x * 64u + t, V - 1u);
-    const bool valid = gl_WorkGroupID.x * 64u + t < V;
+  for (uint t = lid; t < kVertexGroup; t += LANES) {
+    const uint v = min(gl_WorkGroupID.x * kVertexGroup + t, V - 1u);
+    const bool valid = gl_WorkGroupID.x * kVertexGroup + t < V;
     const uint o0 = owner_offset[v], o1 = owner_offset[v + 1u];
     vec3 mean = vec3(0);
     for (uint o = o0; o < o1; ++o) mean += load_x(slot, owner_entry[o]);

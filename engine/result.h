@@ -1,9 +1,16 @@
 // Errors as values at module boundaries: a Result<T> holds either a value or a one-line
 // message that names what is wrong and where (file, line, option).
+//
+//   Result<Mesh> m = read_obj(path);
+//   if (!m) return m.error();          // a failed Status or Result<U> passes up as is
+//   use(*m);
 #pragma once
 
+#include <cstdio>
+#include <cstdlib>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <utility>
 
 namespace facesculpt {
@@ -12,28 +19,53 @@ struct Error {
   std::string message;
 };
 
+// For operations that return nothing but may fail.
+struct Ok {};
+
 template <class T>
-class Result {
+class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}          // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}              // NOLINT: implicit by design
   Result(Error error) : error_(std::move(error.message)) {}  // NOLINT
+  // A failed Result of another type (a Status, say) passes its error up without re-wrapping:
+  // `if (!st) return st;` in a function returning Result<T>. Converting a success is a bug.
+  template <class U>
+    requires(!std::is_same_v<U, T>)
+  Result(const Result<U>& other) : error_(other.error()) {  // NOLINT
+    if (other.ok()) die("a successful Result converted to another type");
+  }
+
   bool ok() const { return value_.has_value(); }
   explicit operator bool() const { return ok(); }
-  T& value() { return *value_; }
-  const T& value() const { return *value_; }
-  T& operator*() { return *value_; }
-  const T& operator*() const { return *value_; }
-  T* operator->() { return &*value_; }
-  const T* operator->() const { return &*value_; }
+  // The value; reading it from an error is a bug, reported with the error before aborting.
+  T& value() & { return checked(); }
+  const T& value() const& { return checked(); }
+  T&& value() && { return std::move(checked()); }
+  T& operator*() & { return checked(); }
+  const T& operator*() const& { return checked(); }
+  T&& operator*() && { return std::move(checked()); }
+  T* operator->() { return &checked(); }
+  const T* operator->() const { return &checked(); }
   const std::string& error() const { return error_; }
 
  private:
+  [[noreturn]] static void die(const std::string& why) {
+    std::fprintf(stderr, "facesculpt: %s\n", why.c_str());
+    std::abort();
+  }
+  T& checked() {
+    if (!value_) die("value() of a failed Result: " + error_);
+    return *value_;
+  }
+  const T& checked() const {
+    if (!value_) die("value() of a failed Result: " + error_);
+    return *value_;
+  }
+
   std::optional<T> value_;
   std::string error_;
 };
 
-// For operations that return nothing but may fail.
-struct Ok {};
 using Status = Result<Ok>;
 
 inline Error fail(std::string message) { return Error{std::move(message)}; }

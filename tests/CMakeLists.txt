@@ -32,34 +32,45 @@ add_test(NAME make_test_corpus
   COMMAND facesculpt corpus --subjects 24 --seed 3 --quiet --force --out ${TEST_CORPUS})
 set_tests_properties(make_test_corpus PROPERTIES FIXTURES_SETUP test_corpus TIMEOUT 600)
 add_executable(model_tests model_test.cc subdivision_test.cc solver_test.cc editor_test.cc sculpt_cli_test.cc)
-target_link_libraries(model_tests PRIVATE facesculpt_core facesculpt_ceres GTest::gtest_main)
+target_link_libraries(model_tests PRIVATE facesculpt_core facesculpt_features GTest::gtest_main)
+if(FACESCULPT_HAVE_CERES)  # the agreement tests with Ceres are compiled in only then
+  target_link_libraries(model_tests PRIVATE facesculpt_ceres)
+endif()
 target_compile_definitions(model_tests PRIVATE TEST_CORPUS_DIR="${TEST_CORPUS}" TEST_CORPUS_SEED=3
   FACESCULPT_BINARY="$<TARGET_FILE:facesculpt>")
 add_dependencies(model_tests facesculpt)
 gtest_discover_tests(model_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_corpus TIMEOUT 600)
 
 # The Vulkan backend on lavapipe, validation layers on (tools/test pins the lavapipe driver).
-add_executable(vulkan_tests vulkan_solver_test.cc)
+if(FACESCULPT_HAVE_VULKAN)
+add_executable(vulkan_tests vulkan_solver_test.cc device_layout_test.cc)
 target_link_libraries(vulkan_tests PRIVATE facesculpt_vulkan facesculpt_core GTest::gtest_main)
 target_compile_definitions(vulkan_tests PRIVATE TEST_CORPUS_DIR="${TEST_CORPUS}")
 gtest_discover_tests(vulkan_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_corpus TIMEOUT 900)
+endif()
 
-# The embedding example on a device it creates itself (a model of the fixture corpus).
+# A model of the fixture corpus, for the embedding example, the installed package and the studio.
 add_test(NAME make_test_model
   COMMAND facesculpt build --corpus ${TEST_CORPUS} --patches 60 --quiet --force --out ${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm)
 set_tests_properties(make_test_model PROPERTIES FIXTURES_REQUIRED test_corpus FIXTURES_SETUP test_model TIMEOUT 600)
-add_test(NAME embed_vulkan COMMAND embed_vulkan ${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm)
-set_tests_properties(embed_vulkan PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+# The embedding example on a device it creates itself.
+if(FACESCULPT_HAVE_VULKAN)
+  add_test(NAME embed_vulkan COMMAND embed_vulkan ${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm)
+  set_tests_properties(embed_vulkan PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+endif()
 
 # The installed package, as a game engine's build would use it: install into a scratch prefix,
-# configure and build tests/consumer against it, run it on the test model.
+# configure and build tests/consumer against it (which also compiles every installed header on
+# its own), run it on the test model. EXPECT_VULKAN: whether the package must have Vulkan.
 add_test(NAME installed_package_consumer
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}/tests/consumer
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer -DMODEL=${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm
+          -DEXPECT_VULKAN=${FACESCULPT_HAVE_VULKAN}
           -P ${CMAKE_SOURCE_DIR}/tests/consumer/run.cmake)
 set_tests_properties(installed_package_consumer PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
 
 # The studio without a display: frames, screenshots, picking (validation layer on).
+if(FACESCULPT_HAVE_STUDIO)
 add_executable(studio_tests studio_test.cc)
 target_link_libraries(studio_tests PRIVATE facesculpt_core GTest::gtest_main)
 target_compile_definitions(studio_tests PRIVATE FACESCULPT_STUDIO_BINARY="$<TARGET_FILE:facesculpt-studio>"
@@ -67,3 +78,9 @@ target_compile_definitions(studio_tests PRIVATE FACESCULPT_STUDIO_BINARY="$<TARG
   TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
 add_dependencies(studio_tests facesculpt-studio facesculpt)
 gtest_discover_tests(studio_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+# The studio's input controllers driven by synthetic events, on the CPU solver: no window, no GPU.
+add_executable(studio_controller_tests studio_controller_test.cc)
+target_link_libraries(studio_controller_tests PRIVATE facesculpt_studio_ui facesculpt_core GTest::gtest_main)
+target_compile_definitions(studio_controller_tests PRIVATE TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
+gtest_discover_tests(studio_controller_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+endif()

@@ -1,10 +1,12 @@
-// The sculpting core (issue 6) on a model of the fixture corpus with the CPU reference solver:
+// The sculpting core (docs/design.md#edit-ops) on a model of the fixture corpus with the CPU reference solver:
 // every property asserted with numbers.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <set>
 
 #include "editor/editor.h"
+#include "editor/session.h"
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "solver/alm_problem.h"
@@ -28,6 +30,21 @@ class EditorTest : public ::testing::Test {
     editor_->set_solver(&solver_);
   }
   int landmark(const std::string& name) const { return model_->landmarks.at(name); }
+  // The ops, as a front end makes them.
+  static ops::Drag drag_op(int v, const Vec3& to, double inner = 15, double outer = 40) {
+    ops::Drag d;
+    d.point.vertex = v;
+    d.to = to;
+    d.inner = inner;
+    d.outer = outer;
+    return d;
+  }
+  static ops::Semantic semantic_op(const std::string& feature, double value, std::optional<ops::SemanticRegion> r = {}) {
+    return ops::Semantic{feature, value, r};
+  }
+  Result<OpReport> drag(int v, const Vec3& to, double inner = 15, double outer = 40, Gesture g = Gesture::kWhole) {
+    return editor_->apply(drag_op(v, to, inner, outer), g);
+  }
   static double median(std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v.empty() ? 0 : v[v.size() / 2];
@@ -51,7 +68,7 @@ TEST_F(EditorTest, DragReachesItsTargetAndStaysInsideItsRegion) {
   const int v = landmark("nose_tip");
   const auto before = editor_->face();
   const Vec3 target = before[v] + Vec3(0, 0, 10);
-  auto r = editor_->drag(v, target, 15, 40);
+  auto r = drag(v, target, 15, 40);
   ASSERT_TRUE(r.ok()) << r.error();
   const auto after = editor_->face();
   EXPECT_LT((after[v] - target).norm(), 1.0);
@@ -72,27 +89,35 @@ TEST_F(EditorTest, DragReachesItsTargetAndStaysInsideItsRegion) {
 TEST_F(EditorTest, ADragGestureIsOneUndoStepAndEndsOnItsTarget) {
   const int v = landmark("nose_tip");
   const auto before = editor_->face();
-  ASSERT_TRUE(editor_->drag(v, before[v] + Vec3(0, 0, 2), 15, 40).ok());
-  for (int i = 2; i <= 8; i += 2) ASSERT_TRUE(editor_->drag_move(v, before[v] + Vec3(0, 0.5 * i, i), 2).ok());
+  ASSERT_TRUE(drag(v, before[v] + Vec3(0, 0, 2), 15, 40, Gesture::kBegin).ok());
+  for (int i = 2; i <= 8; i += 2) ASSERT_TRUE(drag(v, before[v] + Vec3(0, 0.5 * i, i), 15, 40, Gesture::kMove).ok());
+  EXPECT_TRUE(editor_->log().empty());  // a gesture is logged when it ends
   const Vec3 target = before[v] + Vec3(0, 4, 8);
-  ASSERT_TRUE(editor_->drag_move(v, target, 30).ok());
+  ASSERT_TRUE(drag(v, target, 15, 40, Gesture::kEnd).ok());
   EXPECT_LT((editor_->face()[v] - target).norm(), 1.0);
   EXPECT_EQ(editor_->undo_depth(), 1u);
-  ASSERT_TRUE(editor_->undo().ok());
+  ASSERT_EQ(editor_->log().size(), 1u);  // one op: the final target
+  EXPECT_EQ(*std::get<ops::Drag>(editor_->log()[0]).to, target);
+  EXPECT_FALSE(drag(v, target, 15, 40, Gesture::kMove).ok());  // the gesture has ended
+  ASSERT_TRUE(drag(v, before[v] + Vec3(0, 0, 2), 15, 40, Gesture::kBegin).ok());
+  EXPECT_FALSE(drag(v + 1, target, 15, 40, Gesture::kMove).ok());  // another vertex: not this gesture
+  EXPECT_FALSE(editor_->apply(ops::Bake{}, Gesture::kBegin).ok());  // not a gesture
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
   EXPECT_EQ(editor_->face(), before);
-  EXPECT_FALSE(editor_->drag_move(v, target, 2).ok());  // the gesture ended with the undo
+  EXPECT_FALSE(drag(v, target, 15, 40, Gesture::kMove).ok());  // the gesture ended with the undo
 }
 
 TEST_F(EditorTest, ASliderGestureIsOneUndoStepAndEndsNearASingleEdit) {
   const auto before = editor_->face();
-  ASSERT_TRUE(editor_->semantic("age", 5, std::nullopt).ok());
-  for (double v : {10.0, 15.0}) ASSERT_TRUE(editor_->semantic_move("age", v, 2).ok());
-  ASSERT_TRUE(editor_->semantic_move("age", 20, 30).ok());
+  ASSERT_TRUE(editor_->apply(semantic_op("age", 5), Gesture::kBegin).ok());
+  for (double v : {10.0, 15.0}) ASSERT_TRUE(editor_->apply(semantic_op("age", v), Gesture::kMove).ok());
+  ASSERT_TRUE(editor_->apply(semantic_op("age", 20), Gesture::kEnd).ok());
   EXPECT_EQ(editor_->undo_depth(), 1u);
   const auto gesture = editor_->face();
   Editor single(*model_, 7);
   single.set_solver(&solver_);
-  ASSERT_TRUE(single.semantic("age", 20, std::nullopt).ok());
+  ASSERT_TRUE(single.apply(semantic_op("age", 20)).ok());
   double worst = 0, ss = 0;
   for (size_t v = 0; v < gesture.size(); ++v) {
     worst = std::max(worst, (gesture[v] - single.face()[v]).norm());
@@ -101,9 +126,9 @@ TEST_F(EditorTest, ASliderGestureIsOneUndoStepAndEndsNearASingleEdit) {
   // The same edit reached by another path (warm starts through 5, 10, 15 years): 0.017 mm RMS
   // here, 0.7 mm at the worst vertex (flat directions of the energy).
   EXPECT_LT(std::sqrt(ss / gesture.size()), 0.1) << "worst " << worst;
-  EXPECT_FALSE(editor_->semantic_move("bmi", 3, 2).ok());
-  ASSERT_TRUE(editor_->bone_pc(1, 0, 0.5).ok());
-  ASSERT_TRUE(editor_->bone_pc_move(1, 0, 1.0, 30).ok());
+  EXPECT_FALSE(editor_->apply(semantic_op("bmi", 3), Gesture::kMove).ok());
+  ASSERT_TRUE(editor_->apply(ops::Bone{1, 0, 0.5}, Gesture::kBegin).ok());
+  ASSERT_TRUE(editor_->apply(ops::Bone{1, 0, 1.0}, Gesture::kEnd).ok());
   EXPECT_EQ(editor_->undo_depth(), 2u);  // the switch to anatomical mode is part of the bone edit's step
 }
 
@@ -113,7 +138,13 @@ TEST_F(EditorTest, DragInTwoDimensionsLandsOnItsPixel) {
   view.target = model_->mean_face[landmark("nose_tip")];
   const int v = landmark("mouth_corner_l");
   const Eigen::Vector2d px = project_to_pixels(view, editor_->face()[v]) + Eigen::Vector2d(6, -4);
-  auto r = editor_->drag2d(v, view, px, 10, 30);
+  ops::Drag2d d;
+  d.point.vertex = v;
+  d.view = view;
+  d.to_px = px;
+  d.inner = 10;
+  d.outer = 30;
+  auto r = editor_->apply(d);
   ASSERT_TRUE(r.ok()) << r.error();
   EXPECT_LT((project_to_pixels(view, editor_->face()[v]) - px).norm(), 1.0);
 }
@@ -125,7 +156,7 @@ TEST_F(EditorTest, AgeGloballyAgesTheFaceAndMovesTheBones) {
   ASSERT_NE(age, nullptr);
   const auto before = editor_->face();
   const BoneState bones0 = editor_->bones();
-  ASSERT_TRUE(editor_->semantic("age", 20, std::nullopt).ok());
+  ASSERT_TRUE(editor_->apply(semantic_op("age", 20)).ok());
   const auto after = editor_->face();
   // The model's age prediction of a face: its change along the age direction, in years.
   double num = 0, den = 0;
@@ -144,8 +175,8 @@ TEST_F(EditorTest, AgeGloballyAgesTheFaceAndMovesTheBones) {
 
 TEST_F(EditorTest, LocalSemanticEditStaysInItsRegion) {
   const auto before = editor_->face();
-  Region region{before[landmark("pogonion")], 15, 35};
-  ASSERT_TRUE(editor_->semantic("bmi", 8, region).ok());
+  const Region region{before[landmark("pogonion")], 15, 35};
+  ASSERT_TRUE(editor_->apply(semantic_op("bmi", 8, ops::SemanticRegion{{landmark("pogonion"), {}, {}}, 15, 35})).ok());
   const auto after = editor_->face();
   const auto outside = moved_beyond(before, after, region.center, region.outer);
   EXPECT_LT(median(outside), 0.3);
@@ -157,7 +188,7 @@ TEST_F(EditorTest, LocalSemanticEditStaysInItsRegion) {
 
 TEST_F(EditorTest, MovingTheJawForwardMovesTheChinNotTheBrow) {
   const auto before = editor_->face();
-  ASSERT_TRUE(editor_->move_jaw(Vec3(0, 0, 5), Vec3::Zero()).ok());
+  ASSERT_TRUE(editor_->apply(ops::BoneMove{Vec3(0, 0, 5), Vec3::Zero()}).ok());
   const auto after = editor_->face();
   const double chin = after[landmark("pogonion")].z() - before[landmark("pogonion")].z();
   EXPECT_GT(chin, 2);
@@ -167,7 +198,7 @@ TEST_F(EditorTest, MovingTheJawForwardMovesTheChinNotTheBrow) {
 
 TEST_F(EditorTest, ABonePcaSliderChangesTheSkinOverThatBone) {
   const auto before = editor_->face();
-  ASSERT_TRUE(editor_->bone_pc(0, 0, 2.0).ok());
+  ASSERT_TRUE(editor_->apply(ops::Bone{0, 0, 2.0}).ok());
   const auto after = editor_->face();
   double most = 0;
   for (size_t v = 0; v < after.size(); ++v) most = std::max(most, (after[v] - before[v]).norm());
@@ -176,9 +207,9 @@ TEST_F(EditorTest, ABonePcaSliderChangesTheSkinOverThatBone) {
 
 TEST_F(EditorTest, BakeKeepsTheFaceAndLeavesNoEnergy) {
   const int v = landmark("nose_tip");
-  ASSERT_TRUE(editor_->drag(v, editor_->face()[v] + Vec3(0, 3, 6), 15, 40).ok());
+  ASSERT_TRUE(drag(v, editor_->face()[v] + Vec3(0, 3, 6), 15, 40).ok());
   const auto before = editor_->face();
-  ASSERT_TRUE(editor_->bake().ok());
+  ASSERT_TRUE(editor_->apply(ops::Bake{}).ok());
   const auto after = editor_->face();
   double worst = 0;
   for (size_t i = 0; i < after.size(); ++i) worst = std::max(worst, (after[i] - before[i]).norm());
@@ -189,35 +220,35 @@ TEST_F(EditorTest, BakeKeepsTheFaceAndLeavesNoEnergy) {
   EXPECT_LT(e, 1e-6);
   // And editing goes on from there.
   const Vec3 target = after[v] + Vec3(0, 0, 4);
-  ASSERT_TRUE(editor_->drag(v, target, 15, 40).ok());
+  ASSERT_TRUE(drag(v, target, 15, 40).ok());
   EXPECT_LT((editor_->face()[v] - target).norm(), 1.0);
 }
 
 TEST_F(EditorTest, UndoAndRedoReproduceGeometryExactly) {
   const auto f0 = editor_->face();
-  ASSERT_TRUE(editor_->semantic("gender", 0.5, std::nullopt).ok());
+  ASSERT_TRUE(editor_->apply(semantic_op("gender", 0.5)).ok());
   const auto f1 = editor_->face();
-  ASSERT_TRUE(editor_->move_jaw(Vec3(0, -2, 3), Vec3(4, 0, 0)).ok());  // bakes: a mode switch
+  ASSERT_TRUE(editor_->apply(ops::BoneMove{Vec3(0, -2, 3), Vec3(4, 0, 0)}).ok());  // bakes: a mode switch
   const auto f2 = editor_->face();
   const BoneState b2 = editor_->bones();
-  ASSERT_TRUE(editor_->undo().ok());
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
   EXPECT_EQ(editor_->face(), f1);
-  ASSERT_TRUE(editor_->undo().ok());
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
   EXPECT_EQ(editor_->face(), f0);
-  EXPECT_FALSE(editor_->undo().ok());
-  ASSERT_TRUE(editor_->redo().ok());
-  ASSERT_TRUE(editor_->redo().ok());
+  EXPECT_FALSE(editor_->apply(ops::Undo{}).ok());
+  ASSERT_TRUE(editor_->apply(ops::Redo{}).ok());
+  ASSERT_TRUE(editor_->apply(ops::Redo{}).ok());
   EXPECT_EQ(editor_->face(), f2);
   EXPECT_EQ(editor_->bones().jaw, b2.jaw);
-  EXPECT_FALSE(editor_->redo().ok());
+  EXPECT_FALSE(editor_->apply(ops::Redo{}).ok());
 }
 
 TEST_F(EditorTest, SymmetricDragMovesTheMirroredSideByTheMirroredAmount) {
-  ASSERT_TRUE(editor_->set_symmetry(true).ok());
+  ASSERT_TRUE(editor_->apply(ops::Symmetry{true}).ok());
   const int l = landmark("mouth_corner_l"), r = landmark("mouth_corner_r");
   const auto before = editor_->face();
   const Vec3 d(3, 1, 2);
-  ASSERT_TRUE(editor_->drag(l, before[l] + d, 10, 30).ok());
+  ASSERT_TRUE(drag(l, before[l] + d, 10, 30).ok());
   const auto after = editor_->face();
   const Vec3 dl = after[l] - before[l], dr = after[r] - before[r];
   EXPECT_LT((dr - Vec3(-dl.x(), dl.y(), dl.z())).norm(), 0.5) << "left " << dl.transpose() << " right " << dr.transpose();
@@ -226,13 +257,13 @@ TEST_F(EditorTest, SymmetricDragMovesTheMirroredSideByTheMirroredAmount) {
 
 TEST_F(EditorTest, RandomFacesAreReproducibleAndWithinTheCorpus) {
   const auto mean = editor_->face();
-  ASSERT_TRUE(editor_->random_face(11, 1.0).ok());
+  ASSERT_TRUE(editor_->apply(ops::Random{11, 1.0}).ok());
   const auto a = editor_->face();
   Editor other(*model_, 7);
   other.set_solver(&solver_);
-  ASSERT_TRUE(other.random_face(11, 1.0).ok());
+  ASSERT_TRUE(other.apply(ops::Random{11, 1.0}).ok());
   EXPECT_EQ(other.face(), a);
-  ASSERT_TRUE(other.random_face(12, 1.0).ok());
+  ASSERT_TRUE(other.apply(ops::Random{12, 1.0}).ok());
   double most = 0, apart = 0;
   for (size_t v = 0; v < a.size(); ++v) {
     most = std::max(most, (a[v] - mean[v]).norm());
@@ -245,14 +276,130 @@ TEST_F(EditorTest, RandomFacesAreReproducibleAndWithinTheCorpus) {
 
 TEST_F(EditorTest, BadEditsAreRefusedAndChangeNothing) {
   const auto f0 = editor_->face();
-  EXPECT_FALSE(editor_->drag(-1, Vec3::Zero(), 10, 20).ok());
-  EXPECT_FALSE(editor_->drag(0, Vec3(std::nan(""), 0, 0), 10, 20).ok());
-  EXPECT_FALSE(editor_->drag(0, Vec3::Zero(), 20, 10).ok());
-  EXPECT_FALSE(editor_->semantic("wisdom", 1, std::nullopt).ok());
-  EXPECT_FALSE(editor_->bone_pc(0, 999, 1).ok());
-  EXPECT_FALSE(editor_->bone_pc(2, 0, 1).ok());
+  EXPECT_FALSE(drag(-1, Vec3::Zero(), 10, 20).ok());
+  EXPECT_FALSE(drag(0, Vec3(std::nan(""), 0, 0), 10, 20).ok());
+  EXPECT_FALSE(drag(0, Vec3::Zero(), 20, 10).ok());
+  EXPECT_FALSE(editor_->apply(semantic_op("wisdom", 1)).ok());
+  EXPECT_FALSE(editor_->apply(ops::Bone{0, 999, 1}).ok());
+  EXPECT_FALSE(editor_->apply(ops::Bone{2, 0, 1}).ok());
+  EXPECT_FALSE(editor_->apply(ops::Undo{}).ok());
   EXPECT_EQ(editor_->face(), f0);
   EXPECT_EQ(editor_->undo_depth(), 0u);
+  EXPECT_TRUE(editor_->log().empty());
+}
+
+// A solver that fails on demand: what a device lost mid-edit looks like to the editor.
+class FailingSolver : public Solver {
+ public:
+  explicit FailingSolver(Solver* inner) : inner_(inner) {}
+  const char* name() const override { return "failing"; }
+  Result<SolveReport> solve(const Model& m, const BoneState& b, const ConstraintSet& c, std::vector<PatchParams>* p,
+                            const SolveOptions& o) override {
+    if (fail_) {
+      for (PatchParams& q : *p) q.t += Vec3(1, 0, 0);  // a half-done solve
+      return fail("device lost");
+    }
+    return inner_->solve(m, b, c, p, o);
+  }
+  bool fail_ = false;
+
+ private:
+  Solver* inner_;
+};
+
+TEST_F(EditorTest, AnOpWhoseSolveFailsLeavesNoUndoStepAndNoChange) {
+  FailingSolver solver(&solver_);
+  editor_->set_solver(&solver);
+  ASSERT_TRUE(editor_->apply(semantic_op("age", 10)).ok());
+  const auto f1 = editor_->face();
+  const auto params = editor_->params();
+  const size_t depth = editor_->undo_depth();
+  // A drag switches to direct mode, which bakes the age edit first; then its solve fails.
+  solver.fail_ = true;
+  const int v = landmark("nose_tip");
+  auto r = drag(v, f1[v] + Vec3(0, 0, 5));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("device lost"), std::string::npos) << r.error();
+  EXPECT_EQ(editor_->face(), f1);
+  EXPECT_EQ(editor_->mode(), EditMode::kSemantic);  // not baked
+  EXPECT_EQ(editor_->slider("age"), 10);
+  EXPECT_EQ(editor_->undo_depth(), depth);
+  EXPECT_EQ(editor_->log().size(), 1u);
+  for (size_t k = 0; k < params.size(); ++k) ASSERT_EQ(editor_->params()[k].t, params[k].t);
+  // Nor does a failed gesture move: the gesture goes on from where it was.
+  solver.fail_ = false;
+  ASSERT_TRUE(drag(v, f1[v] + Vec3(0, 0, 2), 15, 40, Gesture::kBegin).ok());
+  const auto f2 = editor_->face();
+  solver.fail_ = true;
+  EXPECT_FALSE(drag(v, f1[v] + Vec3(0, 0, 4), 15, 40, Gesture::kMove).ok());
+  EXPECT_EQ(editor_->face(), f2);
+  solver.fail_ = false;
+  EXPECT_TRUE(drag(v, f1[v] + Vec3(0, 0, 4), 15, 40, Gesture::kEnd).ok());
+  // And the bake the failed drag began was undone with it: undo now returns to the age edit.
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
+  EXPECT_EQ(editor_->face(), f1);
+  EXPECT_EQ(editor_->mode(), EditMode::kSemantic);
+}
+
+TEST_F(EditorTest, EveryOpRoundTripsThroughJson) {
+  View view;
+  view.eye = Vec3(150.25, 40, 650);
+  ops::Drag by = drag_op(3, Vec3::Zero());
+  by.to.reset();
+  by.by = Vec3(0.1, -0.2, 1.0 / 3);
+  ops::Drag2d d2;
+  d2.point.near = Vec3(1, 2, 3);
+  d2.view = view;
+  d2.to_px = {420.5, 455};
+  const std::vector<EditOp> all = {ops::Mode{EditMode::kAnatomical}, drag_op(5, Vec3(1, 2, 3), 12, 30), by, d2,
+                                   semantic_op("bmi", 6.1, ops::SemanticRegion{{{}, "pogonion", {}}, 15, 35}),
+                                   ops::Bone{1, 2, -0.75}, ops::BoneMove{Vec3(0, 0, 3), Vec3(4, 0, 0)}, ops::Bake{},
+                                   ops::Symmetry{true}, ops::Undo{}, ops::Redo{}, ops::Random{12, 0.5}};
+  std::set<size_t> kinds;
+  for (const EditOp& op : all) kinds.insert(op.index());
+  ASSERT_EQ(kinds.size(), std::variant_size_v<EditOp>);  // every kind of op
+  for (const EditOp& op : all) {
+    const nlohmann::json j = edit_op_to_json(op);
+    auto back = edit_op_from_json(j, "op 0");
+    ASSERT_TRUE(back.ok()) << back.error();
+    EXPECT_EQ(back->index(), op.index());
+    EXPECT_EQ(edit_op_to_json(*back).dump(), j.dump());
+  }
+  // Checked against the model: the same one-line errors as a script's.
+  auto bad = read_edit_op(nlohmann::json::parse(R"({"op": "drag", "vertex": 999999, "to": [0, 0, 0]})"), *model_, "op 4");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().rfind("op 4 (drag): vertex 999999 out of range", 0), 0u) << bad.error();
+  auto nan = edit_op_from_json(nlohmann::json::parse(R"({"op": "semantic", "feature": "age", "value": "x"})"), "op 1");
+  ASSERT_FALSE(nan.ok());
+  EXPECT_EQ(nan.error(), "op 1 (semantic): \"value\" must be a finite number");
+}
+
+TEST_F(EditorTest, ASessionReplaysToTheSameFaceBitForBit) {
+  const int v = landmark("nose_tip");
+  ASSERT_TRUE(editor_->apply(ops::Symmetry{true}).ok());
+  ASSERT_TRUE(drag(v, editor_->face()[v] + Vec3(0, 2, 6)).ok());
+  ASSERT_TRUE(editor_->apply(semantic_op("age", 15)).ok());
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
+  ASSERT_TRUE(editor_->apply(ops::BoneMove{Vec3(0, 0, 2), Vec3::Zero()}).ok());
+  const std::string path = ::testing::TempDir() + "/editor_test.session";
+  const Session saved = session_of(*editor_, "model-id", "cpu");
+  ASSERT_TRUE(write_session(path, saved).ok());
+  auto s = read_session(path, *model_, "model-id");
+  ASSERT_TRUE(s.ok()) << s.error();
+  EXPECT_EQ(s->ops.size(), 5u);
+  EXPECT_FALSE(read_session(path, *model_, "another-model").ok());
+  Editor again(*model_, s->seed);
+  again.set_solver(&solver_);
+  ASSERT_TRUE(replay(&again, s->ops).ok());
+  EXPECT_EQ(face_hash(again.face()), s->face);
+  EXPECT_EQ(again.undo_depth(), editor_->undo_depth());
+  // reset() is a fresh editor: the same replay again gives the same face.
+  ASSERT_TRUE(again.reset(s->seed).ok());
+  Editor fresh(*model_, s->seed);
+  EXPECT_EQ(again.face(), fresh.face());
+  EXPECT_TRUE(again.log().empty());
+  ASSERT_TRUE(replay(&again, s->ops).ok());
+  EXPECT_EQ(face_hash(again.face()), s->face);
 }
 
 }  // namespace

@@ -89,7 +89,8 @@ TEST_F(SculptCliTest, Fig8WritesGltfAndObjThatReadBackAsTheFace) {
   EXPECT_LT(report["ops"][1]["energy_after"].get<double>(), report["ops"][1]["energy_before"].get<double>());
 }
 
-// The Khronos validator (tools/gltf_validate.js; tools/setup fetches it when it can).
+// The Khronos validator (tools/gltf_validate.js). tools/setup always installs it, so its absence
+// is a broken set-up, and fails the test rather than passing it unchecked.
 TEST_F(SculptCliTest, ExportedGltfAndGlbPassTheKhronosValidator) {
   for (const char* name : {"v.gltf", "v.glb"}) {
     ASSERT_EQ(sculpt("--script " + fig8() + " --out " + path(name)).status, 0);
@@ -97,7 +98,8 @@ TEST_F(SculptCliTest, ExportedGltfAndGlbPassTheKhronosValidator) {
                             " > " + path("validator.txt") + " 2>&1";
     const int st = std::system(cmd.c_str());
     const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    if (rc == 2 || rc == 127) GTEST_SKIP() << "the glTF validator is not installed: " << testing::slurp_file(path("validator.txt"));
+    if (rc == 2 || rc == 127)
+      FAIL() << "the glTF validator is not installed (tools/setup installs it): " << testing::slurp_file(path("validator.txt"));
     EXPECT_EQ(rc, 0) << testing::slurp_file(path("validator.txt"));
     EXPECT_NE(testing::slurp_file(path("validator.txt")).find(": 0 errors"), std::string::npos);
   }

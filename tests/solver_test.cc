@@ -7,9 +7,11 @@
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "solver/alm_problem.h"
+#if FACESCULPT_HAVE_CERES
 #include "solver/ceres/ceres_solver.h"
+#endif
 #include "solver/gauss_newton.h"
-#include "solver/scenarios.h"
+#include "bench/scenarios.h"
 #include "solver_fixtures.h"
 
 namespace facesculpt {
@@ -40,7 +42,7 @@ class SolverTest : public ::testing::Test {
   static std::vector<PatchParams> jittered(uint32_t seed) { return testing::jittered_params(*model_, seed); }
   static ConstraintSet some_constraints(uint32_t seed) { return testing::mixed_constraints(*model_, seed); }
 
-  // A direct edit (SPEC 4): the nose tip dragged 10 mm forward, 5% of the vertices beyond 40 mm
+  // A direct edit (docs/design.md#edit-ops): the nose tip dragged 10 mm forward, 5% of the vertices beyond 40 mm
   // held where they are.
   static ConstraintSet nose_drag(const Model& m, double mm) {
     ConstraintSet c;
@@ -138,6 +140,41 @@ TEST_F(SolverTest, EnergyNeverRisesOverAcceptedSteps) {
   EXPECT_GT(blend(m, free_params)[tip].z() - m.mean_face[tip].z(), std::max(8.0, moved));
 }
 
+// The Levenberg schedule comes from SolveOptions::levenberg: a large initial mu shortens the
+// first step (H + mu diag(H) grows, dx shrinks roughly as 1 / (1 + mu)), and a schedule that
+// cannot converge is refused.
+TEST_F(SolverTest, HonoursTheLevenbergSchedule) {
+  const Model& m = *model_;
+  const BoneState bones = rest_bones(m);
+  const ConstraintSet c = nose_drag(m, 10);
+  const AlmProblem problem(m, bones, c);
+  GaussNewtonSolver solver;
+  auto one_step = [&](const LevenbergOptions& lm) {
+    SolveOptions o;
+    o.max_iterations = 1;
+    o.levenberg = lm;
+    auto p = rest_params(m);
+    auto r = solver.solve(m, bones, c, &p, o);
+    EXPECT_TRUE(r.ok()) << r.error();
+    return problem.energy(p);
+  };
+  const double e0 = problem.energy(rest_params(m));
+  const double e_default = one_step({});
+  LevenbergOptions damped;
+  damped.initial_mu = 30;
+  const double e_damped = one_step(damped);
+  EXPECT_LT(e_default, e0);
+  EXPECT_LT(e_damped, e0);  // still a decrease: accepted
+  EXPECT_GT(e_damped - e_default, 0.05 * (e0 - e_default)) << "default " << e_default << " damped " << e_damped;
+  SolveOptions o;
+  auto p = rest_params(m);
+  for (LevenbergOptions bad : {LevenbergOptions{0, 3, 8, 1e-8, 10}, LevenbergOptions{1e-4, 0.5, 8, 1e-8, 10},
+                               LevenbergOptions{1e-4, 3, 1, 1e-8, 10}, LevenbergOptions{1e-4, 3, 8, 1e-8, 0}}) {
+    o.levenberg = bad;
+    EXPECT_FALSE(solver.solve(m, bones, c, &p, o).ok());
+  }
+}
+
 TEST_F(SolverTest, WarmStartConvergesInFewerIterations) {
   // The whole face turned by 30 degrees, then by 31: from the first result the second solve is
   // a small correction; from rest it is the whole turn again.
@@ -185,6 +222,7 @@ TEST_F(SolverTest, BadConstraintsAreRejectedBeforeAnySolve) {
   expect_error(empty, "empty");
 }
 
+#if FACESCULPT_HAVE_CERES  // the agreement tests need the Ceres peer in the build
 TEST_F(SolverTest, JacobiansAgreeWithCeresNumericDifferentiation) {
   BoneState bones = rest_bones(*model_);
   for (Vec3& v : bones.jaw) v += Vec3(0, 0, 2);
@@ -210,6 +248,7 @@ TEST_F(SolverTest, CpuReferenceAndCeresReachTheSameEnergyOnEachScenario) {
     EXPECT_NEAR(ra->final_energy, rb->final_energy, 0.01 * rb->final_energy) << name;
   }
 }
+#endif
 
 }  // namespace
 }  // namespace facesculpt

@@ -1,6 +1,7 @@
 // facesculpt-studio without a display (offscreen, lavapipe, validation layer on): it runs frames
 // and exits cleanly, its screenshot shows the face, the bones and the panel and follows an edit,
-// and picking a projected vertex returns it.
+// and picking a projected vertex returns it. Under Xvfb: the window survives resizing, and real
+// mouse and key input (xdotool) sculpts, undoes and quits.
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
@@ -147,6 +148,74 @@ TEST_F(StudioTest, SessionsSavedByTheStudioOpenInTheCliExactly) {
   EXPECT_EQ(testing::slurp_file(path("a.obj")), testing::slurp_file(path("b.obj")));
   auto again = studio("--backend cpu --open " + path("s.session") + " --screenshot " + path("s.png"));
   EXPECT_EQ(again.status, 0) << again.err;
+}
+
+// Drives the studio's window under Xvfb with xdotool: a left drag of 20 px to the right from
+// window pixel (x, y), then `keys` (xdotool key names), then Ctrl+Q. The session it saved on
+// the way out, or null (with the reason in `why`).
+nlohmann::json drive_window(const std::string& dir, double x, double y, const std::string& keys, std::string* why) {
+  const std::string script = dir + "/drive.sh", session = dir + "/driven.session";
+  std::ofstream(script) << "set -u\n"
+      << "\"$1\" --model \"$2\" --backend cpu --validation --save \"$3\" >\"$4/studio.out\" 2>\"$4/studio.err\" &\n"
+      << "pid=$!\n"
+      << "wid=$(timeout 30 xdotool search --sync --onlyvisible --name 'facesculpt studio' | head -n 1)\n"
+      << "if [ -z \"$wid\" ]; then kill $pid; echo 'no window' >&2; exit 3; fi\n"
+      << "sleep 2\n"  // the first frames drawn; input sent earlier would queue anyway
+      << "xdotool mousemove --window \"$wid\" " << x << " " << y << "; sleep 0.3\n"
+      << "xdotool mousedown 1; sleep 0.3\n"
+      << "for i in 1 2 3 4 5; do xdotool mousemove_relative -- 4 0; sleep 0.2; done\n"
+      << "sleep 0.3; xdotool mouseup 1; sleep 0.5\n"
+      << "for k in " << keys << "; do xdotool key \"$k\"; sleep 0.5; done\n"
+      << "xdotool key ctrl+q\n"
+      << "wait $pid\n";
+  std::filesystem::remove(session);
+  const std::string cmd = "timeout 90 xvfb-run -a -s '-screen 0 1280x800x24' bash " + script + " " +
+                          FACESCULPT_STUDIO_BINARY + " " + TEST_MODEL + " " + session + " " + dir + " 2>" + dir + "/drive.err";
+  const int st = std::system(cmd.c_str());
+  if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+    *why = "exit " + std::to_string(WIFEXITED(st) ? WEXITSTATUS(st) : -1) + ": " + testing::slurp_file(dir + "/drive.err") +
+           testing::slurp_file(dir + "/studio.err");
+    return nullptr;
+  }
+  auto j = nlohmann::json::parse(testing::slurp_file(session), nullptr, false);
+  if (j.is_discarded()) *why = "no session saved";
+  return j.is_discarded() ? nlohmann::json() : j;
+}
+
+// Real input end to end: a mouse drag on the nose tip in the window is saved as a drag op that
+// moved it; Ctrl+Z after it is an undo that brings the face back (the session's face hash is
+// the untouched face's); Ctrl+Q closes the window cleanly.
+TEST_F(StudioTest, MouseAndKeysInTheWindowUnderXvfbSculptUndoAndQuit) {
+  if (std::system("command -v xdotool >/dev/null && command -v xvfb-run >/dev/null") != 0)
+    GTEST_SKIP() << "needs xdotool and xvfb-run (tools/setup installs them)";
+  const int nose = model_->landmarks.at("nose_tip");
+  auto where = studio("--project " + std::to_string(nose) + " --backend cpu --save " + path("untouched.session"));
+  ASSERT_EQ(where.status, 0) << where.err;
+  const auto px = line(where.out, "pixel")["pixel"];
+  const std::string untouched = nlohmann::json::parse(testing::slurp_file(path("untouched.session")))["face"];
+  const double x = px[0].get<double>(), y = px[1].get<double>();
+
+  std::string why;
+  const nlohmann::json dragged = drive_window(dir_->string(), x, y, "", &why);
+  ASSERT_FALSE(dragged.is_null()) << why;
+  ASSERT_EQ(dragged["ops"].size(), 1u) << dragged.dump();
+  const nlohmann::json& op = dragged["ops"][0];
+  ASSERT_EQ(op["op"], "drag") << op.dump();
+  const int v = op["vertex"];
+  ASSERT_GE(v, 0);
+  EXPECT_LT((model_->mean_face[v] - model_->mean_face[nose]).norm(), 2.0) << "picked " << v;
+  const Vec3 to(op["to"][0].get<double>(), op["to"][1].get<double>(), op["to"][2].get<double>());
+  const Vec3 by = to - model_->mean_face[v];
+  EXPECT_GT(by.x(), 8.0) << "20 px to the right is about 13 mm at this zoom";
+  EXPECT_LT(std::abs(by.y()), 2.0);
+  EXPECT_NE(dragged["face"], untouched);
+
+  const nlohmann::json undone = drive_window(dir_->string(), x, y, "ctrl+z", &why);
+  ASSERT_FALSE(undone.is_null()) << why;
+  ASSERT_EQ(undone["ops"].size(), 2u) << undone.dump();
+  EXPECT_EQ(undone["ops"][0]["op"], "drag");
+  EXPECT_EQ(undone["ops"][1]["op"], "undo");
+  EXPECT_EQ(undone["face"], untouched) << "the face is back, bit for bit";
 }
 
 TEST_F(StudioTest, PickingAProjectedVertexReturnsIt) {

@@ -43,8 +43,8 @@ class CatalogTest : public ::testing::Test {
 TargetCatalog* CatalogTest::cat_ = nullptr;
 
 TEST_F(CatalogTest, SoftTissueTargetsDoNotMoveBone) {
-  // SPEC 1: fat, lips, nose tip and ears move skin, not bone; chin, cheekbones and head shape
-  // move both.
+  // docs/design.md#corpus: fat, lips, nose tip and ears move skin, not bone; chin, cheekbones
+  // and head shape move both.
   EXPECT_FALSE(bone("head/head-fat-incr"));
   EXPECT_FALSE(bone("cheek/l-cheek-volume-incr"));
   EXPECT_FALSE(bone("mouth/mouth-upperlip-volume-incr"));

@@ -3,14 +3,14 @@
 // solve, replayed command buffers, the bytes each solve moves, and bad input.
 #include <gtest/gtest.h>
 
-#include "model/corpus_reader.h"
-#include "model/model_builder.h"
 #include "solver/alm_problem.h"
 #include "solver/gauss_newton.h"
-#include "solver/scenarios.h"
+#include "bench/scenarios.h"
 #include "editor/editor.h"
+#include "fixture_model.h"
 #include "solver_fixtures.h"
 #include "vulkan_solver.h"
+#include "vulkan_solver_testing.h"
 
 namespace facesculpt {
 namespace {
@@ -18,11 +18,7 @@ namespace {
 class VulkanSolverTest : public ::testing::TestWithParam<int> {
  protected:
   static void SetUpTestSuite() {
-    auto c = read_corpus(TEST_CORPUS_DIR);
-    ASSERT_TRUE(c.ok()) << c.error();
-    BuildOptions o;
-    o.patches = 60;
-    auto m = build_model(*c, o);
+    auto m = testing::fixture_model();
     ASSERT_TRUE(m.ok()) << m.error();
     model_ = new Model(std::move(*m));
   }
@@ -40,8 +36,10 @@ class VulkanSolverTest : public ::testing::TestWithParam<int> {
     auto s = VulkanSolver::create(context_.get(), *model_, vo);
     ASSERT_TRUE(s.ok()) << s.error();
     solver_ = std::move(*s);
+    hooks_ = std::make_unique<VulkanSolverTesting>(solver_.get());
   }
   void TearDown() override {
+    hooks_.reset();
     solver_.reset();
     if (context_) {
       EXPECT_EQ(context_->validation_messages(), 0) << context_->last_validation_message();
@@ -61,6 +59,7 @@ class VulkanSolverTest : public ::testing::TestWithParam<int> {
   static Model* model_;
   std::unique_ptr<VulkanContext> context_;
   std::unique_ptr<VulkanSolver> solver_;
+  std::unique_ptr<VulkanSolverTesting> hooks_;
 };
 Model* VulkanSolverTest::model_ = nullptr;
 
@@ -69,7 +68,7 @@ TEST_P(VulkanSolverTest, EnergyAndBlendMatchTheCpuReference) {
   const ConstraintSet c = some_constraints(6);
   const BoneState bones = rest_bones(*model_);
   ASSERT_TRUE(solver_->set_params(params).ok());
-  auto e = solver_->energy(bones, c);
+  auto e = hooks_->energy(bones, c);
   ASSERT_TRUE(e.ok()) << e.error();
   const double cpu = AlmProblem(*model_, bones, c).energy(params);
   EXPECT_NEAR(*e, cpu, 1e-4 * cpu);
@@ -89,7 +88,7 @@ TEST_P(VulkanSolverTest, NormalEquationsMatchTheCpuReference) {
   const ConstraintSet c = some_constraints(8);
   const BoneState bones = rest_bones(*model_);
   ASSERT_TRUE(solver_->set_params(params).ok());
-  auto gpu = solver_->assemble(bones, c);
+  auto gpu = hooks_->assemble(bones, c);
   ASSERT_TRUE(gpu.ok()) << gpu.error();
   const AlmProblem problem(*model_, bones, c);
   BlockSparseMatrix H = normal_equations_structure(*model_, problem.block_size());
@@ -112,7 +111,7 @@ TEST_P(VulkanSolverTest, NormalEquationsMatchTheCpuReference) {
   for (int iterations : {1, 10}) {
     Eigen::VectorXd x;
     pcg(H, 1e-4, -g, &x, iterations, 0);
-    auto y = solver_->pcg(1e-4, iterations);
+    auto y = hooks_->pcg(1e-4, iterations);
     ASSERT_TRUE(y.ok()) << y.error();
     EXPECT_LT((*y - x).cwiseAbs().maxCoeff(), 2e-3 * x.cwiseAbs().maxCoeff()) << iterations << " iterations";
   }
@@ -148,13 +147,14 @@ TEST_P(VulkanSolverTest, RepeatedSolvesReplayAndMoveOnlyWhatChanged) {
   ASSERT_TRUE(solver_->reset_to_rest().ok());
   auto first = solver_->solve_resident(sc->bones, sc->constraints, opt);
   ASSERT_TRUE(first.ok()) << first.error();
-  const uint64_t buffers = solver_->buffers_created(), pipelines = solver_->pipelines_created();
-  const int recordings = solver_->recordings();
+  const uint64_t buffers = hooks_->buffers_created(), pipelines = hooks_->pipelines_created();
+  const int recordings = hooks_->recordings();
   EXPECT_EQ(recordings, 1);
-  // The same constraints again, warm: only the 112 bytes of settings go up, 32 come back.
+  // The same constraints again, warm: only the 128 bytes of settings go up, 32 come back.
   auto again = solver_->solve_resident(sc->bones, sc->constraints, opt);
   ASSERT_TRUE(again.ok());
-  EXPECT_EQ(again->h2d_bytes, 112u);
+  EXPECT_EQ(again->h2d_bytes, sizeof(gpu::SolveSettings));
+  EXPECT_EQ(sizeof(gpu::SolveSettings), 128u);
   EXPECT_EQ(again->d2h_bytes, 32u);
   EXPECT_LE(again->final_energy, first->final_energy * (1 + 1e-5));
   // The dragged target moves: one 20-byte record more.
@@ -162,12 +162,12 @@ TEST_P(VulkanSolverTest, RepeatedSolvesReplayAndMoveOnlyWhatChanged) {
   moved.positions[0].target += Vec3(0, 0, 1);
   auto drag = solver_->solve_resident(sc->bones, moved, opt);
   ASSERT_TRUE(drag.ok());
-  EXPECT_EQ(drag->h2d_bytes, 112u + 20u);
+  EXPECT_EQ(drag->h2d_bytes, 128u + 20u);
   EXPECT_EQ(drag->d2h_bytes, 32u);
   EXPECT_GT(drag->dispatches, 0);
-  EXPECT_EQ(solver_->buffers_created(), buffers);
-  EXPECT_EQ(solver_->pipelines_created(), pipelines);
-  EXPECT_EQ(solver_->recordings(), recordings);
+  EXPECT_EQ(hooks_->buffers_created(), buffers);
+  EXPECT_EQ(hooks_->pipelines_created(), pipelines);
+  EXPECT_EQ(hooks_->recordings(), recordings);
 }
 
 TEST_P(VulkanSolverTest, HonoursTheIterationCapAndBlendsWhatItHas) {
@@ -184,6 +184,48 @@ TEST_P(VulkanSolverTest, HonoursTheIterationCapAndBlendsWhatItHas) {
   auto face = solver_->read_face();
   ASSERT_TRUE(params.ok() && face.ok());
   EXPECT_LT(rms(*face, blend(*model_, *params)), 1e-3);
+}
+
+// The Levenberg schedule is the host's (SolveOptions::levenberg), uploaded per solve: the
+// device's final mu is the initial one divided by `decrease` per acceptance and multiplied by
+// `increase` per rejection, and a heavily damped first step ends where the CPU's does.
+TEST_P(VulkanSolverTest, FollowsTheUploadedLevenbergSchedule) {
+  auto sc = make_scenario(*model_, "semantic");
+  ASSERT_TRUE(sc.ok());
+  SolveOptions opt;
+  opt.max_iterations = 4;
+  opt.levenberg = {/*initial_mu=*/0.5, /*decrease=*/2, /*increase=*/5, /*min_mu=*/1e-3, /*max_rejections=*/10};
+  ASSERT_TRUE(solver_->reset_to_rest().ok());
+  auto r = solver_->solve_resident(sc->bones, sc->constraints, opt);
+  ASSERT_TRUE(r.ok()) << r.error();
+  const gpu::State g = hooks_->state();
+  ASSERT_GT(g.accepted, 0u);
+  double mu = opt.levenberg.initial_mu;  // rejections only follow the last acceptance here
+  for (uint32_t i = 0; i < g.accepted; ++i) mu = std::max(mu / opt.levenberg.decrease, opt.levenberg.min_mu);
+  for (uint32_t i = g.accepted; i < g.steps; ++i) mu *= opt.levenberg.increase;
+  EXPECT_NEAR(g.mu, mu, 1e-5 * mu) << g.accepted << " accepted of " << g.steps;
+
+  // One step with mu = 30: much shorter than the default's, on both backends alike.
+  SolveOptions one;
+  one.max_iterations = 1;
+  SolveOptions damped = one;
+  damped.levenberg.initial_mu = 30;
+  const AlmProblem problem(*model_, sc->bones, sc->constraints);
+  auto energy_after = [&](Solver* s, const SolveOptions& o) {
+    auto p = rest_params(*model_);
+    auto rep = s->solve(*model_, sc->bones, sc->constraints, &p, o);
+    EXPECT_TRUE(rep.ok()) << rep.error();
+    return problem.energy(p);
+  };
+  GaussNewtonSolver cpu;
+  const double e_cpu = energy_after(&cpu, damped), e_gpu = energy_after(solver_.get(), damped);
+  const double e_default = energy_after(&cpu, one), e0 = problem.energy(rest_params(*model_));
+  EXPECT_GT(e_cpu - e_default, 0.05 * (e0 - e_default)) << "the damping made no difference";
+  EXPECT_LT(std::abs(e_gpu - e_cpu), 1e-3 * (e0 - e_cpu)) << "cpu " << e_cpu << " vulkan " << e_gpu;
+
+  SolveOptions bad;
+  bad.levenberg.increase = 1;  // could cycle without ever shortening a step
+  EXPECT_FALSE(solver_->solve_resident(sc->bones, sc->constraints, bad).ok());
 }
 
 TEST_P(VulkanSolverTest, RejectsBadInputWithoutTouchingTheDevice) {
@@ -211,11 +253,14 @@ TEST_P(VulkanSolverTest, RejectsBadInputWithoutTouchingTheDevice) {
 TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
   auto run = [&](Solver* solver, Editor* e) {
     e->set_solver(solver);
-    const int v = model_->landmarks.at("nose_tip");
-    EXPECT_TRUE(e->drag(v, e->face()[v] + Vec3(0, 2, 5), 15, 40).ok());
-    EXPECT_TRUE(e->bake().ok());
-    EXPECT_TRUE(e->semantic("age", 12, std::nullopt).ok());
-    EXPECT_TRUE(e->move_jaw(Vec3(0, 0, 3), Vec3::Zero()).ok());
+    ops::Drag drag;
+    drag.point.landmark = "nose_tip";
+    drag.by = Vec3(0, 2, 5);
+    for (const EditOp& op : {EditOp(drag), EditOp(ops::Bake{}), EditOp(ops::Semantic{"age", 12, std::nullopt}),
+                             EditOp(ops::BoneMove{Vec3(0, 0, 3), Vec3::Zero()})}) {
+      auto r = e->apply(op);
+      EXPECT_TRUE(r.ok()) << r.error();
+    }
   };
   GaussNewtonSolver cpu;
   Editor on_cpu(*model_, 3);

@@ -1,12 +1,13 @@
 #!/usr/bin/env node
-// Runs the Khronos glTF validator (npm gltf-validator, installed by tools/setup into
-// build/node_modules when the registry is reachable) on FILE.gltf|.glb; prints the counts and
-// the first errors; exits 1 on any error, 2 when the validator is not installed.
+// Runs the Khronos glTF validator (npm gltf-validator, which tools/setup installs into
+// build/node_modules) on FILE.gltf|.glb; prints the counts and the first errors; exits 1 on any
+// error, 2 when the validator is not installed.
 const fs = require('fs');
 const path = require('path');
 let validator;
 try {
-  validator = require(path.join(__dirname, '..', 'build', 'node_modules', 'gltf-validator'));
+  // build/'s copy, else one on Node's own search path ($NODE_PATH), for other build trees.
+  validator = require(require.resolve('gltf-validator', {paths: [path.join(__dirname, '..', 'build'), ...(require.resolve.paths('gltf-validator') || [])]}));
 } catch (e) {
   console.error('gltf_validate: gltf-validator is not installed (tools/setup installs it into build/node_modules)');
   process.exit(2);

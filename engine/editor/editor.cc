@@ -4,18 +4,10 @@
 #include <cmath>
 #include <random>
 
-#include "solver/alm_problem.h"
-#include "solver/bone_frame.h"
-#include "solver/scenarios.h"
+#include "model/bone_frame.h"
 
 namespace facesculpt {
 namespace {
-
-constexpr double kHoldFraction = 0.05;  // SPEC 4: a random 5% of the vertices outside a region
-// The dragged point weighs 100 holds: the handle goes where the user puts it, and the model
-// decides how the rest follows (at weight 1, E_O and the patches' PCA spans hold a 10 mm nose
-// drag to 4.4 mm).
-constexpr double kHandleWeight = 100;
 
 Vec3 mirrored(const Vec3& x) { return Vec3(-x.x(), x.y(), x.z()); }  // the head frame's midplane x = 0
 const std::string kMirrorSuffix = "#mirror";  // a slider entry made by symmetry
@@ -30,74 +22,26 @@ Eigen::Matrix3d rotation_deg(const Vec3& r) {
       .toRotationMatrix();
 }
 
+OpReport unsolved(const std::string& op) {
+  OpReport r;
+  r.op = op;
+  return r;
+}
+
+// A gesture's key: what its moves must continue. Empty for ops that cannot be gestures.
+std::string gesture_key(const EditOp& op, int vertex) {
+  if (std::holds_alternative<ops::Drag>(op)) return "drag:" + std::to_string(vertex);
+  if (std::holds_alternative<ops::Drag2d>(op)) return "drag2d:" + std::to_string(vertex);
+  if (auto* s = std::get_if<ops::Semantic>(&op)) return "semantic:" + s->feature;
+  if (auto* b = std::get_if<ops::Bone>(&op)) return "bone:" + std::to_string(b->bone) + ":" + std::to_string(b->pc);
+  if (std::holds_alternative<ops::BoneMove>(op)) return "bone_move";
+  return "";
+}
+
 }  // namespace
 
-const char* mode_name(EditMode m) {
-  switch (m) {
-    case EditMode::kDirect: return "direct";
-    case EditMode::kSemantic: return "semantic";
-    case EditMode::kAnatomical: return "anatomical";
-  }
-  return "?";
-}
-
-Result<EditMode> parse_mode(const std::string& name) {
-  if (name == "direct") return EditMode::kDirect;
-  if (name == "semantic") return EditMode::kSemantic;
-  if (name == "anatomical") return EditMode::kAnatomical;
-  return fail("unknown mode '" + name + "' (direct, semantic, anatomical)");
-}
-
-EnergyWeights mode_weights(EditMode m) {
-  switch (m) {
-    case EditMode::kDirect: return direct_weights();
-    case EditMode::kSemantic: return semantic_weights();
-    case EditMode::kAnatomical: return anatomical_weights();
-  }
-  return direct_weights();
-}
-
-Eigen::Matrix4d view_projection(const View& v) {
-  const Vec3 f = (v.target - v.eye).normalized();
-  const Vec3 s = f.cross(v.up).normalized();
-  const Vec3 u = s.cross(f);
-  Eigen::Matrix4d view = Eigen::Matrix4d::Identity();
-  view.block<1, 3>(0, 0) = s.transpose();
-  view.block<1, 3>(1, 0) = u.transpose();
-  view.block<1, 3>(2, 0) = -f.transpose();
-  view(0, 3) = -s.dot(v.eye);
-  view(1, 3) = -u.dot(v.eye);
-  view(2, 3) = f.dot(v.eye);
-  const double aspect = double(v.width) / v.height, t = 1 / std::tan(v.fov_deg * M_PI / 360);
-  const double near = 10, far = 5000;
-  Eigen::Matrix4d proj = Eigen::Matrix4d::Zero();
-  proj(0, 0) = t / aspect;
-  proj(1, 1) = t;
-  proj(2, 2) = -(far + near) / (far - near);
-  proj(2, 3) = -2 * far * near / (far - near);
-  proj(3, 2) = -1;
-  return proj * view;
-}
-
-// NDC y points up; pixel rows go down.
-Eigen::Vector2d pixels_to_ndc(const View& v, const Eigen::Vector2d& px) {
-  return {2 * px.x() / v.width - 1, 1 - 2 * px.y() / v.height};
-}
-
-Eigen::Vector2d project_to_pixels(const View& v, const Vec3& x) {
-  const Eigen::Vector4d h = view_projection(v) * x.homogeneous();
-  return {(h.x() / h.w() + 1) * 0.5 * v.width, (1 - h.y() / h.w()) * 0.5 * v.height};
-}
-
-double region_weight(const Region& r, const Vec3& x) {
-  const double d = (x - r.center).norm();
-  if (d <= r.inner) return 1;
-  if (d >= r.outer) return 0;
-  const double s = (r.outer - d) / (r.outer - r.inner);
-  return s * s * (3 - 2 * s);  // smoothstep
-}
-
-Editor::Editor(Model model, uint64_t seed) : model_(std::move(model)), seed_(seed) {
+Editor::Editor(Model model, uint64_t seed, EditorOptions options)
+    : model_(std::move(model)), options_(options), seed_(seed) {
   for (const Patch& p : model_.patches) state_.means.push_back(p.mean);
   state_.offsets.assign(model_.samples.size(), Vec3::Zero());
   state_.baked_bones = rest_bones(model_);
@@ -107,26 +51,144 @@ Editor::Editor(Model model, uint64_t seed) : model_(std::move(model)), seed_(see
   state_.params = rest_params(model_);
   state_.skull_pc = Eigen::VectorXd::Zero(model_.skull.variance.size());
   state_.jaw_pc = Eigen::VectorXd::Zero(model_.jaw.variance.size());
+  initial_ = state_;
 }
 
-Status Editor::check_vertex(int v) const {
-  if (v < 0 || v >= static_cast<int>(model_.mean_face.size()))
-    return fail("vertex " + std::to_string(v) + " out of range (the model has " +
-                std::to_string(model_.mean_face.size()) + ")");
-  return Ok{};
+double Editor::slider(const std::string& feature) const {
+  auto it = state_.sliders.find(feature);
+  return it == state_.sliders.end() ? 0.0 : it->second.first;
 }
 
-void Editor::push_history() {
-  undo_.push_back(state_);
+double Editor::bone_coefficient(int bone, int pc) const {
+  const Eigen::VectorXd& c = bone == 0 ? state_.skull_pc : state_.jaw_pc;
+  return pc >= 0 && pc < c.size() ? c[pc] : 0.0;
+}
+
+Status Editor::reset(uint64_t seed) {
+  gesture_.clear();
+  undo_.clear();
   redo_.clear();
+  log_.clear();
+  seed_ = seed;
+  draws_ = 0;
+  return restore(initial_);
 }
 
 // Puts a snapshot back: the model's baked means and offsets too, so that the face is exact.
-void Editor::restore(State s) {
+Status Editor::restore(State s) {
   state_ = std::move(s);
   for (size_t k = 0; k < model_.patches.size(); ++k) model_.patches[k].mean = state_.means[k];
   for (size_t j = 0; j < model_.samples.size(); ++j) model_.samples[j].offset = state_.offsets[j];
-  if (solver_) solver_->model_changed(model_);
+  if (solver_) return solver_->model_changed(model_);
+  return Ok{};
+}
+
+// The one entry point. Whatever fails puts back the state, the random draws and the gesture
+// as they were: no undo step, no log entry, no change.
+Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
+  const std::string name = edit_op_name(op);
+  if (auto st = validate_edit_op(op, model_, ""); !st) return st;
+  const bool whole = gesture == Gesture::kWhole;
+  if (!whole && gesture_key(op, 0).empty()) return fail(name + ": is not a gesture (apply it whole)");
+  if (std::holds_alternative<ops::Undo>(op) || std::holds_alternative<ops::Redo>(op)) {
+    gesture_.clear();
+    auto r = std::holds_alternative<ops::Undo>(op) ? undo() : redo();
+    if (r) log_.push_back(op);
+    return r;
+  }
+  State before = state_;
+  const uint64_t draws = draws_;
+  const std::string gesture_before = gesture_;
+  const Vec3 origin_before = gesture_origin_;
+  const bool continues = gesture == Gesture::kMove || gesture == Gesture::kEnd;
+  solve_iterations_ = gesture == Gesture::kBegin || gesture == Gesture::kMove ? options_.gesture_iterations
+                                                                               : options_.iterations;
+  const int vertex = std::visit([&](const auto& o) -> int {
+    if constexpr (requires { o.point; }) return resolve(o.point);
+    return -1;
+  }, op);
+  Result<OpReport> r = continues ? continue_gesture(op, gesture_key(op, vertex), solve_iterations_) : dispatch(op);
+  if (!r) {
+    if (auto st = restore(std::move(before)); !st) return fail(r.error() + "; and restoring: " + st.error());
+    draws_ = draws;
+    gesture_ = gesture_before;
+    gesture_origin_ = origin_before;
+    return r;
+  }
+  // A mode op that changes nothing is no undo step (it is logged: the session is every op).
+  const auto* mode = std::get_if<ops::Mode>(&op);
+  if (!continues && !(mode && before.mode == state_.mode)) {
+    undo_.push_back(std::move(before));
+    redo_.clear();
+  }
+  gesture_ = gesture == Gesture::kBegin ? gesture_key(op, vertex) : gesture == Gesture::kMove ? gesture_ : "";
+  if (gesture == Gesture::kWhole || gesture == Gesture::kEnd) log_.push_back(op);
+  return r;
+}
+
+int Editor::resolve(const PointRef& p) const {
+  if (p.vertex) return *p.vertex;
+  if (p.landmark) return model_.landmarks.at(*p.landmark);
+  const auto X = face();
+  int best = 0;
+  for (size_t v = 1; v < X.size(); ++v)
+    if ((X[v] - *p.near).squaredNorm() < (X[best] - *p.near).squaredNorm()) best = int(v);
+  return best;
+}
+
+Result<OpReport> Editor::dispatch(const EditOp& op) {
+  gesture_.clear();
+  if (auto* o = std::get_if<ops::Mode>(&op)) return set_mode(o->mode);
+  if (auto* o = std::get_if<ops::Drag>(&op)) {
+    const int v = resolve(o->point);
+    gesture_origin_ = face()[v];
+    return drag(v, o->to ? *o->to : gesture_origin_ + *o->by, o->inner, o->outer);
+  }
+  if (auto* o = std::get_if<ops::Drag2d>(&op)) return drag2d(resolve(o->point), o->view, o->to_px, o->inner, o->outer);
+  if (auto* o = std::get_if<ops::Semantic>(&op)) {
+    std::optional<Region> region;
+    if (o->region) region = Region{face()[resolve(o->region->center)], o->region->inner, o->region->outer};
+    return semantic(o->feature, o->value, region);
+  }
+  if (auto* o = std::get_if<ops::Bone>(&op)) return bone_pc(o->bone, o->pc, o->value);
+  if (auto* o = std::get_if<ops::BoneMove>(&op)) return move_jaw(o->translate, o->rotate_deg);
+  if (std::holds_alternative<ops::Bake>(op)) return bake();
+  if (auto* o = std::get_if<ops::Symmetry>(&op)) return set_symmetry(o->on);
+  if (auto* o = std::get_if<ops::Random>(&op)) return random_face(o->seed, o->scale);
+  return fail(std::string(edit_op_name(op)) + ": not handled");
+}
+
+Result<OpReport> Editor::continue_gesture(const EditOp& op, const std::string& key, int iterations) {
+  const std::string name = edit_op_name(op);
+  if (gesture_.empty() || key != gesture_)
+    return fail(name + ": no gesture " + (key.empty() ? name : key) + " to continue" +
+                (gesture_.empty() ? "" : " (the gesture under way is " + gesture_ + ")"));
+  if (auto* o = std::get_if<ops::Drag>(&op)) {
+    const Vec3 target = o->to ? *o->to : gesture_origin_ + *o->by;
+    const int v = resolve(o->point), m = model_.mirror.empty() ? v : model_.mirror[v];
+    for (PositionTarget& t : state_.drags) {
+      if (t.vertex == v) t.target = target;
+      if (state_.symmetry && m != v && t.vertex == m) t.target = mirrored(target);
+    }
+  } else if (auto* o = std::get_if<ops::Drag2d>(&op)) {
+    if (!view_projection(o->view).isApprox(state_.view_projection)) return fail("drag2d: the view changed during the gesture");
+    const int v = resolve(o->point);
+    for (ProjectionTarget& t : state_.projections)
+      if (t.vertex == v) t.target = pixels_to_ndc(o->view, o->to_px);
+  } else if (auto* o = std::get_if<ops::Semantic>(&op)) {
+    state_.sliders[o->feature].first = o->value;
+    auto m = state_.sliders.find(o->feature + kMirrorSuffix);
+    if (m != state_.sliders.end()) m->second.first = o->value;
+    update_bones();
+  } else if (auto* o = std::get_if<ops::Bone>(&op)) {
+    (o->bone == 0 ? state_.skull_pc : state_.jaw_pc)[o->pc] = o->value;
+    update_bones();
+  } else if (auto* o = std::get_if<ops::BoneMove>(&op)) {
+    state_.jaw_translate = o->translate;
+    state_.jaw_rotate = o->rotate_deg;
+    update_bones();
+  }
+  return solve(name, iterations);
 }
 
 ConstraintSet Editor::constraints() const {
@@ -153,7 +215,7 @@ ConstraintSet Editor::constraints() const {
       for (const SemanticDirection& s : model_.semantics)
         if (s.name == feature_of(name)) active.push_back({&s, slider.first, &slider.second});
     for (size_t v = 0; v < X.size(); ++v) {
-      const bool sampled = u(rng) < kHoldFraction;
+      const bool sampled = u(rng) < options_.hold_fraction;
       Vec3 d = Vec3::Zero();
       bool in_region = false;
       for (const Active& a : active) {
@@ -221,7 +283,7 @@ void Editor::add_drag_region(int vertex, double inner, double outer, const std::
   for (const PositionTarget& t : state_.holds)
     if ((X[t.vertex] - c).norm() >= outer) kept.push_back(t);
   state_.holds = std::move(kept);
-  auto targets = drag_targets(X, vertex, X[vertex], inner, outer, kHoldFraction, seed_ + ++draws_);
+  auto targets = drag_targets(X, vertex, X[vertex], inner, outer, options_.hold_fraction, seed_ + ++draws_);
   // Inside the region the user overrides the anatomy: E_A fades out towards the centre (it
   // would otherwise hold the skin at the corpus' thickness against the drag).
   const Region region{c, inner, outer};
@@ -232,11 +294,8 @@ void Editor::add_drag_region(int vertex, double inner, double outer, const std::
 }
 
 Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, double outer) {
-  if (auto st = check_vertex(vertex); !st) return fail("drag: " + st.error());
-  if (!target.allFinite() || !std::isfinite(inner) || !std::isfinite(outer) || inner < 0 || outer <= inner)
-    return fail("drag: the target must be finite and 0 <= inner < outer");
-  push_history();
-  if (auto st = ensure_mode(EditMode::kDirect); !st) return fail(st.error());
+  if (!target.allFinite()) return fail("drag: the target must be finite");
+  if (auto st = ensure_mode(EditMode::kDirect); !st) return st;
   const auto X = face();
   std::vector<std::pair<int, Vec3>> edits = {{vertex, target}};
   const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
@@ -245,34 +304,13 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
   for (auto [v, p] : edits) {
     std::erase_if(state_.drags, [&](const PositionTarget& t) { return t.vertex == v; });
     std::erase_if(state_.holds, [&](const PositionTarget& t) { return t.vertex == v; });
-    state_.drags.push_back({v, p, kHandleWeight});
+    state_.drags.push_back({v, p, options_.handle_weight});
   }
-  gesture_ = "drag:" + std::to_string(vertex);
-  return solve("drag");
-}
-
-Result<OpReport> Editor::drag_move(int vertex, const Vec3& target, int max_iterations) {
-  if (gesture_ != "drag:" + std::to_string(vertex))
-    return fail("drag_move: no drag of vertex " + std::to_string(vertex) + " to continue");
-  if (!target.allFinite() || max_iterations < 1) return fail("drag_move: the target must be finite");
-  const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
-  for (PositionTarget& t : state_.drags) {
-    if (t.vertex == vertex) t.target = target;
-    if (state_.symmetry && m != vertex && t.vertex == m) t.target = mirrored(target);
-  }
-  return solve("drag", max_iterations);
+  return solve("drag", solve_iterations_);
 }
 
 Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer) {
-  gesture_.clear();
-  if (auto st = check_vertex(vertex); !st) return fail("drag2d: " + st.error());
-  if (!px.allFinite() || view.width <= 0 || view.height <= 0 || !(view.fov_deg > 0 && view.fov_deg < 180) ||
-      !view.eye.allFinite() || !view.target.allFinite() || !view.up.allFinite() || (view.eye - view.target).norm() == 0)
-    return fail("drag2d: the view or the pixel is invalid");
-  if (!std::isfinite(inner) || !std::isfinite(outer) || inner < 0 || outer <= inner)
-    return fail("drag2d: 0 <= inner < outer is required");
-  push_history();
-  if (auto st = ensure_mode(EditMode::kDirect); !st) return fail(st.error());
+  if (auto st = ensure_mode(EditMode::kDirect); !st) return st;
   const auto X = face();
   const Eigen::Matrix4d vp = view_projection(view);
   if (!state_.projections.empty() && !vp.isApprox(state_.view_projection)) {
@@ -286,20 +324,12 @@ Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vecto
   // The residual in NDC is 2 / width of a pixel: weigh it in pixels (about a millimetre at
   // arm's length), as a handle.
   const double half = 0.5 * std::max(view.width, view.height);
-  state_.projections.push_back({vertex, pixels_to_ndc(view, px), kHandleWeight * half * half});
-  return solve("drag2d");
+  state_.projections.push_back({vertex, pixels_to_ndc(view, px), options_.handle_weight * half * half});
+  return solve("drag2d", solve_iterations_);
 }
 
 Result<OpReport> Editor::semantic(const std::string& feature, double value, const std::optional<Region>& region) {
-  gesture_.clear();
-  bool known = false;
-  for (const SemanticDirection& s : model_.semantics) known |= s.name == feature;
-  if (!known) return fail("semantic: unknown feature '" + feature + "'");
-  if (!std::isfinite(value)) return fail("semantic: value is NaN or Inf");
-  if (region && (!region->center.allFinite() || region->inner < 0 || region->outer <= region->inner))
-    return fail("semantic: the region needs a finite centre and 0 <= inner < outer");
-  push_history();
-  if (auto st = ensure_mode(EditMode::kSemantic); !st) return fail(st.error());
+  if (auto st = ensure_mode(EditMode::kSemantic); !st) return st;
   state_.sliders[feature] = {value, region};
   state_.sliders.erase(feature + kMirrorSuffix);
   if (state_.symmetry && region && std::abs(region->center.x()) > 1e-6) {
@@ -308,57 +338,26 @@ Result<OpReport> Editor::semantic(const std::string& feature, double value, cons
     state_.sliders[feature + kMirrorSuffix] = {value, m};
   }
   update_bones();
-  gesture_ = "semantic:" + feature;
-  return solve("semantic");
-}
-
-Result<OpReport> Editor::semantic_move(const std::string& feature, double value, int max_iterations) {
-  if (gesture_ != "semantic:" + feature) return fail("semantic_move: no slider gesture of '" + feature + "' to continue");
-  if (!std::isfinite(value) || max_iterations < 1) return fail("semantic_move: value is NaN or Inf");
-  state_.sliders[feature].first = value;
-  auto m = state_.sliders.find(feature + kMirrorSuffix);
-  if (m != state_.sliders.end()) m->second.first = value;
-  update_bones();
-  return solve("semantic", max_iterations);
+  return solve("semantic", solve_iterations_);
 }
 
 Result<OpReport> Editor::bone_pc(int bone, int pc, double value) {
-  gesture_.clear();
-  if (bone != 0 && bone != 1) return fail("bone: unknown bone (skull or jaw)");
-  Eigen::VectorXd& c = bone == 0 ? state_.skull_pc : state_.jaw_pc;
-  if (pc < 0 || pc >= c.size())
-    return fail("bone: pc " + std::to_string(pc) + " out of range (" + std::to_string(c.size()) + " modes)");
-  if (!std::isfinite(value)) return fail("bone: value is NaN or Inf");
-  push_history();
-  if (auto st = ensure_mode(EditMode::kAnatomical); !st) return fail(st.error());
+  if (auto st = ensure_mode(EditMode::kAnatomical); !st) return st;
   (bone == 0 ? state_.skull_pc : state_.jaw_pc)[pc] = value;
   update_bones();
-  gesture_ = "bone:" + std::to_string(bone) + ":" + std::to_string(pc);
-  return solve("bone");
-}
-
-Result<OpReport> Editor::bone_pc_move(int bone, int pc, double value, int max_iterations) {
-  if (gesture_ != "bone:" + std::to_string(bone) + ":" + std::to_string(pc))
-    return fail("bone_move: no bone slider gesture to continue");
-  if (!std::isfinite(value) || max_iterations < 1) return fail("bone: value is NaN or Inf");
-  (bone == 0 ? state_.skull_pc : state_.jaw_pc)[pc] = value;
-  update_bones();
-  return solve("bone", max_iterations);
+  return solve("bone", solve_iterations_);
 }
 
 Result<OpReport> Editor::move_jaw(const Vec3& translate, const Vec3& rotate_deg) {
-  gesture_.clear();
-  if (!translate.allFinite() || !rotate_deg.allFinite()) return fail("bone_move: NaN or Inf");
-  push_history();
-  if (auto st = ensure_mode(EditMode::kAnatomical); !st) return fail(st.error());
+  if (auto st = ensure_mode(EditMode::kAnatomical); !st) return st;
   state_.jaw_translate = translate;
   state_.jaw_rotate = rotate_deg;
   update_bones();
-  return solve("bone_move");
+  return solve("bone_move", solve_iterations_);
 }
 
-// SPEC 4: each patch mean becomes the blended face in the patch's frame (alpha = 0), each
-// anatomical sample's residual against the current bone becomes its offset.
+// docs/design.md#baking: each patch mean becomes the blended face in the patch's frame
+// (alpha = 0), each anatomical sample's residual against the current bone becomes its offset.
 Status Editor::bake_now() {
   const auto X = face();
   for (size_t k = 0; k < model_.patches.size(); ++k) {
@@ -398,15 +397,11 @@ Status Editor::bake_now() {
 }
 
 Result<OpReport> Editor::bake() {
-  gesture_.clear();
-  push_history();
   if (auto st = bake_now(); !st) return fail("bake: " + st.error());
-  OpReport r;
-  r.op = "bake";
-  return r;
+  return unsolved("bake");
 }
 
-// An edit of another mode bakes first (SPEC 4); part of that edit's undo step.
+// An edit of another mode bakes first (docs/design.md#baking); part of that edit's undo step.
 Status Editor::ensure_mode(EditMode mode) {
   if (mode == state_.mode) return Ok{};
   if (auto st = bake_now(); !st) return fail("mode: " + st.error());
@@ -415,60 +410,49 @@ Status Editor::ensure_mode(EditMode mode) {
 }
 
 Result<OpReport> Editor::set_mode(EditMode mode) {
-  gesture_.clear();
-  OpReport r;
-  r.op = "mode";
-  if (mode == state_.mode) return r;
-  push_history();
-  if (auto st = ensure_mode(mode); !st) return fail(st.error());
-  return r;
+  if (auto st = ensure_mode(mode); !st) return st;
+  return unsolved("mode");
 }
 
 Result<OpReport> Editor::set_symmetry(bool on) {
-  gesture_.clear();
-  push_history();
   state_.symmetry = on;
-  OpReport r;
-  r.op = "symmetry";
-  return r;
+  return unsolved("symmetry");
 }
 
+// Undo and redo move whole states between the stacks; a failed restore leaves both stacks.
 Result<OpReport> Editor::undo() {
-  gesture_.clear();
   if (undo_.empty()) return fail("undo: nothing to undo");
-  redo_.push_back(state_);
-  State s = std::move(undo_.back());
+  State now = state_;
+  if (auto st = restore(undo_.back()); !st) {
+    (void)restore(std::move(now));
+    return fail("undo: " + st.error());
+  }
   undo_.pop_back();
-  restore(std::move(s));
-  OpReport r;
-  r.op = "undo";
-  return r;
+  redo_.push_back(std::move(now));
+  return unsolved("undo");
 }
 
 Result<OpReport> Editor::redo() {
-  gesture_.clear();
   if (redo_.empty()) return fail("redo: nothing to redo");
-  undo_.push_back(state_);
-  State s = std::move(redo_.back());
+  State now = state_;
+  if (auto st = restore(redo_.back()); !st) {
+    (void)restore(std::move(now));
+    return fail("redo: " + st.error());
+  }
   redo_.pop_back();
-  restore(std::move(s));
-  OpReport r;
-  r.op = "redo";
-  return r;
+  undo_.push_back(std::move(now));
+  return unsolved("redo");
 }
 
 Result<OpReport> Editor::random_face(uint64_t seed, double scale) {
-  gesture_.clear();
-  if (!std::isfinite(scale) || scale < 0) return fail("random: scale must be finite and >= 0");
-  push_history();
-  if (auto st = ensure_mode(EditMode::kSemantic); !st) return fail(st.error());
+  if (auto st = ensure_mode(EditMode::kSemantic); !st) return st;
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> g(0, 1);
   // Each feature a normal draw with a quarter of the corpus' range as its deviation.
   for (const SemanticDirection& s : model_.semantics)
     state_.sliders[s.name] = {scale * 0.25 * (s.hi - s.lo) * g(rng), std::nullopt};
   update_bones();
-  return solve("random");
+  return solve("random", solve_iterations_);
 }
 
 }  // namespace facesculpt

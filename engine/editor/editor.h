@@ -1,10 +1,12 @@
-// The sculpting core (SPEC 4, issue 6): the model being edited, the bones, the constraints of
-// the current mode, the baked state and the history, with one call per user operation. The
-// CLI (`facesculpt sculpt`) and the studio are thin drivers over it.
+// The sculpting core (docs/design.md#edit-ops, paper §4): the model being edited, the bones,
+// the constraints of the current mode, the baked state, the undo history and the op log, with
+// one entry point, apply(op, gesture). The CLI (`facesculpt sculpt`), the studio and bindings
+// are thin drivers over it.
 //
 // Edits accumulate within a mode, as in the paper, until baked; switching mode bakes first.
-// Each operation re-solves with the mode's weights (SPEC 5) from the current parameters (warm
-// start) and is one step of the undo history.
+// Each op re-solves with the mode's weights (docs/design.md#weights) from the current
+// parameters (warm start) and is one step of the undo history; an op that fails leaves no
+// undo step, no log entry and no change.
 #pragma once
 
 #include <map>
@@ -12,32 +14,30 @@
 #include <string>
 #include <vector>
 
+#include "editor/edit_mode.h"
+#include "editor/edit_op.h"
+#include "editor/region.h"
+#include "editor/view.h"
 #include "solver/solver.h"
 
 namespace facesculpt {
 
-enum class EditMode { kDirect, kSemantic, kAnatomical };
-const char* mode_name(EditMode mode);
-Result<EditMode> parse_mode(const std::string& name);
-EnergyWeights mode_weights(EditMode mode);
-
-// A perspective view of the head for 2D drags; pixel (0, 0) is the top-left corner.
-struct View {
-  Vec3 eye = Vec3(0, 0, 600), target = Vec3::Zero(), up = Vec3(0, 1, 0);
-  double fov_deg = 30;
-  int width = 800, height = 800;
+// The editing model's defaults (docs/design.md#region, #undo).
+struct EditorOptions {
+  double hold_fraction = 0.05;  // of the vertices outside a region, held where they are
+  // The dragged point weighs 100 holds: the handle goes where the user puts it, and the model
+  // decides how the rest follows (at weight 1, E_O and the patches' PCA spans hold a 10 mm nose
+  // drag to 4.4 mm).
+  double handle_weight = 100;
+  int iterations = 30;          // Gauss-Newton iterations of a whole op or a gesture's end
+  int gesture_iterations = 2;   // per frame while a gesture moves (warm-started)
 };
-Eigen::Matrix4d view_projection(const View& view);  // head frame -> clip coordinates
-Eigen::Vector2d pixels_to_ndc(const View& view, const Eigen::Vector2d& px);
-Eigen::Vector2d project_to_pixels(const View& view, const Vec3& x);
 
-// A region of influence: free (or fully edited) within `inner` mm of `center`, a smooth
-// falloff to `outer`, untouched beyond.
-struct Region {
-  Vec3 center = Vec3::Zero();
-  double inner = 15, outer = 40;
-};
-double region_weight(const Region& r, const Vec3& x);  // 1 inside inner, 0 beyond outer
+// How an op arrives. A gesture (a drag or a slider the user is moving) begins, moves any number
+// of times and ends: one undo step and one log entry (the op given at the end), solved with
+// few iterations until it ends. Only drag, drag2d, semantic, bone and bone_move ops can be
+// gestures; a move or end must continue the gesture begun (same vertex, feature or mode).
+enum class Gesture { kWhole, kBegin, kMove, kEnd };
 
 struct OpReport {
   std::string op;
@@ -51,42 +51,18 @@ class Editor {
  public:
   // The editor keeps its own copy of the model (baking rewrites the patch means); make the
   // solver for model() and hand it over with set_solver before the first edit.
-  explicit Editor(Model model, uint64_t seed = 1);
+  explicit Editor(Model model, uint64_t seed = 1, EditorOptions options = {});
   Editor(const Editor&) = delete;
   Editor& operator=(const Editor&) = delete;
   void set_solver(Solver* solver) { solver_ = solver; }
   const Model& model() const { return model_; }
+  const EditorOptions& options() const { return options_; }
+  uint64_t seed() const { return seed_; }
 
-  Result<OpReport> set_mode(EditMode mode);
-  // Drags `vertex` to `target`; vertices within `inner` mm are free, between inner and outer
-  // held with a weight rising smoothly to 1, and a random 5% beyond `outer` held in place.
-  Result<OpReport> drag(int vertex, const Vec3& target, double inner, double outer);
-  // Moves the target of the gesture begun by the last drag (same vertex), without a new undo
-  // step or region: the studio calls it as the mouse moves, with few iterations per frame
-  // (warm-started), and once more with the full count on release.
-  Result<OpReport> drag_move(int vertex, const Vec3& target, int max_iterations);
-  // As drag, but the vertex's projection in `view` is pulled to pixel `px` (it may slide along
-  // its ray). Earlier 2D targets of another view become 3D targets where they are.
-  Result<OpReport> drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer);
-  // A semantic slider, in the feature's unit relative to the baked face (age: years, bmi:
-  // kg/m^2, gender and ethnicities: fractions), globally (the bones follow) or in a region.
-  Result<OpReport> semantic(const std::string& feature, double value, const std::optional<Region>& region);
-  // Moves the slider of the gesture begun by the last semantic() of the same feature (a slider
-  // being dragged), without a new undo step, solved with `max_iterations` (warm start).
-  Result<OpReport> semantic_move(const std::string& feature, double value, int max_iterations);
-  // A bone PCA slider in standard deviations: bone 0 the skull, 1 the jaw.
-  Result<OpReport> bone_pc(int bone, int pc, double value);
-  Result<OpReport> bone_pc_move(int bone, int pc, double value, int max_iterations);  // as semantic_move
-  // The jaw's rigid pose relative to the baked one: rotation (degrees, about x, y, z) about
-  // the condyle pivot, then translation (mm).
-  Result<OpReport> move_jaw(const Vec3& translate, const Vec3& rotate_deg);
-  Result<OpReport> bake();
-  Result<OpReport> set_symmetry(bool on);
-  Result<OpReport> undo();
-  Result<OpReport> redo();
-  // A random plausible face: the semantic sliders drawn from the corpus' ranges (scaled), the
-  // bones following, solved in semantic mode.
-  Result<OpReport> random_face(uint64_t seed, double scale);
+  // Applies one op (validated against the model first). Errors name the op: "drag: ...".
+  Result<OpReport> apply(const EditOp& op, Gesture gesture = Gesture::kWhole);
+  // Back to the model's mean face with no history, no log, a new seed (opening a session).
+  Status reset(uint64_t seed);
 
   std::vector<Vec3> face() const { return blend(model_, state_.params); }
   const BoneState& bones() const { return state_.bones; }
@@ -95,18 +71,15 @@ class Editor {
   const std::vector<PatchParams>& params() const { return state_.params; }
   ConstraintSet constraints() const;  // of the current mode, with its weights
   // A slider's value (0 when unset), a bone PCA coefficient, the jaw's pose: for a UI.
-  double slider(const std::string& feature) const {
-    auto it = state_.sliders.find(feature);
-    return it == state_.sliders.end() ? 0.0 : it->second.first;
-  }
-  double bone_coefficient(int bone, int pc) const {
-    const Eigen::VectorXd& c = bone == 0 ? state_.skull_pc : state_.jaw_pc;
-    return pc >= 0 && pc < c.size() ? c[pc] : 0.0;
-  }
+  double slider(const std::string& feature) const;
+  double bone_coefficient(int bone, int pc) const;
   const Vec3& jaw_translate() const { return state_.jaw_translate; }
   const Vec3& jaw_rotate_deg() const { return state_.jaw_rotate; }
   size_t undo_depth() const { return undo_.size(); }
   size_t redo_depth() const { return redo_.size(); }
+  bool in_gesture() const { return !gesture_.empty(); }
+  // Every op applied so far, whole ops and ended gestures, in order: the session.
+  const std::vector<EditOp>& log() const { return log_; }
 
  private:
   struct State {
@@ -129,25 +102,42 @@ class Editor {
     std::vector<PatchParams> params;
     BoneState bones;
   };
+  Result<OpReport> dispatch(const EditOp& op);  // a whole op or a gesture's beginning
+  Result<OpReport> drag(int vertex, const Vec3& target, double inner, double outer);
+  Result<OpReport> drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer);
+  Result<OpReport> semantic(const std::string& feature, double value, const std::optional<Region>& region);
+  Result<OpReport> bone_pc(int bone, int pc, double value);
+  Result<OpReport> move_jaw(const Vec3& translate, const Vec3& rotate_deg);
+  Result<OpReport> bake();
+  Result<OpReport> set_mode(EditMode mode);
+  Result<OpReport> set_symmetry(bool on);
+  Result<OpReport> undo();
+  Result<OpReport> redo();
+  Result<OpReport> random_face(uint64_t seed, double scale);
+  // A gesture's move or end: new values for the constraints it began, no new undo step.
+  Result<OpReport> continue_gesture(const EditOp& op, const std::string& key, int iterations);
 
-  Status check_vertex(int v) const;
+  int resolve(const PointRef& p) const;  // the vertex a (validated) point means on the face now
   Status ensure_mode(EditMode mode);
-  void push_history();
-  void restore(State s);
+  Status restore(State s);
   void update_bones();
   void add_drag_region(int vertex, double inner, double outer, const std::vector<Vec3>& X);
-  Result<OpReport> solve(const std::string& op, int max_iterations = 30);
+  Result<OpReport> solve(const std::string& op, int max_iterations);
   Status bake_now();
 
   Model model_;
+  EditorOptions options_;
   Solver* solver_ = nullptr;
   uint64_t seed_;
   uint64_t draws_ = 0;  // random draws so far: each region's holds differ, reproducibly
-  // The gesture the last op began, which the *_move calls may continue: "drag:V",
-  // "semantic:FEATURE" or "bone:B:PC"; empty after any other op.
+  int solve_iterations_ = 30;  // of the op being applied: fewer while a gesture moves
+  // The gesture under way ("drag:V", "drag2d:V", "semantic:FEATURE", "bone:B:PC", "bone_move");
+  // empty outside one. A drag's `by` is relative to where its point was when it began.
   std::string gesture_;
-  State state_;
+  Vec3 gesture_origin_ = Vec3::Zero();
+  State state_, initial_;
   std::vector<State> undo_, redo_;
+  std::vector<EditOp> log_;
 };
 
 }  // namespace facesculpt

@@ -8,7 +8,7 @@
 #include "model/pca.h"
 #include "model/subdivision.h"
 #include "solver/gauss_newton.h"
-#include "solver/scenarios.h"
+#include "editor/edit_mode.h"
 
 namespace facesculpt {
 namespace {
@@ -157,7 +157,7 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
         } else {
           ConstraintSet c;
           for (size_t i = 0; i < verts.size(); ++i) c.positions.push_back({verts[i], targets[i], 1.0});
-          c.weights = direct_weights();
+          c.weights = mode_weights(EditMode::kDirect);
           c.weights.projection = 0;
           if (method == "alm_no_anatomy") c.weights.anatomy = 0;
           auto params = rest_params(model);

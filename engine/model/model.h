@@ -1,5 +1,6 @@
-// The anatomical local model (SPEC 2): what `facesculpt build` writes and the solvers, the
-// sculpting core and the studio read. Shapes: n = a patch's vertex count, M = modes.
+// The anatomical local model (docs/design.md#parameters, paper §3.1): what `facesculpt build`
+// writes and the solvers, the sculpting core and the studio read. Shapes: n = a patch's vertex
+// count, M = modes.
 #pragma once
 
 #include <Eigen/Dense>
@@ -22,7 +23,7 @@ struct Patch {
   double variance_captured = 0;  // fraction of the patch's total variance in its M modes
 };
 
-// A skin vertex over bone, seen from one patch that holds it (SPEC 2, E_A).
+// A skin vertex over bone, seen from one patch that holds it (E_A: docs/design.md#energy).
 struct AnatomicalSample {
   int vertex = -1, patch = -1, local = -1;  // face vertex; patch; its index within the patch
   int bone = 0;                             // 0 skull, 1 jaw
@@ -52,7 +53,8 @@ struct BoneModel {
   Vec3 pivot = Vec3::Zero();           // rotation centre of the rigid pose (jaw: condyles)
 };
 
-// A semantic differential (SPEC 2): per unit of the feature, the change of every vertex.
+// A semantic differential (docs/design.md#semantic, paper §4.2): per unit of the feature, the
+// change of every vertex.
 struct SemanticDirection {
   std::string name;                 // age, bmi, gender, african, asian, caucasian
   std::string unit;                 // "year", "kg/m^2", "fraction"

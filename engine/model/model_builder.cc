@@ -13,7 +13,7 @@
 #include "model/pca.h"
 #include "model/subdivision.h"
 #include "rigid_align.h"
-#include "solver/bone_frame.h"
+#include "model/bone_frame.h"
 
 namespace facesculpt {
 namespace {

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "solver/bone_frame.h"
+#include "model/bone_frame.h"
 
 namespace facesculpt {
 namespace {

@@ -102,9 +102,20 @@ void assemble_normal_equations(const AlmProblem& problem, const std::vector<Patc
       if (j > i) H.at(j, i) = H.at(i, j).transpose();
 }
 
+Status validate_levenberg(const LevenbergOptions& lm) {
+  // mu must stay positive and finite, and a rejection must damp more than an acceptance
+  // undamps, or the schedule could cycle without ever shortening a step.
+  if (!(lm.initial_mu > 0) || !std::isfinite(lm.initial_mu) || !(lm.min_mu >= 0) || !(lm.decrease >= 1) ||
+      !(lm.increase > 1) || !std::isfinite(lm.increase) || !std::isfinite(lm.decrease) || lm.max_rejections < 1)
+    return fail("solve: the Levenberg schedule needs initial_mu > 0, min_mu >= 0, decrease >= 1, increase > 1 "
+                "(finite) and max_rejections >= 1");
+  return Ok{};
+}
+
 Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
                                               std::vector<PatchParams>* params, const SolveOptions& opt) {
-  if (auto st = validate_constraints(model, bones, c); !st) return fail(st.error());
+  if (auto st = validate_constraints(model, bones, c); !st) return st;
+  if (auto st = validate_levenberg(opt.levenberg); !st) return st;
   if (params->size() != model.patches.size()) return fail("solve: parameters do not match the model's patches");
   const AlmProblem problem(model, bones, c);
   const int K = problem.patches(), n = problem.block_size();
@@ -116,13 +127,14 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
 
   double energy = problem.energy(*params);
   rep.initial_energy = energy;
-  double mu = 1e-4;
+  const LevenbergOptions& lm = opt.levenberg;
+  double mu = lm.initial_mu;
   for (int it = 0; it < opt.max_iterations; ++it) {
     ++rep.gn_iterations;
     Eigen::VectorXd g;
     assemble_normal_equations(problem, *params, &H, &g);
     bool accepted = false;
-    for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
+    for (int attempt = 0; attempt < lm.max_rejections && !accepted; ++attempt) {
       Eigen::VectorXd dx;
       rep.pcg_iterations += pcg(H, mu, -g, &dx, opt.max_pcg_iterations, opt.pcg_tolerance);
       std::vector<PatchParams> trial = *params;
@@ -133,7 +145,7 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
         *params = std::move(trial);
         energy = e;
         rep.accepted_energies.push_back(e);
-        mu = std::max(mu / 3, 1e-8);
+        mu = std::max(mu / lm.decrease, lm.min_mu);
         accepted = true;
         // Converged: the step gained too little, or nothing is left to gain.
         if (decrease < opt.relative_tolerance || energy <= opt.absolute_tolerance) {
@@ -141,7 +153,7 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
           return rep;
         }
       } else {
-        mu *= 8;  // reject: more damping, a shorter and safer step
+        mu *= lm.increase;  // reject: more damping, a shorter and safer step
       }
     }
     if (!accepted) break;  // no damping found a decrease: at a minimum to numerical precision

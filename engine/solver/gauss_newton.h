@@ -20,8 +20,6 @@ struct BlockSparseMatrix {
   Eigen::MatrixXd& at(int i, int j);             // the block (i, j); must exist
 };
 
-// Preconditioned CG on (A + mu diag(A)) x = b with the inverse diagonal blocks as
-// preconditioner; returns the iterations used.
 // The structure of H for `model`: per patch its diagonal block and one per neighbour, zero.
 BlockSparseMatrix normal_equations_structure(const Model& model, int block_size);
 
@@ -29,8 +27,14 @@ BlockSparseMatrix normal_equations_structure(const Model& model, int block_size)
 void assemble_normal_equations(const AlmProblem& problem, const std::vector<PatchParams>& params,
                                BlockSparseMatrix* H, Eigen::VectorXd* g);
 
+// Preconditioned CG on (A + mu diag(A)) x = b with the inverse damped diagonal blocks as
+// preconditioner; returns the iterations used.
 int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
         double tolerance);
+
+// Rejects a schedule that could not converge: mu <= 0, decrease < 1, increase <= 1, NaN/Inf,
+// max_rejections < 1. Both backends call it.
+Status validate_levenberg(const LevenbergOptions& levenberg);
 
 class GaussNewtonSolver : public Solver {
  public:

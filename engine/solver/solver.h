@@ -53,6 +53,19 @@ struct PatchParams {
 // The parameters that reproduce the model's mean face (R = I, t = patch centroid, alpha = 0).
 std::vector<PatchParams> rest_params(const Model& model);
 
+// The Levenberg damping schedule of the Gauss-Newton steps (docs/design.md#levenberg): each
+// step solves (H + mu diag(H)) dx = -g. An accepted step (E did not rise) trusts
+// the model more, mu = max(mu / decrease, min_mu); a rejected one retries shorter,
+// mu *= increase; `max_rejections` rejections in a row end the solve (no damping finds a
+// decrease: a minimum to numerical precision). Both backends follow it.
+struct LevenbergOptions {
+  double initial_mu = 1e-4;
+  double decrease = 3;     // > 1
+  double increase = 8;     // > 1
+  double min_mu = 1e-8;
+  int max_rejections = 10;
+};
+
 struct SolveOptions {
   int max_iterations = 30;           // Gauss-Newton iterations (accepted or not)
   double relative_tolerance = 1e-6;  // stop when an accepted step lowers E by less than this fraction
@@ -60,6 +73,7 @@ struct SolveOptions {
   int max_pcg_iterations = 200;
   double pcg_tolerance = 1e-8;       // relative residual norm
   int threads = 1;
+  LevenbergOptions levenberg;
 };
 
 struct SolveReport {

@@ -107,9 +107,11 @@ int type_rank(VkPhysicalDeviceType t) {
 
 bool has_layer(const char* name) {
   uint32_t n = 0;
-  vkEnumerateInstanceLayerProperties(&n, nullptr);
+  if (vkEnumerateInstanceLayerProperties(&n, nullptr) != VK_SUCCESS) return false;
   std::vector<VkLayerProperties> layers(n);
-  vkEnumerateInstanceLayerProperties(&n, layers.data());
+  if (VkResult r = vkEnumerateInstanceLayerProperties(&n, layers.data()); r != VK_SUCCESS && r != VK_INCOMPLETE)
+    return false;
+  layers.resize(n);
   for (const auto& l : layers)
     if (std::strcmp(l.layerName, name) == 0) return true;
   return false;
@@ -125,13 +127,10 @@ Status VulkanContext::init_device_properties() {
   return Ok{};
 }
 
-Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOptions& options) {
-  std::unique_ptr<VulkanContext> c(new VulkanContext());
-  c->owns_ = true;
+Status VulkanContext::create_instance(const ContextOptions& options) {
   const char* kValidation = "VK_LAYER_KHRONOS_validation";
   if (options.validation && !has_layer(kValidation))
     return fail("vulkan: validation requested but VK_LAYER_KHRONOS_validation is not installed (vulkan-validationlayers)");
-
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "facesculpt";
   app.apiVersion = VK_API_VERSION_1_2;
@@ -141,7 +140,7 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOption
   dbg.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
                     VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
   dbg.pfnUserCallback = &VulkanContext::on_message;
-  dbg.pUserData = c->messages_.get();
+  dbg.pUserData = messages_.get();
   VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
   ici.pApplicationInfo = &app;
   if (options.validation) {
@@ -154,31 +153,33 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOption
   ici.ppEnabledLayerNames = layers.data();
   ici.enabledExtensionCount = static_cast<uint32_t>(extensions.size());
   ici.ppEnabledExtensionNames = extensions.data();
-  if (VkResult r = vkCreateInstance(&ici, nullptr, &c->instance_); r != VK_SUCCESS)
+  if (VkResult r = vkCreateInstance(&ici, nullptr, &instance_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateInstance (is a Vulkan driver installed? mesa-vulkan-drivers gives lavapipe)", r);
-  if (options.validation) {
-    auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
-        vkGetInstanceProcAddr(c->instance_, "vkCreateDebugUtilsMessengerEXT"));
-    if (!create) return fail("vulkan: vkCreateDebugUtilsMessengerEXT is missing");
-    if (VkResult r = create(c->instance_, &dbg, nullptr, &c->messenger_); r != VK_SUCCESS)
-      return vk_fail("vulkan: vkCreateDebugUtilsMessengerEXT", r);
-  }
+  if (!options.validation) return Ok{};
+  auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+      vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
+  if (!create) return fail("vulkan: vkCreateDebugUtilsMessengerEXT is missing");
+  if (VkResult r = create(instance_, &dbg, nullptr, &messenger_); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkCreateDebugUtilsMessengerEXT", r);
+  return Ok{};
+}
 
+// The best suitable device matching `want` (see ContextOptions::device), or why none is.
+Status VulkanContext::pick_physical_device(const std::string& want) {
   uint32_t n = 0;
-  vkEnumeratePhysicalDevices(c->instance_, &n, nullptr);
+  if (VkResult r = vkEnumeratePhysicalDevices(instance_, &n, nullptr); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkEnumeratePhysicalDevices", r);
   std::vector<VkPhysicalDevice> devices(n);
-  vkEnumeratePhysicalDevices(c->instance_, &n, devices.data());
+  if (VkResult r = vkEnumeratePhysicalDevices(instance_, &n, devices.data()); r != VK_SUCCESS && r != VK_INCOMPLETE)
+    return vk_fail("vulkan: vkEnumeratePhysicalDevices", r);
   if (devices.empty()) return fail("vulkan: no physical device (install mesa-vulkan-drivers for lavapipe)");
-  std::string want = options.device;
-  if (want.empty())
-    if (const char* env = std::getenv("FACESCULPT_DEVICE")) want = env;
   int best = -1, best_rank = -1;
   std::string names, rejected;
+  const bool numeric = !want.empty() && want.find_first_not_of("0123456789") == std::string::npos;
   for (uint32_t i = 0; i < n; ++i) {
     VkPhysicalDeviceProperties p;
     vkGetPhysicalDeviceProperties(devices[i], &p);
     names += (names.empty() ? "" : ", ") + std::to_string(i) + " '" + p.deviceName + "'";
-    const bool numeric = !want.empty() && want.find_first_not_of("0123456789") == std::string::npos;
     if (numeric && std::stoul(want) != i) continue;
     if (!want.empty() && !numeric && std::string(p.deviceName).find(want) == std::string::npos) continue;
     if (std::string why = unsuitable(devices[i]); !why.empty() || compute_family(devices[i]) < 0) {
@@ -190,13 +191,15 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOption
   if (best < 0)
     return fail("vulkan: no suitable device" + (want.empty() ? std::string() : " matching '" + want + "'") +
                 " (devices: " + names + ")" + (rejected.empty() ? "" : "; rejected:" + rejected));
-  c->physical_ = devices[best];
-  c->queue_family_ = static_cast<uint32_t>(compute_family(c->physical_));
-  if (auto st = c->init_device_properties(); !st) return fail(st.error());
+  physical_ = devices[best];
+  queue_family_ = static_cast<uint32_t>(compute_family(physical_));
+  return init_device_properties();
+}
 
+Status VulkanContext::create_device(const ContextOptions& options) {
   const float priority = 1;
   VkDeviceQueueCreateInfo q{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
-  q.queueFamilyIndex = c->queue_family_;
+  q.queueFamilyIndex = queue_family_;
   q.queueCount = 1;
   q.pQueuePriorities = &priority;
   VkDeviceCreateInfo dci{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
@@ -206,9 +209,21 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOption
   for (const std::string& e : options.device_extensions) device_extensions.push_back(e.c_str());
   dci.enabledExtensionCount = static_cast<uint32_t>(device_extensions.size());
   dci.ppEnabledExtensionNames = device_extensions.data();
-  if (VkResult r = vkCreateDevice(c->physical_, &dci, nullptr, &c->device_); r != VK_SUCCESS)
+  if (VkResult r = vkCreateDevice(physical_, &dci, nullptr, &device_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateDevice", r);
-  vkGetDeviceQueue(c->device_, c->queue_family_, 0, &c->queue_);
+  vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+  return Ok{};
+}
+
+Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOptions& options) {
+  std::unique_ptr<VulkanContext> c(new VulkanContext());
+  c->owns_ = true;
+  if (auto st = c->create_instance(options); !st) return st;
+  std::string want = options.device;
+  if (want.empty())
+    if (const char* env = std::getenv("FACESCULPT_DEVICE")) want = env;
+  if (auto st = c->pick_physical_device(want); !st) return st;
+  if (auto st = c->create_device(options); !st) return st;
   return c;
 }
 
@@ -284,7 +299,8 @@ Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlag
   mai.memoryTypeIndex = static_cast<uint32_t>(type);
   if (VkResult r = vkAllocateMemory(device_, &mai, nullptr, &b.memory_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkAllocateMemory of " + std::to_string(req.size) + " bytes", r);
-  vkBindBufferMemory(device_, b.buffer_, b.memory_, 0);
+  if (VkResult r = vkBindBufferMemory(device_, b.buffer_, b.memory_, 0); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkBindBufferMemory", r);
   if (memory_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT)
     if (VkResult r = vkMapMemory(device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_); r != VK_SUCCESS)
       return vk_fail("vulkan: vkMapMemory", r);

@@ -103,6 +103,9 @@ class VulkanContext {
 
  private:
   VulkanContext() = default;
+  Status create_instance(const ContextOptions& options);  // and the validation messenger
+  Status pick_physical_device(const std::string& want);
+  Status create_device(const ContextOptions& options);
   Status init_device_properties();
 
   struct Messages {

@@ -5,7 +5,9 @@
 #include "editor/editor.h"
 #include "model/model_io.h"
 #include "solver/gauss_newton.h"
-#include "vulkan_solver.h"  // the Vulkan backend's header is installed too
+#if CONSUMER_HAVE_VULKAN
+#include "vulkan_solver.h"  // a package built with Vulkan installs the backend's header too
+#endif
 
 int main(int argc, char** argv) {
   if (argc != 2) return 2;

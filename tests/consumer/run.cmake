@@ -1,16 +1,28 @@
-# cmake -DBUILD_DIR= -DSOURCE_DIR= -DWORK_DIR= -DMODEL= -P run.cmake
+# cmake -DBUILD_DIR= -DSOURCE_DIR= -DWORK_DIR= -DMODEL= [-DEXPECT_VULKAN=ON|OFF] -P run.cmake
 file(REMOVE_RECURSE ${WORK_DIR})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix
                 RESULT_VARIABLE rc OUTPUT_QUIET)
 if(rc)
   message(FATAL_ERROR "install failed: ${rc}")
 endif()
+# Headers of libraries that are not installed must not be either.
+file(GLOB_RECURSE stray RELATIVE ${WORK_DIR}/prefix ${WORK_DIR}/prefix/include/facesculpt/solver/ceres/*)
+if(NOT EXPECT_VULKAN)
+  file(GLOB_RECURSE stray_vulkan RELATIVE ${WORK_DIR}/prefix ${WORK_DIR}/prefix/include/facesculpt/vulkan/*
+       ${WORK_DIR}/prefix/include/facesculpt/vulkan_solver.h)
+  list(APPEND stray ${stray_vulkan})
+endif()
+if(stray)
+  message(FATAL_ERROR "installed headers of libraries that are not installed: ${stray}")
+endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/build -DCMAKE_BUILD_TYPE=Release
-                        -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
+                        -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DEXPECT_VULKAN=${EXPECT_VULKAN}
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
 if(rc)
   message(FATAL_ERROR "configuring the consumer failed:\n${out}")
 endif()
-execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/build RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
+execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK_DIR}/build --parallel 2
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
 if(rc)
   message(FATAL_ERROR "building the consumer failed:\n${out}")
 endif()

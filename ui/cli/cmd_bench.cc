@@ -9,10 +9,14 @@
 #include "args.h"
 #include "commands.h"
 #include "model/model_io.h"
+#if FACESCULPT_HAVE_CERES
 #include "solver/ceres/ceres_solver.h"
+#endif
 #include "solver/gauss_newton.h"
-#include "solver/scenarios.h"
+#include "bench/scenarios.h"
+#if FACESCULPT_HAVE_VULKAN
 #include "vulkan_solver.h"
+#endif
 
 namespace facesculpt::cli {
 namespace {
@@ -30,7 +34,11 @@ const Command kBench = {
      {"backend", "LIST",
       "comma-separated backends: cpu (the reference), vulkan, ceres (sparse normal Cholesky), ceres-cgnr, "
       "ceres-dense",
+#if FACESCULPT_HAVE_CERES
       "cpu,ceres"},
+#else
+      "cpu"},
+#endif
      {"device", "NAME", "vulkan device: index or part of its name (default: the best; $FACESCULPT_DEVICE)", ""},
      {"validation", "", "vulkan: enable the Khronos validation layer (slower; fails on any message)", ""},
      {"scenario", "LIST", "comma-separated scenarios", "direct,semantic,anatomical"},
@@ -73,10 +81,19 @@ int run_bench(int argc, char** argv) {
       return std::fprintf(stderr,
                           "facesculpt bench: unknown backend '%s' (cpu, vulkan, ceres, ceres-cgnr, ceres-dense)\n",
                           backend.c_str()), 2;
+  // Known but not in this build: a clear error rather than a silent substitute, since a
+  // benchmark's numbers are only worth anything for the backend they name.
+  for (const auto& backend : split(args->get("backend"))) {
+    const bool ceres = backend.rfind("ceres", 0) == 0;
+    if ((ceres && !FACESCULPT_HAVE_CERES) || (backend == "vulkan" && !FACESCULPT_HAVE_VULKAN))
+      return std::fprintf(stderr, "facesculpt bench: backend '%s' is not in this build (built without %s)\n",
+                          backend.c_str(), ceres ? "Ceres" : "Vulkan"), 2;
+  }
+  const auto backends = split(args->get("backend"));
+#if FACESCULPT_HAVE_VULKAN
   // The Vulkan context and solver are made once: creating them compiles the kernels.
   std::unique_ptr<VulkanContext> context;
   std::unique_ptr<VulkanSolver> vulkan;
-  const auto backends = split(args->get("backend"));
   if (std::find(backends.begin(), backends.end(), "vulkan") != backends.end()) {
     ContextOptions co;
     co.validation = args->flag("validation");
@@ -90,11 +107,14 @@ int run_bench(int argc, char** argv) {
     if (!vs) return std::fprintf(stderr, "facesculpt bench: %s\n", vs.error().c_str()), 1;
     vulkan = std::move(*vs);
   }
+#endif
   auto make_solver = [](const std::string& b) -> std::unique_ptr<Solver> {
     if (b == "cpu") return std::make_unique<GaussNewtonSolver>();
+#if FACESCULPT_HAVE_CERES
     if (b == "ceres") return std::make_unique<CeresAlmSolver>("sparse_normal_cholesky");
     if (b == "ceres-cgnr") return std::make_unique<CeresAlmSolver>("cgnr");
     if (b == "ceres-dense") return std::make_unique<CeresAlmSolver>("dense_normal_cholesky");
+#endif
     return nullptr;
   };
   const bool json = args->flag("json");
@@ -112,12 +132,18 @@ int run_bench(int argc, char** argv) {
       uint64_t first_h2d = 0;  // the warm-up's upload: the whole constraint set, new to the device
       for (int r = 0; r <= *runs; ++r) {  // run 0 is the warm-up
         auto params = rest_params(*model);
+#if FACESCULPT_HAVE_VULKAN
         if (vulkan)
           if (auto st = vulkan->reset_to_rest(); !st)
             return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
+#endif
         const auto t0 = std::chrono::steady_clock::now();
+#if FACESCULPT_HAVE_VULKAN
         auto out = solver ? solver->solve(*model, sc.bones, sc.constraints, &params, opt)
                           : vulkan->solve_resident(sc.bones, sc.constraints, opt);
+#else
+        auto out = solver->solve(*model, sc.bones, sc.constraints, &params, opt);
+#endif
         const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         if (!out) return std::fprintf(stderr, "facesculpt bench: %s: %s\n", sc.name.c_str(), out.error().c_str()), 1;
         rep = *out;
@@ -148,6 +174,7 @@ int run_bench(int argc, char** argv) {
         if (solver) {
           j["device"] = "CPU (1 thread)";
         } else {
+#if FACESCULPT_HAVE_VULKAN
           j["device"] = vulkan->device_name();
           j["h2d_bytes_first"] = first_h2d;
           j["dispatches_recorded"] = vulkan->last_traffic().dispatches_recorded;
@@ -155,6 +182,7 @@ int run_bench(int argc, char** argv) {
           for (const KernelTime& k : vulkan->last_kernel_times())
             kernels[k.kernel] = {{"dispatches", k.dispatches}, {"ms", k.ms}};
           j["kernels"] = kernels;
+#endif
         }
         std::printf("%s\n", j.dump().c_str());
       } else {

@@ -14,7 +14,7 @@
 #include "commands.h"
 #include "editor/editor.h"
 #include "editor/face_export.h"
-#include "script_ops.h"
+#include "editor/session.h"
 #include "model/model_io.h"
 #include "solver/gauss_newton.h"
 #include "vulkan_solver.h"
@@ -61,20 +61,18 @@ int run_sculpt(int argc, char** argv) {
   const std::string model_id = model_identity(args->get("model"));
 
   // Everything to run: the session's ops, then the script's; all checked before any runs.
-  json prior = json::array(), script_ops = json::array();
-  std::string session_face;
-  uint64_t session_seed = uint64_t(*seed);
+  Session prior;
+  prior.seed = uint64_t(*seed);
   if (args->has("open")) {
-    auto s = read_session(args->get("open"), model_id);
+    auto s = read_session(args->get("open"), *model, model_id);
     if (!s) return std::fprintf(stderr, "facesculpt sculpt: %s\n", s.error().c_str()), 1;
-    prior = s->ops;
-    session_face = s->face;
-    session_seed = s->seed;
+    prior = std::move(*s);
   }
+  std::vector<EditOp> script;
   if (args->has("script")) {
     auto ops = read_script(args->get("script"), *model);
     if (!ops) return std::fprintf(stderr, "facesculpt sculpt: %s\n", ops.error().c_str()), 1;
-    script_ops = std::move(*ops);
+    script = std::move(*ops);
   }
   for (const char* out : {"out", "save", "report"})
     if (args->has(out)) {
@@ -88,8 +86,7 @@ int run_sculpt(int argc, char** argv) {
       return std::fprintf(stderr, "facesculpt sculpt: --out %s: use .gltf, .glb or .obj\n", args->get("out").c_str()), 2;
   }
 
-  Editor editor(std::move(*model), session_seed);
-  const OpRunner runner(editor.model());
+  Editor editor(std::move(*model), prior.seed);
   GaussNewtonSolver cpu;
   std::unique_ptr<VulkanContext> context;
   std::unique_ptr<VulkanSolver> vulkan;
@@ -115,29 +112,25 @@ int run_sculpt(int argc, char** argv) {
   if (!quiet) std::fprintf(stderr, "sculpt: backend %s\n", ran.c_str());
 
   const auto t0 = std::chrono::steady_clock::now();
-  for (size_t i = 0; i < prior.size(); ++i)
-    if (auto r = runner.apply(i, prior[i], &editor); !r)
-      return std::fprintf(stderr, "facesculpt sculpt: session %s: %s\n", args->get("open").c_str(), r.error().c_str()), 1;
-  if (!session_face.empty() && face_hash(editor.face()) != session_face && !quiet)
+  if (auto st = replay(&editor, prior.ops); !st)
+    return std::fprintf(stderr, "facesculpt sculpt: session %s: %s\n", args->get("open").c_str(), st.error().c_str()), 1;
+  if (!prior.face.empty() && face_hash(editor.face()) != prior.face && !quiet)
     std::fprintf(stderr, "facesculpt sculpt: note: the session was saved with another backend or build; its face is "
                          "reproduced by re-solving, not bit for bit\n");
   json report = json::array();
-  for (size_t i = 0; i < script_ops.size(); ++i) {
-    auto r = runner.apply(i, script_ops[i], &editor);
-    if (!r) return std::fprintf(stderr, "facesculpt sculpt: script %s: %s\n", args->get("script").c_str(), r.error().c_str()), 1;
-    report.push_back({{"index", i},
-                      {"op", script_ops[i]["op"]},
-                      {"backend", vulkan ? "vulkan" : "cpu"},
-                      {"solved", r->solved},
-                      {"solve_ms", r->solve_ms},
-                      {"gn_iterations", r->gn_iterations},
-                      {"pcg_iterations", r->pcg_iterations},
-                      {"energy_before", r->energy_before},
-                      {"energy_after", r->energy_after}});
+  for (size_t i = 0; i < script.size(); ++i) {
+    auto rep = apply_numbered(&editor, script[i], i);
+    if (!rep)
+      return std::fprintf(stderr, "facesculpt sculpt: script %s: %s\n", args->get("script").c_str(), rep.error().c_str()), 1;
+    const OpReport& r = *rep;
+    const std::string name = edit_op_name(script[i]);
+    report.push_back({{"index", i}, {"op", name}, {"backend", vulkan ? "vulkan" : "cpu"}, {"solved", r.solved},
+                      {"solve_ms", r.solve_ms}, {"gn_iterations", r.gn_iterations}, {"pcg_iterations", r.pcg_iterations},
+                      {"energy_before", r.energy_before}, {"energy_after", r.energy_after}});
     if (!quiet)
-      std::fprintf(stderr, "sculpt: op %zu %s%s\n", i, script_ops[i]["op"].get<std::string>().c_str(),
-                   r->solved ? (" (" + std::to_string(r->gn_iterations) + " GN its, " +
-                                std::to_string(int(std::lround(r->solve_ms))) + " ms)").c_str() : "");
+      std::fprintf(stderr, "sculpt: op %zu %s%s\n", i, name.c_str(),
+                   r.solved ? (" (" + std::to_string(r.gn_iterations) + " GN its, " +
+                               std::to_string(int(std::lround(r.solve_ms))) + " ms)").c_str() : "");
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
@@ -147,18 +140,15 @@ int run_sculpt(int argc, char** argv) {
     if (auto st = export_head(args->get("out"), h); !st)
       return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   }
-  if (args->has("save")) {
-    Session session{session_seed, face_hash(editor.face()), prior};
-    for (const auto& op : script_ops) session.ops.push_back(op);
-    if (auto st = write_session(args->get("save"), model_id, session, vulkan ? "vulkan" : "cpu"); !st)
+  if (args->has("save"))
+    if (auto st = write_session(args->get("save"), session_of(editor, model_id, vulkan ? "vulkan" : "cpu")); !st)
       return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
-  }
   if (args->has("report")) {
     json j = {{"backend", ran}, {"seconds", seconds}, {"ops", report}};
     if (auto st = write_file_atomic(args->get("report"), j.dump(1) + "\n"); !st)
       return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   }
-  if (!quiet) std::fprintf(stderr, "sculpt: %zu ops in %.2f s\n", prior.size() + script_ops.size(), seconds);
+  if (!quiet) std::fprintf(stderr, "sculpt: %zu ops in %.2f s\n", editor.log().size(), seconds);
   return 0;
 }
 

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "model/model_io.h"
-#include "solver/scenarios.h"
+#include "bench/scenarios.h"
 #include "vulkan_solver.h"
 
 namespace {
@@ -31,6 +31,13 @@ VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT
 int die(const char* what) {
   std::fprintf(stderr, "embed_vulkan: %s\n", what);
   return 1;
+}
+
+// A host checks every call; here a failure ends the example.
+bool failed(VkResult r, const char* what) {
+  if (r == VK_SUCCESS || r == VK_INCOMPLETE) return false;
+  std::fprintf(stderr, "embed_vulkan: %s failed (VkResult %d)\n", what, int(r));
+  return true;
 }
 
 }  // namespace
@@ -63,10 +70,11 @@ int main(int argc, char** argv) {
   auto create_messenger = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
       vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
   VkDebugUtilsMessengerEXT messenger;
-  create_messenger(instance, &dbg, nullptr, &messenger);
+  if (!create_messenger || failed(create_messenger(instance, &dbg, nullptr, &messenger), "vkCreateDebugUtilsMessengerEXT"))
+    return 1;
   uint32_t n = 1;
   VkPhysicalDevice physical;
-  vkEnumeratePhysicalDevices(instance, &n, &physical);  // the first device is enough here
+  if (failed(vkEnumeratePhysicalDevices(instance, &n, &physical), "vkEnumeratePhysicalDevices")) return 1;  // the first is enough
   if (n == 0) return die("no Vulkan device");
   uint32_t families = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(physical, &families, nullptr);
@@ -107,7 +115,7 @@ int main(int argc, char** argv) {
     bci.size = bytes;
     bci.usage = VK_BUFFER_USAGE_TRANSFER_DST_BIT;
     VkBuffer copy;
-    vkCreateBuffer(device, &bci, nullptr, &copy);
+    if (failed(vkCreateBuffer(device, &bci, nullptr, &copy), "vkCreateBuffer")) return 1;
     VkMemoryRequirements req;
     vkGetBufferMemoryRequirements(device, copy, &req);
     VkPhysicalDeviceMemoryProperties mp;
@@ -120,20 +128,20 @@ int main(int argc, char** argv) {
     mai.allocationSize = req.size;
     mai.memoryTypeIndex = type;
     VkDeviceMemory memory;
-    vkAllocateMemory(device, &mai, nullptr, &memory);
-    vkBindBufferMemory(device, copy, memory, 0);
+    if (failed(vkAllocateMemory(device, &mai, nullptr, &memory), "vkAllocateMemory")) return 1;
+    if (failed(vkBindBufferMemory(device, copy, memory, 0), "vkBindBufferMemory")) return 1;
     VkCommandPoolCreateInfo pci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
     pci.queueFamilyIndex = family;
     VkCommandPool pool;
-    vkCreateCommandPool(device, &pci, nullptr, &pool);
+    if (failed(vkCreateCommandPool(device, &pci, nullptr, &pool), "vkCreateCommandPool")) return 1;
     VkCommandBufferAllocateInfo cai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
     cai.commandPool = pool;
     cai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
     cai.commandBufferCount = 1;
     VkCommandBuffer cmd;
-    vkAllocateCommandBuffers(device, &cai, &cmd);
+    if (failed(vkAllocateCommandBuffers(device, &cai, &cmd), "vkAllocateCommandBuffers")) return 1;
     VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-    vkBeginCommandBuffer(cmd, &bi);
+    if (failed(vkBeginCommandBuffer(cmd, &bi), "vkBeginCommandBuffer")) return 1;
     // The barrier docs/embedding.md asks for: the solver's compute writes before this use. A
     // renderer would name VERTEX_INPUT / VERTEX_ATTRIBUTE_READ instead of TRANSFER.
     VkBufferMemoryBarrier barrier{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER};
@@ -152,15 +160,15 @@ int main(int argc, char** argv) {
     to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
     vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0,
                          nullptr);
-    vkEndCommandBuffer(cmd);
+    if (failed(vkEndCommandBuffer(cmd), "vkEndCommandBuffer")) return 1;
     VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
-    vkQueueSubmit(queue, 1, &si, VK_NULL_HANDLE);
-    vkQueueWaitIdle(queue);
+    if (failed(vkQueueSubmit(queue, 1, &si, VK_NULL_HANDLE), "vkQueueSubmit") || failed(vkQueueWaitIdle(queue), "vkQueueWaitIdle"))
+      return 1;
     std::vector<float> mine(bytes / 4);
     void* p;
-    vkMapMemory(device, memory, 0, bytes, 0, &p);
+    if (failed(vkMapMemory(device, memory, 0, bytes, 0, &p), "vkMapMemory")) return 1;
     std::memcpy(mine.data(), p, bytes);
     vkUnmapMemory(device, memory);
 

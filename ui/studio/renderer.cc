@@ -3,6 +3,7 @@
 #include <imgui.h>
 #include <imgui_impl_vulkan.h>
 
+#include <cstdio>
 #include <cstring>
 
 namespace facesculpt {
@@ -27,13 +28,17 @@ Status check(VkResult r, const char* what) {
   return Ok{};
 }
 
-VkShaderModule module(VkDevice d, const std::vector<uint32_t>& words) {
+VkResult module(VkDevice d, const std::vector<uint32_t>& words, VkShaderModule* m) {
   VkShaderModuleCreateInfo ci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
   ci.codeSize = words.size() * 4;
   ci.pCode = words.data();
-  VkShaderModule m = VK_NULL_HANDLE;
-  vkCreateShaderModule(d, &ci, nullptr, &m);
-  return m;
+  return vkCreateShaderModule(d, &ci, nullptr, m);
+}
+
+// For destructors, which cannot pass an error up: the device idle before anything is freed.
+void wait_idle(VkDevice d) {
+  if (VkResult r = vkDeviceWaitIdle(d); r != VK_SUCCESS)
+    std::fprintf(stderr, "facesculpt-studio: vkDeviceWaitIdle: %s\n", vk_result_name(r));
 }
 
 }  // namespace
@@ -92,7 +97,9 @@ Result<std::unique_ptr<Renderer>> Renderer::create(VulkanContext* ctx, int width
   pl.pPushConstantRanges = &range;
   if (auto st = check(vkCreatePipelineLayout(d, &pl, nullptr, &r->layout_), "vkCreatePipelineLayout"); !st)
     return fail(st.error());
-  VkShaderModule vs = module(d, kMeshVert), fs = module(d, kMeshFrag);
+  VkShaderModule vs = VK_NULL_HANDLE, fs = VK_NULL_HANDLE;  // destroyed below, made or not
+  VkResult res = module(d, kMeshVert, &vs);
+  if (res == VK_SUCCESS) res = module(d, kMeshFrag, &fs);
   VkPipelineShaderStageCreateInfo stages[2] = {{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO},
                                                {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO}};
   stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
@@ -146,7 +153,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(VulkanContext* ctx, int width
   gp.pDynamicState = &dy;
   gp.layout = r->layout_;
   gp.renderPass = r->pass_;
-  VkResult res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &r->pipeline_);
+  if (res == VK_SUCCESS) res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &r->pipeline_);
   // The same, alpha-blended without depth writes.
   VkPipelineColorBlendAttachmentState over = blend;
   over.blendEnable = VK_TRUE;
@@ -184,7 +191,7 @@ Result<std::unique_ptr<Renderer>> Renderer::create(VulkanContext* ctx, int width
 Renderer::~Renderer() {
   if (!ctx_) return;
   VkDevice d = ctx_->device();
-  vkDeviceWaitIdle(d);
+  wait_idle(d);
   destroy_targets();
   if (fence_) vkDestroyFence(d, fence_, nullptr);
   if (pool_) vkDestroyCommandPool(d, pool_, nullptr);
@@ -212,7 +219,7 @@ void Renderer::destroy_targets() {
 
 Status Renderer::resize(int width, int height) {
   if (width < 1 || height < 1) return fail("studio: the target must be at least 1 x 1 pixels");
-  vkDeviceWaitIdle(ctx_->device());
+  if (auto st = check(vkDeviceWaitIdle(ctx_->device()), "vkDeviceWaitIdle"); !st) return st;
   destroy_targets();
   width_ = width;
   height_ = height;
@@ -242,7 +249,7 @@ Status Renderer::make_targets() {
     mi.allocationSize = req.size;
     mi.memoryTypeIndex = uint32_t(type);
     if (auto st = check(vkAllocateMemory(d, &mi, nullptr, mem), "vkAllocateMemory"); !st) return st;
-    vkBindImageMemory(d, *img, *mem, 0);
+    if (auto st = check(vkBindImageMemory(d, *img, *mem, 0), "vkBindImageMemory"); !st) return st;
     VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
     vi.image = *img;
     vi.viewType = VK_IMAGE_VIEW_TYPE_2D;
@@ -350,7 +357,7 @@ Result<Image> Renderer::read_pixels() {
 }
 
 Result<VkCommandBuffer> Renderer::begin_once() {
-  vkResetCommandBuffer(once_cmd_, 0);
+  if (auto st = check(vkResetCommandBuffer(once_cmd_, 0), "vkResetCommandBuffer"); !st) return fail(st.error());
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   if (auto st = check(vkBeginCommandBuffer(once_cmd_, &bi), "vkBeginCommandBuffer"); !st) return fail(st.error());
@@ -358,7 +365,7 @@ Result<VkCommandBuffer> Renderer::begin_once() {
 }
 
 Status Renderer::end_once(VkCommandBuffer cmd) {
-  vkEndCommandBuffer(cmd);
+  if (auto st = check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return st;
   return submit(cmd);
 }
 
@@ -366,7 +373,7 @@ Status Renderer::submit(VkCommandBuffer cmd) {
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd;
-  vkResetFences(ctx_->device(), 1, &fence_);
+  if (auto st = check(vkResetFences(ctx_->device(), 1, &fence_), "vkResetFences"); !st) return st;
   if (auto st = check(vkQueueSubmit(ctx_->queue(), 1, &si, fence_), "vkQueueSubmit"); !st) return st;
   return check(vkWaitForFences(ctx_->device(), 1, &fence_, VK_TRUE, UINT64_MAX), "vkWaitForFences");
 }

@@ -1,0 +1,227 @@
+#include "command_program.h"
+
+#include <cstddef>
+
+namespace facesculpt {
+namespace {
+
+constexpr int kFirst = 0, kMore = 1, kFinish = 2;
+// Indirect dispatch arguments in the State buffer.
+constexpr VkDeviceSize kDiagArgs = offsetof(gpu::State, dispatch_diag),
+                       kPairsArgs = offsetof(gpu::State, dispatch_pairs),
+                       kPatchesArgs = offsetof(gpu::State, dispatch_patches),
+                       kVerticesArgs = offsetof(gpu::State, dispatch_vertices),
+                       kOneArgs = offsetof(gpu::State, dispatch_one),
+                       kFinalArgs = offsetof(gpu::State, dispatch_final);
+
+}  // namespace
+
+Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool, const SolverKernels* kernels,
+                                                               const Buffer* state, const DeviceLayout& layout,
+                                                               bool profile) {
+  std::unique_ptr<CommandProgram> p(new CommandProgram());
+  p->context_ = pool->context();
+  p->pool_ = pool;
+  p->kernels_ = kernels;
+  p->state_ = state;
+  p->patches_ = layout.K;
+  p->pairs_ = layout.P;
+  p->vertex_groups_ = layout.vertex_groups();
+  p->profile_ = profile;
+  for (Chunk& c : p->chunks_) {
+    auto cmd = pool->allocate();
+    if (!cmd) return cmd;
+    c.cmd = *cmd;
+  }
+  for (VkCommandBuffer& s : p->stages_) {
+    auto cmd = pool->allocate();
+    if (!cmd) return cmd;
+    s = *cmd;
+  }
+  return p;
+}
+
+CommandProgram::~CommandProgram() {
+  for (const Chunk& c : chunks_)
+    if (c.queries) vkDestroyQueryPool(context_->device(), c.queries, nullptr);
+}
+
+Status CommandProgram::begin(VkCommandBuffer cmd) {
+  if (auto st = begin_commands(cmd); !st) return st;
+  const VkDescriptorSet set = kernels_->set->set();
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->set->layout(), 0, 1, &set, 0, nullptr);
+  return Ok{};
+}
+
+// `kernel` with push value `push`: `groups` workgroups, or indirectly from the State buffer at
+// offset `indirect` when that is not 0; then a barrier, and a timestamp when `timed`.
+void CommandProgram::dispatch(VkCommandBuffer c, Kernel kernel, uint32_t push, uint32_t groups, VkDeviceSize indirect,
+                              Chunk* timed) {
+  vkCmdBindPipeline(c, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->pipeline(kernel));
+  vkCmdPushConstants(c, kernels_->set->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, 4, &push);
+  if (indirect) vkCmdDispatchIndirect(c, state_->handle(), indirect);
+  else if (groups) vkCmdDispatch(c, groups, 1, 1);
+  compute_barrier(c);
+  if (timed) {
+    vkCmdWriteTimestamp(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, timed->queries,
+                        static_cast<uint32_t>(timed->timed.size()) + 1);
+    timed->timed.push_back(kernel);
+  }
+}
+
+// A fresh query pool with a timestamp before the chunk's first dispatch and one after each.
+Status CommandProgram::start_timing(Chunk* ch) {
+  VkDevice d = context_->device();
+  if (ch->queries) vkDestroyQueryPool(d, ch->queries, nullptr);
+  ch->queries = VK_NULL_HANDLE;
+  VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+  qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
+  qi.queryCount = ch->dispatches + 1;
+  if (VkResult r = vkCreateQueryPool(d, &qi, nullptr, &ch->queries); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkCreateQueryPool", r);
+  vkCmdResetQueryPool(ch->cmd, ch->queries, 0, qi.queryCount);
+  vkCmdWriteTimestamp(ch->cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, ch->queries, 0);
+  return Ok{};
+}
+
+// One chunk: the start (when `start`), `steps` Gauss-Newton steps, and the blend (indirect:
+// it runs once the device is done; always when `steps` is 0).
+Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps) {
+  VkCommandBuffer c = ch->cmd;
+  if (auto st = begin(c); !st) return st;
+  ch->dispatches = (start ? kPreamble : 0) + kStepDispatches * steps + 2;
+  ch->timed.clear();
+  Chunk* ts = profile_ ? ch : nullptr;
+  if (ts)
+    if (auto st = start_timing(ch); !st) return st;
+  if (start) {
+    dispatch(c, kBegin, gpu::kAcceptBegin, 1, 0, ts);
+    dispatch(c, kPredict, gpu::kSlotCurrent, patches_, 0, ts);
+    dispatch(c, kVertex, gpu::kSlotCurrent, vertex_groups_, 0, ts);
+    dispatch(c, kInitial, gpu::kAcceptInitial, 1, 0, ts);
+  }
+  for (int i = 0; i < steps; ++i) {
+    dispatch(c, kDiag, 0, 0, kDiagArgs, ts);
+    dispatch(c, kPairs, 0, 0, kPairsArgs, ts);
+    dispatch(c, kPrecondition, 0, 0, kOneArgs, ts);
+    dispatch(c, kPcg, 0, 0, kOneArgs, ts);
+    dispatch(c, kUpdate, 0, 0, kOneArgs, ts);
+    dispatch(c, kPredict, gpu::kSlotTrial, 0, kPatchesArgs, ts);
+    dispatch(c, kVertex, gpu::kSlotTrial, 0, kVerticesArgs, ts);
+    dispatch(c, kAccept, gpu::kAcceptStep, 0, kOneArgs, ts);
+  }
+  dispatch(c, kBlend, 0, steps ? 0 : vertex_groups_, steps ? kFinalArgs : 0, ts);
+  dispatch(c, kNormals, 0, steps ? 0 : vertex_groups_, steps ? kFinalArgs : 0, ts);
+  host_read_barrier(c);
+  return end_commands(c);
+}
+
+Status CommandProgram::record_solve() {
+  if (auto st = record_chunk(&chunks_[kFirst], true, kFirstSteps); !st) return st;
+  if (auto st = record_chunk(&chunks_[kMore], false, kMoreSteps); !st) return st;
+  if (auto st = record_chunk(&chunks_[kFinish], false, 0); !st) return st;
+  solve_recorded_ = true;
+  ++recordings_;
+  return Ok{};
+}
+
+Status CommandProgram::record_stages() {
+  struct Step {
+    Kernel kernel;
+    uint32_t push, groups;
+  };
+  const uint32_t K = patches_, VG = vertex_groups_;
+  const std::vector<Step> programs[4] = {
+      {{kBegin, gpu::kAcceptBegin, 1}, {kPredict, gpu::kSlotCurrent, K}, {kVertex, gpu::kSlotCurrent, VG},
+       {kInitial, gpu::kAcceptInitial, 1}, {kBlend, 0, VG}, {kNormals, 0, VG}},
+      {{kDiag, 0, K}, {kPairs, 0, pairs_}},
+      {{kPrecondition, 0, 1}, {kPcg, 0, 1}, {kUpdate, 0, 1}},
+      {{kPredict, gpu::kSlotCurrent, K}, {kBlend, 0, VG}, {kNormals, 0, VG}},
+  };
+  for (int s = 0; s < 4; ++s) {
+    if (auto st = begin(stages_[s]); !st) return st;
+    for (const Step& d : programs[s]) dispatch(stages_[s], d.kernel, d.push, d.groups, 0);
+    host_read_barrier(stages_[s]);
+    if (auto st = end_commands(stages_[s]); !st) return st;
+  }
+  stages_recorded_ = true;
+  return Ok{};
+}
+
+Result<CommandProgram::Run> CommandProgram::solve(int max_steps) {
+  if (!solve_recorded_)
+    if (auto st = record_solve(); !st) return st;
+  Run run;
+  auto replay = [&](int chunk) -> Status {
+    run.chunks.push_back(chunk);
+    run.dispatches_recorded += chunks_[chunk].dispatches;
+    return pool_->submit_and_wait(chunks_[chunk].cmd);
+  };
+  if (auto st = replay(kFirst); !st) return st;
+  int steps = kFirstSteps;
+  while (!state().done && steps < max_steps) {
+    ++run.done_reads;
+    if (auto st = replay(kMore); !st) return st;
+    steps += kMoreSteps;
+  }
+  if (!state().done)  // the step cap stopped it: blend what it has
+    if (auto st = replay(kFinish); !st) return st;
+  return run;
+}
+
+Status CommandProgram::run(Stage stage) {
+  if (!stages_recorded_)
+    if (auto st = record_stages(); !st) return st;
+  return pool_->submit_and_wait(stages_[int(stage)]);
+}
+
+int CommandProgram::dispatches_run(const gpu::State& g) {
+  // Per step the four kernels after the assembly always run; the assembly only for a step
+  // that follows an acceptance (a Gauss-Newton iteration); accept's blend once at the end.
+  return kPreamble + 2 * int(g.gn_iterations) + 6 * int(g.steps) + 2;
+}
+
+// The timestamps `ts` of `chunk` into `times` (per Kernel, then idle); `*step` is the global
+// step index of the chunk's first step, advanced past it.
+void CommandProgram::time_chunk(const Chunk& c, bool first, bool last, int* step, const gpu::State& g,
+                                const std::vector<uint64_t>& ts, std::vector<KernelTime>* times) const {
+  const double period = context_->properties().limits.timestampPeriod * 1e-6;  // ms per tick
+  const size_t start = first ? kPreamble : 0;
+  for (size_t i = 0; i < c.timed.size(); ++i) {
+    const Kernel k = c.timed[i];
+    const bool in_steps = i >= start && i < c.timed.size() - 2;
+    const int s = *step + int(i - start) / kStepDispatches;
+    const bool blend = k == kBlend || k == kNormals;
+    const bool live = in_steps ? s < int(g.steps) : !blend || last;
+    const bool assembly = k == kDiag || k == kPairs;
+    const bool counted = live && !(assembly && (*times)[k].dispatches >= int(g.gn_iterations));
+    KernelTime& t = live ? (*times)[k] : (*times)[kKernelCount];
+    t.dispatches += counted ? 1 : 0;
+    t.ms += (ts[i + 1] - ts[i]) * period;
+  }
+  *step += int(c.timed.size() - start - 2) / kStepDispatches;
+}
+
+Result<std::vector<KernelTime>> CommandProgram::kernel_times(const Run& run, const gpu::State& g) const {
+  std::vector<KernelTime> times(kKernelCount + 1);
+  for (int k = 0; k < kKernelCount; ++k) times[k].kernel = kernel_name(Kernel(k));
+  times[kKernelCount].kernel = "idle";
+  int step = 0;
+  for (size_t r = 0; r < run.chunks.size(); ++r) {
+    const Chunk& c = chunks_[run.chunks[r]];
+    std::vector<uint64_t> ts(c.timed.size() + 1);
+    if (VkResult res = vkGetQueryPoolResults(context_->device(), c.queries, 0, uint32_t(ts.size()),
+                                             ts.size() * 8, ts.data(), 8,
+                                             VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT);
+        res != VK_SUCCESS)
+      return vk_fail("vulkan: vkGetQueryPoolResults", res);
+    // A chunk replayed twice holds only its last replay's timestamps; each replay is counted with them.
+    time_chunk(c, run.chunks[r] == kFirst, run.chunks[r] == run.chunks.back(), &step, g, ts, &times);
+  }
+  std::vector<KernelTime> out;
+  for (auto& t : times)
+    if (t.dispatches || t.ms > 0) out.push_back(t);
+  return out;
+}
+
+}  // namespace facesculpt

@@ -1,0 +1,96 @@
+// The recorded command buffers of the solver and their replay (docs/design.md#vulkan).
+//
+// A solve is chunks of Gauss-Newton steps, recorded once and replayed for every solve:
+//   first:  begin, predict, vertex, initial, then kFirstSteps steps, then the blend
+//   more:   kMoreSteps steps, then the blend   (replayed while the device is not done)
+//   finish: the blend only                     (when the step cap stopped the device)
+// A step is assemble_diag, assemble_pairs, precondition, pcg, update, predict(trial),
+// vertex(trial), accept, all dispatched indirectly with sizes accept.comp writes into the
+// State buffer: once the device is done they are 0, the remaining steps cost an empty
+// dispatch each, and the chunk's blend (sized the other way round) runs. After each chunk the
+// host reads the 4-byte done flag. The stages (energy, assemble, pcg, show) are the same
+// kernels one at a time, for the tests and for show().
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "shader_interface.h"
+#include "solver_kernels.h"
+#include "vulkan/command_pool.h"
+#include "vulkan_solver.h"
+
+namespace facesculpt {
+
+class CommandProgram {
+ public:
+  static constexpr int kFirstSteps = 4, kMoreSteps = 6;
+  static constexpr int kPreamble = 4;        // begin, predict, vertex, initial
+  static constexpr int kStepDispatches = 8;  // per step
+
+  enum class Stage {
+    kEnergy,    // begin, predict, vertex, initial (E at the current parameters), blend, normals
+    kAssemble,  // assemble_diag, assemble_pairs at the current parameters
+    kPcg,       // precondition, pcg, update with the State's mu
+    kShow,      // predict, blend, normals of the current parameters
+  };
+
+  // `state` is the State buffer (indirect arguments; read through its mapping). `profile`: a
+  // timestamp after every dispatch of a solve, for kernel_times().
+  static Result<std::unique_ptr<CommandProgram>> create(CommandPool* pool, const SolverKernels* kernels,
+                                                        const Buffer* state, const DeviceLayout& layout,
+                                                        bool profile);
+  ~CommandProgram();
+
+  // The buffers were rebound (grown): record everything again before the next replay.
+  void invalidate() { solve_recorded_ = stages_recorded_ = false; }
+
+  // Replays one solve: the first chunk, further chunks while the device is not done and fewer
+  // than `max_steps` steps ran, and the finish when the cap stopped it.
+  struct Run {
+    std::vector<int> chunks;  // which ran: 0 first, 1 more, 2 finish
+    int dispatches_recorded = 0;
+    int done_reads = 0;  // times the host read the done flag between chunks
+  };
+  Result<Run> solve(int max_steps);
+  Status run(Stage stage);
+
+  // Per kernel, the dispatches of `run` that did work and their time; the empty dispatches
+  // after the device stopped are summed as "idle" (their cost is real too). Profile only.
+  Result<std::vector<KernelTime>> kernel_times(const Run& run, const gpu::State& state) const;
+  // Dispatches of a solve that did work, given its final state.
+  static int dispatches_run(const gpu::State& state);
+  int recordings() const { return recordings_; }  // times the solve chunks were recorded
+
+ private:
+  struct Chunk {
+    VkCommandBuffer cmd = VK_NULL_HANDLE;
+    VkQueryPool queries = VK_NULL_HANDLE;
+    std::vector<Kernel> timed;  // per dispatch, when profiling
+    int dispatches = 0;
+  };
+  CommandProgram() = default;
+  const gpu::State& state() const { return *static_cast<const gpu::State*>(state_->mapped()); }
+  Status begin(VkCommandBuffer cmd);
+  void dispatch(VkCommandBuffer cmd, Kernel kernel, uint32_t push, uint32_t groups, VkDeviceSize indirect,
+                Chunk* timed = nullptr);
+  Status start_timing(Chunk* chunk);
+  Status record_chunk(Chunk* chunk, bool start, int steps);
+  Status record_solve();
+  Status record_stages();
+  void time_chunk(const Chunk& chunk, bool first, bool last, int* step, const gpu::State& g,
+                  const std::vector<uint64_t>& ts, std::vector<KernelTime>* times) const;
+
+  VulkanContext* context_ = nullptr;
+  CommandPool* pool_ = nullptr;  // its command buffers are ours; may go first (~VulkanSolver)
+  const SolverKernels* kernels_ = nullptr;
+  const Buffer* state_ = nullptr;
+  uint32_t patches_ = 0, pairs_ = 0, vertex_groups_ = 0;
+  bool profile_ = false;
+  Chunk chunks_[3];  // first, more, finish
+  VkCommandBuffer stages_[4] = {};  // per Stage
+  bool solve_recorded_ = false, stages_recorded_ = false;
+  int recordings_ = 0;
+};
+
+}  // namespace facesculpt

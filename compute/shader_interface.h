@@ -1,0 +1,142 @@
+// The contract between the host and the kernels, read by both languages: C++ includes it
+// (names in facesculpt::gpu), GLSL through common.glsl (glslc's #include, resolved next to
+// the including file). Binding numbers, specialization constant ids, push-constant values,
+// size limits, and the std430 layout of the blocks the host writes or reads directly. Change
+// a number here and both sides follow; the static_asserts pin the C++ mirror to std430.
+// See docs/design.md#vulkan.
+#ifndef FACESCULPT_COMPUTE_SHADER_INTERFACE_H
+#define FACESCULPT_COMPUTE_SHADER_INTERFACE_H
+
+#ifdef __cplusplus
+#include <cstddef>
+#include <cstdint>
+namespace facesculpt::gpu {
+using uint = std::uint32_t;
+struct mat4 {
+  float m[16];  // column-major, as GLSL's
+};
+#define FS_CONST(name, value) inline constexpr uint name = value
+#else
+#define FS_CONST(name, value) const uint name = value
+#endif
+
+// The most modes a model may have: the kernels keep a patch's alpha in registers (MAXM).
+FS_CONST(kMaxModes, 10u);
+// A constraint record's vertex_kind: the vertex, with this bit set for a projection target.
+FS_CONST(kProjectionBit, 0x80000000u);
+// Vertices per workgroup of vertex.comp, blend.comp and normals.comp (and energy partials).
+FS_CONST(kVertexGroup, 64u);
+// Invocations per workgroup on a GPU (specialization constant kSpecLanes); the PCG's one
+// workgroup is wider. A CPU device (lavapipe) uses its subgroup size instead: compute/README.md.
+FS_CONST(kGpuLanes, 64u);
+FS_CONST(kGpuPcgLanes, 256u);
+
+// Specialization constant ids: the model's sizes and the workgroup shape.
+FS_CONST(kSpecModes, 0u);     // M
+FS_CONST(kSpecPatches, 1u);   // K
+FS_CONST(kSpecVertices, 2u);  // V
+FS_CONST(kSpecSamples, 3u);   // S
+FS_CONST(kSpecPairs, 4u);     // P
+FS_CONST(kSpecLanes, 5u);     // local_size_x
+FS_CONST(kSpecSubgroup, 6u);  // the device's subgroup size
+FS_CONST(kSpecEntries, 7u);   // E
+FS_CONST(kSpecCount, 8u);
+
+// Push constant of predict.comp and vertex.comp: which parameter slot they read.
+FS_CONST(kSlotCurrent, 0u);
+FS_CONST(kSlotTrial, 1u);
+// Push constant of accept.comp: reset the solve, sum the initial energy, or judge a step.
+FS_CONST(kAcceptBegin, 0u);
+FS_CONST(kAcceptInitial, 1u);
+FS_CONST(kAcceptStep, 2u);
+
+// Storage buffer bindings (one descriptor set; binding i is the same buffer in every kernel).
+FS_CONST(kBindingSettings, 0u);
+FS_CONST(kBindingState, 1u);
+FS_CONST(kBindingPatchInfo, 2u);
+FS_CONST(kBindingEntryMean, 3u);
+FS_CONST(kBindingEntryModes, 4u);
+FS_CONST(kBindingEntryInfo, 5u);
+FS_CONST(kBindingOwnerOffset, 6u);
+FS_CONST(kBindingOwnerEntry, 7u);
+FS_CONST(kBindingPairInfo, 8u);
+FS_CONST(kBindingPairShared, 9u);
+FS_CONST(kBindingBlockRow, 10u);
+FS_CONST(kBindingBlockCol, 11u);
+FS_CONST(kBindingSampleInfo, 12u);
+FS_CONST(kBindingSampleData, 13u);
+FS_CONST(kBindingSampleTarget, 14u);
+FS_CONST(kBindingInvVariance, 15u);
+FS_CONST(kBindingParams, 16u);
+FS_CONST(kBindingBlocks, 17u);
+FS_CONST(kBindingGradient, 18u);
+FS_CONST(kBindingCg, 19u);
+FS_CONST(kBindingMinv, 20u);
+FS_CONST(kBindingPartials, 21u);
+FS_CONST(kBindingConstraints, 22u);
+FS_CONST(kBindingFace, 23u);
+FS_CONST(kBindingTriangles, 24u);
+FS_CONST(kBindingVertexTriOffset, 25u);
+FS_CONST(kBindingVertexTri, 26u);
+FS_CONST(kBindingTerms, 27u);
+FS_CONST(kBindingXs, 28u);
+FS_CONST(kBindingVertexMean, 29u);
+FS_CONST(kBindingCount, 30u);
+
+// What the host writes per solve (128 bytes): the energy weights, the stopping rules and the
+// Levenberg schedule (docs/design.md#levenberg): mu starts at lm_initial_mu; an accepted step
+// sets mu = max(mu / lm_decrease, lm_min_mu), a rejected one mu *= lm_increase, and
+// lm_max_rejections rejections in a row end the solve.
+#ifdef __cplusplus
+struct SolveSettings {
+#else
+layout(std430, binding = kBindingSettings) readonly buffer SolveSettings {
+#endif
+  mat4 view_projection;
+  float w_projection, w_position, w_overlap, w_anatomy;
+  float w_tikhonov, rel_tol, abs_tol, pcg_tol;
+  uint num_constraints, max_gn, max_pcg, lm_max_rejections;
+  float lm_initial_mu, lm_decrease, lm_increase, lm_min_mu;
+#ifdef __cplusplus
+};
+static_assert(sizeof(SolveSettings) == 128 && offsetof(SolveSettings, lm_initial_mu) == 112);
+#else
+} sp;
+#endif
+
+// The solve's state, decided on the device; the host reads the first 32 bytes back (the
+// report) and the done flag between command buffers.
+#ifdef __cplusplus
+struct State {
+#else
+layout(std430, binding = kBindingState) coherent buffer State {
+#endif
+  float e_initial, e_current;
+  uint gn_iterations, pcg_iterations;
+  uint done, steps, accepted, cur;  // cur: which parameter slot (0/1) holds the current solution
+  float mu;
+  uint attempts, need_assembly;
+  float e_trial;
+  uint pad0, pad1, pad2, pad3;
+  // Indirect dispatch arguments (x, y, z, unused) of the next step's kernels.
+  uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
+  uint dispatch_final[4];  // the blend: once done
+#ifdef __cplusplus
+};
+static_assert(sizeof(State) == 160 && offsetof(State, dispatch_diag) == 64 && offsetof(State, dispatch_final) == 144);
+#else
+} st;
+#endif
+
+// One position or projection constraint (20 bytes, the array stride in std430).
+struct Constraint {
+  float tx, ty, tz, weight;  // target (projection: ndc xy) and the constraint's own weight
+  uint vertex_kind;          // vertex | kProjectionBit for a projection target
+};
+
+#undef FS_CONST
+#ifdef __cplusplus
+static_assert(sizeof(Constraint) == 20);
+}  // namespace facesculpt::gpu
+#endif
+#endif  // FACESCULPT_COMPUTE_SHADER_INTERFACE_H

@@ -1,0 +1,68 @@
+// What the host writes per solve, packed for the kernels (docs/design.md#vulkan): the
+// constraint records, each patch's constraint terms, the bone targets of the anatomical
+// samples, the settings block; and the patch parameters both ways. Pure CPU.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include "device_layout.h"
+#include "shader_interface.h"
+#include "solver/solver.h"
+
+namespace facesculpt {
+
+// One sample's bone point (w: the factor on its E_A weight) and bone-to-skin direction (w 0),
+// on the current bones: sample_target[2j], [2j + 1] in common.glsl.
+struct BoneTarget {
+  float p[4], n[4];
+};
+
+// What the device holds of the per-solve inputs (a solve uploads only what changed), and the
+// capacities of the buffers that grow with the constraints (in elements).
+struct UploadedInputs {
+  uint32_t constraint_capacity = 0, terms_capacity = 0;
+  std::vector<gpu::Constraint> constraints;
+  std::vector<uint32_t> terms;
+  std::vector<BoneTarget> targets;
+};
+
+// Position targets, then projection targets (vertex_kind | gpu::kProjectionBit).
+std::vector<gpu::Constraint> pack_constraints(const ConstraintSet& constraints);
+
+// Per patch, the constraints on its vertices: K + 1 offsets, then (local entry, constraint)
+// pairs patch by patch. A kind whose weight is 0 has no terms (as the CPU reference).
+std::vector<uint32_t> pack_terms(const DeviceLayout& layout, const std::vector<gpu::Constraint>& records,
+                                 const EnergyWeights& weights);
+
+// S targets in device sample order.
+std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& layout, const Model& model, const BoneState& bones,
+                                          const ConstraintSet& constraints);
+
+// The settings block of a solve with `constraint_count` records.
+gpu::SolveSettings pack_settings(const ConstraintSet& constraints, const SolveOptions& options,
+                                 uint32_t constraint_count);
+
+// K x PS floats: R row-major, t, alpha.
+std::vector<float> pack_params(const DeviceLayout& layout, const std::vector<PatchParams>& params);
+std::vector<PatchParams> unpack_params(const DeviceLayout& layout, const float* packed);
+
+// The residual rows the CPU reference would have (SolveReport::residuals).
+uint64_t residual_rows(const DeviceLayout& layout, const ConstraintSet& constraints);
+
+// Writes the elements of `next` that differ from `*cache` (or lie beyond it) to `dst`, makes
+// `next` the cache, and returns the bytes written: a solve uploads only what changed.
+template <class T>
+uint64_t write_changed(std::vector<T> next, std::vector<T>* cache, T* dst) {
+  uint64_t bytes = 0;
+  for (size_t i = 0; i < next.size(); ++i)
+    if (i >= cache->size() || std::memcmp(&(*cache)[i], &next[i], sizeof(T)) != 0) {
+      dst[i] = next[i];
+      bytes += sizeof(T);
+    }
+  *cache = std::move(next);
+  return bytes;
+}
+
+}  // namespace facesculpt

@@ -1,0 +1,102 @@
+#include "solver_kernels.h"
+
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "shader_interface.h"
+
+namespace facesculpt {
+namespace {
+
+// SPIR-V words, compiled from compute/*.comp at build time (glslc -mfmt=num).
+const std::vector<uint32_t> kPredictSpv = {
+#include "predict.comp.inc"
+};
+const std::vector<uint32_t> kVertexSpv = {
+#include "vertex.comp.inc"
+};
+const std::vector<uint32_t> kAcceptSpv = {
+#include "accept.comp.inc"
+};
+const std::vector<uint32_t> kDiagSpv = {
+#include "assemble_diag.comp.inc"
+};
+const std::vector<uint32_t> kPairsSpv = {
+#include "assemble_pairs.comp.inc"
+};
+const std::vector<uint32_t> kPcgSpv = {
+#include "pcg.comp.inc"
+};
+const std::vector<uint32_t> kPreconditionSpv = {
+#include "precondition.comp.inc"
+};
+const std::vector<uint32_t> kUpdateSpv = {
+#include "update.comp.inc"
+};
+const std::vector<uint32_t> kBlendSpv = {
+#include "blend.comp.inc"
+};
+const std::vector<uint32_t> kNormalsSpv = {
+#include "normals.comp.inc"
+};
+
+const char* const kNames[kKernelCount] = {"begin",        "predict", "vertex", "initial", "assemble_diag", "assemble_pairs",
+                                          "precondition", "pcg",     "update", "accept",  "blend",         "normals"};
+const std::vector<uint32_t>* const kSpv[kKernelCount] = {
+    &kAcceptSpv, &kPredictSpv, &kVertexSpv, &kAcceptSpv, &kDiagSpv,  &kPairsSpv,
+    &kPreconditionSpv, &kPcgSpv, &kUpdateSpv, &kAcceptSpv, &kBlendSpv, &kNormalsSpv};
+
+uint32_t subgroup_size(VkPhysicalDevice device) {
+  VkPhysicalDeviceSubgroupProperties sg{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
+  VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  p2.pNext = &sg;
+  vkGetPhysicalDeviceProperties2(device, &p2);
+  return sg.subgroupSize;
+}
+
+}  // namespace
+
+const char* kernel_name(Kernel kernel) { return kNames[kernel]; }
+
+Result<SolverKernels> create_solver_kernels(VulkanContext* context, const DeviceLayout& L, int lanes_option) {
+  SolverKernels out;
+  auto set = KernelSet::create(context->device(), gpu::kBindingCount, 16);
+  if (!set) return set;
+  out.set = std::move(*set);
+  const uint32_t subgroup = subgroup_size(context->physical_device());
+  const VkPhysicalDeviceLimits& lim = context->properties().limits;
+  const uint32_t max_group = std::min(lim.maxComputeWorkGroupSize[0], lim.maxComputeWorkGroupInvocations);
+  if (L.K > max_group)  // precondition and update run one workgroup of K invocations
+    return fail("vulkan solver: " + std::to_string(L.K) + " patches; this device allows at most " +
+                std::to_string(max_group));
+  // On a CPU device a workgroup of one subgroup (compute/README.md: shaped for lavapipe).
+  const bool cpu_device = context->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+  auto lanes_or = [&](uint32_t gpu_lanes) {
+    return std::min(max_group, lanes_option > 0 ? uint32_t(lanes_option) : cpu_device ? subgroup : gpu_lanes);
+  };
+  const uint32_t lanes = lanes_or(gpu::kGpuLanes), pcg_lanes = lanes_or(gpu::kGpuPcgLanes);
+  for (int k = 0; k < kKernelCount; ++k) {
+    if (k == kInitial || k == kAccept) {  // the pipeline of begin, in another push mode
+      out.index[k] = out.index[kBegin];
+      continue;
+    }
+    // precondition and update: one invocation per patch, in one workgroup.
+    const uint32_t l = k == kPcg ? pcg_lanes : (k == kUpdate || k == kPrecondition) ? L.K : lanes;
+    std::vector<uint32_t> spec(gpu::kSpecCount);
+    spec[gpu::kSpecModes] = L.M;
+    spec[gpu::kSpecPatches] = L.K;
+    spec[gpu::kSpecVertices] = L.V;
+    spec[gpu::kSpecSamples] = L.S;
+    spec[gpu::kSpecPairs] = L.P;
+    spec[gpu::kSpecLanes] = l;
+    spec[gpu::kSpecSubgroup] = subgroup;
+    spec[gpu::kSpecEntries] = L.E;
+    auto index = out.set->add(kNames[k], *kSpv[k], spec);
+    if (!index) return index;
+    out.index[k] = *index;
+  }
+  return out;
+}
+
+}  // namespace facesculpt

@@ -1,0 +1,32 @@
+// The solver's compute pipelines (docs/design.md#vulkan): one per kernel of compute/*.comp,
+// specialized for the model's sizes and the device's workgroup shape, all on one descriptor
+// set (binding i = buffer i, gpu::kBinding*) and a 4-byte push constant.
+#pragma once
+
+#include <array>
+#include <memory>
+
+#include "device_layout.h"
+#include "vulkan/kernel_set.h"
+#include "vulkan/vulkan_context.h"
+
+namespace facesculpt {
+
+// The solver's dispatches. begin, initial and accept are accept.comp in its three push modes.
+enum Kernel {
+  kBegin, kPredict, kVertex, kInitial, kDiag, kPairs, kPrecondition, kPcg, kUpdate, kAccept, kBlend, kNormals,
+  kKernelCount
+};
+const char* kernel_name(Kernel kernel);  // "predict", "assemble_diag", ...
+
+struct SolverKernels {
+  std::unique_ptr<KernelSet> set;
+  std::array<int, kKernelCount> index{};  // per Kernel: its pipeline in `set`
+  VkPipeline pipeline(Kernel k) const { return set->pipeline(index[k]); }
+};
+
+// `lanes`: invocations per workgroup, 0 for the device's choice (VulkanSolverOptions::lanes).
+// Fails on a device whose workgroups cannot hold one invocation per patch.
+Result<SolverKernels> create_solver_kernels(VulkanContext* context, const DeviceLayout& layout, int lanes);
+
+}  // namespace facesculpt

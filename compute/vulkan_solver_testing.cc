@@ -1,0 +1,72 @@
+#include "vulkan_solver_testing.h"
+
+#include <cstring>
+
+#include "command_program.h"
+#include "device_layout.h"
+#include "solver_kernels.h"
+#include "vulkan/transfer.h"
+
+namespace facesculpt {
+
+gpu::State VulkanSolverTesting::state() const {
+  gpu::State g;
+  std::memcpy(&g, s_.buffers_[gpu::kBindingState].mapped(), sizeof(g));
+  return g;
+}
+
+int VulkanSolverTesting::recordings() const { return s_.program_->recordings(); }
+uint64_t VulkanSolverTesting::buffers_created() const { return s_.context_->buffers_created(); }
+uint64_t VulkanSolverTesting::pipelines_created() const { return s_.kernels_->set->pipelines_created(); }
+
+Result<std::vector<float>> VulkanSolverTesting::download(uint32_t binding, size_t floats) {
+  std::vector<float> out(floats);
+  if (auto st = s_.transfer_->download(s_.buffers_[binding], 0, out.data(), floats * 4); !st) return st;
+  return out;
+}
+
+Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const BoneState& bones,
+                                                                           const ConstraintSet& constraints) {
+  if (auto st = s_.stage(bones, constraints); !st) return st;  // predictions and vertex means
+  if (auto st = s_.program_->run(CommandProgram::Stage::kAssemble); !st) return st;
+  const DeviceLayout& L = *s_.layout_;
+  const uint32_t N = L.N, NN = N * N;
+  auto blocks = download(gpu::kBindingBlocks, size_t(L.K + 2 * L.P) * NN);
+  if (!blocks) return blocks;
+  auto g = download(gpu::kBindingGradient, size_t(L.K) * N);
+  if (!g) return g;
+  NormalEquations ne;
+  ne.H.n = int(N);
+  ne.H.cols.resize(L.K);
+  ne.H.blocks.resize(L.K);
+  for (uint32_t k = 0; k < L.K; ++k)
+    for (uint32_t b = L.block_row[k]; b < L.block_row[k + 1]; ++b) {
+      ne.H.cols[k].push_back(int(L.block_col[2 * b]));
+      const float* B = blocks->data() + size_t(L.block_col[2 * b + 1]) * NN;
+      ne.H.blocks[k].push_back(Eigen::Map<const Eigen::Matrix<float, -1, -1, Eigen::RowMajor>>(B, N, N).cast<double>());
+    }
+  ne.g = Eigen::Map<Eigen::VectorXf>(g->data(), g->size()).cast<double>();
+  return ne;
+}
+
+Result<Eigen::VectorXd> VulkanSolverTesting::pcg(double mu, int iterations, double tolerance, int* used) {
+  auto* settings = static_cast<gpu::SolveSettings*>(s_.buffers_[gpu::kBindingSettings].mapped());
+  settings->max_pcg = uint32_t(iterations);
+  settings->pcg_tol = float(tolerance);
+  auto* g = static_cast<gpu::State*>(s_.buffers_[gpu::kBindingState].mapped());
+  g->done = 0;
+  g->mu = float(mu);
+  g->pcg_iterations = 0;
+  if (auto st = s_.program_->run(CommandProgram::Stage::kPcg); !st) return st;
+  if (used) *used = int(state().pcg_iterations);
+  auto x = download(gpu::kBindingCg, size_t(s_.layout_->K) * s_.layout_->N);  // x is first in Cg
+  if (!x) return x;
+  return Eigen::VectorXd(Eigen::Map<Eigen::VectorXf>(x->data(), x->size()).cast<double>());
+}
+
+Result<double> VulkanSolverTesting::energy(const BoneState& bones, const ConstraintSet& constraints) {
+  if (auto st = s_.stage(bones, constraints); !st) return st;
+  return double(state().e_initial);
+}
+
+}  // namespace facesculpt

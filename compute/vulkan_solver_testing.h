@@ -1,0 +1,41 @@
+// Test hooks of the Vulkan backend (not installed): each stage of a solve run alone, so that
+// the tests can hold every kernel to the CPU reference on the same data, and the counters
+// that show a repeated solve replays what it recorded.
+#pragma once
+
+#include <Eigen/Dense>
+
+#include "shader_interface.h"
+#include "solver/gauss_newton.h"
+#include "vulkan_solver.h"
+
+namespace facesculpt {
+
+class VulkanSolverTesting {
+ public:
+  explicit VulkanSolverTesting(VulkanSolver* solver) : s_(*solver) {}
+
+  struct NormalEquations {
+    BlockSparseMatrix H;  // diagonal and neighbour blocks, both triangles
+    Eigen::VectorXd g;    // K N
+  };
+  // H = J^T J and g = J^T r at the device's current parameters.
+  Result<NormalEquations> assemble(const BoneState& bones, const ConstraintSet& constraints);
+  // PCG with Levenberg mu on the last assembled system: at most `iterations`, stopping at a
+  // relative residual of `tolerance` (0: never); the iterations used in *used.
+  Result<Eigen::VectorXd> pcg(double mu, int iterations, double tolerance = 0, int* used = nullptr);
+  // E at the current parameters; also blends them into the face buffer.
+  Result<double> energy(const BoneState& bones, const ConstraintSet& constraints);
+
+  // The solve's state on the device (after solve_resident: its counters and final mu).
+  gpu::State state() const;
+  int recordings() const;  // times the solve's command buffers were recorded
+  uint64_t buffers_created() const;
+  uint64_t pipelines_created() const;
+
+ private:
+  Result<std::vector<float>> download(uint32_t binding, size_t floats);
+  VulkanSolver& s_;
+};
+
+}  // namespace facesculpt

@@ -1,0 +1,28 @@
+// The region of influence of a direct edit (docs/design.md#region, paper §4.1): free (or
+// fully edited) within `inner` mm of `center`, a smoothstep falloff to `outer`, and beyond it
+// a random fraction of the vertices held where they are.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "solver/solver.h"
+
+namespace facesculpt {
+
+struct Region {
+  Vec3 center = Vec3::Zero();
+  double inner = 15, outer = 40;
+};
+
+// 1 within inner, 0 beyond outer, smoothstep s^2 (3 - 2 s) between, s = (outer - d) / (outer - inner).
+double region_weight(const Region& r, const Vec3& x);
+
+// Position targets of a drag of `vertex` to `target` on face X (#V by 3): first the vertex
+// itself (weight 1), then every vertex between inner and outer held where it is with weight
+// 1 - region_weight, then a random `hold_fraction` of those beyond outer with weight 1. The
+// random set depends only on `seed` (one draw per vertex, inside or not).
+std::vector<PositionTarget> drag_targets(const std::vector<Vec3>& X, int vertex, const Vec3& target, double inner,
+                                         double outer, double hold_fraction, uint64_t seed);
+
+}  // namespace facesculpt

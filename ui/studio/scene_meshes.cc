@@ -1,0 +1,140 @@
+#include "scene_meshes.h"
+
+#include <cmath>
+#include <cstring>
+
+#include "camera.h"
+
+namespace facesculpt {
+namespace {
+
+// {vec4 position, vec4 normal} rows for a mesh.
+std::vector<float> vertex_rows(const std::vector<Vec3>& V, const std::vector<Vec3>& N) {
+  std::vector<float> f(V.size() * 8);
+  for (size_t i = 0; i < V.size(); ++i) {
+    for (int c = 0; c < 3; ++c) f[8 * i + c] = float(V[i][c]), f[8 * i + 4 + c] = float(N[i][c]);
+    f[8 * i + 3] = 1;
+    f[8 * i + 7] = 0;
+  }
+  return f;
+}
+
+std::vector<std::vector<int>> polygons(const std::vector<Triangle>& T) {
+  std::vector<std::vector<int>> F;
+  for (const Triangle& t : T) F.push_back({t.a, t.b, t.c});
+  return F;
+}
+
+Result<Buffer> upload_buffer(VulkanContext* ctx, const void* data, size_t bytes, VkBufferUsageFlags usage) {
+  auto b = ctx->create_buffer(bytes, usage, MemoryUse::kUpload);
+  if (!b) return b;
+  std::memcpy(b->mapped(), data, bytes);
+  return b;
+}
+
+Status upload_indices(VulkanContext* ctx, const std::vector<Triangle>& T, GpuMesh* mesh) {
+  std::vector<uint32_t> idx;
+  for (const Triangle& t : T) idx.insert(idx.end(), {uint32_t(t.a), uint32_t(t.b), uint32_t(t.c)});
+  auto b = upload_buffer(ctx, idx.data(), idx.size() * 4, VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
+  if (!b) return b;
+  mesh->indices = std::move(*b);
+  mesh->count = uint32_t(idx.size());
+  return Ok{};
+}
+
+// A unit sphere, for the region of influence.
+Status upload_sphere(VulkanContext* ctx, GpuMesh* mesh) {
+  const int rings = 16, segments = 32;
+  std::vector<Vec3> V;
+  for (int i = 0; i <= rings; ++i)
+    for (int j = 0; j <= segments; ++j) {
+      const double th = M_PI * i / rings, ph = 2 * M_PI * j / segments;
+      V.push_back(Vec3(std::sin(th) * std::cos(ph), std::cos(th), std::sin(th) * std::sin(ph)));
+    }
+  std::vector<Triangle> T;
+  for (int i = 0; i < rings; ++i)
+    for (int j = 0; j < segments; ++j) {
+      const int a = i * (segments + 1) + j, b = a + segments + 1;
+      T.push_back({a, b, a + 1});
+      T.push_back({a + 1, b, b + 1});
+    }
+  const std::vector<float> rows = vertex_rows(V, V);
+  auto vb = upload_buffer(ctx, rows.data(), rows.size() * 4, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+  if (!vb) return vb;
+  mesh->vertices = std::move(*vb);
+  return upload_indices(ctx, T, mesh);
+}
+
+}  // namespace
+
+Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, const Model& model, VulkanSolver* vulkan) {
+  std::unique_ptr<SceneMeshes> m(new SceneMeshes());
+  m->ctx_ = ctx;
+  m->vulkan_ = vulkan;
+  m->face_tris_ = triangulate(model.faces);
+  m->skull_polygons_ = polygons(model.skull.triangles);
+  m->jaw_polygons_ = polygons(model.jaw.triangles);
+  using Mesh = std::pair<const std::vector<Triangle>*, GpuMesh*>;
+  for (auto [T, mesh] : {Mesh{&m->face_tris_, &m->face_}, Mesh{&model.skull.triangles, &m->skull_},
+                         Mesh{&model.jaw.triangles, &m->jaw_}})
+    if (auto st = upload_indices(ctx, *T, mesh); !st) return fail("index buffers: " + st.error());
+  if (auto st = upload_sphere(ctx, &m->sphere_); !st) return fail("sphere buffers: " + st.error());
+  return m;
+}
+
+// Writes the rows into the mesh's vertex buffer, reusing it when the size fits (frames wait
+// for their fence, so nothing reads it meanwhile).
+Status SceneMeshes::write_vertices(GpuMesh* mesh, const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F) {
+  const auto rows = vertex_rows(V, vertex_normals(V, F));
+  const size_t bytes = rows.size() * 4;
+  if (mesh->vertices.handle() && mesh->vertices.size() >= bytes) {
+    std::memcpy(mesh->vertices.mapped(), rows.data(), bytes);
+    return Ok{};
+  }
+  auto buf = upload_buffer(ctx_, rows.data(), bytes, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+  if (!buf) return buf;
+  mesh->vertices = std::move(*buf);
+  return Ok{};
+}
+
+Status SceneMeshes::refresh_bones(const Editor& editor) {
+  const BoneState& b = editor.bones();
+  if (jaw_bvh_ && b.skull == shown_bones_.skull && b.jaw == shown_bones_.jaw) return Ok{};
+  if (auto st = write_vertices(&skull_, b.skull, skull_polygons_); !st) return st;
+  if (auto st = write_vertices(&jaw_, b.jaw, jaw_polygons_); !st) return st;
+  std::vector<Vec3> jaw_drawn = b.jaw;
+  for (Vec3& v : jaw_drawn) v.x() += kBonesBeside;
+  jaw_bvh_ = std::make_unique<TriangleBvh>(jaw_drawn, editor.model().jaw.triangles);
+  shown_bones_ = b;
+  return Ok{};
+}
+
+Status SceneMeshes::refresh(const Editor& editor, bool solved) {
+  face_now_ = editor.face();
+  face_bvh_ = std::make_unique<TriangleBvh>(face_now_, face_tris_);
+  if (auto st = refresh_bones(editor); !st) return st;
+  if (vulkan_) return solved ? Status(Ok{}) : vulkan_->show(editor.params());
+  return write_vertices(&face_, face_now_, editor.model().faces);
+}
+
+std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool) const {
+  const float beside = float(kBonesBeside);
+  std::vector<MeshDraw> d(3);
+  d[0] = {vulkan_ ? vulkan_->face_buffer() : face_.vertices.handle(), face_.indices.handle(), face_.count,
+          {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false};
+  d[1] = {skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {beside, 0, 0}, 1, false};
+  d[2] = {jaw_.vertices.handle(), jaw_.indices.handle(), jaw_.count, {0.82f, 0.80f, 0.72f, 1}, {beside, 0, 0}, 1, false};
+  if (focus < 0) return d;
+  const Vec3 c = face_now_[focus];
+  for (auto [r, a] : {std::pair{tool.inner, 0.28f}, std::pair{tool.outer, 0.12f}})
+    d.push_back({sphere_.vertices.handle(), sphere_.indices.handle(), sphere_.count, {0.35f, 0.6f, 1.0f, a},
+                 {float(c.x()), float(c.y()), float(c.z())}, float(r), true});
+  return d;
+}
+
+Scene SceneMeshes::scene(const View& view, const Editor& editor) const {
+  return {view, &face_now_, face_bvh_.get(), jaw_bvh_.get(), editor.jaw_translate(), editor.jaw_rotate_deg(),
+          editor.symmetry()};
+}
+
+}  // namespace facesculpt
