@@ -14,6 +14,11 @@ add_executable(unit_tests
 target_link_libraries(unit_tests PRIVATE facesculpt_core GTest::gtest_main)
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60)
 
+# The solver backend choice shared by the CLI and the studio (no device needed).
+add_executable(solver_backend_tests solver_backend_test.cc)
+target_link_libraries(solver_backend_tests PRIVATE facesculpt_ui_common GTest::gtest_main)
+gtest_discover_tests(solver_backend_tests DISCOVERY_TIMEOUT 60)
+
 # The stand-in corpus, built in memory from ../shared/data (or $FACESCULPT_DATA).
 add_executable(corpus_tests corpus_test.cc subject_draw_test.cc)
 target_link_libraries(corpus_tests PRIVATE facesculpt_core GTest::gtest_main)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
 #include <set>
 
 #include "editor/editor.h"
@@ -283,6 +284,15 @@ TEST_F(EditorTest, BadEditsAreRefusedAndChangeNothing) {
   EXPECT_FALSE(editor_->apply(ops::Bone{0, 999, 1}).ok());
   EXPECT_FALSE(editor_->apply(ops::Bone{2, 0, 1}).ok());
   EXPECT_FALSE(editor_->apply(ops::Undo{}).ok());
+  // Finite but far past any face: a target 1e308 mm away, a slider at 1000 times its range.
+  auto far = drag(0, Vec3(1e308, 1e308, 1e308));
+  ASSERT_FALSE(far.ok());
+  EXPECT_NE(far.error().find("from the head"), std::string::npos) << far.error();
+  EXPECT_FALSE(drag(0, Vec3(0, 0, 2000)).ok());  // 2 m: more than 3 head sizes
+  EXPECT_TRUE(validate_edit_op(drag_op(0, Vec3(0, 0, 300)), *model_, "").ok());  // 30 cm out: allowed
+  EXPECT_FALSE(editor_->apply(semantic_op("age", 1e6)).ok());
+  EXPECT_FALSE(editor_->apply(ops::Bone{0, 0, 1e3}).ok());
+  EXPECT_FALSE(editor_->apply(ops::BoneMove{Vec3(0, 0, 1e4), Vec3::Zero()}).ok());
   EXPECT_EQ(editor_->face(), f0);
   EXPECT_EQ(editor_->undo_depth(), 0u);
   EXPECT_TRUE(editor_->log().empty());
@@ -299,9 +309,14 @@ class FailingSolver : public Solver {
       for (PatchParams& q : *p) q.t += Vec3(1, 0, 0);  // a half-done solve
       return fail("device lost");
     }
-    return inner_->solve(m, b, c, p, o);
+    auto r = inner_->solve(m, b, c, p, o);
+    if (r && overflow_) {  // "succeeds" with an overflowed result
+      (*p)[0].t.x() = std::numeric_limits<double>::infinity();
+      r->final_energy = std::numeric_limits<double>::quiet_NaN();
+    }
+    return r;
   }
-  bool fail_ = false;
+  bool fail_ = false, overflow_ = false;
 
  private:
   Solver* inner_;
@@ -335,6 +350,14 @@ TEST_F(EditorTest, AnOpWhoseSolveFailsLeavesNoUndoStepAndNoChange) {
   EXPECT_EQ(editor_->face(), f2);
   solver.fail_ = false;
   EXPECT_TRUE(drag(v, f1[v] + Vec3(0, 0, 4), 15, 40, Gesture::kEnd).ok());
+  // A solve that "succeeds" with a non-finite energy is an error too, not "solved".
+  const auto f3 = editor_->face();
+  solver.overflow_ = true;
+  auto nan = drag(v, f1[v] + Vec3(0, 0, 6));
+  ASSERT_FALSE(nan.ok());
+  EXPECT_NE(nan.error().find("diverged"), std::string::npos) << nan.error();
+  EXPECT_EQ(editor_->face(), f3);
+  solver.overflow_ = false;
   // And the bake the failed drag began was undone with it: undo now returns to the age edit.
   ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
   EXPECT_EQ(editor_->face(), f1);

@@ -130,6 +130,11 @@ TEST_F(SculptCliTest, BadInputNamesTheOpAndWritesNothing) {
       {R"({"version": 1, "ops": [{"op": "drag", "vertex": 99999999, "to": [0, 0, 1]}]})", "vertex 99999999 out of range"},
       {R"({"version": 1, "ops": [{"op": "semantic", "feature": "age", "value": "NaN"}]})", "\"value\" must be a finite number"},
       {R"({"version": 1, "ops": [{"op": "bone", "bone": "jaw", "pc": 99, "value": 1}]})", "op 0 (bone): pc 99 out of range"},
+      // Finite but absurd: refused against the model, not "solved" with the face unchanged.
+      {R"({"version": 1, "ops": [{"op": "drag", "vertex": 0, "to": [1e308, 1e308, 1e308]}]})",
+       "op 0 (drag): the target is"},
+      {R"({"version": 1, "ops": [{"op": "semantic", "feature": "age", "value": 1e9}]})", "op 0 (semantic): \"value\" out of range"},
+      {R"({"version": 1, "ops": [{"op": "bone", "bone": "skull", "pc": 0, "value": 40}]})", "op 0 (bone): \"value\" (standard deviations) out of range"},
       {R"({"version": 2, "ops": []})", "needs {\"version\": 1"}};
   for (const auto& [text, message] : cases) {
     write("bad.json", text);

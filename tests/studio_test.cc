@@ -161,7 +161,7 @@ nlohmann::json drive_window(const std::string& dir, double x, double y, const st
       << "wid=$(timeout 30 xdotool search --sync --onlyvisible --name 'facesculpt studio' | head -n 1)\n"
       << "if [ -z \"$wid\" ]; then kill $pid; echo 'no window' >&2; exit 3; fi\n"
       << "sleep 2\n"  // the first frames drawn; input sent earlier would queue anyway
-      << "xdotool mousemove --window \"$wid\" " << x << " " << y << "; sleep 0.3\n"
+      << "xdotool mousemove --window \"$wid\" " << std::lround(x) << " " << std::lround(y) << "; sleep 0.3\n"
       << "xdotool mousedown 1; sleep 0.3\n"
       << "for i in 1 2 3 4 5; do xdotool mousemove_relative -- 4 0; sleep 0.2; done\n"
       << "sleep 0.3; xdotool mouseup 1; sleep 0.5\n"
@@ -236,7 +236,9 @@ TEST_F(StudioTest, PickingAProjectedVertexReturnsIt) {
     const nlohmann::json q = line(back.out, "pixel")["pixel"];
     EXPECT_LT(std::hypot(q[0].template get<double>() - px[0].template get<double>(),
                          q[1].template get<double>() - px[1].template get<double>()), 4.0) << name << ": picked " << picked;
-    if (std::string(name) == "nose_tip") EXPECT_LT((model_->mean_face[picked] - model_->mean_face[v]).norm(), 2.0);
+    if (std::string(name) == "nose_tip") {
+      EXPECT_LT((model_->mean_face[picked] - model_->mean_face[v]).norm(), 2.0);
+    }
   }
 }
 

@@ -1,9 +1,12 @@
 #include "editor/edit_op.h"
 
 #include <climits>
+#include <cstdio>
 #include <cmath>
 #include <map>
 #include <set>
+
+#include "mesh.h"
 
 namespace facesculpt {
 namespace {
@@ -253,6 +256,38 @@ Status check_radii(double inner, double outer, const Reader& in) {
   return Ok{};
 }
 
+// The bounds of what an op may ask for (docs/design.md#edit-ops): anything farther than a few
+// head sizes is a typo or hostile input, never a face, and would only drive the solve into
+// overflow. The head size is the diagonal of the model's mean face bounds (about 250 mm).
+struct Bounds {
+  Vec3 centre;
+  double reach;  // mm from the centre: kHeads head sizes
+  explicit Bounds(const Model& m) {
+    Vec3 lo, hi;
+    bounds(m.mean_face, &lo, &hi);
+    centre = 0.5 * (lo + hi);
+    reach = kHeads * (hi - lo).norm();
+  }
+  static constexpr double kHeads = 3;
+  Status position(const Vec3& x, const char* what, const Reader& in) const {
+    if ((x - centre).norm() > reach)
+      return in.error(std::string(what) + " is " + std::to_string(int((x - centre).norm())) + " mm from the head (at most " +
+                      std::to_string(int(reach)) + ": 3 head sizes)");
+    return Ok{};
+  }
+  Status length(double d, const char* what, const Reader& in) const {
+    if (d > reach) return in.error(std::string(what) + " longer than 3 head sizes (" + std::to_string(int(reach)) + " mm)");
+    return Ok{};
+  }
+};
+
+Status check_magnitude(double value, double limit, const char* what, const Reader& in) {
+  if (std::abs(value) <= limit) return Ok{};
+  char bound[32];
+  std::snprintf(bound, sizeof bound, "%g", limit);
+  return in.error(std::string(what) + " out of range (at most " + bound + " in magnitude)");
+}
+
 }  // namespace
 
 const char* edit_op_name(const EditOp& op) {
@@ -317,43 +352,75 @@ json edit_op_to_json(const EditOp& op) {
   return j;
 }
 
+namespace {
+
+Status check_drag(const ops::Drag& o, const Model& model, const Bounds& b, const Reader& in) {
+  if (auto st = check_point(o.point, model, in); !st) return st;
+  if (o.to.has_value() == o.by.has_value()) return in.error("give exactly one of \"to\" and \"by\"");
+  if (!(o.to ? *o.to : *o.by).allFinite()) return in.error("the target must be finite");
+  if (auto st = o.to ? b.position(*o.to, "the target", in) : b.length(o.by->norm(), "\"by\"", in); !st) return st;
+  if (auto st = check_radii(o.inner, o.outer, in); !st) return st;
+  return b.length(o.outer, "the region", in);
+}
+
+Status check_drag2d(const ops::Drag2d& o, const Model& model, const Bounds& b, const Reader& in) {
+  if (auto st = check_point(o.point, model, in); !st) return st;
+  const View& v = o.view;
+  if (!o.to_px.allFinite() || v.width < 1 || v.height < 1 || !(v.fov_deg > 0 && v.fov_deg < 180) || !v.eye.allFinite() ||
+      !v.target.allFinite() || !v.up.allFinite() || (v.eye - v.target).norm() == 0 ||
+      (v.target - v.eye).cross(v.up).norm() == 0)
+    return in.error("the view or the pixel is invalid");
+  // A pixel more than a view's size outside the view is not something a user pointed at.
+  if (std::abs(o.to_px.x() - 0.5 * v.width) > 1.5 * v.width || std::abs(o.to_px.y() - 0.5 * v.height) > 1.5 * v.height)
+    return in.error("\"to_px\" is more than a view's size outside the view");
+  if (auto st = b.position(v.eye, "the view's eye", in); !st) return st;
+  if (auto st = check_radii(o.inner, o.outer, in); !st) return st;
+  return b.length(o.outer, "the region", in);
+}
+
+Status check_semantic(const ops::Semantic& o, const Model& model, const Bounds& b, const Reader& in) {
+  const SemanticDirection* d = nullptr;
+  for (const auto& s : model.semantics)
+    if (s.name == o.feature) d = &s;
+  if (!d) return in.error("unknown feature '" + o.feature + "' (age, bmi, gender, african, asian, caucasian)");
+  if (!std::isfinite(o.value)) return in.error("\"value\" must be a finite number");
+  // Three times the corpus' range of the feature: far past any face the corpus supports.
+  if (auto st = check_magnitude(o.value, 3 * std::max(d->hi - d->lo, 1e-9), "\"value\"", in); !st) return st;
+  if (!o.region) return Ok{};
+  if (auto st = check_point(o.region->center, model, in); !st) return st;
+  if (auto st = check_radii(o.region->inner, o.region->outer, in); !st) return st;
+  return b.length(o.region->outer, "the region", in);
+}
+
+Status check_bone(const ops::Bone& o, const Model& model, const Reader& in) {
+  if (o.bone != 0 && o.bone != 1) return in.error("\"bone\" must be \"skull\" or \"jaw\"");
+  const long modes = (o.bone == 0 ? model.skull : model.jaw).variance.size();
+  if (o.pc < 0 || o.pc >= modes)
+    return in.error("pc " + std::to_string(o.pc) + " out of range (" + std::to_string(modes) + " modes)");
+  if (!std::isfinite(o.value)) return in.error("\"value\" must be a finite number");
+  return check_magnitude(o.value, 5, "\"value\" (standard deviations)", in);
+}
+
+Status check_bone_move(const ops::BoneMove& o, const Bounds& b, const Reader& in) {
+  if (!o.translate.allFinite() || !o.rotate_deg.allFinite()) return in.error("NaN or Inf");
+  if (auto st = b.length(o.translate.norm(), "\"translate\"", in); !st) return st;
+  return check_magnitude(o.rotate_deg.cwiseAbs().maxCoeff(), 180, "\"rotate_deg\"", in);
+}
+
+}  // namespace
+
 Status validate_edit_op(const EditOp& op, const Model& model, const std::string& where) {
   const Reader in(named(where, edit_op_name(op)));
-  if (auto* o = std::get_if<ops::Drag>(&op)) {
-    if (auto st = check_point(o->point, model, in); !st) return st;
-    if (o->to.has_value() == o->by.has_value()) return in.error("give exactly one of \"to\" and \"by\"");
-    if (!(o->to ? *o->to : *o->by).allFinite()) return in.error("the target must be finite");
-    return check_radii(o->inner, o->outer, in);
-  }
-  if (auto* o = std::get_if<ops::Drag2d>(&op)) {
-    if (auto st = check_point(o->point, model, in); !st) return st;
-    const View& v = o->view;
-    if (!o->to_px.allFinite() || v.width < 1 || v.height < 1 || !(v.fov_deg > 0 && v.fov_deg < 180) || !v.eye.allFinite() ||
-        !v.target.allFinite() || !v.up.allFinite() || (v.eye - v.target).norm() == 0 ||
-        (v.target - v.eye).cross(v.up).norm() == 0)
-      return in.error("the view or the pixel is invalid");
-    return check_radii(o->inner, o->outer, in);
-  }
-  if (auto* o = std::get_if<ops::Semantic>(&op)) {
-    bool known = false;
-    for (const auto& s : model.semantics) known |= s.name == o->feature;
-    if (!known) return in.error("unknown feature '" + o->feature + "' (age, bmi, gender, african, asian, caucasian)");
-    if (!std::isfinite(o->value)) return in.error("\"value\" must be a finite number");
-    if (!o->region) return Ok{};
-    if (auto st = check_point(o->region->center, model, in); !st) return st;
-    return check_radii(o->region->inner, o->region->outer, in);
-  }
-  if (auto* o = std::get_if<ops::Bone>(&op)) {
-    if (o->bone != 0 && o->bone != 1) return in.error("\"bone\" must be \"skull\" or \"jaw\"");
-    const long modes = (o->bone == 0 ? model.skull : model.jaw).variance.size();
-    if (o->pc < 0 || o->pc >= modes)
-      return in.error("pc " + std::to_string(o->pc) + " out of range (" + std::to_string(modes) + " modes)");
-    if (!std::isfinite(o->value)) return in.error("\"value\" must be a finite number");
-  }
-  if (auto* o = std::get_if<ops::BoneMove>(&op))
-    if (!o->translate.allFinite() || !o->rotate_deg.allFinite()) return in.error("NaN or Inf");
-  if (auto* o = std::get_if<ops::Random>(&op))
+  const Bounds b(model);
+  if (auto* o = std::get_if<ops::Drag>(&op)) return check_drag(*o, model, b, in);
+  if (auto* o = std::get_if<ops::Drag2d>(&op)) return check_drag2d(*o, model, b, in);
+  if (auto* o = std::get_if<ops::Semantic>(&op)) return check_semantic(*o, model, b, in);
+  if (auto* o = std::get_if<ops::Bone>(&op)) return check_bone(*o, model, in);
+  if (auto* o = std::get_if<ops::BoneMove>(&op)) return check_bone_move(*o, b, in);
+  if (auto* o = std::get_if<ops::Random>(&op)) {
     if (!std::isfinite(o->scale) || o->scale < 0) return in.error("seed and scale must be >= 0");
+    return check_magnitude(o->scale, 5, "\"scale\"", in);
+  }
   return Ok{};
 }
 

@@ -268,6 +268,14 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   auto rep = solver_->solve(model_, state_.bones, c, &state_.params, opt);
   r.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (!rep) return fail(op + ": " + rep.error());
+  // No silent failure: a solve that overflowed, or ended above where it started (every
+  // accepted step lowers E, docs/design.md#levenberg), is an error and apply() undoes the op.
+  bool finite = std::isfinite(rep->initial_energy) && std::isfinite(rep->final_energy);
+  for (const PatchParams& q : state_.params) finite = finite && q.R.allFinite() && q.t.allFinite() && q.alpha.allFinite();
+  if (!finite) return fail(op + ": the solve diverged (the energy or the parameters are not finite)");
+  if (rep->final_energy > rep->initial_energy * (1 + 1e-6) + 1e-12)
+    return fail(op + ": the solve raised the energy (" + std::to_string(rep->initial_energy) + " -> " +
+                std::to_string(rep->final_energy) + ")");
   r.solved = true;
   r.gn_iterations = rep->gn_iterations;
   r.pcg_iterations = rep->pcg_iterations;

@@ -1,4 +1,4 @@
-// The ALM solve (SPEC 3): the interface both backends implement, and what they share: the
+// The ALM solve (docs/design.md#energy, #solver; paper §3): the interface both backends implement, and what they share: the
 // constraint set, the patch parameters, validation and blending.
 #pragma once
 
@@ -23,7 +23,7 @@ struct ProjectionTarget { // E_M: vertex v's projection pulled to q (normalized 
   double weight = 1;
 };
 
-struct EnergyWeights {    // lambda per term (SPEC 5) and the Tikhonov weight on alpha
+struct EnergyWeights {    // lambda per term (docs/design.md#weights) and the Tikhonov weight on alpha
   double projection = 10, position = 30, overlap = 0.8, anatomy = 500;
   double tikhonov = 1e-3; // per unit of alpha^2, relative to a mode's standard deviation (see docs)
 };

@@ -182,6 +182,8 @@ int run_bench(int argc, char** argv) {
           for (const KernelTime& k : vulkan->last_kernel_times())
             kernels[k.kernel] = {{"dispatches", k.dispatches}, {"ms", k.ms}};
           j["kernels"] = kernels;
+#else
+          (void)first_h2d;  // only the Vulkan backend reports it
 #endif
         }
         std::printf("%s\n", j.dump().c_str());

@@ -46,7 +46,15 @@ void wait_idle(VkDevice d) {
 Result<std::unique_ptr<Renderer>> Renderer::create(VulkanContext* ctx, int width, int height) {
   std::unique_ptr<Renderer> r(new Renderer());
   r->ctx_ = ctx;
-  VkDevice d = ctx->device();
+  if (auto st = r->make_pass(); !st) return st;
+  if (auto st = r->make_pipelines(); !st) return st;
+  if (auto st = r->make_commands(); !st) return st;
+  if (auto st = r->resize(width, height); !st) return st;
+  return r;
+}
+
+Status Renderer::make_pass() {
+  VkDevice d = ctx_->device();
   // Render pass: clear colour and depth; the colour ends ready to be copied out.
   VkAttachmentDescription att[2] = {};
   att[0].format = kColorFormat;
@@ -88,15 +96,19 @@ Result<std::unique_ptr<Renderer>> Renderer::create(VulkanContext* ctx, int width
   rp.pSubpasses = &sub;
   rp.dependencyCount = 2;
   rp.pDependencies = dep;
-  if (auto st = check(vkCreateRenderPass(d, &rp, nullptr, &r->pass_), "vkCreateRenderPass"); !st) return fail(st.error());
+  if (auto st = check(vkCreateRenderPass(d, &rp, nullptr, &pass_), "vkCreateRenderPass"); !st) return st;
+  return Ok{};
+}
 
+Status Renderer::make_pipelines() {
+  VkDevice d = ctx_->device();
   // The mesh pipeline.
   VkPushConstantRange range{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(Push)};
   VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   pl.pushConstantRangeCount = 1;
   pl.pPushConstantRanges = &range;
-  if (auto st = check(vkCreatePipelineLayout(d, &pl, nullptr, &r->layout_), "vkCreatePipelineLayout"); !st)
-    return fail(st.error());
+  if (auto st = check(vkCreatePipelineLayout(d, &pl, nullptr, &layout_), "vkCreatePipelineLayout"); !st)
+    return st;
   VkShaderModule vs = VK_NULL_HANDLE, fs = VK_NULL_HANDLE;  // destroyed below, made or not
   VkResult res = module(d, kMeshVert, &vs);
   if (res == VK_SUCCESS) res = module(d, kMeshFrag, &fs);
@@ -151,9 +163,9 @@ Result<std::unique_ptr<Renderer>> Renderer::create(VulkanContext* ctx, int width
   gp.pDepthStencilState = &ds;
   gp.pColorBlendState = &cb;
   gp.pDynamicState = &dy;
-  gp.layout = r->layout_;
-  gp.renderPass = r->pass_;
-  if (res == VK_SUCCESS) res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &r->pipeline_);
+  gp.layout = layout_;
+  gp.renderPass = pass_;
+  if (res == VK_SUCCESS) res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &pipeline_);
   // The same, alpha-blended without depth writes.
   VkPipelineColorBlendAttachmentState over = blend;
   over.blendEnable = VK_TRUE;
@@ -165,27 +177,30 @@ Result<std::unique_ptr<Renderer>> Renderer::create(VulkanContext* ctx, int width
   over.alphaBlendOp = VK_BLEND_OP_ADD;
   cb.pAttachments = &over;
   ds.depthWriteEnable = VK_FALSE;
-  if (res == VK_SUCCESS) res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &r->blended_);
+  if (res == VK_SUCCESS) res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &blended_);
   vkDestroyShaderModule(d, vs, nullptr);
   vkDestroyShaderModule(d, fs, nullptr);
-  if (auto st = check(res, "vkCreateGraphicsPipelines"); !st) return fail(st.error());
+  if (auto st = check(res, "vkCreateGraphicsPipelines"); !st) return st;
+  return Ok{};
+}
 
+Status Renderer::make_commands() {
+  VkDevice d = ctx_->device();
   VkCommandPoolCreateInfo cp{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   cp.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-  cp.queueFamilyIndex = ctx->queue_family();
-  if (auto st = check(vkCreateCommandPool(d, &cp, nullptr, &r->pool_), "vkCreateCommandPool"); !st) return fail(st.error());
+  cp.queueFamilyIndex = ctx_->queue_family();
+  if (auto st = check(vkCreateCommandPool(d, &cp, nullptr, &pool_), "vkCreateCommandPool"); !st) return st;
   VkCommandBuffer cmds[2];
   VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-  ai.commandPool = r->pool_;
+  ai.commandPool = pool_;
   ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
   ai.commandBufferCount = 2;
-  if (auto st = check(vkAllocateCommandBuffers(d, &ai, cmds), "vkAllocateCommandBuffers"); !st) return fail(st.error());
-  r->frame_cmd_ = cmds[0];
-  r->once_cmd_ = cmds[1];
+  if (auto st = check(vkAllocateCommandBuffers(d, &ai, cmds), "vkAllocateCommandBuffers"); !st) return st;
+  frame_cmd_ = cmds[0];
+  once_cmd_ = cmds[1];
   VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-  if (auto st = check(vkCreateFence(d, &fi, nullptr, &r->fence_), "vkCreateFence"); !st) return fail(st.error());
-  if (auto st = r->resize(width, height); !st) return fail(st.error());
-  return r;
+  if (auto st = check(vkCreateFence(d, &fi, nullptr, &fence_), "vkCreateFence"); !st) return st;
+  return Ok{};
 }
 
 Renderer::~Renderer() {

@@ -49,6 +49,9 @@ class Renderer {
 
  private:
   Renderer() = default;
+  Status make_pass();       // clear colour and depth; the colour ends ready to be copied out
+  Status make_pipelines();  // the meshes, opaque and alpha-blended
+  Status make_commands();   // the pool, the frame's and one-time command buffers, their fence
   Status make_targets();
   void destroy_targets();
 
