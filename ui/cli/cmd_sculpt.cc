@@ -16,8 +16,7 @@
 #include "editor/face_export.h"
 #include "editor/session.h"
 #include "model/model_io.h"
-#include "solver/gauss_newton.h"
-#include "vulkan_solver.h"
+#include "solver_backend.h"
 
 namespace facesculpt::cli {
 namespace {
@@ -87,29 +86,11 @@ int run_sculpt(int argc, char** argv) {
   }
 
   Editor editor(std::move(*model), prior.seed);
-  GaussNewtonSolver cpu;
-  std::unique_ptr<VulkanContext> context;
-  std::unique_ptr<VulkanSolver> vulkan;
-  std::string ran = "cpu";
-  if (backend == "vulkan") {
-    ContextOptions co;
-    co.device = args->get("device");
-    auto ctx = VulkanContext::create(co);
-    if (ctx) {
-      context = std::move(*ctx);
-      auto vs = VulkanSolver::create(context.get(), editor.model());
-      if (vs) {
-        vulkan = std::move(*vs);
-        ran = "vulkan (" + context->device_name() + ")";
-      } else if (!quiet) {
-        std::fprintf(stderr, "facesculpt sculpt: vulkan unavailable (%s); using the cpu backend\n", vs.error().c_str());
-      }
-    } else if (!quiet) {
-      std::fprintf(stderr, "facesculpt sculpt: vulkan unavailable (%s); using the cpu backend\n", ctx.error().c_str());
-    }
-  }
-  editor.set_solver(vulkan ? static_cast<Solver*>(vulkan.get()) : &cpu);
-  if (!quiet) std::fprintf(stderr, "sculpt: backend %s\n", ran.c_str());
+  auto solver = make_solver_backend(editor.model(), backend, args->get("device"));
+  if (!solver) return std::fprintf(stderr, "facesculpt sculpt: %s\n", solver.error().c_str()), 2;
+  if (!solver->fallback_note.empty() && !quiet) std::fprintf(stderr, "facesculpt sculpt: %s\n", solver->fallback_note.c_str());
+  editor.set_solver(solver->solver.get());
+  if (!quiet) std::fprintf(stderr, "sculpt: backend %s\n", solver->description.c_str());
 
   const auto t0 = std::chrono::steady_clock::now();
   if (auto st = replay(&editor, prior.ops); !st)
@@ -124,7 +105,7 @@ int run_sculpt(int argc, char** argv) {
       return std::fprintf(stderr, "facesculpt sculpt: script %s: %s\n", args->get("script").c_str(), rep.error().c_str()), 1;
     const OpReport& r = *rep;
     const std::string name = edit_op_name(script[i]);
-    report.push_back({{"index", i}, {"op", name}, {"backend", vulkan ? "vulkan" : "cpu"}, {"solved", r.solved},
+    report.push_back({{"index", i}, {"op", name}, {"backend", solver->name}, {"solved", r.solved},
                       {"solve_ms", r.solve_ms}, {"gn_iterations", r.gn_iterations}, {"pcg_iterations", r.pcg_iterations},
                       {"energy_before", r.energy_before}, {"energy_after", r.energy_after}});
     if (!quiet)
@@ -141,10 +122,10 @@ int run_sculpt(int argc, char** argv) {
       return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   }
   if (args->has("save"))
-    if (auto st = write_session(args->get("save"), session_of(editor, model_id, vulkan ? "vulkan" : "cpu")); !st)
+    if (auto st = write_session(args->get("save"), session_of(editor, model_id, solver->name)); !st)
       return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   if (args->has("report")) {
-    json j = {{"backend", ran}, {"seconds", seconds}, {"ops", report}};
+    json j = {{"backend", solver->description}, {"seconds", seconds}, {"ops", report}};
     if (auto st = write_file_atomic(args->get("report"), j.dump(1) + "\n"); !st)
       return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   }
