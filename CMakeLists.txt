@@ -13,6 +13,20 @@ endif()
 option(FACESCULPT_WITH_CERES "Ceres peer solver (bench --backend ceres, agreement tests)" ON)
 option(FACESCULPT_WITH_VULKAN "Vulkan compute backend (needs the Vulkan SDK and glslc)" ON)
 option(FACESCULPT_WITH_STUDIO "facesculpt-studio (needs Vulkan, GLFW and Dear ImGui)" ON)
+# Checking builds (tools/sanitize, tools/fuzz; docs/reliability.md): everything compiled with
+# AddressSanitizer + UndefinedBehaviorSanitizer, and with clang the libFuzzer harnesses.
+option(FACESCULPT_SANITIZE "build everything with -fsanitize=address,undefined" OFF)
+option(FACESCULPT_FUZZ "libFuzzer harnesses in tests/fuzz (clang; implies FACESCULPT_SANITIZE)" OFF)
+if(FACESCULPT_SANITIZE OR FACESCULPT_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(FACESCULPT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "facesculpt: FACESCULPT_FUZZ needs clang (CXX=clang++), libFuzzer is part of it")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -265,8 +279,10 @@ set_target_properties(facesculpt_library PROPERTIES EXPORT_NAME facesculpt)
 target_link_libraries(facesculpt_library INTERFACE facesculpt_core)
 target_compile_features(facesculpt_library INTERFACE cxx_std_20)
 if(FACESCULPT_HAVE_VULKAN)
-  file(GLOB FACESCULPT_VULKAN_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/engine/vulkan/*.h
-    ${CMAKE_CURRENT_SOURCE_DIR}/compute/*.h)
+  # The public Vulkan API: the context layer and the solver's facade. The solver's internals
+  # (device layout, kernels, command program, test hooks) stay in the build tree.
+  file(GLOB FACESCULPT_VULKAN_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/engine/vulkan/*.h)
+  list(APPEND FACESCULPT_VULKAN_HEADERS ${CMAKE_CURRENT_SOURCE_DIR}/compute/vulkan_solver.h)
   target_sources(facesculpt_vulkan PUBLIC FILE_SET HEADERS BASE_DIRS engine compute FILES ${FACESCULPT_VULKAN_HEADERS})
   target_link_libraries(facesculpt_library INTERFACE facesculpt_vulkan)
   list(APPEND FACESCULPT_INSTALLED_TARGETS facesculpt_vulkan)
@@ -282,6 +298,9 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/facesculptConfigVer
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/facesculptConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/facesculptConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facesculpt)
 
+if(FACESCULPT_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
 include(CTest)
 if(BUILD_TESTING)
   add_subdirectory(tests)

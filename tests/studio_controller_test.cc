@@ -147,6 +147,15 @@ TEST_F(ViewportTest, CtrlZBringsTheFaceBackAndCtrlShiftZRedoes) {
   EXPECT_TRUE(std::holds_alternative<ops::Redo>(redo[0].op));
   EXPECT_LT(max_distance(face_, dragged), 1e-9);
   EXPECT_EQ(editor_->log().size(), 3u);  // drag, undo, redo: the session
+  // Ctrl+Z in the middle of a drag undoes what the drag did so far and drops it.
+  const Px p0 = pixel_of(face_[nose]);
+  feed(InputEvent::press(Button::kLeft, p0));
+  ASSERT_EQ(feed(InputEvent::move(p0 + Px(15, 0))).size(), 1u);
+  ASSERT_EQ(feed(InputEvent::key_down(Key::kZ, true, false)).size(), 1u);
+  EXPECT_LT(max_distance(face_, dragged), 1e-9) << "back to the face before this drag";
+  EXPECT_FALSE(viewport_.frame());
+  EXPECT_TRUE(feed(InputEvent::release(Button::kLeft, p0 + Px(30, 0))).empty());
+  EXPECT_FALSE(editor_->in_gesture());
 }
 
 TEST_F(ViewportTest, TheWheelScalesTheRegionAndTheNextDragUsesIt) {

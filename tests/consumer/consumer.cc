@@ -18,7 +18,10 @@ int main(int argc, char** argv) {
   editor.set_solver(&cpu);
   const int v = editor.model().landmarks.at("nose_tip");
   const facesculpt::Vec3 target = editor.face()[v] + facesculpt::Vec3(0, 0, 5);
-  auto r = editor.drag(v, target, 15, 40);
+  facesculpt::ops::Drag drag;
+  drag.point.vertex = v;
+  drag.to = target;
+  auto r = editor.apply(drag);
   if (!r) return std::fprintf(stderr, "consumer: %s\n", r.error().c_str()), 1;
   const double miss = (editor.face()[v] - target).norm();
   std::printf("consumer: nose tip %.2f mm from its target after %d Gauss-Newton iterations\n", miss, r->gn_iterations);

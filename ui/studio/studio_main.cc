@@ -85,8 +85,6 @@ Result<Start> read_start(const Options& o) {
   auto model = load_model(o.model);
   if (!model) return model;
   Start s{std::move(*model), model_identity(o.model), std::nullopt, {}};
-  if (o.project && *o.project >= long(s.model.mean_face.size()))
-    return fail("--project: the model has " + std::to_string(s.model.mean_face.size()) + " vertices");
   if (!o.open.empty()) {
     auto session = read_session(o.open, s.model, s.model_id);
     if (!session) return session;
@@ -98,6 +96,13 @@ Result<Start> read_start(const Options& o) {
     s.script = std::move(*ops);
   }
   return s;
+}
+
+// A usage error, found only once the model is read.
+Status check_project(const Options& o, const Model& model) {
+  if (o.project && *o.project >= long(model.mean_face.size()))
+    return fail("--project: the model has " + std::to_string(model.mean_face.size()) + " vertices");
+  return Ok{};
 }
 
 struct Frames {
@@ -165,16 +170,14 @@ Status report(const Options& o, App& app, const Workspace& ws, const Frames& fra
   return write_png(o.screenshot, *img);
 }
 
-Status run(const Options& o) {
-  auto start = read_start(o);
-  if (!start) return start;
+Status run(const Options& o, Start start) {
   auto app = App::create(o.app);
   if (!app) return app;
-  auto ws = Workspace::create((*app)->context(), std::move(start->model), start->model_id, o.backend);
+  auto ws = Workspace::create((*app)->context(), std::move(start.model), start.model_id, o.backend);
   if (!ws) return ws;
-  if (start->session)
-    if (auto st = (*ws)->open(*start->session); !st) return fail("session " + o.open + ": " + st.error());
-  if (auto st = (*ws)->replay_ops(start->script); !st) return fail("script " + o.script + ": " + st.error());
+  if (start.session)
+    if (auto st = (*ws)->open(*start.session); !st) return fail("session " + o.open + ": " + st.error());
+  if (auto st = (*ws)->replay_ops(start.script); !st) return fail("script " + o.script + ": " + st.error());
   auto frames = run_frames(**app, **ws, o);
   if (!frames) return frames;
   if (auto st = report(o, **app, **ws, *frames); !st) return st;
@@ -187,11 +190,16 @@ Status run(const Options& o) {
 
 int main(int argc, char** argv) {
   using namespace facesculpt;
+  // The one place errors are printed: 2 for usage, 1 for the rest.
+  auto failed = [](const std::string& why, int code) { return std::fprintf(stderr, "facesculpt-studio: %s\n", why.c_str()), code; };
   auto args = cli::Args::parse(kStudio, argc, argv, 1);
   if (!args) return std::fprintf(stderr, "%s\n", args.error().c_str()), 2;
   if (args->help()) return std::printf("%s", cli::help_text(kStudio).c_str()), 0;
   auto options = parse_options(*args);
   if (!options) return std::fprintf(stderr, "%s\n", options.error().c_str()), 2;
-  if (auto st = run(*options); !st) return std::fprintf(stderr, "facesculpt-studio: %s\n", st.error().c_str()), 1;
+  auto start = read_start(*options);
+  if (!start) return failed(start.error(), 1);
+  if (auto st = check_project(*options, start->model); !st) return failed(st.error(), 2);
+  if (auto st = run(*options, std::move(*start)); !st) return failed(st.error(), 1);
   return 0;
 }

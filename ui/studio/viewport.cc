@@ -111,10 +111,13 @@ std::vector<Action> Viewport::release(const InputEvent& e, const Scene& scene, C
   return out;
 }
 
-std::vector<Action> Viewport::key(const InputEvent& e, const Scene& scene) const {
+std::vector<Action> Viewport::key(const InputEvent& e, const Scene& scene) {
   switch (e.key) {
     case Key::kZ:
       if (!e.ctrl) return {};
+      // An undo or redo ends the editor's gesture: the drag under way, if any, is dropped.
+      s_.vertex = -1;
+      s_.jaw = s_.begun = s_.begun_this_frame = false;
       if (e.shift) return {EditRequest{ops::Redo{}}};
       return {EditRequest{ops::Undo{}}};
     case Key::kB: return {EditRequest{ops::Bake{}}};

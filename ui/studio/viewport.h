@@ -85,7 +85,7 @@ class Viewport {
   std::vector<Action> press(const InputEvent& e, const Scene& scene);
   std::vector<Action> move(const Eigen::Vector2d& pos, const Scene& scene, Camera* camera, const DragTool& tool);
   std::vector<Action> release(const InputEvent& e, const Scene& scene, Camera* camera, const DragTool& tool);
-  std::vector<Action> key(const InputEvent& e, const Scene& scene) const;
+  std::vector<Action> key(const InputEvent& e, const Scene& scene);
   void orbit_and_pan(const Eigen::Vector2d& pos, const View& view, Camera* camera) const;
   bool beyond_slop(const Eigen::Vector2d& pos) const;
 
