@@ -41,6 +41,38 @@ const Command kSculpt = {
      {"seed", "S", "seed of the random holds", "1"},
      {"quiet", "", "no progress on stderr", ""}}};
 
+// Before anything runs: each output's directory exists and --out names a known format.
+// Returns 0, or the exit code after printing why.
+int check_outputs(const Args& args) {
+  for (const char* out : {"out", "save", "report"})
+    if (args.has(out)) {
+      const std::filesystem::path p = args.get(out);
+      if (p.has_parent_path() && !std::filesystem::is_directory(p.parent_path()))
+        return std::fprintf(stderr, "facesculpt sculpt: --%s %s: no such directory\n", out, p.string().c_str()), 1;
+    }
+  if (args.has("out")) {
+    const std::string ext = std::filesystem::path(args.get("out")).extension().string();
+    if (ext != ".gltf" && ext != ".glb" && ext != ".obj")
+      return std::fprintf(stderr, "facesculpt sculpt: --out %s: use .gltf, .glb or .obj\n", args.get("out").c_str()), 2;
+  }
+  return 0;
+}
+
+// The outputs asked for, each written whole or not at all.
+Status write_outputs(const Args& args, const Editor& editor, const std::string& model_id, const SolverBackend& solver,
+                     const json& report, double seconds) {
+  if (args.has("out")) {
+    ExportedHead h{editor.face(), editor.model().faces, editor.bones(), &editor.model().skull, &editor.model().jaw};
+    if (auto st = export_head(args.get("out"), h); !st) return st;
+  }
+  if (args.has("save"))
+    if (auto st = write_session(args.get("save"), session_of(editor, model_id, solver.name)); !st) return st;
+  if (args.has("report")) {
+    const json j = {{"backend", solver.description}, {"seconds", seconds}, {"ops", report}};
+    if (auto st = write_file_atomic(args.get("report"), j.dump(1) + "\n"); !st) return st;
+  }
+  return Ok{};
+}
 
 }  // namespace
 
@@ -73,17 +105,7 @@ int run_sculpt(int argc, char** argv) {
     if (!ops) return std::fprintf(stderr, "facesculpt sculpt: %s\n", ops.error().c_str()), 1;
     script = std::move(*ops);
   }
-  for (const char* out : {"out", "save", "report"})
-    if (args->has(out)) {
-      const std::filesystem::path p = args->get(out);
-      if (p.has_parent_path() && !std::filesystem::is_directory(p.parent_path()))
-        return std::fprintf(stderr, "facesculpt sculpt: --%s %s: no such directory\n", out, p.string().c_str()), 1;
-    }
-  if (args->has("out")) {
-    const std::string ext = std::filesystem::path(args->get("out")).extension().string();
-    if (ext != ".gltf" && ext != ".glb" && ext != ".obj")
-      return std::fprintf(stderr, "facesculpt sculpt: --out %s: use .gltf, .glb or .obj\n", args->get("out").c_str()), 2;
-  }
+  if (int code = check_outputs(*args); code) return code;
 
   Editor editor(std::move(*model), prior.seed);
   auto solver = make_solver_backend(editor.model(), backend, args->get("device"));
@@ -115,20 +137,8 @@ int run_sculpt(int argc, char** argv) {
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  // Outputs, each written whole or not at all.
-  if (args->has("out")) {
-    ExportedHead h{editor.face(), editor.model().faces, editor.bones(), &editor.model().skull, &editor.model().jaw};
-    if (auto st = export_head(args->get("out"), h); !st)
-      return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
-  }
-  if (args->has("save"))
-    if (auto st = write_session(args->get("save"), session_of(editor, model_id, solver->name)); !st)
-      return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
-  if (args->has("report")) {
-    json j = {{"backend", solver->description}, {"seconds", seconds}, {"ops", report}};
-    if (auto st = write_file_atomic(args->get("report"), j.dump(1) + "\n"); !st)
-      return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
-  }
+  if (auto st = write_outputs(*args, editor, model_id, *solver, report, seconds); !st)
+    return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   if (!quiet) std::fprintf(stderr, "sculpt: %zu ops in %.2f s\n", editor.log().size(), seconds);
   return 0;
 }
