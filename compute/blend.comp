@@ -13,7 +13,7 @@ void vertex(uint v) {
   face[v].position = vec4(x, 1.0);
 }
 
-void main() {  // 64 vertices per workgroup
+void main() {  // kVertexGroup vertices per workgroup
   for (uint t = gl_LocalInvocationIndex; t < kVertexGroup; t += LANES) {
     const uint v = gl_WorkGroupID.x * kVertexGroup + t;
     if (v < V) vertex(v);

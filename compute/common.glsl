@@ -14,9 +14,10 @@ layout(constant_id = kSpecVertices) const uint V = 1;
 layout(constant_id = kSpecSamples) const uint S = 0;
 layout(constant_id = kSpecPairs) const uint P = 0;
 layout(constant_id = kSpecEntries) const uint ENTRIES = 1;  // E
-// Invocations per workgroup (specialization constant kSpecLanes): 64 on a GPU; on a CPU device
-// (lavapipe) the subgroup size, 8. lavapipe runs a workgroup's invocations on one thread in
-// SIMD lanes and executes every branch of divergent control flow (masked); inside any loop or
+// Invocations per workgroup (specialization constant kSpecLanes): kGpuLanes on a GPU
+// (kGpuPcgLanes for the PCG); on a CPU device (lavapipe) the subgroup size, 8; K for
+// precondition and update. lavapipe runs a workgroup's invocations on one thread in SIMD
+// lanes and executes every branch of divergent control flow (masked); inside any loop or
 // branch each loaded component costs a per-lane loop, and a subgroup reduction a loop over the
 // lanes. So the kernels hoist what is uniform (a patch's parameters) to the top level, keep
 // branch bodies small or branch-free, and reduce once per workgroup, not per item.
@@ -136,7 +137,7 @@ vec2 project(mat4 A, vec3 x, out vec3 row0, out vec3 row1) {
   return q;
 }
 
-shared float red_sum[64];
+shared float red_sum[kMaxSubgroupsPerGroup];
 
 // The sum of v over the workgroup, returned to every invocation. Call in uniform control flow.
 float workgroup_sum(float v) {

@@ -14,7 +14,7 @@ void vertex(uint v) {
   face[v].normal = vec4(l > 0.0 ? n / l : vec3(0), 0.0);
 }
 
-void main() {  // 64 vertices per workgroup
+void main() {  // kVertexGroup vertices per workgroup
   for (uint t = gl_LocalInvocationIndex; t < kVertexGroup; t += LANES) {
     const uint v = gl_WorkGroupID.x * kVertexGroup + t;
     if (v < V) vertex(v);

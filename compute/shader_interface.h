@@ -30,6 +30,9 @@ FS_CONST(kVertexGroup, 64u);
 // workgroup is wider. A CPU device (lavapipe) uses its subgroup size instead: compute/README.md.
 FS_CONST(kGpuLanes, 64u);
 FS_CONST(kGpuPcgLanes, 256u);
+// The most subgroups a workgroup may hold: the size of the shared array a workgroup reduces
+// through (common.glsl); the host caps lanes at this many subgroups.
+FS_CONST(kMaxSubgroupsPerGroup, 64u);
 
 // Specialization constant ids: the model's sizes and the workgroup shape.
 FS_CONST(kSpecModes, 0u);     // M

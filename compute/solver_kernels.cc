@@ -73,7 +73,8 @@ Result<SolverKernels> create_solver_kernels(VulkanContext* context, const Device
   // On a CPU device a workgroup of one subgroup (compute/README.md: shaped for lavapipe).
   const bool cpu_device = context->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
   auto lanes_or = [&](uint32_t gpu_lanes) {
-    return std::min(max_group, lanes_option > 0 ? uint32_t(lanes_option) : cpu_device ? subgroup : gpu_lanes);
+    const uint32_t cap = std::min(max_group, gpu::kMaxSubgroupsPerGroup * std::max(subgroup, 1u));
+    return std::min(cap, lanes_option > 0 ? uint32_t(lanes_option) : cpu_device ? subgroup : gpu_lanes);
   };
   const uint32_t lanes = lanes_or(gpu::kGpuLanes), pcg_lanes = lanes_or(gpu::kGpuPcgLanes);
   for (int k = 0; k < kKernelCount; ++k) {

@@ -2,7 +2,7 @@
 // Per face vertex at the current (push which = 0) or the trial (1) parameters: the mean of its
 // patches' predictions and their number (stored for the assembly's overlap gradient), and its
 // overlap energy w_O sum_{i<j} |x_i - x_j|^2 = w_O c sum_i |x_i - mean|^2. One partial sum per
-// workgroup of 64 vertices: partials[K + group].
+// workgroup of kVertexGroup vertices: partials[K + group].
 #include "common.glsl"
 
 layout(push_constant) uniform Push { uint which; } pc;

@@ -256,8 +256,8 @@ Result<SolveReport> VulkanSolver::solve_resident(const BoneState& bones, const C
   if (auto st = validate_levenberg(options.levenberg); !st) return st;
   traffic_ = {};
   if (auto st = upload_problem(bones, constraints, options, &traffic_.h2d_bytes); !st) return st;
-  // Room for rejected steps: the cap, plus 10.
-  auto run = program_->solve(std::max(options.max_iterations, 1) + 10);
+  // Room for rejected steps: the cap, plus the schedule's rejections in a row.
+  auto run = program_->solve(std::max(options.max_iterations, 1) + std::max(options.levenberg.max_rejections, 0));
   if (!run) return run;
   const gpu::State g = state_of(buffers_[gpu::kBindingState]);
   traffic_.d2h_bytes += 4 * uint64_t(run->done_reads) + kReportBytes;  // the done flags, the report

@@ -46,7 +46,8 @@ struct UploadedInputs;
 class VulkanSolver : public Solver {
  public:
   // Uploads the model's static data (patches, samples, adjacency) and builds the kernels.
-  // `context` and `model` must outlive the solver. Models with more than 10 modes are refused.
+  // `context` and `model` must outlive the solver. Models with more than 10 modes
+  // (kMaxModes, compute/shader_interface.h) are refused.
   static Result<std::unique_ptr<VulkanSolver>> create(VulkanContext* context, const Model& model,
                                                       const VulkanSolverOptions& options = {});
   ~VulkanSolver() override;

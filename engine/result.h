@@ -2,7 +2,7 @@
 // message that names what is wrong and where (file, line, option).
 //
 //   Result<Mesh> m = read_obj(path);
-//   if (!m) return m.error();          // a failed Status or Result<U> passes up as is
+//   if (!m) return m;                  // a failed Status or Result<U> passes up as is
 //   use(*m);
 #pragma once
 

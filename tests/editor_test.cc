@@ -107,6 +107,21 @@ TEST_F(EditorTest, ADragGestureIsOneUndoStepAndEndsOnItsTarget) {
   ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
   EXPECT_EQ(editor_->face(), before);
   EXPECT_FALSE(drag(v, target, 15, 40, Gesture::kMove).ok());  // the gesture ended with the undo
+  // Undo during a gesture cancels it, nothing else may interrupt it, and the log still
+  // replays to the face the user sees.
+  ASSERT_TRUE(drag(v, before[v] + Vec3(0, 0, 3)).ok());
+  ASSERT_TRUE(drag(v, before[v] + Vec3(0, 2, 6), 15, 40, Gesture::kBegin).ok());
+  EXPECT_FALSE(editor_->apply(ops::Bake{}).ok());
+  EXPECT_FALSE(editor_->apply(ops::Redo{}).ok());
+  EXPECT_FALSE(editor_->apply(semantic_op("age", 3), Gesture::kBegin).ok());
+  const auto one_drag = editor_->undo_depth();
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
+  EXPECT_EQ(editor_->undo_depth(), one_drag - 1);
+  Editor again(*model_, 7);
+  again.set_solver(&solver_);
+  ASSERT_TRUE(replay(&again, editor_->log()).ok());
+  EXPECT_EQ(again.face(), editor_->face());
+  EXPECT_EQ(again.undo_depth(), editor_->undo_depth());
 }
 
 TEST_F(EditorTest, ASliderGestureIsOneUndoStepAndEndsNearASingleEdit) {

@@ -66,6 +66,7 @@ double Editor::bone_coefficient(int bone, int pc) const {
 
 Status Editor::reset(uint64_t seed) {
   gesture_.clear();
+  gesture_redo_.clear();
   undo_.clear();
   redo_.clear();
   log_.clear();
@@ -90,9 +91,16 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   if (auto st = validate_edit_op(op, model_, ""); !st) return st;
   const bool whole = gesture == Gesture::kWhole;
   if (!whole && gesture_key(op, 0).empty()) return fail(name + ": is not a gesture (apply it whole)");
-  if (std::holds_alternative<ops::Undo>(op) || std::holds_alternative<ops::Redo>(op)) {
-    gesture_.clear();
-    auto r = std::holds_alternative<ops::Undo>(op) ? undo() : redo();
+  const bool is_undo = std::holds_alternative<ops::Undo>(op), is_redo = std::holds_alternative<ops::Redo>(op);
+  if (!gesture_.empty()) {
+    // During a gesture: undo cancels it (it was never logged, so neither is the undo); any
+    // other op but the gesture's own moves waits for its end, so the log replays exactly.
+    if (is_undo) return cancel_gesture();
+    if (gesture == Gesture::kWhole || gesture == Gesture::kBegin)
+      return fail(name + ": a gesture (" + gesture_ + ") is under way; end it first");
+  }
+  if (is_undo || is_redo) {
+    auto r = is_undo ? undo() : redo();
     if (r) log_.push_back(op);
     return r;
   }
@@ -107,7 +115,9 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
     if constexpr (requires { o.point; }) return resolve(o.point);
     return -1;
   }, op);
+  gesture_phase_ = gesture;
   Result<OpReport> r = continues ? continue_gesture(op, gesture_key(op, vertex), solve_iterations_) : dispatch(op);
+  gesture_phase_ = Gesture::kWhole;
   if (!r) {
     if (auto st = restore(std::move(before)); !st) return fail(r.error() + "; and restoring: " + st.error());
     draws_ = draws;
@@ -119,8 +129,13 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   const auto* mode = std::get_if<ops::Mode>(&op);
   if (!continues && !(mode && before.mode == state_.mode)) {
     undo_.push_back(std::move(before));
+    if (gesture == Gesture::kBegin) {  // back if the gesture is cancelled
+      gesture_redo_ = std::move(redo_);
+      gesture_draws_ = draws;
+    }
     redo_.clear();
   }
+  if (gesture == Gesture::kEnd) gesture_redo_.clear();
   gesture_ = gesture == Gesture::kBegin ? gesture_key(op, vertex) : gesture == Gesture::kMove ? gesture_ : "";
   if (gesture == Gesture::kWhole || gesture == Gesture::kEnd) log_.push_back(op);
   return r;
@@ -262,6 +277,10 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
     r.solved = false;  // nothing to solve for (a fresh mode)
     return r;
   }
+  // A gesture ends with the solve its logged op replays: from where the gesture began, so
+  // that a session reproduces the face bit for bit; it begins from here too.
+  if (gesture_phase_ == Gesture::kBegin) gesture_params_ = state_.params;
+  if (gesture_phase_ == Gesture::kEnd) state_.params = gesture_params_;
   const auto t0 = std::chrono::steady_clock::now();
   SolveOptions opt;
   opt.max_iterations = max_iterations;
@@ -308,10 +327,11 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
   std::vector<std::pair<int, Vec3>> edits = {{vertex, target}};
   const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
   if (state_.symmetry && m != vertex) edits.push_back({m, mirrored(target)});
-  for (auto [v, p] : edits) add_drag_region(v, inner, outer, X);
-  for (auto [v, p] : edits) {
-    std::erase_if(state_.drags, [&](const PositionTarget& t) { return t.vertex == v; });
-    std::erase_if(state_.holds, [&](const PositionTarget& t) { return t.vertex == v; });
+  for (const auto& e : edits) add_drag_region(e.first, inner, outer, X);
+  for (const auto& [v, p] : edits) {
+    const int u = v;  // clang 14 cannot capture a structured binding
+    std::erase_if(state_.drags, [u](const PositionTarget& t) { return t.vertex == u; });
+    std::erase_if(state_.holds, [u](const PositionTarget& t) { return t.vertex == u; });
     state_.drags.push_back({v, p, options_.handle_weight});
   }
   return solve("drag", solve_iterations_);
@@ -437,6 +457,21 @@ Result<OpReport> Editor::undo() {
   }
   undo_.pop_back();
   redo_.push_back(std::move(now));
+  return unsolved("undo");
+}
+
+// Undo during a gesture: back to where it began, the redo history as it was then.
+Result<OpReport> Editor::cancel_gesture() {
+  State now = state_;
+  if (auto st = restore(undo_.back()); !st) {
+    (void)restore(std::move(now));
+    return fail("undo: " + st.error());
+  }
+  undo_.pop_back();
+  redo_ = std::move(gesture_redo_);
+  gesture_redo_.clear();
+  draws_ = gesture_draws_;  // as if it had not begun: a replay of the log draws the same holds
+  gesture_.clear();
   return unsolved("undo");
 }
 

@@ -35,8 +35,11 @@ struct EditorOptions {
 
 // How an op arrives. A gesture (a drag or a slider the user is moving) begins, moves any number
 // of times and ends: one undo step and one log entry (the op given at the end), solved with
-// few iterations until it ends. Only drag, drag2d, semantic, bone and bone_move ops can be
-// gestures; a move or end must continue the gesture begun (same vertex, feature or mode).
+// few iterations (warm-started) until it ends; the end solves as the logged op will when a
+// session replays it, from where the gesture began, so the replay is exact. Only drag, drag2d, semantic, bone and bone_move ops can be
+// gestures; a move or end must continue the gesture begun (same vertex, feature or mode). While
+// a gesture is under way, undo cancels it (back to where it began; nothing logged) and any other
+// op is refused until it ends.
 enum class Gesture { kWhole, kBegin, kMove, kEnd };
 
 struct OpReport {
@@ -113,6 +116,7 @@ class Editor {
   Result<OpReport> set_symmetry(bool on);
   Result<OpReport> undo();
   Result<OpReport> redo();
+  Result<OpReport> cancel_gesture();
   Result<OpReport> random_face(uint64_t seed, double scale);
   // A gesture's move or end: new values for the constraints it began, no new undo step.
   Result<OpReport> continue_gesture(const EditOp& op, const std::string& key, int iterations);
@@ -135,6 +139,10 @@ class Editor {
   // empty outside one. A drag's `by` is relative to where its point was when it began.
   std::string gesture_;
   Vec3 gesture_origin_ = Vec3::Zero();
+  std::vector<State> gesture_redo_;  // the redo history when the gesture began
+  uint64_t gesture_draws_ = 0;               // draws_ when it began
+  std::vector<PatchParams> gesture_params_;  // the parameters its first solve started from
+  Gesture gesture_phase_ = Gesture::kWhole;  // of the op being applied
   State state_, initial_;
   std::vector<State> undo_, redo_;
   std::vector<EditOp> log_;

@@ -60,7 +60,7 @@ std::vector<PatchParams> rest_params(const Model& model);
 // decrease: a minimum to numerical precision). Both backends follow it.
 struct LevenbergOptions {
   double initial_mu = 1e-4;
-  double decrease = 3;     // > 1
+  double decrease = 3;     // >= 1 (validate_levenberg)
   double increase = 8;     // > 1
   double min_mu = 1e-8;
   int max_rejections = 10;

@@ -43,9 +43,16 @@ Status Workspace::replay_ops(const std::vector<EditOp>& ops) {
   return st;
 }
 
+// A session that fails to replay halfway leaves the work that was open: it is replayed back.
 Status Workspace::open(const Session& session) {
-  if (auto st = editor_->reset(session.seed); !st) return st;
-  return replay_ops(session.ops);
+  const uint64_t seed = editor_->seed();
+  const std::vector<EditOp> previous = editor_->log();
+  Status st = editor_->reset(session.seed);
+  if (st) st = replay_ops(session.ops);
+  if (st) return st;
+  if (auto back = editor_->reset(seed); !back) return fail(st.error() + "; and restoring: " + back.error());
+  if (auto back = replay_ops(previous); !back) return fail(st.error() + "; and restoring: " + back.error());
+  return st;
 }
 
 Status Workspace::save(const std::string& path) const {
