@@ -1,5 +1,8 @@
 // The anatomical local model, built from the ctest fixture's stand-in corpus (24 subjects).
 #include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <cstring>
 
 #include <cmath>
 #include <fstream>
@@ -212,6 +215,21 @@ TEST_F(ModelTest, FileRoundTripsBitExactlyAndRejectsDamage) {
   auto newer = model_from_bytes(version, "m");
   ASSERT_FALSE(newer.ok());
   EXPECT_NE(newer.error().find("version 99"), std::string::npos) << newer.error();
+}
+
+// A count that overflows count * item size (2^62 vertices of 24 bytes: 0 mod 2^64) with a valid
+// checksum: refused as truncated before anything is allocated, not a 2^62-element vector.
+TEST_F(ModelTest, HostileCountsAreRefusedBeforeAllocating) {
+  std::string bytes = model_bytes(*model_);
+  const size_t mesh = bytes.find("MESH");
+  ASSERT_NE(mesh, std::string::npos);
+  const uint64_t count = 1ull << 62;
+  std::memcpy(&bytes[mesh + 12], &count, 8);  // the face's vertex count: tag, section size, then it
+  const uint32_t crc = uint32_t(crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), uInt(bytes.size() - 4)));
+  std::memcpy(&bytes[bytes.size() - 4], &crc, 4);
+  auto bad = model_from_bytes(bytes, "m");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("m"), std::string::npos) << bad.error();
 }
 
 TEST_F(ModelTest, SubdivideOneQuadruplesTheFaceAndStillBuilds) {

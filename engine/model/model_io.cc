@@ -73,7 +73,7 @@ class Reader {
   }
   std::vector<Vec3> vec3s() {
     uint64_t n = u64();
-    if (!need(n * 24)) return {};
+    if (!need_items(n, 24)) return {};
     std::vector<Vec3> V(n);
     for (auto& v : V)
       for (int k = 0; k < 3; ++k) v[k] = f64();
@@ -81,14 +81,14 @@ class Reader {
   }
   std::vector<int> ints() {
     uint64_t n = u64();
-    if (!need(n * 4)) return {};
+    if (!need_items(n, 4)) return {};
     std::vector<int> v(n);
     for (int& x : v) x = i32();
     return v;
   }
   std::vector<double> doubles() {
     uint64_t n = u64();
-    if (!need(n * 8)) return {};
+    if (!need_items(n, 8)) return {};
     std::vector<double> v(n);
     for (double& x : v) x = f64();
     return v;
@@ -96,7 +96,7 @@ class Reader {
   Eigen::MatrixXd matrix() {
     uint64_t r = u64(), c = u64();
     if (c != 0 && r > (1ull << 40) / c) { ok_ = false; return {}; }
-    if (!need(r * c * 8)) return {};
+    if (!need_items(r * c, 8)) return {};
     Eigen::MatrixXd M(r, c);
     for (uint64_t j = 0; j < c; ++j)
       for (uint64_t i = 0; i < r; ++i) M(i, j) = f64();
@@ -109,13 +109,19 @@ class Reader {
   }
   std::vector<std::vector<int>> polygons() {
     uint64_t n = u64();
-    if (!need(n * 8)) return {};
+    if (!need_items(n, 8)) return {};
     std::vector<std::vector<int>> F(n);
     for (auto& f : F) f = ints();
     return F;
   }
 
  private:
+  // n items of `size` bytes each are left to read: checked before anything is allocated, and
+  // without computing n * size, which a hostile count overflows into a small number.
+  bool need_items(uint64_t n, uint64_t size) {
+    if (!ok_ || n > static_cast<uint64_t>(end_ - p_) / size) ok_ = false;
+    return ok_;
+  }
   bool need(uint64_t n) {
     if (!ok_ || n > static_cast<uint64_t>(end_ - p_)) ok_ = false;
     return ok_;

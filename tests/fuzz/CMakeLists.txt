@@ -6,3 +6,6 @@ foreach(harness fuzz_model fuzz_obj fuzz_target fuzz_script)
   target_link_libraries(${harness} PRIVATE facesculpt_core)
   target_link_options(${harness} PRIVATE -fsanitize=fuzzer,address,undefined)
 endforeach()
+# The model fuzzer's seed: the smallest model the loader accepts.
+add_executable(make_model_seed make_model_seed.cc)
+target_link_libraries(make_model_seed PRIVATE facesculpt_core)

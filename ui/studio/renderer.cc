@@ -112,14 +112,9 @@ Status Renderer::make_pipelines() {
   VkShaderModule vs = VK_NULL_HANDLE, fs = VK_NULL_HANDLE;  // destroyed below, made or not
   VkResult res = module(d, kMeshVert, &vs);
   if (res == VK_SUCCESS) res = module(d, kMeshFrag, &fs);
-  VkPipelineShaderStageCreateInfo stages[2] = {{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO},
-                                               {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO}};
-  stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
-  stages[0].module = vs;
-  stages[0].pName = "main";
-  stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
-  stages[1].module = fs;
-  stages[1].pName = "main";
+  const VkPipelineShaderStageCreateInfo stages[2] = {
+      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_VERTEX_BIT, vs, "main"},
+      {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO, nullptr, 0, VK_SHADER_STAGE_FRAGMENT_BIT, fs, "main"}};
   VkVertexInputBindingDescription bind{0, 32, VK_VERTEX_INPUT_RATE_VERTEX};
   VkVertexInputAttributeDescription attrs[2] = {{0, 0, VK_FORMAT_R32G32B32A32_SFLOAT, 0},
                                                 {1, 0, VK_FORMAT_R32G32B32A32_SFLOAT, 16}};
@@ -180,8 +175,7 @@ Status Renderer::make_pipelines() {
   if (res == VK_SUCCESS) res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &blended_);
   vkDestroyShaderModule(d, vs, nullptr);
   vkDestroyShaderModule(d, fs, nullptr);
-  if (auto st = check(res, "vkCreateGraphicsPipelines"); !st) return st;
-  return Ok{};
+  return check(res, "vkCreateGraphicsPipelines");
 }
 
 Status Renderer::make_commands() {
