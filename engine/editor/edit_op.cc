@@ -256,6 +256,13 @@ Status check_radii(double inner, double outer, const Reader& in) {
   return Ok{};
 }
 
+// For messages: "1e+308", not an int conversion that such a value would overflow.
+std::string millimetres(double d) {
+  char s[32];
+  std::snprintf(s, sizeof s, "%.4g", d);
+  return s;
+}
+
 // The bounds of what an op may ask for (docs/design.md#edit-ops): anything farther than a few
 // head sizes is a typo or hostile input, never a face, and would only drive the solve into
 // overflow. The head size is the diagonal of the model's mean face bounds (about 250 mm).
@@ -271,12 +278,12 @@ struct Bounds {
   static constexpr double kHeads = 3;
   Status position(const Vec3& x, const char* what, const Reader& in) const {
     if ((x - centre).norm() > reach)
-      return in.error(std::string(what) + " is " + std::to_string(int((x - centre).norm())) + " mm from the head (at most " +
-                      std::to_string(int(reach)) + ": 3 head sizes)");
+      return in.error(std::string(what) + " is " + millimetres((x - centre).norm()) + " mm from the head (at most " +
+                      millimetres(reach) + ": 3 head sizes)");
     return Ok{};
   }
   Status length(double d, const char* what, const Reader& in) const {
-    if (d > reach) return in.error(std::string(what) + " longer than 3 head sizes (" + std::to_string(int(reach)) + " mm)");
+    if (d > reach) return in.error(std::string(what) + " longer than 3 head sizes (" + millimetres(reach) + " mm)");
     return Ok{};
   }
 };
