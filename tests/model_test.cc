@@ -229,7 +229,8 @@ TEST_F(ModelTest, HostileCountsAreRefusedBeforeAllocating) {
   std::memcpy(&bytes[bytes.size() - 4], &crc, 4);
   auto bad = model_from_bytes(bytes, "m");
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.error().find("m"), std::string::npos) << bad.error();
+  EXPECT_EQ(bad.error().rfind("m: ", 0), 0u) << bad.error();  // one line naming the file
+  EXPECT_EQ(bad.error().find('\n'), std::string::npos) << bad.error();
 }
 
 TEST_F(ModelTest, SubdivideOneQuadruplesTheFaceAndStillBuilds) {

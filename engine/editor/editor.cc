@@ -116,7 +116,7 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
     return -1;
   }, op);
   gesture_phase_ = gesture;
-  Result<OpReport> r = continues ? continue_gesture(op, gesture_key(op, vertex), solve_iterations_) : dispatch(op);
+  Result<OpReport> r = continues ? continue_gesture(op, vertex, solve_iterations_) : dispatch(op, vertex);
   gesture_phase_ = Gesture::kWhole;
   if (!r) {
     if (auto st = restore(std::move(before)); !st) return fail(r.error() + "; and restoring: " + st.error());
@@ -151,15 +151,14 @@ int Editor::resolve(const PointRef& p) const {
   return best;
 }
 
-Result<OpReport> Editor::dispatch(const EditOp& op) {
+Result<OpReport> Editor::dispatch(const EditOp& op, int vertex) {
   gesture_.clear();
   if (auto* o = std::get_if<ops::Mode>(&op)) return set_mode(o->mode);
   if (auto* o = std::get_if<ops::Drag>(&op)) {
-    const int v = resolve(o->point);
-    gesture_origin_ = face()[v];
-    return drag(v, o->to ? *o->to : gesture_origin_ + *o->by, o->inner, o->outer);
+    gesture_origin_ = face()[vertex];
+    return drag(vertex, o->to ? *o->to : gesture_origin_ + *o->by, o->inner, o->outer);
   }
-  if (auto* o = std::get_if<ops::Drag2d>(&op)) return drag2d(resolve(o->point), o->view, o->to_px, o->inner, o->outer);
+  if (auto* o = std::get_if<ops::Drag2d>(&op)) return drag2d(vertex, o->view, o->to_px, o->inner, o->outer);
   if (auto* o = std::get_if<ops::Semantic>(&op)) {
     std::optional<Region> region;
     if (o->region) region = Region{face()[resolve(o->region->center)], o->region->inner, o->region->outer};
@@ -173,23 +172,22 @@ Result<OpReport> Editor::dispatch(const EditOp& op) {
   return fail(std::string(edit_op_name(op)) + ": not handled");
 }
 
-Result<OpReport> Editor::continue_gesture(const EditOp& op, const std::string& key, int iterations) {
-  const std::string name = edit_op_name(op);
+Result<OpReport> Editor::continue_gesture(const EditOp& op, int vertex, int iterations) {
+  const std::string name = edit_op_name(op), key = gesture_key(op, vertex);
   if (gesture_.empty() || key != gesture_)
     return fail(name + ": no gesture " + (key.empty() ? name : key) + " to continue" +
                 (gesture_.empty() ? "" : " (the gesture under way is " + gesture_ + ")"));
   if (auto* o = std::get_if<ops::Drag>(&op)) {
     const Vec3 target = o->to ? *o->to : gesture_origin_ + *o->by;
-    const int v = resolve(o->point), m = model_.mirror.empty() ? v : model_.mirror[v];
+    const int v = vertex, m = model_.mirror.empty() ? v : model_.mirror[v];
     for (PositionTarget& t : state_.drags) {
       if (t.vertex == v) t.target = target;
       if (state_.symmetry && m != v && t.vertex == m) t.target = mirrored(target);
     }
   } else if (auto* o = std::get_if<ops::Drag2d>(&op)) {
     if (!view_projection(o->view).isApprox(state_.view_projection)) return fail("drag2d: the view changed during the gesture");
-    const int v = resolve(o->point);
     for (ProjectionTarget& t : state_.projections)
-      if (t.vertex == v) t.target = pixels_to_ndc(o->view, o->to_px);
+      if (t.vertex == vertex) t.target = pixels_to_ndc(o->view, o->to_px);
   } else if (auto* o = std::get_if<ops::Semantic>(&op)) {
     state_.sliders[o->feature].first = o->value;
     auto m = state_.sliders.find(o->feature + kMirrorSuffix);

@@ -105,7 +105,8 @@ class Editor {
     std::vector<PatchParams> params;
     BoneState bones;
   };
-  Result<OpReport> dispatch(const EditOp& op);  // a whole op or a gesture's beginning
+  // A whole op or a gesture's beginning; `vertex` is its point, resolved once by apply (-1: none).
+  Result<OpReport> dispatch(const EditOp& op, int vertex);
   Result<OpReport> drag(int vertex, const Vec3& target, double inner, double outer);
   Result<OpReport> drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer);
   Result<OpReport> semantic(const std::string& feature, double value, const std::optional<Region>& region);
@@ -119,7 +120,7 @@ class Editor {
   Result<OpReport> cancel_gesture();
   Result<OpReport> random_face(uint64_t seed, double scale);
   // A gesture's move or end: new values for the constraints it began, no new undo step.
-  Result<OpReport> continue_gesture(const EditOp& op, const std::string& key, int iterations);
+  Result<OpReport> continue_gesture(const EditOp& op, int vertex, int iterations);
 
   int resolve(const PointRef& p) const;  // the vertex a (validated) point means on the face now
   Status ensure_mode(EditMode mode);
