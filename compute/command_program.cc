@@ -16,12 +16,13 @@ constexpr VkDeviceSize kDiagArgs = offsetof(gpu::State, dispatch_diag),
 
 }  // namespace
 
-Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool, const SolverKernels* kernels,
-                                                               const Buffer* state, const DeviceLayout& layout,
-                                                               bool profile) {
+Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool, Transfer* transfer,
+                                                               const SolverKernels* kernels, const Buffer* state,
+                                                               const DeviceLayout& layout, bool profile) {
   std::unique_ptr<CommandProgram> p(new CommandProgram());
   p->context_ = pool->context();
   p->pool_ = pool;
+  p->transfer_ = transfer;
   p->kernels_ = kernels;
   p->state_ = state;
   p->patches_ = layout.K;
@@ -148,28 +149,61 @@ Status CommandProgram::record_stages() {
   return Ok{};
 }
 
-Result<CommandProgram::Run> CommandProgram::solve(int max_steps) {
+Status CommandProgram::replay(int chunk) {
+  run_.chunks.push_back(chunk);
+  run_.dispatches_recorded += chunks_[chunk].dispatches;
+  return pool_->submit(chunks_[chunk].cmd);
+}
+
+Status CommandProgram::start(int max_steps) {
+  if (running_) return fail("vulkan solver: a solve is in flight (poll or wait for it first)");
   if (!solve_recorded_)
     if (auto st = record_solve(); !st) return st;
-  Run run;
-  auto replay = [&](int chunk) -> Status {
-    run.chunks.push_back(chunk);
-    run.dispatches_recorded += chunks_[chunk].dispatches;
-    return pool_->submit_and_wait(chunks_[chunk].cmd);
-  };
+  run_ = {};
+  max_steps_ = max_steps;
+  steps_ = kFirstSteps;
   if (auto st = replay(kFirst); !st) return st;
-  int steps = kFirstSteps;
-  while (!state().done && steps < max_steps) {
-    ++run.done_reads;
-    if (auto st = replay(kMore); !st) return st;
-    steps += kMoreSteps;
+  running_ = true;
+  return Ok{};
+}
+
+// After each chunk the host reads the 4-byte done flag: done, or the step cap reached (then
+// the finish blends what there is), ends the solve; else the next chunk goes.
+Result<bool> CommandProgram::advance(bool wait) {
+  if (!running_) return true;
+  auto stop = [&](const std::string& why) {  // a failed submission or read ends the solve
+    running_ = false;
+    return fail(why);
+  };
+  for (;;) {
+    if (wait) {
+      if (auto st = pool_->wait(); !st) return stop(st.error());
+    } else {
+      auto ready = pool_->poll();
+      if (!ready) return stop(ready.error());
+      if (!*ready) return false;
+    }
+    if (run_.chunks.back() == kFinish) break;
+    uint32_t done = 0;
+    if (auto st = transfer_->read(*state_, offsetof(gpu::State, done), &done, 4); !st) return stop(st.error());
+    ++run_.done_reads;
+    if (done) break;
+    const bool more = steps_ < max_steps_;
+    if (more) steps_ += kMoreSteps;
+    if (auto st = replay(more ? kMore : kFinish); !st) return stop(st.error());
   }
-  if (!state().done)  // the step cap stopped it: blend what it has
-    if (auto st = replay(kFinish); !st) return st;
-  return run;
+  running_ = false;
+  return true;
+}
+
+Result<CommandProgram::Run> CommandProgram::solve(int max_steps) {
+  if (auto st = start(max_steps); !st) return st;
+  if (auto r = advance(true); !r) return r;
+  return run_;
 }
 
 Status CommandProgram::run(Stage stage) {
+  if (running_) return fail("vulkan solver: a solve is in flight (poll or wait for it first)");
   if (!stages_recorded_)
     if (auto st = record_stages(); !st) return st;
   return pool_->submit_and_wait(stages_[int(stage)]);

@@ -8,7 +8,8 @@
 // vertex(trial), accept, all dispatched indirectly with sizes accept.comp writes into the
 // State buffer: once the device is done they are 0, the remaining steps cost an empty
 // dispatch each, and the chunk's blend (sized the other way round) runs. After each chunk the
-// host reads the 4-byte done flag. The stages (energy, assemble, pcg, show) are the same
+// host reads the 4-byte done flag (through the Transfer, which counts it). A solve can be
+// waited for (solve) or driven from a frame loop (start, then advance without waiting). The stages (energy, assemble, pcg, show) are the same
 // kernels one at a time, for the tests and for show().
 #pragma once
 
@@ -18,6 +19,7 @@
 #include "shader_interface.h"
 #include "solver_kernels.h"
 #include "vulkan/command_pool.h"
+#include "vulkan/transfer.h"
 #include "vulkan_solver.h"
 
 namespace facesculpt {
@@ -35,11 +37,11 @@ class CommandProgram {
     kShow,      // predict, blend, normals of the current parameters
   };
 
-  // `state` is the State buffer (indirect arguments; read through its mapping). `profile`: a
-  // timestamp after every dispatch of a solve, for kernel_times().
-  static Result<std::unique_ptr<CommandProgram>> create(CommandPool* pool, const SolverKernels* kernels,
-                                                        const Buffer* state, const DeviceLayout& layout,
-                                                        bool profile);
+  // `state` is the State buffer (indirect arguments; its done flag read through `transfer`).
+  // `profile`: a timestamp after every dispatch of a solve, for kernel_times().
+  static Result<std::unique_ptr<CommandProgram>> create(CommandPool* pool, Transfer* transfer,
+                                                        const SolverKernels* kernels, const Buffer* state,
+                                                        const DeviceLayout& layout, bool profile);
   ~CommandProgram();
 
   // The buffers were rebound (grown): record everything again before the next replay.
@@ -50,9 +52,16 @@ class CommandProgram {
   struct Run {
     std::vector<int> chunks;  // which ran: 0 first, 1 more, 2 finish
     int dispatches_recorded = 0;
-    int done_reads = 0;  // times the host read the done flag between chunks
+    int done_reads = 0;  // times the host read the done flag (after each chunk but a finish)
   };
-  Result<Run> solve(int max_steps);
+  Result<Run> solve(int max_steps);  // start, then advance until it is over
+  // Submits the first chunk and returns (refused while a solve is in flight).
+  Status start(int max_steps);
+  // True once the solve is over; without `wait`, false while the device still works (the
+  // next chunk is submitted when one ends). True with no solve in flight.
+  Result<bool> advance(bool wait);
+  bool running() const { return running_; }
+  const Run& last_run() const { return run_; }
   Status run(Stage stage);
 
   // Per kernel, the dispatches of `run` that did work and their time; the empty dispatches
@@ -70,7 +79,7 @@ class CommandProgram {
     int dispatches = 0;
   };
   CommandProgram() = default;
-  const gpu::State& state() const { return *static_cast<const gpu::State*>(state_->mapped()); }
+  Status replay(int chunk);  // submits it, no wait
   Status begin(VkCommandBuffer cmd);
   void dispatch(VkCommandBuffer cmd, Kernel kernel, uint32_t push, uint32_t groups, VkDeviceSize indirect,
                 Chunk* timed = nullptr);
@@ -83,6 +92,7 @@ class CommandProgram {
 
   VulkanContext* context_ = nullptr;
   CommandPool* pool_ = nullptr;  // its command buffers are ours; may go first (~VulkanSolver)
+  Transfer* transfer_ = nullptr;
   const SolverKernels* kernels_ = nullptr;
   const Buffer* state_ = nullptr;
   uint32_t patches_ = 0, pairs_ = 0, vertex_groups_ = 0;
@@ -90,6 +100,10 @@ class CommandProgram {
   Chunk chunks_[3];  // first, more, finish
   VkCommandBuffer stages_[4] = {};  // per Stage
   bool solve_recorded_ = false, stages_recorded_ = false;
+  // The solve in flight (or the last): what ran, the steps submitted so far, the cap.
+  Run run_;
+  int steps_ = 0, max_steps_ = 0;
+  bool running_ = false;
   int recordings_ = 0;
 };
 

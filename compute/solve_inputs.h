@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <utility>
 #include <vector>
 
 #include "device_layout.h"
@@ -51,18 +52,17 @@ std::vector<PatchParams> unpack_params(const DeviceLayout& layout, const float* 
 // The residual rows the CPU reference would have (SolveReport::residuals).
 uint64_t residual_rows(const DeviceLayout& layout, const ConstraintSet& constraints);
 
-// Writes the elements of `next` that differ from `*cache` (or lie beyond it) to `dst`, makes
-// `next` the cache, and returns the bytes written: a solve uploads only what changed.
+// The runs [begin, end) of elements of `next` that differ from `cache` or lie beyond it: what
+// a solve uploads.
 template <class T>
-uint64_t write_changed(std::vector<T> next, std::vector<T>* cache, T* dst) {
-  uint64_t bytes = 0;
-  for (size_t i = 0; i < next.size(); ++i)
-    if (i >= cache->size() || std::memcmp(&(*cache)[i], &next[i], sizeof(T)) != 0) {
-      dst[i] = next[i];
-      bytes += sizeof(T);
-    }
-  *cache = std::move(next);
-  return bytes;
+std::vector<std::pair<size_t, size_t>> changed_runs(const std::vector<T>& next, const std::vector<T>& cache) {
+  std::vector<std::pair<size_t, size_t>> runs;
+  for (size_t i = 0; i < next.size(); ++i) {
+    if (i < cache.size() && std::memcmp(&cache[i], &next[i], sizeof(T)) == 0) continue;
+    if (!runs.empty() && runs.back().second == i) ++runs.back().second;
+    else runs.push_back({i, i + 1});
+  }
+  return runs;
 }
 
 }  // namespace facesculpt

@@ -1,6 +1,7 @@
 #include "vulkan_solver.h"
 
 #include <algorithm>
+#include <cstddef>
 #include <cstring>
 
 #include "command_program.h"
@@ -15,11 +16,15 @@
 namespace facesculpt {
 namespace {
 
-constexpr VkDeviceSize kReportBytes = 32;  // what a solve reads back: the State's first 8 words
+// What a solve reads back at its end: the State's first 8 words (energies, counts, done, slot).
+constexpr VkDeviceSize kReportBytes = offsetof(gpu::State, mu);
+static_assert(kReportBytes == 32);
 // Room for this many constraints (and twice as many terms) before the buffers first grow.
 constexpr uint32_t kInitialConstraints = 1024;
 
-const gpu::State& state_of(const Buffer& b) { return *static_cast<const gpu::State*>(b.mapped()); }
+HostTraffic since(const HostTraffic& now, const HostTraffic& start) {
+  return {now.h2d_bytes - start.h2d_bytes, now.d2h_bytes - start.d2h_bytes};
+}
 
 }  // namespace
 
@@ -50,8 +55,8 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   if (!transfer) return transfer;
   s->transfer_ = std::move(*transfer);
   if (auto st = s->create_buffers(); !st) return st;
-  auto program = CommandProgram::create(s->commands_.get(), s->kernels_.get(), &s->buffers_[gpu::kBindingState],
-                                        *s->layout_, options.profile);
+  auto program = CommandProgram::create(s->commands_.get(), s->transfer_.get(), s->kernels_.get(),
+                                        &s->buffers_[gpu::kBindingState], *s->layout_, options.profile);
   if (!program) return program;
   s->program_ = std::move(*program);
   if (auto st = s->upload_model(); !st) return st;
@@ -129,7 +134,8 @@ Status VulkanSolver::create_buffers() {
     if (auto st = make_buffer(a.binding, a.bytes, a.use, a.extra); !st) return st;
   for (const Buffer& b : buffers_)
     if (!b.handle()) return fail("vulkan solver: a binding has no buffer");  // a binding left out above
-  std::memset(buffers_[kBindingState].mapped(), 0, sizeof(State));
+  const State zero{};
+  if (auto st = transfer_->write(buffers_[kBindingState], 0, &zero, sizeof(zero)); !st) return st;
   uploaded_->constraint_capacity = kInitialConstraints;
   uploaded_->terms_capacity = uint32_t(K + 1 + 2 * 2 * kInitialConstraints);
   auto rest = context_->create_buffer(K * L.PS * f, VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
@@ -147,7 +153,15 @@ Status VulkanSolver::upload_model() {
   return transfer_->upload(rest_params_, 0, rest.data(), rest.size() * 4);
 }
 
+bool VulkanSolver::in_flight() const { return program_->running(); }
+
+Status VulkanSolver::idle() const {
+  if (program_->running()) return fail("vulkan solver: a solve is in flight (poll or wait for it first)");
+  return Ok{};
+}
+
 Status VulkanSolver::model_changed(const Model& model) {
+  if (auto st = idle(); !st) return st;
   if (&model != model_) return fail("vulkan solver: model_changed with a model other than its own");
   const std::vector<float> entry_mean = pack_entry_means(model);
   if (entry_mean.size() != size_t(layout_->E) * 4) return fail("vulkan solver: the model's patches changed shape");
@@ -155,6 +169,7 @@ Status VulkanSolver::model_changed(const Model& model) {
 }
 
 Status VulkanSolver::reset_to_rest() {
+  if (auto st = idle(); !st) return st;
   const VkDeviceSize bytes = VkDeviceSize(layout_->K) * layout_->PS * 4;
   const VkBufferCopy regions[2] = {{0, 0, bytes}, {0, bytes, bytes}};  // both slots: cur does not matter
   if (auto st = transfer_->copy(rest_params_, buffers_[gpu::kBindingParams], regions, 2); !st) return st;
@@ -169,6 +184,7 @@ Status VulkanSolver::show(const std::vector<PatchParams>& params) {
 }
 
 Status VulkanSolver::set_params(const std::vector<PatchParams>& params) {
+  if (auto st = idle(); !st) return st;
   if (params.size() != layout_->K) return fail("vulkan solver: parameters do not match the model's patches");
   for (const auto& p : params)
     if (p.alpha.size() != int(layout_->M) || !p.R.allFinite() || !p.t.allFinite() || !p.alpha.allFinite())
@@ -176,24 +192,25 @@ Status VulkanSolver::set_params(const std::vector<PatchParams>& params) {
   std::vector<float> packed = pack_params(*layout_, params);
   packed.insert(packed.end(), packed.begin(), packed.end());  // both slots
   if (auto st = transfer_->upload(buffers_[gpu::kBindingParams], 0, packed.data(), packed.size() * 4); !st) return st;
-  traffic_.h2d_bytes += packed.size() * 4;
   params_cache_ = params;
   params_known_ = true;
   return Ok{};
 }
 
 Result<std::vector<PatchParams>> VulkanSolver::read_params() {
-  const uint32_t cur = state_of(buffers_[gpu::kBindingState]).cur;
+  if (auto st = idle(); !st) return st;
+  uint32_t cur = 0;
+  if (auto st = transfer_->read(buffers_[gpu::kBindingState], offsetof(gpu::State, cur), &cur, 4); !st) return st;
   std::vector<float> q(size_t(layout_->K) * layout_->PS);
   const VkDeviceSize bytes = q.size() * 4;
   if (auto st = transfer_->download(buffers_[gpu::kBindingParams], cur * bytes, q.data(), bytes); !st) return st;
-  traffic_.d2h_bytes += bytes;
   params_cache_ = unpack_params(*layout_, q.data());
   params_known_ = true;
   return params_cache_;
 }
 
 Result<std::vector<Vec3>> VulkanSolver::read_face(std::vector<Vec3>* normals) {
+  if (auto st = idle(); !st) return st;
   const uint32_t V = layout_->V;
   std::vector<float> f(size_t(V) * 8);
   if (auto st = transfer_->download(buffers_[gpu::kBindingFace], 0, f.data(), f.size() * 4); !st) return st;
@@ -211,7 +228,7 @@ VkDeviceSize VulkanSolver::face_buffer_size() const { return buffers_[gpu::kBind
 
 // The constraint records and each patch's terms, only what changed; the buffers grow (and the
 // recorded commands, which name them, are recorded again) when a solve brings more.
-Status VulkanSolver::upload_constraints(const ConstraintSet& c, uint64_t* bytes) {
+Status VulkanSolver::upload_constraints(const ConstraintSet& c) {
   UploadedInputs& up = *uploaded_;
   std::vector<gpu::Constraint> records = pack_constraints(c);
   const uint32_t C = uint32_t(records.size());
@@ -225,8 +242,7 @@ Status VulkanSolver::upload_constraints(const ConstraintSet& c, uint64_t* bytes)
     program_->invalidate();
   }
   std::vector<uint32_t> terms = pack_terms(*layout_, records, c.weights);
-  *bytes += write_changed(std::move(records), &up.constraints,
-                          static_cast<gpu::Constraint*>(buffers_[gpu::kBindingConstraints].mapped()));
+  if (auto st = write_changed(std::move(records), &up.constraints, &buffers_[gpu::kBindingConstraints]); !st) return st;
   if (terms.size() > up.terms_capacity) {
     const uint32_t cap = std::max<uint32_t>(up.terms_capacity * 2, uint32_t(terms.size()));
     if (auto st = make_buffer(gpu::kBindingTerms, VkDeviceSize(cap) * 4, MemoryUse::kUpload); !st) return st;
@@ -234,39 +250,71 @@ Status VulkanSolver::upload_constraints(const ConstraintSet& c, uint64_t* bytes)
     up.terms.clear();
     program_->invalidate();
   }
-  *bytes += write_changed(std::move(terms), &up.terms, static_cast<uint32_t*>(buffers_[gpu::kBindingTerms].mapped()));
-  return Ok{};
+  return write_changed(std::move(terms), &up.terms, &buffers_[gpu::kBindingTerms]);
 }
 
 // The settings, and the constraint records, terms and bone targets that changed.
-Status VulkanSolver::upload_problem(const BoneState& bones, const ConstraintSet& c, const SolveOptions& opt,
-                                    uint64_t* bytes) {
-  if (auto st = upload_constraints(c, bytes); !st) return st;
-  *bytes += write_changed(pack_bone_targets(*layout_, *model_, bones, c), &uploaded_->targets,
-                          static_cast<BoneTarget*>(buffers_[gpu::kBindingSampleTarget].mapped()));
+Status VulkanSolver::upload_problem(const BoneState& bones, const ConstraintSet& c, const SolveOptions& opt) {
+  if (auto st = upload_constraints(c); !st) return st;
+  if (auto st = write_changed(pack_bone_targets(*layout_, *model_, bones, c), &uploaded_->targets,
+                              &buffers_[gpu::kBindingSampleTarget]);
+      !st)
+    return st;
   const gpu::SolveSettings settings = pack_settings(c, opt, uint32_t(uploaded_->constraints.size()));
-  std::memcpy(buffers_[gpu::kBindingSettings].mapped(), &settings, sizeof(settings));
-  *bytes += sizeof(settings);
+  return transfer_->write(buffers_[gpu::kBindingSettings], 0, &settings, sizeof(settings));
+}
+
+// The runs of `next` that differ from `*cache` (or lie beyond it) written to `dst`; `next`
+// becomes the cache. A solve uploads only what changed.
+template <class T>
+Status VulkanSolver::write_changed(std::vector<T> next, std::vector<T>* cache, Buffer* dst) {
+  for (const auto& [begin, end] : changed_runs(next, *cache))
+    if (auto st = transfer_->write(*dst, begin * sizeof(T), &next[begin], (end - begin) * sizeof(T)); !st) {
+      cache->clear();  // the device's copy is unknown now: all of it goes next time
+      return st;
+    }
+  *cache = std::move(next);
   return Ok{};
 }
 
-Result<SolveReport> VulkanSolver::solve_resident(const BoneState& bones, const ConstraintSet& constraints,
-                                                 const SolveOptions& options) {
+Status VulkanSolver::submit(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options) {
+  if (auto st = idle(); !st) return st;
   if (auto st = validate_constraints(*model_, bones, constraints); !st) return st;
   if (auto st = validate_levenberg(options.levenberg); !st) return st;
-  traffic_ = {};
-  if (auto st = upload_problem(bones, constraints, options, &traffic_.h2d_bytes); !st) return st;
+  call_start_ = transfer_->tally();
+  if (auto st = upload_problem(bones, constraints, options); !st) return st;
   // Room for rejected steps: the cap, plus the schedule's rejections in a row.
-  auto run = program_->solve(std::max(options.max_iterations, 1) + std::max(options.levenberg.max_rejections, 0));
-  if (!run) return run;
-  const gpu::State g = state_of(buffers_[gpu::kBindingState]);
-  traffic_.d2h_bytes += 4 * uint64_t(run->done_reads) + kReportBytes;  // the done flags, the report
-  traffic_.dispatches_recorded = run->dispatches_recorded;
-  traffic_.dispatches_run = CommandProgram::dispatches_run(g);
+  if (auto st = program_->start(std::max(options.max_iterations, 1) + std::max(options.levenberg.max_rejections, 0)); !st)
+    return st;
   params_known_ = false;
+  residuals_ = residual_rows(*layout_, constraints);
+  return Ok{};
+}
+
+Result<std::optional<SolveReport>> VulkanSolver::poll() {
+  auto over = program_->advance(false);
+  if (!over) return over;
+  if (!*over) return std::optional<SolveReport>();
+  auto rep = finish();
+  if (!rep) return rep;
+  return std::optional<SolveReport>(std::move(*rep));
+}
+
+Result<SolveReport> VulkanSolver::wait() {
+  if (auto over = program_->advance(true); !over) return over;
+  return finish();
+}
+
+// The report of the solve just over: its 32 bytes of State read back, the traffic measured.
+Result<SolveReport> VulkanSolver::finish() {
+  gpu::State g{};
+  if (auto st = transfer_->read(buffers_[gpu::kBindingState], 0, &g, kReportBytes); !st) return st;
+  const CommandProgram::Run& run = program_->last_run();
+  const HostTraffic moved = since(transfer_->tally(), call_start_);
+  traffic_ = {moved.h2d_bytes, moved.d2h_bytes, run.dispatches_recorded, CommandProgram::dispatches_run(g)};
   kernel_times_.clear();
   if (options_.profile) {
-    auto times = program_->kernel_times(*run, g);
+    auto times = program_->kernel_times(run, g);
     if (!times) return times;
     kernel_times_ = std::move(*times);
   }
@@ -276,11 +324,17 @@ Result<SolveReport> VulkanSolver::solve_resident(const BoneState& bones, const C
   rep.gn_iterations = int(g.gn_iterations);
   rep.pcg_iterations = int(g.pcg_iterations);
   rep.unknowns = int(layout_->K * layout_->N);
-  rep.residuals = int(residual_rows(*layout_, constraints));
+  rep.residuals = int(residuals_);
   rep.h2d_bytes = traffic_.h2d_bytes;
   rep.d2h_bytes = traffic_.d2h_bytes;
   rep.dispatches = traffic_.dispatches_run;
   return rep;
+}
+
+Result<SolveReport> VulkanSolver::solve_resident(const BoneState& bones, const ConstraintSet& constraints,
+                                                 const SolveOptions& options) {
+  if (auto st = submit(bones, constraints, options); !st) return st;
+  return wait();
 }
 
 Result<SolveReport> VulkanSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
@@ -289,32 +343,43 @@ Result<SolveReport> VulkanSolver::solve(const Model& model, const BoneState& bon
   if (model.patches.size() != L.K || model.mean_face.size() != L.V || model.modes != int(L.M))
     return fail("vulkan solver: solve called with a model other than the one it was created for");
   if (params->size() != L.K) return fail("solve: parameters do not match the model's patches");
-  uint64_t up = 0;
-  bool same = params_known_ && params_cache_.size() == params->size();
-  for (size_t k = 0; same && k < params->size(); ++k)
-    same = params_cache_[k].R == (*params)[k].R && params_cache_[k].t == (*params)[k].t &&
-           params_cache_[k].alpha == (*params)[k].alpha;
-  if (!same) {
-    if (auto st = set_params(*params); !st) return st;
-    up = traffic_.h2d_bytes;
-  }
+  // Checked before the parameters go up: a refused solve leaves the device as it was.
+  if (auto st = validate_constraints(*model_, bones, constraints); !st) return st;
+  if (auto st = validate_levenberg(options.levenberg); !st) return st;
+  const HostTraffic start = transfer_->tally();
+  if (auto st = sync_params(*params); !st) return st;
   auto rep = solve_resident(bones, constraints, options);
   if (!rep) return rep;
   auto out = read_params();
   if (!out) return out;
   *params = std::move(*out);
-  traffic_.h2d_bytes += up;
-  rep->h2d_bytes = traffic_.h2d_bytes;
-  rep->d2h_bytes = traffic_.d2h_bytes;
+  const HostTraffic moved = since(transfer_->tally(), start);
+  traffic_.h2d_bytes = rep->h2d_bytes = moved.h2d_bytes;
+  traffic_.d2h_bytes = rep->d2h_bytes = moved.d2h_bytes;
   return rep;
+}
+
+bool VulkanSolver::holds(const std::vector<PatchParams>& params) const {
+  bool same = params_known_ && params_cache_.size() == params.size();
+  for (size_t k = 0; same && k < params.size(); ++k)
+    same = params_cache_[k].R == params[k].R && params_cache_[k].t == params[k].t && params_cache_[k].alpha == params[k].alpha;
+  return same;
+}
+
+Status VulkanSolver::sync_params(const std::vector<PatchParams>& params) {
+  return holds(params) ? Status(Ok{}) : set_params(params);
+}
+
+Status VulkanSolver::keep(const std::vector<PatchParams>& params) {
+  return holds(params) ? Status(Ok{}) : show(params);
 }
 
 // For the test hooks: the problem uploaded, then the start of a solve (energy, predictions,
 // vertex means) and the blend at the current parameters.
 Status VulkanSolver::stage(const BoneState& bones, const ConstraintSet& constraints) {
+  if (auto st = idle(); !st) return st;
   if (auto st = validate_constraints(*model_, bones, constraints); !st) return st;
-  uint64_t bytes = 0;
-  if (auto st = upload_problem(bones, constraints, SolveOptions(), &bytes); !st) return st;
+  if (auto st = upload_problem(bones, constraints, SolveOptions()); !st) return st;
   return program_->run(CommandProgram::Stage::kEnergy);
 }
 

@@ -2,12 +2,14 @@
 // the block-sparse normal equations, block-Jacobi PCG, the Gauss-Newton update with its step
 // acceptance, and the patch blending, all as GLSL compute kernels (compute/*.comp) on
 // buffers that stay on the device. Command buffers recorded once run a whole solve; the
-// device decides when to stop (indirect dispatches shrink to zero), and the host reads back
-// 32 bytes of results. Float32 on the device; the CPU reference (engine/solver/gauss_newton)
+// device decides when to stop (indirect dispatches shrink to zero); the host reads a 4-byte
+// done flag after each chunk of steps and 32 bytes of results at the end, and every byte it
+// moves is counted where it moves (Buffer::write / read, HostTraffic). Float32 on the device; the CPU reference (engine/solver/gauss_newton)
 // is double. Installed; the test hooks are in vulkan_solver_testing.h (not installed).
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -61,17 +63,38 @@ class VulkanSolver : public Solver {
   // Re-uploads the patch means (after baking rewrote them in the model this solver was made for).
   Status model_changed(const Model& model) override;
 
+  // The parameters stay on the device between solves: keep is show() when `params` differ
+  // from the device's, solve_kept is solve_resident.
+  bool keeps_params() const override { return true; }
+  Status keep(const std::vector<PatchParams>& params) override;
+  Result<SolveReport> solve_kept(const BoneState& bones, const ConstraintSet& constraints,
+                                 const SolveOptions& options) override {
+    return solve_resident(bones, constraints, options);
+  }
+
   // Warm-starts from the parameters on the device and leaves the result there; the face
   // buffer holds the blended result when it returns. Uploads only constraint records and bone
-  // targets that changed since the last solve, plus 128 bytes of settings; reads 32 bytes.
+  // targets that changed since the last solve, plus 128 bytes of settings; reads the done
+  // flag after each chunk (4 bytes) and 32 bytes of results.
   Result<SolveReport> solve_resident(const BoneState& bones, const ConstraintSet& constraints,
                                      const SolveOptions& options);
+  // The same without blocking (docs/embedding.md): submit uploads the problem and starts the
+  // solve; poll returns the report once it is over (nothing while the device still works)
+  // and submits its next chunk when one ends; wait blocks until it is over. One solve at a
+  // time: while one is in flight every other call but poll and wait is refused, and the face
+  // buffer is being written.
+  Status submit(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options);
+  Result<std::optional<SolveReport>> poll();
+  Result<SolveReport> wait();
+  bool in_flight() const;
 
   Status reset_to_rest();  // the model's rest parameters, copied on the device (no host bytes)
   // Uploads `params` and blends them into the face buffer (after an undo, say, which changes
   // the face without a solve).
   Status show(const std::vector<PatchParams>& params);
   Status set_params(const std::vector<PatchParams>& params);
+  // set_params unless the device holds `params` already (as far as this solver knows).
+  Status sync_params(const std::vector<PatchParams>& params);
   Result<std::vector<PatchParams>> read_params();
   // The blended face read back (#V positions; normals too when asked): for export and tests.
   Result<std::vector<Vec3>> read_face(std::vector<Vec3>* normals = nullptr);
@@ -91,9 +114,13 @@ class VulkanSolver : public Solver {
   Status create_buffers();
   Status make_buffer(uint32_t binding, VkDeviceSize bytes, MemoryUse use, VkBufferUsageFlags extra = 0);
   Status upload_model();
-  Status upload_constraints(const ConstraintSet& constraints, uint64_t* bytes);
-  Status upload_problem(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options,
-                        uint64_t* bytes);
+  Status idle() const;  // refuses while a solve is in flight
+  bool holds(const std::vector<PatchParams>& params) const;  // the device has them, as far as known
+  Status upload_constraints(const ConstraintSet& constraints);
+  Status upload_problem(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options);
+  template <class T>
+  Status write_changed(std::vector<T> next, std::vector<T>* cache, Buffer* dst);
+  Result<SolveReport> finish();
   Status stage(const BoneState& bones, const ConstraintSet& constraints);  // for the test hooks
   friend class VulkanSolverTesting;
 
@@ -111,6 +138,8 @@ class VulkanSolver : public Solver {
   std::vector<PatchParams> params_cache_;  // the device's parameters, when known
   bool params_known_ = false;
   SolveTraffic traffic_;
+  HostTraffic call_start_;   // the transfer's tally when the solve in flight was submitted
+  uint64_t residuals_ = 0;   // of the solve in flight
   std::vector<KernelTime> kernel_times_;
 };
 

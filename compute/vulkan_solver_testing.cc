@@ -10,12 +10,13 @@
 namespace facesculpt {
 
 gpu::State VulkanSolverTesting::state() const {
-  gpu::State g;
-  std::memcpy(&g, s_.buffers_[gpu::kBindingState].mapped(), sizeof(g));
+  gpu::State g{};
+  (void)s_.buffers_[gpu::kBindingState].read(0, &g, sizeof(g));  // a test hook: counted, not tallied
   return g;
 }
 
 int VulkanSolverTesting::recordings() const { return s_.program_->recordings(); }
+CommandProgram::Run VulkanSolverTesting::last_run() const { return s_.program_->last_run(); }
 uint64_t VulkanSolverTesting::buffers_created() const { return s_.context_->buffers_created(); }
 uint64_t VulkanSolverTesting::pipelines_created() const { return s_.kernels_->set->pipelines_created(); }
 
@@ -50,13 +51,16 @@ Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const
 }
 
 Result<Eigen::VectorXd> VulkanSolverTesting::pcg(double mu, int iterations, double tolerance, int* used) {
-  auto* settings = static_cast<gpu::SolveSettings*>(s_.buffers_[gpu::kBindingSettings].mapped());
-  settings->max_pcg = uint32_t(iterations);
-  settings->pcg_tol = float(tolerance);
-  auto* g = static_cast<gpu::State*>(s_.buffers_[gpu::kBindingState].mapped());
-  g->done = 0;
-  g->mu = float(mu);
-  g->pcg_iterations = 0;
+  gpu::SolveSettings settings{};
+  if (auto st = s_.buffers_[gpu::kBindingSettings].read(0, &settings, sizeof(settings)); !st) return st;
+  settings.max_pcg = uint32_t(iterations);
+  settings.pcg_tol = float(tolerance);
+  if (auto st = s_.buffers_[gpu::kBindingSettings].write(0, &settings, sizeof(settings)); !st) return st;
+  gpu::State g = state();
+  g.done = 0;
+  g.mu = float(mu);
+  g.pcg_iterations = 0;
+  if (auto st = s_.buffers_[gpu::kBindingState].write(0, &g, sizeof(g)); !st) return st;
   if (auto st = s_.program_->run(CommandProgram::Stage::kPcg); !st) return st;
   if (used) *used = int(state().pcg_iterations);
   auto x = download(gpu::kBindingCg, size_t(s_.layout_->K) * s_.layout_->N);  // x is first in Cg

@@ -5,6 +5,7 @@
 
 #include <Eigen/Dense>
 
+#include "command_program.h"
 #include "shader_interface.h"
 #include "solver/gauss_newton.h"
 #include "vulkan_solver.h"
@@ -30,6 +31,7 @@ class VulkanSolverTesting {
   // The solve's state on the device (after solve_resident: its counters and final mu).
   gpu::State state() const;
   int recordings() const;  // times the solve's command buffers were recorded
+  CommandProgram::Run last_run() const;  // the chunks the last solve replayed, its done-flag reads
   uint64_t buffers_created() const;
   uint64_t pipelines_created() const;
 

@@ -20,7 +20,7 @@ double max_distance(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return d;
 }
 
-class ViewportTest : public ::testing::Test {
+class ViewportTest : public ::testing::Test, public PickTargets {
  protected:
   static void SetUpTestSuite() {
     auto m = load_model(TEST_MODEL);
@@ -43,10 +43,11 @@ class ViewportTest : public ::testing::Test {
     jaw_bvh_ = std::make_unique<TriangleBvh>(jaw_drawn_, model_->jaw.triangles);
   }
   View view() const { return camera_view(editor_->model(), 1280, 800, camera_); }
-  Scene scene() const {
-    return {view(), &face_, face_bvh_.get(), jaw_bvh_.get(), editor_->jaw_translate(), editor_->jaw_rotate_deg(),
-            editor_->symmetry()};
-  }
+  // PickTargets, counting what the viewport asks for.
+  const std::vector<Vec3>* face() override { return ++face_asked_, &face_; }
+  const TriangleBvh* face_bvh() override { return face_bvh_.get(); }
+  const TriangleBvh* jaw_bvh() override { return jaw_bvh_.get(); }
+  Scene scene() { return {view(), this, editor_->jaw_translate(), editor_->jaw_rotate_deg(), editor_->symmetry()}; }
   Px pixel_of(const Vec3& x) const { return project_to_pixels(view(), x) + Px(kPanelWidth, 0); }
 
   // Applies the edits asked for, as the studio's Workspace does; they must all succeed.
@@ -82,6 +83,7 @@ class ViewportTest : public ::testing::Test {
   std::unique_ptr<Editor> editor_;
   std::vector<Vec3> face_, jaw_drawn_;
   std::unique_ptr<TriangleBvh> face_bvh_, jaw_bvh_;
+  int face_asked_ = 0;
   Viewport viewport_;
   Camera camera_;
   DragTool tool_;
@@ -106,6 +108,9 @@ TEST_F(ViewportTest, DragOnTheNoseTipMovesItTowardTheDrag) {
   EXPECT_EQ(d->inner, 15);
   EXPECT_EQ(d->outer, 40);
   EXPECT_TRUE(frame().empty()) << "the beginning solved this frame already";
+  // Once the press has picked, the gesture's frames pick nothing: no face comes to the host.
+  const int asked = face_asked_;
+  EXPECT_EQ(viewport_.focus(scene()), picked);
   for (int i = 0; i < 2; ++i) {  // the mouse still: the gesture goes on converging
     auto move = frame();
     ASSERT_EQ(move.size(), 1u);
@@ -113,6 +118,7 @@ TEST_F(ViewportTest, DragOnTheNoseTipMovesItTowardTheDrag) {
   }
   EXPECT_TRUE(feed(InputEvent::move(p0 + Px(20, 0))).empty());
   EXPECT_EQ(frame().size(), 1u);
+  EXPECT_EQ(face_asked_, asked) << "a frame of the gesture asked for the face";
   auto end = feed(InputEvent::release(Button::kLeft, p0 + Px(20, 0)));
   ASSERT_EQ(end.size(), 1u);
   EXPECT_EQ(end[0].gesture, Gesture::kEnd);

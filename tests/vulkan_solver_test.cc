@@ -150,24 +150,49 @@ TEST_P(VulkanSolverTest, RepeatedSolvesReplayAndMoveOnlyWhatChanged) {
   const uint64_t buffers = hooks_->buffers_created(), pipelines = hooks_->pipelines_created();
   const int recordings = hooks_->recordings();
   EXPECT_EQ(recordings, 1);
-  // The same constraints again, warm: only the 128 bytes of settings go up, 32 come back.
-  auto again = solver_->solve_resident(sc->bones, sc->constraints, opt);
+  // The same constraints again, warm: only the 128 bytes of settings go up; the done flag
+  // after each chunk and 32 bytes of results come back. The report is what the buffers
+  // themselves counted (HostTraffic), so no byte moves that the figure leaves out.
+  auto counted = [&](auto&& solve, HostTraffic* moved) {
+    const HostTraffic before = context_->host_traffic();
+    auto r = solve();
+    const HostTraffic after = context_->host_traffic();
+    *moved = {after.h2d_bytes - before.h2d_bytes, after.d2h_bytes - before.d2h_bytes};
+    return r;
+  };
+  HostTraffic moved;
+  auto again = counted([&] { return solver_->solve_resident(sc->bones, sc->constraints, opt); }, &moved);
   ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->h2d_bytes, moved.h2d_bytes);
+  EXPECT_EQ(again->d2h_bytes, moved.d2h_bytes);
   EXPECT_EQ(again->h2d_bytes, sizeof(gpu::SolveSettings));
   EXPECT_EQ(sizeof(gpu::SolveSettings), 128u);
-  EXPECT_EQ(again->d2h_bytes, 32u);
+  const int chunks = hooks_->last_run().done_reads;
+  EXPECT_GE(chunks, 1);
+  EXPECT_EQ(again->d2h_bytes, 32u + 4u * chunks);
   EXPECT_LE(again->final_energy, first->final_energy * (1 + 1e-5));
   // The dragged target moves: one 20-byte record more.
-  ConstraintSet moved = sc->constraints;
-  moved.positions[0].target += Vec3(0, 0, 1);
-  auto drag = solver_->solve_resident(sc->bones, moved, opt);
+  ConstraintSet moved_set = sc->constraints;
+  moved_set.positions[0].target += Vec3(0, 0, 1);
+  auto drag = counted([&] { return solver_->solve_resident(sc->bones, moved_set, opt); }, &moved);
   ASSERT_TRUE(drag.ok());
   EXPECT_EQ(drag->h2d_bytes, 128u + 20u);
-  EXPECT_EQ(drag->d2h_bytes, 32u);
+  EXPECT_EQ(drag->h2d_bytes, moved.h2d_bytes);
+  EXPECT_EQ(drag->d2h_bytes, moved.d2h_bytes);
+  EXPECT_EQ(drag->d2h_bytes, 32u + 4u * hooks_->last_run().done_reads);
   EXPECT_GT(drag->dispatches, 0);
   EXPECT_EQ(hooks_->buffers_created(), buffers);
   EXPECT_EQ(hooks_->pipelines_created(), pipelines);
   EXPECT_EQ(hooks_->recordings(), recordings);
+  // The Solver interface's path reads the parameters back: counted too, the same way.
+  auto params = rest_params(*model_);
+  auto whole = counted([&] { return solver_->solve(*model_, sc->bones, sc->constraints, &params, opt); }, &moved);
+  ASSERT_TRUE(whole.ok()) << whole.error();
+  EXPECT_EQ(whole->h2d_bytes, moved.h2d_bytes);
+  EXPECT_EQ(whole->d2h_bytes, moved.d2h_bytes);
+  const uint64_t param_bytes = uint64_t(model_->patches.size()) * (12 + model_->modes) * 4;
+  EXPECT_EQ(whole->d2h_bytes, 32u + 4u * hooks_->last_run().done_reads + 4u + param_bytes);  // + the slot, the parameters
+  EXPECT_GE(whole->h2d_bytes, 2 * param_bytes);  // the rest parameters went up (both slots)
 }
 
 TEST_P(VulkanSolverTest, HonoursTheIterationCapAndBlendsWhatItHas) {
@@ -231,9 +256,14 @@ TEST_P(VulkanSolverTest, FollowsTheUploadedLevenbergSchedule) {
 TEST_P(VulkanSolverTest, RejectsBadInputWithoutTouchingTheDevice) {
   auto sc = make_scenario(*model_, "direct");
   ASSERT_TRUE(sc.ok());
+  ASSERT_TRUE(solver_->reset_to_rest().ok());
+  auto rest = solver_->read_params();
+  ASSERT_TRUE(rest.ok());
+  const HostTraffic before = context_->host_traffic();
   ConstraintSet bad = sc->constraints;
   bad.positions[3].target.x() = std::nan("");
   auto params = rest_params(*model_);
+  params[0].t.x() += 1;  // would be uploaded by a solve that got that far
   auto r = solver_->solve(*model_, sc->bones, bad, &params, SolveOptions());
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().find("position target 3"), std::string::npos) << r.error();
@@ -246,6 +276,45 @@ TEST_P(VulkanSolverTest, RejectsBadInputWithoutTouchingTheDevice) {
   other.patches.pop_back();
   params = rest_params(other);
   EXPECT_FALSE(solver_->solve(other, sc->bones, sc->constraints, &params, SolveOptions()).ok());
+  // Not a byte written to the device, and its parameters as they were.
+  EXPECT_EQ(context_->host_traffic().h2d_bytes, before.h2d_bytes);
+  auto after = solver_->read_params();
+  ASSERT_TRUE(after.ok());
+  for (size_t k = 0; k < rest->size(); ++k) {
+    EXPECT_EQ((*after)[k].t, (*rest)[k].t) << "patch " << k;
+    EXPECT_EQ((*after)[k].alpha, (*rest)[k].alpha) << "patch " << k;
+  }
+}
+
+// The non-blocking solve: submit returns at once, poll reports the same solve as the blocking
+// call, and nothing else touches the solver while it is in flight.
+TEST_P(VulkanSolverTest, SubmitAndPollGiveTheBlockingSolve) {
+  auto sc = make_scenario(*model_, "direct");
+  ASSERT_TRUE(sc.ok());
+  SolveOptions opt;
+  ASSERT_TRUE(solver_->reset_to_rest().ok());
+  auto blocking = solver_->solve_resident(sc->bones, sc->constraints, opt);
+  ASSERT_TRUE(blocking.ok()) << blocking.error();
+  ASSERT_TRUE(solver_->reset_to_rest().ok());
+  ASSERT_TRUE(solver_->submit(sc->bones, sc->constraints, opt).ok());
+  EXPECT_TRUE(solver_->in_flight());
+  const auto busy = solver_->read_face();
+  ASSERT_FALSE(busy.ok());
+  EXPECT_NE(busy.error().find("in flight"), std::string::npos) << busy.error();
+  EXPECT_FALSE(solver_->submit(sc->bones, sc->constraints, opt).ok());
+  std::optional<SolveReport> rep;
+  int polls = 0;
+  while (!rep) {
+    auto p = solver_->poll();
+    ASSERT_TRUE(p.ok()) << p.error();
+    rep = *p;
+    ++polls;
+  }
+  EXPECT_FALSE(solver_->in_flight());
+  EXPECT_GE(polls, 1);
+  EXPECT_EQ(rep->gn_iterations, blocking->gn_iterations);
+  EXPECT_EQ(rep->final_energy, blocking->final_energy);  // the same commands on the same data
+  EXPECT_TRUE(solver_->read_face().ok());
 }
 
 // The sculpting core on the Vulkan backend: edits across a bake (which re-uploads the patch

@@ -75,12 +75,35 @@ Status Editor::reset(uint64_t seed) {
   return restore(initial_);
 }
 
-// Puts a snapshot back: the model's baked means and offsets too, so that the face is exact.
+// Puts a snapshot back: the model's baked means and offsets too, so that the face is exact;
+// a backend that keeps the parameters gets them back and shows their face.
 Status Editor::restore(State s) {
   state_ = std::move(s);
   for (size_t k = 0; k < model_.patches.size(); ++k) model_.patches[k].mean = state_.means[k];
   for (size_t j = 0; j < model_.samples.size(); ++j) model_.samples[j].offset = state_.offsets[j];
-  if (solver_) return solver_->model_changed(model_);
+  if (!solver_) return Ok{};
+  if (auto st = solver_->model_changed(model_); !st) return st;
+  return solver_->keeps_params() ? solver_->keep(state_.params) : Status(Ok{});
+}
+
+Editor::MoveState Editor::move_state() const {
+  return {state_.drags, state_.projections, state_.sliders, state_.skull_pc, state_.jaw_pc, state_.jaw_translate,
+          state_.jaw_rotate, state_.bones, kept_ ? std::vector<PatchParams>() : state_.params};
+}
+
+// A failed frame: what the move set goes back; the kept parameters go back to where the
+// gesture began (the frames before it are not kept apart), on the host they are as before.
+Status Editor::restore_move(MoveState m) {
+  state_.drags = std::move(m.drags);
+  state_.projections = std::move(m.projections);
+  state_.sliders = std::move(m.sliders);
+  state_.skull_pc = std::move(m.skull_pc);
+  state_.jaw_pc = std::move(m.jaw_pc);
+  state_.jaw_translate = m.jaw_translate;
+  state_.jaw_rotate = m.jaw_rotate;
+  state_.bones = std::move(m.bones);
+  if (kept_) return solver_->keep(state_.params);
+  state_.params = std::move(m.params);
   return Ok{};
 }
 
@@ -104,11 +127,16 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
     if (r) log_.push_back(op);
     return r;
   }
-  State before = state_;
+  const bool continues = gesture == Gesture::kMove || gesture == Gesture::kEnd;
+  // A gesture's frames change only what a move sets (copying the whole state each frame
+  // would cost more than the frame's solve at the paper's scale); other ops snapshot it all.
+  std::optional<State> before;
+  std::optional<MoveState> move_before;
+  if (gesture == Gesture::kMove) move_before = move_state();
+  else before = state_;
   const uint64_t draws = draws_;
   const std::string gesture_before = gesture_;
   const Vec3 origin_before = gesture_origin_;
-  const bool continues = gesture == Gesture::kMove || gesture == Gesture::kEnd;
   solve_iterations_ = gesture == Gesture::kBegin || gesture == Gesture::kMove ? options_.gesture_iterations
                                                                                : options_.iterations;
   const int vertex = std::visit([&](const auto& o) -> int {
@@ -119,7 +147,8 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   Result<OpReport> r = continues ? continue_gesture(op, vertex, solve_iterations_) : dispatch(op, vertex);
   gesture_phase_ = Gesture::kWhole;
   if (!r) {
-    if (auto st = restore(std::move(before)); !st) return fail(r.error() + "; and restoring: " + st.error());
+    const Status st = before ? restore(std::move(*before)) : restore_move(std::move(*move_before));
+    if (!st) return fail(r.error() + "; and restoring: " + st.error());
     draws_ = draws;
     gesture_ = gesture_before;
     gesture_origin_ = origin_before;
@@ -127,8 +156,8 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   }
   // A mode op that changes nothing is no undo step (it is logged: the session is every op).
   const auto* mode = std::get_if<ops::Mode>(&op);
-  if (!continues && !(mode && before.mode == state_.mode)) {
-    undo_.push_back(std::move(before));
+  if (!continues && !(mode && before->mode == state_.mode)) {
+    undo_.push_back(std::move(*before));
     if (gesture == Gesture::kBegin) {  // back if the gesture is cancelled
       gesture_redo_ = std::move(redo_);
       gesture_draws_ = draws;
@@ -279,14 +308,25 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   // that a session reproduces the face bit for bit; it begins from here too.
   if (gesture_phase_ == Gesture::kBegin) gesture_params_ = state_.params;
   if (gesture_phase_ == Gesture::kEnd) state_.params = gesture_params_;
+  // A gesture's frames on a backend that keeps the parameters (docs/design.md#vulkan) stay
+  // there: each warm-starts from the last, nothing comes back but the report, and params()
+  // stay where the gesture began until its end solves as above (one upload, one read).
+  const bool frame = gesture_phase_ == Gesture::kBegin || gesture_phase_ == Gesture::kMove;
+  const bool kept = frame && solver_->keeps_params();
+  if (kept && gesture_phase_ == Gesture::kBegin)
+    if (auto st = solver_->keep(state_.params); !st) return fail(op + ": " + st.error());
   const auto t0 = std::chrono::steady_clock::now();
   SolveOptions opt;
   opt.max_iterations = max_iterations;
-  auto rep = solver_->solve(model_, state_.bones, c, &state_.params, opt);
+  auto rep = kept ? solver_->solve_kept(state_.bones, c, opt) : solver_->solve(model_, state_.bones, c, &state_.params, opt);
   r.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  kept_ = kept;
   if (!rep) return fail(op + ": " + rep.error());
+  r.h2d_bytes = rep->h2d_bytes;
+  r.d2h_bytes = rep->d2h_bytes;
   // No silent failure: a solve that overflowed, or ended above where it started (every
   // accepted step lowers E, docs/design.md#levenberg), is an error and apply() undoes the op.
+  // (Kept parameters that overflowed show in the energy, which the device computes from them.)
   bool finite = std::isfinite(rep->initial_energy) && std::isfinite(rep->final_energy);
   for (const PatchParams& q : state_.params) finite = finite && q.R.allFinite() && q.t.allFinite() && q.alpha.allFinite();
   if (!finite) return fail(op + ": the solve diverged (the energy or the parameters are not finite)");

@@ -48,6 +48,7 @@ struct OpReport {
   double solve_ms = 0;
   int gn_iterations = 0, pcg_iterations = 0;
   double energy_before = 0, energy_after = 0;
+  uint64_t h2d_bytes = 0, d2h_bytes = 0;  // what its solve moved to and from a device (0 on the CPU)
 };
 
 class Editor {
@@ -67,6 +68,10 @@ class Editor {
   // Back to the model's mean face with no history, no log, a new seed (opening a session).
   Status reset(uint64_t seed);
 
+  // The face and the parameters. During a gesture on a backend that keeps the parameters
+  // (Solver::keeps_params: Vulkan), both stay where the gesture began, and the face the
+  // frames solve is the backend's (VulkanSolver::face_buffer); the gesture's end brings them
+  // up to date.
   std::vector<Vec3> face() const { return blend(model_, state_.params); }
   const BoneState& bones() const { return state_.bones; }
   EditMode mode() const { return state_.mode; }
@@ -122,6 +127,20 @@ class Editor {
   // A gesture's move or end: new values for the constraints it began, no new undo step.
   Result<OpReport> continue_gesture(const EditOp& op, int vertex, int iterations);
 
+  // What a gesture's move sets, snapshot per frame instead of the whole State (params: the
+  // host's, when the backend does not keep them).
+  struct MoveState {
+    std::vector<PositionTarget> drags;
+    std::vector<ProjectionTarget> projections;
+    std::map<std::string, std::pair<double, std::optional<Region>>> sliders;
+    Eigen::VectorXd skull_pc, jaw_pc;
+    Vec3 jaw_translate, jaw_rotate;
+    BoneState bones;
+    std::vector<PatchParams> params;
+  };
+  MoveState move_state() const;
+  Status restore_move(MoveState m);
+
   int resolve(const PointRef& p) const;  // the vertex a (validated) point means on the face now
   Status ensure_mode(EditMode mode);
   Status restore(State s);
@@ -143,6 +162,7 @@ class Editor {
   std::vector<State> gesture_redo_;  // the redo history when the gesture began
   uint64_t gesture_draws_ = 0;               // draws_ when it began
   std::vector<PatchParams> gesture_params_;  // the parameters its first solve started from
+  bool kept_ = false;  // the last solve left its result with the backend only (a gesture frame)
   Gesture gesture_phase_ = Gesture::kWhole;  // of the op being applied
   State state_, initial_;
   std::vector<State> undo_, redo_;

@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "model/model.h"
@@ -102,6 +103,17 @@ class Solver {
   // Solves from `params` (warm start) and leaves the result there.
   virtual Result<SolveReport> solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
                                     std::vector<PatchParams>* params, const SolveOptions& options) = 0;
+
+  // Backends that keep the parameters where they solve (the Vulkan device) let the frames of
+  // a gesture stay there (docs/design.md#vulkan): keep() makes `params` the kept ones and
+  // their blend the shown face (moving them only if they differ from what is kept);
+  // solve_kept() warm-starts from the kept parameters and leaves the result and its blend
+  // there, nothing read back but the report. Others keep nothing (keeps_params() false).
+  virtual bool keeps_params() const { return false; }
+  virtual Status keep(const std::vector<PatchParams>&) { return fail(std::string(name()) + ": keeps no parameters"); }
+  virtual Result<SolveReport> solve_kept(const BoneState&, const ConstraintSet&, const SolveOptions&) {
+    return fail(std::string(name()) + ": keeps no parameters");
+  }
 };
 
 }  // namespace facesculpt

@@ -36,7 +36,8 @@ Result<VkCommandBuffer> CommandPool::allocate() {
   return cmd;
 }
 
-Status CommandPool::submit_and_wait(VkCommandBuffer cmd) {
+Status CommandPool::submit(VkCommandBuffer cmd) {
+  if (pending_) return fail("vulkan: a submission is still running (wait for it first)");
   VkDevice d = context_->device();
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;
@@ -45,10 +46,29 @@ Status CommandPool::submit_and_wait(VkCommandBuffer cmd) {
   if (VkResult r = vkQueueSubmit(context_->queue(), 1, &si, fence_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkQueueSubmit", r);
   pending_ = true;
-  if (VkResult r = vkWaitForFences(d, 1, &fence_, VK_TRUE, UINT64_MAX); r != VK_SUCCESS)
+  return Ok{};
+}
+
+Result<bool> CommandPool::poll() {
+  if (!pending_) return true;
+  const VkResult r = vkGetFenceStatus(context_->device(), fence_);
+  if (r == VK_NOT_READY) return false;
+  if (r != VK_SUCCESS) return vk_fail("vulkan: vkGetFenceStatus", r);
+  pending_ = false;
+  return true;
+}
+
+Status CommandPool::wait() {
+  if (!pending_) return Ok{};
+  if (VkResult r = vkWaitForFences(context_->device(), 1, &fence_, VK_TRUE, UINT64_MAX); r != VK_SUCCESS)
     return vk_fail("vulkan: vkWaitForFences", r);
   pending_ = false;
   return Ok{};
+}
+
+Status CommandPool::submit_and_wait(VkCommandBuffer cmd) {
+  if (auto st = submit(cmd); !st) return st;
+  return wait();
 }
 
 Status begin_commands(VkCommandBuffer cmd, VkCommandBufferUsageFlags flags) {

@@ -1,6 +1,7 @@
-// Command buffers on the context's one queue, recorded once and replayed, and a blocking
-// submit: the solver reads what the device decided after every submission, so one fence
-// serves them all.
+// Command buffers on the context's one queue, recorded once and replayed, and one submission
+// at a time on one fence: the solver reads what the device decided after every submission.
+// A submission can be waited for (submit_and_wait) or polled (submit, then poll), so that a
+// host's frame loop need not block on a solve.
 #pragma once
 
 #include <vulkan/vulkan.h>
@@ -24,6 +25,12 @@ class CommandPool {
   Result<VkCommandBuffer> allocate();
   // Runs `cmd` on the queue and waits until it is done.
   Status submit_and_wait(VkCommandBuffer cmd);
+  // Starts `cmd` (refused while another submission runs); poll() says whether it is done
+  // without blocking, wait() blocks until it is. Both are true / Ok with nothing running.
+  Status submit(VkCommandBuffer cmd);
+  Result<bool> poll();
+  Status wait();
+  bool pending() const { return pending_; }
   VulkanContext* context() const { return context_; }
 
  private:

@@ -23,14 +23,23 @@ Status Transfer::ensure_staging(Buffer* staging, VkDeviceSize bytes, VkBufferUsa
   return Ok{};
 }
 
-Status Transfer::upload(const Buffer& dst, VkDeviceSize offset, const void* data, VkDeviceSize bytes) {
+Status Transfer::write(Buffer& dst, VkDeviceSize offset, const void* data, VkDeviceSize bytes) {
+  if (auto st = dst.write(offset, data, bytes); !st) return st;
+  tally_.h2d_bytes += bytes;
+  return Ok{};
+}
+
+Status Transfer::read(const Buffer& src, VkDeviceSize offset, void* data, VkDeviceSize bytes) {
+  if (auto st = src.read(offset, data, bytes); !st) return st;
+  tally_.d2h_bytes += bytes;
+  return Ok{};
+}
+
+Status Transfer::upload(Buffer& dst, VkDeviceSize offset, const void* data, VkDeviceSize bytes) {
   if (bytes == 0) return Ok{};
-  if (dst.host_visible()) {
-    std::memcpy(static_cast<char*>(dst.mapped()) + offset, data, bytes);
-    return Ok{};
-  }
+  if (dst.host_visible()) return write(dst, offset, data, bytes);
   if (auto st = ensure_staging(&up_, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, MemoryUse::kUpload); !st) return st;
-  std::memcpy(up_.mapped(), data, bytes);
+  if (auto st = write(up_, 0, data, bytes); !st) return st;
   const VkBufferCopy region{0, offset, bytes};
   return copy(up_, dst, &region, 1);
 }
@@ -40,8 +49,7 @@ Status Transfer::download(const Buffer& src, VkDeviceSize offset, void* data, Vk
     return st;
   const VkBufferCopy region{offset, 0, bytes};
   if (auto st = copy(src, down_, &region, 1); !st) return st;
-  std::memcpy(data, down_.mapped(), bytes);
-  return Ok{};
+  return read(down_, 0, data, bytes);
 }
 
 Status Transfer::copy(const Buffer& src, const Buffer& dst, const VkBufferCopy* regions, uint32_t count) {

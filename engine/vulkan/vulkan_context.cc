@@ -24,9 +24,14 @@ const char* vk_result_name(VkResult r) {
 
 Error vk_fail(const std::string& what, VkResult r) { return fail(what + ": " + vk_result_name(r)); }
 
+struct Buffer::Counters {
+  std::atomic<uint64_t> h2d{0}, d2h{0};
+};
+
 Buffer& Buffer::operator=(Buffer&& o) noexcept {
   if (this != &o) {
     reset();
+    std::swap(counters_, o.counters_);
     std::swap(device_, o.device_);
     std::swap(buffer_, o.buffer_);
     std::swap(memory_, o.memory_);
@@ -45,6 +50,29 @@ void Buffer::reset() {
   memory_ = VK_NULL_HANDLE;
   size_ = 0;
   mapped_ = nullptr;
+  counters_ = nullptr;
+}
+
+Status Buffer::check_range(const char* what, VkDeviceSize offset, VkDeviceSize bytes) const {
+  if (!mapped_) return fail(std::string("vulkan: ") + what + " of a buffer that is not host-visible");
+  if (offset > size_ || bytes > size_ - offset)
+    return fail(std::string("vulkan: ") + what + " of " + std::to_string(bytes) + " bytes at " + std::to_string(offset) +
+                " outside a buffer of " + std::to_string(size_));
+  return Ok{};
+}
+
+Status Buffer::write(VkDeviceSize offset, const void* data, VkDeviceSize bytes) {
+  if (auto st = check_range("write", offset, bytes); !st) return st;
+  std::memcpy(static_cast<char*>(mapped_) + offset, data, bytes);
+  counters_->h2d += bytes;
+  return Ok{};
+}
+
+Status Buffer::read(VkDeviceSize offset, void* data, VkDeviceSize bytes) const {
+  if (auto st = check_range("read", offset, bytes); !st) return st;
+  std::memcpy(data, static_cast<const char*>(mapped_) + offset, bytes);
+  counters_->d2h += bytes;
+  return Ok{};
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
@@ -267,8 +295,15 @@ int VulkanContext::find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags wa
   return -1;
 }
 
+HostTraffic VulkanContext::host_traffic() const {
+  if (!counters_) return {};
+  return {counters_->h2d.load(), counters_->d2h.load()};
+}
+
 Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use) {
   Buffer b;
+  if (!counters_) counters_ = std::make_unique<Buffer::Counters>();
+  b.counters_ = counters_.get();
   b.device_ = device_;
   b.size_ = std::max<VkDeviceSize>(size, 16);  // zero-sized buffers are invalid; empty arrays still bind
   VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};

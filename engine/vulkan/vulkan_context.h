@@ -38,6 +38,13 @@ enum class MemoryUse { kDevice, kUpload, kReadback };
 
 class VulkanContext;
 
+// Bytes the host has written into and read from device memory, through Buffer::write and
+// Buffer::read: the one path there is to a buffer's memory, so what a solve moves is
+// measured where it happens (docs/design.md#vulkan).
+struct HostTraffic {
+  uint64_t h2d_bytes = 0, d2h_bytes = 0;
+};
+
 // A buffer and its memory; move-only, released with the context's device.
 class Buffer {
  public:
@@ -48,11 +55,17 @@ class Buffer {
   void reset();
   VkBuffer handle() const { return buffer_; }
   VkDeviceSize size() const { return size_; }
-  void* mapped() const { return mapped_; }  // null unless host-visible
   bool host_visible() const { return mapped_ != nullptr; }
+  // Host access to a host-visible buffer, counted on its context's host_traffic(). Fails on
+  // a buffer that is not host-visible and on a range outside it.
+  Status write(VkDeviceSize offset, const void* data, VkDeviceSize bytes);
+  Status read(VkDeviceSize offset, void* data, VkDeviceSize bytes) const;
 
  private:
   friend class VulkanContext;
+  struct Counters;
+  Status check_range(const char* what, VkDeviceSize offset, VkDeviceSize bytes) const;
+  Counters* counters_ = nullptr;  // the context's
   VkDevice device_ = VK_NULL_HANDLE;
   VkBuffer buffer_ = VK_NULL_HANDLE;
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
@@ -98,6 +111,8 @@ class VulkanContext {
   // A buffer of `size` bytes; host-visible ones stay mapped for their lifetime.
   Result<Buffer> create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use);
   uint64_t buffers_created() const { return buffers_created_; }
+  // What the host has written into and read from this context's buffers so far.
+  HostTraffic host_traffic() const;
   // A memory type allowed by `type_bits` with all of `want`, or -1.
   int find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags want) const;
 
@@ -127,6 +142,7 @@ class VulkanContext {
   VkPhysicalDeviceProperties properties_{};
   VkPhysicalDeviceMemoryProperties memory_{};
   std::unique_ptr<Messages> messages_ = std::make_unique<Messages>();
+  std::unique_ptr<Buffer::Counters> counters_;
   uint64_t buffers_created_ = 0;
 };
 

@@ -359,7 +359,8 @@ Result<Image> Renderer::read_pixels() {
   img.width = width_;
   img.height = height_;
   img.rgb.resize(size_t(width_) * height_ * 3);
-  const auto* px = static_cast<const uint8_t*>(readback_.mapped());
+  std::vector<uint8_t> px(size_t(width_) * height_ * 4);
+  if (auto st = readback_.read(0, px.data(), px.size()); !st) return fail(st.error());
   for (size_t i = 0; i < size_t(width_) * height_; ++i)
     for (int c3 = 0; c3 < 3; ++c3) img.rgb[3 * i + c3] = px[4 * i + c3];
   return img;

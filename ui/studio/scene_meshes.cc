@@ -28,7 +28,7 @@ std::vector<std::vector<int>> polygons(const std::vector<Triangle>& T) {
 Result<Buffer> upload_buffer(VulkanContext* ctx, const void* data, size_t bytes, VkBufferUsageFlags usage) {
   auto b = ctx->create_buffer(bytes, usage, MemoryUse::kUpload);
   if (!b) return b;
-  std::memcpy(b->mapped(), data, bytes);
+  if (auto st = b->write(0, data, bytes); !st) return st;
   return b;
 }
 
@@ -71,6 +71,7 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
   std::unique_ptr<SceneMeshes> m(new SceneMeshes());
   m->ctx_ = ctx;
   m->vulkan_ = vulkan;
+  m->model_ = &model;
   m->face_tris_ = triangulate(model.faces);
   m->skull_polygons_ = polygons(model.skull.triangles);
   m->jaw_polygons_ = polygons(model.jaw.triangles);
@@ -87,10 +88,7 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
 Status SceneMeshes::write_vertices(GpuMesh* mesh, const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F) {
   const auto rows = vertex_rows(V, vertex_normals(V, F));
   const size_t bytes = rows.size() * 4;
-  if (mesh->vertices.handle() && mesh->vertices.size() >= bytes) {
-    std::memcpy(mesh->vertices.mapped(), rows.data(), bytes);
-    return Ok{};
-  }
+  if (mesh->vertices.handle() && mesh->vertices.size() >= bytes) return mesh->vertices.write(0, rows.data(), bytes);
   auto buf = upload_buffer(ctx_, rows.data(), bytes, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
   if (!buf) return buf;
   mesh->vertices = std::move(*buf);
@@ -99,22 +97,55 @@ Status SceneMeshes::write_vertices(GpuMesh* mesh, const std::vector<Vec3>& V, co
 
 Status SceneMeshes::refresh_bones(const Editor& editor) {
   const BoneState& b = editor.bones();
-  if (jaw_bvh_ && b.skull == shown_bones_.skull && b.jaw == shown_bones_.jaw) return Ok{};
+  if (bones_shown_ && b.skull == shown_bones_.skull && b.jaw == shown_bones_.jaw) return Ok{};
   if (auto st = write_vertices(&skull_, b.skull, skull_polygons_); !st) return st;
   if (auto st = write_vertices(&jaw_, b.jaw, jaw_polygons_); !st) return st;
-  std::vector<Vec3> jaw_drawn = b.jaw;
-  for (Vec3& v : jaw_drawn) v.x() += kBonesBeside;
-  jaw_bvh_ = std::make_unique<TriangleBvh>(jaw_drawn, editor.model().jaw.triangles);
+  jaw_drawn_ = b.jaw;
+  for (Vec3& v : jaw_drawn_) v.x() += kBonesBeside;
+  jaw_bvh_.reset();
   shown_bones_ = b;
+  bones_shown_ = true;
   return Ok{};
 }
 
-Status SceneMeshes::refresh(const Editor& editor, bool solved) {
-  face_now_ = editor.face();
-  face_bvh_ = std::make_unique<TriangleBvh>(face_now_, face_tris_);
+Status SceneMeshes::refresh(const Editor& editor) {
   if (auto st = refresh_bones(editor); !st) return st;
-  if (vulkan_) return solved ? Status(Ok{}) : vulkan_->show(editor.params());
+  face_bvh_.reset();
+  if (vulkan_) {
+    face_stale_ = true;
+    return Ok{};
+  }
+  face_now_ = editor.face();
+  face_stale_ = false;
   return write_vertices(&face_, face_now_, editor.model().faces);
+}
+
+const std::vector<Vec3>* SceneMeshes::face() {
+  if (vulkan_ && face_stale_) {
+    auto X = vulkan_->read_face();
+    if (!X) {
+      error_ = "reading the face for picking: " + X.error();
+      return nullptr;
+    }
+    face_now_ = std::move(*X);
+    face_stale_ = false;
+    ++face_reads_;
+  }
+  return &face_now_;
+}
+
+const TriangleBvh* SceneMeshes::face_bvh() {
+  if (!face_bvh_) {
+    const std::vector<Vec3>* X = face();
+    if (!X) return nullptr;
+    face_bvh_ = std::make_unique<TriangleBvh>(*X, face_tris_);
+  }
+  return face_bvh_.get();
+}
+
+const TriangleBvh* SceneMeshes::jaw_bvh() {
+  if (!jaw_bvh_ && bones_shown_) jaw_bvh_ = std::make_unique<TriangleBvh>(jaw_drawn_, model_->jaw.triangles);
+  return jaw_bvh_.get();
 }
 
 std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool) const {
@@ -124,7 +155,9 @@ std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool) const 
           {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false};
   d[1] = {skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {beside, 0, 0}, 1, false};
   d[2] = {jaw_.vertices.handle(), jaw_.indices.handle(), jaw_.count, {0.82f, 0.80f, 0.72f, 1}, {beside, 0, 0}, 1, false};
-  if (focus < 0) return d;
+  // Picking read the face the focus was found on (a gesture keeps the one it began on: its
+  // region is centred there).
+  if (focus < 0 || size_t(focus) >= face_now_.size()) return d;
   const Vec3 c = face_now_[focus];
   for (auto [r, a] : {std::pair{tool.inner, 0.28f}, std::pair{tool.outer, 0.12f}})
     d.push_back({sphere_.vertices.handle(), sphere_.indices.handle(), sphere_.count, {0.35f, 0.6f, 1.0f, a},
@@ -132,9 +165,8 @@ std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool) const 
   return d;
 }
 
-Scene SceneMeshes::scene(const View& view, const Editor& editor) const {
-  return {view, &face_now_, face_bvh_.get(), jaw_bvh_.get(), editor.jaw_translate(), editor.jaw_rotate_deg(),
-          editor.symmetry()};
+Scene SceneMeshes::scene(const View& view, const Editor& editor) {
+  return {view, this, editor.jaw_translate(), editor.jaw_rotate_deg(), editor.symmetry()};
 }
 
 }  // namespace facesculpt

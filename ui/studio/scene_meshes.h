@@ -1,7 +1,8 @@
 // What the 3D view draws and picks (docs/studio.md#structure): the face, the skull and jaw
-// beside it and the region spheres on the GPU, and the current face and jaw with their BVHs on
-// the host. The face is drawn straight from the Vulkan solver's buffer when there is one
-// (docs/design.md#vulkan), from an upload otherwise.
+// beside it and the region spheres on the GPU. The face is drawn straight from the Vulkan
+// solver's buffer when there is one (docs/design.md#vulkan), from an upload otherwise; what
+// picking needs on the host (the face, its BVH, the jaw's) is brought up to date only when a
+// pick asks for it after a change, so a gesture's frames move no face to the host.
 #pragma once
 
 #include <memory>
@@ -20,20 +21,26 @@ struct GpuMesh {
   uint32_t count = 0;        // indices
 };
 
-class SceneMeshes {
+class SceneMeshes : public PickTargets {
  public:
   // `vulkan`: the solver whose face buffer is drawn, or null (the face is uploaded).
   static Result<std::unique_ptr<SceneMeshes>> create(VulkanContext* context, const Model& model, VulkanSolver* vulkan);
-  // After an edit: the picking BVHs, the bones when they moved, and the face: re-blended on the
-  // device after an op that changed it without a solve (a solve leaves the blend in the face
-  // buffer already), uploaded on the cpu backend.
-  Status refresh(const Editor& editor, bool solved);
+  // After an edit: the bones' vertex buffers when they moved, and on the cpu backend the
+  // face's (the Vulkan solver's face buffer holds its face already). Picking's copies are
+  // only marked out of date.
+  Status refresh(const Editor& editor);
   // The face and bones, and the region of influence around `focus` (a face vertex, or -1).
   std::vector<MeshDraw> draws(int focus, const DragTool& tool) const;
-  // The view's picture of the scene now, for the Viewport.
-  Scene scene(const View& view, const Editor& editor) const;
-  const std::vector<Vec3>& face() const { return face_now_; }
-  const TriangleBvh& face_bvh() const { return *face_bvh_; }
+  // The view's picture of the scene now, for the Viewport; it picks on this object.
+  Scene scene(const View& view, const Editor& editor);
+
+  // PickTargets. On the Vulkan backend the face is read back (#V x 32 bytes) the first time
+  // it is asked for after a change; null if that fails (error() says why).
+  const std::vector<Vec3>* face() override;
+  const TriangleBvh* face_bvh() override;
+  const TriangleBvh* jaw_bvh() override;
+  const std::string& error() const { return error_; }
+  int face_reads() const { return face_reads_; }  // times the face came back from the device
 
  private:
   SceneMeshes() = default;
@@ -42,12 +49,18 @@ class SceneMeshes {
 
   VulkanContext* ctx_ = nullptr;
   VulkanSolver* vulkan_ = nullptr;
+  const Model* model_ = nullptr;
   std::vector<Triangle> face_tris_;
   std::vector<std::vector<int>> skull_polygons_, jaw_polygons_;
   GpuMesh face_, skull_, jaw_, sphere_;
-  std::vector<Vec3> face_now_;
-  std::unique_ptr<TriangleBvh> face_bvh_, jaw_bvh_;  // the jaw as drawn (beside the face)
+  std::vector<Vec3> face_now_;   // the face as last known on the host
+  bool face_stale_ = true;       // the device's face changed since face_now_ was read
+  std::vector<Vec3> jaw_drawn_;  // the jaw as drawn (beside the face)
+  std::unique_ptr<TriangleBvh> face_bvh_, jaw_bvh_;  // null: to be built when asked for
   BoneState shown_bones_;                            // what the bone buffers hold
+  bool bones_shown_ = false;
+  std::string error_;
+  int face_reads_ = 0;
 };
 
 }  // namespace facesculpt

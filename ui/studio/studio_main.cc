@@ -146,15 +146,18 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
 }
 
 // What the run was asked to leave behind: the session, the picks, the timings, the screenshot.
-Status report(const Options& o, App& app, const Workspace& ws, const Frames& frames) {
+Status report(const Options& o, App& app, Workspace& ws, const Frames& frames) {
   if (!o.save.empty())
     if (auto st = ws.save(o.save); !st) return st;
   const View view = camera_view(ws.editor().model(), app.width(), app.height(), frames.camera);
+  SceneMeshes& meshes = ws.meshes();
+  const std::vector<Vec3>* face = o.pick || o.project ? meshes.face() : nullptr;
+  const TriangleBvh* bvh = face ? meshes.face_bvh() : nullptr;
+  if ((o.pick || o.project) && !(face && bvh)) return fail(meshes.error());
   if (o.pick)
-    std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", o.pick->x(), o.pick->y(),
-                pick_vertex(view, ws.meshes().face(), ws.meshes().face_bvh(), *o.pick));
+    std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", o.pick->x(), o.pick->y(), pick_vertex(view, *face, *bvh, *o.pick));
   if (o.project) {
-    const Eigen::Vector2d px = project_to_pixels(view, ws.meshes().face()[*o.project]);
+    const Eigen::Vector2d px = project_to_pixels(view, (*face)[*o.project]);
     std::printf("{\"vertex\": %ld, \"pixel\": [%.2f, %.2f]}\n", *o.project, px.x() + kPanelWidth, px.y());
   }
   if (o.frames) {

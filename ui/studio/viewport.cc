@@ -18,6 +18,14 @@ void wheel(const InputEvent& e, Camera* camera, DragTool* tool) {
   tool->outer = std::clamp(tool->outer * k, tool->inner + 1, 120.0);
 }
 
+// The face vertex under window pixel `px`, or -1.
+int pick_face(const Scene& scene, const Eigen::Vector2d& px) {
+  if (!scene.targets) return -1;
+  const std::vector<Vec3>* X = scene.targets->face();
+  const TriangleBvh* bvh = scene.targets->face_bvh();
+  return X && bvh ? pick_vertex(scene.view, *X, *bvh, px) : -1;
+}
+
 }  // namespace
 
 bool reaches_view(const InputEvent& e, bool ui_wants_mouse, bool ui_wants_keyboard) {
@@ -48,13 +56,14 @@ std::vector<Action> Viewport::press(const InputEvent& e, const Scene& scene) {
   if (e.button != Button::kLeft) return {};
   s_.press_pos = e.pos;
   s_.begun = s_.jaw = false;
-  s_.vertex = pick_vertex(scene.view, *scene.face, *scene.face_bvh, e.pos);
+  s_.vertex = pick_face(scene, e.pos);
   if (s_.vertex >= 0) {
-    s_.depth = ndc_depth(scene.view, (*scene.face)[s_.vertex]);
+    s_.depth = ndc_depth(scene.view, (*scene.targets->face())[s_.vertex]);
     return {};
   }
-  if (!scene.jaw_bvh) return {};
-  if (auto hit = hit_under(scene.view, *scene.jaw_bvh, e.pos)) {
+  const TriangleBvh* jaw = scene.targets ? scene.targets->jaw_bvh() : nullptr;
+  if (!jaw) return {};
+  if (auto hit = hit_under(scene.view, *jaw, e.pos)) {
     s_.jaw = true;
     s_.grab = *hit;
     s_.depth = ndc_depth(scene.view, *hit);
@@ -138,8 +147,8 @@ std::optional<EditRequest> Viewport::frame() {
 
 int Viewport::focus(const Scene& scene) const {
   if (s_.begun) return s_.vertex;
-  if (!s_.cursor || !scene.face || !scene.face_bvh) return -1;
-  return pick_vertex(scene.view, *scene.face, *scene.face_bvh, *s_.cursor);
+  if (!s_.cursor) return -1;
+  return pick_face(scene, *s_.cursor);
 }
 
 }  // namespace facesculpt

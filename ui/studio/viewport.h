@@ -44,13 +44,24 @@ struct DragTool {
   bool two_d = false;             // pull the vertex's projection to the release pixel instead
 };
 
-// What the view shows now, for picking: the face as drawn and its BVH, the jaw as drawn (beside
-// the face) and its BVH, and the editor state the keys and the jaw drag start from.
+// What the view picks on: the face as drawn and its BVH, the jaw as drawn (beside the face)
+// and its BVH (null: the jaw cannot be dragged). Each is brought up to date when a pick first
+// needs it after a change, so a gesture's frames, which pick nothing, move no face to the
+// host (the studio's SceneMeshes reads the device's face then, and only then). Null when it
+// cannot be had.
+class PickTargets {
+ public:
+  virtual ~PickTargets() = default;
+  virtual const std::vector<Vec3>* face() = 0;
+  virtual const TriangleBvh* face_bvh() = 0;
+  virtual const TriangleBvh* jaw_bvh() = 0;
+};
+
+// What the view shows now: the view, what it picks on, and the editor state the keys and the
+// jaw drag start from.
 struct Scene {
   View view;
-  const std::vector<Vec3>* face = nullptr;
-  const TriangleBvh* face_bvh = nullptr;
-  const TriangleBvh* jaw_bvh = nullptr;  // null: the jaw cannot be dragged
+  PickTargets* targets = nullptr;
   Vec3 jaw_translate = Vec3::Zero(), jaw_rotate_deg = Vec3::Zero();
   bool symmetry = false;
 };

@@ -21,7 +21,9 @@ Result<std::unique_ptr<Workspace>> Workspace::create(VulkanContext* ctx, Model m
   auto meshes = SceneMeshes::create(ctx, w->editor_->model(), w->backend_.vulkan);
   if (!meshes) return meshes;
   w->meshes_ = std::move(*meshes);
-  if (auto st = w->meshes_->refresh(*w->editor_, false); !st) return st;
+  if (w->backend_.vulkan)  // the solver starts at the rest parameters, not yet blended
+    if (auto st = w->backend_.vulkan->show(w->editor_->params()); !st) return st;
+  if (auto st = w->meshes_->refresh(*w->editor_); !st) return st;
   return w;
 }
 
@@ -37,9 +39,9 @@ Status Workspace::replay_ops(const std::vector<EditOp>& ops) {
   const Status st = replay(editor_.get(), ops, &reports);
   for (const OpReport& r : reports)
     if (r.solved) last_ = r;
-  // Whatever replayed is shown, failure or not (an op that fails changes nothing). Re-blended
-  // rather than trusting the last solve: an undo may have followed it.
-  if (auto shown = meshes_->refresh(*editor_, false); !shown) return shown;
+  // Whatever replayed is shown, failure or not (an op that fails changes nothing; the editor
+  // leaves the solver's face as its own).
+  if (auto shown = meshes_->refresh(*editor_); !shown) return shown;
   return st;
 }
 
@@ -67,7 +69,7 @@ void Workspace::edit(const EditRequest& request) {
   }
   message_.clear();
   if (r->solved) last_ = *r;
-  if (auto st = meshes_->refresh(*editor_, r->solved); !st) message_ = st.error();
+  if (auto st = meshes_->refresh(*editor_); !st) message_ = st.error();
 }
 
 void Workspace::perform(const Action& action) {

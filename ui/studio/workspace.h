@@ -32,6 +32,7 @@ class Workspace {
 
   const Editor& editor() const { return *editor_; }
   const SceneMeshes& meshes() const { return *meshes_; }
+  SceneMeshes& meshes() { return *meshes_; }  // picking brings its copies up to date
   const SolverBackend& backend() const { return backend_; }
   const OpReport& last_solve() const { return last_; }
   // What the last action did ("saved PATH") or why it failed; empty after a successful edit.
