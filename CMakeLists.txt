@@ -61,6 +61,7 @@ add_library(facesculpt_core
   engine/solver/alm_problem.cc
   engine/solver/gauss_newton.cc
   engine/bench/scenarios.cc
+  engine/bench/gesture.cc
   engine/eval/evaluation.cc
   engine/editor/edit_mode.cc
   engine/editor/view.cc

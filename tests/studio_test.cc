@@ -68,7 +68,13 @@ TEST_F(StudioTest, RunsFramesAndExitsCleanly) {
   auto j = line(r.out, "frames");
   ASSERT_FALSE(j.empty()) << r.out;
   EXPECT_EQ(j["frames"], 5);
-  EXPECT_GT(j["frame_ms_median"].get<double>(), 0);
+  // Nothing changes, so nothing moves: the face is drawn from the solver's buffer as it is
+  // (no re-blend, no upload), and nothing picks, so it is never read back.
+  EXPECT_EQ(j["backend"], "vulkan");
+  EXPECT_EQ(j["h2d_bytes_per_frame_max"], 0);
+  EXPECT_EQ(j["d2h_bytes_per_frame_max"], 0);
+  EXPECT_EQ(j["face_reads"], 0);
+  EXPECT_GE(j["frame_ms_max"].get<double>(), j["frame_ms_median"].get<double>());
   EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
 }
 

@@ -5,6 +5,7 @@
 
 #include "solver/alm_problem.h"
 #include "solver/gauss_newton.h"
+#include "bench/gesture.h"
 #include "bench/scenarios.h"
 #include "editor/editor.h"
 #include "fixture_model.h"
@@ -342,6 +343,56 @@ TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
   double moved = 0;
   for (size_t i = 0; i < model_->mean_face.size(); ++i) moved = std::max(moved, (on_gpu.face()[i] - model_->mean_face[i]).norm());
   EXPECT_GT(moved, 2.0);
+}
+
+// The studio's path on the Vulkan backend: a gesture's frames keep the parameters on the
+// device (each frame moves the changed constraint and the settings up, the done flags and the
+// results down, as the buffers themselves counted), the editor's host parameters stay where
+// the gesture began, and its end is the face the whole op gives.
+TEST_P(VulkanSolverTest, GestureFramesStayOnTheDevice) {
+  Editor gesture(*model_, 3), whole(*model_, 3);
+  auto on_gesture = VulkanSolver::create(context_.get(), gesture.model(), VulkanSolverOptions{false, GetParam()});
+  auto on_whole = VulkanSolver::create(context_.get(), whole.model(), VulkanSolverOptions{false, GetParam()});
+  ASSERT_TRUE(on_gesture.ok() && on_whole.ok());
+  gesture.set_solver(on_gesture->get());
+  whole.set_solver(on_whole->get());
+  const ByteCounter bytes = [&] {
+    const HostTraffic t = context_->host_traffic();
+    return std::pair<uint64_t, uint64_t>(t.h2d_bytes, t.d2h_bytes);
+  };
+  const std::vector<PatchParams> rest = gesture.params();
+  const int nose = model_->landmarks.at("nose_tip");
+  // Mid-gesture: the device's face moves, the editor's parameters do not.
+  ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 10), std::nullopt, 15, 40};
+  ASSERT_TRUE(gesture.apply(drag, Gesture::kBegin).ok());
+  ASSERT_TRUE(gesture.apply(drag, Gesture::kMove).ok());
+  auto live = (*on_gesture)->read_face();
+  ASSERT_TRUE(live.ok());
+  EXPECT_GT(((*live)[nose] - model_->mean_face[nose]).norm(), 3.0);
+  EXPECT_EQ(gesture.params()[0].t, rest[0].t);
+  EXPECT_LT((gesture.face()[nose] - model_->mean_face[nose]).norm(), 1e-6);
+  ASSERT_TRUE(gesture.apply(ops::Undo{}).ok());  // cancels it; the device shows the mean face again
+  live = (*on_gesture)->read_face();
+  ASSERT_TRUE(live.ok());
+  EXPECT_LT(((*live)[nose] - model_->mean_face[nose]).norm(), 1e-3);
+  auto run = run_gesture(&gesture, "drag", 8, bytes);
+  ASSERT_TRUE(run.ok()) << run.error();
+  for (size_t i = 1; i < run->frames.size(); ++i) {
+    const GestureFrame& f = run->frames[i];
+    EXPECT_EQ(f.h2d_bytes, sizeof(gpu::SolveSettings) + sizeof(gpu::Constraint)) << "frame " << i;
+    EXPECT_LE(f.d2h_bytes, 64u) << "frame " << i;
+    EXPECT_EQ((f.d2h_bytes - 32) % 4, 0u) << "frame " << i << ": 32 bytes of results and 4-byte done flags";
+  }
+  // The release: the begin's parameters up once, the result down once.
+  const uint64_t params_bytes = uint64_t(model_->patches.size()) * (12 + model_->modes) * 4;
+  EXPECT_GE(run->end.h2d_bytes, 2 * params_bytes);
+  EXPECT_LE(run->end.d2h_bytes, params_bytes + 256);
+  ASSERT_TRUE(whole.apply(drag).ok());
+  double worst = 0;
+  for (size_t v = 0; v < model_->mean_face.size(); ++v) worst = std::max(worst, (gesture.face()[v] - whole.face()[v]).norm());
+  EXPECT_LT(worst, 1e-5) << "the gesture's end is the logged op, replayed";
+  EXPECT_GT((gesture.face()[nose] - model_->mean_face[nose]).norm(), 5.0);
+  EXPECT_NE(gesture.params()[0].t, rest[0].t);  // and the host has the result now
 }
 
 INSTANTIATE_TEST_SUITE_P(Lanes, VulkanSolverTest, ::testing::Values(0, 64),

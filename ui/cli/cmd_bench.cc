@@ -13,6 +13,7 @@
 #include "solver/ceres/ceres_solver.h"
 #endif
 #include "solver/gauss_newton.h"
+#include "bench/gesture.h"
 #include "bench/scenarios.h"
 #if FACESCULPT_HAVE_VULKAN
 #include "vulkan_solver.h"
@@ -27,9 +28,12 @@ const Command kBench = {
     "for its mode): direct (nose tip 10 mm forward), semantic (age +20 years), anatomical (jaw 5 mm\n"
     "forward). The median and minimum over --runs timed solves after one warm-up. The vulkan\n"
     "backend keeps the parameters on the device (each run starts from the rest parameters by a\n"
-    "device copy) and also reports the bytes it moved, its dispatches and per-kernel times. See\n"
+    "device copy) and also reports the bytes it moved, its dispatches and per-kernel times.\n"
+    "The gesture scenario runs the studio's path instead, through the editor: a nose-tip drag of\n"
+    "10 mm and an age slider from 0 to 20, each over --frames frames (warm-started, the studio's\n"
+    "per-frame iterations) and then released; per frame its time and the bytes moved. See\n"
     "docs/performance.md.",
-    "--model MODEL [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical] [--runs N] [--json]",
+    "--model MODEL [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,gesture] [--runs N] [--frames N] [--json]",
     {{"model", "MODEL", "model file", ""},
      {"backend", "LIST",
       "comma-separated backends: cpu (the reference), vulkan, ceres (sparse normal Cholesky), ceres-cgnr, "
@@ -41,7 +45,8 @@ const Command kBench = {
 #endif
      {"device", "NAME", "vulkan device: index or part of its name (default: the best; $FACESCULPT_DEVICE)", ""},
      {"validation", "", "vulkan: enable the Khronos validation layer (slower; fails on any message)", ""},
-     {"scenario", "LIST", "comma-separated scenarios", "direct,semantic,anatomical"},
+     {"scenario", "LIST", "comma-separated scenarios: direct, semantic, anatomical, gesture", "direct,semantic,anatomical"},
+     {"frames", "N", "gesture: frames before the release", "60"},
      {"runs", "N", "timed runs per backend and scenario", "5"},
      {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
      {"json", "", "one JSON object per line per backend and scenario", ""}}};
@@ -52,6 +57,59 @@ std::vector<std::string> split(const std::string& s) {
   for (std::string x; std::getline(ss, x, ',');)
     if (!x.empty()) out.push_back(x);
   return out;
+}
+
+double percentile(std::vector<double> v, double p) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[std::min(v.size() - 1, size_t(p * double(v.size() - 1) + 0.5))];
+}
+
+// One gesture's figures: the moves (every frame after the begin) by their median, 95th
+// percentile and worst; the begin and the release apart (they bring and solve a whole region).
+void print_gesture(const GestureRun& run, const std::string& backend, const std::string& device, const Model& model,
+                   bool json) {
+  std::vector<double> ms, solve_ms, h2d, d2h, pcg;
+  for (size_t i = 1; i < run.frames.size(); ++i) {
+    ms.push_back(run.frames[i].ms);
+    solve_ms.push_back(run.frames[i].solve_ms);
+    pcg.push_back(run.frames[i].pcg_iterations);
+    h2d.push_back(double(run.frames[i].h2d_bytes));
+    d2h.push_back(double(run.frames[i].d2h_bytes));
+  }
+  const GestureFrame& begin = run.frames.front();
+  if (json) {
+    nlohmann::ordered_json j = {{"backend", backend},
+                                {"scenario", "gesture-" + run.name},
+                                {"vertices", model.mean_face.size()},
+                                {"patches", model.patches.size()},
+                                {"frames", run.frames.size()},
+                                {"frame_ms_median", percentile(ms, 0.5)},
+                                {"frame_ms_p95", percentile(ms, 0.95)},
+                                {"frame_ms_max", percentile(ms, 1)},
+                                {"solve_ms_per_frame_median", percentile(solve_ms, 0.5)},
+                                {"h2d_bytes_per_frame_median", percentile(h2d, 0.5)},
+                                {"h2d_bytes_per_frame_max", percentile(h2d, 1)},
+                                {"d2h_bytes_per_frame_median", percentile(d2h, 0.5)},
+                                {"d2h_bytes_per_frame_max", percentile(d2h, 1)},
+                                {"pcg_iterations_per_frame_median", percentile(pcg, 0.5)},
+                                {"release_gn_iterations", run.end.gn_iterations},
+                                {"release_pcg_iterations", run.end.pcg_iterations},
+                                {"begin_ms", begin.ms},
+                                {"begin_h2d_bytes", begin.h2d_bytes},
+                                {"begin_d2h_bytes", begin.d2h_bytes},
+                                {"release_ms", run.end.ms},
+                                {"release_h2d_bytes", run.end.h2d_bytes},
+                                {"release_d2h_bytes", run.end.d2h_bytes},
+                                {"device", device}};
+    if (run.name == "drag") j["miss_mm"] = run.miss_mm;
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf("%-8s gesture-%-5s %4zu frames: ms median %.1f (solve %.1f) p95 %.1f max %.1f; bytes/frame h2d %.0f (max %.0f) d2h %.0f (max %.0f); pcg/frame %.0f; release %.1f ms%s\n",
+                backend.c_str(), run.name.c_str(), run.frames.size(), percentile(ms, 0.5), percentile(solve_ms, 0.5), percentile(ms, 0.95),
+                percentile(ms, 1), percentile(h2d, 0.5), percentile(h2d, 1), percentile(d2h, 0.5), percentile(d2h, 1),
+                percentile(pcg, 0.5), run.end.ms, run.name == "drag" ? (", miss " + std::to_string(run.miss_mm) + " mm").c_str() : "");
+  }
+  std::fflush(stdout);
 }
 
 }  // namespace
@@ -67,8 +125,15 @@ int run_bench(int argc, char** argv) {
   if (!iters) return std::fprintf(stderr, "%s\n", iters.error().c_str()), 2;
   auto model = load_model(args->get("model"));
   if (!model) return std::fprintf(stderr, "facesculpt bench: %s\n", model.error().c_str()), 1;
+  auto frames = args->get_int("frames", 1, 100000);
+  if (!frames) return std::fprintf(stderr, "%s\n", frames.error().c_str()), 2;
   std::vector<Scenario> scenarios;
+  bool gestures = false;
   for (const auto& name : split(args->get("scenario"))) {
+    if (name == "gesture") {
+      gestures = true;
+      continue;
+    }
     auto s = make_scenario(*model, name);
     if (!s) return std::fprintf(stderr, "facesculpt bench: %s\n", s.error().c_str()), 2;
     scenarios.push_back(std::move(*s));
@@ -118,7 +183,7 @@ int run_bench(int argc, char** argv) {
     return nullptr;
   };
   const bool json = args->flag("json");
-  if (!json)
+  if (!json && !scenarios.empty())
     std::printf("%-8s %-11s %8s %8s %6s %9s %4s %5s %12s %12s %10s %10s %8s %8s\n", "backend", "scenario", "vertices",
                 "unknowns", "resid", "patches", "gn", "pcg", "E initial", "E final", "ms median", "ms min", "h2d B",
                 "d2h B");
@@ -194,6 +259,33 @@ int run_bench(int argc, char** argv) {
                     (unsigned long long)rep.h2d_bytes, (unsigned long long)rep.d2h_bytes);
       }
       std::fflush(stdout);
+    }
+  }
+  if (!gestures) return 0;
+  for (const auto& backend : backends) {
+    Editor editor(*model);
+    std::unique_ptr<Solver> solver = backend == "vulkan" ? nullptr : make_solver(backend);
+    ByteCounter bytes = [] { return std::pair<uint64_t, uint64_t>(0, 0); };
+    std::string device = "CPU (1 thread)";
+#if FACESCULPT_HAVE_VULKAN
+    if (backend == "vulkan") {  // a solver for the editor's own copy of the model
+      VulkanContext* ctx = context.get();
+      auto vs = VulkanSolver::create(ctx, editor.model());
+      if (!vs) return std::fprintf(stderr, "facesculpt bench: %s\n", vs.error().c_str()), 1;
+      solver = std::move(*vs);
+      bytes = [ctx] {
+        const HostTraffic t = ctx->host_traffic();
+        return std::pair<uint64_t, uint64_t>(t.h2d_bytes, t.d2h_bytes);
+      };
+      device = ctx->device_name();
+    }
+#endif
+    editor.set_solver(solver.get());
+    for (const char* name : {"drag", "age"}) {
+      if (auto st = editor.reset(1); !st) return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
+      auto run = run_gesture(&editor, name, int(*frames), bytes);
+      if (!run) return std::fprintf(stderr, "facesculpt bench: %s\n", run.error().c_str()), 1;
+      print_gesture(*run, backend, device, *model, json);
     }
   }
   return 0;

@@ -107,6 +107,9 @@ Status check_project(const Options& o, const Model& model) {
 
 struct Frames {
   std::vector<double> ms;  // per frame drawn
+  // Per frame drawn, the bytes the host wrote into and read from the device's buffers (the
+  // solver's, the meshes', picking's reads: HostTraffic; ImGui's backend maps its own).
+  std::vector<uint64_t> h2d, d2h;
   Camera camera;           // as the user left it
 };
 
@@ -130,6 +133,7 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
   };
   for (long f = 0; app.keep_going(f, o.frames); ++f) {
     const auto t0 = std::chrono::steady_clock::now();
+    const HostTraffic bytes0 = app.context()->host_traffic();
     auto drawing = app.begin_frame(f, o.exercise);
     if (!drawing) return drawing;
     if (!*drawing) continue;
@@ -141,6 +145,9 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
     const int focus = ws.editor().mode() == EditMode::kDirect ? viewport.focus(now) : -1;
     if (auto st = app.end_frame(ws.meshes().draws(focus, tool), now.view); !st) return st;
     frames.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    const HostTraffic bytes1 = app.context()->host_traffic();
+    frames.h2d.push_back(bytes1.h2d_bytes - bytes0.h2d_bytes);
+    frames.d2h.push_back(bytes1.d2h_bytes - bytes0.d2h_bytes);
   }
   return frames;
 }
@@ -161,11 +168,19 @@ Status report(const Options& o, App& app, Workspace& ws, const Frames& frames) {
     std::printf("{\"vertex\": %ld, \"pixel\": [%.2f, %.2f]}\n", *o.project, px.x() + kPanelWidth, px.y());
   }
   if (o.frames) {
-    std::vector<double> s = frames.ms;
-    std::sort(s.begin(), s.end());
-    std::printf("{\"frames\": %zu, \"frame_ms_median\": %.3f, \"frame_ms_max\": %.3f, \"solve_ms_last\": %.3f, \"backend\": \"%s\"}\n",
-                s.size(), s.empty() ? 0.0 : s[s.size() / 2], s.empty() ? 0.0 : s.back(), ws.last_solve().solve_ms,
-                ws.backend().name.c_str());
+    auto sorted = [](auto v) {
+      std::sort(v.begin(), v.end());
+      return v;
+    };
+    const auto ms = sorted(frames.ms);
+    const auto h2d = sorted(frames.h2d), d2h = sorted(frames.d2h);
+    auto median = [](const auto& v) { return v.empty() ? 0.0 : double(v[v.size() / 2]); };
+    auto worst = [](const auto& v) { return v.empty() ? 0.0 : double(v.back()); };
+    std::printf("{\"frames\": %zu, \"frame_ms_median\": %.3f, \"frame_ms_max\": %.3f, \"h2d_bytes_per_frame_median\": %.0f, "
+                "\"h2d_bytes_per_frame_max\": %.0f, \"d2h_bytes_per_frame_median\": %.0f, \"d2h_bytes_per_frame_max\": %.0f, "
+                "\"face_reads\": %d, \"solve_ms_last\": %.3f, \"backend\": \"%s\"}\n",
+                ms.size(), median(ms), worst(ms), median(h2d), worst(h2d), median(d2h), worst(d2h),
+                ws.meshes().face_reads(), ws.last_solve().solve_ms, ws.backend().name.c_str());
   }
   if (o.screenshot.empty()) return Ok{};
   auto img = app.screenshot();
