@@ -300,6 +300,13 @@ Result<std::optional<SolveReport>> VulkanSolver::poll() {
   return std::optional<SolveReport>(std::move(*rep));
 }
 
+Result<std::optional<SolveReport>> VulkanSolver::poll_kept(bool block) {
+  if (!block) return poll();
+  auto rep = wait();
+  if (!rep) return rep;
+  return std::optional<SolveReport>(std::move(*rep));
+}
+
 Result<SolveReport> VulkanSolver::wait() {
   if (auto over = program_->advance(true); !over) return over;
   return finish();

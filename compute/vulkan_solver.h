@@ -71,6 +71,10 @@ class VulkanSolver : public Solver {
                                  const SolveOptions& options) override {
     return solve_resident(bones, constraints, options);
   }
+  Status submit_kept(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options) override {
+    return submit(bones, constraints, options);
+  }
+  Result<std::optional<SolveReport>> poll_kept(bool wait) override;
 
   // Warm-starts from the parameters on the device and leaves the result there; the face
   // buffer holds the blended result when it returns. Uploads only constraint records and bone

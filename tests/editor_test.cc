@@ -271,6 +271,163 @@ TEST_F(EditorTest, SymmetricDragMovesTheMirroredSideByTheMirroredAmount) {
   EXPECT_GT(dl.norm(), 1.0);
 }
 
+// docs/design.md#symmetry: a symmetric drag is one region pair, the same whichever side is
+// clicked, and each side moves as a one-sided drag of it would. The eye's inner corners, 31 mm
+// apart, with 15/40 mm regions: built apart, each region's band and random holds fall in the
+// other's free zone, and the clicked handle moved 3.2 mm against its mirror's 4.2, the skin
+// within 15 mm of it half as far as a one-sided drag's, and the two clicks' faces were up to
+// 2.0 mm apart.
+TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
+  const std::vector<int>& mirror = model_->mirror;
+  // The inner corners, 31 mm apart: the regions overlap. The outer ones, 87 mm apart: they do
+  // not, but each one's random holds fall in the other's free zone.
+  for (const char* corner : {"eye_inner_l", "eye_outer_l"}) {
+    SCOPED_TRACE(corner);
+    const int a = landmark(corner), b = mirror[a];
+    const auto X = editor_->face();
+    ASSERT_EQ(mirror[b], a);  // a pair: either click makes the same two regions
+    ASSERT_GT(X[a].x(), 10.0);
+    const Vec3 by(0, 3, 3);  // x = 0: the mirrored offset is the same
+    const double inner = 15, outer = 40;
+    auto sculpt = [&](Editor* e, int v, bool symmetry) {
+      e->set_solver(&solver_);
+      if (symmetry) ASSERT_TRUE(e->apply(ops::Symmetry{true}).ok());
+      ops::Drag d = drag_op(v, Vec3::Zero(), inner, outer);
+      d.to.reset();
+      d.by = by;
+      auto r = e->apply(d);
+      ASSERT_TRUE(r.ok()) << r.error();
+    };
+    Editor left(*model_, 7), right(*model_, 7), one_a(*model_, 7), one_b(*model_, 7);  // one seed
+    sculpt(&left, a, true);
+    sculpt(&right, b, true);
+    sculpt(&one_a, a, false);
+    sculpt(&one_b, b, false);
+    const auto L = left.face(), R = right.face(), A = one_a.face(), B = one_b.face();
+
+    // The same holds and the same release of E_A whichever side is clicked; the random holds in
+    // mirror pairs.
+    auto holds = [&](const Editor& e) {
+      std::vector<PositionTarget> h;
+      for (const PositionTarget& t : e.constraints().positions)
+        if (t.weight < e.options().handle_weight) h.push_back(t);
+      return h;
+    };
+    const auto hl = holds(left), hr = holds(right);
+    ASSERT_EQ(hl.size(), hr.size());
+    std::set<int> held;
+    for (size_t i = 0; i < hl.size(); ++i) {
+      ASSERT_EQ(hl[i].vertex, hr[i].vertex);
+      ASSERT_EQ(hl[i].weight, hr[i].weight);
+      held.insert(hl[i].vertex);
+    }
+    EXPECT_EQ(left.constraints().anatomy_scale, right.constraints().anatomy_scale);
+    for (const int v : held)
+      if (std::min((X[v] - X[a]).norm(), (X[v] - X[b]).norm()) >= outer && mirror[mirror[v]] == v)
+        EXPECT_TRUE(held.count(mirror[v])) << "vertex " << v << " is held, its mirror " << mirror[v] << " not";
+    EXPECT_FALSE(held.count(a) || held.count(b));
+    // A one-sided drag is the single region as before, bit for bit (sessions replay exactly).
+    const auto single = drag_targets(X, a, X[a], inner, outer, one_a.options().hold_fraction, 7 + 1);
+    const auto ha = holds(one_a);
+    ASSERT_EQ(ha.size() + 1, single.size());
+    for (size_t i = 0; i < ha.size(); ++i) {
+      ASSERT_EQ(ha[i].vertex, single[i + 1].vertex);
+      ASSERT_EQ(ha[i].target, single[i + 1].target);
+      ASSERT_EQ(ha[i].weight, single[i + 1].weight);
+    }
+
+    // Over the region pair (within outer of either centre):
+    // - left click against right click, vertex by vertex: the same edit (they differ only by the
+    //   mirror map's error, |X_b - mirrored(X_a)|, in the handles' targets);
+    // - each side against a one-sided drag of that side: nothing holds it back;
+    // - left click against right click mirrored (x -> -x, v -> mirror[v]): not bounded, only
+    //   reported. The patch layout is not symmetric (no patch is the mirror of another), so the
+    //   model answers a drag of a and one of b differently: one-sided drags of a and b, mirrored,
+    //   are up to 3.2 mm apart at the inner corners and 1.7 mm at the outer, and so is the pair.
+    struct Stat {
+      double sum = 0, max = 0;
+      int n = 0;
+      void add(double d) { sum += d, max = std::max(max, d), ++n; }
+      double mean() const { return sum / std::max(n, 1); }
+    } clicks, sides, mirrored_pair, mirrored_single;
+    auto M = [](const Vec3& x) { return Vec3(-x.x(), x.y(), x.z()); };
+    for (size_t v = 0; v < X.size(); ++v) {
+      const double da = (X[v] - X[a]).norm(), db = (X[v] - X[b]).norm();
+      if (da >= outer && db >= outer) continue;
+      const int m = mirror[v];
+      clicks.add((L[v] - R[v]).norm());
+      sides.add((L[v] - (da <= db ? A : B)[v]).norm());
+      mirrored_pair.add(((L[v] - X[v]) - M(R[m] - X[m])).norm());
+      mirrored_single.add(((A[v] - X[v]) - M(B[m] - X[m])).norm());
+    }
+    auto mm = [](const Stat& s) { return "mean " + std::to_string(s.mean()) + " max " + std::to_string(s.max) + " mm"; };
+    const std::string numbers = "over " + std::to_string(clicks.n) + " vertices: clicks " + mm(clicks) +
+                                "; sides against one-sided drags " + mm(sides) + "; mirrored: the pair " +
+                                mm(mirrored_pair) + ", one-sided drags " + mm(mirrored_single);
+    EXPECT_LE(clicks.mean(), 0.1) << numbers;
+    EXPECT_LE(clicks.max, 0.5) << numbers;
+    EXPECT_LE(sides.mean(), 0.1) << numbers;
+    EXPECT_LE(sides.max, 0.5) << numbers;
+    // The pair adds no asymmetry of its own to the model's (here twice the one-sided mean: the
+    // one-sided comparison moves one side, the pair both).
+    EXPECT_LE(mirrored_pair.max, mirrored_single.max + 0.5) << numbers;
+    EXPECT_LE(mirrored_pair.mean(), 2 * mirrored_single.mean() + 0.1) << numbers;
+
+    // The clicked handle moves as far as its mirror, and the skin within the inner radius of
+    // either as far as a one-sided drag moves it. (Not as far as the handle: on this model the
+    // free zone of a one-sided drag of these vertices moves 0.5-1.7 mm on average for a 4.2 mm
+    // handle.)
+    for (const auto* F : {&L, &R}) {
+      const double hand_a = ((*F)[a] - X[a]).norm(), hand_b = ((*F)[b] - X[b]).norm();
+      EXPECT_NEAR(hand_a, hand_b, 0.05 * std::max(hand_a, hand_b)) << "handles " << hand_a << " and " << hand_b << " mm";
+      for (const int c : {a, b}) {
+        const auto& one = c == a ? A : B;
+        double moved = 0, alone = 0;
+        for (size_t v = 0; v < X.size(); ++v)
+          if ((X[v] - X[c]).norm() < inner) moved += ((*F)[v] - X[v]).norm(), alone += (one[v] - X[v]).norm();
+        EXPECT_GT(moved, 0.9 * alone) << "within " << inner << " mm of vertex " << c << ": " << moved << " against "
+                                      << alone << " mm summed";
+      }
+    }
+
+    // A symmetric drag gesture moves both handles and ends on the whole op's face, bit for bit.
+    Editor gesture(*model_, 7);
+    gesture.set_solver(&solver_);
+    ASSERT_TRUE(gesture.apply(ops::Symmetry{true}).ok());
+    for (const auto& [f, g] : {std::pair{0.5, Gesture::kBegin}, std::pair{0.75, Gesture::kMove}, std::pair{1.0, Gesture::kEnd}})
+      ASSERT_TRUE(gesture.apply(drag_op(a, X[a] + f * by, inner, outer), g).ok());
+    EXPECT_EQ(gesture.face(), L);
+  }
+}
+
+// A 2D target is a pixel of one view and the constraints carry one view for all of them, so a
+// mirrored 2D drag has nowhere to go (docs/design.md#symmetry): refused, changing nothing.
+TEST_F(EditorTest, ATwoDDragIsRefusedWhileSymmetryIsOn) {
+  ASSERT_TRUE(editor_->apply(ops::Symmetry{true}).ok());
+  const auto f0 = editor_->face();
+  View view;
+  view.eye = Vec3(150, 40, 650);
+  view.target = model_->mean_face[landmark("nose_tip")];
+  ops::Drag2d d;
+  d.point.vertex = landmark("mouth_corner_l");
+  d.view = view;
+  d.to_px = project_to_pixels(view, f0[*d.point.vertex]) + Eigen::Vector2d(6, -4);
+  for (const Gesture g : {Gesture::kWhole, Gesture::kBegin}) {
+    auto r = editor_->apply(d, g);
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.error().rfind("drag2d: not mirrored while symmetry is on (", 0), 0u) << r.error();
+    EXPECT_NE(r.error().find("use drag, or turn symmetry off"), std::string::npos) << r.error();
+    EXPECT_FALSE(editor_->in_gesture());
+  }
+  EXPECT_EQ(editor_->face(), f0);
+  EXPECT_EQ(editor_->undo_depth(), 1u);  // the symmetry op's
+  EXPECT_EQ(editor_->log().size(), 1u);
+  EXPECT_TRUE(editor_->constraints().projections.empty());
+  ASSERT_TRUE(editor_->apply(ops::Symmetry{false}).ok());
+  EXPECT_TRUE(editor_->apply(d).ok());
+}
+
+
 TEST_F(EditorTest, RandomFacesAreReproducibleAndWithinTheCorpus) {
   const auto mean = editor_->face();
   ASSERT_TRUE(editor_->apply(ops::Random{11, 1.0}).ok());

@@ -395,6 +395,52 @@ TEST_P(VulkanSolverTest, GestureFramesStayOnTheDevice) {
   EXPECT_NE(gesture.params()[0].t, rest[0].t);  // and the host has the result now
 }
 
+// A host's frame loop: a gesture's move submitted and polled gives the device the face the
+// blocking move gives; while it is in flight the editor refuses everything else.
+TEST_P(VulkanSolverTest, EditorMovesCanBeSubmittedAndPolled) {
+  Editor polled(*model_, 3), blocking(*model_, 3);
+  auto on_polled = VulkanSolver::create(context_.get(), polled.model(), VulkanSolverOptions{false, GetParam()});
+  auto on_blocking = VulkanSolver::create(context_.get(), blocking.model(), VulkanSolverOptions{false, GetParam()});
+  ASSERT_TRUE(on_polled.ok() && on_blocking.ok());
+  polled.set_solver(on_polled->get());
+  blocking.set_solver(on_blocking->get());
+  const int nose = model_->landmarks.at("nose_tip");
+  auto drag = [&](double mm) {
+    return ops::Drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, mm), std::nullopt, 15, 40};
+  };
+  EXPECT_FALSE(polled.submit(drag(8)).ok()) << "no gesture under way";
+  for (Editor* e : {&polled, &blocking}) ASSERT_TRUE(e->apply(drag(4), Gesture::kBegin).ok());
+  ASSERT_TRUE(blocking.apply(drag(8), Gesture::kMove).ok());
+  ASSERT_TRUE(polled.submit(drag(8)).ok());
+  EXPECT_TRUE(polled.in_flight());
+  const auto refused = polled.apply(ops::Undo{});
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.error().find("in flight"), std::string::npos) << refused.error();
+  EXPECT_FALSE(polled.submit(drag(9)).ok());
+  std::optional<OpReport> rep;
+  while (!rep) {
+    auto p = polled.poll();
+    ASSERT_TRUE(p.ok()) << p.error();
+    rep = *p;
+  }
+  EXPECT_TRUE(rep->solved);
+  EXPECT_FALSE(polled.in_flight());
+  auto a = (*on_polled)->read_face(), b = (*on_blocking)->read_face();
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_GT(((*a)[nose] - model_->mean_face[nose]).norm(), 4.0);
+  for (size_t v = 0; v < a->size(); ++v) ASSERT_LT(((*a)[v] - (*b)[v]).norm(), 1e-5) << "vertex " << v;
+  for (Editor* e : {&polled, &blocking}) ASSERT_TRUE(e->apply(drag(8), Gesture::kEnd).ok());
+  EXPECT_EQ(polled.log().size(), 1u);
+  // The CPU reference keeps nothing: its moves are applied, not submitted.
+  GaussNewtonSolver cpu;
+  Editor on_cpu(*model_, 3);
+  on_cpu.set_solver(&cpu);
+  ASSERT_TRUE(on_cpu.apply(drag(4), Gesture::kBegin).ok());
+  const auto no = on_cpu.submit(drag(8));
+  ASSERT_FALSE(no.ok());
+  EXPECT_NE(no.error().find("keeps the parameters"), std::string::npos) << no.error();
+}
+
 INSTANTIATE_TEST_SUITE_P(Lanes, VulkanSolverTest, ::testing::Values(0, 64),
                          [](const auto& info) { return info.param == 0 ? std::string("Device") : std::string("Gpu64"); });
 

@@ -111,6 +111,7 @@ Status Editor::restore_move(MoveState m) {
 // as they were: no undo step, no log entry, no change.
 Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   const std::string name = edit_op_name(op);
+  if (pending_) return fail(name + ": a solve is in flight (poll it first)");
   if (auto st = validate_edit_op(op, model_, ""); !st) return st;
   const bool whole = gesture == Gesture::kWhole;
   if (!whole && gesture_key(op, 0).empty()) return fail(name + ": is not a gesture (apply it whole)");
@@ -202,6 +203,12 @@ Result<OpReport> Editor::dispatch(const EditOp& op, int vertex) {
 }
 
 Result<OpReport> Editor::continue_gesture(const EditOp& op, int vertex, int iterations) {
+  if (auto st = set_move(op, vertex); !st) return st;
+  return solve(edit_op_name(op), iterations);
+}
+
+// A move's new values for the constraints its gesture began (no solve).
+Status Editor::set_move(const EditOp& op, int vertex) {
   const std::string name = edit_op_name(op), key = gesture_key(op, vertex);
   if (gesture_.empty() || key != gesture_)
     return fail(name + ": no gesture " + (key.empty() ? name : key) + " to continue" +
@@ -230,7 +237,47 @@ Result<OpReport> Editor::continue_gesture(const EditOp& op, int vertex, int iter
     state_.jaw_rotate = o->rotate_deg;
     update_bones();
   }
-  return solve(name, iterations);
+  return Ok{};
+}
+
+Status Editor::submit(const EditOp& op) {
+  const std::string name = edit_op_name(op);
+  if (pending_) return fail(name + ": a solve is in flight (poll it first)");
+  if (!solver_ || !solver_->keeps_params() || !kept_ || gesture_.empty())
+    return fail(name + ": submit is for the moves of a gesture begun on a backend that keeps the parameters (apply it)");
+  if (auto st = validate_edit_op(op, model_, ""); !st) return st;
+  const int vertex = std::visit([&](const auto& o) -> int {
+    if constexpr (requires { o.point; }) return resolve(o.point);
+    return -1;
+  }, op);
+  MoveState before = move_state();
+  const uint64_t draws = draws_;
+  auto undo = [&](const std::string& why) -> Status {
+    if (auto st = restore_move(std::move(before)); !st) return fail(why + "; and restoring: " + st.error());
+    draws_ = draws;
+    return fail(why);
+  };
+  if (auto st = set_move(op, vertex); !st) return undo(st.error());
+  SolveOptions opt;
+  opt.max_iterations = options_.gesture_iterations;
+  if (auto st = solver_->submit_kept(state_.bones, constraints(), opt); !st) return undo(name + ": " + st.error());
+  pending_ = Pending{std::move(before), name, std::chrono::steady_clock::now()};
+  return Ok{};
+}
+
+Result<std::optional<OpReport>> Editor::poll(bool wait) {
+  if (!pending_) return std::optional<OpReport>();
+  auto rep = solver_->poll_kept(wait);
+  if (rep && !*rep) return std::optional<OpReport>();  // the device still works
+  Pending p = std::move(*pending_);
+  pending_.reset();
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - p.t0).count();
+  Result<OpReport> r = rep ? checked_report(p.name, **rep, ms) : Result<OpReport>(fail(p.name + ": " + rep.error()));
+  if (!r) {  // as apply() does with a failed move
+    if (auto st = restore_move(std::move(p.before)); !st) return fail(r.error() + "; and restoring: " + st.error());
+    return r;
+  }
+  return std::optional<OpReport>(std::move(*r));
 }
 
 ConstraintSet Editor::constraints() const {
@@ -322,40 +369,63 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   r.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   kept_ = kept;
   if (!rep) return fail(op + ": " + rep.error());
-  r.h2d_bytes = rep->h2d_bytes;
-  r.d2h_bytes = rep->d2h_bytes;
-  // No silent failure: a solve that overflowed, or ended above where it started (every
-  // accepted step lowers E, docs/design.md#levenberg), is an error and apply() undoes the op.
-  // (Kept parameters that overflowed show in the energy, which the device computes from them.)
-  bool finite = std::isfinite(rep->initial_energy) && std::isfinite(rep->final_energy);
+  return checked_report(op, *rep, r.solve_ms);
+}
+
+// No silent failure: a solve that overflowed, or ended above where it started (every accepted
+// step lowers E, docs/design.md#levenberg), is an error and the op is undone. (Kept parameters
+// that overflowed show in the energy, which the device computes from them.)
+Result<OpReport> Editor::checked_report(const std::string& op, const SolveReport& rep, double ms) const {
+  bool finite = std::isfinite(rep.initial_energy) && std::isfinite(rep.final_energy);
   for (const PatchParams& q : state_.params) finite = finite && q.R.allFinite() && q.t.allFinite() && q.alpha.allFinite();
   if (!finite) return fail(op + ": the solve diverged (the energy or the parameters are not finite)");
-  if (rep->final_energy > rep->initial_energy * (1 + 1e-6) + 1e-12)
-    return fail(op + ": the solve raised the energy (" + std::to_string(rep->initial_energy) + " -> " +
-                std::to_string(rep->final_energy) + ")");
+  if (rep.final_energy > rep.initial_energy * (1 + 1e-6) + 1e-12)
+    return fail(op + ": the solve raised the energy (" + std::to_string(rep.initial_energy) + " -> " +
+                std::to_string(rep.final_energy) + ")");
+  OpReport r;
+  r.op = op;
+  r.solve_ms = ms;
+  r.h2d_bytes = rep.h2d_bytes;
+  r.d2h_bytes = rep.d2h_bytes;
   r.solved = true;
-  r.gn_iterations = rep->gn_iterations;
-  r.pcg_iterations = rep->pcg_iterations;
-  r.energy_before = rep->initial_energy;
-  r.energy_after = rep->final_energy;
+  r.gn_iterations = rep.gn_iterations;
+  r.pcg_iterations = rep.pcg_iterations;
+  r.energy_before = rep.initial_energy;
+  r.energy_after = rep.final_energy;
   return r;
 }
 
-void Editor::add_drag_region(int vertex, double inner, double outer, const std::vector<Vec3>& X) {
-  // The new region replaces older holds inside it.
-  const Vec3 c = X[vertex];
+// docs/design.md#region. A symmetric drag's two regions are one pair (docs/design.md#symmetry):
+// two regions built apart would each put holds in the other's free zone (its random 5% and, if
+// they overlap, its falloff band), holding one side back. With mirror == vertex every step
+// below is the single region's, bit for bit (the same draw, holds and release).
+void Editor::add_drag_region(int vertex, int mirror, double inner, double outer, const std::vector<Vec3>& X) {
+  // The new region replaces older holds inside it (inside either region of a pair).
+  const Vec3 c = X[vertex], cm = X[mirror];
   std::vector<PositionTarget> kept;
   for (const PositionTarget& t : state_.holds)
-    if ((X[t.vertex] - c).norm() >= outer) kept.push_back(t);
+    if ((X[t.vertex] - c).norm() >= outer && (X[t.vertex] - cm).norm() >= outer) kept.push_back(t);
   state_.holds = std::move(kept);
-  auto targets = drag_targets(X, vertex, X[vertex], inner, outer, options_.hold_fraction, seed_ + ++draws_);
+  // One draw per region or pair: a replay draws the same holds from seed_ + the same count.
+  const uint64_t seed = seed_ + ++draws_;
+  std::vector<PositionTarget> holds;
+  if (mirror == vertex) {
+    auto targets = drag_targets(X, vertex, X[vertex], inner, outer, options_.hold_fraction, seed);
+    holds.assign(targets.begin() + 1, targets.end());
+  } else {
+    holds = pair_drag_holds(X, vertex, mirror, model_.mirror, inner, outer, options_.hold_fraction, seed);
+  }
   // Inside the region the user overrides the anatomy: E_A fades out towards the centre (it
-  // would otherwise hold the skin at the corpus' thickness against the drag).
-  const Region region{c, inner, outer};
+  // would otherwise hold the skin at the corpus' thickness against the drag); for a pair,
+  // s_j <- min(s_j, 1 - max(w, w_mirror)).
+  const Region region{c, inner, outer}, other{cm, inner, outer};
   if (state_.anatomy_scale.empty()) state_.anatomy_scale.assign(model_.samples.size(), 1.0);
-  for (size_t j = 0; j < model_.samples.size(); ++j)
-    state_.anatomy_scale[j] = std::min(state_.anatomy_scale[j], 1 - region_weight(region, X[model_.samples[j].vertex]));
-  state_.holds.insert(state_.holds.end(), targets.begin() + 1, targets.end());
+  for (size_t j = 0; j < model_.samples.size(); ++j) {
+    const Vec3& x = X[model_.samples[j].vertex];
+    const double w = std::max(region_weight(region, x), region_weight(other, x));
+    state_.anatomy_scale[j] = std::min(state_.anatomy_scale[j], 1 - w);
+  }
+  state_.holds.insert(state_.holds.end(), holds.begin(), holds.end());
 }
 
 Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, double outer) {
@@ -364,8 +434,9 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
   const auto X = face();
   std::vector<std::pair<int, Vec3>> edits = {{vertex, target}};
   const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
-  if (state_.symmetry && m != vertex) edits.push_back({m, mirrored(target)});
-  for (const auto& e : edits) add_drag_region(e.first, inner, outer, X);
+  const bool pair = state_.symmetry && m != vertex;  // a midplane vertex is dragged once
+  if (pair) edits.push_back({m, mirrored(target)});
+  add_drag_region(vertex, pair ? m : vertex, inner, outer, X);
   for (const auto& [v, p] : edits) {
     const int u = v;  // clang 14 cannot capture a structured binding
     std::erase_if(state_.drags, [u](const PositionTarget& t) { return t.vertex == u; });
@@ -376,6 +447,13 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
 }
 
 Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer) {
+  // The mirrored target would be the pixel in the mirrored view, P M with M = diag(-1, 1, 1, 1),
+  // but the constraints carry one view_projection for every projection target, and a 3D target
+  // for the mirror is unknown until the solve: refused rather than one-sided
+  // (docs/design.md#symmetry). Before the mode switch, so nothing is baked.
+  if (state_.symmetry)
+    return fail("drag2d: not mirrored while symmetry is on (a 2D target is a pixel of one view, and the constraints "
+                "hold one view); use drag, or turn symmetry off");
   if (auto st = ensure_mode(EditMode::kDirect); !st) return st;
   const auto X = face();
   const Eigen::Matrix4d vp = view_projection(view);
@@ -384,7 +462,7 @@ Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vecto
     state_.projections.clear();
   }
   state_.view_projection = vp;
-  add_drag_region(vertex, inner, outer, X);
+  add_drag_region(vertex, vertex, inner, outer, X);
   std::erase_if(state_.projections, [&](const ProjectionTarget& t) { return t.vertex == vertex; });
   std::erase_if(state_.drags, [&](const PositionTarget& t) { return t.vertex == vertex; });
   // The residual in NDC is 2 / width of a pixel: weigh it in pixels (about a millimetre at

@@ -9,6 +9,7 @@
 // undo step, no log entry and no change.
 #pragma once
 
+#include <chrono>
 #include <map>
 #include <optional>
 #include <string>
@@ -67,6 +68,15 @@ class Editor {
   Result<OpReport> apply(const EditOp& op, Gesture gesture = Gesture::kWhole);
   // Back to the model's mean face with no history, no log, a new seed (opening a session).
   Status reset(uint64_t seed);
+
+  // The non-blocking form of a gesture's move, for a host's frame loop (docs/embedding.md), on
+  // a backend that keeps the parameters once the gesture has begun there: submit() sets the
+  // move's constraints and starts its solve; poll() gives nothing while the device works and
+  // the move's report once it is over (with `wait`, blocks until then); a failed solve undoes
+  // the move as apply() would. One at a time: apply() and submit() are refused meanwhile.
+  Status submit(const EditOp& op);
+  Result<std::optional<OpReport>> poll(bool wait = false);
+  bool in_flight() const { return pending_.has_value(); }
 
   // The face and the parameters. During a gesture on a backend that keeps the parameters
   // (Solver::keeps_params: Vulkan), both stay where the gesture began, and the face the
@@ -140,12 +150,22 @@ class Editor {
   };
   MoveState move_state() const;
   Status restore_move(MoveState m);
+  Status set_move(const EditOp& op, int vertex);
+  Result<OpReport> checked_report(const std::string& op, const SolveReport& rep, double ms) const;
+  struct Pending {  // a submitted move
+    MoveState before;
+    std::string name;
+    std::chrono::steady_clock::time_point t0;
+  };
+  std::optional<Pending> pending_;
 
   int resolve(const PointRef& p) const;  // the vertex a (validated) point means on the face now
   Status ensure_mode(EditMode mode);
   Status restore(State s);
   void update_bones();
-  void add_drag_region(int vertex, double inner, double outer, const std::vector<Vec3>& X);
+  // A drag's region about `vertex`; with `mirror` != vertex the region pair of a symmetric drag
+  // (docs/design.md#symmetry), built together.
+  void add_drag_region(int vertex, int mirror, double inner, double outer, const std::vector<Vec3>& X);
   Result<OpReport> solve(const std::string& op, int max_iterations);
   Status bake_now();
 

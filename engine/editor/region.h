@@ -25,4 +25,15 @@ double region_weight(const Region& r, const Vec3& x);
 std::vector<PositionTarget> drag_targets(const std::vector<Vec3>& X, int vertex, const Vec3& target, double inner,
                                          double outer, double hold_fraction, uint64_t seed);
 
+// The holds of a symmetric drag (docs/design.md#symmetry): one region pair about X[a] and X[b]
+// (b = mirror[a]), built together, so that neither region's holds fall in the other's free
+// zone. With d = the distance to the nearer centre: free for d <= inner; held where it is with
+// weight 1 - max(w_a, w_b) (= the single region's 1 - w at d) for d < outer; beyond both outer
+// radii held with probability hold_fraction, from one draw per vertex from `seed` as in
+// drag_targets, vertex v deciding by the draw of min(v, mirror[v]): a mirror pair is held or
+// free together, and the set is the same whichever of a, b was clicked. Neither a nor b is a
+// hold; the handles are the caller's.
+std::vector<PositionTarget> pair_drag_holds(const std::vector<Vec3>& X, int a, int b, const std::vector<int>& mirror,
+                                            double inner, double outer, double hold_fraction, uint64_t seed);
+
 }  // namespace facesculpt

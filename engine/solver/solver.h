@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -112,6 +113,14 @@ class Solver {
   virtual bool keeps_params() const { return false; }
   virtual Status keep(const std::vector<PatchParams>&) { return fail(std::string(name()) + ": keeps no parameters"); }
   virtual Result<SolveReport> solve_kept(const BoneState&, const ConstraintSet&, const SolveOptions&) {
+    return fail(std::string(name()) + ": keeps no parameters");
+  }
+  // solve_kept without blocking: submit_kept starts it; poll_kept gives nothing while it runs
+  // and its report once it is over (with `wait`, blocks until then). One at a time.
+  virtual Status submit_kept(const BoneState&, const ConstraintSet&, const SolveOptions&) {
+    return fail(std::string(name()) + ": keeps no parameters");
+  }
+  virtual Result<std::optional<SolveReport>> poll_kept(bool /*wait*/) {
     return fail(std::string(name()) + ": keeps no parameters");
   }
 };
