@@ -1,10 +1,13 @@
 #include "bench/gesture.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 namespace facesculpt {
 
-Result<GestureRun> run_gesture(Editor* editor, const std::string& name, int frames, const ByteCounter& bytes) {
+Result<GestureRun> run_gesture(Editor* editor, const std::string& name, int frames, const ByteCounter& bytes,
+                               const LiveFace& live) {
   if (frames < 1) return fail("gesture " + name + ": frames must be at least 1");
   const Model& model = editor->model();
   auto nose = model.landmarks.find("nose_tip");
@@ -37,7 +40,25 @@ Result<GestureRun> run_gesture(Editor* editor, const std::string& name, int fram
     if (auto st = timed(op_at(double(i) / frames), i == 1 ? Gesture::kBegin : Gesture::kMove, &f); !st) return st;
     run.frames.push_back(f);
   }
+  std::vector<Vec3> last;  // read outside the frames' timing and byte counts
+  if (live) {
+    auto X = live();
+    if (!X) return fail("gesture " + name + ": reading the face: " + X.error());
+    last = std::move(*X);
+    if (name == "drag") run.frame_miss_mm = (last[nose->second] - (start + Vec3(0, 0, 10))).norm();
+  }
   if (auto st = timed(op_at(1), Gesture::kEnd, &run.end); !st) return st;
+  if (live) {
+    const std::vector<Vec3> released = editor->face();
+    double sum = 0, worst = 0;
+    for (size_t v = 0; v < released.size(); ++v) {
+      const double d = (last[v] - released[v]).norm();
+      sum += d * d;
+      worst = std::max(worst, d);
+    }
+    run.frame_lag_rms_mm = std::sqrt(sum / double(released.size()));
+    run.frame_lag_max_mm = worst;
+  }
   if (name == "drag") run.miss_mm = (editor->face()[nose->second] - (start + Vec3(0, 0, 10))).norm();
   return run;
 }

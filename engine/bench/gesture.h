@@ -28,11 +28,22 @@ struct GestureRun {
   std::vector<GestureFrame> frames;  // frames[0] the begin, then the moves
   GestureFrame end;                  // the release's solve
   double miss_mm = 0;  // "drag": the dragged point from its final target after the release
+  // "drag": the same at the last frame before the release (how far the frames kept up), on the
+  // face `live` gave (the backend's: a device's face buffer), when given.
+  double frame_miss_mm = -1;
+  // The face at the last frame against the released one (RMS and worst vertex, mm): how far
+  // from converged the frames left it; when `live` is given.
+  double frame_lag_rms_mm = -1, frame_lag_max_mm = -1;
 };
+
+// The face the frames solved: the editor's own on a backend that does not keep the
+// parameters, the device's otherwise (the editor's stays where the gesture began).
+using LiveFace = std::function<Result<std::vector<Vec3>>()>;
 
 // "drag": the nose tip 10 mm forward (+z) over `frames` frames, region 15 / 40 mm.
 // "age": the age slider from 0 to 20 over `frames` frames. From the editor's current face;
 // `frames` >= 1.
-Result<GestureRun> run_gesture(Editor* editor, const std::string& name, int frames, const ByteCounter& bytes);
+Result<GestureRun> run_gesture(Editor* editor, const std::string& name, int frames, const ByteCounter& bytes,
+                               const LiveFace& live = nullptr);
 
 }  // namespace facesculpt

@@ -260,6 +260,7 @@ Status Editor::submit(const EditOp& op) {
   if (auto st = set_move(op, vertex); !st) return undo(st.error());
   SolveOptions opt;
   opt.max_iterations = options_.gesture_iterations;
+  opt.pcg_tolerance = options_.gesture_pcg_tolerance;
   if (auto st = solver_->submit_kept(state_.bones, constraints(), opt); !st) return undo(name + ": " + st.error());
   pending_ = Pending{std::move(before), name, std::chrono::steady_clock::now()};
   return Ok{};
@@ -365,6 +366,7 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   const auto t0 = std::chrono::steady_clock::now();
   SolveOptions opt;
   opt.max_iterations = max_iterations;
+  if (frame) opt.pcg_tolerance = options_.gesture_pcg_tolerance;
   auto rep = kept ? solver_->solve_kept(state_.bones, c, opt) : solver_->solve(model_, state_.bones, c, &state_.params, opt);
   r.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   kept_ = kept;

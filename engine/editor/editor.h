@@ -32,6 +32,11 @@ struct EditorOptions {
   double handle_weight = 100;
   int iterations = 30;          // Gauss-Newton iterations of a whole op or a gesture's end
   int gesture_iterations = 2;   // per frame while a gesture moves (warm-started)
+  // The PCG's relative residual per Gauss-Newton step of those frames: inexact steps, since
+  // the next frame goes on from them and the end solves to SolveOptions' 1e-8. Measured by
+  // `facesculpt bench --scenario gesture` (docs/performance.md#gestures): at 1e-2 the frames
+  // take a fifth of the CG iterations and end as close to the released face as at 1e-8.
+  double gesture_pcg_tolerance = 1e-2;
 };
 
 // How an op arrives. A gesture (a drag or a slider the user is moving) begins, moves any number

@@ -94,6 +94,8 @@ void print_gesture(const GestureRun& run, const std::string& backend, const std:
                                 {"pcg_iterations_per_frame_median", percentile(pcg, 0.5)},
                                 {"release_gn_iterations", run.end.gn_iterations},
                                 {"release_pcg_iterations", run.end.pcg_iterations},
+                                {"frame_lag_rms_mm", run.frame_lag_rms_mm},
+                                {"frame_lag_max_mm", run.frame_lag_max_mm},
                                 {"begin_ms", begin.ms},
                                 {"begin_h2d_bytes", begin.h2d_bytes},
                                 {"begin_d2h_bytes", begin.d2h_bytes},
@@ -101,13 +103,13 @@ void print_gesture(const GestureRun& run, const std::string& backend, const std:
                                 {"release_h2d_bytes", run.end.h2d_bytes},
                                 {"release_d2h_bytes", run.end.d2h_bytes},
                                 {"device", device}};
-    if (run.name == "drag") j["miss_mm"] = run.miss_mm;
+    if (run.name == "drag") j["miss_mm"] = run.miss_mm, j["frame_miss_mm"] = run.frame_miss_mm;
     std::printf("%s\n", j.dump().c_str());
   } else {
-    std::printf("%-8s gesture-%-5s %4zu frames: ms median %.1f (solve %.1f) p95 %.1f max %.1f; bytes/frame h2d %.0f (max %.0f) d2h %.0f (max %.0f); pcg/frame %.0f; release %.1f ms%s\n",
+    std::printf("%-8s gesture-%-5s %4zu frames: ms median %.1f (solve %.1f) p95 %.1f max %.1f; bytes/frame h2d %.0f (max %.0f) d2h %.0f (max %.0f); pcg/frame %.0f; last frame from released: rms %.3f max %.3f mm; release %.1f ms%s\n",
                 backend.c_str(), run.name.c_str(), run.frames.size(), percentile(ms, 0.5), percentile(solve_ms, 0.5), percentile(ms, 0.95),
                 percentile(ms, 1), percentile(h2d, 0.5), percentile(h2d, 1), percentile(d2h, 0.5), percentile(d2h, 1),
-                percentile(pcg, 0.5), run.end.ms, run.name == "drag" ? (", miss " + std::to_string(run.miss_mm) + " mm").c_str() : "");
+                percentile(pcg, 0.5), run.frame_lag_rms_mm, run.frame_lag_max_mm, run.end.ms, run.name == "drag" ? (", miss " + std::to_string(run.frame_miss_mm) + " mm at the last frame, " + std::to_string(run.miss_mm) + " after the release").c_str() : "");
   }
   std::fflush(stdout);
 }
@@ -266,6 +268,7 @@ int run_bench(int argc, char** argv) {
     Editor editor(*model);
     std::unique_ptr<Solver> solver = backend == "vulkan" ? nullptr : make_solver(backend);
     ByteCounter bytes = [] { return std::pair<uint64_t, uint64_t>(0, 0); };
+    LiveFace live = [&editor]() -> Result<std::vector<Vec3>> { return editor.face(); };
     std::string device = "CPU (1 thread)";
 #if FACESCULPT_HAVE_VULKAN
     if (backend == "vulkan") {  // a solver for the editor's own copy of the model
@@ -278,12 +281,14 @@ int run_bench(int argc, char** argv) {
         return std::pair<uint64_t, uint64_t>(t.h2d_bytes, t.d2h_bytes);
       };
       device = ctx->device_name();
+      VulkanSolver* gpu = static_cast<VulkanSolver*>(solver.get());
+      live = [gpu] { return gpu->read_face(); };
     }
 #endif
     editor.set_solver(solver.get());
     for (const char* name : {"drag", "age"}) {
       if (auto st = editor.reset(1); !st) return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
-      auto run = run_gesture(&editor, name, int(*frames), bytes);
+      auto run = run_gesture(&editor, name, int(*frames), bytes, live);
       if (!run) return std::fprintf(stderr, "facesculpt bench: %s\n", run.error().c_str()), 1;
       print_gesture(*run, backend, device, *model, json);
     }
