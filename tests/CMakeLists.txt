@@ -26,10 +26,11 @@ gtest_discover_tests(corpus_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 # The command-line program, as a user runs it: outputs, determinism, errors.
 add_executable(cli_tests cli_test.cc)
-target_link_libraries(cli_tests PRIVATE facesculpt_core GTest::gtest_main)
-target_compile_definitions(cli_tests PRIVATE FACESCULPT_BINARY="$<TARGET_FILE:facesculpt>")
+target_link_libraries(cli_tests PRIVATE facesculpt_core facesculpt_features GTest::gtest_main)
+target_compile_definitions(cli_tests PRIVATE FACESCULPT_BINARY="$<TARGET_FILE:facesculpt>"
+  TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
 add_dependencies(cli_tests facesculpt)
-gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
 
 # The model: built from a small stand-in corpus that ctest makes once (fixture).
 set(TEST_CORPUS ${CMAKE_CURRENT_BINARY_DIR}/test-corpus)

@@ -2,6 +2,7 @@
 // bad input (one line on stderr, non-zero exit, nothing half-written).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -184,6 +185,39 @@ TEST_F(CliTest, MalformedOrTruncatedDataFilesAreNamed) {
     EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.file << ": " << r.err;
     EXPECT_FALSE(stdfs::exists(out)) << c.file;
   }
+}
+
+// bench --scenario gesture as a user runs it: per backend and gesture one JSON line, the
+// frames it was asked for, the drag's handle where it was dragged; on the Vulkan backend the
+// frames move the drag's one target and the settings up and under 64 bytes down.
+TEST(BenchCliTest, GestureReportsPerFrameFiguresPerBackend) {
+  const stdfs::path dir = testing::fresh_temp_dir("bench");
+#if FACESCULPT_HAVE_VULKAN
+  const std::string backends = "cpu,vulkan";
+#else
+  const std::string backends = "cpu";
+#endif
+  CliRun r = facesculpt(std::string("bench --model ") + TEST_MODEL + " --backend " + backends + " --scenario gesture --frames 4 --json",
+                        dir);
+  stdfs::remove_all(dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::istringstream lines(r.out);
+  int seen = 0;
+  for (std::string l; std::getline(lines, l);) {
+    const auto j = nlohmann::json::parse(l);
+    ++seen;
+    EXPECT_EQ(j["frames"], 4) << l;
+    EXPECT_GE(j["frame_ms_max"].get<double>(), j["frame_ms_median"].get<double>()) << l;
+    EXPECT_GE(j["frame_lag_rms_mm"].get<double>(), 0) << l;
+    if (j["scenario"] == "gesture-drag") EXPECT_LT(j["miss_mm"].get<double>(), 2.0) << l;  // of a 10 mm drag
+    if (j["backend"] == "vulkan") {
+      EXPECT_LE(j["d2h_bytes_per_frame_max"].get<double>(), 64) << l;
+      if (j["scenario"] == "gesture-drag") EXPECT_EQ(j["h2d_bytes_per_frame_max"].get<double>(), 148) << l;
+    } else {
+      EXPECT_EQ(j["d2h_bytes_per_frame_max"].get<double>(), 0) << l;
+    }
+  }
+  EXPECT_EQ(seen, 2 * int(std::count(backends.begin(), backends.end(), ',') + 1)) << r.out;
 }
 
 }  // namespace
