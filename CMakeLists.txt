@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
-project(facesculpt VERSION 0.1.0 LANGUAGES CXX)
+project(facesculpt VERSION 0.1.0 LANGUAGES C CXX)
+# The core is linked into the shared C library (libfacesculpt.so) as well as the programs.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -13,6 +15,7 @@ endif()
 option(FACESCULPT_WITH_CERES "Ceres peer solver (bench --backend ceres, agreement tests)" ON)
 option(FACESCULPT_WITH_VULKAN "Vulkan compute backend (needs the Vulkan SDK and glslc)" ON)
 option(FACESCULPT_WITH_STUDIO "facesculpt-studio (needs Vulkan, GLFW and Dear ImGui)" ON)
+option(FACESCULPT_WITH_PYTHON "the Python module facesculpt (needs pybind11 and the Python 3 headers)" ON)
 # Checking builds (tools/sanitize, tools/fuzz; docs/reliability.md): everything compiled with
 # AddressSanitizer + UndefinedBehaviorSanitizer, and with clang the libFuzzer harnesses.
 option(FACESCULPT_SANITIZE "build everything with -fsanitize=address,undefined" OFF)
@@ -263,6 +266,79 @@ if(FACESCULPT_HAVE_VULKAN)
   target_compile_options(embed_vulkan PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
 endif()
 
+# The C ABI (docs/embedding.md#c): libfacesculpt.so, versioned, exporting only fs_* (a version
+# script). Its Vulkan code is the backend's sources compiled again against volk, loaded at run
+# time through the host's vkGetInstanceProcAddr, so the library links no loader; without volk
+# (Debian libvulkan-volk-dev) or Vulkan it is built with the cpu backend only.
+set(FACESCULPT_C_SOURCES ui/capi/facesculpt_capi.cc)
+set(FACESCULPT_C_VULKAN OFF)
+if(FACESCULPT_HAVE_VULKAN)
+  find_path(FACESCULPT_VOLK_DIR volk.h volk.c)
+  if(FACESCULPT_VOLK_DIR AND EXISTS ${FACESCULPT_VOLK_DIR}/volk.c)
+    set(FACESCULPT_C_VULKAN ON)
+    list(APPEND FACESCULPT_C_SOURCES ${FACESCULPT_VOLK_DIR}/volk.c
+      engine/vulkan/vulkan_context.cc engine/vulkan/kernel_set.cc engine/vulkan/command_pool.cc
+      engine/vulkan/transfer.cc compute/device_layout.cc compute/solve_inputs.cc compute/solver_kernels.cc
+      compute/command_program.cc compute/vulkan_solver.cc ${FACESCULPT_SHADER_INCS})
+  else()
+    message(WARNING "facesculpt: libfacesculpt.so built with the cpu backend only: volk (libvulkan-volk-dev) was not found")
+  endif()
+endif()
+add_library(facesculpt_c SHARED ${FACESCULPT_C_SOURCES})
+set_target_properties(facesculpt_c PROPERTIES OUTPUT_NAME facesculpt VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR} EXPORT_NAME c CXX_VISIBILITY_PRESET hidden C_VISIBILITY_PRESET hidden
+  LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ui/capi/facesculpt.map)
+target_include_directories(facesculpt_c PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/ui/capi>
+  $<INSTALL_INTERFACE:include> PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/engine ${CMAKE_CURRENT_SOURCE_DIR}/compute)
+target_link_libraries(facesculpt_c PRIVATE facesculpt_core ${CMAKE_DL_LIBS})
+target_link_options(facesculpt_c PRIVATE -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/ui/capi/facesculpt.map
+  -Wl,--no-undefined)
+target_compile_definitions(facesculpt_c PRIVATE FACESCULPT_HAVE_VULKAN=$<BOOL:${FACESCULPT_C_VULKAN}>)
+if(FACESCULPT_C_VULKAN)
+  target_compile_definitions(facesculpt_c PRIVATE FACESCULPT_VOLK VK_NO_PROTOTYPES)
+  target_include_directories(facesculpt_c PRIVATE ${FACESCULPT_VOLK_DIR} ${FACESCULPT_SHADER_DIR} ${Vulkan_INCLUDE_DIRS})
+endif()
+target_compile_options(facesculpt_c PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wno-missing-field-initializers>)
+target_sources(facesculpt_c PUBLIC FILE_SET c_header TYPE HEADERS BASE_DIRS ui/capi FILES ui/capi/facesculpt.h)
+
+# The Python module `facesculpt` (docs/python.md): pybind11 bindings of the editor, both
+# backends and the validation hooks (the CPU reference's terms, J, J^T J and gradient; the
+# device's J^T J and gradient through the Vulkan test hooks, which it links), built into
+# python/ of the build tree, where tests/python finds it. Not installed. It links the static
+# libraries into a shared object, so they are compiled position-independent. Not in sanitizer
+# builds: python3 cannot load an AddressSanitizer-instrumented module.
+set(FACESCULPT_HAVE_PYTHON OFF)
+if(NOT FACESCULPT_WITH_PYTHON)
+  message(STATUS "facesculpt: built without the Python module because FACESCULPT_WITH_PYTHON is OFF")
+elseif(FACESCULPT_SANITIZE OR FACESCULPT_FUZZ)
+  message(STATUS "facesculpt: built without the Python module because this build is sanitized (python3 cannot load it)")
+else()
+  find_package(Python3 QUIET COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 2.6 CONFIG QUIET)
+  endif()
+  if(NOT Python3_FOUND)
+    message(STATUS "facesculpt: built without the Python module because the Python 3 interpreter and headers were not found (install python3-dev, or pass -DFACESCULPT_WITH_PYTHON=OFF)")
+  elseif(NOT pybind11_FOUND)
+    message(STATUS "facesculpt: built without the Python module because pybind11 was not found (install pybind11-dev, or pass -DFACESCULPT_WITH_PYTHON=OFF)")
+  else()
+    set(FACESCULPT_HAVE_PYTHON ON)
+  endif()
+endif()
+if(FACESCULPT_HAVE_PYTHON)
+  set_target_properties(facesculpt_core facesculpt_ui_common PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  pybind11_add_module(facesculpt_python MODULE NO_EXTRAS ui/python/facesculpt_module.cc ui/python/validation.cc)
+  set_target_properties(facesculpt_python PROPERTIES OUTPUT_NAME facesculpt
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  target_link_libraries(facesculpt_python PRIVATE facesculpt_ui_common facesculpt_core facesculpt_features)
+  if(FACESCULPT_HAVE_VULKAN)
+    set_target_properties(facesculpt_vulkan PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    target_link_libraries(facesculpt_python PRIVATE facesculpt_vulkan)
+  endif()
+  target_compile_definitions(facesculpt_python PRIVATE FACESCULPT_VERSION="${PROJECT_VERSION}")
+  target_compile_options(facesculpt_python PRIVATE -Wall -Wextra)
+endif()
+
 # The library as a CMake package: find_package(facesculpt) gives facesculpt::facesculpt (the
 # core, and the Vulkan backend when this build has it: component "vulkan"), public headers
 # under include/facesculpt. Each installed library installs its own headers and no others, so
@@ -291,6 +367,8 @@ endif()
 install(TARGETS ${FACESCULPT_INSTALLED_TARGETS} facesculpt_library EXPORT facesculptTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   FILE_SET HEADERS DESTINATION include/facesculpt)
+install(TARGETS facesculpt_c EXPORT facesculptTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  FILE_SET c_header DESTINATION include)
 install(EXPORT facesculptTargets NAMESPACE facesculpt:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facesculpt)
 configure_package_config_file(tools/facesculptConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/facesculptConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facesculpt)

@@ -1,14 +1,45 @@
 #include "atomic_output.h"
 
+#include <signal.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <fstream>
 #include <random>
 
 namespace facesculpt {
 namespace stdfs = std::filesystem;
 
+namespace {
+
+// A writer killed between creating its temporary and the rename leaves `NAME.tmp-PID` behind,
+// one per killed process (the pid differs each time), which nothing else removes: they pile up
+// beside the file (docs/reliability.md#saves-that-survive-a-kill). Each write removes those of
+// its destination whose process is gone (kill(pid, 0) fails with ESRCH). One of a live process
+// is left: it may be writing (a pid reused since is left too, until that process is gone). A
+// writer in another pid namespace sharing the directory could look gone and lose its temporary
+// mid-write: its rename then fails with an error, and the file stays whole.
+void remove_stale_temporaries(const stdfs::path& path) {
+  const std::string prefix = path.filename().string() + ".tmp-";
+  const stdfs::path dir = path.parent_path().empty() ? stdfs::path(".") : path.parent_path();
+  std::error_code ec;
+  for (stdfs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string digits = name.substr(prefix.size());
+    if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    if (pid <= 0 || pid == ::getpid()) continue;  // ours is truncated and reused
+    if (::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::error_code rm;
+    stdfs::remove(it->path(), rm);
+  }
+}
+
+}  // namespace
+
 Status write_file_atomic(const stdfs::path& path, const std::string& contents) {
+  remove_stale_temporaries(path);
   stdfs::path tmp = path;
   tmp += ".tmp-" + std::to_string(::getpid());
   {

@@ -9,7 +9,8 @@
 
 namespace facesculpt {
 
-// Writes `contents` to `path` through `path.tmp-<pid>` + rename(2).
+// Writes `contents` to `path` through `path.tmp-<pid>` + rename(2); first removes the
+// temporaries of writers of `path` that died mid-write (their process is gone).
 Status write_file_atomic(const std::filesystem::path& path, const std::string& contents);
 
 // Checks that `dir` could be created (or replaced, when `replace`) before long work starts.

@@ -74,6 +74,14 @@ add_test(NAME installed_package_consumer
           -DEXPECT_VULKAN=${FACESCULPT_HAVE_VULKAN}
           -P ${CMAKE_SOURCE_DIR}/tests/consumer/run.cmake)
 set_tests_properties(installed_package_consumer PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+# A host in C over the installed libfacesculpt.so (its C ABI only): on the cpu, and on a Vulkan
+# device of its own when the library has the Vulkan backend (docs/embedding.md#c).
+add_test(NAME c_abi_consumer
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}/tests/c_consumer
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/c_consumer -DMODEL=${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm
+          -DEXPECT_VULKAN=${FACESCULPT_C_VULKAN}
+          -P ${CMAKE_SOURCE_DIR}/tests/c_consumer/run.cmake)
+set_tests_properties(c_abi_consumer PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
 
 # The studio without a display: frames, screenshots, picking (validation layer on).
 if(FACESCULPT_HAVE_STUDIO)
@@ -90,3 +98,36 @@ target_link_libraries(studio_controller_tests PRIVATE facesculpt_studio_ui faces
 target_compile_definitions(studio_controller_tests PRIVATE TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
 gtest_discover_tests(studio_controller_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
 endif()
+
+# The Python module under pytest (tests/python, docs/python.md): the model's shapes, ops as
+# dicts, errors, undo, both backends and the validation hooks against NumPy, on the test model.
+if(FACESCULPT_HAVE_PYTHON)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy, pytest" RESULT_VARIABLE FACESCULPT_PYTEST_MISSING
+    OUTPUT_QUIET ERROR_QUIET)
+  if(FACESCULPT_PYTEST_MISSING)
+    message(STATUS "facesculpt: the Python module's tests are not registered because ${Python3_EXECUTABLE} has no numpy or pytest (install python3-numpy python3-pytest)")
+  else()
+    add_test(NAME python_module
+      COMMAND ${Python3_EXECUTABLE} -m pytest -q -rs -p no:cacheprovider ${CMAKE_SOURCE_DIR}/tests/python)
+    set_tests_properties(python_module PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 900
+      ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:facesculpt_python>;PYTHONDONTWRITEBYTECODE=1;FACESCULPT_TEST_MODEL=${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
+  endif()
+endif()
+
+# The random-edit soak (docs/reliability.md#random-edit-soak): seeded op sequences through the
+# editor on the CPU solver and, with Vulkan, a few on the Vulkan backend; a short run here, the
+# long one by FACESCULPT_SOAK_SEQUENCES.
+add_executable(soak_tests soak_test.cc)
+target_link_libraries(soak_tests PRIVATE facesculpt_core facesculpt_features GTest::gtest_main)
+if(FACESCULPT_HAVE_VULKAN)
+  target_link_libraries(soak_tests PRIVATE facesculpt_vulkan)
+endif()
+target_compile_definitions(soak_tests PRIVATE TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
+gtest_discover_tests(soak_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+
+# Saves that survive a kill (docs/reliability.md#saves-that-survive-a-kill): writers of
+# sessions, models and GLBs SIGKILLed at random points, on the test model.
+add_executable(kill_tests atomic_kill_test.cc)
+target_link_libraries(kill_tests PRIVATE facesculpt_core GTest::gtest_main)
+target_compile_definitions(kill_tests PRIVATE TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
+gtest_discover_tests(kill_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)

@@ -8,6 +8,7 @@
 
 #include "editor/editor.h"
 #include "editor/session.h"
+#include "model/bone_frame.h"
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "solver/alm_problem.h"
@@ -214,11 +215,36 @@ TEST_F(EditorTest, MovingTheJawForwardMovesTheChinNotTheBrow) {
 
 TEST_F(EditorTest, ABonePcaSliderChangesTheSkinOverThatBone) {
   const auto before = editor_->face();
+  const BoneState bones0 = editor_->bones();
   ASSERT_TRUE(editor_->apply(ops::Bone{0, 0, 2.0}).ok());
   const auto after = editor_->face();
-  double most = 0;
-  for (size_t v = 0; v < after.size(); ++v) most = std::max(most, (after[v] - before[v]).norm());
-  EXPECT_GT(most, 0.5);
+  // Where the skull moved, the skin over it follows (E_A keeps the tissue's thickness): at the
+  // skull's samples that moved over 1 mm the skin moves the same way, by a good share; over
+  // the jaw, which the skull's mode leaves, it stays.
+  int moved = 0, same_way = 0;
+  double along = 0, bone_move = 0, jaw_skin = 0;
+  int jaw_samples = 0;
+  for (const AnatomicalSample& a : model_->samples) {
+    const Vec3 ds = after[a.vertex] - before[a.vertex];
+    if (a.bone == 1) {
+      jaw_skin += ds.norm(), ++jaw_samples;
+      continue;
+    }
+    Vec3 b0, b1, n;
+    sample_on_bone(a, model_->skull, bones0.skull, &b0, &n);
+    sample_on_bone(a, model_->skull, editor_->bones().skull, &b1, &n);
+    const Vec3 db = b1 - b0;
+    if (db.norm() < 1.0) continue;
+    ++moved;
+    same_way += ds.dot(db) > 0;
+    along += ds.dot(db.normalized());
+    bone_move += db.norm();
+  }
+  ASSERT_GT(moved, 50) << "skull samples that moved over 1 mm";
+  EXPECT_GT(same_way, 0.9 * moved);
+  EXPECT_GT(along / bone_move, 0.5) << "the skin's move along the bone's, as a share of it";
+  ASSERT_GT(jaw_samples, 0);
+  EXPECT_LT(jaw_skin / jaw_samples, 0.5 * bone_move / moved);
 }
 
 TEST_F(EditorTest, BakeKeepsTheFaceAndLeavesNoEnergy) {

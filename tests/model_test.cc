@@ -17,7 +17,9 @@
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "model/model_io.h"
+#include "model/bone_frame.h"
 #include "model/pca.h"
+#include "solver/solver.h"
 #include "test_data.h"
 
 namespace facesculpt {
@@ -168,15 +170,24 @@ TEST_F(ModelTest, BonePcaReconstructsHeldOutBonesBetterThanTheMean) {
 
 TEST_F(ModelTest, AnatomicalSamplesLieOverBoneWithPlausibleThickness) {
   ASSERT_GT(model_->samples.size(), 1000u);
-  double mean = 0;
+  // Each sample is the mean face's vertex seen from the mean bone: its point on the bone plus
+  // its thickness along its bone-to-skin direction lands on the vertex (the rest face has
+  // E_A = 0) along a unit direction. (The builder keeps samples between
+  // 0.5 mm and max_sample_thickness_mm, so a bound on the thickness alone could not fail.)
+  const BoneState bones = rest_bones(*model_);
+  double mean = 0, worst = 0;
   for (const AnatomicalSample& a : model_->samples) {
-    EXPECT_GT(a.thickness, 0.0);
-    EXPECT_LT(a.thickness, 35.0);
     EXPECT_EQ(model_->patches[a.patch].vertices[a.local], a.vertex);
+    Vec3 b, n;
+    sample_on_bone(a, a.bone == 0 ? model_->skull : model_->jaw, a.bone == 0 ? bones.skull : bones.jaw, &b, &n);
+    worst = std::max(worst, (b + a.thickness * n - model_->mean_face[a.vertex]).norm());
+    EXPECT_NEAR(n.norm(), 1.0, 1e-9);
     mean += a.thickness / model_->samples.size();
   }
+  EXPECT_LT(worst, 1e-6) << "mm: a sample's bone point + thickness x direction missed its vertex";
+  // Facial soft tissue over bone is about 4-15 mm on average (forehead thinner, cheeks thicker).
   EXPECT_GT(mean, 4.0);
-  EXPECT_LT(mean, 20.0);
+  EXPECT_LT(mean, 15.0);
 }
 
 TEST_F(ModelTest, MirrorMapPairsLeftAndRight) {

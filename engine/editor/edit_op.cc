@@ -419,6 +419,10 @@ Status check_bone_move(const ops::BoneMove& o, const Bounds& b, const Reader& in
 Status validate_edit_op(const EditOp& op, const Model& model, const std::string& where) {
   const Reader in(named(where, edit_op_name(op)));
   const Bounds b(model);
+  // An EditMode made from an integer (a binding's) can be none of the three: it would be
+  // applied with no weights of its own and written to a session as "?", which no reader accepts.
+  if (auto* o = std::get_if<ops::Mode>(&op); o && !parse_mode(mode_name(o->mode)))
+    return in.error("unknown mode " + std::to_string(int(o->mode)) + " (direct, semantic, anatomical)");
   if (auto* o = std::get_if<ops::Drag>(&op)) return check_drag(*o, model, b, in);
   if (auto* o = std::get_if<ops::Drag2d>(&op)) return check_drag2d(*o, model, b, in);
   if (auto* o = std::get_if<ops::Semantic>(&op)) return check_semantic(*o, model, b, in);

@@ -112,6 +112,10 @@ Status Editor::restore_move(MoveState m) {
 Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   const std::string name = edit_op_name(op);
   if (pending_) return fail(name + ": a solve is in flight (poll it first)");
+  // A Gesture made from an integer (a binding's) can be none of the four: such an op would be
+  // applied and given an undo step but never logged, so its session would not replay it.
+  if (gesture != Gesture::kWhole && gesture != Gesture::kBegin && gesture != Gesture::kMove && gesture != Gesture::kEnd)
+    return fail(name + ": gesture " + std::to_string(int(gesture)) + " is none of whole, begin, move, end");
   if (auto st = validate_edit_op(op, model_, ""); !st) return st;
   const bool whole = gesture == Gesture::kWhole;
   if (!whole && gesture_key(op, 0).empty()) return fail(name + ": is not a gesture (apply it whole)");
@@ -129,6 +133,15 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
     return r;
   }
   const bool continues = gesture == Gesture::kMove || gesture == Gesture::kEnd;
+  const int vertex = std::visit([&](const auto& o) -> int {
+    if constexpr (requires { o.point; }) return resolve(o.point);
+    return -1;
+  }, op);
+  // A move or end that does not continue the gesture under way is refused before anything is
+  // set: putting the state back would also put the gesture's beginning back on a backend that
+  // keeps the parameters, and the face it shows would jump back from the last frame.
+  if (continues)
+    if (auto st = check_continues(op, vertex); !st) return st;
   // A gesture's frames change only what a move sets (copying the whole state each frame
   // would cost more than the frame's solve at the paper's scale); other ops snapshot it all.
   std::optional<State> before;
@@ -140,10 +153,6 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   const Vec3 origin_before = gesture_origin_;
   solve_iterations_ = gesture == Gesture::kBegin || gesture == Gesture::kMove ? options_.gesture_iterations
                                                                                : options_.iterations;
-  const int vertex = std::visit([&](const auto& o) -> int {
-    if constexpr (requires { o.point; }) return resolve(o.point);
-    return -1;
-  }, op);
   gesture_phase_ = gesture;
   Result<OpReport> r = continues ? continue_gesture(op, vertex, solve_iterations_) : dispatch(op, vertex);
   gesture_phase_ = Gesture::kWhole;
@@ -207,12 +216,19 @@ Result<OpReport> Editor::continue_gesture(const EditOp& op, int vertex, int iter
   return solve(edit_op_name(op), iterations);
 }
 
-// A move's new values for the constraints its gesture began (no solve).
-Status Editor::set_move(const EditOp& op, int vertex) {
+// Whether a move or end continues the gesture under way (same key; a 2D drag in the same view).
+Status Editor::check_continues(const EditOp& op, int vertex) const {
   const std::string name = edit_op_name(op), key = gesture_key(op, vertex);
   if (gesture_.empty() || key != gesture_)
     return fail(name + ": no gesture " + (key.empty() ? name : key) + " to continue" +
                 (gesture_.empty() ? "" : " (the gesture under way is " + gesture_ + ")"));
+  if (auto* o = std::get_if<ops::Drag2d>(&op); o && !view_projection(o->view).isApprox(state_.view_projection))
+    return fail("drag2d: the view changed during the gesture");
+  return Ok{};
+}
+
+// A move's new values for the constraints its gesture began (no solve; check_continues first).
+Status Editor::set_move(const EditOp& op, int vertex) {
   if (auto* o = std::get_if<ops::Drag>(&op)) {
     const Vec3 target = o->to ? *o->to : gesture_origin_ + *o->by;
     const int v = vertex, m = model_.mirror.empty() ? v : model_.mirror[v];
@@ -221,7 +237,6 @@ Status Editor::set_move(const EditOp& op, int vertex) {
       if (state_.symmetry && m != v && t.vertex == m) t.target = mirrored(target);
     }
   } else if (auto* o = std::get_if<ops::Drag2d>(&op)) {
-    if (!view_projection(o->view).isApprox(state_.view_projection)) return fail("drag2d: the view changed during the gesture");
     for (ProjectionTarget& t : state_.projections)
       if (t.vertex == vertex) t.target = pixels_to_ndc(o->view, o->to_px);
   } else if (auto* o = std::get_if<ops::Semantic>(&op)) {
@@ -250,6 +265,7 @@ Status Editor::submit(const EditOp& op) {
     if constexpr (requires { o.point; }) return resolve(o.point);
     return -1;
   }, op);
+  if (auto st = check_continues(op, vertex); !st) return st;  // before anything is set (see apply)
   MoveState before = move_state();
   const uint64_t draws = draws_;
   auto undo = [&](const std::string& why) -> Status {

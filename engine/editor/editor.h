@@ -154,6 +154,7 @@ class Editor {
     std::vector<PatchParams> params;
   };
   MoveState move_state() const;
+  Status check_continues(const EditOp& op, int vertex) const;
   Status restore_move(MoveState m);
   Status set_move(const EditOp& op, int vertex);
   Result<OpReport> checked_report(const std::string& op, const SolveReport& rep, double ms) const;

@@ -4,7 +4,7 @@
 // host's frame loop need not block on a solve.
 #pragma once
 
-#include <vulkan/vulkan.h>
+#include "vulkan/vulkan_api.h"
 
 #include <memory>
 

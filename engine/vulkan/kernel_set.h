@@ -3,7 +3,7 @@
 // shader), so a recorded command buffer binds one set once.
 #pragma once
 
-#include <vulkan/vulkan.h>
+#include "vulkan/vulkan_api.h"
 
 #include <memory>
 #include <string>

@@ -4,7 +4,7 @@
 // solver's traffic) and the context's own count must agree.
 #pragma once
 
-#include <vulkan/vulkan.h>
+#include "vulkan/vulkan_api.h"
 
 #include <memory>
 

@@ -156,6 +156,9 @@ Status VulkanContext::init_device_properties() {
 }
 
 Status VulkanContext::create_instance(const ContextOptions& options) {
+#ifdef FACESCULPT_VOLK
+  if (VkResult r = volkInitialize(); r != VK_SUCCESS) return vk_fail("vulkan: no Vulkan loader (libvulkan.so.1) found", r);
+#endif
   const char* kValidation = "VK_LAYER_KHRONOS_validation";
   if (options.validation && !has_layer(kValidation))
     return fail("vulkan: validation requested but VK_LAYER_KHRONOS_validation is not installed (vulkan-validationlayers)");
@@ -171,10 +174,17 @@ Status VulkanContext::create_instance(const ContextOptions& options) {
   dbg.pUserData = messages_.get();
   VkInstanceCreateInfo ici{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
   ici.pApplicationInfo = &app;
+  // With validation, the synchronization checks too: hazards between the kernels, the
+  // transfers and the host's reads are what a race on a real GPU would be.
+  const VkValidationFeatureEnableEXT enables[] = {VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT};
+  VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
+  features.enabledValidationFeatureCount = 1;
+  features.pEnabledValidationFeatures = enables;
   if (options.validation) {
     layers.push_back(kValidation);
     extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
-    ici.pNext = &dbg;  // also covers instance creation and destruction
+    features.pNext = &dbg;  // the messenger also covers instance creation and destruction
+    ici.pNext = &features;
   }
   for (const std::string& e : options.instance_extensions) extensions.push_back(e.c_str());
   ici.enabledLayerCount = static_cast<uint32_t>(layers.size());
@@ -183,6 +193,9 @@ Status VulkanContext::create_instance(const ContextOptions& options) {
   ici.ppEnabledExtensionNames = extensions.data();
   if (VkResult r = vkCreateInstance(&ici, nullptr, &instance_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateInstance (is a Vulkan driver installed? mesa-vulkan-drivers gives lavapipe)", r);
+#ifdef FACESCULPT_VOLK
+  volkLoadInstance(instance_);
+#endif
   if (!options.validation) return Ok{};
   auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
       vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
@@ -258,6 +271,11 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::create(const ContextOption
 Result<std::unique_ptr<VulkanContext>> VulkanContext::adopt(const External& e) {
   if (!e.instance || !e.physical_device || !e.device || !e.queue)
     return fail("vulkan: adopt needs an instance, a physical device, a device and a queue");
+#ifdef FACESCULPT_VOLK
+  if (!e.get_instance_proc_addr) return fail("vulkan: adopt needs the host's vkGetInstanceProcAddr");
+  volkInitializeCustom(e.get_instance_proc_addr);
+  volkLoadInstance(e.instance);  // device functions too, through the loader's trampolines
+#endif
   std::unique_ptr<VulkanContext> c(new VulkanContext());
   c->owns_ = false;
   c->instance_ = e.instance;

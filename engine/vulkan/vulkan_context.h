@@ -3,7 +3,7 @@
 // context either owns everything (create) or borrows a host application's objects (adopt).
 #pragma once
 
-#include <vulkan/vulkan.h>
+#include "vulkan/vulkan_api.h"
 
 #include <atomic>
 #include <cstdint>
@@ -87,6 +87,9 @@ class VulkanContext {
     VkDevice device = VK_NULL_HANDLE;
     uint32_t queue_family = 0;
     VkQueue queue = VK_NULL_HANDLE;
+    // The host's loader entry point. Required by the shared C library, which loads every
+    // Vulkan function through it (vulkan_api.h); the static libraries use the loader they link.
+    PFN_vkGetInstanceProcAddr get_instance_proc_addr = nullptr;
   };
   static Result<std::unique_ptr<VulkanContext>> adopt(const External& external);
 

@@ -81,7 +81,13 @@ void drag_tool(const Editor& editor, const PanelInfo& info, DragTool* tool, std:
   bool symmetry = editor.symmetry();
   if (ImGui::Checkbox("symmetry", &symmetry)) out->push_back(EditRequest{ops::Symmetry{symmetry}});
   ImGui::SameLine();
+  // A 2D drag is not mirrored (its target is a pixel of one view): off while symmetry is on.
+  if (editor.symmetry()) tool->two_d = false;
+  ImGui::BeginDisabled(editor.symmetry());
   ImGui::Checkbox("2D drag", &tool->two_d);
+  ImGui::EndDisabled();
+  if (editor.symmetry() && ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
+    ImGui::SetTooltip("not mirrored: turn symmetry off for a 2D drag");
   if (ImGui::Button("bake")) out->push_back(EditRequest{ops::Bake{}});
   ImGui::SameLine();
   if (ImGui::Button("undo")) out->push_back(EditRequest{ops::Undo{}});
