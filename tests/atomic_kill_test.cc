@@ -283,9 +283,10 @@ class AtomicKillTest : public ::testing::Test {
     EXPECT_TRUE(st.ok()) << st.error();
     EXPECT_EQ(testing::slurp_file(k.path), k.versions[0]);
     EXPECT_TRUE(temporaries(k.path).empty()) << temporaries(k.path).size() << " temporaries left after the last write";
-    std::printf("kill %s: %d kills (%d with the temporary open), %d left a complete file that loads; %ld writes "
-                "completed; at most %d temporaries at once; one write %.1f ms (%.2f ms of it the bytes)\n",
-                k.name.c_str(), f.kills, f.mid_write, f.survived, f.writes, f.most_temporaries, 1e3 * cycle, 1e3 * window);
+    std::printf("kill %s (%zu bytes): %d kills (%d with the temporary open), %d left a complete file that loads; "
+                "%ld writes completed; at most %d temporaries at once; one write %.1f ms (%.2f ms of it the bytes)\n",
+                k.name.c_str(), k.versions[0].size(), f.kills, f.mid_write, f.survived, f.writes, f.most_temporaries,
+                1e3 * cycle, 1e3 * window);
     return f;
   }
 

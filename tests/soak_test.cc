@@ -1,26 +1,30 @@
-// A random-edit soak of the sculpting core (docs/design.md#edit-ops, #undo, #baking): seeded
-// random sequences of ops through Editor::apply, on the CPU reference solver and, for a few
-// sequences, on the Vulkan backend, with every op checked as it returns:
+// A random-edit soak of the sculpting core (docs/reliability.md#random-edit-soak;
+// docs/design.md#edit-ops, #undo, #baking): seeded random sequences of ops through
+// Editor::apply (drags whole and as gestures, 2D drags, global and regional sliders, bone modes,
+// jaw moves, bakes, mode switches, symmetry, undo and redo, also during a gesture, random faces;
+// a share absurd, past every bound or NaN, and a few in bounds but extreme) on the CPU reference
+// solver and, for a few sequences, on the Vulkan backend, every op checked as it returns:
 //   - the face, the parameters and the bones are finite;
 //   - a solve did not raise its energy: energy_after <= energy_before (1 + 1e-6);
-//   - no face triangle turned over against the mean face (normal against the mean's normal);
-//   - the bones stay under the skin: a skull or jaw vertex inside the face mesh on the mean face
-//     (generalized winding number > 1/2) is inside still;
-//   - an op that is refused (absurd values, a gesture protocol broken, undo with nothing to
-//     undo, a 2D drag under symmetry) changed nothing: face, parameters, bones, undo and redo
-//     depth, log, mode, symmetry, gesture;
-// and at the end of each sequence undo back to the start gives the mean face bit for bit (undo
-// restores snapshots, docs/design.md#undo) and, every few sequences, its log replayed from a
-// reset editor gives its face bit for bit (docs/design.md#formats).
+//   - a refused op changed nothing: face, parameters, bones, undo and redo depth, log, mode,
+//     symmetry, gesture, and on Vulkan the face the device shows;
+//   - undo and redo give back the faces they left, bit for bit; a bake or mode switch keeps
+//     the face to 1e-4 mm and the bones exactly; symmetry changes nothing;
+//   - few face triangles turn over against the mean face, and the bones stay under the skin
+//     (a generalized winding number of the face at the bone vertices): bounds at what the
+//     stand-in model does, measured (Sequence::kTurnedShare and after);
+//   - on Vulkan, the device's face is the editor's to 1e-3 mm outside gestures;
+// and at the end of each sequence undo back to the start gives the mean face bit for bit, and
+// every third sequence its log replayed from a reset editor gives its face bit for bit
+// (docs/design.md#formats).
 //
-// Every failure names the sequence's seed and the op's index and JSON, so that one sequence can
-// be run again alone:
+// Every failure names the sequence's seed, the op's index and its JSON (NaN shows as null), and
+// the line that runs that sequence alone (FACESCULPT_SOAK_TRACE=1 prints every op and figure):
 //   FACESCULPT_SOAK_SEED=S FACESCULPT_SOAK_SEQUENCES=1 FACESCULPT_SOAK_VULKAN_SEQUENCES=0 build/tests/soak_tests
-// The suite's short run: 30 CPU sequences of 25 ops, 3 on Vulkan. The long run
-// (docs/reliability.md#random-edit-soak):
-//   FACESCULPT_SOAK_SEQUENCES=1000 FACESCULPT_SOAK_VULKAN_SEQUENCES=20 build/tests/soak_tests
-// (FACESCULPT_SOAK_OPS: ops per sequence; FACESCULPT_SOAK_MINUTES: stop starting sequences after
-// that long, and say so.)
+// The suite's short run: 30 CPU sequences of 25 ops, 3 on Vulkan. The long run:
+//   FACESCULPT_SOAK_SEQUENCES=1000 FACESCULPT_SOAK_MINUTES=15 FACESCULPT_SOAK_VULKAN_SEQUENCES=30 build/tests/soak_tests
+// (FACESCULPT_SOAK_OPS: ops per sequence; FACESCULPT_SOAK_MINUTES: no new sequence after that
+// long, and it says so; FACESCULPT_SOAK_REPLAY_EVERY: replay every Nth sequence's log, 0 never.)
 #include <gtest/gtest.h>
 
 #include <array>
@@ -172,20 +176,19 @@ class WindingNumber {
 struct TriangleFigure {
   double worst_cos = 1;
   int worst_triangle = -1;
-  int turned = 0;      // cos <= 0
-  int degenerate = 0;  // no area left
+  int turned = 0;      // cos <= 0 (a triangle with no area left counts as turned)
+  double area = 0;     // theirs on the mean face, mm^2
 };
 
 TriangleFigure triangle_figure(const std::vector<Vec3>& X, const std::vector<Triangle>& T,
-                               const std::vector<Vec3>& mean_normal) {
+                               const std::vector<Vec3>& mean_normal, const std::vector<double>& mean_area,
+                               std::vector<char>* ever_turned) {
   TriangleFigure f;
   for (size_t t = 0; t < T.size(); ++t) {
     const Vec3 n = (X[T[t].b] - X[T[t].a]).cross(X[T[t].c] - X[T[t].a]);
     const double len = n.norm();
-    double c = -1;
-    if (len > 1e-12) c = n.dot(mean_normal[t]) / len;
-    else ++f.degenerate;
-    if (c <= 0) ++f.turned;
+    const double c = len > 1e-12 ? n.dot(mean_normal[t]) / len : -1;
+    if (c <= 0) ++f.turned, f.area += mean_area[t], (*ever_turned)[t] = 1;
     if (c < f.worst_cos) f.worst_cos = c, f.worst_triangle = int(t);
   }
   return f;
@@ -260,7 +263,7 @@ struct Stats {
   double deepest_out = 0;              // the mean-face depth of the deepest probe that left the skin (mm)
   std::string deepest_out_at;
   long probes_out = 0;                 // probe checks outside, all ops
-  std::map<std::string, std::array<int, 2>> newly;  // per op name: checks, worst probe share, most turned, most turned area
+  std::map<std::string, std::array<int, 2>> newly;  // per op name and bone: probes newly outside, most in one op and all
   std::array<double, 2> worst_end_inside = {1, 1};
   std::string worst_end_at;
   long undo_backs = 0, replays = 0;
@@ -792,7 +795,9 @@ class Sequence {
   // No triangle turned over, and the bones' probes are still under the skin.
   bool check_shape(const std::vector<Vec3>& X) {
     ++stats_->shape_checked;
-    const TriangleFigure t = triangle_figure(X, s_.triangles, s_.mean_normal);
+    stats_->ever_turned.resize(s_.triangles.size(), 0);
+    const TriangleFigure t = triangle_figure(X, s_.triangles, s_.mean_normal, s_.mean_area, &stats_->ever_turned);
+    const double turned_share = double(t.turned) / s_.triangles.size(), area = t.area / s_.face_area;
     if (trace_) {
       std::printf("    triangles: worst cos %.4f (triangle %d), %d turned", t.worst_cos, t.worst_triangle, t.turned);
       // Where: the landmark nearest each turned triangle on the mean face, and their area.
@@ -811,20 +816,12 @@ class Sequence {
     }
     if (t.worst_cos < stats_->worst_cos) stats_->worst_cos = t.worst_cos, stats_->worst_cos_at = where();
     if (t.turned > 0) ++stats_->ops_with_turned, stats_->turned_total += t.turned;
-    {
-      stats_->ever_turned.resize(s_.triangles.size(), 0);
-      double area = 0;
-      for (size_t k = 0; k < s_.triangles.size(); ++k) {
-        const Triangle& q = s_.triangles[k];
-        if ((X[q.b] - X[q.a]).cross(X[q.c] - X[q.a]).dot(s_.mean_normal[k]) <= 0) area += s_.mean_area[k], stats_->ever_turned[k] = 1;
-      }
-      area /= s_.face_area;
-      if (t.turned > stats_->most_turned) stats_->most_turned = t.turned, stats_->most_turned_at = where();
-      if (area > stats_->most_turned_area) stats_->most_turned_area = area, stats_->most_area_at = where();
-    }
-    if (t.worst_cos < kWorstCos || t.turned > kTurnedPerOp)
-      return failure(std::to_string(t.turned) + " triangles turned over (cos <= 0 against the mean face), the worst " +
-                     std::to_string(t.worst_triangle) + " at cos " + std::to_string(t.worst_cos));
+    if (t.turned > stats_->most_turned) stats_->most_turned = t.turned, stats_->most_turned_at = where();
+    if (area > stats_->most_turned_area) stats_->most_turned_area = area, stats_->most_area_at = where();
+    if (turned_share > kTurnedShare || area > kTurnedArea)
+      return failure(std::to_string(t.turned) + " triangles turned over (cos <= 0 against the mean face), " +
+                     std::to_string(area) + " of the face's area; the worst " + std::to_string(t.worst_triangle) +
+                     " at cos " + std::to_string(t.worst_cos));
     winding_.set_face(X);
     const BoneState& b = e_->bones();
     for (int bone = 0; bone < 2; ++bone) {
@@ -867,7 +864,7 @@ class Sequence {
       const double share = double(in) / std::max<size_t>(1, s_.inside[bone].size());
       if (share < stats_->worst_end_inside[bone])
         stats_->worst_end_inside[bone] = share, stats_->worst_end_at = std::string(backend_) + " seed " + std::to_string(seed_);
-      if (share < kAllInside)
+      if (share < kAllInside[bone])
         return failure(std::string(bone == 0 ? "skull" : "jaw") + ": at the end " + std::to_string(s_.inside[bone].size() - in) +
                        " of " + std::to_string(s_.inside[bone].size()) + " vertices inside on the mean face are outside");
     }
@@ -876,10 +873,24 @@ class Sequence {
 
  public:
   // The bounds (docs/reliability.md#random-edit-soak has the measured figures they sit below).
-  static constexpr double kWorstCos = -1.01;     // placeholder, set from measurement
-  static constexpr int kTurnedPerOp = 1 << 30;   // placeholder
-  static constexpr double kProbesInside = 0.0;   // placeholder
-  static constexpr double kAllInside = 0.0;      // placeholder
+  // The bounds: what the stand-in model does, measured by the long run (835 CPU sequences and
+  // 30 Vulkan ones, docs/reliability.md#random-edit-soak), with a margin. They are not zero:
+  // - triangles turn over after about 1 op in 2, in the folds at the corners of the eyes and
+  //   the mouth (triangles of 0.1-3 mm^2 against a median of 5.3), 1.0e-3 of all triangle
+  //   checks on the CPU and 2.0e-3 on Vulkan; the most in one op 243 triangles (3.3%), the most
+  //   area 5.1% of the face's (a skull mode at 3 standard deviations after a random face folds
+  //   the coarse triangles over the crown and the temples);
+  // - the bones leave the skin: a jaw opened by 10 degrees and lowered 4 mm puts 83% of the
+  //   jaw's probes outside (the skin follows 80% of the jaw's move: the corpus' faces are all
+  //   closed-mouthed, so no patch mode opens a mouth), a gender slider of -0.6 puts 195 skull
+  //   vertices under the brow 11 mm outside (the semantic solve misses its targets by up to
+  //   15 mm there), and drags push the skin through the bone where they release E_A
+  //   (docs/design.md#region); at the sequences' ends at worst 88% of the skull's inside
+  //   vertices and 80% of the jaw's were still inside.
+  static constexpr double kTurnedShare = 0.05;      // of the triangles, after one op
+  static constexpr double kTurnedArea = 0.10;       // of the face's area, after one op
+  static constexpr double kProbesInside = 0.10;     // of the probes, after one op (measured 0.17)
+  static constexpr double kAllInside[2] = {0.80, 0.70};  // skull, jaw at a sequence's end (0.88, 0.80)
   static constexpr double kDeviceHostMm = 1e-3;
 
  private:
@@ -979,7 +990,9 @@ class SoakTest : public ::testing::Test {
     }
   }
   static constexpr size_t kNearProbes = 96, kOtherProbes = 32;
-  static constexpr double kMinSkullCovered = 0.0, kMinJawCovered = 0.0;  // placeholder
+  static constexpr double kTurnedOverall = 4e-3;  // of all triangle checks in a run (measured 1.0e-3 cpu, 2.0e-3 vulkan)
+  // The fixture's face closes over the whole head but the neck: every bone vertex is inside.
+  static constexpr double kMinSkullCovered = 0.99, kMinJawCovered = 0.99;
   static void TearDownTestSuite() {
     delete shared_;
     delete model_;
@@ -1100,6 +1113,8 @@ TEST_F(SoakTest, RandomEditSequencesOnTheCpu) {
   EXPECT_EQ(st.unexpected, 0);
   EXPECT_GT(st.solved, 0);
   EXPECT_GT(st.refused_absurd, 0);
+  // Turned triangles stay a tiny share of all the checks (1.0e-3 in the long run).
+  EXPECT_LT(st.turned_total / (double(shared_->triangles.size()) * std::max(1L, st.shape_checked)), kTurnedOverall);
 }
 
 #if FACESCULPT_HAVE_VULKAN
@@ -1120,6 +1135,7 @@ TEST_F(SoakTest, RandomEditSequencesOnVulkan) {
                         int(env_long("FACESCULPT_SOAK_OPS", 25)), int(env_long("FACESCULPT_SOAK_REPLAY_EVERY", 3)));
   EXPECT_EQ(st.unexpected, 0);
   EXPECT_GT(st.solved, 0);
+  EXPECT_LT(st.turned_total / (double(shared_->triangles.size()) * std::max(1L, st.shape_checked)), kTurnedOverall);
   EXPECT_EQ(context->validation_messages(), 0) << context->last_validation_message();
 }
 #endif
@@ -1157,6 +1173,43 @@ TEST_F(SoakTest, AModeOrGestureOutsideItsValuesIsRefused) {
   // Every mode there is still switches.
   for (const EditMode m : {EditMode::kSemantic, EditMode::kAnatomical, EditMode::kDirect})
     EXPECT_TRUE(editor.apply(ops::Mode{m}).ok()) << mode_name(m);
+}
+
+// A gesture's end is the op logged; one whose radii or region differed from the beginning's
+// was accepted, and the session replayed it with the end's region to another face (1.46 mm
+// here: a nose drag begun at 15/40 mm, ended at 5/20).
+TEST_F(SoakTest, AGesturesMovesKeepItsRegion) {
+  GaussNewtonSolver cpu;
+  Editor editor(*model_, 1);
+  editor.set_solver(&cpu);
+  ops::Drag d;
+  d.point.landmark = "nose_tip";
+  d.by = Vec3(0, 0, 3);
+  ASSERT_TRUE(editor.apply(d, Gesture::kBegin).ok());
+  ops::Drag narrower = d;
+  narrower.by = Vec3(0, 0, 6);
+  narrower.inner = 5;
+  narrower.outer = 20;
+  for (const Gesture g : {Gesture::kMove, Gesture::kEnd}) {
+    auto r = editor.apply(narrower, g);
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.error(), "drag: the region changed during the gesture (keep its radii and region)");
+    EXPECT_TRUE(editor.in_gesture());
+  }
+  d.by = Vec3(0, 0, 6);
+  ASSERT_TRUE(editor.apply(d, Gesture::kEnd).ok());
+  // A slider's region likewise; a global slider has none to change.
+  ops::Semantic local{"bmi", 2, ops::SemanticRegion{PointRef{{}, std::string("pogonion"), {}}, 15, 35}};
+  ASSERT_TRUE(editor.apply(local, Gesture::kBegin).ok());
+  ops::Semantic global = local;
+  global.region.reset();
+  EXPECT_FALSE(editor.apply(global, Gesture::kMove).ok());
+  local.value = 4;
+  ASSERT_TRUE(editor.apply(local, Gesture::kEnd).ok());
+  Editor again(*model_, 1);
+  again.set_solver(&cpu);
+  ASSERT_TRUE(replay(&again, editor.log()).ok());
+  EXPECT_TRUE(again.face() == editor.face()) << max_distance(again.face(), editor.face()) << " mm apart";
 }
 
 #if FACESCULPT_HAVE_VULKAN

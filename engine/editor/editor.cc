@@ -38,6 +38,30 @@ std::string gesture_key(const EditOp& op, int vertex) {
   return "";
 }
 
+// Whether a gesture's move keeps the region its beginning set: a drag's or 2D drag's radii, a
+// slider's region. The end is the op logged, and a session replays it whole with its own
+// region, so one that changed mid-gesture would replay to another face.
+bool same_region(const EditOp& a, const EditOp& b) {
+  auto same_point = [](const PointRef& p, const PointRef& q) {
+    return p.vertex == q.vertex && p.landmark == q.landmark && p.near == q.near;
+  };
+  if (auto* x = std::get_if<ops::Drag>(&a)) {
+    auto* y = std::get_if<ops::Drag>(&b);
+    return y && x->inner == y->inner && x->outer == y->outer;
+  }
+  if (auto* x = std::get_if<ops::Drag2d>(&a)) {
+    auto* y = std::get_if<ops::Drag2d>(&b);
+    return y && x->inner == y->inner && x->outer == y->outer;
+  }
+  if (auto* x = std::get_if<ops::Semantic>(&a)) {
+    auto* y = std::get_if<ops::Semantic>(&b);
+    if (!y || x->region.has_value() != y->region.has_value()) return false;
+    return !x->region || (x->region->inner == y->region->inner && x->region->outer == y->region->outer &&
+                          same_point(x->region->center, y->region->center));
+  }
+  return true;
+}
+
 }  // namespace
 
 Editor::Editor(Model model, uint64_t seed, EditorOptions options)
@@ -176,6 +200,7 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   }
   if (gesture == Gesture::kEnd) gesture_redo_.clear();
   gesture_ = gesture == Gesture::kBegin ? gesture_key(op, vertex) : gesture == Gesture::kMove ? gesture_ : "";
+  if (gesture == Gesture::kBegin) gesture_op_ = op;
   if (gesture == Gesture::kWhole || gesture == Gesture::kEnd) log_.push_back(op);
   return r;
 }
@@ -224,6 +249,7 @@ Status Editor::check_continues(const EditOp& op, int vertex) const {
                 (gesture_.empty() ? "" : " (the gesture under way is " + gesture_ + ")"));
   if (auto* o = std::get_if<ops::Drag2d>(&op); o && !view_projection(o->view).isApprox(state_.view_projection))
     return fail("drag2d: the view changed during the gesture");
+  if (!same_region(op, gesture_op_)) return fail(name + ": the region changed during the gesture (keep its radii and region)");
   return Ok{};
 }
 

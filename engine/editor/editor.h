@@ -185,6 +185,7 @@ class Editor {
   // empty outside one. A drag's `by` is relative to where its point was when it began.
   std::string gesture_;
   Vec3 gesture_origin_ = Vec3::Zero();
+  EditOp gesture_op_ = ops::Bake{};  // the op that began it: its region, which its moves keep
   std::vector<State> gesture_redo_;  // the redo history when the gesture began
   uint64_t gesture_draws_ = 0;               // draws_ when it began
   std::vector<PatchParams> gesture_params_;  // the parameters its first solve started from
