@@ -79,8 +79,8 @@ set_tests_properties(installed_package_consumer PROPERTIES FIXTURES_REQUIRED tes
 add_test(NAME c_abi_consumer
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}/tests/c_consumer
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/c_consumer -DMODEL=${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm
-          -DEXPECT_VULKAN=${FACESCULPT_C_VULKAN}
-          -P ${CMAKE_SOURCE_DIR}/tests/c_consumer/run.cmake)
+          -DEXPECT_VULKAN=${FACESCULPT_C_VULKAN} -DSCRATCH=ON
+          -P ${CMAKE_SOURCE_DIR}/tests/consumer/run.cmake)
 set_tests_properties(c_abi_consumer PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
 
 # The studio without a display: frames, screenshots, picking (validation layer on).

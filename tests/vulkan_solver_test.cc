@@ -304,15 +304,12 @@ TEST_P(VulkanSolverTest, SubmitAndPollGiveTheBlockingSolve) {
   EXPECT_NE(busy.error().find("in flight"), std::string::npos) << busy.error();
   EXPECT_FALSE(solver_->submit(sc->bones, sc->constraints, opt).ok());
   std::optional<SolveReport> rep;
-  int polls = 0;
   while (!rep) {
     auto p = solver_->poll();
     ASSERT_TRUE(p.ok()) << p.error();
     rep = *p;
-    ++polls;
   }
   EXPECT_FALSE(solver_->in_flight());
-  EXPECT_GE(polls, 1);
   EXPECT_EQ(rep->gn_iterations, blocking->gn_iterations);
   EXPECT_EQ(rep->final_energy, blocking->final_energy);  // the same commands on the same data
   EXPECT_TRUE(solver_->read_face().ok());

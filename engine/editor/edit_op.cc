@@ -265,7 +265,7 @@ std::string millimetres(double d) {
 
 // The bounds of what an op may ask for (docs/design.md#edit-ops): anything farther than a few
 // head sizes is a typo or hostile input, never a face, and would only drive the solve into
-// overflow. The head size is the diagonal of the model's mean face bounds (about 250 mm).
+// overflow. The head size is the diagonal of the model's mean face bounds (373 mm on the stand-in).
 struct Bounds {
   Vec3 centre;
   double reach;  // mm from the centre: kHeads head sizes

@@ -157,10 +157,7 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
     return r;
   }
   const bool continues = gesture == Gesture::kMove || gesture == Gesture::kEnd;
-  const int vertex = std::visit([&](const auto& o) -> int {
-    if constexpr (requires { o.point; }) return resolve(o.point);
-    return -1;
-  }, op);
+  const int vertex = point_of(op);
   // A move or end that does not continue the gesture under way is refused before anything is
   // set: putting the state back would also put the gesture's beginning back on a backend that
   // keeps the parameters, and the face it shows would jump back from the last frame.
@@ -203,6 +200,13 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   if (gesture == Gesture::kBegin) gesture_op_ = op;
   if (gesture == Gesture::kWhole || gesture == Gesture::kEnd) log_.push_back(op);
   return r;
+}
+
+int Editor::point_of(const EditOp& op) const {
+  return std::visit([&](const auto& o) -> int {
+    if constexpr (requires { o.point; }) return resolve(o.point);
+    return -1;
+  }, op);
 }
 
 int Editor::resolve(const PointRef& p) const {
@@ -287,10 +291,7 @@ Status Editor::submit(const EditOp& op) {
   if (!solver_ || !solver_->keeps_params() || !kept_ || gesture_.empty())
     return fail(name + ": submit is for the moves of a gesture begun on a backend that keeps the parameters (apply it)");
   if (auto st = validate_edit_op(op, model_, ""); !st) return st;
-  const int vertex = std::visit([&](const auto& o) -> int {
-    if constexpr (requires { o.point; }) return resolve(o.point);
-    return -1;
-  }, op);
+  const int vertex = point_of(op);
   if (auto st = check_continues(op, vertex); !st) return st;  // before anything is set (see apply)
   MoveState before = move_state();
   const uint64_t draws = draws_;

@@ -34,8 +34,8 @@ struct EditorOptions {
   int gesture_iterations = 2;   // per frame while a gesture moves (warm-started)
   // The PCG's relative residual per Gauss-Newton step of those frames: inexact steps, since
   // the next frame goes on from them and the end solves to SolveOptions' 1e-8. Measured by
-  // `facesculpt bench --scenario gesture` (docs/performance.md#gestures): at 1e-2 the frames
-  // take a fifth of the CG iterations and end as close to the released face as at 1e-8.
+  // `facesculpt bench --scenario gesture` (docs/performance.md#gestures): at 1e-2 a default-scale
+  // drag's frames took 5 CG iterations instead of 29 and ended as close to the released face.
   double gesture_pcg_tolerance = 1e-2;
 };
 
@@ -166,6 +166,7 @@ class Editor {
   std::optional<Pending> pending_;
 
   int resolve(const PointRef& p) const;  // the vertex a (validated) point means on the face now
+  int point_of(const EditOp& op) const;  // resolve of the op's point, or -1 for ops without one
   Status ensure_mode(EditMode mode);
   Status restore(State s);
   void update_bones();

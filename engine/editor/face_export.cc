@@ -142,6 +142,11 @@ Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, boo
 
 }  // namespace
 
+ExportedHead exported_head(const Editor& editor) {
+  const Model& m = editor.model();
+  return {editor.face(), m.faces, editor.bones(), &m.skull, &m.jaw};
+}
+
 Status export_head(const std::filesystem::path& path, const ExportedHead& head) {
   const std::string ext = path.extension().string();
   if (ext == ".obj") return export_obj(path, head);

@@ -8,6 +8,7 @@
 
 #include "model/model.h"
 #include "result.h"
+#include "editor/editor.h"
 #include "solver/solver.h"
 
 namespace facesculpt {
@@ -19,6 +20,9 @@ struct ExportedHead {
   const BoneModel* skull = nullptr;       // their triangles
   const BoneModel* jaw = nullptr;
 };
+
+// What an editor shows now: its face and bones, with the model's polygons and bone triangles.
+ExportedHead exported_head(const Editor& editor);
 
 // By the extension of `path`: .gltf, .glb or .obj.
 Status export_head(const std::filesystem::path& path, const ExportedHead& head);

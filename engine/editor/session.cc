@@ -123,6 +123,17 @@ Status replay(Editor* editor, const std::vector<EditOp>& ops, std::vector<OpRepo
   return Ok{};
 }
 
+Status open_session(Editor* editor, const Session& session, std::vector<OpReport>* reports) {
+  const uint64_t seed = editor->seed();
+  const std::vector<EditOp> previous = editor->log();
+  Status st = editor->reset(session.seed);
+  if (st) st = replay(editor, session.ops, reports);
+  if (st) return st;
+  if (auto back = editor->reset(seed); !back) return fail(st.error() + "; and restoring: " + back.error());
+  if (auto back = replay(editor, previous, reports); !back) return fail(st.error() + "; and restoring: " + back.error());
+  return st;
+}
+
 Session session_of(const Editor& editor, const std::string& model_id, const std::string& backend) {
   return {model_id, editor.seed(), backend, face_hash(editor.face()), editor.log()};
 }

@@ -39,6 +39,11 @@ Result<OpReport> apply_numbered(Editor* editor, const EditOp& op, size_t index);
 // Applies `ops` in order, each a whole gesture; stops at the first that fails (as apply_numbered). Reports per op, when asked.
 Status replay(Editor* editor, const std::vector<EditOp>& ops, std::vector<OpReport>* reports = nullptr);
 
+// Back to the mean face with the session's seed, then its ops. A session that fails to replay
+// halfway leaves the work that was open: the editor's seed and log are replayed back. Reports
+// per op, when asked (of the session's ops, and of the replay back when it failed).
+Status open_session(Editor* editor, const Session& session, std::vector<OpReport>* reports = nullptr);
+
 // The session of an editor now: its seed and log, the face's hash.
 Session session_of(const Editor& editor, const std::string& model_id, const std::string& backend);
 

@@ -60,11 +60,10 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
     CHECK(fs_editor_submit(editor, kMove) == FS_OK, "%s: submit: %s", tag, fs_editor_last_error(editor));
     CHECK(fs_editor_apply(editor, kMove, FS_GESTURE_MOVE, NULL) == FS_ERROR_BUSY, "%s: apply while in flight", tag);
     fs_result p;
-    int frames = 0;
-    while ((p = fs_editor_poll(editor, 0, &r)) == FS_NOT_READY) ++frames;
+    while ((p = fs_editor_poll(editor, 0, &r)) == FS_NOT_READY) {
+    }
     CHECK(p == FS_OK, "%s: poll: %s", tag, fs_editor_last_error(editor));
     CHECK(r.d2h_bytes <= 64, "%s: a gesture frame read %llu bytes back", tag, (unsigned long long)r.d2h_bytes);
-    (void)frames;
   } else {
     CHECK(fs_editor_apply(editor, kMove, FS_GESTURE_MOVE, &r) == FS_OK, "%s: move: %s", tag, fs_editor_last_error(editor));
   }

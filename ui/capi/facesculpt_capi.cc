@@ -131,10 +131,7 @@ const char* fs_model_last_error(const fs_model* model) { return model ? model->e
 uint32_t fs_model_vertex_count(const fs_model* model) { return model ? uint32_t(model->model.mean_face.size()) : 0; }
 
 uint32_t fs_model_triangle_count(const fs_model* model) {
-  if (!model) return 0;
-  size_t n = 0;
-  for (const auto& f : model->model.faces) n += f.size() >= 3 ? f.size() - 2 : 0;
-  return uint32_t(n);
+  return model ? uint32_t(triangulate(model->model.faces).size()) : 0;
 }
 
 fs_result fs_model_triangles(const fs_model* model, uint32_t* indices, size_t capacity) {
@@ -242,7 +239,7 @@ fs_result fs_editor_submit(fs_editor* editor, const char* op_json) {
     if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
     auto op = parse_op(op_json, editor->editor->model());
     if (!op) return failed(slot, FS_ERROR_INVALID_ARGUMENT, op.error());
-    if (auto st = editor->editor->submit(*op); !st) return failed(slot, FS_ERROR_INVALID_ARGUMENT, st.error());
+    if (auto st = editor->editor->submit(*op); !st) return failed(slot, code_of(st.error()), st.error());
     return FS_OK;
   });
 }
@@ -327,16 +324,9 @@ fs_result fs_editor_open_session(fs_editor* editor, const char* path) {
     if (ed.in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
     auto s = read_session(path, ed.model(), editor->model_id);
     if (!s) return failed(slot, FS_ERROR_IO, s.error());
-    const uint64_t seed = ed.seed();
-    const std::vector<EditOp> previous = ed.log();
-    Status st = ed.reset(s->seed);
-    if (st) st = replay(&ed, s->ops);
-    if (st) return FS_OK;
-    // The work that was open comes back: its seed and ops replayed.
-    Status back = ed.reset(seed);
-    if (back) back = replay(&ed, previous);
-    return failed(slot, FS_ERROR_SOLVE,
-                  "session " + std::string(path) + ": " + st.error() + (back ? "" : "; and restoring: " + back.error()));
+    if (auto st = open_session(&ed, *s); !st)
+      return failed(slot, FS_ERROR_SOLVE, "session " + std::string(path) + ": " + st.error());
+    return FS_OK;
   });
 }
 
@@ -347,8 +337,7 @@ fs_result fs_editor_export(fs_editor* editor, const char* path) {
     const Editor& ed = *editor->editor;
     if (ed.in_flight() || ed.in_gesture())
       return failed(slot, FS_ERROR_BUSY, "fs_editor_export: a gesture is under way (end it first)");
-    const Model& m = ed.model();
-    if (auto st = export_head(path, {ed.face(), m.faces, ed.bones(), &m.skull, &m.jaw}); !st)
+    if (auto st = export_head(path, exported_head(ed)); !st)
       return failed(slot, FS_ERROR_IO, st.error());
     return FS_OK;
   });

@@ -62,8 +62,7 @@ int check_outputs(const Args& args) {
 Status write_outputs(const Args& args, const Editor& editor, const std::string& model_id, const SolverBackend& solver,
                      const json& report, double seconds) {
   if (args.has("out")) {
-    ExportedHead h{editor.face(), editor.model().faces, editor.bones(), &editor.model().skull, &editor.model().jaw};
-    if (auto st = export_head(args.get("out"), h); !st) return st;
+    if (auto st = export_head(args.get("out"), exported_head(editor)); !st) return st;
   }
   if (args.has("save"))
     if (auto st = write_session(args.get("save"), session_of(editor, model_id, solver.name)); !st) return st;

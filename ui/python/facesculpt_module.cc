@@ -310,8 +310,7 @@ class PyEditor {
 
   py::dict open_session(const std::string& path) {
     const Session s = take(read_session(path, editor_->model(), model_id_));
-    check(editor_->reset(s.seed));
-    check(replay(editor_.get(), s.ops));
+    check(facesculpt::open_session(editor_.get(), s));  // a failed replay leaves the work as it was
     py::dict d;
     d["ops"] = s.ops.size();
     d["backend"] = s.backend;
@@ -320,9 +319,7 @@ class PyEditor {
   }
 
   void export_head(const std::string& path) const {
-    const Model& m = editor_->model();
-    ExportedHead h{editor_->face(), m.faces, editor_->bones(), &m.skull, &m.jaw};
-    check(facesculpt::export_head(path, h));
+    check(facesculpt::export_head(path, exported_head(*editor_)));
   }
 
   py::list log() const {

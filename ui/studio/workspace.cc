@@ -45,15 +45,13 @@ Status Workspace::replay_ops(const std::vector<EditOp>& ops) {
   return st;
 }
 
-// A session that fails to replay halfway leaves the work that was open: it is replayed back.
+// A session that fails to replay halfway leaves the work that was open (open_session).
 Status Workspace::open(const Session& session) {
-  const uint64_t seed = editor_->seed();
-  const std::vector<EditOp> previous = editor_->log();
-  Status st = editor_->reset(session.seed);
-  if (st) st = replay_ops(session.ops);
-  if (st) return st;
-  if (auto back = editor_->reset(seed); !back) return fail(st.error() + "; and restoring: " + back.error());
-  if (auto back = replay_ops(previous); !back) return fail(st.error() + "; and restoring: " + back.error());
+  std::vector<OpReport> reports;
+  const Status st = open_session(editor_.get(), session, &reports);
+  for (const OpReport& r : reports)
+    if (r.solved) last_ = r;
+  if (auto shown = meshes_->refresh(*editor_); !shown) return shown;
   return st;
 }
 
@@ -82,8 +80,7 @@ void Workspace::perform(const Action& action) {
     const Status st = save(s->path);
     message_ = st ? "saved " + s->path : st.error();
   } else if (auto* x = std::get_if<ExportHead>(&action)) {
-    const Editor& ed = *editor_;
-    const Status st = export_head(x->path, {ed.face(), ed.model().faces, ed.bones(), &ed.model().skull, &ed.model().jaw});
+    const Status st = export_head(x->path, exported_head(*editor_));
     message_ = st ? "exported " + x->path : st.error();
   }
 }
