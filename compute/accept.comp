@@ -4,7 +4,7 @@
 //   kAcceptInitial: E = sum of the energy partials at the current parameters;
 //   kAcceptStep: E_trial from the partials; accept (swap slots, mu = max(mu / lm_decrease,
 //     lm_min_mu)) when it did not rise, reject (mu *= lm_increase) otherwise; stop on a small
-//     relative decrease, a tiny E, the iteration cap, lm_max_rejections rejections in a row, or
+//     relative decrease of a step taken at mu <= kConvergedMu, a tiny E, the iteration cap, lm_max_rejections rejections in a row, or
 //     a rise within float rounding (below the relative tolerance). Then the next step's
 //     dispatch sizes: 0 once done.
 // The same rules and schedule as the CPU reference (engine/solver/gauss_newton.cc,
@@ -62,6 +62,7 @@ void main() {
     if (st.need_assembly != 0u) st.gn_iterations += 1u;
     st.e_trial = E;
     const float before = st.e_current;
+    const bool undamped = st.mu <= kConvergedMu;  // a step shortened by damping is not convergence
     if (!isnan(E) && !isinf(E) && E <= before) {
       const float decrease = (before - E) / max(before, 1e-30);
       st.cur = 1u - st.cur;
@@ -70,14 +71,14 @@ void main() {
       st.mu = max(st.mu / sp.lm_decrease, sp.lm_min_mu);
       st.attempts = 0u;
       st.need_assembly = 1u;
-      if (decrease < sp.rel_tol || E <= sp.abs_tol || st.gn_iterations >= sp.max_gn) st.done = 1u;
+      if ((undamped && decrease < sp.rel_tol) || E <= sp.abs_tol || st.gn_iterations >= sp.max_gn) st.done = 1u;
     } else {
       st.mu *= sp.lm_increase;
       st.attempts += 1u;
       st.need_assembly = 0u;
       // A rise within the relative tolerance is float32 rounding of E (the host floors the
       // tolerance at that resolution): converged, not worth more damped retries.
-      const bool noise = !isnan(E) && !isinf(E) && E - before <= sp.rel_tol * max(before, 1e-30);
+      const bool noise = undamped && !isnan(E) && !isinf(E) && E - before <= sp.rel_tol * max(before, 1e-30);
       if (st.attempts >= sp.lm_max_rejections || noise) st.done = 1u;
     }
   }

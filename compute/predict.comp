@@ -30,7 +30,7 @@ void main() {
     float d;
     vec3 nn;
     const vec3 r = anatomy_residual(j, ps, x, d, nn);
-    en += wa * sample_target[2u * j].w * dot(r, r);
+    en += wa * sample_weight(j) * dot(r, r);
   }
   const uint t0 = terms[k], t1 = terms[k + 1u];
   for (uint q = t0 + lid; q < t1; q += LANES) {
@@ -42,7 +42,9 @@ void main() {
     const vec2 dp = project(VP, x, r0, r1) - vec2(cs.tx, cs.ty);
     const vec3 dx = x - vec3(cs.tx, cs.ty, cs.tz);
     const bool projection = (cs.vertex_kind & kProjectionBit) != 0u;
-    en += cs.weight * (projection ? wm * dot(dp, dp) : wp * dot(dx, dx));
+    // At or behind the camera (w <= 0) a projection is infinite energy, as on the CPU.
+    const bool behind = projection && dot(vec4(x, 1.0), vec4(VP[0][3], VP[1][3], VP[2][3], VP[3][3])) <= 0.0;
+    en += behind ? uintBitsToFloat(0x7f800000u) : cs.weight * (projection ? wm * dot(dp, dp) : wp * dot(dx, dx));
   }
   float tik = 0.0;
   for (uint m = 0; m < M; ++m) tik += sp.w_tikhonov * inv_variance[k * M + m] * ps.alpha[m] * ps.alpha[m];

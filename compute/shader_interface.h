@@ -53,6 +53,13 @@ FS_CONST(kAcceptBegin, 0u);
 FS_CONST(kAcceptInitial, 1u);
 FS_CONST(kAcceptStep, 2u);
 
+// A small decrease ends a solve only for a step taken at mu <= this (LevenbergOptions::kConvergedMu).
+#ifdef __cplusplus
+inline constexpr float kConvergedMu = 1e-2f;
+#else
+const float kConvergedMu = 1e-2;
+#endif
+
 // Storage buffer bindings (one descriptor set; binding i is the same buffer in every kernel).
 FS_CONST(kBindingSettings, 0u);
 FS_CONST(kBindingState, 1u);

@@ -325,6 +325,7 @@ Result<SolveReport> VulkanSolver::finish() {
     if (!times) return times;
     kernel_times_ = std::move(*times);
   }
+  if (!std::isfinite(g.e_initial)) return fail(kNotFiniteAtStart);
   SolveReport rep;
   rep.initial_energy = g.e_initial;
   rep.final_energy = g.e_current;

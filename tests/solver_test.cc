@@ -175,6 +175,86 @@ TEST_F(SolverTest, HonoursTheLevenbergSchedule) {
   }
 }
 
+// A step shortened by heavy damping gains little because it is short; the solve must go on
+// (mu falls with each acceptance) and end where the default schedule ends, not after step one.
+TEST_F(SolverTest, ADampedStepIsNotTakenForConvergence) {
+  const Model& m = *model_;
+  const BoneState bones = rest_bones(m);
+  const ConstraintSet c = nose_drag(m, 10);
+  GaussNewtonSolver solver;
+  auto p_default = rest_params(m), p_damped = rest_params(m);
+  auto r_default = solver.solve(m, bones, c, &p_default, {});
+  SolveOptions heavy;
+  heavy.levenberg.initial_mu = 1e6;   // the first steps are a millionth of the Gauss-Newton step
+  heavy.levenberg.decrease = 100;
+  auto r_damped = solver.solve(m, bones, c, &p_damped, heavy);
+  ASSERT_TRUE(r_default.ok() && r_damped.ok());
+  const double gain = r_default->initial_energy - r_default->final_energy;
+  ASSERT_GT(gain, 0);
+  EXPECT_GT(r_damped->gn_iterations, 3);
+  EXPECT_LT(std::abs(r_damped->final_energy - r_default->final_energy), 1e-3 * gain)
+      << "default " << r_default->final_energy << " damped " << r_damped->final_energy << " after "
+      << r_damped->gn_iterations << " iterations";
+  SolveOptions bad;
+  bad.levenberg.min_mu = 0.1;  // would never let a small decrease count as convergence
+  EXPECT_FALSE(solver.solve(m, bones, c, &p_damped, bad).ok());
+}
+
+// The anatomical subspace's bone offsets (d_point, d_normal) belong to the bone: with the jaw
+// and the patches over it turned 20 degrees about the condyles, every jaw sample's E_A
+// residual turns with them, unchanged in length.
+TEST_F(SolverTest, AnatomicalOffsetsTurnWithTheJaw) {
+  const Model& m = *model_;
+  const BoneState rest = rest_bones(m);
+  const auto params = jittered(11);  // alpha within a standard deviation: the offsets matter
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(20 * M_PI / 180, Vec3::UnitX()).toRotationMatrix();
+  const Vec3 c0 = m.jaw.pivot;
+  BoneState turned = rest;
+  for (Vec3& v : turned.jaw) v = Q * (v - c0) + c0;
+  auto turned_params = params;
+  for (PatchParams& q : turned_params) {
+    q.R = Q * q.R;
+    q.t = Q * (q.t - c0) + c0;
+  }
+  ConstraintSet c;
+  const AlmProblem before(m, rest, c), after(m, turned, c);
+  int jaw_terms = 0;
+  double offset_max = 0, worst = 0;
+  for (const AlmProblem::Term& t : before.terms()) {
+    if (t.kind != AlmProblem::Term::kAnatomy || m.samples[t.index].bone != 1) continue;
+    ++jaw_terms;
+    const AnatomicalSample& a = m.samples[t.index];
+    offset_max = std::max(offset_max, (a.d_point * params[t.a].alpha).norm());
+    Eigen::VectorXd r0, r1;
+    before.evaluate(t, params[t.a], nullptr, &r0, nullptr, nullptr);
+    after.evaluate(t, turned_params[t.a], nullptr, &r1, nullptr, nullptr);
+    worst = std::max(worst, (r1 - Q * r0).norm());
+  }
+  ASSERT_GT(jaw_terms, 10);
+  ASSERT_GT(offset_max, 0.05) << "the fixture's subspace offsets are too small to tell";
+  EXPECT_LT(worst, 1e-9);
+}
+
+// A 2D target whose vertex lies behind the camera cannot be projected: the solve is refused
+// with a message, the parameters untouched; a target in front still solves.
+TEST_F(SolverTest, AProjectionBehindTheCameraIsRefused) {
+  const Model& m = *model_;
+  ConstraintSet c = testing::mixed_constraints(m, 3);
+  c.positions.clear();
+  GaussNewtonSolver solver;
+  auto params = rest_params(m);
+  ASSERT_TRUE(solver.solve(m, rest_bones(m), c, &params, {}).ok());
+  // The camera moved 850 mm forward, past the face: the targets' vertices are behind it.
+  Eigen::Matrix4d inside = Eigen::Matrix4d::Identity();
+  inside(2, 3) = 850;
+  c.view_projection = c.view_projection * inside;
+  params = rest_params(m);
+  auto r = solver.solve(m, rest_bones(m), c, &params, {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("behind the camera"), std::string::npos) << r.error();
+  for (size_t k = 0; k < params.size(); ++k) EXPECT_EQ(params[k].t, rest_params(m)[k].t);
+}
+
 TEST_F(SolverTest, WarmStartConvergesInFewerIterations) {
   // The whole face turned by 30 degrees, then by 31: from the first result the second solve is
   // a small correction; from rest it is the whole turn again.

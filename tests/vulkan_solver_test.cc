@@ -118,6 +118,71 @@ TEST_P(VulkanSolverTest, NormalEquationsMatchTheCpuReference) {
   }
 }
 
+// With the jaw opened 20 degrees the subspace's bone offsets turn with it on the device as on
+// the CPU (one quaternion per sample): the same energy and normal equations.
+TEST_P(VulkanSolverTest, AnatomyMatchesTheCpuWithTheJawTurned) {
+  const auto params = jittered(9);
+  ConstraintSet c = some_constraints(10);
+  BoneState bones = rest_bones(*model_);
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(20 * M_PI / 180, Vec3::UnitX()).toRotationMatrix();
+  for (Vec3& v : bones.jaw) v = Q * (v - model_->jaw.pivot) + model_->jaw.pivot;
+  ASSERT_TRUE(solver_->set_params(params).ok());
+  auto e = hooks_->energy(bones, c);
+  ASSERT_TRUE(e.ok()) << e.error();
+  const AlmProblem problem(*model_, bones, c);
+  const double cpu = problem.energy(params);
+  EXPECT_NEAR(*e, cpu, 1e-4 * cpu);
+  auto gpu = hooks_->assemble(bones, c);
+  ASSERT_TRUE(gpu.ok()) << gpu.error();
+  BlockSparseMatrix H = normal_equations_structure(*model_, problem.block_size());
+  Eigen::VectorXd g;
+  assemble_normal_equations(problem, params, &H, &g);
+  double hmax = 0, herr = 0;
+  for (size_t i = 0; i < H.cols.size(); ++i)
+    for (size_t b = 0; b < H.cols[i].size(); ++b) {
+      hmax = std::max(hmax, H.blocks[i][b].cwiseAbs().maxCoeff());
+      herr = std::max(herr, (gpu->H.blocks[i][b] - H.blocks[i][b]).cwiseAbs().maxCoeff());
+    }
+  EXPECT_LT(herr, 1e-5 * hmax) << "H max " << hmax;
+  EXPECT_LT((gpu->g - g).cwiseAbs().maxCoeff(), 2e-3 * g.cwiseAbs().maxCoeff());
+}
+
+// A heavily damped first step is not convergence on the device either: the solve ends within
+// float rounding of the default schedule's energy.
+TEST_P(VulkanSolverTest, ADampedStepIsNotTakenForConvergence) {
+  auto sc = make_scenario(*model_, "direct");
+  ASSERT_TRUE(sc.ok());
+  SolveOptions heavy;
+  heavy.levenberg.initial_mu = 1e6;
+  heavy.levenberg.decrease = 100;
+  const AlmProblem problem(*model_, sc->bones, sc->constraints);
+  auto p_default = rest_params(*model_), p_damped = rest_params(*model_);
+  ASSERT_TRUE(solver_->solve(*model_, sc->bones, sc->constraints, &p_default, {}).ok());
+  auto r = solver_->solve(*model_, sc->bones, sc->constraints, &p_damped, heavy);
+  ASSERT_TRUE(r.ok()) << r.error();
+  const double e0 = problem.energy(rest_params(*model_)), e_default = problem.energy(p_default);
+  EXPECT_GT(r->gn_iterations, 3);
+  EXPECT_LT(std::abs(problem.energy(p_damped) - e_default), 1e-2 * (e0 - e_default))
+      << "default " << e_default << " damped " << problem.energy(p_damped);
+}
+
+// A projection behind the camera is infinite energy on the device too: refused, the
+// parameters as they were.
+TEST_P(VulkanSolverTest, AProjectionBehindTheCameraIsRefused) {
+  ConstraintSet c = some_constraints(4);
+  Eigen::Matrix4d inside = Eigen::Matrix4d::Identity();
+  inside(2, 3) = 850;  // the camera moved past the face
+  c.view_projection = c.view_projection * inside;
+  ASSERT_TRUE(solver_->reset_to_rest().ok());
+  auto r = solver_->solve_resident(rest_bones(*model_), c, SolveOptions());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("behind the camera"), std::string::npos) << r.error();
+  auto after = solver_->read_params();
+  ASSERT_TRUE(after.ok());
+  const auto rest = rest_params(*model_);
+  for (size_t k = 0; k < rest.size(); ++k) EXPECT_LT(((*after)[k].t - rest[k].t).norm(), 1e-4) << "patch " << k;
+}
+
 TEST_P(VulkanSolverTest, SolvesReachTheCpuEnergyAndFace) {
   for (const char* name : {"direct", "semantic", "anatomical"}) {
     auto sc = make_scenario(*model_, name);

@@ -105,10 +105,12 @@ void assemble_normal_equations(const AlmProblem& problem, const std::vector<Patc
 Status validate_levenberg(const LevenbergOptions& lm) {
   // mu must stay positive and finite, and a rejection must damp more than an acceptance
   // undamps, or the schedule could cycle without ever shortening a step.
-  if (!(lm.initial_mu > 0) || !std::isfinite(lm.initial_mu) || !(lm.min_mu >= 0) || !(lm.decrease >= 1) ||
-      !(lm.increase > 1) || !std::isfinite(lm.increase) || !std::isfinite(lm.decrease) || lm.max_rejections < 1)
-    return fail("solve: the Levenberg schedule needs initial_mu > 0, min_mu >= 0, decrease >= 1, increase > 1 "
-                "(finite) and max_rejections >= 1");
+  // min_mu above kConvergedMu would never let a small decrease count as convergence.
+  if (!(lm.initial_mu > 0) || !std::isfinite(lm.initial_mu) || !(lm.min_mu >= 0) ||
+      !(lm.min_mu <= LevenbergOptions::kConvergedMu) || !(lm.decrease >= 1) || !(lm.increase > 1) ||
+      !std::isfinite(lm.increase) || !std::isfinite(lm.decrease) || lm.max_rejections < 1)
+    return fail("solve: the Levenberg schedule needs initial_mu > 0, 0 <= min_mu <= 0.01, decrease >= 1, "
+                "increase > 1 (finite) and max_rejections >= 1");
   return Ok{};
 }
 
@@ -126,6 +128,7 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
   BlockSparseMatrix H = normal_equations_structure(model, n);
 
   double energy = problem.energy(*params);
+  if (!std::isfinite(energy)) return fail(kNotFiniteAtStart);
   rep.initial_energy = energy;
   const LevenbergOptions& lm = opt.levenberg;
   double mu = lm.initial_mu;
@@ -142,13 +145,14 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
       const double e = problem.energy(trial);
       if (std::isfinite(e) && e <= energy) {
         const double decrease = (energy - e) / std::max(energy, 1e-300);
+        const bool undamped = mu <= LevenbergOptions::kConvergedMu;
         *params = std::move(trial);
         energy = e;
         rep.accepted_energies.push_back(e);
         mu = std::max(mu / lm.decrease, lm.min_mu);
         accepted = true;
-        // Converged: the step gained too little, or nothing is left to gain.
-        if (decrease < opt.relative_tolerance || energy <= opt.absolute_tolerance) {
+        // Converged: a step not shortened by damping gained too little, or nothing is left.
+        if ((undamped && decrease < opt.relative_tolerance) || energy <= opt.absolute_tolerance) {
           rep.final_energy = energy;
           return rep;
         }

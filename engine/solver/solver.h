@@ -59,8 +59,11 @@ std::vector<PatchParams> rest_params(const Model& model);
 // step solves (H + mu diag(H)) dx = -g. An accepted step (E did not rise) trusts
 // the model more, mu = max(mu / decrease, min_mu); a rejected one retries shorter,
 // mu *= increase; `max_rejections` rejections in a row end the solve (no damping finds a
-// decrease: a minimum to numerical precision). Both backends follow it.
+// decrease: a minimum to numerical precision). A small decrease ends the solve only for a step
+// taken at mu <= kConvergedMu: a step shortened by heavier damping gains little because it is
+// short, not because the minimum is near. Both backends follow it.
 struct LevenbergOptions {
+  static constexpr double kConvergedMu = 1e-2;  // min_mu must not exceed it (validate_levenberg)
   double initial_mu = 1e-4;
   double decrease = 3;     // >= 1 (validate_levenberg)
   double increase = 8;     // > 1
@@ -87,6 +90,12 @@ struct SolveReport {
   uint64_t h2d_bytes = 0, d2h_bytes = 0;
   int dispatches = 0;
 };
+
+// What a solve answers when the energy at its start is not finite; a projection target whose
+// vertex is at or behind the camera (w <= 0) counts as infinite energy (docs/design.md#energy).
+inline constexpr const char* kNotFiniteAtStart =
+    "solve: the energy at the start is not finite (NaN or Inf parameters, or a projection target's vertex at or "
+    "behind the camera)";
 
 // Rejects what no solve should see: vertex out of range, NaN/Inf, negative weights, no
 // constraints at all. One line naming the offending entry.
