@@ -61,6 +61,7 @@ add_library(facesculpt_core
   engine/model/model_builder.cc
   engine/model/model_io.cc
   engine/solver/solver.cc
+  engine/solver/alm_assembly.cc
   engine/solver/alm_problem.cc
   engine/solver/gauss_newton.cc
   engine/bench/scenarios.cc

@@ -220,5 +220,43 @@ TEST(BenchCliTest, GestureReportsPerFrameFiguresPerBackend) {
   EXPECT_EQ(seen, 2 * int(std::count(backends.begin(), backends.end(), ',') + 1)) << r.out;
 }
 
+// bench as the scaling and equal-answer checks run it: every row names its threads and its
+// energy in double against the cpu backend's (0 for the cpu itself); --scaling over two models
+// gives one ratio per backend and scenario (the same model twice: about 1); a negative thread
+// count is refused.
+TEST(BenchCliTest, ScalingAndEqualAnswersAreReported) {
+  const stdfs::path dir = testing::fresh_temp_dir("bench-scaling");
+  CliRun r = facesculpt(std::string("bench --model ") + TEST_MODEL + "," + TEST_MODEL +
+                            " --backend cpu --scenario direct --runs 1 --threads 2 --scaling --json",
+                        dir);
+  CliRun bad = facesculpt(std::string("bench --model ") + TEST_MODEL + " --threads -1", dir);
+  CliRun one = facesculpt(std::string("bench --model ") + TEST_MODEL + " --scaling", dir);
+  stdfs::remove_all(dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::istringstream lines(r.out);
+  int rows = 0, ratios = 0;
+  for (std::string l; std::getline(lines, l);) {
+    const auto j = nlohmann::json::parse(l);
+    if (j.contains("scaling")) {
+      ++ratios;
+      EXPECT_NEAR(j["per_vertex_ratio"].get<double>(), 1.0, 0.5) << l;
+      continue;
+    }
+    ++rows;
+    EXPECT_EQ(j["threads"], 2) << l;
+    EXPECT_EQ(j["device"], "CPU (2 threads)") << l;
+    EXPECT_EQ(j["energy_vs_cpu"].get<double>(), 0.0) << l;
+    EXPECT_NEAR(j["final_energy_double"].get<double>(), j["final_energy"].get<double>(),
+                1e-9 * j["final_energy"].get<double>()) << l;
+    EXPECT_GT(j["ms_per_gn_iteration"].get<double>(), 0) << l;
+  }
+  EXPECT_EQ(rows, 2);
+  EXPECT_EQ(ratios, 1);
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.err.find("threads"), std::string::npos) << bad.err;
+  EXPECT_EQ(one.status, 2);
+  EXPECT_NE(one.err.find("--scaling needs two or more models"), std::string::npos) << one.err;
+}
+
 }  // namespace
 }  // namespace facesculpt

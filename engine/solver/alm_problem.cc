@@ -16,12 +16,21 @@ Eigen::Matrix3d skew(const Vec3& v) {
 
 }  // namespace
 
-AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const ConstraintSet& constraints)
+AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const ConstraintSet& constraints, Overlap overlap)
     : model_(model), constraints_(constraints) {
-  owners_.resize(model.mean_face.size());
+  const size_t V = model.mean_face.size();
+  owner_offset_.assign(V + 1, 0);
+  for (const Patch& p : model.patches)
+    for (int v : p.vertices) ++owner_offset_[v + 1];
+  for (size_t v = 0; v < V; ++v) owner_offset_[v + 1] += owner_offset_[v];
+  owners_.resize(owner_offset_[V]);
+  std::vector<int> fill(owner_offset_.begin(), owner_offset_.end() - 1);
   for (size_t k = 0; k < model.patches.size(); ++k)
     for (size_t i = 0; i < model.patches[k].vertices.size(); ++i)
-      owners_[model.patches[k].vertices[i]].push_back({static_cast<int>(k), static_cast<int>(i)});
+      owners_[fill[model.patches[k].vertices[i]]++] = {static_cast<int>(k), static_cast<int>(i)};
+  auto owners_of = [&](int v) {
+    return std::make_pair(owners_.begin() + owner_offset_[v], owners_.begin() + owner_offset_[v + 1]);
+  };
   // The anatomical targets follow the current bone: the sample's triangle and barycentric
   // weights on the edited, posed bone, and the bone-to-skin direction in that triangle's frame.
   for (const AnatomicalSample& a : model.samples) {
@@ -41,17 +50,17 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
       tikhonov_.push_back(p.variance[k] > 0 ? std::sqrt(w.tikhonov / p.variance[k]) : std::sqrt(w.tikhonov));
   if (w.position > 0)
     for (size_t c = 0; c < constraints.positions.size(); ++c)
-      for (auto [k, local] : owners_[constraints.positions[c].vertex])
-        terms_.push_back({Term::kPosition, k, local, -1, -1, static_cast<int>(c)});
+      for (auto [o, end] = owners_of(constraints.positions[c].vertex); o != end; ++o)
+        terms_.push_back({Term::kPosition, o->first, o->second, -1, -1, static_cast<int>(c)});
   if (w.projection > 0)
     for (size_t c = 0; c < constraints.projections.size(); ++c)
-      for (auto [k, local] : owners_[constraints.projections[c].vertex])
-        terms_.push_back({Term::kProjection, k, local, -1, -1, static_cast<int>(c)});
-  if (w.overlap > 0)
-    for (const auto& o : owners_)
-      for (size_t i = 0; i < o.size(); ++i)
-        for (size_t j = i + 1; j < o.size(); ++j)
-          terms_.push_back({Term::kOverlap, o[i].first, o[i].second, o[j].first, o[j].second, -1});
+      for (auto [o, end] = owners_of(constraints.projections[c].vertex); o != end; ++o)
+        terms_.push_back({Term::kProjection, o->first, o->second, -1, -1, static_cast<int>(c)});
+  if (w.overlap > 0 && overlap == Overlap::kPairs)
+    for (size_t v = 0; v < V; ++v)
+      for (int i = owner_offset_[v]; i < owner_offset_[v + 1]; ++i)
+        for (int j = i + 1; j < owner_offset_[v + 1]; ++j)
+          terms_.push_back({Term::kOverlap, owners_[i].first, owners_[i].second, owners_[j].first, owners_[j].second, -1});
   if (w.anatomy > 0)
     for (size_t j = 0; j < model.samples.size(); ++j)
       if (constraints.anatomy_scale.empty() || constraints.anatomy_scale[j] > 0)

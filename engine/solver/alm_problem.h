@@ -12,7 +12,10 @@ namespace facesculpt {
 
 class AlmProblem {
  public:
-  AlmProblem(const Model& model, const BoneState& bones, const ConstraintSet& constraints);
+  // kLeftOut: no overlap terms, for an assembly that takes the overlap per vertex (alm_assembly.h).
+  enum class Overlap { kPairs, kLeftOut };
+  AlmProblem(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
+             Overlap overlap = Overlap::kPairs);
 
   int patches() const { return static_cast<int>(model_.patches.size()); }
   int block_size() const { return 6 + model_.modes; }  // d theta, d t, d alpha
@@ -48,7 +51,9 @@ class AlmProblem {
  private:
   const Model& model_;
   const ConstraintSet& constraints_;
-  std::vector<std::vector<std::pair<int, int>>> owners_;  // vertex -> (patch, local index)
+  // Vertex v's owners (patch, local index): owners_[owner_offset_[v] .. owner_offset_[v + 1]).
+  std::vector<int> owner_offset_;                          // #V + 1
+  std::vector<std::pair<int, int>> owners_;
   std::vector<Vec3> bone_point_, bone_normal_;            // per anatomical sample, current bone
   std::vector<Eigen::MatrixXd> bone_dpoint_, bone_dnormal_;  // its d_point, d_normal turned with the bone
   std::vector<double> tikhonov_;                          // per patch and mode: sqrt weight

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include <thread>
+
+#include "solver/alm_assembly.h"
 #include "solver/alm_problem.h"
 
 namespace facesculpt {
@@ -16,7 +19,8 @@ void BlockSparseMatrix::multiply(const Eigen::VectorXd& x, Eigen::VectorXd* y) c
   y->setZero(x.size());
   for (size_t i = 0; i < cols.size(); ++i)
     for (size_t k = 0; k < cols[i].size(); ++k)
-      y->segment(i * n, n).noalias() += blocks[i][k] * x.segment(cols[i][k] * n, n);
+      // Coefficient-wise: an 11 x 11 block is too small for the general matrix-vector kernel.
+      y->segment(i * n, n).noalias() += blocks[i][k].lazyProduct(x.segment(cols[i][k] * n, n));
 }
 
 int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
@@ -114,18 +118,36 @@ Status validate_levenberg(const LevenbergOptions& lm) {
   return Ok{};
 }
 
+int solve_threads(const SolveOptions& opt) {
+  return opt.threads > 0 ? opt.threads : std::max(1, int(std::thread::hardware_concurrency()));
+}
+
+struct GaussNewtonSolver::Layout {
+  OverlapTopology topology;
+  BlockSparseMatrix H;
+  AlmWorkspace workspace;
+};
+
+GaussNewtonSolver::GaussNewtonSolver() = default;
+GaussNewtonSolver::~GaussNewtonSolver() = default;
+
 Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
                                               std::vector<PatchParams>* params, const SolveOptions& opt) {
   if (auto st = validate_constraints(model, bones, c); !st) return st;
   if (auto st = validate_levenberg(opt.levenberg); !st) return st;
   if (params->size() != model.patches.size()) return fail("solve: parameters do not match the model's patches");
-  const AlmProblem problem(model, bones, c);
-  const int K = problem.patches(), n = problem.block_size();
+  if (opt.threads < 0) return fail("solve: threads must be >= 0 (0: the machine's cores)");
+  const int K = int(model.patches.size()), n = 6 + model.modes;
+  if (!layout_ || layout_->topology.fingerprint != overlap_fingerprint(model) || layout_->H.n != n) {
+    layout_ = std::make_unique<Layout>();
+    layout_->topology = overlap_topology(model);
+    layout_->H = normal_equations_structure(model, n);
+  }
+  BlockSparseMatrix& H = layout_->H;
+  AlmAssembly problem(model, bones, c, layout_->topology, &layout_->workspace, solve_threads(opt));
   SolveReport rep;
   rep.unknowns = K * n;
   rep.residuals = problem.residual_count();
-
-  BlockSparseMatrix H = normal_equations_structure(model, n);
 
   double energy = problem.energy(*params);
   if (!std::isfinite(energy)) return fail(kNotFiniteAtStart);
@@ -135,7 +157,7 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
   for (int it = 0; it < opt.max_iterations; ++it) {
     ++rep.gn_iterations;
     Eigen::VectorXd g;
-    assemble_normal_equations(problem, *params, &H, &g);
+    problem.normal_equations(*params, &H, &g);
     bool accepted = false;
     for (int attempt = 0; attempt < lm.max_rejections && !accepted; ++attempt) {
       Eigen::VectorXd dx;

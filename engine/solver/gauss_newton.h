@@ -3,6 +3,8 @@
 // gradients, Levenberg damping so that an accepted step never raises the energy.
 #pragma once
 
+#include <memory>
+
 #include "solver/solver.h"
 
 namespace facesculpt {
@@ -36,11 +38,22 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
 // max_rejections < 1. Both backends call it.
 Status validate_levenberg(const LevenbergOptions& levenberg);
 
+// The threads a solve runs on: options.threads, or the machine's cores for 0.
+int solve_threads(const SolveOptions& options);
+
 class GaussNewtonSolver : public Solver {
  public:
+  GaussNewtonSolver();
+  ~GaussNewtonSolver() override;
   const char* name() const override { return "cpu"; }
+  // Energy and normal equations through AlmAssembly; the overlap topology and the structure
+  // of H are kept between solves on one patch layout (a gesture's frames build neither).
   Result<SolveReport> solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
                             std::vector<PatchParams>* params, const SolveOptions& options) override;
+
+ private:
+  struct Layout;
+  std::unique_ptr<Layout> layout_;
 };
 
 }  // namespace facesculpt

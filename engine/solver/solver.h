@@ -77,7 +77,7 @@ struct SolveOptions {
   double absolute_tolerance = 1e-10; // or when E itself is below this (mm^2): nothing left to gain
   int max_pcg_iterations = 200;
   double pcg_tolerance = 1e-8;       // relative residual norm
-  int threads = 1;
+  int threads = 0;                   // CPU threads (0: the machine's cores)
   LevenbergOptions levenberg;
 };
 

@@ -1,4 +1,6 @@
 #include <algorithm>
+#include <cmath>
+#include <map>
 #include <memory>
 #include <chrono>
 #include <cstdio>
@@ -12,6 +14,7 @@
 #if FACESCULPT_HAVE_CERES
 #include "solver/ceres/ceres_solver.h"
 #endif
+#include "solver/alm_problem.h"
 #include "solver/gauss_newton.h"
 #include "bench/gesture.h"
 #include "bench/scenarios.h"
@@ -31,10 +34,11 @@ const Command kBench = {
     "device copy) and also reports the bytes it moved, its dispatches and per-kernel times.\n"
     "The gesture scenario runs the studio's path instead, through the editor: a nose-tip drag of\n"
     "10 mm and an age slider from 0 to 20, each over --frames frames (warm-started, the studio's\n"
-    "per-frame iterations) and then released; per frame its time and the bytes moved. See\n"
-    "docs/performance.md.",
-    "--model MODEL [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,gesture] [--runs N] [--frames N] [--json]",
-    {{"model", "MODEL", "model file", ""},
+    "per-frame iterations) and then released; per frame its time and the bytes moved. Every\n"
+    "backend's result is also evaluated in double by the CPU reference (dE/E cpu: its energy\n"
+    "against the cpu backend's), so that no backend wins by stopping early. See docs/performance.md.",
+    "--model MODEL[,MODEL...] [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,gesture] [--runs N] [--frames N] [--threads N] [--scaling] [--json]",
+    {{"model", "MODEL", "model file, or several comma-separated", ""},
      {"backend", "LIST",
       "comma-separated backends: cpu (the reference), vulkan, ceres (sparse normal Cholesky), ceres-cgnr, "
       "ceres-dense",
@@ -49,6 +53,8 @@ const Command kBench = {
      {"frames", "N", "gesture: frames before the release", "60"},
      {"runs", "N", "timed runs per backend and scenario", "5"},
      {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
+     {"threads", "N", "CPU threads of the cpu and ceres backends (0: the machine's cores)", "0"},
+     {"scaling", "", "with several --model files (e.g. built with --subdivide 0, 1, 2 from one corpus): time per vertex, largest over smallest", ""},
      {"json", "", "one JSON object per line per backend and scenario", ""}}};
 
 std::vector<std::string> split(const std::string& s) {
@@ -114,6 +120,35 @@ void print_gesture(const GestureRun& run, const std::string& backend, const std:
   std::fflush(stdout);
 }
 
+// One backend and scenario on one model, for --scaling.
+struct ScalingPoint {
+  std::string backend, scenario;
+  size_t vertices;
+  double ms_per_kvertex, ms_per_gn_iteration;
+};
+
+// Per backend and scenario across the models: the time per vertex at the largest model over
+// that at the smallest (1: linear scaling).
+void print_scaling(const std::vector<ScalingPoint>& points, bool json) {
+  std::map<std::pair<std::string, std::string>, std::vector<ScalingPoint>> groups;
+  for (const ScalingPoint& p : points) groups[{p.backend, p.scenario}].push_back(p);
+  if (!json) std::printf("\nscaling (time per vertex, largest model / smallest):\n");
+  for (auto& [key, list] : groups) {
+    std::sort(list.begin(), list.end(), [](const auto& a, const auto& b) { return a.vertices < b.vertices; });
+    const double ratio = list.back().ms_per_kvertex / list.front().ms_per_kvertex;
+    if (json) {
+      nlohmann::ordered_json j = {{"scaling", key.second}, {"backend", key.first},
+                                  {"vertices_smallest", list.front().vertices}, {"vertices_largest", list.back().vertices},
+                                  {"per_vertex_ratio", ratio}};
+      std::printf("%s\n", j.dump().c_str());
+    } else {
+      std::printf("%-8s %-11s %zu -> %zu vertices: %.2f ms/kvert -> %.2f ms/kvert, ratio %.2f\n", key.first.c_str(),
+                  key.second.c_str(), list.front().vertices, list.back().vertices, list.front().ms_per_kvertex,
+                  list.back().ms_per_kvertex, ratio);
+    }
+  }
+}
+
 }  // namespace
 
 int run_bench(int argc, char** argv) {
@@ -125,20 +160,19 @@ int run_bench(int argc, char** argv) {
   if (!runs) return std::fprintf(stderr, "%s\n", runs.error().c_str()), 2;
   auto iters = args->get_int("max-iterations", 1, 1000);
   if (!iters) return std::fprintf(stderr, "%s\n", iters.error().c_str()), 2;
-  auto model = load_model(args->get("model"));
-  if (!model) return std::fprintf(stderr, "facesculpt bench: %s\n", model.error().c_str()), 1;
+  auto threads = args->get_int("threads", 0, 256);
+  if (!threads) return std::fprintf(stderr, "%s\n", threads.error().c_str()), 2;
   auto frames = args->get_int("frames", 1, 100000);
   if (!frames) return std::fprintf(stderr, "%s\n", frames.error().c_str()), 2;
-  std::vector<Scenario> scenarios;
+  const std::vector<std::string> paths = split(args->get("model"));
+  const bool scaling = args->flag("scaling");
+  if (scaling && paths.size() < 2)
+    return std::fprintf(stderr, "facesculpt bench: --scaling needs two or more models (--model A.fsm,B.fsm,...)\n"), 2;
+  std::vector<std::string> scenario_names;
   bool gestures = false;
   for (const auto& name : split(args->get("scenario"))) {
-    if (name == "gesture") {
-      gestures = true;
-      continue;
-    }
-    auto s = make_scenario(*model, name);
-    if (!s) return std::fprintf(stderr, "facesculpt bench: %s\n", s.error().c_str()), 2;
-    scenarios.push_back(std::move(*s));
+    if (name == "gesture") gestures = true;
+    else scenario_names.push_back(name);
   }
   auto known = [](const std::string& b) {
     return b == "cpu" || b == "vulkan" || b == "ceres" || b == "ceres-cgnr" || b == "ceres-dense";
@@ -157,10 +191,14 @@ int run_bench(int argc, char** argv) {
                           backend.c_str(), ceres ? "Ceres" : "Vulkan"), 2;
   }
   const auto backends = split(args->get("backend"));
+  SolveOptions base;
+  base.max_iterations = static_cast<int>(*iters);
+  base.threads = static_cast<int>(*threads);
+  const int cpu_threads = solve_threads(base);
+  const std::string cpu_device = "CPU (" + std::to_string(cpu_threads) + (cpu_threads == 1 ? " thread)" : " threads)");
 #if FACESCULPT_HAVE_VULKAN
-  // The Vulkan context and solver are made once: creating them compiles the kernels.
+  // The Vulkan context is made once (it loads the device); a solver per model.
   std::unique_ptr<VulkanContext> context;
-  std::unique_ptr<VulkanSolver> vulkan;
   if (std::find(backends.begin(), backends.end(), "vulkan") != backends.end()) {
     ContextOptions co;
     co.validation = args->flag("validation");
@@ -168,11 +206,6 @@ int run_bench(int argc, char** argv) {
     auto ctx = VulkanContext::create(co);
     if (!ctx) return std::fprintf(stderr, "facesculpt bench: %s\n", ctx.error().c_str()), 1;
     context = std::move(*ctx);
-    VulkanSolverOptions vo;
-    vo.profile = true;
-    auto vs = VulkanSolver::create(context.get(), *model, vo);
-    if (!vs) return std::fprintf(stderr, "facesculpt bench: %s\n", vs.error().c_str()), 1;
-    vulkan = std::move(*vs);
   }
 #endif
   auto make_solver = [](const std::string& b) -> std::unique_ptr<Solver> {
@@ -185,114 +218,162 @@ int run_bench(int argc, char** argv) {
     return nullptr;
   };
   const bool json = args->flag("json");
-  if (!json && !scenarios.empty())
-    std::printf("%-8s %-11s %8s %8s %6s %9s %4s %5s %12s %12s %10s %10s %8s %8s\n", "backend", "scenario", "vertices",
-                "unknowns", "resid", "patches", "gn", "pcg", "E initial", "E final", "ms median", "ms min", "h2d B",
-                "d2h B");
-  for (const auto& backend : backends) {
-    for (const Scenario& sc : scenarios) {
-      auto solver = backend == "vulkan" ? nullptr : make_solver(backend);
-      SolveOptions opt;
-      opt.max_iterations = static_cast<int>(*iters);
-      std::vector<double> ms;
-      SolveReport rep;
-      uint64_t first_h2d = 0;  // the warm-up's upload: the whole constraint set, new to the device
-      for (int r = 0; r <= *runs; ++r) {  // run 0 is the warm-up
-        auto params = rest_params(*model);
-#if FACESCULPT_HAVE_VULKAN
-        if (vulkan)
-          if (auto st = vulkan->reset_to_rest(); !st)
-            return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
-#endif
-        const auto t0 = std::chrono::steady_clock::now();
-#if FACESCULPT_HAVE_VULKAN
-        auto out = solver ? solver->solve(*model, sc.bones, sc.constraints, &params, opt)
-                          : vulkan->solve_resident(sc.bones, sc.constraints, opt);
-#else
-        auto out = solver->solve(*model, sc.bones, sc.constraints, &params, opt);
-#endif
-        const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        if (!out) return std::fprintf(stderr, "facesculpt bench: %s: %s\n", sc.name.c_str(), out.error().c_str()), 1;
-        rep = *out;
-        if (r == 0) first_h2d = rep.h2d_bytes;
-        if (r > 0) ms.push_back(t);
-      }
-      std::sort(ms.begin(), ms.end());
-      const double median = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
-      if (json) {
-        nlohmann::ordered_json j = {{"backend", backend},
-                                    {"scenario", sc.name},
-                                    {"vertices", model->mean_face.size()},
-                                    {"patches", model->patches.size()},
-                                    {"modes", model->modes},
-                                    {"unknowns", rep.unknowns},
-                                    {"residuals", rep.residuals},
-                                    {"gn_iterations", rep.gn_iterations},
-                                    {"pcg_iterations", rep.pcg_iterations},
-                                    {"initial_energy", rep.initial_energy},
-                                    {"final_energy", rep.final_energy},
-                                    {"ms_median", median},
-                                    {"ms_min", ms.front()},
-                                    {"runs", ms.size()},
-                                    {"threads", 1},
-                                    {"h2d_bytes", rep.h2d_bytes},
-                                    {"d2h_bytes", rep.d2h_bytes},
-                                    {"dispatches", rep.dispatches}};
-        if (solver) {
-          j["device"] = "CPU (1 thread)";
-        } else {
-#if FACESCULPT_HAVE_VULKAN
-          j["device"] = vulkan->device_name();
-          j["h2d_bytes_first"] = first_h2d;
-          j["dispatches_recorded"] = vulkan->last_traffic().dispatches_recorded;
-          nlohmann::ordered_json kernels;
-          for (const KernelTime& k : vulkan->last_kernel_times())
-            kernels[k.kernel] = {{"dispatches", k.dispatches}, {"ms", k.ms}};
-          j["kernels"] = kernels;
-#else
-          (void)first_h2d;  // only the Vulkan backend reports it
-#endif
-        }
-        std::printf("%s\n", j.dump().c_str());
-      } else {
-        std::printf("%-8s %-11s %8zu %8d %6d %9zu %4d %5d %12.5g %12.5g %10.1f %10.1f %8llu %8llu\n", backend.c_str(),
-                    sc.name.c_str(), model->mean_face.size(), rep.unknowns, rep.residuals, model->patches.size(),
-                    rep.gn_iterations, rep.pcg_iterations, rep.initial_energy, rep.final_energy, median, ms.front(),
-                    (unsigned long long)rep.h2d_bytes, (unsigned long long)rep.d2h_bytes);
-      }
-      std::fflush(stdout);
+  if (!json && !scenario_names.empty())
+    std::printf("%-8s %-11s %8s %8s %6s %9s %4s %5s %12s %12s %10s %10s %8s %8s %7s %9s %9s %9s\n", "backend",
+                "scenario", "vertices", "unknowns", "resid", "patches", "gn", "pcg", "E initial", "E final",
+                "ms median", "ms min", "h2d B", "d2h B", "threads", "dE/E cpu", "ms/kvert", "ms/GN it");
+  std::vector<ScalingPoint> points;
+  for (const std::string& path : paths) {
+    auto model = load_model(path);
+    if (!model) return std::fprintf(stderr, "facesculpt bench: %s\n", model.error().c_str()), 1;
+    std::vector<Scenario> scenarios;
+    for (const auto& name : scenario_names) {
+      auto s = make_scenario(*model, name);
+      if (!s) return std::fprintf(stderr, "facesculpt bench: %s\n", s.error().c_str()), 2;
+      scenarios.push_back(std::move(*s));
     }
-  }
-  if (!gestures) return 0;
-  for (const auto& backend : backends) {
-    Editor editor(*model);
-    std::unique_ptr<Solver> solver = backend == "vulkan" ? nullptr : make_solver(backend);
-    ByteCounter bytes = [] { return std::pair<uint64_t, uint64_t>(0, 0); };
-    LiveFace live = [&editor]() -> Result<std::vector<Vec3>> { return editor.face(); };
-    std::string device = "CPU (1 thread)";
 #if FACESCULPT_HAVE_VULKAN
-    if (backend == "vulkan") {  // a solver for the editor's own copy of the model
-      VulkanContext* ctx = context.get();
-      auto vs = VulkanSolver::create(ctx, editor.model());
+    std::unique_ptr<VulkanSolver> vulkan;  // creating it compiles the kernels for this model
+    if (context && !scenarios.empty()) {
+      VulkanSolverOptions vo;
+      vo.profile = true;
+      auto vs = VulkanSolver::create(context.get(), *model, vo);
       if (!vs) return std::fprintf(stderr, "facesculpt bench: %s\n", vs.error().c_str()), 1;
-      solver = std::move(*vs);
-      bytes = [ctx] {
-        const HostTraffic t = ctx->host_traffic();
-        return std::pair<uint64_t, uint64_t>(t.h2d_bytes, t.d2h_bytes);
-      };
-      device = ctx->device_name();
-      VulkanSolver* gpu = static_cast<VulkanSolver*>(solver.get());
-      live = [gpu] { return gpu->read_face(); };
+      vulkan = std::move(*vs);
     }
 #endif
-    editor.set_solver(solver.get());
-    for (const char* name : {"drag", "age"}) {
-      if (auto st = editor.reset(1); !st) return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
-      auto run = run_gesture(&editor, name, int(*frames), bytes, live);
-      if (!run) return std::fprintf(stderr, "facesculpt bench: %s\n", run.error().c_str()), 1;
-      print_gesture(*run, backend, device, *model, json);
+    // Every backend's result in the CPU's double-precision energy, against the CPU reference's.
+    std::map<std::string, double> cpu_energy;
+    for (const auto& backend : backends) {
+      for (const Scenario& sc : scenarios) {
+        auto solver = backend == "vulkan" ? nullptr : make_solver(backend);
+        const SolveOptions opt = base;
+        std::vector<double> ms;
+        SolveReport rep;
+        std::vector<PatchParams> result;
+        uint64_t first_h2d = 0;  // the warm-up's upload: the whole constraint set, new to the device
+        for (int r = 0; r <= *runs; ++r) {  // run 0 is the warm-up
+          auto params = rest_params(*model);
+#if FACESCULPT_HAVE_VULKAN
+          if (!solver)
+            if (auto st = vulkan->reset_to_rest(); !st)
+              return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
+#endif
+          const auto t0 = std::chrono::steady_clock::now();
+#if FACESCULPT_HAVE_VULKAN
+          auto out = solver ? solver->solve(*model, sc.bones, sc.constraints, &params, opt)
+                            : vulkan->solve_resident(sc.bones, sc.constraints, opt);
+#else
+          auto out = solver->solve(*model, sc.bones, sc.constraints, &params, opt);
+#endif
+          const double t = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+          if (!out) return std::fprintf(stderr, "facesculpt bench: %s: %s\n", sc.name.c_str(), out.error().c_str()), 1;
+          rep = *out;
+          result = std::move(params);
+          if (r == 0) first_h2d = rep.h2d_bytes;
+          if (r > 0) ms.push_back(t);
+        }
+#if FACESCULPT_HAVE_VULKAN
+        if (!solver) {
+          auto p = vulkan->read_params();
+          if (!p) return std::fprintf(stderr, "facesculpt bench: %s\n", p.error().c_str()), 1;
+          result = std::move(*p);
+        }
+#endif
+        const double e_double = AlmProblem(*model, sc.bones, sc.constraints).energy(result);
+        if (backend == "cpu") cpu_energy[sc.name] = e_double;
+        const auto cpu = cpu_energy.find(sc.name);
+        const double de = cpu == cpu_energy.end() ? NAN : (e_double - cpu->second) / cpu->second;
+        std::sort(ms.begin(), ms.end());
+        const double median = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
+        const double per_kvert = median / (model->mean_face.size() / 1000.0);
+        const double per_gn = median / std::max(1, rep.gn_iterations);
+        const int used_threads = solver ? cpu_threads : 1;  // the Vulkan backend: the host thread that records and waits
+        points.push_back({backend, sc.name, model->mean_face.size(), per_kvert, per_gn});
+        if (json) {
+          nlohmann::ordered_json j = {{"backend", backend},
+                                      {"scenario", sc.name},
+                                      {"model", path},
+                                      {"vertices", model->mean_face.size()},
+                                      {"patches", model->patches.size()},
+                                      {"modes", model->modes},
+                                      {"unknowns", rep.unknowns},
+                                      {"residuals", rep.residuals},
+                                      {"gn_iterations", rep.gn_iterations},
+                                      {"pcg_iterations", rep.pcg_iterations},
+                                      {"initial_energy", rep.initial_energy},
+                                      {"final_energy", rep.final_energy},
+                                      {"final_energy_double", e_double},
+                                      {"ms_median", median},
+                                      {"ms_min", ms.front()},
+                                      {"ms_per_kvertex", per_kvert},
+                                      {"ms_per_gn_iteration", per_gn},
+                                      {"runs", ms.size()},
+                                      {"threads", used_threads},
+                                      {"h2d_bytes", rep.h2d_bytes},
+                                      {"d2h_bytes", rep.d2h_bytes},
+                                      {"dispatches", rep.dispatches}};
+          if (std::isfinite(de)) j["energy_vs_cpu"] = de;
+          if (solver) {
+            j["device"] = cpu_device;
+          } else {
+#if FACESCULPT_HAVE_VULKAN
+            j["device"] = vulkan->device_name();
+            j["h2d_bytes_first"] = first_h2d;
+            j["dispatches_recorded"] = vulkan->last_traffic().dispatches_recorded;
+            nlohmann::ordered_json kernels;
+            for (const KernelTime& k : vulkan->last_kernel_times())
+              kernels[k.kernel] = {{"dispatches", k.dispatches}, {"ms", k.ms}};
+            j["kernels"] = kernels;
+#else
+            (void)first_h2d;  // only the Vulkan backend reports it
+#endif
+          }
+          std::printf("%s\n", j.dump().c_str());
+        } else {
+          char dE[32] = "-";
+          if (std::isfinite(de)) std::snprintf(dE, sizeof dE, "%+.1e", de);
+          std::printf("%-8s %-11s %8zu %8d %6d %9zu %4d %5d %12.5g %12.5g %10.1f %10.1f %8llu %8llu %7d %9s %9.2f %9.1f\n",
+                      backend.c_str(), sc.name.c_str(), model->mean_face.size(), rep.unknowns, rep.residuals,
+                      model->patches.size(), rep.gn_iterations, rep.pcg_iterations, rep.initial_energy,
+                      rep.final_energy, median, ms.front(), (unsigned long long)rep.h2d_bytes,
+                      (unsigned long long)rep.d2h_bytes, used_threads, dE, per_kvert, per_gn);
+        }
+        std::fflush(stdout);
+      }
+    }
+    if (!gestures) continue;
+    for (const auto& backend : backends) {
+      Editor editor(*model);
+      std::unique_ptr<Solver> solver = backend == "vulkan" ? nullptr : make_solver(backend);
+      ByteCounter bytes = [] { return std::pair<uint64_t, uint64_t>(0, 0); };
+      LiveFace live = [&editor]() -> Result<std::vector<Vec3>> { return editor.face(); };
+      std::string device = cpu_device;
+#if FACESCULPT_HAVE_VULKAN
+      if (backend == "vulkan") {  // a solver for the editor's own copy of the model
+        VulkanContext* ctx = context.get();
+        auto vs = VulkanSolver::create(ctx, editor.model());
+        if (!vs) return std::fprintf(stderr, "facesculpt bench: %s\n", vs.error().c_str()), 1;
+        solver = std::move(*vs);
+        bytes = [ctx] {
+          const HostTraffic t = ctx->host_traffic();
+          return std::pair<uint64_t, uint64_t>(t.h2d_bytes, t.d2h_bytes);
+        };
+        device = ctx->device_name();
+        VulkanSolver* gpu = static_cast<VulkanSolver*>(solver.get());
+        live = [gpu] { return gpu->read_face(); };
+      }
+#endif
+      editor.set_solver(solver.get());
+      for (const char* name : {"drag", "age"}) {
+        if (auto st = editor.reset(1); !st) return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
+        auto run = run_gesture(&editor, name, int(*frames), bytes, live);
+        if (!run) return std::fprintf(stderr, "facesculpt bench: %s\n", run.error().c_str()), 1;
+        print_gesture(*run, backend, device, *model, json);
+      }
     }
   }
+  if (scaling) print_scaling(points, json);
   return 0;
 }
 

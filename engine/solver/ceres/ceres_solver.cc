@@ -1,5 +1,7 @@
 #include "solver/ceres/ceres_solver.h"
 
+#include "solver/gauss_newton.h"
+
 #include <ceres/ceres.h>
 #include <ceres/gradient_checker.h>
 
@@ -165,7 +167,7 @@ Result<SolveReport> CeresAlmSolver::solve(const Model& model, const BoneState& b
   so.function_tolerance = opt.relative_tolerance;
   so.gradient_tolerance = 1e-14;
   so.parameter_tolerance = 1e-12;
-  so.num_threads = std::max(1, opt.threads);
+  so.num_threads = solve_threads(opt);  // the same count as the CPU reference (0: the cores)
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &cp, &summary);
