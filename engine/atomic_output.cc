@@ -1,10 +1,11 @@
 #include "atomic_output.h"
 
+#include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
-#include <fstream>
+#include <cstring>
 #include <random>
 
 namespace facesculpt {
@@ -12,52 +13,70 @@ namespace stdfs = std::filesystem;
 
 namespace {
 
-// A writer killed between creating its temporary and the rename leaves `NAME.tmp-PID` behind,
-// one per killed process (the pid differs each time), which nothing else removes: they pile up
-// beside the file (docs/reliability.md#saves-that-survive-a-kill). Each write removes those of
-// its destination whose process is gone (kill(pid, 0) fails with ESRCH). One of a live process
-// is left: it may be writing (a pid reused since is left too, until that process is gone). A
-// writer in another pid namespace sharing the directory could look gone and lose its temporary
-// mid-write: its rename then fails with an error, and the file stays whole.
-void remove_stale_temporaries(const stdfs::path& path) {
-  const std::string prefix = path.filename().string() + ".tmp-";
-  const stdfs::path dir = path.parent_path().empty() ? stdfs::path(".") : path.parent_path();
+// A writer killed between creating its temporary and the rename leaves `NAME.tmp-PID` behind
+// (a killed `facesculpt corpus`, its staging directory `.NAME.staging-PID-N`), one per killed
+// process, which nothing else removes: they pile up beside the file
+// (docs/reliability.md#saves-that-survive-a-kill). Each write removes those of its destination
+// whose process is gone (kill(pid, 0) fails with ESRCH). One of a live process is left: it may
+// be writing (a pid reused since is left too, until that process is gone). A writer in another
+// pid namespace sharing the directory could look gone and lose its temporary mid-write: its
+// rename then fails with an error, and the file stays whole.
+void remove_stale(const stdfs::path& dir_in, const std::string& prefix) {
+  const stdfs::path dir = dir_in.empty() ? stdfs::path(".") : dir_in;
   std::error_code ec;
   for (stdfs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
     if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
-    const std::string digits = name.substr(prefix.size());
-    if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const std::string rest = name.substr(prefix.size());
+    const std::string digits = rest.substr(0, rest.find('-'));
+    if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
     const pid_t pid = static_cast<pid_t>(std::stol(digits));
     if (pid <= 0 || pid == ::getpid()) continue;  // ours is truncated and reused
     if (::kill(pid, 0) == 0 || errno != ESRCH) continue;
     std::error_code rm;
-    stdfs::remove(it->path(), rm);
+    stdfs::remove_all(it->path(), rm);
   }
 }
 
 }  // namespace
 
+// The contents reach the disk before the rename makes them the file (fsync of the temporary),
+// and the rename reaches it too (fsync of the directory), so that a power cut, not only a
+// killed process, leaves the old file or the new one whole.
 Status write_file_atomic(const stdfs::path& path, const std::string& contents) {
-  remove_stale_temporaries(path);
+  remove_stale(path.parent_path(), path.filename().string() + ".tmp-");
   stdfs::path tmp = path;
   tmp += ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return fail("cannot write " + path.string() + ": cannot create file");
-    out.write(contents.data(), static_cast<std::streamsize>(contents.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      stdfs::remove(tmp, ec);
-      return fail("cannot write " + path.string() + ": write failed (disk full?)");
+  auto failed = [&](const std::string& why) {
+    std::error_code ec;
+    stdfs::remove(tmp, ec);
+    return fail("cannot write " + path.string() + ": " + why);
+  };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) return fail("cannot write " + path.string() + ": cannot create file (" + std::strerror(errno) + ")");
+  for (size_t done = 0; done < contents.size();) {
+    const ssize_t n = ::write(fd, contents.data() + done, contents.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const std::string why = std::string("write failed (") + std::strerror(errno) + ")";
+      ::close(fd);
+      return failed(why);
     }
+    done += size_t(n);
   }
+  if (::fsync(fd) != 0) {
+    const std::string why = std::string("fsync failed (") + std::strerror(errno) + ")";
+    ::close(fd);
+    return failed(why);
+  }
+  if (::close(fd) != 0) return failed(std::string("close failed (") + std::strerror(errno) + ")");
   std::error_code ec;
   stdfs::rename(tmp, path, ec);
-  if (ec) {
-    stdfs::remove(tmp, ec);
-    return fail("cannot write " + path.string() + ": " + ec.message());
+  if (ec) return failed(ec.message());
+  const stdfs::path dir = path.parent_path().empty() ? stdfs::path(".") : path.parent_path();
+  if (const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC); dfd >= 0) {
+    ::fsync(dfd);  // best effort: some file systems refuse a directory fsync; the file is whole either way
+    ::close(dfd);
   }
   return Ok{};
 }
@@ -83,9 +102,10 @@ Result<StagedDirectory> StagedDirectory::create(const stdfs::path& final_dir, bo
   std::error_code ec;
   stdfs::path target = stdfs::absolute(final_dir, ec);
   stdfs::path parent = target.parent_path();
+  const std::string prefix = "." + target.filename().string() + ".staging-";
+  remove_stale(parent, prefix);
   std::random_device rd;
-  stdfs::path staging =
-      parent / ("." + target.filename().string() + ".staging-" + std::to_string(rd() % 1000000));
+  stdfs::path staging = parent / (prefix + std::to_string(::getpid()) + "-" + std::to_string(rd() % 1000000));
   if (!stdfs::create_directory(staging, ec) || ec)
     return fail("cannot write " + final_dir.string() + ": cannot create a directory in " +
                 parent.string() + (ec ? " (" + ec.message() + ")" : ""));

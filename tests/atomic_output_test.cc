@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <fstream>
 
 #include "test_data.h"
@@ -51,6 +54,30 @@ TEST(AtomicOutputTest, WriteFileAtomicReplacesWholeFiles) {
   std::string s((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(s, "two");
   EXPECT_FALSE(write_file_atomic(root / "missing-dir" / "f", "x").ok());
+  std::filesystem::remove_all(root);
+}
+
+// What a killed writer leaves (a staging directory, a temporary file, named with its pid) is
+// removed by the next writer of the same destination; a live process's is left alone.
+TEST(AtomicOutputTest, LeftoversOfDeadWritersAreRemoved) {
+  const std::filesystem::path root = testing::fresh_temp_dir("atomic-stale");
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  ASSERT_EQ(::waitpid(child, nullptr, 0), child);  // a pid whose process is gone
+  const std::string dead = std::to_string(child), live = std::to_string(::getppid());
+  const auto stale_dir = root / (".corpus.staging-" + dead + "-17"), live_dir = root / (".corpus.staging-" + live + "-18");
+  std::filesystem::create_directories(stale_dir / "subjects");
+  std::filesystem::create_directories(live_dir);
+  std::ofstream(stale_dir / "subjects" / "a.obj") << "v 0 0 0\n";
+  const auto stale_tmp = root / ("face.glb.tmp-" + dead);
+  std::ofstream(stale_tmp) << "half";
+  auto staged = StagedDirectory::create(root / "corpus", false);
+  ASSERT_TRUE(staged.ok()) << staged.error();
+  EXPECT_FALSE(std::filesystem::exists(stale_dir));
+  EXPECT_TRUE(std::filesystem::exists(live_dir));
+  ASSERT_TRUE(write_file_atomic(root / "face.glb", "whole").ok());
+  EXPECT_FALSE(std::filesystem::exists(stale_tmp));
   std::filesystem::remove_all(root);
 }
 
