@@ -45,7 +45,7 @@ layout(std430, binding = kBindingBlockRow) readonly buffer BlockRow { uint block
 layout(std430, binding = kBindingBlockCol) readonly buffer BlockCol { uvec2 block_col[]; };     // (column patch, block index)
 layout(std430, binding = kBindingSampleInfo) readonly buffer SampleInfo { uvec4 sample_info[]; }; // entry, patch
 layout(std430, binding = kBindingSampleData) readonly buffer SampleData { float sample_data[]; };
-layout(std430, binding = kBindingSampleTarget) readonly buffer SampleTarget { vec4 sample_target[]; }; // [3j] bone point (w: E_A factor), [3j+1] bone normal, [3j+2] bone rotation (quaternion)
+layout(std430, binding = kBindingSampleTarget) readonly buffer SampleTarget { vec4 sample_target[]; }; // [2j] bone point (w: E_A factor), [2j+1] bone normal
 layout(std430, binding = kBindingInvVariance) readonly buffer InvVariance { float inv_variance[]; };  // K * M
 layout(std430, binding = kBindingParams) buffer Params { float params[]; };                      // 2 slots * K * PS
 layout(std430, binding = kBindingBlocks) buffer Blocks { float blocks[]; };   // (K + 2P) blocks, N x N row-major; 0..K-1 diagonal
@@ -112,29 +112,18 @@ vec3 sample_dnormal(uint j, uint m) {
   return vec3(sample_data[b], sample_data[b + 1u], sample_data[b + 2u]);
 }
 
-float sample_weight(uint j) { return sample_target[3u * j].w; }
-
-// v turned as sample j's bone turned from the mean bone: v + 2 q.w (q x v) + 2 q x (q x v).
-vec3 sample_turn(uint j, vec3 v) {
-  const vec4 q = sample_target[3u * j + 2u];
-  const vec3 c = cross(q.xyz, v);
-  return v + 2.0 * (q.w * c + cross(q.xyz, c));
-}
-
 // E_A residual direction for sample j (unweighted): r = x - b - B alpha - d (n + N alpha),
-// d = thickness + d_thickness . alpha, B and N turned with the bone; also d and n + N alpha for
-// the Jacobian.
+// d = thickness + d_thickness . alpha; also d and n + N alpha for the Jacobian.
 vec3 anatomy_residual(uint j, PatchState s, vec3 x, out float d, out vec3 nn) {
-  vec3 db = vec3(0), dn = vec3(0);
+  vec3 b = sample_target[2u * j].xyz;
+  nn = sample_target[2u * j + 1u].xyz;
   d = sample_thickness(j);
   for (uint m = 0; m < M; ++m) {
     const float a = s.alpha[m];
-    db += a * sample_dpoint(j, m);
-    dn += a * sample_dnormal(j, m);
+    b += a * sample_dpoint(j, m);
+    nn += a * sample_dnormal(j, m);
     d += a * sample_dthickness(j, m);
   }
-  const vec3 b = sample_target[3u * j].xyz + sample_turn(j, db);
-  nn = sample_target[3u * j + 1u].xyz + sample_turn(j, dn);
   return x - b - d * nn;
 }
 

@@ -40,15 +40,10 @@ std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& L, const Model& mo
   for (uint32_t j = 0; j < L.S; ++j) {
     const int i = L.sample_order[j];
     const AnatomicalSample& a = model.samples[i];
-    const BoneModel& bone = a.bone == 0 ? model.skull : model.jaw;
-    const std::vector<Vec3>& V = a.bone == 0 ? bones.skull : bones.jaw;
     Vec3 p, n;
-    sample_on_bone(a, bone, V, &p, &n);
-    const Eigen::Quaterniond q(sample_rotation(a, bone, V));
+    sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &p, &n);
     const double scale = c.anatomy_scale.empty() ? 1.0 : c.anatomy_scale[i];
-    targets[j] = {{float(p.x()), float(p.y()), float(p.z()), float(scale)},
-                  {float(n.x()), float(n.y()), float(n.z()), 0},
-                  {float(q.x()), float(q.y()), float(q.z()), float(q.w())}};
+    targets[j] = {{float(p.x()), float(p.y()), float(p.z()), float(scale)}, {float(n.x()), float(n.y()), float(n.z()), 0}};
   }
   return targets;
 }

@@ -14,11 +14,10 @@
 
 namespace facesculpt {
 
-// One sample's bone point (w: the factor on its E_A weight), bone-to-skin direction (w 0) and
-// the rotation (a unit quaternion x, y, z, w) that turns its subspace offsets with the bone,
-// on the current bones: sample_target[3j], [3j + 1], [3j + 2] in common.glsl.
+// One sample's bone point (w: the factor on its E_A weight) and bone-to-skin direction (w 0),
+// on the current bones: sample_target[2j], [2j + 1] in common.glsl.
 struct BoneTarget {
-  float p[4], n[4], q[4];
+  float p[4], n[4];
 };
 
 // What the device holds of the per-solve inputs (a solve uploads only what changed), and the

@@ -200,41 +200,6 @@ TEST_F(SolverTest, ADampedStepIsNotTakenForConvergence) {
   EXPECT_FALSE(solver.solve(m, bones, c, &p_damped, bad).ok());
 }
 
-// The anatomical subspace's bone offsets (d_point, d_normal) belong to the bone: with the jaw
-// and the patches over it turned 20 degrees about the condyles, every jaw sample's E_A
-// residual turns with them, unchanged in length.
-TEST_F(SolverTest, AnatomicalOffsetsTurnWithTheJaw) {
-  const Model& m = *model_;
-  const BoneState rest = rest_bones(m);
-  const auto params = jittered(11);  // alpha within a standard deviation: the offsets matter
-  const Eigen::Matrix3d Q = Eigen::AngleAxisd(20 * M_PI / 180, Vec3::UnitX()).toRotationMatrix();
-  const Vec3 c0 = m.jaw.pivot;
-  BoneState turned = rest;
-  for (Vec3& v : turned.jaw) v = Q * (v - c0) + c0;
-  auto turned_params = params;
-  for (PatchParams& q : turned_params) {
-    q.R = Q * q.R;
-    q.t = Q * (q.t - c0) + c0;
-  }
-  ConstraintSet c;
-  const AlmProblem before(m, rest, c), after(m, turned, c);
-  int jaw_terms = 0;
-  double offset_max = 0, worst = 0;
-  for (const AlmProblem::Term& t : before.terms()) {
-    if (t.kind != AlmProblem::Term::kAnatomy || m.samples[t.index].bone != 1) continue;
-    ++jaw_terms;
-    const AnatomicalSample& a = m.samples[t.index];
-    offset_max = std::max(offset_max, (a.d_point * params[t.a].alpha).norm());
-    Eigen::VectorXd r0, r1;
-    before.evaluate(t, params[t.a], nullptr, &r0, nullptr, nullptr);
-    after.evaluate(t, turned_params[t.a], nullptr, &r1, nullptr, nullptr);
-    worst = std::max(worst, (r1 - Q * r0).norm());
-  }
-  ASSERT_GT(jaw_terms, 10);
-  ASSERT_GT(offset_max, 0.05) << "the fixture's subspace offsets are too small to tell";
-  EXPECT_LT(worst, 1e-9);
-}
-
 // A 2D target whose vertex lies behind the camera cannot be projected: the solve is refused
 // with a message, the parameters untouched; a target in front still solves.
 TEST_F(SolverTest, AProjectionBehindTheCameraIsRefused) {

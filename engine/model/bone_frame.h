@@ -34,19 +34,4 @@ inline void sample_on_bone(const AnatomicalSample& a, const BoneModel& bone, con
   *direction = frame_direction(V[t.a], V[t.b], V[t.c], a.normal, a.frame);
 }
 
-// The rotation that takes the sample's triangle frame on the model's mean bone to its frame on
-// V. The subspace's bone offsets (d_point, d_normal) are learned in the head frame of the mean
-// bone; turned by this they follow the bone as it moves (a jaw opening turns them with it).
-inline Eigen::Matrix3d sample_rotation(const AnatomicalSample& a, const BoneModel& bone, const std::vector<Vec3>& V) {
-  const Triangle& t = bone.triangles[a.triangle];
-  auto frame = [&](const std::vector<Vec3>& P) {
-    Vec3 e1, e2, n;
-    triangle_frame(P[t.a], P[t.b], P[t.c], a.normal, &e1, &e2, &n);
-    Eigen::Matrix3d F;
-    F << e1, e2, n;
-    return F;
-  };
-  return frame(V) * frame(bone.mean).transpose();
-}
-
 }  // namespace facesculpt

@@ -34,15 +34,10 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
   // The anatomical targets follow the current bone: the sample's triangle and barycentric
   // weights on the edited, posed bone, and the bone-to-skin direction in that triangle's frame.
   for (const AnatomicalSample& a : model.samples) {
-    const BoneModel& bone = a.bone == 0 ? model.skull : model.jaw;
-    const std::vector<Vec3>& V = a.bone == 0 ? bones.skull : bones.jaw;
     Vec3 p, n;
-    sample_on_bone(a, bone, V, &p, &n);
+    sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &p, &n);
     bone_point_.push_back(p);
     bone_normal_.push_back(n);
-    const Eigen::Matrix3d turn = sample_rotation(a, bone, V);
-    bone_dpoint_.push_back(turn * a.d_point);
-    bone_dnormal_.push_back(turn * a.d_normal);
   }
   const EnergyWeights& w = constraints.weights;
   for (const Patch& p : model.patches)
@@ -150,11 +145,12 @@ void AlmProblem::evaluate(const Term& term, const PatchParams& pa, const PatchPa
       // along the (subspace-adjusted) bone-to-skin direction: b + B alpha + d(alpha) (n + N alpha).
       const Eigen::VectorXd& al = pa.alpha;
       const double d = a.thickness + a.d_thickness.dot(al);
-      const Eigen::MatrixXd &B = bone_dpoint_[term.index], &N = bone_dnormal_[term.index];
-      const Vec3 b = bone_point_[term.index] + B * al, nn = bone_normal_[term.index] + N * al;
+      // The offsets stay in the head frame of the mean bone: turning them with the bone
+      // measured worse (docs/design.md#energy).
+      const Vec3 b = bone_point_[term.index] + a.d_point * al, nn = bone_normal_[term.index] + a.d_normal * al;
       *r = s * (x - b - d * nn);
       if (Ja) {
-        Ja->rightCols(M) -= B + nn * a.d_thickness.transpose() + d * N;
+        Ja->rightCols(M) -= a.d_point + nn * a.d_thickness.transpose() + d * a.d_normal;
         *Ja *= s;
       }
       break;

@@ -55,7 +55,6 @@ class AlmProblem {
   std::vector<int> owner_offset_;                          // #V + 1
   std::vector<std::pair<int, int>> owners_;
   std::vector<Vec3> bone_point_, bone_normal_;            // per anatomical sample, current bone
-  std::vector<Eigen::MatrixXd> bone_dpoint_, bone_dnormal_;  // its d_point, d_normal turned with the bone
   std::vector<double> tikhonov_;                          // per patch and mode: sqrt weight
   std::vector<Term> terms_;
   int residual_count_ = 0;
