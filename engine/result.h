@@ -15,8 +15,13 @@
 
 namespace facesculpt {
 
+// What failed: the request itself (the default), or the device that ran it (lost, out of
+// memory), which leaves the request valid: a caller may run it again elsewhere, e.g. on the CPU.
+enum class ErrorKind { kRequest, kDevice };
+
 struct Error {
   std::string message;
+  ErrorKind kind = ErrorKind::kRequest;
 };
 
 // For operations that return nothing but may fail.
@@ -26,12 +31,12 @@ template <class T>
 class [[nodiscard]] Result {
  public:
   Result(T value) : value_(std::move(value)) {}              // NOLINT: implicit by design
-  Result(Error error) : error_(std::move(error.message)) {}  // NOLINT
+  Result(Error error) : error_(std::move(error.message)), kind_(error.kind) {}  // NOLINT
   // A failed Result of another type (a Status, say) passes its error up without re-wrapping:
   // `if (!st) return st;` in a function returning Result<T>. Converting a success is a bug.
   template <class U>
     requires(!std::is_same_v<U, T>)
-  Result(const Result<U>& other) : error_(other.error()) {  // NOLINT
+  Result(const Result<U>& other) : error_(other.error()), kind_(other.kind()) {  // NOLINT
     if (other.ok()) die("a successful Result converted to another type");
   }
 
@@ -47,6 +52,9 @@ class [[nodiscard]] Result {
   T* operator->() { return &checked(); }
   const T* operator->() const { return &checked(); }
   const std::string& error() const { return error_; }
+  ErrorKind kind() const { return kind_; }
+  // The error with `prefix` before its message, of the same kind: `return r.error_with(op + ": ");`.
+  Error error_with(const std::string& prefix) const { return Error{prefix + error_, kind_}; }
 
  private:
   [[noreturn]] static void die(const std::string& why) {
@@ -64,6 +72,7 @@ class [[nodiscard]] Result {
 
   std::optional<T> value_;
   std::string error_;
+  ErrorKind kind_ = ErrorKind::kRequest;
 };
 
 using Status = Result<Ok>;

@@ -118,8 +118,8 @@ TEST_P(VulkanSolverTest, NormalEquationsMatchTheCpuReference) {
   }
 }
 
-// With the jaw opened 20 degrees the subspace's bone offsets turn with it on the device as on
-// the CPU (one quaternion per sample): the same energy and normal equations.
+// With the jaw opened 20 degrees (bone targets far from where the model learned them) the
+// device's energy and normal equations are still the CPU reference's.
 TEST_P(VulkanSolverTest, AnatomyMatchesTheCpuWithTheJawTurned) {
   const auto params = jittered(9);
   ConstraintSet c = some_constraints(10);
@@ -411,6 +411,63 @@ TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
 // device (each frame moves the changed constraint and the settings up, the done flags and the
 // results down, as the buffers themselves counted), the editor's host parameters stay where
 // the gesture began, and its end is the face the whole op gives.
+// A device lost mid-session (mid-gesture too) costs no op: the op that met it runs again on
+// the editor's CPU reference from the state before it, every later one runs there, and the
+// face ends where an editor on the CPU throughout ends.
+TEST_P(VulkanSolverTest, TheEditorGoesOnOnTheCpuWhenTheDeviceIsLost) {
+  Editor on_cpu(*model_, 3), on_gpu(*model_, 3);
+  GaussNewtonSolver cpu;
+  on_cpu.set_solver(&cpu);
+  auto vs = VulkanSolver::create(context_.get(), on_gpu.model(), VulkanSolverOptions{false, GetParam()});
+  ASSERT_TRUE(vs.ok()) << vs.error();
+  on_gpu.set_solver(vs->get());
+  VulkanSolverTesting hooks(vs->get());
+  const int nose = model_->landmarks.at("nose_tip");
+  ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 6), std::nullopt, 15, 40};
+  ops::Drag further = drag;
+  further.to = model_->mean_face[nose] + Vec3(0, 2, 9);
+  const ops::Semantic age{"age", 10, std::nullopt};
+  auto both = [&](const EditOp& op, Gesture g) {
+    auto a = on_cpu.apply(op, g), b = on_gpu.apply(op, g);
+    ASSERT_TRUE(a.ok()) << a.error();
+    ASSERT_TRUE(b.ok()) << b.error();
+  };
+  both(age, Gesture::kWhole);
+  both(drag, Gesture::kBegin);
+  both(drag, Gesture::kMove);
+  hooks.lose_device();  // mid-gesture: the device held the frames' parameters
+  EXPECT_EQ(on_gpu.solver(), vs->get());
+  both(further, Gesture::kMove);
+  EXPECT_STREQ(on_gpu.solver()->name(), "cpu");
+  EXPECT_NE(on_gpu.backend_note().find("VK_ERROR_DEVICE_LOST"), std::string::npos) << on_gpu.backend_note();
+  both(further, Gesture::kEnd);
+  both(ops::Bake{}, Gesture::kWhole);
+  both(ops::Undo{}, Gesture::kWhole);
+  EXPECT_EQ(on_gpu.log().size(), on_cpu.log().size());
+  EXPECT_LT(rms(on_gpu.face(), on_cpu.face()), 0.05);
+  EXPECT_GT((on_gpu.face()[nose] - model_->mean_face[nose]).norm(), 5.0);  // the drag is there
+
+  // Lost while a submitted move is in flight: the poll gives that move, solved on the CPU.
+  Editor polled(*model_, 3), reference(*model_, 3);
+  reference.set_solver(&cpu);
+  auto vs2 = VulkanSolver::create(context_.get(), polled.model(), VulkanSolverOptions{false, GetParam()});
+  ASSERT_TRUE(vs2.ok()) << vs2.error();
+  polled.set_solver(vs2->get());
+  VulkanSolverTesting hooks2(vs2->get());
+  ASSERT_TRUE(polled.apply(drag, Gesture::kBegin).ok());
+  ASSERT_TRUE(polled.submit(further).ok());
+  hooks2.lose_device();
+  auto polled_move = polled.poll(true);
+  ASSERT_TRUE(polled_move.ok()) << polled_move.error();
+  ASSERT_TRUE(polled_move->has_value());
+  EXPECT_TRUE((*polled_move)->solved);
+  EXPECT_STREQ(polled.solver()->name(), "cpu");
+  ASSERT_TRUE(polled.apply(further, Gesture::kEnd).ok());
+  ASSERT_TRUE(reference.apply(drag, Gesture::kBegin).ok());
+  ASSERT_TRUE(reference.apply(further, Gesture::kEnd).ok());
+  EXPECT_LT(rms(polled.face(), reference.face()), 0.05);
+}
+
 TEST_P(VulkanSolverTest, GestureFramesStayOnTheDevice) {
   Editor gesture(*model_, 3), whole(*model_, 3);
   auto on_gesture = VulkanSolver::create(context_.get(), gesture.model(), VulkanSolverOptions{false, GetParam()});

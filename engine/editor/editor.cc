@@ -106,8 +106,17 @@ Status Editor::restore(State s) {
   for (size_t k = 0; k < model_.patches.size(); ++k) model_.patches[k].mean = state_.means[k];
   for (size_t j = 0; j < model_.samples.size(); ++j) model_.samples[j].offset = state_.offsets[j];
   if (!solver_) return Ok{};
-  if (auto st = solver_->model_changed(model_); !st) return st;
-  return solver_->keeps_params() ? solver_->keep(state_.params) : Status(Ok{});
+  Status st = solver_->model_changed(model_);
+  if (st && solver_->keeps_params()) st = solver_->keep(state_.params);
+  return on_cpu_if_device_failed(st);
+}
+
+// A backend call that failed on its device (not on its request) is no failure for the editor:
+// the CPU reference takes over, and it needs nothing handed over (the state is the host's).
+Status Editor::on_cpu_if_device_failed(Status st) {
+  if (st || st.kind() != ErrorKind::kDevice || solver_ == &cpu_) return st;
+  use_cpu(st.error());
+  return Ok{};
 }
 
 Editor::MoveState Editor::move_state() const {
@@ -126,9 +135,16 @@ Status Editor::restore_move(MoveState m) {
   state_.jaw_translate = m.jaw_translate;
   state_.jaw_rotate = m.jaw_rotate;
   state_.bones = std::move(m.bones);
-  if (kept_) return solver_->keep(state_.params);
-  state_.params = std::move(m.params);
+  if (kept_)
+    if (auto st = on_cpu_if_device_failed(solver_->keep(state_.params)); !st || kept_) return st;
+  if (!m.params.empty()) state_.params = std::move(m.params);  // empty: kept by a device since lost
   return Ok{};
+}
+
+void Editor::use_cpu(const std::string& why) {
+  solver_ = &cpu_;
+  kept_ = false;  // what the device kept is gone; params() hold where the gesture began
+  backend_note_ = "the solver's device failed (" + why + "); the editor goes on on the CPU reference";
 }
 
 // The one entry point. Whatever fails puts back the state, the random draws and the gesture
@@ -136,6 +152,7 @@ Status Editor::restore_move(MoveState m) {
 Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   const std::string name = edit_op_name(op);
   if (pending_) return fail(name + ": a solve is in flight (poll it first)");
+  done_.reset();
   // A Gesture made from an integer (a binding's) can be none of the four: such an op would be
   // applied and given an undo step but never logged, so its session would not replay it.
   if (gesture != Gesture::kWhole && gesture != Gesture::kBegin && gesture != Gesture::kMove && gesture != Gesture::kEnd)
@@ -178,11 +195,15 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   Result<OpReport> r = continues ? continue_gesture(op, vertex, solve_iterations_) : dispatch(op, vertex);
   gesture_phase_ = Gesture::kWhole;
   if (!r) {
+    // A failed device, not a bad op: the state goes back on the CPU, and the op runs there.
+    const bool device = r.kind() == ErrorKind::kDevice && solver_ != &cpu_;
+    if (device) use_cpu(r.error());
     const Status st = before ? restore(std::move(*before)) : restore_move(std::move(*move_before));
     if (!st) return fail(r.error() + "; and restoring: " + st.error());
     draws_ = draws;
     gesture_ = gesture_before;
     gesture_origin_ = origin_before;
+    if (device) return apply(op, gesture);
     return r;
   }
   // A mode op that changes nothing is no undo step (it is logged: the session is every op).
@@ -293,33 +314,56 @@ Status Editor::submit(const EditOp& op) {
   if (auto st = validate_edit_op(op, model_, ""); !st) return st;
   const int vertex = point_of(op);
   if (auto st = check_continues(op, vertex); !st) return st;  // before anything is set (see apply)
+  done_.reset();
   MoveState before = move_state();
   const uint64_t draws = draws_;
-  auto undo = [&](const std::string& why) -> Status {
-    if (auto st = restore_move(std::move(before)); !st) return fail(why + "; and restoring: " + st.error());
+  auto undo = [&](const Status& why) -> Status {
+    if (auto st = restore_move(std::move(before)); !st) return fail(why.error() + "; and restoring: " + st.error());
     draws_ = draws;
-    return fail(why);
+    return Ok{};
   };
-  if (auto st = set_move(op, vertex); !st) return undo(st.error());
+  if (auto st = set_move(op, vertex); !st) {
+    if (auto back = undo(st); !back) return back;
+    return st;
+  }
   SolveOptions opt;
   opt.max_iterations = options_.gesture_iterations;
   opt.pcg_tolerance = options_.gesture_pcg_tolerance;
-  if (auto st = solver_->submit_kept(state_.bones, constraints(), opt); !st) return undo(name + ": " + st.error());
-  pending_ = Pending{std::move(before), name, std::chrono::steady_clock::now()};
+  if (auto st = solver_->submit_kept(state_.bones, constraints(), opt); !st) {
+    const bool device = st.kind() == ErrorKind::kDevice;
+    if (device) use_cpu(st.error());
+    if (auto back = undo(st); !back) return back;
+    if (!device) return st.error_with(name + ": ");
+    // The move again on the CPU, blocking: the host's next poll finds it done.
+    auto r = apply(op, Gesture::kMove);
+    if (!r) return r;
+    done_ = std::move(*r);
+    return Ok{};
+  }
+  pending_ = Pending{std::move(before), op, name, std::chrono::steady_clock::now()};
   return Ok{};
 }
 
 Result<std::optional<OpReport>> Editor::poll(bool wait) {
-  if (!pending_) return std::optional<OpReport>();
+  if (!pending_) {
+    std::optional<OpReport> done = std::move(done_);  // a move submit() solved on the CPU
+    done_.reset();
+    return done;
+  }
   auto rep = solver_->poll_kept(wait);
   if (rep && !*rep) return std::optional<OpReport>();  // the device still works
   Pending p = std::move(*pending_);
   pending_.reset();
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - p.t0).count();
-  Result<OpReport> r = rep ? checked_report(p.name, **rep, ms) : Result<OpReport>(fail(p.name + ": " + rep.error()));
-  if (!r) {  // as apply() does with a failed move
+  Result<OpReport> r = rep ? checked_report(p.name, **rep, ms) : Result<OpReport>(rep.error_with(p.name + ": "));
+  if (!r) {  // as apply() does with a failed move, and on a failed device the move again on the CPU
+    const bool device = r.kind() == ErrorKind::kDevice && solver_ != &cpu_;
+    if (device) use_cpu(r.error());
     if (auto st = restore_move(std::move(p.before)); !st) return fail(r.error() + "; and restoring: " + st.error());
-    return r;
+    if (!device) return r;
+    auto again = apply(p.op, Gesture::kMove);
+    if (!again) return again;
+    return std::optional<OpReport>(std::move(*again));
   }
   return std::optional<OpReport>(std::move(*r));
 }
@@ -405,7 +449,7 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   const bool frame = gesture_phase_ == Gesture::kBegin || gesture_phase_ == Gesture::kMove;
   const bool kept = frame && solver_->keeps_params();
   if (kept && gesture_phase_ == Gesture::kBegin)
-    if (auto st = solver_->keep(state_.params); !st) return fail(op + ": " + st.error());
+    if (auto st = solver_->keep(state_.params); !st) return st.error_with(op + ": ");
   const auto t0 = std::chrono::steady_clock::now();
   SolveOptions opt;
   opt.max_iterations = max_iterations;
@@ -413,7 +457,7 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   auto rep = kept ? solver_->solve_kept(state_.bones, c, opt) : solver_->solve(model_, state_.bones, c, &state_.params, opt);
   r.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   kept_ = kept;
-  if (!rep) return fail(op + ": " + rep.error());
+  if (!rep) return rep.error_with(op + ": ");
   return checked_report(op, *rep, r.solve_ms);
 }
 

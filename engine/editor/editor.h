@@ -19,6 +19,7 @@
 #include "editor/edit_op.h"
 #include "editor/region.h"
 #include "editor/view.h"
+#include "solver/gauss_newton.h"
 #include "solver/solver.h"
 
 namespace facesculpt {
@@ -64,7 +65,16 @@ class Editor {
   explicit Editor(Model model, uint64_t seed = 1, EditorOptions options = {});
   Editor(const Editor&) = delete;
   Editor& operator=(const Editor&) = delete;
-  void set_solver(Solver* solver) { solver_ = solver; }
+  void set_solver(Solver* solver) {
+    solver_ = solver;
+    backend_note_.clear();
+  }
+  // The solver the editor uses now: the one set, or its own CPU reference once the device of
+  // that one failed (a lost device, exhausted memory: ErrorKind::kDevice). Then the op that
+  // met the failure runs again on the CPU, from the state before it, so no op is lost, and
+  // backend_note() says what happened; every later op runs on the CPU too.
+  const Solver* solver() const { return solver_; }
+  const std::string& backend_note() const { return backend_note_; }
   const Model& model() const { return model_; }
   const EditorOptions& options() const { return options_; }
   uint64_t seed() const { return seed_; }
@@ -160,10 +170,12 @@ class Editor {
   Result<OpReport> checked_report(const std::string& op, const SolveReport& rep, double ms) const;
   struct Pending {  // a submitted move
     MoveState before;
+    EditOp op;
     std::string name;
     std::chrono::steady_clock::time_point t0;
   };
   std::optional<Pending> pending_;
+  std::optional<OpReport> done_;  // a submitted move solved at once (its device had failed)
 
   int resolve(const PointRef& p) const;  // the vertex a (validated) point means on the face now
   int point_of(const EditOp& op) const;  // resolve of the op's point, or -1 for ops without one
@@ -179,6 +191,10 @@ class Editor {
   Model model_;
   EditorOptions options_;
   Solver* solver_ = nullptr;
+  GaussNewtonSolver cpu_;      // where the editor goes on when solver_'s device fails
+  std::string backend_note_;
+  void use_cpu(const std::string& why);
+  Status on_cpu_if_device_failed(Status st);
   uint64_t seed_;
   uint64_t draws_ = 0;  // random draws so far: each region's holds differ, reproducibly
   int solve_iterations_ = 30;  // of the op being applied: fewer while a gesture moves

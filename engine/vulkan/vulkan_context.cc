@@ -22,7 +22,12 @@ const char* vk_result_name(VkResult r) {
   }
 }
 
-Error vk_fail(const std::string& what, VkResult r) { return fail(what + ": " + vk_result_name(r)); }
+Error vk_fail(const std::string& what, VkResult r) {
+  // A lost device or exhausted memory says nothing about the request: the caller may run it
+  // elsewhere (the editor goes on on the CPU reference).
+  const bool device = r == VK_ERROR_DEVICE_LOST || r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY;
+  return Error{what + ": " + vk_result_name(r), device ? ErrorKind::kDevice : ErrorKind::kRequest};
+}
 
 struct Buffer::Counters {
   std::atomic<uint64_t> h2d{0}, d2h{0};

@@ -72,9 +72,12 @@ fs_result guarded(std::string* slot, F&& body) {
 
 // What an Editor::apply error was: its solve's (the solver's own messages name the backend
 // or the solve), or the op's (refused before anything ran).
-fs_result code_of(const std::string& error) {
-  if (error.find("vulkan") != std::string::npos) return FS_ERROR_DEVICE;
-  if (error.find("the solve ") != std::string::npos) return FS_ERROR_SOLVE;
+// A failed device by the error's kind; a solve that diverged or rose, and Vulkan refusing a
+// request, by its message.
+template <class R>
+fs_result code_of(const R& r) {
+  if (r.kind() == ErrorKind::kDevice || r.error().find("vulkan") != std::string::npos) return FS_ERROR_DEVICE;
+  if (r.error().find("the solve ") != std::string::npos) return FS_ERROR_SOLVE;
   return FS_ERROR_INVALID_ARGUMENT;
 }
 
@@ -226,7 +229,7 @@ fs_result fs_editor_apply(fs_editor* editor, const char* op_json, fs_gesture ges
     auto op = parse_op(op_json, editor->editor->model());
     if (!op) return failed(slot, FS_ERROR_INVALID_ARGUMENT, op.error());
     auto r = editor->editor->apply(*op, Gesture(int(gesture)));
-    if (!r) return failed(slot, code_of(r.error()), r.error());
+    if (!r) return failed(slot, code_of(r), r.error());
     fill(*r, report);
     return FS_OK;
   });
@@ -239,7 +242,7 @@ fs_result fs_editor_submit(fs_editor* editor, const char* op_json) {
     if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
     auto op = parse_op(op_json, editor->editor->model());
     if (!op) return failed(slot, FS_ERROR_INVALID_ARGUMENT, op.error());
-    if (auto st = editor->editor->submit(*op); !st) return failed(slot, code_of(st.error()), st.error());
+    if (auto st = editor->editor->submit(*op); !st) return failed(slot, code_of(st), st.error());
     return FS_OK;
   });
 }
@@ -250,7 +253,7 @@ fs_result fs_editor_poll(fs_editor* editor, int wait, fs_report* report) {
   return guarded(slot, [&] {
     if (!editor->editor->in_flight()) return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_poll: nothing in flight");
     auto r = editor->editor->poll(wait != 0);
-    if (!r) return failed(slot, code_of(r.error()), r.error());
+    if (!r) return failed(slot, code_of(r), r.error());
     if (!*r) return FS_NOT_READY;
     fill(**r, report);
     return FS_OK;
