@@ -222,7 +222,7 @@ TEST(BenchCliTest, GestureReportsPerFrameFiguresPerBackend) {
 
 // bench as the scaling and equal-answer checks run it: every row names its threads and its
 // energy in double against the cpu backend's (0 for the cpu itself); --scaling over two models
-// gives one ratio per backend and scenario (the same model twice: about 1); a negative thread
+// gives one ratio per backend and scenario, of the rows' own times per vertex; a negative thread
 // count is refused.
 TEST(BenchCliTest, ScalingAndEqualAnswersAreReported) {
   const stdfs::path dir = testing::fresh_temp_dir("bench-scaling");
@@ -235,13 +235,17 @@ TEST(BenchCliTest, ScalingAndEqualAnswersAreReported) {
   ASSERT_EQ(r.status, 0) << r.err;
   std::istringstream lines(r.out);
   int rows = 0, ratios = 0;
+  std::vector<double> per_kvertex;
   for (std::string l; std::getline(lines, l);) {
     const auto j = nlohmann::json::parse(l);
     if (j.contains("scaling")) {
       ++ratios;
-      EXPECT_NEAR(j["per_vertex_ratio"].get<double>(), 1.0, 0.5) << l;
+      // The ratio of the two rows' times per vertex (equal sizes: the models in the order given).
+      ASSERT_EQ(per_kvertex.size(), 2u);
+      EXPECT_NEAR(j["per_vertex_ratio"].get<double>(), per_kvertex[1] / per_kvertex[0], 1e-9) << l;
       continue;
     }
+    per_kvertex.push_back(j["ms_per_kvertex"].get<double>());
     ++rows;
     EXPECT_EQ(j["threads"], 2) << l;
     EXPECT_EQ(j["device"], "CPU (2 threads)") << l;

@@ -83,6 +83,36 @@ TEST_F(CorpusTest, EverySubjectHasEveryPartInOneTopology) {
   EXPECT_GT(c.face[0][landmark_vertex(c.landmarks, "eye_outer_l")].x(), 20);
 }
 
+// The template's texture coordinates (one per skin vertex, inside the texture, not all equal)
+// and MakeHuman's eyes, teeth and tongue, each a closed-ish mesh of its own with its own UVs,
+// on the mean head: the left eye on the subject's left (+x), the lower teeth below the upper.
+TEST_F(CorpusTest, TemplateHasUvsAndHelpersOnTheMeanHead) {
+  const Corpus& c = *corpus_;
+  ASSERT_EQ(c.face_uv.size(), c.face.front().size());
+  Vec2 lo = Vec2::Constant(1e9), hi = Vec2::Constant(-1e9);
+  for (const Vec2& t : c.face_uv) {
+    lo = lo.cwiseMin(t);
+    hi = hi.cwiseMax(t);
+  }
+  EXPECT_GE(lo.minCoeff(), 0.0);
+  EXPECT_LE(hi.maxCoeff(), 1.0);
+  EXPECT_GT((hi - lo).minCoeff(), 0.05);
+  std::map<std::string, Vec3> centre;
+  for (const HelperMesh& h : c.helpers) {
+    EXPECT_GT(h.F.size(), 40u) << h.name;
+    EXPECT_EQ(h.uv.size(), h.V.size()) << h.name;
+    Vec3 m = Vec3::Zero();
+    for (const Vec3& v : h.V) m += v / double(h.V.size());
+    centre[h.name] = m;
+  }
+  ASSERT_EQ(centre.size(), 5u);
+  EXPECT_GT(centre.at("eye_l").x(), 10);
+  EXPECT_LT(centre.at("eye_r").x(), -10);
+  EXPECT_NEAR(centre.at("eye_l").y(), centre.at("eye_r").y(), 1.0);
+  EXPECT_LT(centre.at("teeth_lower").y(), centre.at("teeth_upper").y());
+  EXPECT_GT(centre.at("eye_l").y(), centre.at("teeth_upper").y() + 30);
+}
+
 TEST_F(CorpusTest, LabelsAreInRangeAndBalanced) {
   int male = 0, eth[3] = {0, 0, 0};
   for (const auto& d : corpus_->draws) {

@@ -228,6 +228,62 @@ TEST_F(ModelTest, FileRoundTripsBitExactlyAndRejectsDamage) {
   EXPECT_NE(newer.error().find("version 99"), std::string::npos) << newer.error();
 }
 
+// Format 1 (before texture coordinates and helpers) still loads, without them.
+TEST_F(ModelTest, VersionOneFilesStillLoadWithoutUvsOrHelpers) {
+  Model old = *model_;
+  old.uv.clear();
+  old.helpers.clear();
+  std::string bytes = model_bytes(old);
+  EXPECT_EQ(bytes.find("UVCO"), std::string::npos);
+  const uint32_t one = 1;
+  std::memcpy(&bytes[8], &one, 4);
+  const uint32_t crc = uint32_t(crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), uInt(bytes.size() - 4)));
+  std::memcpy(&bytes[bytes.size() - 4], &crc, 4);
+  auto back = model_from_bytes(bytes, "m");
+  ASSERT_TRUE(back.ok()) << back.error();
+  EXPECT_TRUE(back->uv.empty());
+  EXPECT_TRUE(back->helpers.empty());
+  EXPECT_EQ(back->mean_face.size(), model_->mean_face.size());
+  // And the current format carries both.
+  auto now = model_from_bytes(model_bytes(*model_), "m");
+  ASSERT_TRUE(now.ok()) << now.error();
+  EXPECT_EQ(now->uv.size(), model_->mean_face.size());
+  EXPECT_EQ(now->helpers.size(), model_->helpers.size());
+}
+
+// MakeHuman's texture coordinates and helpers come through the corpus into the model: one UV
+// per face vertex inside the texture, and the eyes behind the eyelids on their own side, the
+// teeth behind the lips.
+TEST_F(ModelTest, TemplateUvsAndHelpersReachTheModel) {
+  const Model& m = *model_;
+  ASSERT_EQ(m.uv.size(), m.mean_face.size());
+  for (const Vec2& t : m.uv) {
+    EXPECT_GE(t.minCoeff(), 0.0);
+    EXPECT_LE(t.maxCoeff(), 1.0);
+  }
+  std::map<std::string, Vec3> centre;
+  for (const HelperMesh& h : m.helpers) {
+    EXPECT_EQ(h.uv.size(), h.V.size()) << h.name;
+    EXPECT_EQ(h.anchors.size(), size_t(kHelperAnchorCount)) << h.name;
+    Vec3 c = Vec3::Zero();
+    for (const Vec3& v : h.V) c += v / double(h.V.size());
+    centre[h.name] = c;
+  }
+  ASSERT_EQ(centre.size(), 5u);
+  for (const char* n : {"eye_l", "eye_r", "teeth_upper", "teeth_lower", "tongue"}) EXPECT_TRUE(centre.count(n)) << n;
+  const auto lm = [&](const char* n) { return m.mean_face[m.landmarks.at(n)]; };
+  const Vec3 eye_l = 0.5 * (lm("eye_outer_l") + lm("eye_inner_l"));
+  const Vec3 eye_r = 0.5 * (lm("eye_outer_r") + lm("eye_inner_r"));
+  EXPECT_GT(centre["eye_l"].x(), 10);
+  EXPECT_LT(centre["eye_r"].x(), -10);
+  EXPECT_LT((centre["eye_l"] - eye_l).norm(), 20) << centre["eye_l"].transpose() << " vs " << eye_l.transpose();
+  EXPECT_LT((centre["eye_r"] - eye_r).norm(), 20);
+  EXPECT_LT(centre["eye_l"].z(), eye_l.z());
+  EXPECT_LT(centre["teeth_upper"].z(), lm("upper_lip").z());
+  EXPECT_LT((centre["teeth_upper"] - lm("upper_lip")).norm(), 45);  // the arch's centroid lies behind the incisors
+  EXPECT_LT(centre["teeth_lower"].y(), centre["teeth_upper"].y());
+}
+
 // A count that overflows count * item size (2^62 vertices of 24 bytes: 0 mod 2^64) with a valid
 // checksum: refused as truncated before anything is allocated, not a 2^62-element vector.
 TEST_F(ModelTest, HostileCountsAreRefusedBeforeAllocating) {
@@ -254,6 +310,8 @@ TEST_F(ModelTest, SubdivideOneQuadruplesTheFaceAndStillBuilds) {
   EXPECT_GT(ratio, 3.5);
   EXPECT_LT(ratio, 4.5);
   EXPECT_EQ(m->landmarks.at("nose_tip"), model_->landmarks.at("nose_tip"));
+  ASSERT_EQ(m->uv.size(), m->mean_face.size());  // the texture coordinates refine with the face
+  for (const Vec2& t : m->uv) EXPECT_TRUE(t.minCoeff() >= 0 && t.maxCoeff() <= 1);
   double mean = 0;
   for (const Patch& p : m->patches) mean += p.variance_captured / m->patches.size();
   EXPECT_GE(mean, 0.5);

@@ -7,6 +7,9 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
+#include "editor/editor.h"
+#include "editor/face_export.h"
+#include "solver/gauss_newton.h"
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "model/model_io.h"
@@ -17,6 +20,51 @@ namespace facesculpt {
 namespace {
 
 namespace fs = std::filesystem;
+
+// An accessor's elements as doubles (#count by its component count), sparse ones included: the
+// base (zeros without a bufferView), then the sparse values at their indices.
+std::vector<std::vector<double>> elements(const tinygltf::Model& g, int index) {
+  const tinygltf::Accessor& a = g.accessors[index];
+  const int comps = tinygltf::GetNumComponentsInType(a.type);
+  std::vector<std::vector<double>> out(a.count, std::vector<double>(comps, 0.0));
+  auto component = [&](const unsigned char* p, int type) -> double {
+    if (type == TINYGLTF_COMPONENT_TYPE_FLOAT) return *reinterpret_cast<const float*>(p);
+    if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE) return *p;
+    if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) return *reinterpret_cast<const uint16_t*>(p);
+    return *reinterpret_cast<const uint32_t*>(p);
+  };
+  const int size = tinygltf::GetComponentSizeInBytes(a.componentType);
+  if (a.bufferView >= 0) {
+    const tinygltf::BufferView& v = g.bufferViews[a.bufferView];
+    const unsigned char* p = g.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset;
+    for (size_t i = 0; i < a.count; ++i)
+      for (int c = 0; c < comps; ++c) out[i][c] = component(p + (i * comps + c) * size, a.componentType);
+  }
+  if (a.sparse.isSparse) {
+    const tinygltf::BufferView& iv = g.bufferViews[a.sparse.indices.bufferView];
+    const tinygltf::BufferView& vv = g.bufferViews[a.sparse.values.bufferView];
+    const unsigned char* ip = g.buffers[iv.buffer].data.data() + iv.byteOffset + a.sparse.indices.byteOffset;
+    const unsigned char* vp = g.buffers[vv.buffer].data.data() + vv.byteOffset + a.sparse.values.byteOffset;
+    const int isize = tinygltf::GetComponentSizeInBytes(a.sparse.indices.componentType);
+    for (int k = 0; k < a.sparse.count; ++k) {
+      const size_t i = size_t(component(ip + k * isize, a.sparse.indices.componentType));
+      for (int c = 0; c < comps; ++c) out[i][c] = component(vp + (k * comps + c) * size, a.componentType);
+    }
+  }
+  return out;
+}
+
+std::vector<Vec3> vec3s(const tinygltf::Model& g, int index) {
+  std::vector<Vec3> V;
+  for (const auto& e : elements(g, index)) V.push_back({e[0], e[1], e[2]});
+  return V;
+}
+
+const tinygltf::Mesh* mesh_named(const tinygltf::Model& g, const std::string& name) {
+  for (const auto& m : g.meshes)
+    if (m.name == name) return &m;
+  return nullptr;
+}
 
 class SculptCliTest : public ::testing::Test {
  protected:
@@ -41,6 +89,13 @@ class SculptCliTest : public ::testing::Test {
   static CliRun sculpt(const std::string& args) {
     return facesculpt("sculpt --model " + path("m.fsm") + " --backend cpu --quiet " + args, *dir_);
   }
+  static tinygltf::Model load_glb(const std::string& name) {
+    tinygltf::Model g;
+    tinygltf::TinyGLTF loader;
+    std::string err, warn;
+    EXPECT_TRUE(loader.LoadBinaryFromFile(&g, &err, &warn, path(name))) << err;
+    return g;
+  }
   static std::string fig8() { return std::string(FACESCULPT_SOURCE_DIR) + "/assets/examples/fig8.json"; }
 
   static fs::path* dir_;
@@ -59,7 +114,7 @@ TEST_F(SculptCliTest, Fig8WritesGltfAndObjThatReadBackAsTheFace) {
   tinygltf::TinyGLTF loader;
   std::string err, warn;
   ASSERT_TRUE(loader.LoadASCIIFromFile(&g, &err, &warn, path("f.gltf"))) << err;
-  ASSERT_EQ(g.meshes.size(), 3u);
+  ASSERT_EQ(g.meshes.size(), 8u);  // and the eyes, teeth and tongue after the bones
   EXPECT_EQ(g.meshes[0].name, "face");
   EXPECT_EQ(g.meshes[1].name, "skull");
   EXPECT_EQ(g.meshes[2].name, "jaw");
@@ -103,6 +158,231 @@ TEST_F(SculptCliTest, ExportedGltfAndGlbPassTheKhronosValidator) {
     EXPECT_EQ(rc, 0) << testing::slurp_file(path("validator.txt"));
     EXPECT_NE(testing::slurp_file(path("validator.txt")).find(": 0 errors"), std::string::npos);
   }
+}
+
+// The game asset: texture coordinates and a skin material on the face; eyes, teeth and tongue as
+// their own meshes; a skin whose jaw joint carries the chin and not the nose; one morph target
+// per semantic slider; and the Khronos validator without errors or warnings.
+TEST_F(SculptCliTest, GlbIsAGameAssetWithUvsHelpersSkinAndMorphTargets) {
+  auto r = sculpt("--script " + fig8() + " --out " + path("game.glb"));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const tinygltf::Model g = load_glb("game.glb");
+  for (const char* n : {"face", "skull", "jaw", "eye_l", "eye_r", "teeth_upper", "teeth_lower", "tongue"})
+    EXPECT_TRUE(mesh_named(g, n)) << n;
+  EXPECT_EQ(g.meshes.size(), 8u);
+  const tinygltf::Mesh& face = *mesh_named(g, "face");
+  const tinygltf::Primitive& prim = face.primitives[0];
+  ASSERT_TRUE(prim.attributes.count("TEXCOORD_0"));
+  EXPECT_EQ(g.accessors[prim.attributes.at("TEXCOORD_0")].count, model_->mean_face.size());
+  ASSERT_GE(prim.material, 0);
+  const auto& pbr = g.materials[prim.material].pbrMetallicRoughness;
+  EXPECT_EQ(g.materials[prim.material].name, "skin");
+  EXPECT_EQ(pbr.metallicFactor, 0.0);
+  EXPECT_NEAR(pbr.roughnessFactor, 0.5, 1e-9);
+  EXPECT_GT(pbr.baseColorFactor[0], pbr.baseColorFactor[2]);  // warm, not grey
+  for (const char* n : {"eye_l", "teeth_lower", "tongue"})
+    EXPECT_TRUE(mesh_named(g, n)->primitives[0].attributes.count("TEXCOORD_0")) << n;
+
+  ASSERT_EQ(g.skins.size(), 1u);
+  const tinygltf::Skin& skin = g.skins[0];
+  ASSERT_EQ(skin.joints.size(), 4u);
+  const char* joint_names[] = {"head", "jaw", "eye_l", "eye_r"};
+  for (int j = 0; j < 4; ++j) EXPECT_EQ(g.nodes[skin.joints[j]].name, joint_names[j]);
+  EXPECT_EQ(g.accessors[skin.inverseBindMatrices].count, 4u);
+  // The jaw joint sits at the condyles: behind and above the chin, below the eyes.
+  const auto& jaw_t = g.nodes[skin.joints[1]].translation;
+  ASSERT_EQ(jaw_t.size(), 3u);
+  const Vec3 chin = model_->mean_face[model_->landmarks.at("lower_lip")];
+  EXPECT_LT(jaw_t[2], chin.z() - 40);
+  EXPECT_GT(jaw_t[1], chin.y());
+  // Per vertex: the weight on the jaw, the lower lip's high and the nose tip's none.
+  const auto joints = elements(g, prim.attributes.at("JOINTS_0"));
+  const auto weights = elements(g, prim.attributes.at("WEIGHTS_0"));
+  auto jaw_weight = [&](int v) {
+    double w = 0;
+    for (int k = 0; k < 4; ++k) w += joints[v][k] == 1 ? weights[v][k] : 0;
+    return w;
+  };
+  const double lip = jaw_weight(model_->landmarks.at("lower_lip")), nose = jaw_weight(model_->landmarks.at("nose_tip"));
+  std::printf("jaw weight: lower lip %.3f, nose tip %.3f\n", lip, nose);
+  EXPECT_GT(lip, 0.5);
+  EXPECT_LT(nose, 0.05);
+  // The eye joints turn the eyes: each eye mesh whole on its own joint.
+  const auto eye_joints = elements(g, mesh_named(g, "eye_l")->primitives[0].attributes.at("JOINTS_0"));
+  EXPECT_EQ(eye_joints[0][0], 2.0);
+
+  ASSERT_EQ(prim.targets.size(), model_->semantics.size());
+  ASSERT_EQ(face.weights.size(), model_->semantics.size());
+  const auto& names = face.extras.Get("targetNames");
+  ASSERT_TRUE(names.IsArray());
+  ASSERT_EQ(size_t(names.ArrayLen()), model_->semantics.size());
+  for (size_t k = 0; k < model_->semantics.size(); ++k) {
+    EXPECT_EQ(names.Get(int(k)).Get<std::string>(), model_->semantics[k].name);
+    const tinygltf::Accessor& a = g.accessors[prim.targets[k].at("POSITION")];
+    EXPECT_EQ(a.minValues.size(), 3u);
+    EXPECT_EQ(a.maxValues.size(), 3u);
+  }
+
+  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("game.glb") +
+                          " > " + path("validator.txt") + " 2>&1";
+  const int st = std::system(cmd.c_str());
+  const std::string said = testing::slurp_file(path("validator.txt"));
+  std::printf("%s", said.c_str());
+  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << said;
+  EXPECT_NE(said.find(": 0 errors, 0 warnings"), std::string::npos) << said;
+}
+
+// A morph target dialled to 1 is the face the slider gives one unit further: for a slider at a
+// value (age, in semantic mode) and for the others from 0, against the same script run with
+// that slider op added (OBJ, 9 digits), within 0.5 mm RMS.
+TEST_F(SculptCliTest, MorphTargetAtOneGivesTheSlidersUnitStep) {
+  const std::string ops = R"({"op": "drag", "landmark": "nose_tip", "by": [0, 0, 3], "inner": 8, "outer": 25},
+                              {"op": "mode", "mode": "semantic"}, {"op": "semantic", "feature": "age", "value": 10})";
+  write("m.json", R"({"version": 1, "ops": [)" + ops + "]}");
+  ASSERT_EQ(sculpt("--script " + path("m.json") + " --out " + path("m.glb")).status, 0);
+  const tinygltf::Model g = load_glb("m.glb");
+  const tinygltf::Mesh& face = *mesh_named(g, "face");
+  const std::vector<Vec3> base = vec3s(g, face.primitives[0].attributes.at("POSITION"));
+  for (size_t k = 0; k < model_->semantics.size(); ++k) {
+    const std::string feature = model_->semantics[k].name;
+    const double value = feature == "age" ? 11 : 1;
+    write("step.json", R"({"version": 1, "ops": [)" + ops + R"(, {"op": "semantic", "feature": ")" + feature +
+                           R"(", "value": )" + std::to_string(value) + "}]}");
+    ASSERT_EQ(sculpt("--script " + path("step.json") + " --out " + path("step.obj")).status, 0);
+    auto want = read_obj(path("step.obj"));
+    ASSERT_TRUE(want.ok()) << want.error();
+    const std::vector<Vec3> delta = vec3s(g, face.primitives[0].targets[k].at("POSITION"));
+    ASSERT_EQ(delta.size(), want->V.size());
+    double se = 0, moved = 0;
+    for (size_t v = 0; v < delta.size(); ++v) {
+      se += (base[v] + delta[v] - want->V[v]).squaredNorm();
+      moved += delta[v].squaredNorm();
+    }
+    const double rms = std::sqrt(se / delta.size()), size = std::sqrt(moved / delta.size());
+    std::printf("morph %-9s at 1: %.2e mm RMS from the slider's face (the target moves %.3f mm RMS)\n",
+                feature.c_str(), rms, size);
+    EXPECT_LT(rms, 0.5) << feature;
+    EXPECT_GT(size, 1e-4) << feature;  // and the target does move the face
+  }
+}
+
+// A second importer, independent of tinygltf: assimp (Debian's assimp-utils, tools/setup).
+// `assimp info` counts the meshes and bones, its XML dump shows which meshes have texture
+// coordinates, and its own glTF export of what it read shows the face's morph targets.
+TEST_F(SculptCliTest, AssimpImportsTheGlbWithUvsBonesAndMorphTargets) {
+  if (std::system("command -v assimp > /dev/null 2>&1") != 0) {
+    std::printf("NOTICE: assimp is not installed (Debian package assimp-utils, tools/setup installs it): skipped\n");
+    GTEST_SKIP() << "assimp not installed";
+  }
+  ASSERT_EQ(sculpt("--script " + fig8() + " --out " + path("a.glb")).status, 0);
+  auto run = [&](const std::string& args, const std::string& out) {
+    const std::string cmd = "assimp " + args + " > " + path(out) + " 2>&1";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd << ": " << testing::slurp_file(path(out));
+    return testing::slurp_file(path(out));
+  };
+  const std::string info = run("info " + path("a.glb"), "assimp_info.txt");
+  auto count = [&](const std::string& text, const std::string& label) {
+    const size_t at = text.find(label);
+    return at == std::string::npos ? -1 : std::atoi(text.c_str() + at + label.size());
+  };
+  const int meshes = count(info, "\nMeshes:"), bones = count(info, "\nBones:");
+  const int face_vertices = count(info, "(face): [");
+  std::printf("assimp info: %d meshes, %d bones, face %d vertices\n", meshes, bones, face_vertices);
+  EXPECT_EQ(meshes, 8) << info;
+  EXPECT_EQ(bones, 4 * 8) << info;  // the four joints, in each mesh
+  EXPECT_EQ(face_vertices, int(model_->mean_face.size())) << info;
+
+  run("dump " + path("a.glb") + " " + path("a.assxml"), "assimp_dump.txt");
+  const std::string xml = testing::slurp_file(path("a.assxml"));
+  auto occurrences = [&](const std::string& what) {
+    int n = 0;
+    for (size_t at = xml.find(what); at != std::string::npos; at = xml.find(what, at + 1)) ++n;
+    return n;
+  };
+  const int uv_meshes = occurrences("<TextureCoords"), bone_entries = occurrences("<Bone ");
+  std::printf("assimp dump: %d meshes with texture coordinates, %d bone entries\n", uv_meshes, bone_entries);
+  EXPECT_EQ(uv_meshes, 6);  // the face and the five helpers (the bones have none)
+  EXPECT_EQ(bone_entries, 32);
+
+  run("export " + path("a.glb") + " " + path("a_assimp.gltf"), "assimp_export.txt");
+  const auto re = nlohmann::json::parse(std::ifstream(path("a_assimp.gltf")), nullptr, false);
+  ASSERT_FALSE(re.is_discarded());
+  size_t targets = 0;
+  for (const auto& m : re["meshes"])
+    if (m["name"] == "face") targets = m["primitives"][0].value("targets", nlohmann::json::array()).size();
+  std::printf("assimp export: %zu morph targets on the face\n", targets);
+  EXPECT_EQ(targets, model_->semantics.size());
+}
+
+Vec3 centroid_of(const std::vector<Vec3>& V) {
+  Vec3 c = Vec3::Zero();
+  for (const Vec3& v : V) c += v / double(V.size());
+  return c;
+}
+
+// At rest the helpers are where the model holds them; opening the mouth (the jaw turned about
+// its condyles) carries the lower teeth and the tongue with it, rigidly, and leaves the eyes and
+// the upper teeth where they were; the jaw joint stays at the pivot it turned about.
+TEST_F(SculptCliTest, HelpersFollowTheSkinAndTheJaw) {
+  GaussNewtonSolver solver;
+  Editor e(*model_, 1);
+  e.set_solver(&solver);
+  const ExportedHead rest = exported_head(e);
+  ASSERT_EQ(rest.helpers.size(), model_->helpers.size());
+  ASSERT_EQ(rest.helpers.size(), 5u);
+  for (size_t i = 0; i < rest.helpers.size(); ++i)
+    for (size_t v = 0; v < rest.helpers[i].V.size(); ++v)
+      ASSERT_LT((rest.helpers[i].V[v] - model_->helpers[i].V[v]).norm(), 1e-6) << rest.helpers[i].name;
+  auto r = e.apply(ops::BoneMove{Vec3::Zero(), Vec3(12, 0, 0)});
+  ASSERT_TRUE(r.ok()) << r.error();
+  const ExportedHead open = exported_head(e);
+  EXPECT_LT((open.joint_position[int(Joint::kJaw)] - rest.joint_position[int(Joint::kJaw)]).norm(), 1e-6);
+  const Vec3 pivot = rest.joint_position[int(Joint::kJaw)];
+  for (size_t i = 0; i < open.helpers.size(); ++i) {
+    const PlacedHelper &a = rest.helpers[i], &b = open.helpers[i];
+    const double moved = (centroid_of(b.V) - centroid_of(a.V)).norm();
+    std::printf("%-12s moved %.2f mm with the mouth opened 12 degrees\n", a.name.c_str(), moved);
+    if (a.joint == Joint::kJaw) {
+      EXPECT_GT(moved, 3.0) << a.name;
+      EXPECT_LT(centroid_of(b.V).y(), centroid_of(a.V).y()) << a.name;  // down, with the chin
+      for (size_t v = 0; v < a.V.size(); ++v)  // a turn about the pivot keeps distances to it
+        EXPECT_NEAR((b.V[v] - pivot).norm(), (a.V[v] - pivot).norm(), 1e-6) << a.name;
+    } else {
+      EXPECT_LT(moved, 1.0) << a.name;
+    }
+  }
+}
+
+// A morph target that moves few vertices is written sparse: indices and values of the moved
+// ones only, the rest zero, with bounds over all of them; it reads back as written.
+TEST_F(SculptCliTest, TargetsThatMoveFewVerticesAreSparse) {
+  GaussNewtonSolver solver;
+  Editor e(*model_, 1);
+  e.set_solver(&solver);
+  ExportedHead h = exported_head(e);
+  FaceMorph few{"few", "mm", std::vector<Vec3>(h.face.size(), Vec3::Zero())};
+  for (int v : {3, 40, 41, 500}) few.delta[v] = Vec3(v * 0.01, -1, 2);
+  FaceMorph all{"all", "mm", std::vector<Vec3>(h.face.size(), Vec3(0, 0, 1))};
+  h.morphs = {few, all};
+  ASSERT_TRUE(export_head(path("sparse.glb"), h).ok());
+  const tinygltf::Model g = load_glb("sparse.glb");
+  const tinygltf::Primitive& prim = mesh_named(g, "face")->primitives[0];
+  ASSERT_EQ(prim.targets.size(), 2u);
+  const tinygltf::Accessor& a = g.accessors[prim.targets[0].at("POSITION")];
+  EXPECT_TRUE(a.sparse.isSparse);
+  EXPECT_EQ(a.sparse.count, 4);
+  EXPECT_EQ(a.bufferView, -1);
+  EXPECT_NEAR(a.minValues[1], -1, 1e-6);
+  EXPECT_NEAR(a.maxValues[1], 0, 1e-6);
+  EXPECT_NEAR(a.maxValues[0], 5.0, 1e-6);
+  const std::vector<Vec3> back = vec3s(g, prim.targets[0].at("POSITION"));
+  for (size_t v = 0; v < back.size(); ++v) ASSERT_LT((back[v] - few.delta[v]).norm(), 1e-6) << v;
+  EXPECT_FALSE(g.accessors[prim.targets[1].at("POSITION")].sparse.isSparse);
+  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("sparse.glb") +
+                          " > " + path("validator_sparse.txt") + " 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << testing::slurp_file(path("validator_sparse.txt"));
+  EXPECT_NE(testing::slurp_file(path("validator_sparse.txt")).find(": 0 errors, 0 warnings"), std::string::npos)
+      << testing::slurp_file(path("validator_sparse.txt"));
 }
 
 TEST_F(SculptCliTest, SessionsContinueExactlyAndUndoRedoRoundTrips) {

@@ -28,5 +28,28 @@ TEST(SubdivisionTest, CatmullClarkOfAQuadGridKeepsPlanesAndCountsRight) {
   EXPECT_EQ(s2.S.cols(), 16);
 }
 
+// Texture coordinates refine with the positions' stencil: on a flat grid whose UV is its (x, y)
+// scaled, every refined vertex keeps UV = its refined (x, y) scaled, so the texture stays put.
+TEST(SubdivisionTest, UvsFollowThePositionsStencil) {
+  std::vector<Vec3> V;
+  std::vector<Vec2> uv;
+  std::vector<std::vector<int>> F;
+  for (int j = 0; j <= 3; ++j)
+    for (int i = 0; i <= 3; ++i) {
+      V.push_back({double(i), double(j), 0});
+      uv.push_back({i / 3.0, j / 3.0});
+    }
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) F.push_back({j * 4 + i, j * 4 + i + 1, (j + 1) * 4 + i + 1, (j + 1) * 4 + i});
+  Subdivision s = catmull_clark(16, F, 2);
+  const std::vector<Vec3> W = subdivide_positions(s, V);
+  const std::vector<Vec2> T = subdivide_uvs(s, uv);
+  ASSERT_EQ(T.size(), W.size());
+  for (size_t i = 0; i < W.size(); ++i) {
+    EXPECT_NEAR(T[i].x(), W[i].x() / 3.0, 1e-12);
+    EXPECT_NEAR(T[i].y(), W[i].y() / 3.0, 1e-12);
+  }
+}
+
 }  // namespace
 }  // namespace facesculpt

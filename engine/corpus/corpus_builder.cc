@@ -55,6 +55,30 @@ SkinToBoneWarp make_warp(const std::vector<Vec3>& bone, const std::vector<Vec3>&
   return w;
 }
 
+// The template's helpers moved onto the mean head: each by the similarity that best carries its
+// anchors (the skin vertices nearest to it) from the template skin to the mean, so that the eyes
+// stay behind the mean's eyelids and the teeth behind its lips.
+std::vector<HelperMesh> helpers_on(const MakeHumanHead& head, const std::vector<Vec3>& mean) {
+  std::vector<HelperMesh> out = head.helpers;
+  const int nv = static_cast<int>(head.skin.V.size());
+  for (HelperMesh& h : out) {
+    const std::vector<int> anchors = nearest_skin_vertices(head.skin.V, nv, h.V, kHelperAnchorCount);
+    h.V = transformed(similarity_fit(gather(head.skin.V, anchors), gather(mean, anchors)), h.V);
+  }
+  return out;
+}
+
+// "u v" per line, 6 decimals (a millionth of the texture).
+std::string uv_text(const std::vector<Vec2>& uv) {
+  std::string s;
+  char buf[64];
+  for (const Vec2& t : uv) {
+    std::snprintf(buf, sizeof buf, "%.6f %.6f\n", t.x() + 0.0, t.y() + 0.0);
+    s += buf;
+  }
+  return s;
+}
+
 }  // namespace
 
 Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path) {
@@ -138,6 +162,9 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
         mean.V[v] += c.face[s][v] / S;
         mean_bd[v] += bone_driven[s][v] / S;
       }
+
+    c.face_uv = head->uv;
+    c.helpers = helpers_on(*head, mean.V);
 
     report("registering the bones to the mean head", 0, 1);
     // Landmarks are found on the symmetric MakeHuman base head (robust for any subject count) and
@@ -285,6 +312,23 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
     if (progress) progress("writing subjects", s + 1, S);
   }
 
+  // The template's texture coordinates and helpers (optional in the format: docs/corpus.md).
+  nlohmann::ordered_json helpers = nlohmann::ordered_json::array();
+  if (!c.face_uv.empty())
+    if (auto st = put(dir / "face_uv.txt", uv_text(c.face_uv)); !st) return st;
+  if (!c.helpers.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directory(dir / "helpers", ec);
+    if (ec) return fail("cannot create " + (out / "helpers").string() + ": " + ec.message());
+  }
+  for (const HelperMesh& h : c.helpers) {
+    const std::string mesh = "helpers/" + h.name + ".obj", uv = "helpers/" + h.name + "_uv.txt";
+    if (auto st = put(dir / mesh, obj_text({h.V, h.F}, "facesculpt stand-in corpus, " + h.name + " at the mean head, mm")); !st)
+      return st;
+    if (auto st = put(dir / uv, uv_text(h.uv)); !st) return st;
+    helpers.push_back({{"name", h.name}, {"mesh", mesh}, {"uv", uv}, {"follows", h.bone == kFollowsJaw ? "jaw" : h.bone == kFollowsSkull ? "skull" : "skin"}});
+  }
+
   nlohmann::ordered_json j;
   j["format"] = "facesculpt-corpus";
   j["format_version"] = 1;
@@ -307,6 +351,8 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   nlohmann::ordered_json lm = nlohmann::ordered_json::object();
   for (const auto& l : c.landmarks) lm[l.name] = l.vertex;
   j["landmarks"] = lm;
+  if (!c.face_uv.empty()) j["face_uv"] = "face_uv.txt";
+  if (!c.helpers.empty()) j["helpers"] = helpers;
   j["labels"] = {{"file", "subjects.csv"},
                  {"columns", {"id", "age", "gender", "ethnicity", "bmi", "african", "asian", "caucasian",
                               "gender_value", "thickness_factor"}}};

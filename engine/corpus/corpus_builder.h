@@ -13,6 +13,7 @@
 #include "corpus/skin_landmarks.h"
 #include "corpus/subject_draw.h"
 #include "mesh.h"
+#include "model/helper_mesh.h"
 #include "result.h"
 
 namespace facesculpt {
@@ -41,6 +42,8 @@ struct Corpus {
   std::vector<Vec3> thickness_basis;               // #V: skin offset per unit thickness factor (N t_eff)
   std::vector<Landmark> landmarks;                 // on the face topology
   std::vector<std::string> target_names;           // #targets, for draws[s].weights
+  std::vector<Vec2> face_uv;                       // #V texture coordinates of the template
+  std::vector<HelperMesh> helpers;                 // eyes, teeth, tongue at the mean head
   BoneRegistration registration;
   int removed_interior = 0;
   uint64_t seed = 0;
@@ -52,7 +55,8 @@ Result<Corpus> build_corpus(const CorpusOptions& options);
 // Reads assets/stand_in_corpus.json (or `path`).
 Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path);
 
-// Writes OUT/{subjects.csv, targets.csv, corpus.json, report.json, <id>/{face,skull,jaw}.obj}
+// Writes OUT/{subjects.csv, targets.csv, corpus.json, report.json, <id>/{face,skull,jaw}.obj,
+// face_uv.txt, helpers/<name>.obj and helpers/<name>_uv.txt}
 // into a staging directory renamed to `out` at the end; `report` is the measured sanity report.
 Status write_corpus(const Corpus& corpus, const nlohmann::json& report, const std::filesystem::path& out,
                     bool replace, const Progress& progress);

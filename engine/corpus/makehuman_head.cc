@@ -1,7 +1,11 @@
 #include "corpus/makehuman_head.h"
 
+#include <charconv>
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
 
 #include "bvh.h"
 #include "obj_io.h"
@@ -23,6 +27,127 @@ std::vector<Vec3> sphere_directions(int n) {
     d.emplace_back(r * std::cos(phi), y, r * std::sin(phi));
   }
   return d;
+}
+
+// A polygon's corners as (vertex, texture coordinate) indices into base.obj, 0-based.
+using Corners = std::vector<std::pair<int, int>>;
+
+struct TexturedGroups {
+  std::vector<Vec2> vt;                            // #VT
+  std::map<std::string, std::vector<Corners>> F;   // the groups asked for: their polygons
+};
+
+// base.obj's `vt` lines and the `v/vt` corners of the faces in `groups` (read_obj keeps
+// positions only). A face without texture coordinates is an error: MakeHuman's have them all.
+Result<TexturedGroups> read_textured_groups(const std::filesystem::path& path, const std::set<std::string>& groups,
+                                            int vertex_count) {
+  std::ifstream in(path);
+  if (!in) return fail(path.string() + ": cannot open file");
+  TexturedGroups out;
+  std::string line, group;
+  int lineno = 0;
+  std::vector<std::pair<int, Corners>> pending;  // line, corners: vt indices checked at the end
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::string where = path.string() + ":" + std::to_string(lineno) + ": ";
+    if (line.rfind("vt ", 0) == 0) {
+      std::istringstream ss(line.substr(3));
+      Vec2 t;
+      if (!(ss >> t[0] >> t[1]) || !std::isfinite(t[0]) || !std::isfinite(t[1]))
+        return fail(where + "malformed texture coordinate line");
+      out.vt.push_back(t);
+    } else if (line.rfind("g ", 0) == 0 || line == "g") {
+      group = line.size() > 2 ? line.substr(2) : "";
+    } else if (line.rfind("f ", 0) == 0 && groups.count(group)) {
+      std::istringstream ss(line.substr(2));
+      Corners f;
+      for (std::string tok; ss >> tok;) {
+        long v = 0, t = 0;
+        const char* end = tok.data() + tok.size();
+        auto [q, ec] = std::from_chars(tok.data(), end, v);
+        if (ec != std::errc() || q == end || *q != '/') return fail(where + "face corner '" + tok + "' has no texture coordinate");
+        auto [q2, ec2] = std::from_chars(q + 1, end, t);
+        if (ec2 != std::errc() || (q2 != end && *q2 != '/') || v < 1 || v > vertex_count || t < 1)
+          return fail(where + "malformed face corner '" + tok + "'");
+        f.push_back({static_cast<int>(v - 1), static_cast<int>(t - 1)});
+      }
+      if (f.size() < 3) return fail(where + "face with fewer than 3 vertices");
+      out.F[group].push_back(f);
+      pending.push_back({lineno, std::move(f)});
+    }
+  }
+  for (const auto& [l, f] : pending)
+    for (auto [v, t] : f)
+      if (t >= static_cast<int>(out.vt.size()))
+        return fail(path.string() + ":" + std::to_string(l) + ": texture coordinate index out of range");
+  return out;
+}
+
+// One texture coordinate per vertex: at a seam a vertex has several, and it takes the one most
+// of its faces use (the lowest index among equals), so that each vertex follows the side of
+// the seam it mostly belongs to. `vertices` are base.obj indices; #vertices results.
+Result<std::vector<Vec2>> vertex_uvs(const std::vector<Corners>& F, const std::vector<Vec2>& vt,
+                                     const std::vector<int>& vertices) {
+  std::map<int, std::map<int, int>> uses;  // vertex -> vt -> faces using it
+  for (const Corners& f : F)
+    for (auto [v, t] : f) ++uses[v][t];
+  std::vector<Vec2> uv;
+  uv.reserve(vertices.size());
+  for (int v : vertices) {
+    auto it = uses.find(v);
+    if (it == uses.end()) return fail("base.obj vertex " + std::to_string(v) + " has no texture coordinate");
+    int best = -1, count = 0;
+    for (auto [t, n] : it->second)
+      if (n > count) best = t, count = n;
+    uv.push_back(vt[best]);
+  }
+  return uv;
+}
+
+// A helper group as a mesh of its own: its vertices (ascending base.obj index) in mm.
+Result<HelperMesh> helper_mesh(const HelperGroup& g, const std::vector<Corners>& F, const std::vector<Vec3>& base_mm,
+                               const std::vector<Vec2>& vt) {
+  std::set<int> used;
+  for (const Corners& f : F)
+    for (auto [v, t] : f) used.insert(v);
+  if (used.empty()) return fail(std::string("base.obj: helper group ") + g.group + " has no faces");
+  HelperMesh h;
+  h.name = g.name;
+  h.bone = g.bone;
+  std::map<int, int> index;
+  std::vector<int> vertices(used.begin(), used.end());
+  for (int v : vertices) {
+    index[v] = static_cast<int>(h.V.size());
+    h.V.push_back(base_mm[v]);
+  }
+  for (const Corners& f : F) {
+    std::vector<int> p;
+    for (auto [v, t] : f) p.push_back(index[v]);
+    h.F.push_back(std::move(p));
+  }
+  auto uv = vertex_uvs(F, vt, vertices);
+  if (!uv) return fail(uv.error());
+  h.uv = std::move(*uv);
+  return h;
+}
+
+// The crop's texture coordinates and the helpers, from base.obj's `vt` and face corners.
+Status add_textures_and_helpers(const std::filesystem::path& base_path, const std::vector<Vec3>& base_mm,
+                                MakeHumanHead* head) {
+  std::set<std::string> groups = {"body"};
+  for (const HelperGroup& g : kHelperGroups) groups.insert(g.group);
+  auto tex = read_textured_groups(base_path, groups, static_cast<int>(base_mm.size()));
+  if (!tex) return fail(tex.error());
+  auto uv = vertex_uvs(tex->F["body"], tex->vt, head->base_index);
+  if (!uv) return fail(base_path.string() + ": " + uv.error());
+  head->uv = std::move(*uv);
+  for (const HelperGroup& g : kHelperGroups) {
+    auto h = helper_mesh(g, tex->F[g.group], base_mm, tex->vt);
+    if (!h) return fail(base_path.string() + ": " + h.error());
+    head->helpers.push_back(std::move(*h));
+  }
+  return Ok{};
 }
 
 }  // namespace
@@ -120,6 +245,7 @@ Result<MakeHumanHead> crop_makehuman_head(const std::filesystem::path& data_dir)
   head.crop_index.assign(base->V.size(), -1);
   for (size_t v = 0; v < head.base_index.size(); ++v) head.crop_index[head.base_index[v]] = static_cast<int>(v);
   head.removed_interior = removed;
+  if (auto st = add_textures_and_helpers(base_path, base->V, &head); !st) return st;
   return head;
 }
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "mesh.h"
+#include "model/helper_mesh.h"
 #include "result.h"
 
 namespace facesculpt {
@@ -17,7 +18,25 @@ struct MakeHumanHead {
   std::vector<int> crop_index;   // #base vertices: hm08 vertex -> crop vertex, or -1
   int base_vertex_count = 0;     // vertices in base.obj
   int removed_interior = 0;      // hidden vertices dropped (mouth cavity and the like)
+  // #V texture coordinates from base.obj's `vt`. Where a vertex has several (a UV seam), the
+  // one most of its body faces use, the lowest vt index among equals (docs/corpus.md#uv).
+  std::vector<Vec2> uv;
+  // The eyes, teeth and tongue (base.obj's helper groups, mm, same frame as `skin`; the same
+  // rule for their texture coordinates); their anchors are left for the model to choose.
+  std::vector<HelperMesh> helpers;
 };
+
+// base.obj's helper groups that become parts of the head: group, name, what carries it.
+struct HelperGroup {
+  const char* group;
+  const char* name;
+  int bone;  // kFollowsSkin, kFollowsJaw or kFollowsSkull
+};
+inline constexpr HelperGroup kHelperGroups[] = {{"helper-l-eye", "eye_l", kFollowsSkin},
+                                                {"helper-r-eye", "eye_r", kFollowsSkin},
+                                                {"helper-upper-teeth", "teeth_upper", kFollowsSkull},
+                                                {"helper-lower-teeth", "teeth_lower", kFollowsJaw},
+                                                {"helper-tongue", "tongue", kFollowsJaw}};
 
 // Reads makehuman/3dobjs/base.obj and makehuman/head_vertices_hm08.txt under `data_dir` and
 // crops the head (see docs/corpus.md): the body group at and above 20 mm below the lowest

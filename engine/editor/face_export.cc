@@ -2,26 +2,47 @@
 
 #include <tiny_gltf.h>
 
-#include <cstring>
-#include <fstream>
+#include <algorithm>
+#include <cmath>
 #include <sstream>
+#include <tuple>
 
 #include "atomic_output.h"
+#include "editor/session.h"
+#include "solver/gauss_newton.h"
 
 namespace facesculpt {
 namespace {
 
+// A mesh of the export: its vertices, triangles, texture coordinates and skin weights.
 struct Part {
   std::string name;
+  std::string material;                      // a key of material_of
   const std::vector<Vec3>* V;
   std::vector<Triangle> T;
+  const std::vector<Vec2>* uv = nullptr;     // #V, or null
+  const std::vector<double>* jaw_weight = nullptr;  // #V on the jaw (the rest on `joint`), or null
+  Joint joint = Joint::kHead;                // the whole part's joint when jaw_weight is null
+  const std::vector<std::vector<int>>* polygons = nullptr;  // the OBJ's faces (null: T)
 };
 
 std::vector<Part> parts_of(const ExportedHead& h) {
   std::vector<Part> p;
-  p.push_back({"face", &h.face, triangulate(h.faces)});
-  if (h.skull) p.push_back({"skull", &h.bones.skull, h.skull->triangles});
-  if (h.jaw) p.push_back({"jaw", &h.bones.jaw, h.jaw->triangles});
+  Part face{"face", "skin", &h.face, triangulate(h.faces), nullptr, nullptr, Joint::kHead, nullptr};
+  face.uv = h.uv.size() == h.face.size() ? &h.uv : nullptr;
+  face.jaw_weight = h.jaw_weight.size() == h.face.size() ? &h.jaw_weight : nullptr;
+  face.polygons = &h.faces;
+  p.push_back(std::move(face));
+  if (h.skull) p.push_back({"skull", "bone", &h.bones.skull, h.skull->triangles, nullptr, nullptr, Joint::kHead, nullptr});
+  if (h.jaw) p.push_back({"jaw", "bone", &h.bones.jaw, h.jaw->triangles, nullptr, nullptr, Joint::kJaw, nullptr});
+  for (const PlacedHelper& x : h.helpers) {
+    Part q{x.name, x.name.rfind("eye", 0) == 0 ? "eye" : x.name == "tongue" ? "tongue" : "teeth", &x.V,
+           triangulate(x.F), nullptr, nullptr, Joint::kHead, nullptr};
+    q.uv = x.uv.size() == x.V.size() ? &x.uv : nullptr;
+    q.joint = x.joint;
+    q.polygons = &x.F;
+    p.push_back(std::move(q));
+  }
   return p;
 }
 
@@ -32,35 +53,44 @@ std::vector<Vec3> normals_of(const Part& p) {
   return vertex_normals(*p.V, F);
 }
 
-std::string obj_text(const Part& p, const std::vector<std::vector<int>>* polygons) {
+// OBJ texture coordinates are bottom-up (v = 0 at the bottom), as base.obj's and the model's.
+std::string obj_text(const Part& p) {
   std::ostringstream o;
   o.precision(9);
   o << "# facesculpt " << p.name << " (millimetres)\n";
   for (const Vec3& v : *p.V) o << "v " << v.x() << ' ' << v.y() << ' ' << v.z() << '\n';
+  if (p.uv)
+    for (const Vec2& t : *p.uv) o << "vt " << t.x() << ' ' << t.y() << '\n';
   for (const Vec3& n : normals_of(p)) o << "vn " << n.x() << ' ' << n.y() << ' ' << n.z() << '\n';
   auto face = [&](const std::vector<int>& f) {
     o << 'f';
-    for (int i : f) o << ' ' << i + 1 << "//" << i + 1;
+    for (int i : f) {
+      o << ' ' << i + 1 << '/';
+      if (p.uv) o << i + 1;
+      o << '/' << i + 1;
+    }
     o << '\n';
   };
-  if (polygons)
-    for (const auto& f : *polygons) face(f);
+  if (p.polygons)
+    for (const auto& f : *p.polygons) face(f);
   else
     for (const Triangle& t : p.T) face({t.a, t.b, t.c});
   return o.str();
 }
 
 Status export_obj(const std::filesystem::path& path, const ExportedHead& h) {
-  const auto parts = parts_of(h);
-  for (const Part& p : parts) {
+  for (const Part& p : parts_of(h)) {
     std::filesystem::path out = path;
     if (p.name != "face") out.replace_filename(path.stem().string() + "_" + p.name + ".obj");
-    if (auto st = write_file_atomic(out, obj_text(p, p.name == "face" ? &h.faces : nullptr)); !st) return st;
+    if (auto st = write_file_atomic(out, obj_text(p)); !st) return st;
   }
   return Ok{};
 }
 
-// Appends `bytes` to the buffer, 4-byte aligned, and a view of them.
+// ---- glTF ----
+
+// Appends `bytes` to the buffer, 4-byte aligned, and a view of them (target 0: none, as for
+// sparse indices and inverse bind matrices).
 int add_view(tinygltf::Model* m, const void* data, size_t bytes, int target) {
   auto& buf = m->buffers[0].data;
   while (buf.size() % 4) buf.push_back(0);
@@ -75,26 +105,206 @@ int add_view(tinygltf::Model* m, const void* data, size_t bytes, int target) {
   return static_cast<int>(m->bufferViews.size()) - 1;
 }
 
+int push_accessor(tinygltf::Model* m, tinygltf::Accessor a) {
+  m->accessors.push_back(std::move(a));
+  return static_cast<int>(m->accessors.size()) - 1;
+}
+
+// The float32 bounds of V (#N by 3), as a reader recomputes them from the stored floats.
+void float_bounds(const std::vector<Vec3>& V, std::vector<double>* lo, std::vector<double>* hi) {
+  Vec3 a = Vec3::Constant(1e300), b = Vec3::Constant(-1e300);
+  for (const Vec3& v : V) {
+    a = a.cwiseMin(v.cast<float>().cast<double>());
+    b = b.cwiseMax(v.cast<float>().cast<double>());
+  }
+  *lo = {a.x(), a.y(), a.z()};
+  *hi = {b.x(), b.y(), b.z()};
+}
+
 int add_vec3_accessor(tinygltf::Model* m, const std::vector<Vec3>& V, bool bounds) {
   std::vector<float> f;
   f.reserve(V.size() * 3);
-  Eigen::Vector3d lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
-  for (const Vec3& v : V) {
+  for (const Vec3& v : V)
     for (int c = 0; c < 3; ++c) f.push_back(float(v[c]));
-    lo = lo.cwiseMin(v.cast<float>().cast<double>());
-    hi = hi.cwiseMax(v.cast<float>().cast<double>());
-  }
   tinygltf::Accessor a;
   a.bufferView = add_view(m, f.data(), f.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
   a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
   a.count = V.size();
   a.type = TINYGLTF_TYPE_VEC3;
-  if (bounds) {
-    a.minValues = {lo.x(), lo.y(), lo.z()};
-    a.maxValues = {hi.x(), hi.y(), hi.z()};
+  if (bounds) float_bounds(V, &a.minValues, &a.maxValues);
+  return push_accessor(m, std::move(a));
+}
+
+// glTF's texture origin is the top left, the model's (OBJ's) the bottom left: v flips.
+int add_uv_accessor(tinygltf::Model* m, const std::vector<Vec2>& uv) {
+  std::vector<float> f;
+  f.reserve(uv.size() * 2);
+  for (const Vec2& t : uv) f.insert(f.end(), {float(t.x()), float(1.0 - t.y())});
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, f.data(), f.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = uv.size();
+  a.type = TINYGLTF_TYPE_VEC2;
+  return push_accessor(m, std::move(a));
+}
+
+// JOINTS_0 and WEIGHTS_0 of a part: a face vertex on the jaw and head by its jaw weight, any
+// other part whole on its joint. Unused slots carry joint 0 with weight 0, as the validator
+// asks; weights are normalized in float.
+std::pair<int, int> add_skin_attributes(tinygltf::Model* m, const Part& p) {
+  const size_t n = p.V->size();
+  std::vector<uint8_t> joints(4 * n, 0);
+  std::vector<float> weights(4 * n, 0.f);
+  for (size_t i = 0; i < n; ++i) {
+    const float jaw = p.jaw_weight ? float(std::clamp((*p.jaw_weight)[i], 0.0, 1.0)) : 0.f;
+    if (!p.jaw_weight || jaw == 0.f) {
+      joints[4 * i] = uint8_t(p.joint);
+      weights[4 * i] = 1.f;
+    } else if (jaw == 1.f) {
+      joints[4 * i] = uint8_t(Joint::kJaw);
+      weights[4 * i] = 1.f;
+    } else {
+      joints[4 * i] = uint8_t(Joint::kJaw);
+      weights[4 * i] = jaw;
+      joints[4 * i + 1] = uint8_t(Joint::kHead);
+      weights[4 * i + 1] = 1.f - jaw;
+    }
   }
-  m->accessors.push_back(a);
-  return static_cast<int>(m->accessors.size()) - 1;
+  tinygltf::Accessor ja;
+  ja.bufferView = add_view(m, joints.data(), joints.size(), TINYGLTF_TARGET_ARRAY_BUFFER);
+  ja.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+  ja.count = n;
+  ja.type = TINYGLTF_TYPE_VEC4;
+  tinygltf::Accessor wa;
+  wa.bufferView = add_view(m, weights.data(), weights.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
+  wa.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  wa.count = n;
+  wa.type = TINYGLTF_TYPE_VEC4;
+  const int j = push_accessor(m, std::move(ja));
+  return {j, push_accessor(m, std::move(wa))};
+}
+
+// A target moving at most this fraction of the vertices is stored sparse (indices + values of
+// the moved ones only); a global slider moves them all and stays dense.
+constexpr double kSparseFraction = 1.0 / 3.0;
+constexpr float kUnmoved = 1e-6f;  // mm: below it a vertex counts as unmoved (float noise)
+
+// A morph target's POSITION displacements: sparse when few vertices move, with the bounds of
+// every element (unmoved ones are zero) as the specification asks of POSITION accessors.
+int add_target_accessor(tinygltf::Model* m, const std::vector<Vec3>& delta) {
+  std::vector<uint32_t> moved;
+  for (size_t i = 0; i < delta.size(); ++i)
+    if (delta[i].cast<float>().cwiseAbs().maxCoeff() > kUnmoved) moved.push_back(uint32_t(i));
+  if (moved.size() > kSparseFraction * delta.size()) return add_vec3_accessor(m, delta, true);
+  std::vector<Vec3> stored;  // what a reader reconstructs: zero, then the moved values
+  for (uint32_t i : moved) stored.push_back(delta[i]);
+  tinygltf::Accessor a;
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = delta.size();
+  a.type = TINYGLTF_TYPE_VEC3;
+  if (moved.size() < delta.size()) stored.push_back(Vec3::Zero());
+  float_bounds(stored, &a.minValues, &a.maxValues);
+  if (moved.size() < delta.size()) stored.pop_back();
+  if (!moved.empty()) {  // none moved: no bufferView and no sparse, all zeros by definition
+    std::vector<float> f;
+    for (const Vec3& v : stored)
+      for (int c = 0; c < 3; ++c) f.push_back(float(v[c]));
+    a.sparse.isSparse = true;
+    a.sparse.count = static_cast<int>(moved.size());
+    a.sparse.indices.bufferView = add_view(m, moved.data(), moved.size() * 4, 0);
+    a.sparse.indices.byteOffset = 0;
+    a.sparse.indices.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    a.sparse.values.bufferView = add_view(m, f.data(), f.size() * 4, 0);
+    a.sparse.values.byteOffset = 0;
+  }
+  return push_accessor(m, std::move(a));
+}
+
+int add_indices(tinygltf::Model* m, const std::vector<Triangle>& T) {
+  std::vector<uint32_t> idx;
+  for (const Triangle& t : T) idx.insert(idx.end(), {uint32_t(t.a), uint32_t(t.b), uint32_t(t.c)});
+  tinygltf::Accessor ia;
+  ia.bufferView = add_view(m, idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+  ia.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+  ia.count = idx.size();
+  ia.type = TINYGLTF_TYPE_SCALAR;
+  return push_accessor(m, std::move(ia));
+}
+
+// Metallic-roughness materials, untextured (the texture coordinates are MakeHuman's layout, for
+// a texture the engine brings): a neutral skin tone, bone, eye white, enamel and tongue.
+struct MaterialSpec {
+  const char* name;
+  double r, g, b, roughness;
+};
+constexpr MaterialSpec kMaterials[] = {{"skin", 0.80, 0.60, 0.49, 0.5},
+                                       {"bone", 0.89, 0.85, 0.79, 0.7},
+                                       {"eye", 0.93, 0.93, 0.91, 0.1},
+                                       {"teeth", 0.95, 0.93, 0.86, 0.3},
+                                       {"tongue", 0.75, 0.36, 0.38, 0.4}};
+
+int material_of(tinygltf::Model* m, const std::string& name) {
+  for (size_t i = 0; i < m->materials.size(); ++i)
+    if (m->materials[i].name == name) return static_cast<int>(i);
+  for (const MaterialSpec& s : kMaterials)
+    if (name == s.name) {
+      tinygltf::Material mat;
+      mat.name = s.name;
+      mat.pbrMetallicRoughness.baseColorFactor = {s.r, s.g, s.b, 1.0};
+      mat.pbrMetallicRoughness.metallicFactor = 0.0;
+      mat.pbrMetallicRoughness.roughnessFactor = s.roughness;
+      m->materials.push_back(mat);
+      return static_cast<int>(m->materials.size()) - 1;
+    }
+  return -1;
+}
+
+// The face's morph targets on its primitive, their names in mesh.extras.targetNames (the
+// convention engines read) and their units beside them.
+void add_morphs(tinygltf::Model* m, const std::vector<FaceMorph>& morphs, tinygltf::Primitive* prim,
+                tinygltf::Mesh* mesh) {
+  tinygltf::Value::Array names, units;
+  for (const FaceMorph& f : morphs) {
+    prim->targets.push_back({{"POSITION", add_target_accessor(m, f.delta)}});
+    names.push_back(tinygltf::Value(f.name));
+    units.push_back(tinygltf::Value(f.unit));
+    mesh->weights.push_back(0.0);
+  }
+  tinygltf::Value::Object extras;
+  extras["targetNames"] = tinygltf::Value(names);
+  extras["targetUnits"] = tinygltf::Value(units);
+  mesh->extras = tinygltf::Value(extras);
+}
+
+// The joint nodes: head at the origin (the root), jaw and eyes its children at their bind
+// positions; the inverse bind matrices undo those positions.
+int add_skeleton(tinygltf::Model* m, const ExportedHead& h) {
+  const int first = static_cast<int>(m->nodes.size());
+  std::vector<float> ibm;
+  for (int j = 0; j < kJointCount; ++j) {
+    tinygltf::Node n;
+    n.name = kJointNames[j];
+    const Vec3 local = j == 0 ? h.joint_position[0] : Vec3(h.joint_position[j] - h.joint_position[0]);
+    if (local.squaredNorm() > 0) n.translation = {local.x(), local.y(), local.z()};
+    if (j == 0)
+      for (int c = 1; c < kJointCount; ++c) n.children.push_back(first + c);
+    m->nodes.push_back(n);
+    Eigen::Matrix4f inv = Eigen::Matrix4f::Identity();
+    inv.block<3, 1>(0, 3) = -h.joint_position[j].cast<float>();
+    ibm.insert(ibm.end(), inv.data(), inv.data() + 16);  // column-major, as glTF stores them
+  }
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, ibm.data(), ibm.size() * 4, 0);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = kJointCount;
+  a.type = TINYGLTF_TYPE_MAT4;
+  tinygltf::Skin skin;
+  skin.name = "head";
+  for (int j = 0; j < kJointCount; ++j) skin.joints.push_back(first + j);
+  skin.skeleton = first;
+  skin.inverseBindMatrices = push_accessor(m, std::move(a));
+  m->skins.push_back(skin);
+  return first;
 }
 
 Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, bool binary) {
@@ -107,30 +317,29 @@ Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, boo
   m.asset.extras = tinygltf::Value(extras);
   m.buffers.resize(1);
   tinygltf::Scene scene;
+  const bool skinned = h.jaw_weight.size() == h.face.size();
   for (const Part& p : parts_of(h)) {
     tinygltf::Primitive prim;
     prim.mode = TINYGLTF_MODE_TRIANGLES;
     prim.attributes["POSITION"] = add_vec3_accessor(&m, *p.V, true);
     prim.attributes["NORMAL"] = add_vec3_accessor(&m, normals_of(p), false);
-    std::vector<uint32_t> idx;
-    for (const Triangle& t : p.T) idx.insert(idx.end(), {uint32_t(t.a), uint32_t(t.b), uint32_t(t.c)});
-    tinygltf::Accessor ia;
-    ia.bufferView = add_view(&m, idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-    ia.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-    ia.count = idx.size();
-    ia.type = TINYGLTF_TYPE_SCALAR;
-    m.accessors.push_back(ia);
-    prim.indices = static_cast<int>(m.accessors.size()) - 1;
+    if (p.uv) prim.attributes["TEXCOORD_0"] = add_uv_accessor(&m, *p.uv);
+    if (skinned) std::tie(prim.attributes["JOINTS_0"], prim.attributes["WEIGHTS_0"]) = add_skin_attributes(&m, p);
+    prim.indices = add_indices(&m, p.T);
+    prim.material = material_of(&m, p.material);
     tinygltf::Mesh mesh;
     mesh.name = p.name;
+    if (p.name == "face" && !h.morphs.empty()) add_morphs(&m, h.morphs, &prim, &mesh);
     mesh.primitives.push_back(prim);
     m.meshes.push_back(mesh);
-    tinygltf::Node node;
+    tinygltf::Node node;  // at the root without a transform: a skinned mesh's node must be
     node.name = p.name;
     node.mesh = static_cast<int>(m.meshes.size()) - 1;
+    if (skinned) node.skin = 0;
     m.nodes.push_back(node);
     scene.nodes.push_back(static_cast<int>(m.nodes.size()) - 1);
   }
+  if (skinned) scene.nodes.push_back(add_skeleton(&m, h));
   m.scenes.push_back(scene);
   m.defaultScene = 0;
   std::ostringstream out;
@@ -140,11 +349,96 @@ Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, boo
   return write_file_atomic(path, out.str());
 }
 
+// ---- placing the parts ----
+
+// Per face vertex, its weight on the jaw: per patch the fraction of its anatomical samples that
+// lie over the jaw, blended over the vertex's patches with the model's weights, so that the
+// chin and lower lip follow the jaw fully, the cheeks partly and the rest not (#V).
+std::vector<double> jaw_weights(const Model& model) {
+  std::vector<double> jaw(model.patches.size(), 0), all(model.patches.size(), 0);
+  for (const AnatomicalSample& a : model.samples) {
+    all[a.patch] += 1;
+    jaw[a.patch] += a.bone == 1;
+  }
+  std::vector<double> w(model.mean_face.size(), 0);
+  for (size_t k = 0; k < model.patches.size(); ++k) {
+    if (all[k] == 0 || jaw[k] == 0) continue;
+    const Patch& p = model.patches[k];
+    for (size_t i = 0; i < p.vertices.size(); ++i) w[p.vertices[i]] += p.weight[i] * jaw[k] / all[k];
+  }
+  return w;
+}
+
+// A bone's similarity from its rest (the model's mean) to now. The jaw's opens the mouth,
+// carries the lower teeth and tongue and places the jaw joint; the skull's carries the upper
+// teeth.
+struct BoneMotion {
+  Eigen::Affine3d skull, jaw;
+};
+BoneMotion bone_motion(const Model& model, const BoneState& bones) {
+  return {similarity_fit(model.skull.mean, bones.skull), similarity_fit(model.jaw.mean, bones.jaw)};
+}
+
+PlacedHelper placed(const HelperMesh& h, const Model& model, const std::vector<Vec3>& face, const BoneMotion& bones) {
+  PlacedHelper p{h.name, {}, h.F, h.uv, Joint::kHead};
+  if (h.bone == kFollowsJaw) {
+    p.V = transformed(bones.jaw, h.V);
+    p.joint = Joint::kJaw;
+  } else if (h.bone == kFollowsSkull) {
+    p.V = transformed(bones.skull, h.V);
+  } else {
+    p.V = transformed(similarity_fit(gather(model.mean_face, h.anchors), gather(face, h.anchors)), h.V);
+    p.joint = h.name == "eye_l" ? Joint::kEyeL : h.name == "eye_r" ? Joint::kEyeR : Joint::kHead;
+  }
+  return p;
+}
+
+Vec3 centroid(const std::vector<Vec3>& V) {
+  Vec3 c = Vec3::Zero();
+  for (const Vec3& v : V) c += v / static_cast<double>(V.size());
+  return c;
+}
+
 }  // namespace
 
 ExportedHead exported_head(const Editor& editor) {
   const Model& m = editor.model();
-  return {editor.face(), m.faces, editor.bones(), &m.skull, &m.jaw};
+  ExportedHead h;
+  h.face = editor.face();
+  h.faces = m.faces;
+  h.bones = editor.bones();
+  h.skull = &m.skull;
+  h.jaw = &m.jaw;
+  h.uv = m.uv;
+  const BoneMotion motion = bone_motion(m, h.bones);
+  for (const HelperMesh& x : m.helpers) h.helpers.push_back(placed(x, m, h.face, motion));
+  h.jaw_weight = jaw_weights(m);
+  // The eyes turn about their centres; without an eye helper its joint sits at the head's origin.
+  h.joint_position[int(Joint::kJaw)] = motion.jaw * m.jaw.pivot;
+  for (const PlacedHelper& x : h.helpers)
+    if (x.joint == Joint::kEyeL || x.joint == Joint::kEyeR) h.joint_position[int(x.joint)] = centroid(x.V);
+  return h;
+}
+
+Result<std::vector<FaceMorph>> slider_morphs(const Model& source, const Editor& editor) {
+  if (editor.in_gesture()) return fail("morph targets: a gesture is under way");
+  GaussNewtonSolver solver;
+  Editor copy(source, editor.seed(), editor.options());
+  copy.set_solver(&solver);
+  if (auto st = replay(&copy, editor.log()); !st) return fail("morph targets: replaying the edits: " + st.error());
+  const std::vector<Vec3> now = copy.face();
+  std::vector<FaceMorph> out;
+  for (const SemanticDirection& s : source.semantics) {
+    // One unit of the feature further than the slider stands now, globally (the bones follow).
+    const EditOp step = ops::Semantic{s.name, editor.slider(s.name) + 1.0, std::nullopt};
+    if (auto r = copy.apply(step); !r) return fail("morph targets: " + s.name + ": " + r.error());
+    const std::vector<Vec3> moved = copy.face();
+    if (auto r = copy.apply(ops::Undo{}); !r) return fail("morph targets: " + s.name + ": " + r.error());
+    FaceMorph f{s.name, s.unit, std::vector<Vec3>(now.size())};
+    for (size_t v = 0; v < now.size(); ++v) f.delta[v] = moved[v] - now[v];
+    out.push_back(std::move(f));
+  }
+  return out;
 }
 
 Status export_head(const std::filesystem::path& path, const ExportedHead& head) {

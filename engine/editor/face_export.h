@@ -1,17 +1,44 @@
 // Writing the sculpted face and its bones: glTF 2.0 (.gltf with the buffer embedded, or .glb)
-// with the face, skull and jaw as separate named meshes and nodes with normals, millimetres
-// stated in the asset's extras; or OBJ (the face in FILE.obj, the bones beside it as
-// FILE_skull.obj and FILE_jaw.obj). Every file is written to a temporary name and renamed.
+// or OBJ (the face in FILE.obj, the other parts beside it as FILE_<part>.obj). Every file is
+// written to a temporary name and renamed.
+//
+// The glTF is a game asset (docs/design.md#export): the face with its texture coordinates and a
+// skin material, the skull and jaw, the eyes, teeth and tongue as separate named meshes and
+// nodes, a skin with the joints head (root), jaw (at the condyles), eye_l and eye_r, and on the
+// face one morph target per semantic slider. Millimetres, stated in the asset's extras.
 #pragma once
 
 #include <filesystem>
+#include <string>
+#include <vector>
 
+#include "editor/editor.h"
 #include "model/model.h"
 #include "result.h"
-#include "editor/editor.h"
 #include "solver/solver.h"
 
 namespace facesculpt {
+
+// The joints of the exported skin, in this order (their indices in JOINTS_0).
+enum class Joint { kHead = 0, kJaw = 1, kEyeL = 2, kEyeR = 3 };
+inline constexpr int kJointCount = 4;
+inline constexpr const char* kJointNames[kJointCount] = {"head", "jaw", "eye_l", "eye_r"};
+
+// A helper (eye, teeth, tongue) where the sculpted face puts it, and the joint that moves it.
+struct PlacedHelper {
+  std::string name;
+  std::vector<Vec3> V;                 // #H positions, head frame
+  std::vector<std::vector<int>> F;     // polygons over V
+  std::vector<Vec2> uv;                // #H, or empty
+  Joint joint = Joint::kHead;
+};
+
+// A morph target of the face: per unit of a semantic feature, the change of every vertex.
+struct FaceMorph {
+  std::string name;                    // the feature: age, bmi, gender, ...
+  std::string unit;                    // its unit ("year", "kg/m^2", "fraction")
+  std::vector<Vec3> delta;             // #V displacements (mm) at weight 1
+};
 
 struct ExportedHead {
   std::vector<Vec3> face;                 // #V
@@ -19,10 +46,24 @@ struct ExportedHead {
   BoneState bones;                        // current skull and jaw vertices
   const BoneModel* skull = nullptr;       // their triangles
   const BoneModel* jaw = nullptr;
+  std::vector<Vec2> uv;                   // #V texture coordinates (model's), or empty
+  std::vector<PlacedHelper> helpers;      // eyes, teeth, tongue (the model's; may be empty)
+  // The skin (empty: none written). Joint positions are their bind pose, head frame.
+  std::vector<double> jaw_weight;         // #V: the face vertex's weight on the jaw (the rest on the head)
+  Vec3 joint_position[kJointCount] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
+  std::vector<FaceMorph> morphs;          // on the face (empty: none); see slider_morphs
 };
 
-// What an editor shows now: its face and bones, with the model's polygons and bone triangles.
+// What an editor shows now: its face and bones with the model's polygons and bone triangles,
+// the texture coordinates, the helpers placed by the face and the jaw, and the skin's weights
+// and joints. No morph targets: slider_morphs solves for those.
 ExportedHead exported_head(const Editor& editor);
+
+// One morph target per semantic feature of the model, linearized at the editor's face: the face
+// with that slider one unit further than now, minus the face now. Solved on the CPU on a fresh
+// editor over `source` (the model the editor was made with) that replays the editor's log, so
+// the editor itself is left as it is. Refused during a gesture.
+Result<std::vector<FaceMorph>> slider_morphs(const Model& source, const Editor& editor);
 
 // By the extension of `path`: .gltf, .glb or .obj.
 Status export_head(const std::filesystem::path& path, const ExportedHead& head);

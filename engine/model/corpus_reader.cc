@@ -27,6 +27,61 @@ Result<double> number(const std::string& s, const std::string& where) {
   return v;
 }
 
+// A texture coordinate file: "u v" per line, `expected` lines.
+Result<std::vector<Vec2>> read_uvs(const std::filesystem::path& path, size_t expected) {
+  std::ifstream in(path);
+  if (!in) return fail(path.string() + ": cannot open");
+  std::vector<Vec2> uv;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    Vec2 t;
+    std::string rest;
+    if (!(ss >> t[0] >> t[1]) || (ss >> rest) || !std::isfinite(t[0]) || !std::isfinite(t[1]))
+      return fail(path.string() + ":" + std::to_string(uv.size() + 1) + ": expected \"u v\"");
+    uv.push_back(t);
+  }
+  if (uv.size() != expected)
+    return fail(path.string() + ": " + std::to_string(uv.size()) + " texture coordinates for " + std::to_string(expected) +
+                " vertices");
+  return uv;
+}
+
+// The optional parts that corpus.json names: the face's texture coordinates and the helpers.
+Status read_template_extras(const std::filesystem::path& dir, const nlohmann::json& meta, CorpusData* c) {
+  const auto meta_path = dir / "corpus.json";
+  try {
+    if (meta.contains("face_uv")) {
+      auto uv = read_uvs(dir / meta.at("face_uv").get<std::string>(), c->subjects[0].face.size());
+      if (!uv) return fail(uv.error());
+      c->face_uv = std::move(*uv);
+    }
+    if (!meta.contains("helpers")) return Ok{};
+    for (const auto& h : meta.at("helpers")) {
+      HelperMesh m;
+      m.name = h.at("name").get<std::string>();
+      const std::string follows = h.at("follows").get<std::string>();
+      if (follows != "skin" && follows != "jaw" && follows != "skull")
+        return fail(meta_path.string() + ": helper " + m.name + ": follows must be skin, skull or jaw");
+      m.bone = follows == "jaw" ? kFollowsJaw : follows == "skull" ? kFollowsSkull : kFollowsSkin;
+      auto mesh = read_obj(dir / h.at("mesh").get<std::string>());
+      if (!mesh) return fail(mesh.error());
+      m.V = std::move(mesh->V);
+      m.F = std::move(mesh->F);
+      if (h.contains("uv")) {
+        auto uv = read_uvs(dir / h.at("uv").get<std::string>(), m.V.size());
+        if (!uv) return fail(uv.error());
+        m.uv = std::move(*uv);
+      }
+      c->helpers.push_back(std::move(m));
+    }
+  } catch (const nlohmann::json::exception& e) {
+    return fail(meta_path.string() + ": " + e.what());
+  }
+  return Ok{};
+}
+
 }  // namespace
 
 Result<CorpusData> read_corpus(const std::filesystem::path& dir, const std::function<void(int, int)>& progress) {
@@ -118,6 +173,7 @@ Result<CorpusData> read_corpus(const std::filesystem::path& dir, const std::func
   for (const auto& [name, v] : c.landmarks)
     if (v < 0 || v >= static_cast<int>(c.subjects[0].face.size()))
       return fail(meta_path.string() + ": landmark " + name + " index out of range");
+  if (auto st = read_template_extras(dir, meta, &c); !st) return st;
   return c;
 }
 

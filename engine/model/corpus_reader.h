@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mesh.h"
+#include "model/helper_mesh.h"
 #include "result.h"
 
 namespace facesculpt {
@@ -27,6 +28,9 @@ struct CorpusData {
   std::vector<std::vector<int>> face_F, skull_F, jaw_F;
   std::vector<CorpusSubject> subjects;
   std::map<std::string, int> landmarks;  // name -> face vertex
+  // Optional in the format (docs/corpus.md): empty when corpus.json names none.
+  std::vector<Vec2> face_uv;             // #V texture coordinates of the face topology
+  std::vector<HelperMesh> helpers;       // eyes, teeth, tongue at the corpus' mean head (no anchors)
 };
 
 // `progress(done, total)` may be empty.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mesh.h"
+#include "model/helper_mesh.h"
 
 namespace facesculpt {
 
@@ -63,9 +64,13 @@ struct SemanticDirection {
 };
 
 struct Model {
-  static constexpr int kFormatVersion = 1;
+  // 2 added the texture coordinates and the helper meshes; files of version 1 still load
+  // (without them).
+  static constexpr int kFormatVersion = 2;
+  static constexpr int kOldestFormatVersion = 1;
   std::vector<Vec3> mean_face;              // #V
   std::vector<std::vector<int>> faces;      // quads (or polygons)
+  std::vector<Vec2> uv;                     // #V texture coordinates (u, v), or empty: none known
   std::vector<Vec3> normals;                // #V
   std::map<std::string, int> landmarks;     // name -> vertex
   std::vector<int> mirror;                  // #V: the vertex at the mirrored position
@@ -76,6 +81,7 @@ struct Model {
   std::vector<AnatomicalSample> samples;
   BoneModel skull, jaw;
   std::vector<SemanticDirection> semantics;
+  std::vector<HelperMesh> helpers;          // eyes, teeth, tongue (may be empty)
   std::vector<std::string> training_ids, holdout_ids;
 };
 

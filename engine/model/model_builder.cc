@@ -108,6 +108,22 @@ BoneModel bone_model(const std::string& name, const std::vector<std::vector<Vec3
   return b;
 }
 
+// The corpus' helpers (at the mean of all its subjects) moved onto the model's mean face (of
+// the training subjects, subdivided) by their anchors' similarity fit; the anchors, corpus
+// vertices, keep their indices through subdivision (docs/design.md#helpers).
+std::vector<HelperMesh> helpers_at_mean(const CorpusData& corpus, const std::vector<Vec3>& mean_face) {
+  const int nv0 = static_cast<int>(corpus.subjects[0].face.size());
+  std::vector<Vec3> corpus_mean(nv0, Vec3::Zero());
+  for (const CorpusSubject& s : corpus.subjects)
+    for (int v = 0; v < nv0; ++v) corpus_mean[v] += s.face[v] / static_cast<double>(corpus.subjects.size());
+  std::vector<HelperMesh> out = corpus.helpers;
+  for (HelperMesh& h : out) {
+    h.anchors = nearest_skin_vertices(corpus_mean, nv0, h.V, kHelperAnchorCount);
+    h.V = transformed(similarity_fit(gather(corpus_mean, h.anchors), gather(mean_face, h.anchors)), h.V);
+  }
+  return out;
+}
+
 }  // namespace
 
 Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
@@ -146,6 +162,8 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
   m.normals = vertex_normals(m.mean_face, m.faces);
   m.landmarks = corpus.landmarks;
   m.mirror = mirror_map(m.mean_face);
+  if (!corpus.face_uv.empty()) m.uv = subdivide_uvs(sub, corpus.face_uv);
+  m.helpers = helpers_at_mean(corpus, m.mean_face);
 
   stage("laying out " + std::to_string(opt.patches) + " patches");
   PatchLayout L = layout_patches(m.mean_face, m.faces, opt.patches, opt.band, opt.seed);

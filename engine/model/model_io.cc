@@ -29,6 +29,11 @@ class Writer {
     for (const Vec3& v : V)
       for (int k = 0; k < 3; ++k) f64(v[k]);
   }
+  void vec2s(const std::vector<Vec2>& V) {
+    u64(V.size());
+    for (const Vec2& v : V)
+      for (int k = 0; k < 2; ++k) f64(v[k]);
+  }
   void ints(const std::vector<int>& v) {
     u64(v.size());
     for (int x : v) i32(x);
@@ -77,6 +82,14 @@ class Reader {
     std::vector<Vec3> V(n);
     for (auto& v : V)
       for (int k = 0; k < 3; ++k) v[k] = f64();
+    return V;
+  }
+  std::vector<Vec2> vec2s() {
+    uint64_t n = u64();
+    if (!need_items(n, 16)) return {};
+    std::vector<Vec2> V(n);
+    for (auto& v : V)
+      for (int k = 0; k < 2; ++k) v[k] = f64();
     return V;
   }
   std::vector<int> ints() {
@@ -244,7 +257,40 @@ std::vector<std::pair<std::string, std::string>> sections(const Model& m) {
       w.vec3s(d.jaw);
     }
   });
+  // Added in format 2, and only when the model has them: a reader finds no section for none.
+  if (!m.uv.empty()) add("UVCO", [&](Writer& w) { w.vec2s(m.uv); });
+  if (!m.helpers.empty())
+    add("HELP", [&](Writer& w) {
+      w.u64(m.helpers.size());
+      for (const HelperMesh& h : m.helpers) {
+        w.str(h.name);
+        w.vec3s(h.V);
+        w.polygons(h.F);
+        w.vec2s(h.uv);
+        w.i32(h.bone);
+        w.ints(h.anchors);
+      }
+    });
   return out;
+}
+
+// Indices inside the helpers stay in range (their faces over their own vertices, their anchors
+// on the face), what carries them is known.
+Status check_helpers(const Model& m, const std::string& where) {
+  const int nv = static_cast<int>(m.mean_face.size());
+  for (const HelperMesh& h : m.helpers) {
+    const int nh = static_cast<int>(h.V.size());
+    if (h.bone != kFollowsSkin && h.bone != kFollowsJaw && h.bone != kFollowsSkull) return fail(where + ": helper " + h.name + " has bone " + std::to_string(h.bone));
+    if (!h.uv.empty() && static_cast<int>(h.uv.size()) != nh)
+      return fail(where + ": helper " + h.name + ": texture coordinate count differs from its vertices'");
+    for (const auto& f : h.F)
+      for (int v : f)
+        if (v < 0 || v >= nh) return fail(where + ": helper " + h.name + ": face index out of range");
+    for (int v : h.anchors)
+      if (v < 0 || v >= nv) return fail(where + ": helper " + h.name + ": anchor vertex out of range");
+    if (h.bone == kFollowsSkin && h.anchors.size() < 3) return fail(where + ": helper " + h.name + " has fewer than 3 anchors");
+  }
+  return Ok{};
 }
 
 }  // namespace
@@ -271,9 +317,9 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
   if (bytes.size() < 20) return fail(where + ": truncated model file");
   Reader head(bytes.data() + 8, bytes.size() - 8);
   const uint32_t version = head.u32();
-  if (version != Model::kFormatVersion)
+  if (version < Model::kOldestFormatVersion || version > Model::kFormatVersion)
     return fail(where + ": model format version " + std::to_string(version) + " is not supported (this build reads " +
-                std::to_string(Model::kFormatVersion) + ")");
+                std::to_string(Model::kOldestFormatVersion) + " to " + std::to_string(Model::kFormatVersion) + ")");
   const uint32_t count = head.u32();
   // Walk the section table first: sizes must fit the file exactly, then the checksum must match.
   size_t pos = 16;
@@ -372,6 +418,20 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
         d.jaw = r.vec3s();
         m.semantics.push_back(std::move(d));
       }
+    } else if (tag == "UVCO") {
+      m.uv = r.vec2s();
+    } else if (tag == "HELP") {
+      uint64_t n = r.u64();
+      for (uint64_t i = 0; i < n && r.ok(); ++i) {
+        HelperMesh h;
+        h.name = r.str();
+        h.V = r.vec3s();
+        h.F = r.polygons();
+        h.uv = r.vec2s();
+        h.bone = r.i32();
+        h.anchors = r.ints();
+        m.helpers.push_back(std::move(h));
+      }
     } else {
       continue;  // a section from a newer minor writer: skipped
     }
@@ -384,6 +444,8 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
   for (const auto& f : m.faces)
     for (int v : f)
       if (v < 0 || v >= nv) return fail(where + ": face index out of range");
+  if (!m.uv.empty() && static_cast<int>(m.uv.size()) != nv) return fail(where + ": texture coordinate count differs from the face's");
+  if (auto st = check_helpers(m, where); !st) return st;
   for (const Patch& p : m.patches) {
     if (p.weight.size() != p.vertices.size() || p.mean.rows() != static_cast<Eigen::Index>(p.vertices.size()) ||
         p.modes.rows() != 3 * p.mean.rows())

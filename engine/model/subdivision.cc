@@ -107,13 +107,24 @@ Subdivision catmull_clark(int nv, const std::vector<std::vector<int>>& F, int le
   return total;
 }
 
-std::vector<Vec3> subdivide_positions(const Subdivision& s, const std::vector<Vec3>& V) {
-  Eigen::MatrixX3d X(V.size(), 3);
+namespace {
+
+// Rows y = S x of per-vertex vectors (positions, texture coordinates): one stencil for all.
+template <int D>
+std::vector<Eigen::Matrix<double, D, 1>> apply_stencil(const Subdivision& s,
+                                                       const std::vector<Eigen::Matrix<double, D, 1>>& V) {
+  Eigen::Matrix<double, Eigen::Dynamic, D> X(V.size(), D);
   for (size_t i = 0; i < V.size(); ++i) X.row(i) = V[i].transpose();
-  Eigen::MatrixX3d Y = s.S * X;
-  std::vector<Vec3> out(Y.rows());
+  const Eigen::Matrix<double, Eigen::Dynamic, D> Y = s.S * X;
+  std::vector<Eigen::Matrix<double, D, 1>> out(Y.rows());
   for (Eigen::Index i = 0; i < Y.rows(); ++i) out[i] = Y.row(i).transpose();
   return out;
 }
+
+}  // namespace
+
+std::vector<Vec3> subdivide_positions(const Subdivision& s, const std::vector<Vec3>& V) { return apply_stencil<3>(s, V); }
+
+std::vector<Vec2> subdivide_uvs(const Subdivision& s, const std::vector<Vec2>& uv) { return apply_stencil<2>(s, uv); }
 
 }  // namespace facesculpt

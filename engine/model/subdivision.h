@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mesh.h"
+#include "model/helper_mesh.h"
 
 namespace facesculpt {
 
@@ -23,5 +24,11 @@ Subdivision catmull_clark(int vertex_count, const std::vector<std::vector<int>>&
 Subdivision catmull_clark(int vertex_count, const std::vector<std::vector<int>>& F, int levels);
 
 std::vector<Vec3> subdivide_positions(const Subdivision& s, const std::vector<Vec3>& V);
+
+// Texture coordinates (#V by 2) by the same stencil as the positions, so that a refined vertex
+// sits at the same place of the texture as of the surface (#V' by 2). Across a UV seam the
+// template has one coordinate per vertex (docs/model.md#uv), and the refined seam faces
+// interpolate between the two sides as the coarse ones do.
+std::vector<Vec2> subdivide_uvs(const Subdivision& s, const std::vector<Vec2>& uv);
 
 }  // namespace facesculpt

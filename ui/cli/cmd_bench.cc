@@ -134,7 +134,7 @@ void print_scaling(const std::vector<ScalingPoint>& points, bool json) {
   for (const ScalingPoint& p : points) groups[{p.backend, p.scenario}].push_back(p);
   if (!json) std::printf("\nscaling (time per vertex, largest model / smallest):\n");
   for (auto& [key, list] : groups) {
-    std::sort(list.begin(), list.end(), [](const auto& a, const auto& b) { return a.vertices < b.vertices; });
+    std::stable_sort(list.begin(), list.end(), [](const auto& a, const auto& b) { return a.vertices < b.vertices; });
     const double ratio = list.back().ms_per_kvertex / list.front().ms_per_kvertex;
     if (json) {
       nlohmann::ordered_json j = {{"scaling", key.second}, {"backend", key.first},

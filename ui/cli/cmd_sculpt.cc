@@ -58,11 +58,24 @@ int check_outputs(const Args& args) {
   return 0;
 }
 
+// The face to export; a glTF also gets the semantic sliders as morph targets, solved on a
+// replay over `source`, the model as loaded (the editor's own copy is rewritten by bakes).
+Result<ExportedHead> head_to_export(const std::filesystem::path& out, const Model& source, const Editor& editor) {
+  ExportedHead head = exported_head(editor);
+  if (out.extension() == ".obj") return head;
+  auto morphs = slider_morphs(source, editor);
+  if (!morphs) return fail(morphs.error());
+  head.morphs = std::move(*morphs);
+  return head;
+}
+
 // The outputs asked for, each written whole or not at all.
-Status write_outputs(const Args& args, const Editor& editor, const std::string& model_id, const SolverBackend& solver,
-                     const json& report, double seconds) {
+Status write_outputs(const Args& args, const Model& source, const Editor& editor, const std::string& model_id,
+                     const SolverBackend& solver, const json& report, double seconds) {
   if (args.has("out")) {
-    if (auto st = export_head(args.get("out"), exported_head(editor)); !st) return st;
+    auto head = head_to_export(args.get("out"), source, editor);
+    if (!head) return fail(head.error());
+    if (auto st = export_head(args.get("out"), *head); !st) return st;
   }
   if (args.has("save"))
     if (auto st = write_session(args.get("save"), session_of(editor, model_id, solver.name)); !st) return st;
@@ -106,6 +119,7 @@ int run_sculpt(int argc, char** argv) {
   }
   if (int code = check_outputs(*args); code) return code;
 
+  const Model source = *model;  // for the morph targets' replay (the editor's copy changes at bakes)
   Editor editor(std::move(*model), prior.seed);
   auto solver = make_solver_backend(editor.model(), backend, args->get("device"));
   if (!solver) return std::fprintf(stderr, "facesculpt sculpt: %s\n", solver.error().c_str()), 2;
@@ -136,7 +150,7 @@ int run_sculpt(int argc, char** argv) {
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  if (auto st = write_outputs(*args, editor, model_id, *solver, report, seconds); !st)
+  if (auto st = write_outputs(*args, source, editor, model_id, *solver, report, seconds); !st)
     return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   if (!quiet) std::fprintf(stderr, "sculpt: %zu ops in %.2f s\n", editor.log().size(), seconds);
   return 0;
