@@ -300,6 +300,36 @@ TEST_F(ModelTest, HostileCountsAreRefusedBeforeAllocating) {
   EXPECT_EQ(bad.error().find('\n'), std::string::npos) << bad.error();
 }
 
+// A matrix of 0 rows and 2^40 columns passes every check on its product (0 bytes to read):
+// the reader must refuse it before it loops over the columns (found by fuzz_model as a timeout).
+TEST_F(ModelTest, AnEmptyMatrixWithAHugeDimensionIsRefused) {
+  std::string bytes = model_bytes(*model_);
+  const size_t ptch = bytes.find("PTCH");
+  ASSERT_NE(ptch, std::string::npos);
+  const Patch& p = model_->patches[0];
+  // Tag and section size, the patch count, then patch 0: its vertices, weights, neighbours and
+  // centroid, then the mean's rows and columns.
+  size_t at = ptch + 12 + 8;
+  at += 8 + 4 * p.vertices.size();
+  at += 8 + 8 * p.weight.size();
+  at += 8 + 4 * p.neighbours.size();
+  at += 8 + 24;
+  uint64_t rows = 0, cols = 0;
+  std::memcpy(&rows, &bytes[at], 8);
+  std::memcpy(&cols, &bytes[at + 8], 8);
+  ASSERT_EQ(rows, p.vertices.size());  // the offsets above are right
+  ASSERT_EQ(cols, 3u);
+  rows = 0;
+  cols = 1ull << 40;
+  std::memcpy(&bytes[at], &rows, 8);
+  std::memcpy(&bytes[at + 8], &cols, 8);
+  const uint32_t crc = uint32_t(crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), uInt(bytes.size() - 4)));
+  std::memcpy(&bytes[bytes.size() - 4], &crc, 4);
+  auto bad = model_from_bytes(bytes, "m");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().rfind("m: ", 0), 0u) << bad.error();
+}
+
 TEST_F(ModelTest, SubdivideOneQuadruplesTheFaceAndStillBuilds) {
   BuildOptions o;
   o.patches = 40;

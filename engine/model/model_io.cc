@@ -60,6 +60,8 @@ class Writer {
   std::string buf_;
 };
 
+constexpr uint64_t kMaxDimension = 1ull << 31;  // rows or columns of a stored matrix
+
 class Reader {
  public:
   Reader(const char* p, size_t n) : p_(p), end_(p + n) {}
@@ -108,8 +110,12 @@ class Reader {
   }
   Eigen::MatrixXd matrix() {
     uint64_t r = u64(), c = u64();
+    // Each dimension bounded on its own too: 0 x 2^40 passes the product's checks, and the
+    // fill loop below would then turn over the empty columns for hours (found by fuzz_model).
+    if (r > kMaxDimension || c > kMaxDimension) { ok_ = false; return {}; }
     if (c != 0 && r > (1ull << 40) / c) { ok_ = false; return {}; }
     if (!need_items(r * c, 8)) return {};
+    if (r == 0 || c == 0) return Eigen::MatrixXd(Eigen::Index(r), Eigen::Index(c));
     Eigen::MatrixXd M(r, c);
     for (uint64_t j = 0; j < c; ++j)
       for (uint64_t i = 0; i < r; ++i) M(i, j) = f64();
