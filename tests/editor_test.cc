@@ -66,6 +66,36 @@ class EditorTest : public ::testing::Test {
 };
 Model* EditorTest::model_ = nullptr;
 
+// How the skin over one bone followed it between two states: over the samples of `bone` whose
+// bone point moved more than `min_move` mm, how many skin vertices moved the same way, the skin's
+// move along the bone's summed, the bone's move summed; and the skin's move over the other bone.
+struct SkinOverBone {
+  int moved = 0, same_way = 0, other_samples = 0;
+  double along = 0, bone_move = 0, other_skin = 0;
+};
+SkinOverBone skin_over_bone(const Model& m, const std::vector<Vec3>& before, const std::vector<Vec3>& after,
+                            const BoneState& bones0, const BoneState& bones1, int bone, double min_move) {
+  SkinOverBone f;
+  for (const AnatomicalSample& a : m.samples) {
+    const Vec3 ds = after[a.vertex] - before[a.vertex];
+    if (a.bone != bone) {
+      f.other_skin += ds.norm(), ++f.other_samples;
+      continue;
+    }
+    const BoneModel& bm = bone == 0 ? m.skull : m.jaw;
+    Vec3 b0, b1, n;
+    sample_on_bone(a, bm, bone == 0 ? bones0.skull : bones0.jaw, &b0, &n);
+    sample_on_bone(a, bm, bone == 0 ? bones1.skull : bones1.jaw, &b1, &n);
+    const Vec3 db = b1 - b0;
+    if (db.norm() < min_move) continue;
+    ++f.moved;
+    f.same_way += ds.dot(db) > 0;
+    f.along += ds.dot(db.normalized());
+    f.bone_move += db.norm();
+  }
+  return f;
+}
+
 TEST_F(EditorTest, DragReachesItsTargetAndStaysInsideItsRegion) {
   const int v = landmark("nose_tip");
   const auto before = editor_->face();
@@ -184,10 +214,16 @@ TEST_F(EditorTest, AgeGloballyAgesTheFaceAndMovesTheBones) {
   const double years = num / den;
   EXPECT_GT(years, 12);
   EXPECT_LT(years, 28);
-  double bone_moved = 0;
-  for (size_t v = 0; v < bones0.skull.size(); ++v)
-    bone_moved = std::max(bone_moved, (editor_->bones().skull[v] - bones0.skull[v]).norm());
-  EXPECT_GT(bone_moved, 0.1);
+  // The bones age with the face, and the skin over them goes along (E_A keeps the tissue):
+  // where a sample's bone point moved over 0.5 mm the skin moved the same way, by a good share
+  // of the bone's move, on both bones (measured on the fixture: skull 745 of 747 the same way,
+  // 1.09 of the bone's move along it; jaw 52 of 66, 0.77).
+  for (int bone : {0, 1}) {
+    const SkinOverBone f = skin_over_bone(*model_, before, after, bones0, editor_->bones(), bone, 0.5);
+    ASSERT_GT(f.moved, 10) << "samples on bone " << bone << " whose bone point moved over 0.5 mm";
+    EXPECT_GT(f.same_way, 0.7 * f.moved) << "bone " << bone;
+    EXPECT_GT(f.along / f.bone_move, 0.5) << "bone " << bone << ": the skin's move along the bone's, as a share of it";
+  }
 }
 
 TEST_F(EditorTest, LocalSemanticEditStaysInItsRegion) {
@@ -221,30 +257,12 @@ TEST_F(EditorTest, ABonePcaSliderChangesTheSkinOverThatBone) {
   // Where the skull moved, the skin over it follows (E_A keeps the tissue's thickness): at the
   // skull's samples that moved over 1 mm the skin moves the same way, by a good share; over
   // the jaw, which the skull's mode leaves, it stays.
-  int moved = 0, same_way = 0;
-  double along = 0, bone_move = 0, jaw_skin = 0;
-  int jaw_samples = 0;
-  for (const AnatomicalSample& a : model_->samples) {
-    const Vec3 ds = after[a.vertex] - before[a.vertex];
-    if (a.bone == 1) {
-      jaw_skin += ds.norm(), ++jaw_samples;
-      continue;
-    }
-    Vec3 b0, b1, n;
-    sample_on_bone(a, model_->skull, bones0.skull, &b0, &n);
-    sample_on_bone(a, model_->skull, editor_->bones().skull, &b1, &n);
-    const Vec3 db = b1 - b0;
-    if (db.norm() < 1.0) continue;
-    ++moved;
-    same_way += ds.dot(db) > 0;
-    along += ds.dot(db.normalized());
-    bone_move += db.norm();
-  }
-  ASSERT_GT(moved, 50) << "skull samples that moved over 1 mm";
-  EXPECT_GT(same_way, 0.9 * moved);
-  EXPECT_GT(along / bone_move, 0.5) << "the skin's move along the bone's, as a share of it";
-  ASSERT_GT(jaw_samples, 0);
-  EXPECT_LT(jaw_skin / jaw_samples, 0.5 * bone_move / moved);
+  const SkinOverBone skull = skin_over_bone(*model_, before, after, bones0, editor_->bones(), 0, 1.0);
+  ASSERT_GT(skull.moved, 50) << "skull samples that moved over 1 mm";
+  EXPECT_GT(skull.same_way, 0.9 * skull.moved);
+  EXPECT_GT(skull.along / skull.bone_move, 0.5) << "the skin's move along the bone's, as a share of it";
+  ASSERT_GT(skull.other_samples, 0);
+  EXPECT_LT(skull.other_skin / skull.other_samples, 0.5 * skull.bone_move / skull.moved);
 }
 
 TEST_F(EditorTest, BakeKeepsTheFaceAndLeavesNoEnergy) {
