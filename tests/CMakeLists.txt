@@ -118,7 +118,7 @@ endif()
 # editor on the CPU solver and, with Vulkan, a few on the Vulkan backend; a short run here, the
 # long one by FACESCULPT_SOAK_SEQUENCES.
 add_executable(soak_tests soak_test.cc)
-target_link_libraries(soak_tests PRIVATE facesculpt_core facesculpt_features GTest::gtest_main)
+target_link_libraries(soak_tests PRIVATE facesculpt_core facesculpt_features facesculpt_ui_common GTest::gtest_main)
 if(FACESCULPT_HAVE_VULKAN)
   target_link_libraries(soak_tests PRIVATE facesculpt_vulkan)
 endif()

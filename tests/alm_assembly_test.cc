@@ -59,8 +59,7 @@ TEST_F(AlmAssemblyTest, MatchesTheResidualBlocks) {
   AlmWorkspace w1, w3;
   AlmAssembly one(m, bones, c, topo, &w1, 1), three(m, bones, c, topo, &w3, 3);
   EXPECT_EQ(one.residual_count(), reference.residual_count());
-  const double e1 = one.normal_equations(params, &H1, &g1);
-  EXPECT_NEAR(e1, e_ref, 1e-11 * e_ref);
+  one.normal_equations(params, &H1, &g1);
   EXPECT_NEAR(one.energy(params), e_ref, 1e-11 * e_ref);
   double scale = 0;
   const double dH = max_block_difference(H_ref, H1, &scale);
@@ -68,7 +67,7 @@ TEST_F(AlmAssemblyTest, MatchesTheResidualBlocks) {
   EXPECT_LT((g1 - g_ref).cwiseAbs().maxCoeff(), 1e-9 * g_ref.cwiseAbs().maxCoeff());
 
   // Three threads: the same numbers to the last bit.
-  EXPECT_EQ(three.normal_equations(params, &H3, &g3), e1);
+  three.normal_equations(params, &H3, &g3);
   EXPECT_EQ(max_block_difference(H1, H3, &scale), 0.0);
   EXPECT_EQ((g1 - g3).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ(three.energy(params), one.energy(params));

@@ -43,6 +43,7 @@
 #include "editor/session.h"
 #include "model/model_io.h"
 #include "solver/gauss_newton.h"
+#include "solver_backend.h"
 #if FACESCULPT_HAVE_VULKAN
 #include "vulkan_solver.h"
 #endif
@@ -1121,22 +1122,19 @@ TEST_F(SoakTest, RandomEditSequencesOnTheCpu) {
 TEST_F(SoakTest, RandomEditSequencesOnVulkan) {
   const long n = env_long("FACESCULPT_SOAK_VULKAN_SEQUENCES", 3);
   if (n <= 0) GTEST_SKIP() << "FACESCULPT_SOAK_VULKAN_SEQUENCES=0";
-  ContextOptions co;
-  co.validation = true;
-  auto ctx = VulkanContext::create(co);
-  ASSERT_TRUE(ctx.ok()) << ctx.error();
-  std::unique_ptr<VulkanContext> context = std::move(*ctx);
   Editor editor(*model_, 1);
-  auto vs = VulkanSolver::create(context.get(), editor.model());
-  ASSERT_TRUE(vs.ok()) << vs.error();
-  editor.set_solver(vs->get());
+  auto backend = make_solver_backend(editor.model(), "vulkan", "", /*validation=*/true);
+  ASSERT_TRUE(backend.ok()) << backend.error();
+  ASSERT_NE(backend->vulkan, nullptr) << backend->fallback_note;
+  VulkanSolver* vs = backend->vulkan;
+  editor.set_solver(vs);
   // Seeds of their own (1,000,001 on), so the CPU run's sequences are not repeated.
-  const Stats st = soak(*shared_, &editor, vs->get(), "vulkan", env_long("FACESCULPT_SOAK_SEED", 1000001), n,
+  const Stats st = soak(*shared_, &editor, vs, "vulkan", env_long("FACESCULPT_SOAK_SEED", 1000001), n,
                         int(env_long("FACESCULPT_SOAK_OPS", 25)), int(env_long("FACESCULPT_SOAK_REPLAY_EVERY", 3)));
   EXPECT_EQ(st.unexpected, 0);
   EXPECT_GT(st.solved, 0);
   EXPECT_LT(st.turned_total / (double(shared_->triangles.size()) * std::max(1L, st.shape_checked)), kTurnedOverall);
-  EXPECT_EQ(context->validation_messages(), 0) << context->last_validation_message();
+  EXPECT_EQ(backend->context->validation_messages(), 0) << backend->context->last_validation_message();
 }
 #endif
 
@@ -1218,15 +1216,12 @@ TEST_F(SoakTest, AGesturesMovesKeepItsRegion) {
 // (the studio draws it) jumped back from the last frame by the whole drag (8.1 mm in the soak,
 // 7.3 mm here), until the next move.
 TEST_F(SoakTest, ARefusedMoveLeavesTheDevicesFaceWhereTheGestureIs) {
-  ContextOptions co;
-  co.validation = true;
-  auto ctx = VulkanContext::create(co);
-  ASSERT_TRUE(ctx.ok()) << ctx.error();
-  std::unique_ptr<VulkanContext> context = std::move(*ctx);
   Editor editor(*model_, 1);
-  auto vs = VulkanSolver::create(context.get(), editor.model());
-  ASSERT_TRUE(vs.ok()) << vs.error();
-  editor.set_solver(vs->get());
+  auto backend = make_solver_backend(editor.model(), "vulkan", "", /*validation=*/true);
+  ASSERT_TRUE(backend.ok()) << backend.error();
+  ASSERT_NE(backend->vulkan, nullptr) << backend->fallback_note;
+  VulkanSolver* vs = backend->vulkan;
+  editor.set_solver(vs);
   const int nose = model_->landmarks.at("nose_tip");
   ops::Drag drag;
   drag.point.vertex = nose;
@@ -1234,7 +1229,7 @@ TEST_F(SoakTest, ARefusedMoveLeavesTheDevicesFaceWhereTheGestureIs) {
   ASSERT_TRUE(editor.apply(drag, Gesture::kBegin).ok());
   drag.by = Vec3(0, 0, 8);
   ASSERT_TRUE(editor.apply(drag, Gesture::kMove).ok());
-  auto shown = (*vs)->read_face();
+  auto shown = vs->read_face();
   ASSERT_TRUE(shown.ok()) << shown.error();
   ASSERT_GT(((*shown)[nose] - model_->mean_face[nose]).norm(), 4.0);  // the frame's face, not the editor's
   ops::Drag other = drag;
@@ -1248,7 +1243,7 @@ TEST_F(SoakTest, ARefusedMoveLeavesTheDevicesFaceWhereTheGestureIs) {
     auto r = editor.apply(op, g);
     ASSERT_FALSE(r.ok()) << edit_op_to_json(op).dump();
     EXPECT_NE(r.error().find("no gesture"), std::string::npos) << r.error();
-    auto now = (*vs)->read_face();
+    auto now = vs->read_face();
     ASSERT_TRUE(now.ok());
     EXPECT_TRUE(*now == *shown) << r.error() << ": the device's face moved by " << max_distance(*now, *shown) << " mm";
     EXPECT_TRUE(editor.in_gesture());

@@ -111,13 +111,17 @@ Status Editor::restore(State s) {
   return on_cpu_if_device_failed(st);
 }
 
-// A backend call that failed on its device (not on its request) is no failure for the editor:
-// the CPU reference takes over, and it needs nothing handed over (the state is the host's).
-Status Editor::on_cpu_if_device_failed(Status st) {
-  if (st || st.kind() != ErrorKind::kDevice || solver_ == &cpu_) return st;
-  use_cpu(st.error());
-  return Ok{};
+// Whether a failed call failed on the solver's device (not on its request); if so the CPU
+// reference takes over, and it needs nothing handed over (the state is the host's).
+template <class R>
+bool Editor::falls_back(const R& r) {
+  if (r || r.kind() != ErrorKind::kDevice || solver_ == &cpu_) return false;
+  use_cpu(r.error());
+  return true;
 }
+
+// Such a failure of a backend call is no failure for the editor.
+Status Editor::on_cpu_if_device_failed(Status st) { return falls_back(st) ? Status(Ok{}) : st; }
 
 Editor::MoveState Editor::move_state() const {
   return {state_.drags, state_.projections, state_.sliders, state_.skull_pc, state_.jaw_pc, state_.jaw_translate,
@@ -196,8 +200,7 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   gesture_phase_ = Gesture::kWhole;
   if (!r) {
     // A failed device, not a bad op: the state goes back on the CPU, and the op runs there.
-    const bool device = r.kind() == ErrorKind::kDevice && solver_ != &cpu_;
-    if (device) use_cpu(r.error());
+    const bool device = falls_back(r);
     const Status st = before ? restore(std::move(*before)) : restore_move(std::move(*move_before));
     if (!st) return fail(r.error() + "; and restoring: " + st.error());
     draws_ = draws;
@@ -330,8 +333,7 @@ Status Editor::submit(const EditOp& op) {
   opt.max_iterations = options_.gesture_iterations;
   opt.pcg_tolerance = options_.gesture_pcg_tolerance;
   if (auto st = solver_->submit_kept(state_.bones, constraints(), opt); !st) {
-    const bool device = st.kind() == ErrorKind::kDevice;
-    if (device) use_cpu(st.error());
+    const bool device = falls_back(st);
     if (auto back = undo(st); !back) return back;
     if (!device) return st.error_with(name + ": ");
     // The move again on the CPU, blocking: the host's next poll finds it done.
@@ -357,8 +359,7 @@ Result<std::optional<OpReport>> Editor::poll(bool wait) {
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - p.t0).count();
   Result<OpReport> r = rep ? checked_report(p.name, **rep, ms) : Result<OpReport>(rep.error_with(p.name + ": "));
   if (!r) {  // as apply() does with a failed move, and on a failed device the move again on the CPU
-    const bool device = r.kind() == ErrorKind::kDevice && solver_ != &cpu_;
-    if (device) use_cpu(r.error());
+    const bool device = falls_back(r);
     if (auto st = restore_move(std::move(p.before)); !st) return fail(r.error() + "; and restoring: " + st.error());
     if (!device) return r;
     auto again = apply(p.op, Gesture::kMove);

@@ -195,6 +195,8 @@ class Editor {
   std::string backend_note_;
   void use_cpu(const std::string& why);
   Status on_cpu_if_device_failed(Status st);
+  template <class R>
+  bool falls_back(const R& r);
   uint64_t seed_;
   uint64_t draws_ = 0;  // random draws so far: each region's holds differ, reproducibly
   int solve_iterations_ = 30;  // of the op being applied: fewer while a gesture moves

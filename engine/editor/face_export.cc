@@ -110,6 +110,18 @@ int push_accessor(tinygltf::Model* m, tinygltf::Accessor a) {
   return static_cast<int>(m->accessors.size()) - 1;
 }
 
+// An accessor over a new view of `bytes` of `data`: `count` elements of `type` (VEC3, ...) with
+// components of `component` (FLOAT, ...), not yet pushed (a caller may add bounds).
+tinygltf::Accessor view_accessor(tinygltf::Model* m, const void* data, size_t bytes, int target, int component,
+                                 size_t count, int type) {
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, data, bytes, target);
+  a.componentType = component;
+  a.count = count;
+  a.type = type;
+  return a;
+}
+
 // The float32 bounds of V (#N by 3), as a reader recomputes them from the stored floats.
 void float_bounds(const std::vector<Vec3>& V, std::vector<double>* lo, std::vector<double>* hi) {
   Vec3 a = Vec3::Constant(1e300), b = Vec3::Constant(-1e300);
@@ -126,11 +138,8 @@ int add_vec3_accessor(tinygltf::Model* m, const std::vector<Vec3>& V, bool bound
   f.reserve(V.size() * 3);
   for (const Vec3& v : V)
     for (int c = 0; c < 3; ++c) f.push_back(float(v[c]));
-  tinygltf::Accessor a;
-  a.bufferView = add_view(m, f.data(), f.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
-  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  a.count = V.size();
-  a.type = TINYGLTF_TYPE_VEC3;
+  tinygltf::Accessor a = view_accessor(m, f.data(), f.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER,
+                                       TINYGLTF_COMPONENT_TYPE_FLOAT, V.size(), TINYGLTF_TYPE_VEC3);
   if (bounds) float_bounds(V, &a.minValues, &a.maxValues);
   return push_accessor(m, std::move(a));
 }
@@ -140,12 +149,8 @@ int add_uv_accessor(tinygltf::Model* m, const std::vector<Vec2>& uv) {
   std::vector<float> f;
   f.reserve(uv.size() * 2);
   for (const Vec2& t : uv) f.insert(f.end(), {float(t.x()), float(1.0 - t.y())});
-  tinygltf::Accessor a;
-  a.bufferView = add_view(m, f.data(), f.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
-  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  a.count = uv.size();
-  a.type = TINYGLTF_TYPE_VEC2;
-  return push_accessor(m, std::move(a));
+  return push_accessor(m, view_accessor(m, f.data(), f.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER,
+                                       TINYGLTF_COMPONENT_TYPE_FLOAT, uv.size(), TINYGLTF_TYPE_VEC2));
 }
 
 // JOINTS_0 and WEIGHTS_0 of a part: a face vertex on the jaw and head by its jaw weight, any
@@ -170,16 +175,10 @@ std::pair<int, int> add_skin_attributes(tinygltf::Model* m, const Part& p) {
       weights[4 * i + 1] = 1.f - jaw;
     }
   }
-  tinygltf::Accessor ja;
-  ja.bufferView = add_view(m, joints.data(), joints.size(), TINYGLTF_TARGET_ARRAY_BUFFER);
-  ja.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
-  ja.count = n;
-  ja.type = TINYGLTF_TYPE_VEC4;
-  tinygltf::Accessor wa;
-  wa.bufferView = add_view(m, weights.data(), weights.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
-  wa.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  wa.count = n;
-  wa.type = TINYGLTF_TYPE_VEC4;
+  tinygltf::Accessor ja = view_accessor(m, joints.data(), joints.size(), TINYGLTF_TARGET_ARRAY_BUFFER,
+                                        TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, n, TINYGLTF_TYPE_VEC4);
+  tinygltf::Accessor wa = view_accessor(m, weights.data(), weights.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER,
+                                        TINYGLTF_COMPONENT_TYPE_FLOAT, n, TINYGLTF_TYPE_VEC4);
   const int j = push_accessor(m, std::move(ja));
   return {j, push_accessor(m, std::move(wa))};
 }
@@ -223,12 +222,8 @@ int add_target_accessor(tinygltf::Model* m, const std::vector<Vec3>& delta) {
 int add_indices(tinygltf::Model* m, const std::vector<Triangle>& T) {
   std::vector<uint32_t> idx;
   for (const Triangle& t : T) idx.insert(idx.end(), {uint32_t(t.a), uint32_t(t.b), uint32_t(t.c)});
-  tinygltf::Accessor ia;
-  ia.bufferView = add_view(m, idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-  ia.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-  ia.count = idx.size();
-  ia.type = TINYGLTF_TYPE_SCALAR;
-  return push_accessor(m, std::move(ia));
+  return push_accessor(m, view_accessor(m, idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
+                                       TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, idx.size(), TINYGLTF_TYPE_SCALAR));
 }
 
 // Metallic-roughness materials, untextured (the texture coordinates are MakeHuman's layout, for

@@ -189,13 +189,12 @@ double AlmAssembly::energy(const std::vector<PatchParams>& P) {
   return e;
 }
 
-double AlmAssembly::normal_equations(const std::vector<PatchParams>& P, BlockSparseMatrix* H, Eigen::VectorXd* g) {
+void AlmAssembly::normal_equations(const std::vector<PatchParams>& P, BlockSparseMatrix* H, Eigen::VectorXd* g) {
   predict(P, true);
   const int K = int(model_.patches.size()), n = n_;
   for (auto& row : H->blocks)
     for (auto& b : row) b.setZero();
   g->setZero(K * n);
-  std::vector<double> partial(K, 0.0);
   const double w = w_overlap_;
   parallel_for(K, threads_, [&](int a) {
     Eigen::MatrixXd& Haa = H->at(a, a);
@@ -206,7 +205,6 @@ double AlmAssembly::normal_equations(const std::vector<PatchParams>& P, BlockSpa
       others_.evaluate(others_.terms()[t], P[a], nullptr, &r, &J, nullptr);
       Haa.noalias() += J.transpose().lazyProduct(J);
       ga.noalias() += J.transpose().lazyProduct(r);
-      partial[a] += r.squaredNorm();
     }
     if (!(w > 0)) return;
     // The overlap rows of patch a's shared vertices, kChunk vertices at a time, scaled so
@@ -245,9 +243,6 @@ double AlmAssembly::normal_equations(const std::vector<PatchParams>& P, BlockSpa
       H->at(b, a) = Hab.transpose();
     }
   });
-  double e = overlap_energy();
-  for (double s : partial) e += s;
-  return e;
 }
 
 }  // namespace facesculpt

@@ -65,8 +65,8 @@ class AlmAssembly {
 
   int residual_count() const;  // as AlmProblem's with the overlap as pairs
   double energy(const std::vector<PatchParams>& params);
-  // H (with normal_equations_structure's blocks) and g at params; returns E there.
-  double normal_equations(const std::vector<PatchParams>& params, BlockSparseMatrix* H, Eigen::VectorXd* g);
+  // H (with normal_equations_structure's blocks) and g at params.
+  void normal_equations(const std::vector<PatchParams>& params, BlockSparseMatrix* H, Eigen::VectorXd* g);
 
  private:
   // x_ at params (and the Jacobian parts p_ = R u, B_ = R D if asked), then xbar_.
