@@ -62,6 +62,7 @@ add_library(facesculpt_core
   engine/model/model_io.cc
   engine/solver/solver.cc
   engine/solver/alm_assembly.cc
+  engine/solver/bone_fit.cc
   engine/solver/alm_problem.cc
   engine/solver/gauss_newton.cc
   engine/bench/scenarios.cc

@@ -472,6 +472,56 @@ TEST_F(EditorTest, ATwoDDragIsRefusedWhileSymmetryIsOn) {
 }
 
 
+// Bones that follow the skin: with bones_follow on, a chin pulled 6 mm forward brings the jaw
+// forward under it (more than the skull), through the jaw's PCA coefficients; off, as by
+// default, the bones stay. Undo gives the bones back exactly; the log replays to the same face.
+TEST_F(EditorTest, WithBonesFollowingAChinPulledForwardMovesTheJaw) {
+  const int chin = landmark("pogonion");
+  const BoneState rest = editor_->bones();
+  const Vec3 to = model_->mean_face[chin] + Vec3(0, 0, 6);
+  ASSERT_TRUE(drag(chin, to).ok());
+  EXPECT_EQ(editor_->bones().jaw, rest.jaw);  // off by default: the paper's behaviour
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
+
+  ASSERT_TRUE(editor_->apply(ops::BonesFollow{true}).ok());
+  EXPECT_TRUE(editor_->bones_follow());
+  auto r = drag(chin, to);
+  ASSERT_TRUE(r.ok()) << r.error();
+  const BoneState& b = editor_->bones();
+  // The jaw's front (its vertices within 15 mm of the chin's nearest jaw vertex) and the skull.
+  auto mean_dz = [](const std::vector<Vec3>& now, const std::vector<Vec3>& was, const std::vector<int>& which) {
+    double dz = 0;
+    for (int i : which) dz += (now[i] - was[i]).z() / which.size();
+    return dz;
+  };
+  int nearest = 0;
+  for (size_t i = 0; i < rest.jaw.size(); ++i)
+    if ((rest.jaw[i] - model_->mean_face[chin]).norm() < (rest.jaw[nearest] - model_->mean_face[chin]).norm()) nearest = int(i);
+  std::vector<int> front, skull(rest.skull.size());
+  for (size_t i = 0; i < rest.jaw.size(); ++i)
+    if ((rest.jaw[i] - rest.jaw[nearest]).norm() < 15) front.push_back(int(i));
+  for (size_t i = 0; i < skull.size(); ++i) skull[i] = int(i);
+  const double jaw_dz = mean_dz(b.jaw, rest.jaw, front), skull_dz = mean_dz(b.skull, rest.skull, skull);
+  double coefficients = 0;
+  for (int k = 0; k < int(model_->jaw.variance.size()); ++k) coefficients += std::abs(editor_->bone_coefficient(1, k));
+  std::printf("chin +6 mm with bones following: the jaw's front %.2f mm forward, the skull %.2f mm; |jaw pc|_1 %.2f; "
+              "%d GN its, %.0f ms\n", jaw_dz, skull_dz, coefficients, r->gn_iterations, r->solve_ms);
+  EXPECT_GT(jaw_dz, 0.5);
+  EXPECT_GT(jaw_dz, 2 * std::abs(skull_dz));
+  EXPECT_GT(editor_->face()[chin].z() - model_->mean_face[chin].z(), 5.0);  // and the chin still lands
+
+  const std::vector<Vec3> face = editor_->face();
+  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
+  EXPECT_EQ(editor_->bones().jaw, rest.jaw);
+  EXPECT_EQ(editor_->bones().skull, rest.skull);
+  Editor replayed(*model_, 7);
+  replayed.set_solver(&solver_);
+  ASSERT_TRUE(editor_->apply(ops::Redo{}).ok());
+  for (const EditOp& op : editor_->log()) ASSERT_TRUE(replayed.apply(op).ok());
+  EXPECT_EQ(replayed.face(), face);
+  EXPECT_EQ(replayed.bones().jaw, editor_->bones().jaw);
+}
+
 TEST_F(EditorTest, RandomFacesAreReproducibleAndWithinTheCorpus) {
   const auto mean = editor_->face();
   ASSERT_TRUE(editor_->apply(ops::Random{11, 1.0}).ok());
@@ -593,7 +643,8 @@ TEST_F(EditorTest, EveryOpRoundTripsThroughJson) {
   const std::vector<EditOp> all = {ops::Mode{EditMode::kAnatomical}, drag_op(5, Vec3(1, 2, 3), 12, 30), by, d2,
                                    semantic_op("bmi", 6.1, ops::SemanticRegion{{{}, "pogonion", {}}, 15, 35}),
                                    ops::Bone{1, 2, -0.75}, ops::BoneMove{Vec3(0, 0, 3), Vec3(4, 0, 0)}, ops::Bake{},
-                                   ops::Symmetry{true}, ops::Undo{}, ops::Redo{}, ops::Random{12, 0.5}};
+                                   ops::Symmetry{true}, ops::Undo{}, ops::Redo{}, ops::Random{12, 0.5},
+                                   ops::BonesFollow{true}};
   std::set<size_t> kinds;
   for (const EditOp& op : all) kinds.insert(op.index());
   ASSERT_EQ(kinds.size(), std::variant_size_v<EditOp>);  // every kind of op

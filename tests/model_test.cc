@@ -20,18 +20,12 @@
 #include "model/bone_frame.h"
 #include "model/pca.h"
 #include "solver/solver.h"
+#include "model_fixture.h"
 #include "test_data.h"
 
 namespace facesculpt {
 namespace {
 
-constexpr int kHoldout = 4;
-
-double rms(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  double s = 0;
-  for (size_t i = 0; i < a.size(); ++i) s += (a[i] - b[i]).squaredNorm();
-  return std::sqrt(s / a.size());
-}
 
 // Removes from a displacement field d (on points P) its best infinitesimal rigid motion
 // t + w x (p - c): the corpus aligns every head, so placement is not part of any direction.
@@ -65,29 +59,6 @@ double cosine(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return ab / std::sqrt(aa * bb);
 }
 
-class ModelTest : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    auto c = read_corpus(TEST_CORPUS_DIR);
-    ASSERT_TRUE(c.ok()) << c.error();
-    corpus_ = new CorpusData(std::move(*c));
-    BuildOptions o;
-    o.patches = 40;
-    o.modes = 5;
-    o.holdout = kHoldout;
-    auto m = build_model(*corpus_, o);
-    ASSERT_TRUE(m.ok()) << m.error();
-    model_ = new Model(std::move(*m));
-  }
-  static void TearDownTestSuite() {
-    delete model_;
-    delete corpus_;
-  }
-  static CorpusData* corpus_;
-  static Model* model_;
-};
-CorpusData* ModelTest::corpus_ = nullptr;
-Model* ModelTest::model_ = nullptr;
 
 TEST_F(ModelTest, PatchesCoverOverlapAndAreAdjacentBothWays) {
   const Model& m = *model_;
@@ -188,6 +159,41 @@ TEST_F(ModelTest, AnatomicalSamplesLieOverBoneWithPlausibleThickness) {
   // Facial soft tissue over bone is about 4-15 mm on average (forehead thinner, cheeks thicker).
   EXPECT_GT(mean, 4.0);
   EXPECT_LT(mean, 15.0);
+}
+
+// The anatomical subspace against the subjects it was fitted to (docs/model.md#anatomy): a
+// training subject's patch coefficients carry each sample's thickness and bone point from the
+// mean's towards the subject's own (measured on its own face and bones), explaining a share of
+// their spread over the subjects that the mean alone leaves.
+TEST_F(ModelTest, TheAnatomicalSubspaceCarriesTheTrainingSubjectsThicknesses) {
+  const Model& m = *model_;
+  double thick_mean = 0, thick_sub = 0, point_mean = 0, point_sub = 0;
+  for (size_t s = 0; s < m.training_ids.size(); ++s) {
+    const CorpusSubject& subject = corpus_->subjects[s];
+    std::vector<Eigen::VectorXd> alpha(m.patches.size());
+    for (size_t k = 0; k < m.patches.size(); ++k) {
+      Eigen::Matrix3d R;
+      Vec3 t;
+      alpha[k] = patch_fit(m.patches[k], subject.face, &R, &t);
+    }
+    for (const AnatomicalSample& a : m.samples) {
+      Vec3 b, n, b0, n0;
+      sample_on_bone(a, a.bone == 0 ? m.skull : m.jaw, a.bone == 0 ? subject.skull : subject.jaw, &b, &n);
+      sample_on_bone(a, a.bone == 0 ? m.skull : m.jaw, a.bone == 0 ? m.skull.mean : m.jaw.mean, &b0, &n0);
+      const double thickness = (subject.face[a.vertex] - b).dot(n);
+      thick_mean += std::pow(thickness - a.thickness, 2);
+      thick_sub += std::pow(thickness - a.thickness - a.d_thickness.dot(alpha[a.patch]), 2);
+      point_mean += (b - b0).squaredNorm();
+      point_sub += (b - b0 - a.d_point * alpha[a.patch]).squaredNorm();
+    }
+  }
+  const double n = double(m.training_ids.size() * m.samples.size());
+  const double t0 = std::sqrt(thick_mean / n), t1 = std::sqrt(thick_sub / n);
+  const double p0 = std::sqrt(point_mean / n), p1 = std::sqrt(point_sub / n);
+  std::printf("training subjects' thickness: %.3f mm RMS from the mean's, %.3f from the subspace's; bone point "
+              "%.3f and %.3f mm\n", t0, t1, p0, p1);
+  EXPECT_LT(t1, 0.75 * t0);  // measured 0.63 (1.78 -> 1.12 mm)
+  EXPECT_LT(p1, 0.6 * p0);   // measured 0.44 (5.5 -> 2.4 mm)
 }
 
 TEST_F(ModelTest, MirrorMapPairsLeftAndRight) {
@@ -480,7 +486,9 @@ TEST(ModelCliTest, BuildThenInfoJson) {
 TEST_F(ModelTest, EvalReproducesHeldOutFacesBetterWithMoreTargets) {
   auto rows = evaluate_model(*model_, *corpus_);
   ASSERT_TRUE(rows.ok()) << rows.error();
-  ASSERT_EQ(rows->size(), 12u);  // 4 methods x 3 tasks
+  // Per task: 5 methods, then mean and inferred bones for skull and jaw; and the bones from the
+  // held-out skin itself.
+  ASSERT_EQ(rows->size(), 3u * (5 + 4) + 2);
   std::map<std::string, std::map<std::string, double>> e;
   for (const auto& r : *rows) {
     EXPECT_EQ(r.subjects, kHoldout);
@@ -491,13 +499,41 @@ TEST_F(ModelTest, EvalReproducesHeldOutFacesBetterWithMoreTargets) {
   double mean_only = 0;
   for (int h = 0; h < kHoldout; ++h)
     mean_only += rms(model_->mean_face, corpus_->subjects[corpus_->subjects.size() - kHoldout + h].face) / kHoldout;
-  for (const char* m : {"alm", "alm_no_anatomy", "global_pca", "laplacian"}) {
+  for (const char* m : {"alm", "alm_inferred_bones", "alm_no_anatomy", "global_pca", "laplacian"}) {
     EXPECT_LT(e[m]["dense"], e[m]["landmarks"]) << m;  // more targets, closer
     EXPECT_LT(e[m]["dense"], 0.5 * mean_only) << m;
   }
   EXPECT_LT(e["laplacian"]["dense"], 0.05);        // free-form editing hits dense targets exactly
   EXPECT_LT(e["alm_no_anatomy"]["dense"], 1.5);    // the ALM's patches can express unseen faces
   EXPECT_LT(e["global_pca"]["landmarks"], mean_only);  // a prior fills in from a few points
+  // Bones inferred with the skin: closer to the subject's own than the mean bones, from the ALM's
+  // dense fill-in and more so from the skin itself; and the dense fill-in closer for them.
+  for (const char* bone : {"skull", "jaw"}) {
+    const std::string dense = std::string(bone) + "_from_dense", skin = std::string(bone) + "_from_skin";
+    std::printf("%s: mean bones %.2f mm, inferred from the ALM's dense fit %.2f mm, from the skin %.2f mm\n", bone,
+                e["mean_bones"][dense], e["inferred_bones"][dense], e["inferred_bones"][skin]);
+    EXPECT_LT(e["inferred_bones"][dense], 0.9 * e["mean_bones"][dense]) << bone;  // measured 0.75 and 0.84
+    EXPECT_LT(e["inferred_bones"][skin], e["inferred_bones"][dense]) << bone;
+  }
+  EXPECT_LT(e["alm_inferred_bones"]["dense"], e["alm"]["dense"]);
+}
+
+// The learning curve: a model and baselines from the first 8 training subjects, then the model
+// itself (20), on the same held-out subjects; fewer training faces, worse fill-ins.
+TEST_F(ModelTest, TheLearningCurveFallsWithMoreTrainingSubjects) {
+  auto rows = learning_curve(*model_, *corpus_, {8, 1000});
+  ASSERT_TRUE(rows.ok()) << rows.error();
+  std::map<int, std::map<std::string, double>> e;
+  for (const auto& r : *rows) e[r.train_size][r.method + "/" + r.task] = r.rms_mm_mean;
+  ASSERT_EQ(e.size(), 2u);
+  ASSERT_TRUE(e.count(8) && e.count(int(model_->training_ids.size())));
+  EXPECT_EQ(e[8].size(), e[int(model_->training_ids.size())].size());
+  for (const char* key : {"global_pca/dense", "global_pca/landmarks", "alm_no_anatomy/dense", "alm/dense"}) {
+    std::printf("%-22s 8 subjects %.3f mm, %zu subjects %.3f mm\n", key, e[8][key], model_->training_ids.size(),
+                e[int(model_->training_ids.size())][key]);
+    EXPECT_GT(e[8][key], e[int(model_->training_ids.size())][key]) << key;
+  }
+  EXPECT_FALSE(learning_curve(*model_, *corpus_, {8, 8}).ok());
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include "cli_run.h"
 #include "editor/editor.h"
 #include "editor/face_export.h"
+#include "editor/session.h"
 #include "solver/gauss_newton.h"
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
@@ -314,6 +315,43 @@ TEST_F(SculptCliTest, AssimpImportsTheGlbWithUvsBonesAndMorphTargets) {
   EXPECT_EQ(targets, model_->semantics.size());
 }
 
+// A third importer when present: Blender's own (headless, tests/blender_import.py) gets a shape
+// key per slider on the face that moves it as the morph target does, an armature of the four
+// joints and their vertex groups. Blender is not in tools/setup (about 300 MB): without it the
+// test says so and is skipped.
+TEST_F(SculptCliTest, BlenderImportsShapeKeysAndTheArmature) {
+  if (std::system("command -v blender > /dev/null 2>&1") != 0) {
+    std::printf("NOTICE: Blender is not installed (Debian package blender): the Blender import check is skipped\n");
+    GTEST_SKIP() << "blender not installed";
+  }
+  ASSERT_EQ(sculpt("--script " + fig8() + " --out " + path("b.glb")).status, 0);
+  const std::string cmd = "cd " + path("") + " && blender -b --factory-startup --python-exit-code 1 --python " +
+                          std::string(FACESCULPT_SOURCE_DIR) + "/tests/blender_import.py -- " + path("b.glb") + " > " +
+                          path("blender.txt") + " 2>&1";
+  const std::string said = (std::system(cmd.c_str()), testing::slurp_file(path("blender.txt")));
+  const size_t at = said.find("FACESCULPT ");
+  ASSERT_NE(at, std::string::npos) << said;
+  const auto j = nlohmann::json::parse(said.substr(at + 11, said.find('\n', at) - at - 11));
+  const auto& face = j["meshes"]["face"];
+  EXPECT_EQ(face["vertices"], model_->mean_face.size());
+  EXPECT_EQ(face["uv_layers"], 1);
+  EXPECT_EQ(face["vertex_groups"], nlohmann::json({"eye_l", "eye_r", "head", "jaw"}));
+  EXPECT_EQ(j["armatures"].size(), 1u);
+  for (const auto& [name, bones] : j["armatures"].items()) EXPECT_EQ(bones, nlohmann::json({"eye_l", "eye_r", "head", "jaw"}));
+  const tinygltf::Model g = load_glb("b.glb");
+  const tinygltf::Primitive& p = mesh_named(g, "face")->primitives[0];
+  ASSERT_EQ(face["shape_keys"].size(), model_->semantics.size() + 1);  // and the basis
+  for (size_t k = 0; k < model_->semantics.size(); ++k) {
+    const std::string name = model_->semantics[k].name;
+    EXPECT_EQ(face["shape_keys"][k + 1], name);
+    double most = 0;
+    for (const Vec3& d : vec3s(g, p.targets[k].at("POSITION"))) most = std::max(most, d.norm());
+    const double blender = face["shape_key_max_move"][name];
+    std::printf("blender shape key %-9s moves %.4f (the morph target %.4f)\n", name.c_str(), blender, most);
+    EXPECT_NEAR(blender, most, 1e-4 * most + 1e-6) << name;
+  }
+}
+
 Vec3 centroid_of(const std::vector<Vec3>& V) {
   Vec3 c = Vec3::Zero();
   for (const Vec3& v : V) c += v / double(V.size());
@@ -398,6 +436,123 @@ TEST_F(SculptCliTest, SessionsContinueExactlyAndUndoRedoRoundTrips) {
   ASSERT_EQ(r.status, 0) << r.err;
   ASSERT_EQ(sculpt("--script " + path("ab.json") + " --out " + path("ab.obj")).status, 0);
   EXPECT_EQ(testing::slurp_file(path("s.obj")), testing::slurp_file(path("ab.obj")));
+}
+
+// Levels of detail: on a model subdivided once, --lods 2 adds the base level as the face's
+// MSFT_lod node, made of the base mesh's polygons over the first vertices, with the finest
+// level's positions and morph targets there, skinned like it; the validator passes it.
+TEST_F(SculptCliTest, LevelsOfDetailAreTheNestedSubdivisionLevels) {
+  BuildOptions o;
+  o.patches = 40;
+  o.subdivide = 1;
+  auto c = read_corpus(TEST_CORPUS_DIR);
+  ASSERT_TRUE(c.ok()) << c.error();
+  auto fine = build_model(*c, o);
+  ASSERT_TRUE(fine.ok()) << fine.error();
+  ASSERT_TRUE(save_model(*fine, *dir_ / "m1.fsm").ok());
+  auto sculpt1 = [&](const std::string& args) {
+    return facesculpt("sculpt --model " + path("m1.fsm") + " --backend cpu --quiet " + args, *dir_);
+  };
+  auto r = sculpt1("--script " + fig8() + " --lods 2 --out " + path("lod.glb"));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("lod.glb") +
+                          " > " + path("lod_validator.txt") + " 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << testing::slurp_file(path("lod_validator.txt"));
+  EXPECT_NE(testing::slurp_file(path("lod_validator.txt")).find(": 0 errors, 0 warnings"), std::string::npos);
+
+  const tinygltf::Model g = load_glb("lod.glb");
+  const tinygltf::Node* face = nullptr;
+  for (const auto& n : g.nodes)
+    if (n.name == "face") face = &n;
+  ASSERT_NE(face, nullptr);
+  ASSERT_TRUE(face->extensions.count("MSFT_lod"));
+  const tinygltf::Value& ids = face->extensions.at("MSFT_lod").Get("ids");
+  ASSERT_EQ(ids.ArrayLen(), 1u);
+  const tinygltf::Node& lod = g.nodes[ids.Get(0).GetNumberAsInt()];
+  EXPECT_EQ(lod.name, "face_lod1");
+  EXPECT_EQ(lod.skin, 0);
+  const tinygltf::Primitive& p0 = g.meshes[face->mesh].primitives[0];
+  const tinygltf::Primitive& p1 = g.meshes[lod.mesh].primitives[0];
+  const std::vector<Vec3> V0 = vec3s(g, p0.attributes.at("POSITION")), V1 = vec3s(g, p1.attributes.at("POSITION"));
+  ASSERT_EQ(V0.size(), fine->mean_face.size());
+  ASSERT_EQ(V1.size(), model_->mean_face.size());  // the same corpus unsubdivided
+  for (size_t v = 0; v < V1.size(); ++v) ASSERT_EQ(V1[v], V0[v]) << v;
+  std::vector<double> want;
+  for (const Triangle& t : triangulate(model_->faces)) want.insert(want.end(), {double(t.a), double(t.b), double(t.c)});
+  std::vector<double> got;
+  for (const auto& e : elements(g, p1.indices)) got.push_back(e[0]);
+  EXPECT_EQ(got, want);  // the base mesh's polygons
+  for (const char* a : {"NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0"}) EXPECT_TRUE(p1.attributes.count(a)) << a;
+  ASSERT_EQ(p1.targets.size(), p0.targets.size());
+  ASSERT_EQ(p1.targets.size(), fine->semantics.size());
+  for (size_t k = 0; k < p1.targets.size(); ++k) {
+    const std::vector<Vec3> d0 = vec3s(g, p0.targets[k].at("POSITION")), d1 = vec3s(g, p1.targets[k].at("POSITION"));
+    for (size_t v = 0; v < d1.size(); ++v) ASSERT_EQ(d1[v], d0[v]) << "target " << k << " vertex " << v;
+  }
+  std::printf("levels of detail: %zu and %zu vertices, %zu morph targets each\n", V0.size(), V1.size(), p1.targets.size());
+
+  r = sculpt1("--lods 3 --out " + path("lod3.glb"));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--lods must be between 1 and 2"), std::string::npos) << r.err;
+  r = sculpt1("--lods 2 --out " + path("lod.obj"));
+  EXPECT_EQ(r.status, 2);
+  EXPECT_FALSE(fs::exists(path("lod3.glb")) || fs::exists(path("lod.obj")));
+}
+
+// The character code: a GLB from sculpt carries its session (asset.extras.facesculpt) and
+// --open continues from it exactly as from the saved session: the same bytes on the same
+// backend as the whole script run at once. A seed beyond 32 bits survives the glTF's numbers.
+TEST_F(SculptCliTest, TheGlbsCharacterCodeReopensForEditing) {
+  const std::string a = R"({"op": "random", "seed": 5000000001, "scale": 0.5},
+                           {"op": "drag", "landmark": "nose_tip", "by": [0, 0, 4]})";
+  const std::string b = R"({"op": "undo"}, {"op": "bone_move", "bone": "jaw", "translate": [0, 0, 2]})";
+  write("c_a.json", R"({"version": 1, "ops": [)" + a + "]}");
+  write("c_b.json", R"({"version": 1, "ops": [)" + b + "]}");
+  write("c_ab.json", R"({"version": 1, "ops": [)" + a + ", " + b + "]}");
+  ASSERT_EQ(sculpt("--script " + path("c_a.json") + " --out " + path("c_a.glb") + " --save " + path("c_a.session")).status, 0);
+  const tinygltf::Model g = load_glb("c_a.glb");
+  ASSERT_TRUE(g.asset.extras.Has("facesculpt"));
+  const tinygltf::Value& code = g.asset.extras.Get("facesculpt");
+  EXPECT_EQ(code.Get("format").Get<std::string>(), "facesculpt-character");
+  EXPECT_EQ(code.Get("version").GetNumberAsInt(), 1);
+  EXPECT_EQ(code.Get("session").Get("ops").ArrayLen(), 2u);
+  EXPECT_EQ(int(code.Get("sliders").Keys().size()), int(model_->semantics.size()));
+
+  for (const std::string& from : {"c_a.glb", "c_a.session"}) {
+    auto r = sculpt("--open " + path(from) + " --script " + path("c_b.json") + " --out " + path("c_" + from + ".obj"));
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  ASSERT_EQ(sculpt("--script " + path("c_ab.json") + " --out " + path("c_ab.obj")).status, 0);
+  const std::string whole = testing::slurp_file(path("c_ab.obj"));
+  EXPECT_EQ(testing::slurp_file(path("c_c_a.glb.obj")), whole);
+  EXPECT_EQ(testing::slurp_file(path("c_c_a.session.obj")), whole);
+
+  // Reopened, saved again: the same session, its face hash included (bit for bit).
+  ASSERT_EQ(sculpt("--open " + path("c_a.glb") + " --save " + path("c_again.session")).status, 0);
+  EXPECT_EQ(testing::slurp_file(path("c_again.session")), testing::slurp_file(path("c_a.session")));
+
+  // A GLB that is not one of ours, cut short, or of another model: one line, nothing written.
+  const std::string glb = testing::slurp_file(path("c_a.glb"));
+  std::string other = glb;
+  const size_t at = other.find(model_identity(path("m.fsm")));
+  ASSERT_NE(at, std::string::npos);
+  other.replace(at, 16, "0123456789abcdef");
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {glb.substr(0, glb.size() / 2), "the GLB header says"},
+      {glb.substr(0, 14), "shorter than its headers"},
+      {other, "was made with another model"}};
+  for (const auto& [bytes, message] : bad) {
+    std::ofstream(path("c_bad.glb"), std::ios::binary) << bytes;
+    auto r = sculpt("--open " + path("c_bad.glb") + " --out " + path("c_bad.obj"));
+    EXPECT_NE(r.status, 0) << message;
+    EXPECT_NE(r.err.find(message), std::string::npos) << "wanted '" << message << "' in: " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(path("c_bad.obj")));
+  }
+  write("c_plain.gltf", R"({"asset": {"version": "2.0"}})");
+  auto r = sculpt("--open " + path("c_plain.gltf"));
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("without a facesculpt character code"), std::string::npos) << r.err;
 }
 
 TEST_F(SculptCliTest, BadInputNamesTheOpAndWritesNothing) {

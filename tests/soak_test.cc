@@ -580,7 +580,8 @@ class Sequence {
     if (u < 0.73) return begin_gesture(4);
     if (u < 0.76) return Step{ops::Bake{}};
     if (u < 0.79) return Step{ops::Mode{static_cast<EditMode>(uniform(0, 2))}};
-    if (u < 0.83) return Step{ops::Symmetry{!e_->symmetry()}};
+    if (u < 0.815) return Step{ops::Symmetry{!e_->symmetry()}};
+    if (u < 0.83) return Step{ops::BonesFollow{!e_->bones_follow()}};
     if (u < 0.91) return Step{ops::Undo{}, Gesture::kWhole, e_->undo_depth() > 0 ? Expect::kOk : Expect::kRefused};
     if (u < 0.96) return Step{ops::Redo{}, Gesture::kWhole, e_->redo_depth() > 0 ? Expect::kOk : Expect::kRefused};
     return Step{ops::Random{rng_(), uniform(0.2, 1.5)}};
@@ -772,8 +773,9 @@ class Sequence {
       stats_->bake_worst = std::max(stats_->bake_worst, d);
       if (d > 1e-4 || !bones_same) return failure("the bake moved the face " + std::to_string(d) + " mm" + (bones_same ? "" : " and the bones"));
     }
-    if (std::holds_alternative<ops::Symmetry>(step.op) && (now != b.face || !bones_same || !same_params(e_->params(), b.params)))
-      return failure("turning symmetry on or off changed the face");
+    if ((std::holds_alternative<ops::Symmetry>(step.op) || std::holds_alternative<ops::BonesFollow>(step.op)) &&
+        (now != b.face || !bones_same || !same_params(e_->params(), b.params)))
+      return failure(std::string("turning ") + edit_op_name(step.op) + " on or off changed the face");
     return true;
   }
 

@@ -51,5 +51,20 @@ TEST(SubdivisionTest, UvsFollowThePositionsStencil) {
   }
 }
 
+// Levels of detail: from the refined quads, the polygons they came from (quads and a triangle
+// here), and from two levels down the first level; anything else is refused.
+TEST(SubdivisionTest, CoarserFacesGiveBackTheLevelBelow) {
+  const std::vector<std::vector<int>> F = {{0, 1, 4, 3}, {1, 2, 5, 4}, {3, 4, 6}, {4, 5, 7, 6}};
+  const Subdivision one = catmull_clark(8, F), two = catmull_clark(8, F, 2);
+  auto back = coarser_faces(one.F);
+  ASSERT_TRUE(back.ok()) << back.error();
+  EXPECT_EQ(*back, F);
+  auto mid = coarser_faces(two.F);
+  ASSERT_TRUE(mid.ok()) << mid.error();
+  EXPECT_EQ(*mid, one.F);
+  EXPECT_FALSE(coarser_faces(F).ok());  // a triangle: not quads
+  EXPECT_FALSE(coarser_faces({{0, 1, 2, 3}, {4, 5, 1, 0}}).ok());  // corners above a face point
+}
+
 }  // namespace
 }  // namespace facesculpt

@@ -39,6 +39,31 @@ class VulkanSolverTest : public ::testing::TestWithParam<int> {
     solver_ = std::move(*s);
     hooks_ = std::make_unique<VulkanSolverTesting>(solver_.get());
   }
+  // The same ops through an editor on the CPU reference and one on this device (seed 3), each
+  // expected to succeed.
+  struct OnBoth {
+    GaussNewtonSolver cpu;
+    std::unique_ptr<VulkanSolver> device;
+    std::unique_ptr<Editor> on_cpu, on_gpu;
+  };
+  std::unique_ptr<OnBoth> on_both(const std::vector<EditOp>& ops) {
+    auto b = std::make_unique<OnBoth>();
+    b->on_cpu = std::make_unique<Editor>(*model_, 3);
+    b->on_gpu = std::make_unique<Editor>(*model_, 3);
+    auto vs = VulkanSolver::create(context_.get(), b->on_gpu->model(), VulkanSolverOptions{false, GetParam()});
+    EXPECT_TRUE(vs.ok()) << vs.error();
+    if (!vs) return b;
+    b->device = std::move(*vs);
+    b->on_cpu->set_solver(&b->cpu);
+    b->on_gpu->set_solver(b->device.get());
+    for (Editor* e : {b->on_cpu.get(), b->on_gpu.get()})
+      for (const EditOp& op : ops) {
+        auto r = e->apply(op);
+        EXPECT_TRUE(r.ok()) << r.error();
+      }
+    return b;
+  }
+
   void TearDown() override {
     hooks_.reset();
     solver_.reset();
@@ -383,28 +408,39 @@ TEST_P(VulkanSolverTest, SubmitAndPollGiveTheBlockingSolve) {
 // The sculpting core on the Vulkan backend: edits across a bake (which re-uploads the patch
 // means) land where the CPU reference puts them.
 TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
-  auto run = [&](Solver* solver, Editor* e) {
-    e->set_solver(solver);
-    ops::Drag drag;
-    drag.point.landmark = "nose_tip";
-    drag.by = Vec3(0, 2, 5);
-    for (const EditOp& op : {EditOp(drag), EditOp(ops::Bake{}), EditOp(ops::Semantic{"age", 12, std::nullopt}),
-                             EditOp(ops::BoneMove{Vec3(0, 0, 3), Vec3::Zero()})}) {
-      auto r = e->apply(op);
-      EXPECT_TRUE(r.ok()) << r.error();
-    }
-  };
-  GaussNewtonSolver cpu;
-  Editor on_cpu(*model_, 3);
-  run(&cpu, &on_cpu);
-  Editor on_gpu(*model_, 3);
-  auto vs = VulkanSolver::create(context_.get(), on_gpu.model(), VulkanSolverOptions{false, GetParam()});
-  ASSERT_TRUE(vs.ok()) << vs.error();
-  run(vs->get(), &on_gpu);
+  ops::Drag drag;
+  drag.point.landmark = "nose_tip";
+  drag.by = Vec3(0, 2, 5);
+  const auto both = on_both({drag, ops::Bake{}, ops::Semantic{"age", 12, std::nullopt},
+                             ops::BoneMove{Vec3(0, 0, 3), Vec3::Zero()}});
+  ASSERT_TRUE(both->device);
+  const Editor &on_cpu = *both->on_cpu, &on_gpu = *both->on_gpu;
   EXPECT_LT(rms(on_gpu.face(), on_cpu.face()), 0.05);
   double moved = 0;
   for (size_t i = 0; i < model_->mean_face.size(); ++i) moved = std::max(moved, (on_gpu.face()[i] - model_->mean_face[i]).norm());
   EXPECT_GT(moved, 2.0);
+}
+
+// Bones that follow the skin are the same on both backends: the bones are an input of each
+// backend's solve, and the fits between the solves run on the host (docs/design.md#bone-inference),
+// so a chin drag ends with the same inferred coefficients and face to float precision.
+TEST_P(VulkanSolverTest, BonesFollowingTheSkinMatchTheCpuBackend) {
+  ops::Drag drag;
+  drag.point.landmark = "pogonion";
+  drag.by = Vec3(0, 0, 6);
+  const auto both = on_both({ops::BonesFollow{true}, drag});
+  ASSERT_TRUE(both->device);
+  const Editor &on_cpu = *both->on_cpu, &on_gpu = *both->on_gpu;
+  double coefficients = 0, apart = 0;
+  for (int k = 0; k < int(model_->jaw.variance.size()); ++k) {
+    coefficients += std::abs(on_cpu.bone_coefficient(1, k));
+    apart += std::abs(on_gpu.bone_coefficient(1, k) - on_cpu.bone_coefficient(1, k));
+  }
+  std::printf("jaw coefficients |c|_1 %.3f on the CPU, %.2e apart on the device\n", coefficients, apart);
+  EXPECT_GT(coefficients, 0.2);  // the jaw did follow
+  EXPECT_LT(apart, 0.05 * coefficients);
+  EXPECT_LT(rms(on_gpu.bones().jaw, on_cpu.bones().jaw), 0.05);
+  EXPECT_LT(rms(on_gpu.face(), on_cpu.face()), 0.05);
 }
 
 // The studio's path on the Vulkan backend: a gesture's frames keep the parameters on the

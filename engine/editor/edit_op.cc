@@ -26,7 +26,8 @@ const std::map<std::string, std::set<std::string>>& op_fields() {
       {"symmetry", {"on"}},
       {"undo", {}},
       {"redo", {}},
-      {"random", {"seed", "scale"}}};
+      {"random", {"seed", "scale"}},
+      {"bones_follow", {"on"}}};
   return fields;
 }
 
@@ -220,9 +221,10 @@ Result<EditOp> read_op(const std::string& kind, const json& j, const Reader& in)
   if (kind == "semantic") return read_semantic(j, in);
   if (kind == "bone") return read_bone(j, in);
   if (kind == "bone_move") return read_bone_move(j, in);
-  if (kind == "symmetry") {
+  if (kind == "symmetry" || kind == "bones_follow") {
     if (!j.contains("on") || !j["on"].is_boolean()) return in.error("needs \"on\": true|false");
-    return EditOp(ops::Symmetry{j["on"].get<bool>()});
+    const bool on = j["on"].get<bool>();
+    return kind == "symmetry" ? EditOp(ops::Symmetry{on}) : EditOp(ops::BonesFollow{on});
   }
   if (kind == "random") return read_random(j, in);
   if (kind == "bake") return EditOp(ops::Bake{});
@@ -310,6 +312,7 @@ const char* edit_op_name(const EditOp& op) {
     case 8: return "undo";
     case 9: return "redo";
     case 10: return "random";
+    case 11: return "bones_follow";
   }
   return "?";
 }
@@ -355,6 +358,7 @@ json edit_op_to_json(const EditOp& op) {
   if (auto* o = std::get_if<ops::BoneMove>(&op))
     j.update({{"bone", "jaw"}, {"translate", vec_json(o->translate)}, {"rotate_deg", vec_json(o->rotate_deg)}});
   if (auto* o = std::get_if<ops::Symmetry>(&op)) j["on"] = o->on;
+  if (auto* o = std::get_if<ops::BonesFollow>(&op)) j["on"] = o->on;
   if (auto* o = std::get_if<ops::Random>(&op)) j.update({{"seed", o->seed}, {"scale", o->scale}});
   return j;
 }

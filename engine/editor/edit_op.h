@@ -72,14 +72,17 @@ struct Random {       // a random plausible face: the semantic sliders drawn fro
   uint64_t seed = 1;
   double scale = 1;
 };
+struct BonesFollow {  // direct edits infer the bones from the skin (docs/design.md#bone-inference)
+  bool on = false;
+};
 
 }  // namespace ops
 
 using EditOp = std::variant<ops::Mode, ops::Drag, ops::Drag2d, ops::Semantic, ops::Bone, ops::BoneMove, ops::Bake,
-                            ops::Symmetry, ops::Undo, ops::Redo, ops::Random>;
+                            ops::Symmetry, ops::Undo, ops::Redo, ops::Random, ops::BonesFollow>;
 
 // The op's name in scripts: "mode", "drag", "drag2d", "semantic", "bone", "bone_move", "bake",
-// "symmetry", "undo", "redo", "random".
+// "symmetry", "undo", "redo", "random", "bones_follow".
 const char* edit_op_name(const EditOp& op);
 
 // Parses one op of a script or session. Errors are one line starting with `where` (say "op 3")

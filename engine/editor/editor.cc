@@ -99,6 +99,13 @@ Status Editor::reset(uint64_t seed) {
   return restore(initial_);
 }
 
+Model Editor::initial_model() const {
+  Model m = model_;
+  for (size_t k = 0; k < m.patches.size(); ++k) m.patches[k].mean = initial_.means[k];
+  for (size_t j = 0; j < m.samples.size(); ++j) m.samples[j].offset = initial_.offsets[j];
+  return m;
+}
+
 // Puts a snapshot back: the model's baked means and offsets too, so that the face is exact;
 // a backend that keeps the parameters gets them back and shows their face.
 Status Editor::restore(State s) {
@@ -260,6 +267,7 @@ Result<OpReport> Editor::dispatch(const EditOp& op, int vertex) {
   if (auto* o = std::get_if<ops::BoneMove>(&op)) return move_jaw(o->translate, o->rotate_deg);
   if (std::holds_alternative<ops::Bake>(op)) return bake();
   if (auto* o = std::get_if<ops::Symmetry>(&op)) return set_symmetry(o->on);
+  if (auto* o = std::get_if<ops::BonesFollow>(&op)) return set_bones_follow(o->on);
   if (auto* o = std::get_if<ops::Random>(&op)) return random_face(o->seed, o->scale);
   return fail(std::string(edit_op_name(op)) + ": not handled");
 }
@@ -408,28 +416,21 @@ ConstraintSet Editor::constraints() const {
 }
 
 // Bones: the baked ones, the PCA sliders, the global semantic sliders, then the jaw's pose.
-void Editor::update_bones() {
-  BoneState b = state_.baked_bones;
-  auto add_pcs = [](const BoneModel& m, const Eigen::VectorXd& c, std::vector<Vec3>* V) {
-    for (int k = 0; k < c.size(); ++k)
-      if (c[k] != 0)
-        for (size_t v = 0; v < V->size(); ++v)
-          (*V)[v] += c[k] * std::sqrt(m.variance[k]) * m.modes.block(3 * v, k, 3, 1);
-  };
-  add_pcs(model_.skull, state_.skull_pc, &b.skull);
-  add_pcs(model_.jaw, state_.jaw_pc, &b.jaw);
+BonePose Editor::bone_pose() const {
+  BonePose p{state_.baked_bones.skull, state_.baked_bones.jaw, rotation_deg(state_.jaw_rotate), state_.jaw_pivot,
+             state_.jaw_translate};
   for (const auto& [name, slider] : state_.sliders) {
     if (slider.second) continue;  // a local edit leaves the bones
     for (const SemanticDirection& s : model_.semantics)
       if (s.name == feature_of(name)) {
-        for (size_t v = 0; v < b.skull.size(); ++v) b.skull[v] += slider.first * s.skull[v];
-        for (size_t v = 0; v < b.jaw.size(); ++v) b.jaw[v] += slider.first * s.jaw[v];
+        for (size_t v = 0; v < p.skull_base.size(); ++v) p.skull_base[v] += slider.first * s.skull[v];
+        for (size_t v = 0; v < p.jaw_base.size(); ++v) p.jaw_base[v] += slider.first * s.jaw[v];
       }
   }
-  const Eigen::Matrix3d R = rotation_deg(state_.jaw_rotate);
-  for (Vec3& v : b.jaw) v = R * (v - state_.jaw_pivot) + state_.jaw_pivot + state_.jaw_translate;
-  state_.bones = std::move(b);
+  return p;
 }
+
+void Editor::update_bones() { state_.bones = posed_bones(model_, bone_pose(), state_.skull_pc, state_.jaw_pc); }
 
 Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   OpReport r;
@@ -459,7 +460,35 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   r.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   kept_ = kept;
   if (!rep) return rep.error_with(op + ": ");
-  return checked_report(op, *rep, r.solve_ms);
+  auto checked = checked_report(op, *rep, r.solve_ms);
+  if (!checked || frame || state_.mode != EditMode::kDirect || !state_.bones_follow) return checked;
+  if (auto st = follow_with_bones(c, opt, &*checked); !st) return st.error_with(op + ": ");
+  return checked;
+}
+
+// The bones follow the skin (docs/design.md#bone-inference): each round fits them to the skin
+// and solves the skin again over them, each solve checked as the op's own.
+Status Editor::follow_with_bones(const ConstraintSet& c, const SolveOptions& opt, OpReport* r) {
+  BoneFitOptions fo;
+  fo.anatomy = c.weights.anatomy;  // at full weight where a drag released E_A: the skin moved there
+  return follow_bones(model_, bone_pose(), state_.params, fo, kBoneRounds, &state_.skull_pc, &state_.jaw_pc,
+                      [&](const BoneState& bones) -> Status {
+                        state_.bones = bones;
+                        const auto t0 = std::chrono::steady_clock::now();
+                        auto rep = solver_->solve(model_, state_.bones, c, &state_.params, opt);
+                        const double ms =
+                            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+                        if (!rep) return rep;
+                        auto again = checked_report(r->op, *rep, ms);
+                        if (!again) return again;
+                        r->solve_ms += ms;
+                        r->gn_iterations += again->gn_iterations;
+                        r->pcg_iterations += again->pcg_iterations;
+                        r->h2d_bytes += again->h2d_bytes;
+                        r->d2h_bytes += again->d2h_bytes;
+                        r->energy_after = again->energy_after;
+                        return Ok{};
+                      });
 }
 
 // No silent failure: a solve that overflowed, or ended above where it started (every accepted
@@ -651,6 +680,11 @@ Result<OpReport> Editor::set_mode(EditMode mode) {
 Result<OpReport> Editor::set_symmetry(bool on) {
   state_.symmetry = on;
   return unsolved("symmetry");
+}
+
+Result<OpReport> Editor::set_bones_follow(bool on) {
+  state_.bones_follow = on;
+  return unsolved("bones_follow");
 }
 
 // Undo and redo move whole states between the stacks; a failed restore leaves both stacks.

@@ -19,6 +19,7 @@
 #include "editor/edit_op.h"
 #include "editor/region.h"
 #include "editor/view.h"
+#include "solver/bone_fit.h"
 #include "solver/gauss_newton.h"
 #include "solver/solver.h"
 
@@ -76,6 +77,9 @@ class Editor {
   const Solver* solver() const { return solver_; }
   const std::string& backend_note() const { return backend_note_; }
   const Model& model() const { return model_; }
+  // The model as the editor was made with it: model() with the patch means and sample offsets
+  // of before any bake (what a replay of log() from the start needs).
+  Model initial_model() const;
   const EditorOptions& options() const { return options_; }
   uint64_t seed() const { return seed_; }
 
@@ -101,6 +105,8 @@ class Editor {
   const BoneState& bones() const { return state_.bones; }
   EditMode mode() const { return state_.mode; }
   bool symmetry() const { return state_.symmetry; }
+  // Direct edits infer the bones from the skin (ops::BonesFollow; docs/design.md#bone-inference).
+  bool bones_follow() const { return state_.bones_follow; }
   const std::vector<PatchParams>& params() const { return state_.params; }
   ConstraintSet constraints() const;  // of the current mode, with its weights
   // A slider's value (0 when unset), a bone PCA coefficient, the jaw's pose: for a UI.
@@ -118,6 +124,7 @@ class Editor {
   struct State {
     EditMode mode = EditMode::kDirect;
     bool symmetry = false;
+    bool bones_follow = false;
     std::vector<Eigen::MatrixXd> means;  // per patch: its mean (n x 3), as baked
     std::vector<Vec3> offsets;           // per anatomical sample: its bake offset
     BoneState baked_bones;
@@ -145,6 +152,10 @@ class Editor {
   Result<OpReport> bake();
   Result<OpReport> set_mode(EditMode mode);
   Result<OpReport> set_symmetry(bool on);
+  Result<OpReport> set_bones_follow(bool on);
+  // After a direct edit's solve with bones_follow: the bones fitted to the skin, the skin solved
+  // again over them, kBoneRounds times; `r` becomes the whole op's report.
+  Status follow_with_bones(const ConstraintSet& c, const SolveOptions& opt, OpReport* r);
   Result<OpReport> undo();
   Result<OpReport> redo();
   Result<OpReport> cancel_gesture();
@@ -181,6 +192,7 @@ class Editor {
   int point_of(const EditOp& op) const;  // resolve of the op's point, or -1 for ops without one
   Status ensure_mode(EditMode mode);
   Status restore(State s);
+  BonePose bone_pose() const;  // the bones' base shapes and the jaw's pose, before the PCA coefficients
   void update_bones();
   // A drag's region about `vertex`; with `mirror` != vertex the region pair of a symmetric drag
   // (docs/design.md#symmetry), built together.

@@ -9,6 +9,7 @@
 
 #include "atomic_output.h"
 #include "editor/session.h"
+#include "model/subdivision.h"
 #include "solver/gauss_newton.h"
 
 namespace facesculpt {
@@ -302,37 +303,117 @@ int add_skeleton(tinygltf::Model* m, const ExportedHead& h) {
   return first;
 }
 
+// tinygltf keeps extras in its own value type. Numbers stay doubles or integers as they were,
+// so the character code reads back to the same ops.
+tinygltf::Value gltf_value(const nlohmann::json& j) {
+  if (j.is_object()) {
+    tinygltf::Value::Object o;
+    for (auto it = j.begin(); it != j.end(); ++it) o[it.key()] = gltf_value(it.value());
+    return tinygltf::Value(std::move(o));
+  }
+  if (j.is_array()) {
+    tinygltf::Value::Array a;
+    for (const auto& x : j) a.push_back(gltf_value(x));
+    return tinygltf::Value(std::move(a));
+  }
+  if (j.is_boolean()) return tinygltf::Value(j.get<bool>());
+  if (j.is_number_integer() && j.get<int64_t>() >= INT32_MIN && j.get<int64_t>() <= INT32_MAX)
+    return tinygltf::Value(j.get<int>());
+  if (j.is_number()) return tinygltf::Value(j.get<double>());
+  if (j.is_string()) return tinygltf::Value(j.get<std::string>());
+  return tinygltf::Value();
+}
+
+// One part as a mesh and a node (skinned when the head is); returns the node's index.
+int add_part(tinygltf::Model* m, const Part& p, bool skinned, const std::vector<FaceMorph>& morphs) {
+  tinygltf::Primitive prim;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  prim.attributes["POSITION"] = add_vec3_accessor(m, *p.V, true);
+  prim.attributes["NORMAL"] = add_vec3_accessor(m, normals_of(p), false);
+  if (p.uv) prim.attributes["TEXCOORD_0"] = add_uv_accessor(m, *p.uv);
+  if (skinned) std::tie(prim.attributes["JOINTS_0"], prim.attributes["WEIGHTS_0"]) = add_skin_attributes(m, p);
+  prim.indices = add_indices(m, p.T);
+  prim.material = material_of(m, p.material);
+  tinygltf::Mesh mesh;
+  mesh.name = p.name;
+  if (!morphs.empty()) add_morphs(m, morphs, &prim, &mesh);
+  mesh.primitives.push_back(prim);
+  m->meshes.push_back(mesh);
+  tinygltf::Node node;  // at the root without a transform: a skinned mesh's node must be
+  node.name = p.name;
+  node.mesh = static_cast<int>(m->meshes.size()) - 1;
+  if (skinned) node.skin = 0;
+  m->nodes.push_back(node);
+  return static_cast<int>(m->nodes.size()) - 1;
+}
+
+// The face's coarser levels of detail: level l is the face's first vertices under the polygons
+// l Catmull-Clark levels down, with their texture coordinates, skin weights and morph targets
+// (the same vertices' values, so a slider moves every level alike).
+struct FaceLod {
+  std::vector<std::vector<int>> F;
+  std::vector<Vec3> V;
+  std::vector<Vec2> uv;
+  std::vector<double> jaw_weight;
+  std::vector<FaceMorph> morphs;
+};
+
+Result<std::vector<FaceLod>> face_lods(const ExportedHead& h) {
+  std::vector<FaceLod> out;
+  const std::vector<std::vector<int>>* F = &h.faces;
+  for (int l = 1; l < h.lods; ++l) {
+    auto coarse = coarser_faces(*F);
+    if (!coarse) return fail(coarse.error() + " (level " + std::to_string(l) + ")");
+    FaceLod lod;
+    lod.F = std::move(*coarse);
+    int n = 0;
+    for (const auto& f : lod.F)
+      for (int v : f) n = std::max(n, v + 1);
+    auto first = [n](const auto& all) {
+      return std::decay_t<decltype(all)>(all.begin(), all.begin() + std::min<size_t>(n, all.size()));
+    };
+    lod.V = first(h.face);
+    if (h.uv.size() == h.face.size()) lod.uv = first(h.uv);
+    if (h.jaw_weight.size() == h.face.size()) lod.jaw_weight = first(h.jaw_weight);
+    for (const FaceMorph& f : h.morphs) lod.morphs.push_back({f.name, f.unit, first(f.delta)});
+    out.push_back(std::move(lod));
+    F = &out.back().F;
+  }
+  return out;
+}
+
 Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, bool binary) {
+  auto lods = face_lods(h);
+  if (!lods) return fail("export: " + path.string() + ": " + lods.error());
   tinygltf::Model m;
   m.asset.version = "2.0";
   m.asset.generator = "facesculpt";
   tinygltf::Value::Object extras;
   extras["units"] = tinygltf::Value(std::string("millimetres"));
   extras["frame"] = tinygltf::Value(std::string("head frame: +x the subject's left, +y up, +z forward"));
+  if (!h.character.is_null()) extras["facesculpt"] = gltf_value(h.character);
   m.asset.extras = tinygltf::Value(extras);
   m.buffers.resize(1);
   tinygltf::Scene scene;
   const bool skinned = h.jaw_weight.size() == h.face.size();
   for (const Part& p : parts_of(h)) {
-    tinygltf::Primitive prim;
-    prim.mode = TINYGLTF_MODE_TRIANGLES;
-    prim.attributes["POSITION"] = add_vec3_accessor(&m, *p.V, true);
-    prim.attributes["NORMAL"] = add_vec3_accessor(&m, normals_of(p), false);
-    if (p.uv) prim.attributes["TEXCOORD_0"] = add_uv_accessor(&m, *p.uv);
-    if (skinned) std::tie(prim.attributes["JOINTS_0"], prim.attributes["WEIGHTS_0"]) = add_skin_attributes(&m, p);
-    prim.indices = add_indices(&m, p.T);
-    prim.material = material_of(&m, p.material);
-    tinygltf::Mesh mesh;
-    mesh.name = p.name;
-    if (p.name == "face" && !h.morphs.empty()) add_morphs(&m, h.morphs, &prim, &mesh);
-    mesh.primitives.push_back(prim);
-    m.meshes.push_back(mesh);
-    tinygltf::Node node;  // at the root without a transform: a skinned mesh's node must be
-    node.name = p.name;
-    node.mesh = static_cast<int>(m.meshes.size()) - 1;
-    if (skinned) node.skin = 0;
-    m.nodes.push_back(node);
-    scene.nodes.push_back(static_cast<int>(m.nodes.size()) - 1);
+    const bool face = p.name == "face";
+    scene.nodes.push_back(add_part(&m, p, skinned, face ? h.morphs : std::vector<FaceMorph>()));
+    if (!face || lods->empty()) continue;
+    // The coarser levels are nodes outside the scene that the face's node lists in MSFT_lod's
+    // order, finest first; an engine without the extension shows the face.
+    tinygltf::Value::Array ids;
+    for (size_t l = 0; l < lods->size(); ++l) {
+      const FaceLod& x = (*lods)[l];
+      Part q{"face_lod" + std::to_string(l + 1), "skin", &x.V, triangulate(x.F), nullptr, nullptr, Joint::kHead, nullptr};
+      q.uv = x.uv.empty() ? nullptr : &x.uv;
+      q.jaw_weight = x.jaw_weight.empty() ? nullptr : &x.jaw_weight;
+      ids.push_back(tinygltf::Value(add_part(&m, q, skinned, x.morphs)));
+    }
+    tinygltf::Value::Object lod;
+    lod["ids"] = tinygltf::Value(ids);
+    m.nodes[scene.nodes.back()].extensions["MSFT_lod"] = tinygltf::Value(lod);
+    m.extensionsUsed.push_back("MSFT_lod");
   }
   if (skinned) scene.nodes.push_back(add_skeleton(&m, h));
   m.scenes.push_back(scene);
@@ -415,9 +496,10 @@ ExportedHead exported_head(const Editor& editor) {
   return h;
 }
 
-Result<std::vector<FaceMorph>> slider_morphs(const Model& source, const Editor& editor) {
+Result<std::vector<FaceMorph>> slider_morphs(const Editor& editor) {
   if (editor.in_gesture()) return fail("morph targets: a gesture is under way");
   GaussNewtonSolver solver;
+  const Model source = editor.initial_model();
   Editor copy(source, editor.seed(), editor.options());
   copy.set_solver(&solver);
   if (auto st = replay(&copy, editor.log()); !st) return fail("morph targets: replaying the edits: " + st.error());
@@ -436,12 +518,37 @@ Result<std::vector<FaceMorph>> slider_morphs(const Model& source, const Editor& 
   return out;
 }
 
+Result<ExportedHead> game_asset(const Editor& editor, const Session& session) {
+  auto morphs = slider_morphs(editor);
+  if (!morphs) return fail(morphs.error());
+  ExportedHead h = exported_head(editor);
+  h.morphs = std::move(*morphs);
+  h.character = character_code(session, editor);
+  return h;
+}
+
 Status export_head(const std::filesystem::path& path, const ExportedHead& head) {
   const std::string ext = path.extension().string();
   if (ext == ".obj") return export_obj(path, head);
   if (ext == ".gltf") return export_gltf(path, head, false);
   if (ext == ".glb") return export_gltf(path, head, true);
   return fail("export: " + path.string() + ": unknown format (use .gltf, .glb or .obj)");
+}
+
+Status export_editor(const std::filesystem::path& path, const Editor& editor, const Session& session, int lods) {
+  const std::string ext = path.extension().string();
+  const int most = editor.model().subdivisions + 1;
+  if (lods < 1 || lods > most)
+    return fail("export: " + std::to_string(lods) + " levels of detail: this model has " + std::to_string(most) +
+                " (1 + its subdivisions)");
+  if (ext != ".gltf" && ext != ".glb") {
+    if (lods > 1) return fail("export: " + path.string() + ": levels of detail need .gltf or .glb");
+    return export_head(path, exported_head(editor));
+  }
+  auto head = game_asset(editor, session);
+  if (!head) return fail("export: " + head.error());
+  head->lods = lods;
+  return export_head(path, *head);
 }
 
 }  // namespace facesculpt

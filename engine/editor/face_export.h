@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "editor/editor.h"
+#include "editor/session.h"
 #include "model/model.h"
 #include "result.h"
 #include "solver/solver.h"
@@ -52,6 +53,10 @@ struct ExportedHead {
   std::vector<double> jaw_weight;         // #V: the face vertex's weight on the jaw (the rest on the head)
   Vec3 joint_position[kJointCount] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
   std::vector<FaceMorph> morphs;          // on the face (empty: none); see slider_morphs
+  nlohmann::json character;               // the character code for asset.extras (null: none)
+  // Levels of detail of the face in a glTF: 1 + how many coarser Catmull-Clark levels, at most
+  // 1 + the model's subdivisions (docs/design.md#export).
+  int lods = 1;
 };
 
 // What an editor shows now: its face and bones with the model's polygons and bone triangles,
@@ -61,11 +66,21 @@ ExportedHead exported_head(const Editor& editor);
 
 // One morph target per semantic feature of the model, linearized at the editor's face: the face
 // with that slider one unit further than now, minus the face now. Solved on the CPU on a fresh
-// editor over `source` (the model the editor was made with) that replays the editor's log, so
-// the editor itself is left as it is. Refused during a gesture.
-Result<std::vector<FaceMorph>> slider_morphs(const Model& source, const Editor& editor);
+// editor over the editor's initial_model() that replays its log, so the editor itself is left
+// as it is. Refused during a gesture.
+Result<std::vector<FaceMorph>> slider_morphs(const Editor& editor);
+
+// What a game asset of the editor carries (facesculpt sculpt, the studio, the C ABI and Python
+// write it): exported_head, the sliders' morph targets and the character code of `session`,
+// which read_session opens again to go on editing. Refused during a gesture.
+Result<ExportedHead> game_asset(const Editor& editor, const Session& session);
 
 // By the extension of `path`: .gltf, .glb or .obj.
 Status export_head(const std::filesystem::path& path, const ExportedHead& head);
+
+// What an editor shows, to `path` by its extension: a glTF or GLB as game_asset with `lods`
+// levels of detail, an OBJ as exported_head. The one export that the CLI, the studio, the C
+// ABI and Python share.
+Status export_editor(const std::filesystem::path& path, const Editor& editor, const Session& session, int lods = 1);
 
 }  // namespace facesculpt

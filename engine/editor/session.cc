@@ -1,8 +1,10 @@
 #include "editor/session.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <sstream>
 
 #include "atomic_output.h"
 
@@ -19,14 +21,92 @@ std::string hex(uint64_t h) {
   return s;
 }
 
-Result<json> read_json(const std::string& path, const std::string& where) {
-  std::ifstream f(path);
-  if (!f) return fail(where + ": cannot open");
+Result<json> parse_json(std::istream& in, const std::string& where) {
   try {
-    return json::parse(f);
+    return json::parse(in);
   } catch (const json::exception& e) {
     return fail(where + ": not JSON: " + e.what());
   }
+}
+
+Result<json> read_json(const std::string& path, const std::string& where) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return fail(where + ": cannot open");
+  return parse_json(f, where);
+}
+
+// A field that is a string, or "" (json::value throws where the field has another type).
+std::string text_field(const json& j, const char* key) {
+  auto it = j.find(key);
+  return it != j.end() && it->is_string() ? it->get<std::string>() : "";
+}
+
+bool version_1(const json& j) {
+  auto it = j.find("version");
+  return it != j.end() && it->is_number_integer() && *it == 1;
+}
+
+uint32_t le32(const char* p) {
+  uint32_t v = 0;
+  for (int i = 3; i >= 0; --i) v = (v << 8) | uint8_t(p[i]);
+  return v;
+}
+
+// The JSON chunk of a GLB (binary glTF 2.0): the header's length is the file's, and the first
+// chunk is JSON and fits in it, checked before its bytes are read.
+Result<json> glb_json(std::ifstream& f, const std::string& where) {
+  char head[20];
+  f.seekg(0, std::ios::end);
+  const std::streamoff size = f.tellg();
+  f.seekg(0);
+  if (size < 20 || !f.read(head, 20)) return fail(where + ": a GLB shorter than its headers");
+  if (le32(head + 4) != 2) return fail(where + ": a GLB of version " + std::to_string(le32(head + 4)) + " (not 2)");
+  if (le32(head + 8) != uint64_t(size))
+    return fail(where + ": the GLB header says " + std::to_string(le32(head + 8)) + " bytes, the file has " +
+                std::to_string(size));
+  const uint32_t length = le32(head + 12);
+  if (le32(head + 16) != 0x4E4F534Au) return fail(where + ": the GLB's first chunk is not JSON");
+  if (length > uint64_t(size) - 20) return fail(where + ": the GLB's JSON chunk runs past the end of the file");
+  std::string text(length, '\0');
+  if (!f.read(text.data(), length)) return fail(where + ": cannot read the GLB's JSON chunk");
+  std::istringstream in(text);
+  return parse_json(in, where);
+}
+
+// glTF writers keep numbers as 32-bit integers or doubles, so a larger integer (a seed) comes
+// back as an integral double: those are integers again (a double field reads the same value).
+json integers_restored(const json& j) {
+  if (j.is_object() || j.is_array()) {
+    json out = j;
+    for (auto& x : out) x = integers_restored(x);
+    return out;
+  }
+  if (j.is_number_float()) {
+    const double d = j.get<double>();
+    if (std::abs(d) < 9007199254740992.0 && d == std::floor(d))
+      return d >= 0 ? json(uint64_t(d)) : json(int64_t(d));
+  }
+  return j;
+}
+
+// A session file's JSON, or the session in the character code of a glTF (a JSON with an
+// "asset") or a GLB (starting "glTF").
+Result<json> read_session_json(const std::string& path, const std::string& where) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return fail(where + ": cannot open");
+  char magic[4] = {};
+  f.read(magic, 4);
+  f.clear();
+  auto j = std::memcmp(magic, "glTF", 4) == 0 ? glb_json(f, where) : (f.seekg(0), parse_json(f, where));
+  if (!j || !j->is_object() || !j->contains("asset")) return j;
+  const json* code = nullptr;
+  if (auto a = j->find("asset"); a->is_object())
+    if (auto x = a->find("extras"); x != a->end() && x->is_object())
+      if (auto c = x->find("facesculpt"); c != x->end() && c->is_object()) code = &*c;
+  if (!code) return fail(where + ": a glTF without a facesculpt character code (asset.extras.facesculpt)");
+  if (text_field(*code, "format") != "facesculpt-character" || !version_1(*code) || !code->contains("session"))
+    return fail(where + ": the glTF's character code is not version 1 of facesculpt-character");
+  return integers_restored((*code)["session"]);
 }
 
 // Every op of `list` read and checked against `model`; errors "WHERE: op I (NAME): ...".
@@ -65,33 +145,48 @@ std::string face_hash(const std::vector<Vec3>& X) {
   return hex(h);
 }
 
-Result<Session> read_session(const std::string& path, const Model& model, const std::string& model_id) {
-  const std::string where = "session " + path;
-  auto s = read_json(path, where);
-  if (!s) return s;
-  if (!s->is_object() || s->value("format", "") != "facesculpt-session" || s->value("version", 0) != 1 ||
-      !s->contains("ops") || !(*s)["ops"].is_array())
+Result<Session> session_from_json(const json& s, const Model& model, const std::string& model_id,
+                                  const std::string& where) {
+  if (!s.is_object() || text_field(s, "format") != "facesculpt-session" || !version_1(s) || !s.contains("ops") ||
+      !s["ops"].is_array())
     return fail(where + ": not a facesculpt session (version 1)");
-  if (s->value("model", "") != model_id)
-    return fail(where + " was made with another model (" + s->value("model", "?") + ", this one is " + model_id + ")");
-  if (s->contains("seed") && !(*s)["seed"].is_number_unsigned()) return fail(where + ": \"seed\" must be an integer >= 0");
+  if (text_field(s, "model") != model_id)
+    return fail(where + " was made with another model (" + text_field(s, "model") + ", this one is " + model_id + ")");
+  if (s.contains("seed") && !s["seed"].is_number_unsigned()) return fail(where + ": \"seed\" must be an integer >= 0");
   Session out;
   out.model = model_id;
-  out.seed = s->value("seed", uint64_t(1));
-  out.backend = s->contains("backend") && (*s)["backend"].is_string() ? (*s)["backend"].get<std::string>() : "";
-  out.face = s->contains("face") && (*s)["face"].is_string() ? (*s)["face"].get<std::string>() : "";
-  auto ops = read_ops((*s)["ops"], model, where);
+  out.seed = s.value("seed", uint64_t(1));
+  out.backend = text_field(s, "backend");
+  out.face = text_field(s, "face");
+  auto ops = read_ops(s["ops"], model, where);
   if (!ops) return ops;
   out.ops = std::move(*ops);
   return out;
 }
 
-Status write_session(const std::string& path, const Session& s) {
+Result<Session> read_session(const std::string& path, const Model& model, const std::string& model_id) {
+  const std::string where = "session " + path;
+  auto s = read_session_json(path, where);
+  if (!s) return fail(s.error());
+  return session_from_json(*s, model, model_id, where);
+}
+
+json session_to_json(const Session& s) {
   json ops = json::array();
   for (const EditOp& op : s.ops) ops.push_back(edit_op_to_json(op));
-  const json j = {{"format", "facesculpt-session"}, {"version", 1}, {"model", s.model}, {"seed", s.seed},
-                  {"backend", s.backend}, {"face", s.face}, {"ops", ops}};
-  return write_file_atomic(path, j.dump(1) + "\n");
+  return {{"format", "facesculpt-session"}, {"version", 1}, {"model", s.model}, {"seed", s.seed},
+          {"backend", s.backend}, {"face", s.face}, {"ops", ops}};
+}
+
+Status write_session(const std::string& path, const Session& s) {
+  return write_file_atomic(path, session_to_json(s).dump(1) + "\n");
+}
+
+json character_code(const Session& session, const Editor& editor) {
+  json sliders = json::object();
+  for (const SemanticDirection& d : editor.model().semantics) sliders[d.name] = editor.slider(d.name);
+  return {{"format", "facesculpt-character"}, {"version", 1}, {"session", session_to_json(session)},
+          {"sliders", sliders}};
 }
 
 Result<std::vector<EditOp>> read_script(const std::string& path, const Model& model) {

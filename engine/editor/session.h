@@ -23,11 +23,22 @@ struct Session {
   std::vector<EditOp> ops;
 };
 
-// A version-1 session file; refuses one made with another model than `model_id`, and checks
-// every op against `model`. Errors start "session PATH".
+// A version-1 session, from a session file or from the character code of a glTF or GLB that
+// facesculpt exported (docs/design.md#export: asset.extras.facesculpt); refuses one made with
+// another model than `model_id`, and checks every op against `model`. Errors start
+// "session PATH".
 Result<Session> read_session(const std::string& path, const Model& model, const std::string& model_id);
 // Written whole or not at all (a temporary file, then a rename).
 Status write_session(const std::string& path, const Session& session);
+
+// The JSON of a session file, and back (checked as read_session checks a file).
+nlohmann::json session_to_json(const Session& session);
+Result<Session> session_from_json(const nlohmann::json& j, const Model& model, const std::string& model_id,
+                                  const std::string& where);
+
+// The character code a glTF carries in asset.extras.facesculpt: the session that made the face
+// (version 1), and the sliders' values for a reader that does not replay it.
+nlohmann::json character_code(const Session& session, const Editor& editor);
 
 // The ops of a script file {"version": 1, "ops": [...]}, every one checked against `model`
 // before any runs. Errors start "script PATH: ".

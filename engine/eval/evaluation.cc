@@ -5,8 +5,10 @@
 #include <random>
 #include <set>
 
+#include "model/model_builder.h"
 #include "model/pca.h"
 #include "model/subdivision.h"
+#include "solver/bone_fit.h"
 #include "solver/gauss_newton.h"
 #include "editor/edit_mode.h"
 
@@ -117,10 +119,12 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
     if (!f) return fail(f.error());
     training.push_back(std::move(*f));
   }
+  std::vector<BoneState> held_bones;  // the held-out subjects' own skulls and jaws
   for (const auto& id : model.holdout_ids) {
     auto f = face_of(id);
     if (!f) return fail(f.error());
     held.push_back(std::move(*f));
+    held_bones.push_back({by_id.at(id)->skull, by_id.at(id)->jaw});
   }
   if (progress) progress("baselines from " + std::to_string(training.size()) + " training subjects");
   const GlobalPca gpca(training);
@@ -139,14 +143,20 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
   std::shuffle(shuffled.begin(), shuffled.end(), rng);
   tasks.push_back({"random50", std::vector<int>(shuffled.begin(), shuffled.begin() + std::min<size_t>(50, all.size()))});
 
-  const std::vector<std::string> methods = {"alm", "alm_no_anatomy", "global_pca", "laplacian"};
+  const std::vector<std::string> methods = {"alm", "alm_inferred_bones", "alm_no_anatomy", "global_pca", "laplacian"};
   std::vector<EvalRow> rows;
   GaussNewtonSolver solver;
+  const Eigen::VectorXd skull0 = Eigen::VectorXd::Zero(model.skull.variance.size());
+  const Eigen::VectorXd jaw0 = Eigen::VectorXd::Zero(model.jaw.variance.size());
   for (const auto& [task, verts] : tasks) {
     if (progress) progress("task " + task + " (" + std::to_string(verts.size()) + " target vertices)");
+    // Per held-out subject, the bones inferred with the skin (alm_inferred_bones), for the
+    // bone rows below: RMS from the subject's own skull and jaw.
+    std::vector<BoneState> inferred(held.size()), skin_bones(held.size());
     for (const auto& method : methods) {
-      EvalRow row{method, task, static_cast<int>(held.size()), 0, 0};
-      for (const auto& truth : held) {
+      EvalRow row{method, task, static_cast<int>(held.size()), 0, 0, static_cast<int>(training.size())};
+      for (size_t h = 0; h < held.size(); ++h) {
+        const std::vector<Vec3>& truth = held[h];
         std::vector<Vec3> targets(verts.size());
         for (size_t i = 0; i < verts.size(); ++i) targets[i] = truth[verts[i]];
         std::vector<Vec3> result;
@@ -161,8 +171,23 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
           c.weights.projection = 0;
           if (method == "alm_no_anatomy") c.weights.anatomy = 0;
           auto params = rest_params(model);
-          auto rep = solver.solve(model, rest_bones(model), c, &params, {});
+          BoneState bones = rest_bones(model);
+          auto rep = solver.solve(model, bones, c, &params, {});
           if (!rep) return fail(rep.error());
+          // As the editor's bones_follow (docs/design.md#bone-inference).
+          if (method == "alm_inferred_bones") {
+            BoneFitOptions fo;
+            fo.anatomy = c.weights.anatomy;
+            Eigen::VectorXd skull = skull0, jaw = jaw0;
+            auto st = follow_bones(model, rest_pose(model), params, fo, kBoneRounds, &skull, &jaw,
+                                   [&](const BoneState& b) -> Status {
+                                     bones = b;
+                                     auto r = solver.solve(model, bones, c, &params, {});
+                                     return r ? Status(Ok{}) : Status(fail(r.error()));
+                                   });
+            if (!st) return fail(st.error());
+          }
+          if (method == "alm_inferred_bones") inferred[h] = bones;
           result = blend(model, params);
         }
         const double e = rms(result, truth);
@@ -171,7 +196,79 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
       }
       rows.push_back(row);
     }
+    if (task == "dense")  // the bones fitted to the held-out skin itself, not to the ALM's fill-in of it
+      for (size_t h = 0; h < held.size(); ++h) {
+        auto fit = fit_bones(model, params_of_face(model, held[h]), rest_pose(model), skull0, jaw0, {});
+        if (!fit) return fail(fit.error());
+        skin_bones[h] = posed_bones(model, rest_pose(model), fit->skull_pc, fit->jaw_pc);
+      }
+    for (const char* bone : {"skull", "jaw"}) {
+      EvalRow mean{"mean_bones", std::string(bone) + "_from_" + task, static_cast<int>(held.size()), 0, 0,
+                   static_cast<int>(training.size())};
+      EvalRow fit{"inferred_bones", mean.task, mean.subjects, 0, 0, mean.train_size};
+      for (size_t h = 0; h < held.size(); ++h) {
+        const bool skull = std::string(bone) == "skull";
+        const std::vector<Vec3>& truth = skull ? held_bones[h].skull : held_bones[h].jaw;
+        const double e0 = rms(skull ? model.skull.mean : model.jaw.mean, truth);
+        const double e1 = rms(skull ? inferred[h].skull : inferred[h].jaw, truth);
+        mean.rms_mm_mean += e0 / held.size();
+        mean.rms_mm_max = std::max(mean.rms_mm_max, e0);
+        fit.rms_mm_mean += e1 / held.size();
+        fit.rms_mm_max = std::max(fit.rms_mm_max, e1);
+      }
+      rows.push_back(mean);
+      rows.push_back(fit);
+      if (task != "dense") continue;
+      EvalRow skin{"inferred_bones", std::string(bone) + "_from_skin", mean.subjects, 0, 0, mean.train_size};
+      for (size_t h = 0; h < held.size(); ++h) {
+        const bool skull = std::string(bone) == "skull";
+        const double e = rms(skull ? skin_bones[h].skull : skin_bones[h].jaw, skull ? held_bones[h].skull : held_bones[h].jaw);
+        skin.rms_mm_mean += e / held.size();
+        skin.rms_mm_max = std::max(skin.rms_mm_max, e);
+      }
+      rows.push_back(skin);
+    }
   }
+  return rows;
+}
+
+Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData& corpus, const std::vector<int>& sizes,
+                                            const std::function<void(const std::string&)>& progress) {
+  std::map<std::string, const CorpusSubject*> by_id;
+  for (const auto& s : corpus.subjects) by_id[s.id] = &s;
+  std::vector<EvalRow> rows;
+  int previous = 0;
+  for (int n : sizes) {
+    if (n <= previous) return fail("eval: --train-sizes must be ascending and positive");
+    previous = n;
+    if (n >= static_cast<int>(model.training_ids.size())) break;
+    // The first n training subjects, then the held-out ones: the builder keeps the last H out.
+    CorpusData part = corpus;
+    part.subjects.clear();
+    std::vector<std::string> ids(model.training_ids.begin(), model.training_ids.begin() + n);
+    ids.insert(ids.end(), model.holdout_ids.begin(), model.holdout_ids.end());
+    for (const auto& id : ids) {
+      auto it = by_id.find(id);
+      if (it == by_id.end()) return fail("eval: subject " + id + " is not in this corpus (was the model built from it?)");
+      part.subjects.push_back(*it->second);
+    }
+    BuildOptions o;
+    o.patches = static_cast<int>(model.patches.size());
+    o.modes = std::min(model.modes, n - 1);
+    o.subdivide = model.subdivisions;
+    o.seed = model.seed;
+    o.holdout = static_cast<int>(model.holdout_ids.size());
+    if (progress) progress("model from the first " + std::to_string(n) + " training subjects");
+    auto m = build_model(part, o);
+    if (!m) return fail("eval: " + std::to_string(n) + " training subjects: " + m.error());
+    auto r = evaluate_model(*m, part, progress);
+    if (!r) return r;
+    rows.insert(rows.end(), r->begin(), r->end());
+  }
+  if (progress) progress("the model itself (" + std::to_string(model.training_ids.size()) + " training subjects)");
+  auto r = evaluate_model(model, corpus, progress);
+  if (!r) return r;
+  rows.insert(rows.end(), r->begin(), r->end());
   return rows;
 }
 

@@ -412,26 +412,31 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
   return m;
 }
 
+Eigen::VectorXd patch_fit(const Patch& P, const std::vector<Vec3>& face, Eigen::Matrix3d* R, Vec3* t) {
+  const size_t n = P.vertices.size();
+  std::vector<Vec3> target(n), shape(n);
+  for (size_t i = 0; i < n; ++i) target[i] = face[P.vertices[i]];
+  Eigen::VectorXd alpha = Eigen::VectorXd::Zero(P.modes.cols());
+  // Alternate: rigid fit of the current patch shape, then coefficients of the aligned target.
+  for (int it = 0; it < 4; ++it) {
+    for (size_t i = 0; i < n; ++i)
+      shape[i] = P.centroid + P.mean.row(i).transpose() + P.modes.middleRows(3 * i, 3) * alpha;
+    rigid_align(shape, target, R, t);
+    Eigen::VectorXd local(3 * n);
+    for (size_t i = 0; i < n; ++i)
+      local.segment<3>(3 * i) = R->transpose() * (target[i] - *t) - P.centroid - P.mean.row(i).transpose();
+    alpha = P.modes.transpose() * local;
+  }
+  return alpha;
+}
+
 std::vector<Vec3> reconstruct_from_patches(const Model& model, const std::vector<Vec3>& face) {
   std::vector<Vec3> out(face.size(), Vec3::Zero());
   for (const Patch& P : model.patches) {
-    const size_t n = P.vertices.size();
-    std::vector<Vec3> target(n), shape(n);
-    for (size_t i = 0; i < n; ++i) target[i] = face[P.vertices[i]];
-    Eigen::VectorXd alpha = Eigen::VectorXd::Zero(P.modes.cols());
-    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-    Vec3 t = Vec3::Zero();
-    // Alternate: rigid fit of the current patch shape, then coefficients of the aligned target.
-    for (int it = 0; it < 4; ++it) {
-      for (size_t i = 0; i < n; ++i)
-        shape[i] = P.centroid + P.mean.row(i).transpose() + P.modes.middleRows(3 * i, 3) * alpha;
-      rigid_align(shape, target, &R, &t);
-      Eigen::VectorXd local(3 * n);
-      for (size_t i = 0; i < n; ++i)
-        local.segment<3>(3 * i) = R.transpose() * (target[i] - t) - P.centroid - P.mean.row(i).transpose();
-      alpha = P.modes.transpose() * local;
-    }
-    for (size_t i = 0; i < n; ++i) {
+    Eigen::Matrix3d R;
+    Vec3 t;
+    const Eigen::VectorXd alpha = patch_fit(P, face, &R, &t);
+    for (size_t i = 0; i < P.vertices.size(); ++i) {
       Vec3 x = R * (P.centroid + P.mean.row(i).transpose() + P.modes.middleRows(3 * i, 3) * alpha) + t;
       out[P.vertices[i]] += P.weight[i] * x;
     }

@@ -27,6 +27,10 @@ struct BuildOptions {
 
 Result<Model> build_model(const CorpusData& corpus, const BuildOptions& options);
 
+// The coefficients (M) of patch P that fit `face` (#V, the model's topology) best, with the
+// patch's rigid motion x = R (centroid + mean + modes alpha) + t, by alternating the two.
+Eigen::VectorXd patch_fit(const Patch& P, const std::vector<Vec3>& face, Eigen::Matrix3d* R, Vec3* t);
+
 // Reconstruction of a face (same topology as the model's) from its projection onto every
 // patch basis, blended: each patch is rigidly fitted with its coefficients, then the patch
 // predictions are blended with the model's weights. #V positions.

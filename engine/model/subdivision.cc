@@ -1,5 +1,6 @@
 #include "model/subdivision.h"
 
+#include <limits>
 #include <map>
 
 namespace facesculpt {
@@ -92,6 +93,27 @@ Subdivision catmull_clark(int nv, const std::vector<std::vector<int>>& F) {
     }
   }
   return s;
+}
+
+Result<std::vector<std::vector<int>>> coarser_faces(const std::vector<std::vector<int>>& F) {
+  // The old vertices come first (catmull_clark's order): every corner is below every face point.
+  int corners = 0, face_points = std::numeric_limits<int>::max();
+  for (const auto& q : F) {
+    if (q.size() != 4) return fail("levels of detail: the faces are not Catmull-Clark quads");
+    corners = std::max(corners, q[0] + 1);
+    face_points = std::min(face_points, q[2]);
+  }
+  if (corners > face_points) return fail("levels of detail: the faces are not one Catmull-Clark level");
+  std::vector<std::vector<int>> out;
+  for (size_t i = 0; i < F.size();) {
+    std::vector<int> polygon;
+    size_t j = i;
+    for (; j < F.size() && F[j][2] == F[i][2]; ++j) polygon.push_back(F[j][0]);
+    if (polygon.size() < 3) return fail("levels of detail: a coarse polygon with fewer than 3 corners");
+    out.push_back(std::move(polygon));
+    i = j;
+  }
+  return out;
 }
 
 Subdivision catmull_clark(int nv, const std::vector<std::vector<int>>& F, int levels) {

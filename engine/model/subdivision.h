@@ -7,6 +7,7 @@
 
 #include "mesh.h"
 #include "model/helper_mesh.h"
+#include "result.h"
 
 namespace facesculpt {
 
@@ -22,6 +23,11 @@ Subdivision catmull_clark(int vertex_count, const std::vector<std::vector<int>>&
 
 // Applies `levels` steps; returns the composed stencil and the final faces.
 Subdivision catmull_clark(int vertex_count, const std::vector<std::vector<int>>& F, int levels);
+
+// The polygons of one level coarser than `F`, which catmull_clark made (per coarse polygon, one
+// quad per corner: {corner, next edge point, face point, previous edge point}): the level below,
+// over the first vertices, for levels of detail. Refused where `F` is not of that form.
+Result<std::vector<std::vector<int>>> coarser_faces(const std::vector<std::vector<int>>& F);
 
 std::vector<Vec3> subdivide_positions(const Subdivision& s, const std::vector<Vec3>& V);
 

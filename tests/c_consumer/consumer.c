@@ -78,11 +78,12 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
   CHECK(fs_editor_apply(editor, "{not json", FS_GESTURE_WHOLE, NULL) == FS_ERROR_INVALID_ARGUMENT, "%s: bad JSON", tag);
   CHECK(fs_editor_face(editor, before, NULL, V) == FS_OK && rms(before, face, V) == 0, "%s: a refused op changed the face", tag);
   CHECK(fs_editor_face(editor, before, NULL, V - 1) == FS_ERROR_INVALID_ARGUMENT, "%s: a short buffer was accepted", tag);
-  /* A GLB and a session; the session reopened in a fresh editor gives the same face. */
-  char path[1024];
-  snprintf(path, sizeof path, "%s/%s.glb", dir, tag);
-  CHECK(fs_editor_export(editor, path) == FS_OK, "%s: export: %s", tag, fs_editor_last_error(editor));
-  CHECK(file_starts_with(path, "glTF"), "%s: %s is not a GLB", tag, path);
+  /* A GLB and a session; each reopened in a fresh editor gives the same face (the GLB through
+   * its character code). */
+  char glb[1024], path[1024];
+  snprintf(glb, sizeof glb, "%s/%s.glb", dir, tag);
+  CHECK(fs_editor_export(editor, glb) == FS_OK, "%s: export: %s", tag, fs_editor_last_error(editor));
+  CHECK(file_starts_with(glb, "glTF"), "%s: %s is not a GLB", tag, glb);
   snprintf(path, sizeof path, "%s/%s.session", dir, tag);
   CHECK(fs_editor_save_session(editor, path) == FS_OK, "%s: save: %s", tag, fs_editor_last_error(editor));
   fs_editor* again = NULL;
@@ -90,6 +91,9 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
   CHECK(fs_editor_open_session(again, path) == FS_OK, "%s: open: %s", tag, fs_editor_last_error(again));
   CHECK(fs_editor_face(again, before, NULL, V) == FS_OK, "%s: face", tag);
   CHECK(rms(before, face, V) < 0.05, "%s: the reopened session is %.4f mm RMS away", tag, rms(before, face, V));
+  CHECK(fs_editor_open_session(again, glb) == FS_OK, "%s: open the GLB: %s", tag, fs_editor_last_error(again));
+  CHECK(fs_editor_face(again, before, NULL, V) == FS_OK, "%s: face", tag);
+  CHECK(rms(before, face, V) < 0.05, "%s: the reopened GLB is %.4f mm RMS away", tag, rms(before, face, V));
   fs_editor_destroy(again);
   free(before);
   return 0;

@@ -1,7 +1,7 @@
 // Scripts and sessions on hostile JSON, through the entry points `facesculpt sculpt` uses
 // (read_script, read_session: every op parsed and checked against a model), then every op that
 // passed re-encoded and read back: the JSON round trip must hold for anything accepted. The
-// model is $FACESCULPT_FUZZ_MODEL (tools/fuzz passes the test model).
+// model is $FACESCULPT_FUZZ_MODEL (tools/check passes the test model).
 #include <cstdlib>
 #include <cstdio>
 #include <memory>
@@ -15,13 +15,7 @@ std::unique_ptr<facesculpt::Model> model;
 }
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
-  const char* path = std::getenv("FACESCULPT_FUZZ_MODEL");
-  auto m = facesculpt::load_model(path ? path : "");
-  if (!m) {
-    std::fprintf(stderr, "fuzz_script: set FACESCULPT_FUZZ_MODEL to a model file (%s)\n", m.error().c_str());
-    std::exit(2);
-  }
-  model = std::make_unique<facesculpt::Model>(std::move(*m));
+  model = facesculpt::fuzz::fuzz_model_from_env("fuzz_script");
   return 0;
 }
 
@@ -31,10 +25,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   auto session = facesculpt::read_session(path, *model, "0000000000000000");
   std::vector<facesculpt::EditOp> ops = script ? *script : std::vector<facesculpt::EditOp>();
   if (session) ops.insert(ops.end(), session->ops.begin(), session->ops.end());
-  for (const facesculpt::EditOp& op : ops) {
-    const auto j = facesculpt::edit_op_to_json(op);
-    auto back = facesculpt::read_edit_op(j, *model, "op");
-    if (!back || facesculpt::edit_op_to_json(*back) != j) std::abort();  // accepted, so it must round-trip
-  }
+  facesculpt::fuzz::check_round_trip(ops, *model);  // accepted, so it must round-trip
   return 0;
 }

@@ -171,6 +171,10 @@ def test_session_round_trip_and_export(model, cpu, tmp_path):
     glb = tmp_path / "head.glb"
     cpu.export(str(glb))
     assert glb.read_bytes()[:4] == b"glTF"
+    # The GLB is re-editable: its character code opens as the session did, to the same face.
+    again = facesculpt.Editor(model, backend="cpu", seed=3)
+    assert again.open_session(str(glb)) == {"ops": 3, "backend": "cpu", "exact": True}
+    assert np.array_equal(again.face(), cpu.face()) and again.redo_depth == 1
     with pytest.raises(facesculpt.Error, match="head.stl"):
         cpu.export(str(tmp_path / "head.stl"))
     with pytest.raises(facesculpt.Error, match="nowhere"):

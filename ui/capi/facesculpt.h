@@ -135,8 +135,10 @@ typedef struct fs_face_buffer {
 FS_API fs_result fs_editor_face_buffer(const fs_editor* editor, fs_face_buffer* out);
 
 /* Sessions (every op so far, replayable) and exports (.glb, .gltf or .obj by the extension);
- * files are written whole or not at all. Opening a session replays it from the mean face; a
- * session that fails to replay leaves the editor as it was. */
+ * files are written whole or not at all. A glTF or GLB is a game asset: the semantic sliders
+ * as morph targets and the character code (the session) in asset.extras.facesculpt. Opening a
+ * session, or a glTF/GLB exported from the same model, replays it from the mean face; one that
+ * fails to replay leaves the editor as it was. */
 FS_API fs_result fs_editor_save_session(fs_editor* editor, const char* path);
 FS_API fs_result fs_editor_open_session(fs_editor* editor, const char* path);
 FS_API fs_result fs_editor_export(fs_editor* editor, const char* path);

@@ -340,7 +340,8 @@ fs_result fs_editor_export(fs_editor* editor, const char* path) {
     const Editor& ed = *editor->editor;
     if (ed.in_flight() || ed.in_gesture())
       return failed(slot, FS_ERROR_BUSY, "fs_editor_export: a gesture is under way (end it first)");
-    if (auto st = export_head(path, exported_head(ed)); !st)
+    const std::string name = editor->backend.substr(0, editor->backend.find(' '));
+    if (auto st = export_editor(path, ed, session_of(ed, editor->model_id, name)); !st)
       return failed(slot, FS_ERROR_IO, st.error());
     return FS_OK;
   });

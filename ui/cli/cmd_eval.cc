@@ -1,4 +1,7 @@
+#include <algorithm>
 #include <cstdio>
+#include <cstdlib>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -16,9 +19,10 @@ const Command kEval = {
     "reproduced from targets on every vertex (dense), at the landmarks, and at 50 random vertices,\n"
     "beside a global PCA model, Laplacian editing of the mean face, and the ALM without E_A.\n"
     "RMS over all face vertices, in mm. See docs/quality.md.",
-    "--model MODEL --corpus DIR [--json]",
+    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--json]",
     {{"model", "MODEL", "model file (built with --holdout H)", ""},
      {"corpus", "DIR", "the corpus the model was built from", ""},
+     {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all", ""},
      {"json", "", "one JSON object per line", ""},
      {"quiet", "", "no progress on stderr", ""}}};
 
@@ -35,20 +39,37 @@ int run_eval(int argc, char** argv) {
   auto corpus = read_corpus(args->get("corpus"));
   if (!corpus) return std::fprintf(stderr, "facesculpt eval: %s\n", corpus.error().c_str()), 1;
   const bool quiet = args->flag("quiet");
-  auto rows = evaluate_model(*model, *corpus, [&](const std::string& s) {
+  std::vector<int> sizes;
+  if (args->has("train-sizes")) {
+    std::stringstream list(args->get("train-sizes"));
+    for (std::string item; std::getline(list, item, ',');) {
+      char* end = nullptr;
+      const long n = item == "all" ? long(model->training_ids.size()) : std::strtol(item.c_str(), &end, 10);
+      if (item != "all" && (item.empty() || *end != '\0' || n < 2 || n > 1000000))
+        return std::fprintf(stderr, "facesculpt eval: --train-sizes: '%s' is not a count >= 2 or 'all'\n", item.c_str()), 2;
+      sizes.push_back(int(n));
+    }
+    if (sizes.empty() || !std::is_sorted(sizes.begin(), sizes.end()) ||
+        std::adjacent_find(sizes.begin(), sizes.end()) != sizes.end())
+      return std::fprintf(stderr, "facesculpt eval: --train-sizes must be ascending, e.g. 10,20,40,all\n"), 2;
+  }
+  auto say = [&](const std::string& s) {
     if (!quiet) std::fprintf(stderr, "eval: %s\n", s.c_str());
-  });
+  };
+  auto rows = sizes.empty() ? evaluate_model(*model, *corpus, say) : learning_curve(*model, *corpus, sizes, say);
   if (!rows) return std::fprintf(stderr, "facesculpt eval: %s\n", rows.error().c_str()), 1;
-  if (!args->flag("json")) std::printf("%-16s %-10s %8s %12s %12s\n", "method", "task", "subjects", "rms mm mean", "rms mm max");
+  if (!args->flag("json"))
+    std::printf("%-18s %-20s %8s %6s %12s %12s\n", "method", "task", "subjects", "train", "rms mm mean", "rms mm max");
   for (const auto& r : *rows) {
     if (args->flag("json"))
       std::printf("%s\n", nlohmann::ordered_json{{"method", r.method}, {"task", r.task}, {"subjects", r.subjects},
-                                                  {"rms_mm_mean", r.rms_mm_mean}, {"rms_mm_max", r.rms_mm_max}}
+                                                  {"train_size", r.train_size}, {"rms_mm_mean", r.rms_mm_mean},
+                                                  {"rms_mm_max", r.rms_mm_max}}
                               .dump()
                               .c_str());
     else
-      std::printf("%-16s %-10s %8d %12.3f %12.3f\n", r.method.c_str(), r.task.c_str(), r.subjects, r.rms_mm_mean,
-                  r.rms_mm_max);
+      std::printf("%-18s %-20s %8d %6d %12.3f %12.3f\n", r.method.c_str(), r.task.c_str(), r.subjects, r.train_size,
+                  r.rms_mm_mean, r.rms_mm_max);
   }
   return 0;
 }

@@ -29,12 +29,13 @@ const Command kSculpt = {
     "writes the face and bones (.gltf/.glb/.obj), the session and a per-op report. Every op is\n"
     "checked before the first one runs; on any error nothing is written.",
     "--model MODEL [--script EDITS.json] [--open SESSION] [--save SESSION] [--out FILE] [--backend B] "
-    "[--report REPORT.json]",
+    "[--report REPORT.json] [--lods N]",
     {{"model", "MODEL", "model file", ""},
      {"script", "EDITS.json", "the ops to apply: {\"version\": 1, \"ops\": [...]}", ""},
-     {"open", "SESSION", "continue from a session saved with --save (same model)", ""},
+     {"open", "SESSION", "continue from a session saved with --save, or from a .gltf/.glb that sculpt wrote (same model)", ""},
      {"save", "SESSION", "write the session: the model's identity and every op so far, undo history included", ""},
      {"out", "FILE", "write the face, skull and jaw: .gltf, .glb or .obj (bones beside it)", ""},
+     {"lods", "N", "levels of detail of the face in a .gltf/.glb: 1 + up to the model's subdivisions coarser ones", "1"},
      {"backend", "B", "vulkan (falls back to cpu, and says so) or cpu", "vulkan"},
      {"device", "NAME", "vulkan device: index or part of its name", ""},
      {"report", "REPORT.json", "per op: index, kind, backend, solve time, iterations, energies", ""},
@@ -43,7 +44,7 @@ const Command kSculpt = {
 
 // Before anything runs: each output's directory exists and --out names a known format.
 // Returns 0, or the exit code after printing why.
-int check_outputs(const Args& args) {
+int check_outputs(const Args& args, const Model& model) {
   for (const char* out : {"out", "save", "report"})
     if (args.has(out)) {
       const std::filesystem::path p = args.get(out);
@@ -55,30 +56,23 @@ int check_outputs(const Args& args) {
     if (ext != ".gltf" && ext != ".glb" && ext != ".obj")
       return std::fprintf(stderr, "facesculpt sculpt: --out %s: use .gltf, .glb or .obj\n", args.get("out").c_str()), 2;
   }
+  auto lods = args.get_int("lods", 1, model.subdivisions + 1);
+  if (!lods)
+    return std::fprintf(stderr, "%s (1 + the model's subdivisions, %d)\n", lods.error().c_str(), model.subdivisions), 2;
+  if (*lods > 1 && std::filesystem::path(args.get("out")).extension() == ".obj")
+    return std::fprintf(stderr, "facesculpt sculpt: --lods needs --out FILE.gltf or .glb\n"), 2;
   return 0;
 }
 
-// The face to export; a glTF also gets the semantic sliders as morph targets, solved on a
-// replay over `source`, the model as loaded (the editor's own copy is rewritten by bakes).
-Result<ExportedHead> head_to_export(const std::filesystem::path& out, const Model& source, const Editor& editor) {
-  ExportedHead head = exported_head(editor);
-  if (out.extension() == ".obj") return head;
-  auto morphs = slider_morphs(source, editor);
-  if (!morphs) return fail(morphs.error());
-  head.morphs = std::move(*morphs);
-  return head;
-}
-
-// The outputs asked for, each written whole or not at all.
-Status write_outputs(const Args& args, const Model& source, const Editor& editor, const std::string& model_id,
-                     const SolverBackend& solver, const json& report, double seconds) {
-  if (args.has("out")) {
-    auto head = head_to_export(args.get("out"), source, editor);
-    if (!head) return fail(head.error());
-    if (auto st = export_head(args.get("out"), *head); !st) return st;
-  }
+// The outputs asked for, each written whole or not at all. A glTF is a game asset: the sliders'
+// morph targets and the character code that --open reads back.
+Status write_outputs(const Args& args, const Editor& editor, const std::string& model_id, const SolverBackend& solver,
+                     const json& report, double seconds) {
+  const Session session = session_of(editor, model_id, solver.name);
+  if (args.has("out"))
+    if (auto st = export_editor(args.get("out"), editor, session, int(*args.get_int("lods", 1, 64))); !st) return st;
   if (args.has("save"))
-    if (auto st = write_session(args.get("save"), session_of(editor, model_id, solver.name)); !st) return st;
+    if (auto st = write_session(args.get("save"), session); !st) return st;
   if (args.has("report")) {
     const json j = {{"backend", solver.description}, {"seconds", seconds}, {"ops", report}};
     if (auto st = write_file_atomic(args.get("report"), j.dump(1) + "\n"); !st) return st;
@@ -117,9 +111,8 @@ int run_sculpt(int argc, char** argv) {
     if (!ops) return std::fprintf(stderr, "facesculpt sculpt: %s\n", ops.error().c_str()), 1;
     script = std::move(*ops);
   }
-  if (int code = check_outputs(*args); code) return code;
+  if (int code = check_outputs(*args, *model); code) return code;
 
-  const Model source = *model;  // for the morph targets' replay (the editor's copy changes at bakes)
   Editor editor(std::move(*model), prior.seed);
   auto solver = make_solver_backend(editor.model(), backend, args->get("device"));
   if (!solver) return std::fprintf(stderr, "facesculpt sculpt: %s\n", solver.error().c_str()), 2;
@@ -150,7 +143,7 @@ int run_sculpt(int argc, char** argv) {
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  if (auto st = write_outputs(*args, source, editor, model_id, *solver, report, seconds); !st)
+  if (auto st = write_outputs(*args, editor, model_id, *solver, report, seconds); !st)
     return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   if (!quiet) std::fprintf(stderr, "sculpt: %zu ops in %.2f s\n", editor.log().size(), seconds);
   return 0;

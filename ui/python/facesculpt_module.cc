@@ -319,7 +319,7 @@ class PyEditor {
   }
 
   void export_head(const std::string& path) const {
-    check(facesculpt::export_head(path, exported_head(*editor_)));
+    check(export_editor(path, *editor_, session_of(*editor_, model_id_, backend_.name)));
   }
 
   py::list log() const {
@@ -549,6 +549,7 @@ PYBIND11_MODULE(facesculpt, m) {
       .def_property_readonly("seed", [](const PyEditor& e) { return e.editor().seed(); })
       .def_property_readonly("mode", [](const PyEditor& e) { return std::string(mode_name(e.editor().mode())); })
       .def_property_readonly("symmetry", [](const PyEditor& e) { return e.editor().symmetry(); })
+      .def_property_readonly("bones_follow", [](const PyEditor& e) { return e.editor().bones_follow(); })
       .def_property_readonly("undo_depth", [](const PyEditor& e) { return e.editor().undo_depth(); })
       .def_property_readonly("redo_depth", [](const PyEditor& e) { return e.editor().redo_depth(); })
       .def_property_readonly("in_gesture", [](const PyEditor& e) { return e.editor().in_gesture(); })

@@ -88,6 +88,10 @@ void drag_tool(const Editor& editor, const PanelInfo& info, DragTool* tool, std:
   ImGui::EndDisabled();
   if (editor.symmetry() && ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
     ImGui::SetTooltip("not mirrored: turn symmetry off for a 2D drag");
+  // The bone PCA sliders above show the inferred coefficients, and the bones are drawn as fitted.
+  bool follow = editor.bones_follow();
+  if (ImGui::Checkbox("bones follow the skin", &follow)) out->push_back(EditRequest{ops::BonesFollow{follow}});
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("a drag also fits the skull and jaw PCA coefficients to the skin");
   if (ImGui::Button("bake")) out->push_back(EditRequest{ops::Bake{}});
   ImGui::SameLine();
   if (ImGui::Button("undo")) out->push_back(EditRequest{ops::Undo{}});

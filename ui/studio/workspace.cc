@@ -80,7 +80,7 @@ void Workspace::perform(const Action& action) {
     const Status st = save(s->path);
     message_ = st ? "saved " + s->path : st.error();
   } else if (auto* x = std::get_if<ExportHead>(&action)) {
-    const Status st = export_head(x->path, exported_head(*editor_));
+    const Status st = export_editor(x->path, *editor_, session_of(*editor_, model_id_, backend_.name));
     message_ = st ? "exported " + x->path : st.error();
   }
 }

@@ -1,0 +1,133 @@
+#include "solver/bone_fit.h"
+
+#include <cmath>
+
+#include "model/model_builder.h"
+#include "solver/alm_problem.h"
+
+namespace facesculpt {
+namespace {
+
+void add_modes(const BoneModel& m, const Eigen::VectorXd& c, std::vector<Vec3>* V) {
+  for (int k = 0; k < c.size(); ++k)
+    if (c[k] != 0)
+      for (size_t v = 0; v < V->size(); ++v) (*V)[v] += c[k] * std::sqrt(m.variance[k]) * m.modes.block(3 * v, k, 3, 1);
+}
+
+// The fit's energy terms as one residual vector: the samples' E_A rows (AlmProblem's own, so
+// the fit minimizes exactly the solver's term), then sqrt(w) prior_mm c.
+class BoneResiduals {
+ public:
+  BoneResiduals(const Model& model, const std::vector<PatchParams>& params, const BonePose& pose,
+                const BoneFitOptions& o)
+      : model_(model), params_(params), pose_(pose), prior_(std::sqrt(o.anatomy) * o.prior_mm) {
+    c_.weights = {0, 0, 0, o.anatomy, 0};
+  }
+  Eigen::VectorXd operator()(const Eigen::VectorXd& c) const {
+    const Eigen::Index ks = model_.skull.variance.size();
+    const BoneState bones = posed_bones(model_, pose_, c.head(ks), c.tail(c.size() - ks));
+    const AlmProblem problem(model_, bones, c_, AlmProblem::Overlap::kLeftOut);
+    const Eigen::VectorXd ra = problem.residual_vector(params_);
+    Eigen::VectorXd r(ra.size() + c.size());
+    r << ra, prior_ * c;
+    return r;
+  }
+
+ private:
+  const Model& model_;
+  const std::vector<PatchParams>& params_;
+  const BonePose& pose_;
+  const double prior_;
+  ConstraintSet c_;
+};
+
+}  // namespace
+
+BonePose rest_pose(const Model& model) {
+  BonePose p;
+  p.skull_base = model.skull.mean;
+  p.jaw_base = model.jaw.mean;
+  p.jaw_pivot = model.jaw.pivot;
+  return p;
+}
+
+BoneState posed_bones(const Model& model, const BonePose& pose, const Eigen::VectorXd& skull_pc,
+                      const Eigen::VectorXd& jaw_pc) {
+  BoneState b{pose.skull_base, pose.jaw_base};
+  add_modes(model.skull, skull_pc, &b.skull);
+  add_modes(model.jaw, jaw_pc, &b.jaw);
+  for (Vec3& v : b.jaw) v = pose.jaw_rotation * (v - pose.jaw_pivot) + pose.jaw_pivot + pose.jaw_translation;
+  return b;
+}
+
+Result<BoneFit> fit_bones(const Model& model, const std::vector<PatchParams>& params, const BonePose& pose,
+                          const Eigen::VectorXd& skull_pc, const Eigen::VectorXd& jaw_pc, const BoneFitOptions& o) {
+  if (skull_pc.size() != model.skull.variance.size() || jaw_pc.size() != model.jaw.variance.size())
+    return fail("bone fit: coefficient counts " + std::to_string(skull_pc.size()) + " and " +
+                std::to_string(jaw_pc.size()) + " do not match the model's bones");
+  if (params.size() != model.patches.size()) return fail("bone fit: parameters for another model");
+  if (!(o.anatomy > 0) || !(o.prior_mm > 0) || !std::isfinite(o.anatomy) || !std::isfinite(o.prior_mm))
+    return fail("bone fit: the anatomy weight and prior_mm must be finite and > 0");
+  const BoneResiduals residuals(model, params, pose, o);
+  Eigen::VectorXd c(skull_pc.size() + jaw_pc.size());
+  c << skull_pc, jaw_pc;
+  Eigen::VectorXd r = residuals(c);
+  BoneFit fit;
+  fit.energy_before = r.squaredNorm();
+  if (!std::isfinite(fit.energy_before)) return fail("bone fit: the anatomical energy is not finite");
+  double energy = fit.energy_before;
+  constexpr double kStep = 1e-4;  // standard deviations: the directions are smooth in c
+  for (int it = 0; it < o.iterations; ++it) {
+    Eigen::MatrixXd J(r.size(), c.size());
+    for (Eigen::Index k = 0; k < c.size(); ++k) {
+      Eigen::VectorXd up = c, down = c;
+      up[k] += kStep;
+      down[k] -= kStep;
+      J.col(k) = (residuals(up) - residuals(down)) / (2 * kStep);
+    }
+    // (J^T J) dc = -J^T r, then halved until the energy falls.
+    const Eigen::VectorXd dc = (J.transpose() * J).ldlt().solve(-J.transpose() * r);
+    bool accepted = false;
+    for (double s = 1; s > 1e-3 && !accepted; s /= 2) {
+      const Eigen::VectorXd next = c + s * dc;
+      const Eigen::VectorXd rn = residuals(next);
+      if (rn.squaredNorm() < energy) {
+        c = next;
+        r = rn;
+        energy = rn.squaredNorm();
+        accepted = true;
+      }
+    }
+    ++fit.iterations;
+    if (!accepted || dc.norm() < 1e-6) break;
+  }
+  fit.energy_after = energy;
+  fit.skull_pc = c.head(skull_pc.size());
+  fit.jaw_pc = c.tail(jaw_pc.size());
+  return fit;
+}
+
+Status follow_bones(const Model& model, const BonePose& pose, const std::vector<PatchParams>& params,
+                    const BoneFitOptions& options, int rounds, Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
+                    const std::function<Status(const BoneState&)>& solve_skin) {
+  for (int round = 0; round < rounds; ++round) {
+    auto fit = fit_bones(model, params, pose, *skull_pc, *jaw_pc, options);
+    if (!fit) return fit;
+    *skull_pc += kOverRelaxation * (fit->skull_pc - *skull_pc);
+    *jaw_pc += kOverRelaxation * (fit->jaw_pc - *jaw_pc);
+    if (auto st = solve_skin(posed_bones(model, pose, *skull_pc, *jaw_pc)); !st) return st;
+  }
+  return Ok{};
+}
+
+std::vector<PatchParams> params_of_face(const Model& model, const std::vector<Vec3>& face) {
+  std::vector<PatchParams> out(model.patches.size());
+  for (size_t k = 0; k < out.size(); ++k) {
+    Vec3 t;
+    out[k].alpha = patch_fit(model.patches[k], face, &out[k].R, &t);
+    out[k].t = out[k].R * model.patches[k].centroid + t;  // x = R (c + U + D alpha) + t = R (U + D alpha) + t'
+  }
+  return out;
+}
+
+}  // namespace facesculpt
