@@ -536,5 +536,26 @@ TEST_F(ModelTest, TheLearningCurveFallsWithMoreTrainingSubjects) {
   EXPECT_FALSE(learning_curve(*model_, *corpus_, {8, 8}).ok());
 }
 
+// Edit plausibility: the editor's drags from held-out faces by each method, how far each moves the
+// face off the space of real faces and how much of the drag it makes.
+TEST_F(ModelTest, EditsFromHeldOutFacesAreMeasuredForPlausibilityAndReach) {
+  auto rows = edit_plausibility(*model_, *corpus_);
+  ASSERT_TRUE(rows.ok()) << rows.error();
+  ASSERT_EQ(rows->size(), 5u * 3);  // 5 edits x alm, global_pca, laplacian
+  std::map<std::string, double> off, reach;
+  for (const auto& r : *rows) {
+    EXPECT_EQ(r.subjects, kHoldout);
+    EXPECT_GE(r.reach, 0);
+    std::printf("%-10s %-11s off the face space %.3f mm (max %.3f), reach %.2f\n", r.method.c_str(), r.task.c_str(),
+                r.rms_mm_mean, r.rms_mm_max, r.reach);
+    off[r.method] += r.rms_mm_mean / 5;
+    reach[r.method] += r.reach / 5;
+  }
+  EXPECT_GT(reach["laplacian"], 0.9);  // free-form editing puts the handle where it is dragged
+  EXPECT_GT(reach["alm"], 0.5);
+  EXPECT_LT(off["global_pca"], 1e-6);  // the PCA's span lies in the space of faces by construction
+  EXPECT_LT(off["alm"], 0.5 * off["laplacian"]);  // the aim; measured 0.014 against 0.27 mm
+}
+
 }  // namespace
 }  // namespace facesculpt

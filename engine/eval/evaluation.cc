@@ -11,6 +11,8 @@
 #include "solver/bone_fit.h"
 #include "solver/gauss_newton.h"
 #include "editor/edit_mode.h"
+#include "editor/editor.h"
+#include "editor/region.h"
 
 namespace facesculpt {
 namespace {
@@ -32,15 +34,18 @@ class GlobalPca {
       for (size_t v = 0; v < faces[s].size(); ++v) X.block<3, 1>(3 * v, s) = faces[s][v];
     pca_ = pca(X, static_cast<int>(faces.size()) - 1);
   }
-  std::vector<Vec3> fit(const std::vector<int>& verts, const std::vector<Vec3>& targets) const {
+  // `weights` (empty: all 1) divide a target's noise variance, as a handle's weight does.
+  std::vector<Vec3> fit(const std::vector<int>& verts, const std::vector<Vec3>& targets,
+                        const std::vector<double>& weights = {}) const {
     const int m = static_cast<int>(pca_.modes.cols());
     Eigen::MatrixXd A(3 * verts.size(), m);
     Eigen::VectorXd y(3 * verts.size());
     for (size_t i = 0; i < verts.size(); ++i) {
-      A.middleRows(3 * i, 3) = pca_.modes.middleRows(3 * verts[i], 3);
-      y.segment<3>(3 * i) = targets[i] - pca_.mean.segment<3>(3 * verts[i]);
+      const double w = weights.empty() ? 1.0 : std::sqrt(weights[i]);
+      A.middleRows(3 * i, 3) = w * pca_.modes.middleRows(3 * verts[i], 3);
+      y.segment<3>(3 * i) = w * (targets[i] - pca_.mean.segment<3>(3 * verts[i]));
     }
-    // (A^T A + diag(1 / var)) c = A^T y   (noise variance 1 mm^2)
+    // (A^T W A + diag(1 / var)) c = A^T W y   (noise variance 1 mm^2 / w)
     Eigen::MatrixXd N = A.transpose() * A;
     N.diagonal() += pca_.variance.cwiseInverse();
     Eigen::VectorXd c = N.ldlt().solve(A.transpose() * y);
@@ -97,35 +102,39 @@ class LaplacianEditor {
   Eigen::SparseMatrix<double> L_, LtL_;
 };
 
-}  // namespace
+// The faces (at the model's resolution) and bones that the measures compare against.
+struct EvalFaces {
+  std::vector<std::vector<Vec3>> training, held;  // #V each
+  std::vector<BoneState> held_bones;              // the held-out subjects' own skulls and jaws
+};
 
-Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
-                                            const std::function<void(const std::string&)>& progress) {
+Result<EvalFaces> eval_faces(const Model& model, const CorpusData& corpus) {
   if (model.holdout_ids.empty())
     return fail("eval: the model has no held-out subjects (build it with --holdout H)");
   std::map<std::string, const CorpusSubject*> by_id;
   for (const auto& s : corpus.subjects) by_id[s.id] = &s;
   const Subdivision sub = catmull_clark(static_cast<int>(corpus.subjects[0].face.size()), corpus.face_F, model.subdivisions);
-  auto face_of = [&](const std::string& id) -> Result<std::vector<Vec3>> {
-    auto it = by_id.find(id);
-    if (it == by_id.end()) return fail("eval: subject " + id + " is not in this corpus (was the model built from it?)");
-    auto f = subdivide_positions(sub, it->second->face);
-    if (f.size() != model.mean_face.size()) return fail("eval: the corpus's face topology does not match the model's");
-    return f;
-  };
-  std::vector<std::vector<Vec3>> training, held;
-  for (const auto& id : model.training_ids) {
-    auto f = face_of(id);
-    if (!f) return fail(f.error());
-    training.push_back(std::move(*f));
-  }
-  std::vector<BoneState> held_bones;  // the held-out subjects' own skulls and jaws
-  for (const auto& id : model.holdout_ids) {
-    auto f = face_of(id);
-    if (!f) return fail(f.error());
-    held.push_back(std::move(*f));
-    held_bones.push_back({by_id.at(id)->skull, by_id.at(id)->jaw});
-  }
+  EvalFaces out;
+  for (const auto* ids : {&model.training_ids, &model.holdout_ids})
+    for (const auto& id : *ids) {
+      auto it = by_id.find(id);
+      if (it == by_id.end()) return fail("eval: subject " + id + " is not in this corpus (was the model built from it?)");
+      auto f = subdivide_positions(sub, it->second->face);
+      if (f.size() != model.mean_face.size()) return fail("eval: the corpus's face topology does not match the model's");
+      (ids == &model.training_ids ? out.training : out.held).push_back(std::move(f));
+      if (ids == &model.holdout_ids) out.held_bones.push_back({it->second->skull, it->second->jaw});
+    }
+  return out;
+}
+
+}  // namespace
+
+Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
+                                            const std::function<void(const std::string&)>& progress) {
+  auto faces = eval_faces(model, corpus);
+  if (!faces) return fail(faces.error());
+  const std::vector<std::vector<Vec3>>&training = faces->training, &held = faces->held;
+  const std::vector<BoneState>& held_bones = faces->held_bones;
   if (progress) progress("baselines from " + std::to_string(training.size()) + " training subjects");
   const GlobalPca gpca(training);
   const LaplacianEditor lap(model.mean_face, model.faces);
@@ -269,6 +278,96 @@ Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData
   auto r = evaluate_model(model, corpus, progress);
   if (!r) return r;
   rows.insert(rows.end(), r->begin(), r->end());
+  return rows;
+}
+
+Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusData& corpus,
+                                               const std::function<void(const std::string&)>& progress) {
+  auto faces = eval_faces(model, corpus);
+  if (!faces) return fail(faces.error());
+  // The space of real faces: every subject of the corpus, training and held out, all modes.
+  std::vector<std::vector<Vec3>> everyone = faces->training;
+  everyone.insert(everyone.end(), faces->held.begin(), faces->held.end());
+  Eigen::MatrixXd X(3 * everyone[0].size(), everyone.size());
+  for (size_t s = 0; s < everyone.size(); ++s)
+    for (size_t v = 0; v < everyone[s].size(); ++v) X.block<3, 1>(3 * v, s) = everyone[s][v];
+  const Pca space = pca(X, static_cast<int>(everyone.size()) - 1);
+  auto off_space = [&](const std::vector<Vec3>& f) {  // RMS over the vertices of the projection residual
+    Eigen::VectorXd x(3 * f.size());
+    for (size_t v = 0; v < f.size(); ++v) x.segment<3>(3 * v) = f[v];
+    x -= space.mean;
+    x -= space.modes * (space.modes.transpose() * x);
+    return std::sqrt(x.squaredNorm() / f.size());
+  };
+  struct Edit {
+    const char* name;
+    const char* landmark;
+    Vec3 by;
+  };
+  const Edit edits[] = {{"edit_nose", "nose_tip", {0, 0, 6}},
+                        {"edit_chin", "pogonion", {0, 0, 8}},
+                        {"edit_cheek", "zygomatic_l", {6, 0, 0}},
+                        {"edit_mouth", "mouth_corner_l", {5, 0, 0}},
+                        {"edit_lip", "upper_lip", {0, 0, 5}}};
+  const GlobalPca gpca(faces->training);
+  GaussNewtonSolver solver;
+  const EditorOptions editor;  // the editor's region and handle weight
+  std::vector<EvalRow> rows;
+  const int train = static_cast<int>(faces->training.size()), held = static_cast<int>(faces->held.size());
+  std::vector<BoneState> start_bones;  // per held-out face, the bones fitted to its skin
+  for (const auto& f : faces->held) {
+    auto fit = fit_bones(model, params_of_face(model, f), rest_pose(model), Eigen::VectorXd::Zero(model.skull.variance.size()),
+                         Eigen::VectorXd::Zero(model.jaw.variance.size()), {});
+    if (!fit) return fail(fit.error());
+    start_bones.push_back(posed_bones(model, rest_pose(model), fit->skull_pc, fit->jaw_pc));
+  }
+  for (const Edit& e : edits) {
+    auto lm = model.landmarks.find(e.landmark);
+    if (lm == model.landmarks.end()) continue;
+    if (progress) progress(std::string(e.name) + ": " + e.landmark + " dragged " + std::to_string(e.by.norm()) + " mm");
+    for (const char* method : {"alm", "global_pca", "laplacian"}) {
+      EvalRow row{method, e.name, held, 0, 0, train};
+      row.reach = 0;
+      for (int h = 0; h < held; ++h) {
+        const std::vector<Vec3>& start = faces->held[h];
+        const int v = lm->second;
+        // The method's face for the drag by `by`: the editor's drag on the held-out face (the
+        // handle, the falloff holds, 5% held beyond).
+        auto edited = [&](const Vec3& by) -> Result<std::vector<Vec3>> {
+          const auto targets = drag_targets(start, v, start[v] + by, 15, 40, editor.hold_fraction, 1 + h);
+          std::vector<int> verts;
+          std::vector<Vec3> where;
+          std::vector<double> weight;  // the handle's, as the editor gives it; the holds' 1
+          for (const PositionTarget& t : targets) verts.push_back(t.vertex), where.push_back(t.target), weight.push_back(1);
+          weight[0] = editor.handle_weight;
+          if (std::string(method) == "global_pca") return gpca.fit(verts, where, weight);
+          if (std::string(method) == "laplacian") return LaplacianEditor(start, model.faces).fit(verts, where);
+          // From the face's own parameters over bones fitted to its skin, E_A released in the
+          // region as the editor does.
+          auto params = params_of_face(model, start);
+          ConstraintSet c;
+          c.positions = targets;
+          c.positions[0].weight = editor.handle_weight;
+          c.weights = mode_weights(EditMode::kDirect);
+          const Region region{start[v], 15, 40};
+          for (const AnatomicalSample& a : model.samples) c.anatomy_scale.push_back(1 - region_weight(region, start[a.vertex]));
+          auto rep = solver.solve(model, start_bones[h], c, &params, {});
+          if (!rep) return fail(rep.error());
+          return blend(model, params);
+        };
+        // Against the method's own face for a drag of nothing, so that a method's error in
+        // reproducing the held-out face is not counted as the edit's.
+        auto out = edited(e.by), base = edited(Vec3::Zero());
+        if (!out) return fail(out.error());
+        if (!base) return fail(base.error());
+        const double off = off_space(*out) - off_space(*base);  // what the edit added
+        row.rms_mm_mean += off / held;
+        row.rms_mm_max = std::max(row.rms_mm_max, off);
+        row.reach += ((*out)[v] - (*base)[v]).dot(e.by.normalized()) / e.by.norm() / held;
+      }
+      rows.push_back(row);
+    }
+  }
   return rows;
 }
 

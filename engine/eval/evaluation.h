@@ -19,11 +19,23 @@ struct EvalRow {
   int subjects = 0;
   double rms_mm_mean = 0, rms_mm_max = 0;  // RMS over all face (or bone) vertices, per subject
   int train_size = 0;  // training subjects of the model (and of the baselines)
+  // Edit rows: how far the dragged point went along the drag, as a fraction of it, mean over
+  // subjects (< 0: not an edit row).
+  double reach = -1;
 };
 
 // `corpus` must be the one the model was built from (training and held-out ids resolve there).
 Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
                                             const std::function<void(const std::string&)>& progress = {});
+
+// Edit plausibility: from each held-out face, the editor's drag (its region, holds and handle
+// weight) of the nose tip, chin, cheek, mouth corner and upper lip by 5-8 mm, by the ALM (from
+// the face's own parameters and bones fitted to its skin, E_A released in the region), the global
+// PCA and Laplacian editing of the face. Rows (task edit_NAME): rms_mm_* how far the edit moved
+// the face off the space of real faces (the RMS residual after projection onto all the corpus'
+// subjects' faces, minus the face's own), reach the fraction of the drag the point made.
+Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusData& corpus,
+                                               const std::function<void(const std::string&)>& progress = {});
 
 // The learning curve: for each N of `sizes` below the model's training count, a model built as
 // `model` was (patches, modes, subdivisions, seed) from its first N training subjects, and

@@ -19,10 +19,11 @@ const Command kEval = {
     "reproduced from targets on every vertex (dense), at the landmarks, and at 50 random vertices,\n"
     "beside a global PCA model, Laplacian editing of the mean face, and the ALM without E_A.\n"
     "RMS over all face vertices, in mm. See docs/quality.md.",
-    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--json]",
+    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--edits] [--json]",
     {{"model", "MODEL", "model file (built with --holdout H)", ""},
      {"corpus", "DIR", "the corpus the model was built from", ""},
      {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all", ""},
+     {"edits", "", "also edit plausibility: drags from held-out faces, their distance from the face space", ""},
      {"json", "", "one JSON object per line", ""},
      {"quiet", "", "no progress on stderr", ""}}};
 
@@ -57,19 +58,27 @@ int run_eval(int argc, char** argv) {
     if (!quiet) std::fprintf(stderr, "eval: %s\n", s.c_str());
   };
   auto rows = sizes.empty() ? evaluate_model(*model, *corpus, say) : learning_curve(*model, *corpus, sizes, say);
+  if (rows && args->flag("edits")) {
+    auto edits = edit_plausibility(*model, *corpus, say);
+    if (!edits) return std::fprintf(stderr, "facesculpt eval: %s\n", edits.error().c_str()), 1;
+    rows->insert(rows->end(), edits->begin(), edits->end());
+  }
   if (!rows) return std::fprintf(stderr, "facesculpt eval: %s\n", rows.error().c_str()), 1;
   if (!args->flag("json"))
-    std::printf("%-18s %-20s %8s %6s %12s %12s\n", "method", "task", "subjects", "train", "rms mm mean", "rms mm max");
+    std::printf("%-18s %-20s %8s %6s %12s %12s %6s\n", "method", "task", "subjects", "train", "rms mm mean",
+                "rms mm max", "reach");
   for (const auto& r : *rows) {
-    if (args->flag("json"))
-      std::printf("%s\n", nlohmann::ordered_json{{"method", r.method}, {"task", r.task}, {"subjects", r.subjects},
-                                                  {"train_size", r.train_size}, {"rms_mm_mean", r.rms_mm_mean},
-                                                  {"rms_mm_max", r.rms_mm_max}}
-                              .dump()
-                              .c_str());
-    else
-      std::printf("%-18s %-20s %8d %6d %12.3f %12.3f\n", r.method.c_str(), r.task.c_str(), r.subjects, r.train_size,
+    if (args->flag("json")) {
+      nlohmann::ordered_json j{{"method", r.method},           {"task", r.task},
+                               {"subjects", r.subjects},       {"train_size", r.train_size},
+                               {"rms_mm_mean", r.rms_mm_mean}, {"rms_mm_max", r.rms_mm_max}};
+      if (r.reach >= 0) j["reach"] = r.reach;
+      std::printf("%s\n", j.dump().c_str());
+    } else {
+      std::printf("%-18s %-20s %8d %6d %12.3f %12.3f", r.method.c_str(), r.task.c_str(), r.subjects, r.train_size,
                   r.rms_mm_mean, r.rms_mm_max);
+      std::printf(r.reach >= 0 ? " %6.2f\n" : "\n", r.reach);
+    }
   }
   return 0;
 }
