@@ -20,9 +20,12 @@ target_link_libraries(solver_backend_tests PRIVATE facesculpt_ui_common GTest::g
 gtest_discover_tests(solver_backend_tests DISCOVERY_TIMEOUT 60)
 
 # The stand-in corpus, built in memory from ../shared/data (or $FACESCULPT_DATA).
+# One ctest entry for the whole binary: its suites build their corpus once (SetUpTestSuite,
+# ~25 s), where a process per test built it again for each of them.
 add_executable(corpus_tests corpus_test.cc subject_draw_test.cc)
 target_link_libraries(corpus_tests PRIVATE facesculpt_core GTest::gtest_main)
-gtest_discover_tests(corpus_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+add_test(NAME corpus_suites COMMAND corpus_tests)
+set_tests_properties(corpus_suites PROPERTIES TIMEOUT 900)
 
 # The command-line program, as a user runs it: outputs, determinism, errors.
 add_executable(cli_tests cli_test.cc)
