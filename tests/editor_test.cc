@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <set>
 
@@ -662,6 +664,22 @@ TEST_F(EditorTest, EveryOpRoundTripsThroughJson) {
   auto nan = edit_op_from_json(nlohmann::json::parse(R"({"op": "semantic", "feature": "age", "value": "x"})"), "op 1");
   ASSERT_FALSE(nan.ok());
   EXPECT_EQ(nan.error(), "op 1 (semantic): \"value\" must be a finite number");
+}
+
+// A glTF's character code nested 200,000 levels deep (a hostile file) is refused with a line
+// naming the op, without the reader recursing into it.
+TEST_F(EditorTest, ADeeplyNestedCharacterCodeIsRefused) {
+  const std::string path = (std::filesystem::temp_directory_path() / "facesculpt-deep.gltf").string();
+  {
+    std::ofstream f(path);
+    f << R"({"asset": {"version": "2.0", "extras": {"facesculpt": {"format": "facesculpt-character", "version": 1,
+          "session": {"format": "facesculpt-session", "version": 1, "model": "m", "ops": [)";
+    f << std::string(200000, '[') << std::string(200000, ']') << "]}}}}}";
+  }
+  auto s = read_session(path, *model_, "m");
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.error().find("op 0"), std::string::npos) << s.error();
+  std::filesystem::remove(path);
 }
 
 TEST_F(EditorTest, ASessionReplaysToTheSameFaceBitForBit) {

@@ -74,19 +74,17 @@ Result<json> glb_json(std::ifstream& f, const std::string& where) {
 }
 
 // glTF writers keep numbers as 32-bit integers or doubles, so a larger integer (a seed) comes
-// back as an integral double: those are integers again (a double field reads the same value).
-json integers_restored(const json& j) {
-  if (j.is_object() || j.is_array()) {
-    json out = j;
-    for (auto& x : out) x = integers_restored(x);
-    return out;
+// back as an integral double: those become integers again, in place (a double field reads the
+// same value). A session's numbers lie at most six levels deep (session, ops, op, view, eye,
+// number); deeper values are left as they are (the op reader refuses them), so a hostile file
+// cannot make the recursion deep. (Nothing here copies a subtree: nlohmann's copy recurses.)
+void restore_integers(json* j, int depth = 0) {
+  if ((j->is_object() || j->is_array()) && depth < 8) {
+    for (auto& x : *j) restore_integers(&x, depth + 1);
+  } else if (j->is_number_float()) {
+    const double d = j->get<double>();
+    if (std::abs(d) < 9007199254740992.0 && d == std::floor(d)) *j = d >= 0 ? json(uint64_t(d)) : json(int64_t(d));
   }
-  if (j.is_number_float()) {
-    const double d = j.get<double>();
-    if (std::abs(d) < 9007199254740992.0 && d == std::floor(d))
-      return d >= 0 ? json(uint64_t(d)) : json(int64_t(d));
-  }
-  return j;
 }
 
 // A session file's JSON, or the session in the character code of a glTF (a JSON with an
@@ -99,14 +97,16 @@ Result<json> read_session_json(const std::string& path, const std::string& where
   f.clear();
   auto j = std::memcmp(magic, "glTF", 4) == 0 ? glb_json(f, where) : (f.seekg(0), parse_json(f, where));
   if (!j || !j->is_object() || !j->contains("asset")) return j;
-  const json* code = nullptr;
+  json* code = nullptr;
   if (auto a = j->find("asset"); a->is_object())
     if (auto x = a->find("extras"); x != a->end() && x->is_object())
       if (auto c = x->find("facesculpt"); c != x->end() && c->is_object()) code = &*c;
   if (!code) return fail(where + ": a glTF without a facesculpt character code (asset.extras.facesculpt)");
   if (text_field(*code, "format") != "facesculpt-character" || !version_1(*code) || !code->contains("session"))
     return fail(where + ": the glTF's character code is not version 1 of facesculpt-character");
-  return integers_restored((*code)["session"]);
+  json session = std::move((*code)["session"]);
+  restore_integers(&session);
+  return session;
 }
 
 // Every op of `list` read and checked against `model`; errors "WHERE: op I (NAME): ...".
