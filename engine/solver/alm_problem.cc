@@ -140,16 +140,12 @@ void AlmProblem::evaluate(const Term& term, const PatchParams& pa, const PatchPa
       const AnatomicalSample& a = model_.samples[term.index];
       const double scale = constraints_.anatomy_scale.empty() ? 1.0 : constraints_.anatomy_scale[term.index];
       const double s = std::sqrt(w.anatomy * scale);
-      Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
-      // Target: the current bone point plus the subspace's bone offset, then the thickness
-      // along the (subspace-adjusted) bone-to-skin direction: b + B alpha + d(alpha) (n + N alpha).
-      const Eigen::VectorXd& al = pa.alpha;
-      const double d = a.thickness + a.d_thickness.dot(al);
-      // The offsets stay in the head frame of the mean bone: turning them with the bone
-      // measured worse (docs/design.md#energy).
-      const Vec3 b = bone_point_[term.index] + a.d_point * al, nn = bone_normal_[term.index] + a.d_normal * al;
-      *r = s * (x - b - d * nn);
-      if (Ja) {
+      const Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
+      *r = s * anatomy_residual(a, x, bone_point_[term.index], bone_normal_[term.index], pa.alpha);
+      if (Ja) {  // d r / d alpha = -(B + (n + N alpha) d_thickness^T + d(alpha) N), with R D from predict
+        const Eigen::VectorXd& al = pa.alpha;
+        const double d = a.thickness + a.d_thickness.dot(al);
+        const Vec3 nn = bone_normal_[term.index] + a.d_normal * al;
         Ja->rightCols(M) -= a.d_point + nn * a.d_thickness.transpose() + d * a.d_normal;
         *Ja *= s;
       }

@@ -2,8 +2,8 @@
 
 #include <cmath>
 
+#include "model/bone_frame.h"
 #include "model/model_builder.h"
-#include "solver/alm_problem.h"
 
 namespace facesculpt {
 namespace {
@@ -14,31 +14,60 @@ void add_modes(const BoneModel& m, const Eigen::VectorXd& c, std::vector<Vec3>* 
       for (size_t v = 0; v < V->size(); ++v) (*V)[v] += c[k] * std::sqrt(m.variance[k]) * m.modes.block(3 * v, k, 3, 1);
 }
 
-// The fit's energy terms as one residual vector: the samples' E_A rows (AlmProblem's own, so
-// the fit minimizes exactly the solver's term), then sqrt(w) prior_mm c.
+// The fit's energy terms as one residual vector: per sample sqrt(w) anatomy_residual (the
+// solver's own E_A residual, at full weight) with the skin fixed, then sqrt(w) prior_mm c. Only
+// the bone vertices under a sample are posed for each c: a few thousand of the bones' ~15,000.
 class BoneResiduals {
  public:
   BoneResiduals(const Model& model, const std::vector<PatchParams>& params, const BonePose& pose,
                 const BoneFitOptions& o)
-      : model_(model), params_(params), pose_(pose), prior_(std::sqrt(o.anatomy) * o.prior_mm) {
-    c_.weights = {0, 0, 0, o.anatomy, 0};
+      : model_(model), params_(params), pose_(pose), s_(std::sqrt(o.anatomy)), prior_(s_ * o.prior_mm) {
+    bones_ = {pose.skull_base, pose.jaw_base};
+    std::vector<char> seen_skull(bones_.skull.size(), 0), seen_jaw(bones_.jaw.size(), 0);
+    for (const AnatomicalSample& a : model.samples) {
+      x_.push_back(patch_prediction(model.patches[a.patch], a.local, params[a.patch]));
+      const BoneModel& bone = a.bone == 0 ? model.skull : model.jaw;
+      auto& seen = a.bone == 0 ? seen_skull : seen_jaw;
+      auto& used = a.bone == 0 ? used_skull_ : used_jaw_;
+      const Triangle& t = bone.triangles[a.triangle];
+      for (int v : {t.a, t.b, t.c})
+        if (!seen[v]) seen[v] = 1, used.push_back(v);
+    }
   }
-  Eigen::VectorXd operator()(const Eigen::VectorXd& c) const {
+  Eigen::VectorXd operator()(const Eigen::VectorXd& c) {
     const Eigen::Index ks = model_.skull.variance.size();
-    const BoneState bones = posed_bones(model_, pose_, c.head(ks), c.tail(c.size() - ks));
-    const AlmProblem problem(model_, bones, c_, AlmProblem::Overlap::kLeftOut);
-    const Eigen::VectorXd ra = problem.residual_vector(params_);
-    Eigen::VectorXd r(ra.size() + c.size());
-    r << ra, prior_ * c;
+    pose_used(model_.skull, pose_.skull_base, used_skull_, c.head(ks), nullptr, &bones_.skull);
+    pose_used(model_.jaw, pose_.jaw_base, used_jaw_, c.tail(c.size() - ks), &pose_, &bones_.jaw);
+    const size_t n = model_.samples.size();
+    Eigen::VectorXd r(3 * n + c.size());
+    for (size_t j = 0; j < n; ++j) {
+      const AnatomicalSample& a = model_.samples[j];
+      Vec3 b, dir;
+      sample_on_bone(a, a.bone == 0 ? model_.skull : model_.jaw, a.bone == 0 ? bones_.skull : bones_.jaw, &b, &dir);
+      r.segment<3>(3 * j) = s_ * anatomy_residual(a, x_[j], b, dir, params_[a.patch].alpha);
+    }
+    r.tail(c.size()) = prior_ * c;
     return r;
   }
 
  private:
+  // The used vertices of one bone: base + sum_k c_k sqrt(var_k) mode_k, then the jaw's pose.
+  static void pose_used(const BoneModel& m, const std::vector<Vec3>& base, const std::vector<int>& used,
+                        const Eigen::VectorXd& c, const BonePose* jaw, std::vector<Vec3>* V) {
+    for (int v : used) {
+      Vec3 x = base[v];
+      for (Eigen::Index k = 0; k < c.size(); ++k)
+        if (c[k] != 0) x += c[k] * std::sqrt(m.variance[k]) * m.modes.block<3, 1>(3 * v, k);
+      (*V)[v] = jaw ? Vec3(jaw->jaw_rotation * (x - jaw->jaw_pivot) + jaw->jaw_pivot + jaw->jaw_translation) : x;
+    }
+  }
   const Model& model_;
   const std::vector<PatchParams>& params_;
   const BonePose& pose_;
-  const double prior_;
-  ConstraintSet c_;
+  const double s_, prior_;
+  std::vector<Vec3> x_;                  // per sample: its patch's prediction of its vertex
+  std::vector<int> used_skull_, used_jaw_;
+  BoneState bones_;                      // posed at the used vertices only
 };
 
 }  // namespace
@@ -68,7 +97,7 @@ Result<BoneFit> fit_bones(const Model& model, const std::vector<PatchParams>& pa
   if (params.size() != model.patches.size()) return fail("bone fit: parameters for another model");
   if (!(o.anatomy > 0) || !(o.prior_mm > 0) || !std::isfinite(o.anatomy) || !std::isfinite(o.prior_mm))
     return fail("bone fit: the anatomy weight and prior_mm must be finite and > 0");
-  const BoneResiduals residuals(model, params, pose, o);
+  BoneResiduals residuals(model, params, pose, o);
   Eigen::VectorXd c(skull_pc.size() + jaw_pc.size());
   c << skull_pc, jaw_pc;
   Eigen::VectorXd r = residuals(c);

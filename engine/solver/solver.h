@@ -55,6 +55,22 @@ struct PatchParams {
 // The parameters that reproduce the model's mean face (R = I, t = patch centroid, alpha = 0).
 std::vector<PatchParams> rest_params(const Model& model);
 
+// Patch p's prediction of its vertex `local`: x = R (U + D alpha) + t.
+inline Vec3 patch_prediction(const Patch& p, int local, const PatchParams& q) {
+  return q.R * (p.mean.row(local).transpose() + p.modes.middleRows(3 * local, 3) * q.alpha) + q.t;
+}
+
+// E_A's residual for sample a before its weight (docs/design.md#energy): the skin point x
+// against the current bone point b plus the subspace's bone offset, then the thickness along
+// the (subspace-adjusted) bone-to-skin direction n: x - (b + B alpha) - d(alpha) (n + N alpha),
+// with alpha the sample's patch's coefficients. The offsets stay in the head frame of the mean
+// bone: turning them with the bone measured worse.
+inline Vec3 anatomy_residual(const AnatomicalSample& a, const Vec3& x, const Vec3& b, const Vec3& n,
+                             const Eigen::VectorXd& alpha) {
+  const double d = a.thickness + a.d_thickness.dot(alpha);
+  return x - (b + a.d_point * alpha) - d * (n + a.d_normal * alpha);
+}
+
 // The Levenberg damping schedule of the Gauss-Newton steps (docs/design.md#levenberg): each
 // step solves (H + mu diag(H)) dx = -g. An accepted step (E did not rise) trusts
 // the model more, mu = max(mu / decrease, min_mu); a rejected one retries shorter,
