@@ -50,7 +50,7 @@ void main() {
     // The target moves with alpha: d(b + B a + d(a) (n + N a))/d a_m = B_m + (n + N a) dd_m + d N_m.
     [[unroll]] for (uint m = 0; m < M; ++m)
       Q[6u + m] -= sample_dpoint(j, m) + nn * sample_dthickness(j, m) + d * sample_dnormal(j, m);
-    const float w = wa * sample_target[2u * j].w;
+    const float w = wa * sample_weight(j);
     add_isotropic(w, w * r);
   }
   reduce_acc();

@@ -112,6 +112,8 @@ vec3 sample_dnormal(uint j, uint m) {
   return vec3(sample_data[b], sample_data[b + 1u], sample_data[b + 2u]);
 }
 
+float sample_weight(uint j) { return sample_target[2u * j].w; }  // the factor on its E_A weight
+
 // E_A residual direction for sample j (unweighted): r = x - b - B alpha - d (n + N alpha),
 // d = thickness + d_thickness . alpha; also d and n + N alpha for the Jacobian.
 vec3 anatomy_residual(uint j, PatchState s, vec3 x, out float d, out vec3 nn) {

@@ -30,7 +30,7 @@ void main() {
     float d;
     vec3 nn;
     const vec3 r = anatomy_residual(j, ps, x, d, nn);
-    en += wa * sample_target[2u * j].w * dot(r, r);
+    en += wa * sample_weight(j) * dot(r, r);
   }
   const uint t0 = terms[k], t1 = terms[k + 1u];
   for (uint q = t0 + lid; q < t1; q += LANES) {

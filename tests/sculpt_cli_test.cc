@@ -328,7 +328,8 @@ TEST_F(SculptCliTest, BlenderImportsShapeKeysAndTheArmature) {
   const std::string cmd = "cd " + path("") + " && blender -b --factory-startup --python-exit-code 1 --python " +
                           std::string(FACESCULPT_SOURCE_DIR) + "/tests/blender_import.py -- " + path("b.glb") + " > " +
                           path("blender.txt") + " 2>&1";
-  const std::string said = (std::system(cmd.c_str()), testing::slurp_file(path("blender.txt")));
+  (void)std::system(cmd.c_str());  // its output says what went wrong, if anything
+  const std::string said = testing::slurp_file(path("blender.txt"));
   const size_t at = said.find("FACESCULPT ");
   ASSERT_NE(at, std::string::npos) << said;
   const auto j = nlohmann::json::parse(said.substr(at + 11, said.find('\n', at) - at - 11));

@@ -415,7 +415,8 @@ ConstraintSet Editor::constraints() const {
   return c;
 }
 
-// Bones: the baked ones, the PCA sliders, the global semantic sliders, then the jaw's pose.
+// Bones: the baked ones and the global semantic sliders (the base shapes), the jaw's pose;
+// update_bones adds the PCA sliders and poses them (posed_bones).
 BonePose Editor::bone_pose() const {
   BonePose p{state_.baked_bones.skull, state_.baked_bones.jaw, rotation_deg(state_.jaw_rotate), state_.jaw_pivot,
              state_.jaw_translate};

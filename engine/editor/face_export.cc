@@ -520,7 +520,7 @@ Result<std::vector<FaceMorph>> slider_morphs(const Editor& editor) {
 
 Result<ExportedHead> game_asset(const Editor& editor, const Session& session) {
   auto morphs = slider_morphs(editor);
-  if (!morphs) return fail(morphs.error());
+  if (!morphs) return morphs;
   ExportedHead h = exported_head(editor);
   h.morphs = std::move(*morphs);
   h.character = character_code(session, editor);
@@ -546,7 +546,7 @@ Status export_editor(const std::filesystem::path& path, const Editor& editor, co
     return export_head(path, exported_head(editor));
   }
   auto head = game_asset(editor, session);
-  if (!head) return fail("export: " + head.error());
+  if (!head) return head.error_with("export: ");
   head->lods = lods;
   return export_head(path, *head);
 }

@@ -167,7 +167,7 @@ Result<Session> session_from_json(const json& s, const Model& model, const std::
 Result<Session> read_session(const std::string& path, const Model& model, const std::string& model_id) {
   const std::string where = "session " + path;
   auto s = read_session_json(path, where);
-  if (!s) return fail(s.error());
+  if (!s) return s;
   return session_from_json(*s, model, model_id, where);
 }
 

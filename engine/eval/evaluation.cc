@@ -127,12 +127,18 @@ Result<EvalFaces> eval_faces(const Model& model, const CorpusData& corpus) {
   return out;
 }
 
+// One subject's error e into a row's mean over `count` subjects and its max.
+void accumulate(EvalRow* row, double e, size_t count) {
+  row->rms_mm_mean += e / count;
+  row->rms_mm_max = std::max(row->rms_mm_max, e);
+}
+
 }  // namespace
 
 Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
                                             const std::function<void(const std::string&)>& progress) {
   auto faces = eval_faces(model, corpus);
-  if (!faces) return fail(faces.error());
+  if (!faces) return faces;
   const std::vector<std::vector<Vec3>>&training = faces->training, &held = faces->held;
   const std::vector<BoneState>& held_bones = faces->held_bones;
   if (progress) progress("baselines from " + std::to_string(training.size()) + " training subjects");
@@ -157,11 +163,18 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
   GaussNewtonSolver solver;
   const Eigen::VectorXd skull0 = Eigen::VectorXd::Zero(model.skull.variance.size());
   const Eigen::VectorXd jaw0 = Eigen::VectorXd::Zero(model.jaw.variance.size());
+  // Per held-out subject, the bones fitted to its skin itself, not to a method's fill-in of it.
+  std::vector<BoneState> skin_bones;
+  for (const auto& face : held) {
+    auto fit = fit_bones(model, params_of_face(model, face), rest_pose(model), skull0, jaw0, {});
+    if (!fit) return fit;
+    skin_bones.push_back(posed_bones(model, rest_pose(model), fit->skull_pc, fit->jaw_pc));
+  }
   for (const auto& [task, verts] : tasks) {
     if (progress) progress("task " + task + " (" + std::to_string(verts.size()) + " target vertices)");
     // Per held-out subject, the bones inferred with the skin (alm_inferred_bones), for the
     // bone rows below: RMS from the subject's own skull and jaw.
-    std::vector<BoneState> inferred(held.size()), skin_bones(held.size());
+    std::vector<BoneState> inferred(held.size());
     for (const auto& method : methods) {
       EvalRow row{method, task, static_cast<int>(held.size()), 0, 0, static_cast<int>(training.size())};
       for (size_t h = 0; h < held.size(); ++h) {
@@ -182,7 +195,7 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
           auto params = rest_params(model);
           BoneState bones = rest_bones(model);
           auto rep = solver.solve(model, bones, c, &params, {});
-          if (!rep) return fail(rep.error());
+          if (!rep) return rep;
           // As the editor's bones_follow (docs/design.md#bone-inference).
           if (method == "alm_inferred_bones") {
             BoneFitOptions fo;
@@ -192,50 +205,33 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
                                    [&](const BoneState& b) -> Status {
                                      bones = b;
                                      auto r = solver.solve(model, bones, c, &params, {});
-                                     return r ? Status(Ok{}) : Status(fail(r.error()));
+                                     if (!r) return r;
+                                     return Ok{};
                                    });
-            if (!st) return fail(st.error());
+            if (!st) return st;
+            inferred[h] = bones;
           }
-          if (method == "alm_inferred_bones") inferred[h] = bones;
           result = blend(model, params);
         }
-        const double e = rms(result, truth);
-        row.rms_mm_mean += e / held.size();
-        row.rms_mm_max = std::max(row.rms_mm_max, e);
+        accumulate(&row, rms(result, truth), held.size());
       }
       rows.push_back(row);
     }
-    if (task == "dense")  // the bones fitted to the held-out skin itself, not to the ALM's fill-in of it
-      for (size_t h = 0; h < held.size(); ++h) {
-        auto fit = fit_bones(model, params_of_face(model, held[h]), rest_pose(model), skull0, jaw0, {});
-        if (!fit) return fail(fit.error());
-        skin_bones[h] = posed_bones(model, rest_pose(model), fit->skull_pc, fit->jaw_pc);
-      }
-    for (const char* bone : {"skull", "jaw"}) {
-      EvalRow mean{"mean_bones", std::string(bone) + "_from_" + task, static_cast<int>(held.size()), 0, 0,
+    for (const bool skull : {true, false}) {
+      const std::string bone = skull ? "skull" : "jaw";
+      auto of = [skull](const BoneState& b) -> const std::vector<Vec3>& { return skull ? b.skull : b.jaw; };
+      EvalRow mean{"mean_bones", bone + "_from_" + task, static_cast<int>(held.size()), 0, 0,
                    static_cast<int>(training.size())};
       EvalRow fit{"inferred_bones", mean.task, mean.subjects, 0, 0, mean.train_size};
+      EvalRow skin{"inferred_bones", bone + "_from_skin", mean.subjects, 0, 0, mean.train_size};
       for (size_t h = 0; h < held.size(); ++h) {
-        const bool skull = std::string(bone) == "skull";
-        const std::vector<Vec3>& truth = skull ? held_bones[h].skull : held_bones[h].jaw;
-        const double e0 = rms(skull ? model.skull.mean : model.jaw.mean, truth);
-        const double e1 = rms(skull ? inferred[h].skull : inferred[h].jaw, truth);
-        mean.rms_mm_mean += e0 / held.size();
-        mean.rms_mm_max = std::max(mean.rms_mm_max, e0);
-        fit.rms_mm_mean += e1 / held.size();
-        fit.rms_mm_max = std::max(fit.rms_mm_max, e1);
+        accumulate(&mean, rms(skull ? model.skull.mean : model.jaw.mean, of(held_bones[h])), held.size());
+        accumulate(&fit, rms(of(inferred[h]), of(held_bones[h])), held.size());
+        accumulate(&skin, rms(of(skin_bones[h]), of(held_bones[h])), held.size());
       }
       rows.push_back(mean);
       rows.push_back(fit);
-      if (task != "dense") continue;
-      EvalRow skin{"inferred_bones", std::string(bone) + "_from_skin", mean.subjects, 0, 0, mean.train_size};
-      for (size_t h = 0; h < held.size(); ++h) {
-        const bool skull = std::string(bone) == "skull";
-        const double e = rms(skull ? skin_bones[h].skull : skin_bones[h].jaw, skull ? held_bones[h].skull : held_bones[h].jaw);
-        skin.rms_mm_mean += e / held.size();
-        skin.rms_mm_max = std::max(skin.rms_mm_max, e);
-      }
-      rows.push_back(skin);
+      if (task == "dense") rows.push_back(skin);  // once: it is no task's
     }
   }
   return rows;
@@ -245,15 +241,15 @@ Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData
                                             const std::function<void(const std::string&)>& progress) {
   std::map<std::string, const CorpusSubject*> by_id;
   for (const auto& s : corpus.subjects) by_id[s.id] = &s;
+  for (size_t i = 0; i < sizes.size(); ++i)  // all checked before the first model is built
+    if (sizes[i] < 2 || (i > 0 && sizes[i] <= sizes[i - 1]))
+      return fail("eval: --train-sizes must be ascending counts of at least 2");
   std::vector<EvalRow> rows;
-  int previous = 0;
   for (int n : sizes) {
-    if (n <= previous) return fail("eval: --train-sizes must be ascending and positive");
-    previous = n;
     if (n >= static_cast<int>(model.training_ids.size())) break;
     // The first n training subjects, then the held-out ones: the builder keeps the last H out.
-    CorpusData part = corpus;
-    part.subjects.clear();
+    // (Every field but the subjects, which are chosen below, rather than a copy of them all.)
+    CorpusData part{corpus.face_F, corpus.skull_F, corpus.jaw_F, {}, corpus.landmarks, corpus.face_uv, corpus.helpers};
     std::vector<std::string> ids(model.training_ids.begin(), model.training_ids.begin() + n);
     ids.insert(ids.end(), model.holdout_ids.begin(), model.holdout_ids.end());
     for (const auto& id : ids) {
@@ -284,14 +280,15 @@ Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData
 Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusData& corpus,
                                                const std::function<void(const std::string&)>& progress) {
   auto faces = eval_faces(model, corpus);
-  if (!faces) return fail(faces.error());
+  if (!faces) return faces;
   // The space of real faces: every subject of the corpus, training and held out, all modes.
-  std::vector<std::vector<Vec3>> everyone = faces->training;
-  everyone.insert(everyone.end(), faces->held.begin(), faces->held.end());
-  Eigen::MatrixXd X(3 * everyone[0].size(), everyone.size());
-  for (size_t s = 0; s < everyone.size(); ++s)
-    for (size_t v = 0; v < everyone[s].size(); ++v) X.block<3, 1>(3 * v, s) = everyone[s][v];
-  const Pca space = pca(X, static_cast<int>(everyone.size()) - 1);
+  const size_t subjects = faces->training.size() + faces->held.size();
+  Eigen::MatrixXd X(3 * model.mean_face.size(), subjects);
+  for (size_t s = 0; s < subjects; ++s) {
+    const auto& f = s < faces->training.size() ? faces->training[s] : faces->held[s - faces->training.size()];
+    for (size_t v = 0; v < f.size(); ++v) X.block<3, 1>(3 * v, s) = f[v];
+  }
+  const Pca space = pca(X, static_cast<int>(subjects) - 1);
   auto off_space = [&](const std::vector<Vec3>& f) {  // RMS over the vertices of the projection residual
     Eigen::VectorXd x(3 * f.size());
     for (size_t v = 0; v < f.size(); ++v) x.segment<3>(3 * v) = f[v];
@@ -311,14 +308,18 @@ Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusD
                         {"edit_lip", "upper_lip", {0, 0, 5}}};
   const GlobalPca gpca(faces->training);
   GaussNewtonSolver solver;
-  const EditorOptions editor;  // the editor's region and handle weight
+  const EditorOptions editor;  // the editor's handle weight and holds
+  const ops::Drag drag;        // and a drag's default region
   std::vector<EvalRow> rows;
   const int train = static_cast<int>(faces->training.size()), held = static_cast<int>(faces->held.size());
-  std::vector<BoneState> start_bones;  // per held-out face, the bones fitted to its skin
+  // Per held-out face, the ALM's parameters of it and the bones fitted to its skin.
+  std::vector<std::vector<PatchParams>> start_params;
+  std::vector<BoneState> start_bones;
   for (const auto& f : faces->held) {
-    auto fit = fit_bones(model, params_of_face(model, f), rest_pose(model), Eigen::VectorXd::Zero(model.skull.variance.size()),
+    start_params.push_back(params_of_face(model, f));
+    auto fit = fit_bones(model, start_params.back(), rest_pose(model), Eigen::VectorXd::Zero(model.skull.variance.size()),
                          Eigen::VectorXd::Zero(model.jaw.variance.size()), {});
-    if (!fit) return fail(fit.error());
+    if (!fit) return fit;
     start_bones.push_back(posed_bones(model, rest_pose(model), fit->skull_pc, fit->jaw_pc));
   }
   for (const Edit& e : edits) {
@@ -334,7 +335,7 @@ Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusD
         // The method's face for the drag by `by`: the editor's drag on the held-out face (the
         // handle, the falloff holds, 5% held beyond).
         auto edited = [&](const Vec3& by) -> Result<std::vector<Vec3>> {
-          const auto targets = drag_targets(start, v, start[v] + by, 15, 40, editor.hold_fraction, 1 + h);
+          const auto targets = drag_targets(start, v, start[v] + by, drag.inner, drag.outer, editor.hold_fraction, 1 + h);
           std::vector<int> verts;
           std::vector<Vec3> where;
           std::vector<double> weight;  // the handle's, as the editor gives it; the holds' 1
@@ -344,25 +345,23 @@ Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusD
           if (std::string(method) == "laplacian") return LaplacianEditor(start, model.faces).fit(verts, where);
           // From the face's own parameters over bones fitted to its skin, E_A released in the
           // region as the editor does.
-          auto params = params_of_face(model, start);
+          auto params = start_params[h];
           ConstraintSet c;
           c.positions = targets;
           c.positions[0].weight = editor.handle_weight;
           c.weights = mode_weights(EditMode::kDirect);
-          const Region region{start[v], 15, 40};
+          const Region region{start[v], drag.inner, drag.outer};
           for (const AnatomicalSample& a : model.samples) c.anatomy_scale.push_back(1 - region_weight(region, start[a.vertex]));
           auto rep = solver.solve(model, start_bones[h], c, &params, {});
-          if (!rep) return fail(rep.error());
+          if (!rep) return rep;
           return blend(model, params);
         };
         // Against the method's own face for a drag of nothing, so that a method's error in
         // reproducing the held-out face is not counted as the edit's.
         auto out = edited(e.by), base = edited(Vec3::Zero());
-        if (!out) return fail(out.error());
-        if (!base) return fail(base.error());
-        const double off = off_space(*out) - off_space(*base);  // what the edit added
-        row.rms_mm_mean += off / held;
-        row.rms_mm_max = std::max(row.rms_mm_max, off);
+        if (!out) return out;
+        if (!base) return base;
+        accumulate(&row, off_space(*out) - off_space(*base), held);  // what the edit added
         row.reach += ((*out)[v] - (*base)[v]).dot(e.by.normalized()) / e.by.norm() / held;
       }
       rows.push_back(row);

@@ -8,10 +8,14 @@
 namespace facesculpt {
 namespace {
 
-void add_modes(const BoneModel& m, const Eigen::VectorXd& c, std::vector<Vec3>* V) {
-  for (int k = 0; k < c.size(); ++k)
-    if (c[k] != 0)
-      for (size_t v = 0; v < V->size(); ++v) (*V)[v] += c[k] * std::sqrt(m.variance[k]) * m.modes.block(3 * v, k, 3, 1);
+// Bone vertex v posed from its base: base + sum_k c_k sqrt(var_k) mode_k, then, for the jaw
+// (`jaw` not null), its rigid pose.
+Vec3 posed_vertex(const BoneModel& m, const std::vector<Vec3>& base, int v, const Eigen::VectorXd& c,
+                  const BonePose* jaw) {
+  Vec3 x = base[v];
+  for (Eigen::Index k = 0; k < c.size(); ++k)
+    if (c[k] != 0) x += c[k] * std::sqrt(m.variance[k]) * m.modes.block<3, 1>(3 * v, k);
+  return jaw ? Vec3(jaw->jaw_rotation * (x - jaw->jaw_pivot) + jaw->jaw_pivot + jaw->jaw_translation) : x;
 }
 
 // The fit's energy terms as one residual vector: per sample sqrt(w) anatomy_residual (the
@@ -36,8 +40,9 @@ class BoneResiduals {
   }
   Eigen::VectorXd operator()(const Eigen::VectorXd& c) {
     const Eigen::Index ks = model_.skull.variance.size();
-    pose_used(model_.skull, pose_.skull_base, used_skull_, c.head(ks), nullptr, &bones_.skull);
-    pose_used(model_.jaw, pose_.jaw_base, used_jaw_, c.tail(c.size() - ks), &pose_, &bones_.jaw);
+    const Eigen::VectorXd cs = c.head(ks), cj = c.tail(c.size() - ks);
+    for (int v : used_skull_) bones_.skull[v] = posed_vertex(model_.skull, pose_.skull_base, v, cs, nullptr);
+    for (int v : used_jaw_) bones_.jaw[v] = posed_vertex(model_.jaw, pose_.jaw_base, v, cj, &pose_);
     const size_t n = model_.samples.size();
     Eigen::VectorXd r(3 * n + c.size());
     for (size_t j = 0; j < n; ++j) {
@@ -51,16 +56,6 @@ class BoneResiduals {
   }
 
  private:
-  // The used vertices of one bone: base + sum_k c_k sqrt(var_k) mode_k, then the jaw's pose.
-  static void pose_used(const BoneModel& m, const std::vector<Vec3>& base, const std::vector<int>& used,
-                        const Eigen::VectorXd& c, const BonePose* jaw, std::vector<Vec3>* V) {
-    for (int v : used) {
-      Vec3 x = base[v];
-      for (Eigen::Index k = 0; k < c.size(); ++k)
-        if (c[k] != 0) x += c[k] * std::sqrt(m.variance[k]) * m.modes.block<3, 1>(3 * v, k);
-      (*V)[v] = jaw ? Vec3(jaw->jaw_rotation * (x - jaw->jaw_pivot) + jaw->jaw_pivot + jaw->jaw_translation) : x;
-    }
-  }
   const Model& model_;
   const std::vector<PatchParams>& params_;
   const BonePose& pose_;
@@ -82,10 +77,9 @@ BonePose rest_pose(const Model& model) {
 
 BoneState posed_bones(const Model& model, const BonePose& pose, const Eigen::VectorXd& skull_pc,
                       const Eigen::VectorXd& jaw_pc) {
-  BoneState b{pose.skull_base, pose.jaw_base};
-  add_modes(model.skull, skull_pc, &b.skull);
-  add_modes(model.jaw, jaw_pc, &b.jaw);
-  for (Vec3& v : b.jaw) v = pose.jaw_rotation * (v - pose.jaw_pivot) + pose.jaw_pivot + pose.jaw_translation;
+  BoneState b{std::vector<Vec3>(pose.skull_base.size()), std::vector<Vec3>(pose.jaw_base.size())};
+  for (size_t v = 0; v < b.skull.size(); ++v) b.skull[v] = posed_vertex(model.skull, pose.skull_base, int(v), skull_pc, nullptr);
+  for (size_t v = 0; v < b.jaw.size(); ++v) b.jaw[v] = posed_vertex(model.jaw, pose.jaw_base, int(v), jaw_pc, &pose);
   return b;
 }
 

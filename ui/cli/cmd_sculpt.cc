@@ -42,9 +42,9 @@ const Command kSculpt = {
      {"seed", "S", "seed of the random holds", "1"},
      {"quiet", "", "no progress on stderr", ""}}};
 
-// Before anything runs: each output's directory exists and --out names a known format.
-// Returns 0, or the exit code after printing why.
-int check_outputs(const Args& args, const Model& model) {
+// Before anything runs: each output's directory exists, --out names a known format, and `lods`
+// levels of detail go to a glTF. Returns 0, or the exit code after printing why.
+int check_outputs(const Args& args, int lods) {
   for (const char* out : {"out", "save", "report"})
     if (args.has(out)) {
       const std::filesystem::path p = args.get(out);
@@ -56,21 +56,18 @@ int check_outputs(const Args& args, const Model& model) {
     if (ext != ".gltf" && ext != ".glb" && ext != ".obj")
       return std::fprintf(stderr, "facesculpt sculpt: --out %s: use .gltf, .glb or .obj\n", args.get("out").c_str()), 2;
   }
-  auto lods = args.get_int("lods", 1, model.subdivisions + 1);
-  if (!lods)
-    return std::fprintf(stderr, "%s (1 + the model's subdivisions, %d)\n", lods.error().c_str(), model.subdivisions), 2;
-  if (*lods > 1 && std::filesystem::path(args.get("out")).extension() == ".obj")
+  if (lods > 1 && std::filesystem::path(args.get("out")).extension() == ".obj")
     return std::fprintf(stderr, "facesculpt sculpt: --lods needs --out FILE.gltf or .glb\n"), 2;
   return 0;
 }
 
 // The outputs asked for, each written whole or not at all. A glTF is a game asset: the sliders'
 // morph targets and the character code that --open reads back.
-Status write_outputs(const Args& args, const Editor& editor, const std::string& model_id, const SolverBackend& solver,
-                     const json& report, double seconds) {
+Status write_outputs(const Args& args, int lods, const Editor& editor, const std::string& model_id,
+                     const SolverBackend& solver, const json& report, double seconds) {
   const Session session = session_of(editor, model_id, solver.name);
   if (args.has("out"))
-    if (auto st = export_editor(args.get("out"), editor, session, int(*args.get_int("lods", 1, 64))); !st) return st;
+    if (auto st = export_editor(args.get("out"), editor, session, lods); !st) return st;
   if (args.has("save"))
     if (auto st = write_session(args.get("save"), session); !st) return st;
   if (args.has("report")) {
@@ -111,7 +108,10 @@ int run_sculpt(int argc, char** argv) {
     if (!ops) return std::fprintf(stderr, "facesculpt sculpt: %s\n", ops.error().c_str()), 1;
     script = std::move(*ops);
   }
-  if (int code = check_outputs(*args, *model); code) return code;
+  auto lods = args->get_int("lods", 1, model->subdivisions + 1);
+  if (!lods)
+    return std::fprintf(stderr, "%s (1 + the model's subdivisions, %d)\n", lods.error().c_str(), model->subdivisions), 2;
+  if (int code = check_outputs(*args, int(*lods)); code) return code;
 
   Editor editor(std::move(*model), prior.seed);
   auto solver = make_solver_backend(editor.model(), backend, args->get("device"));
@@ -143,7 +143,7 @@ int run_sculpt(int argc, char** argv) {
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  if (auto st = write_outputs(*args, editor, model_id, *solver, report, seconds); !st)
+  if (auto st = write_outputs(*args, int(*lods), editor, model_id, *solver, report, seconds); !st)
     return std::fprintf(stderr, "facesculpt sculpt: %s\n", st.error().c_str()), 1;
   if (!quiet) std::fprintf(stderr, "sculpt: %zu ops in %.2f s\n", editor.log().size(), seconds);
   return 0;
