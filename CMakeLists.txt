@@ -53,11 +53,17 @@ add_library(facesculpt_core
   engine/corpus/corpus_builder.cc
   engine/corpus/corpus_report.cc
   engine/corpus/closed_skin.cc
+  engine/corpus/face_openings.cc
+  engine/corpus/ict_face.cc
+  engine/corpus/nonrigid_icp.cc
+  engine/corpus/ict_correspondence.cc
   engine/rigid_align.cc
   engine/model/corpus_reader.cc
   engine/model/subdivision.cc
   engine/model/patch_layout.cc
   engine/model/pca.cc
+  engine/model/deformation_transfer.cc
+  engine/model/expression.cc
   engine/model/model_builder.cc
   engine/model/model_io.cc
   engine/solver/solver.cc

@@ -127,4 +127,16 @@ void bounds(const std::vector<Vec3>& V, Vec3* lo, Vec3* hi) {
   }
 }
 
+std::vector<std::vector<int>> opening_loops(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& faces) {
+  auto loops = boundary_loops(faces);
+  auto mean_y = [&](const std::vector<int>& l) {
+    double y = 0;
+    for (int v : l) y += V[v].y() / l.size();
+    return y;
+  };
+  if (loops.empty()) return loops;
+  loops.erase(std::min_element(loops.begin(), loops.end(), [&](const auto& a, const auto& b) { return mean_y(a) < mean_y(b); }));
+  return loops;
+}
+
 }  // namespace facesculpt

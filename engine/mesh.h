@@ -36,6 +36,10 @@ std::vector<int> largest_component(const Mesh& m);
 // Boundary loops as ordered vertex lists (each boundary edge used once, face orientation kept).
 std::vector<std::vector<int>> boundary_loops(const std::vector<std::vector<int>>& F);
 
+// The boundary loops of a face's openings (eyes, mouth): all of them but the lowest (the neck
+// cut).
+std::vector<std::vector<int>> opening_loops(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F);
+
 // A hash of the face lists (and vertex count) that identifies a topology: FNV-1a 64 bit.
 uint64_t topology_hash(int vertex_count, const std::vector<std::vector<int>>& F);
 

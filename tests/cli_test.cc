@@ -42,7 +42,7 @@ TEST_F(CliTest, HelpDescribesEveryOption) {
   EXPECT_NE(top.out.find("corpus"), std::string::npos);
   CliRun help = facesculpt("corpus --help", dir_);
   EXPECT_EQ(help.status, 0);
-  for (const char* opt : {"--out", "--data", "--subjects", "--seed", "--quiet", "--force", "--threads", "--config"})
+  for (const char* opt : {"--out", "--data", "--subjects", "--seed", "--ict-identity", "--quiet", "--force", "--threads", "--config"})
     EXPECT_NE(help.out.find(opt), std::string::npos) << opt;
   CliRun render = facesculpt("render --help", dir_);
   EXPECT_EQ(render.status, 0);
@@ -113,11 +113,13 @@ TEST_F(CliTest, ProgressGoesToStderr) {
 
 TEST_F(CliTest, BadArgumentsFailWithOneLineAndNoOutput) {
   const auto out = dir_ / "never";
-  const std::array<std::pair<std::string, std::string>, 5> cases = {{
+  const std::array<std::pair<std::string, std::string>, 7> cases = {{
       {"corpus --data /nonexistent/dir --subjects 2 --out " + out.string(), "/nonexistent/dir"},
       {"corpus " + data() + " --subjects 0 --out " + out.string(), "--subjects"},
       {"corpus " + data() + " --subjects -3 --out " + out.string(), "--subjects"},
       {"corpus " + data() + " --subjects many --out " + out.string(), "--subjects"},
+      {"corpus " + data() + " --ict-identity -1 --out " + out.string(), "--ict-identity"},
+      {"corpus " + data() + " --ict-identity nan --out " + out.string(), "--ict-identity"},
       {"corpus " + data() + " --subjects 2", "--out"},
   }};
   for (const auto& [args, needle] : cases) {

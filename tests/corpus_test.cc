@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "corpus/corpus_report.h"
@@ -163,6 +164,83 @@ TEST_F(CorpusTest, SubjectsDifferInSkinAndBone) {
   EXPECT_GT(skull, 1.0);
   EXPECT_GT(jaw, 1.0);
   EXPECT_LT(face, 25.0);  // and remain heads of one population
+}
+
+// The ICT face registered onto the template skin: the landmarks' similarity, then non-rigid ICP,
+// with its fit measured; and the maps agree with the named landmarks.
+TEST_F(CorpusTest, TheIctFaceIsRegisteredOntoTheSkinWithinAMillimetre) {
+  ASSERT_TRUE(corpus_->has_ict);
+  const IctCorrespondence& c = corpus_->ict;
+  EXPECT_GT(c.fit_vertices, 2000);         // most of the face: not fitted by dropping it
+  EXPECT_LT(c.fit_rms_mm, 0.6);
+  EXPECT_LT(c.fit_max_mm, 6.0);
+  EXPECT_LT(c.landmark_rms_mm, 1.0);
+  EXPECT_LT(c.landmark_rms_mm, 0.5 * c.similarity_rms_mm);  // the non-rigid part did the work
+  EXPECT_NEAR(c.scale, 1.0, 0.1);                           // two adult heads
+  // ICT -> skin: ICT's nasion, nose tip, subnasale and upper lip (iBUG 27, 30, 33, 51) land on
+  // the skin within 2 mm of the skin's own landmarks (on the mean head; measured 0.03-1.3). Not
+  // the lower lip and the eye and mouth corners: the fit lays the skin's lip and lid folds, which
+  // turn into the openings there, onto the ICT surface, and those points land on a fold 3.6-9 mm
+  // from the landmark vertex.
+  std::vector<Vec3> mean(corpus_->face[0].size(), Vec3::Zero());
+  for (const auto& f : corpus_->face)
+    for (size_t v = 0; v < mean.size(); ++v) mean[v] += f[v] / double(corpus_->face.size());
+  const int ict_vertex[] = {978, 4857, 1147, 0};  // model.json landmarks_68[27, 30, 33, 51]
+  const char* skin_name[] = {"nasion", "nose_tip", "subnasale", "upper_lip"};
+  for (int k = 0; k < 4; ++k) {
+    const int t = c.ict_to_skin.triangle[ict_vertex[k]];
+    ASSERT_GE(t, 0);
+    const Triangle& T = c.skin_triangles[t];
+    const Vec3& b = c.ict_to_skin.barycentric[ict_vertex[k]];
+    const Vec3 p = b[0] * mean[T.a] + b[1] * mean[T.b] + b[2] * mean[T.c];
+    EXPECT_LT((p - mean[landmark_vertex(corpus_->landmarks, skin_name[k])]).norm(), 2.0) << skin_name[k];
+  }
+}
+
+TEST_F(CorpusTest, TheExpressionsAreTheIctShapesOnTheMeanHead) {
+  ASSERT_EQ(corpus_->expressions.size(), 53u);
+  EXPECT_EQ(corpus_->expressions.front().name, "browDown_L");
+  ASSERT_EQ(corpus_->expression_vs_mapped_rms_mm.size(), 53u);
+  // Deformation transfer keeps each shape within a millimetre RMS of the ICT offsets read
+  // through the correspondence (it changes them where the two faces' geometry differs).
+  for (size_t e = 0; e < 53; ++e) EXPECT_LT(corpus_->expression_vs_mapped_rms_mm[e], 1.0) << corpus_->expressions[e].name;
+}
+
+// --ict-identity adds measured variation to each subject and leaves the labels, the targets'
+// weights and the anatomy's checks as they were (against the suite's corpus: same subjects and
+// seed, no identity).
+TEST_F(CorpusTest, IctIdentityModesChangeTheFacesAndKeepTheBonesInside) {
+  CorpusOptions ict = *opt_;
+  ict.ict_identity_sd = 1.0;
+  auto b = build_corpus(ict);
+  ASSERT_TRUE(b.ok()) << b.error();
+  const Corpus& a = *corpus_;
+  ASSERT_EQ(b->target_names.size(), a.target_names.size() + 100);
+  EXPECT_EQ(b->target_names.back(), "ict-identity-99");
+  const auto sanity = measure_corpus(*b, published(ict.config), 2, {});
+  EXPECT_EQ(sanity.subjects_all_inside, kSubjects);
+  double face = 0, skull = 0;
+  for (int s = 0; s < kSubjects; ++s) {
+    EXPECT_EQ(a.draws[s].labels.age, b->draws[s].labels.age);
+    EXPECT_EQ(std::vector<double>(b->draws[s].weights.begin(), b->draws[s].weights.begin() + a.draws[s].weights.size()),
+              a.draws[s].weights);
+    face += rms(a.face[s], b->face[s]) / kSubjects;
+    skull += rms(a.skull[s], b->skull[s]) / kSubjects;
+  }
+  std::printf("ICT identity (s = 1): faces move %.2f mm RMS, skulls %.2f mm (mean over subjects)\n", face, skull);
+  EXPECT_GT(face, 1.0);
+  EXPECT_LT(face, 10.0);
+  EXPECT_GT(skull, 0.3);  // the bones follow the identity
+}
+
+TEST(CorpusIctIdentityTest, AnIdentitySpreadOutOfRangeIsRefused) {
+  auto bad = options(2, 1);
+  for (double sd : {-1.0, 4.0, std::nan("")}) {
+    bad.ict_identity_sd = sd;
+    auto r = build_corpus(bad);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.error().find("--ict-identity"), std::string::npos);
+  }
 }
 
 TEST(CorpusDeterminismTest, SameSeedSameCorpusOtherSeedOther) {

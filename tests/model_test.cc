@@ -196,15 +196,20 @@ TEST_F(ModelTest, TheAnatomicalSubspaceCarriesTheTrainingSubjectsThicknesses) {
   EXPECT_LT(p1, 0.6 * p0);   // measured 0.44 (5.5 -> 2.4 mm)
 }
 
+// Each vertex with one near its mirror image, and almost all both ways (mirror[mirror[v]] == v:
+// a symmetric drag's two regions, the expressions' left and right shapes).
 TEST_F(ModelTest, MirrorMapPairsLeftAndRight) {
   const Model& m = *model_;
-  int exact = 0;
+  int exact = 0, both_ways = 0;
   for (size_t v = 0; v < m.mean_face.size(); ++v) {
+    both_ways += m.mirror[m.mirror[v]] == static_cast<int>(v);
     const Vec3 q(-m.mean_face[v].x(), m.mean_face[v].y(), m.mean_face[v].z());
     exact += (m.mean_face[m.mirror[v]] - q).norm() < 1.0;
     EXPECT_LT((m.mean_face[m.mirror[v]] - q).norm(), 5.0);
   }
   EXPECT_GT(exact, static_cast<int>(0.95 * m.mean_face.size()));
+  std::printf("mirror map: %d of %zu vertices paired both ways\n", both_ways, m.mean_face.size());
+  EXPECT_GT(both_ways, static_cast<int>(0.995 * m.mean_face.size()));
   EXPECT_GT(m.mean_face[m.landmarks.at("eye_outer_l")].x(), 0);
   EXPECT_EQ(m.mirror[m.landmarks.at("eye_outer_l")], m.landmarks.at("eye_outer_r"));
 }

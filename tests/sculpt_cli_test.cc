@@ -212,17 +212,30 @@ TEST_F(SculptCliTest, GlbIsAGameAssetWithUvsHelpersSkinAndMorphTargets) {
   const auto eye_joints = elements(g, mesh_named(g, "eye_l")->primitives[0].attributes.at("JOINTS_0"));
   EXPECT_EQ(eye_joints[0][0], 2.0);
 
-  ASSERT_EQ(prim.targets.size(), model_->semantics.size());
-  ASSERT_EQ(face.weights.size(), model_->semantics.size());
+  // One target per slider, then the 53 ARKit expressions by name; the jaw, lower teeth and
+  // tongue turn with jawOpen (their own target of that name), the skull and upper teeth stay.
+  const size_t S = model_->semantics.size(), E = model_->expressions.size();
+  ASSERT_EQ(E, 53u);
+  ASSERT_EQ(prim.targets.size(), S + E);
+  ASSERT_EQ(face.weights.size(), S + E);
   const auto& names = face.extras.Get("targetNames");
   ASSERT_TRUE(names.IsArray());
-  ASSERT_EQ(size_t(names.ArrayLen()), model_->semantics.size());
-  for (size_t k = 0; k < model_->semantics.size(); ++k) {
-    EXPECT_EQ(names.Get(int(k)).Get<std::string>(), model_->semantics[k].name);
+  ASSERT_EQ(size_t(names.ArrayLen()), S + E);
+  for (size_t k = 0; k < S + E; ++k) {
+    EXPECT_EQ(names.Get(int(k)).Get<std::string>(), k < S ? model_->semantics[k].name : model_->expressions[k - S].name);
     const tinygltf::Accessor& a = g.accessors[prim.targets[k].at("POSITION")];
     EXPECT_EQ(a.minValues.size(), 3u);
     EXPECT_EQ(a.maxValues.size(), 3u);
   }
+  for (const char* n : {"jaw", "teeth_lower", "tongue"}) {
+    const tinygltf::Mesh& m = *mesh_named(g, n);
+    ASSERT_EQ(m.primitives[0].targets.size(), 1u) << n;
+    EXPECT_EQ(m.extras.Get("targetNames").Get(0).Get<std::string>(), "jawOpen") << n;
+    double most = 0;
+    for (const Vec3& d : vec3s(g, m.primitives[0].targets[0].at("POSITION"))) most = std::max(most, d.norm());
+    EXPECT_GT(most, 5.0) << n;
+  }
+  for (const char* n : {"skull", "teeth_upper", "eye_l"}) EXPECT_TRUE(mesh_named(g, n)->primitives[0].targets.empty()) << n;
 
   const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("game.glb") +
                           " > " + path("validator.txt") + " 2>&1";
@@ -312,7 +325,7 @@ TEST_F(SculptCliTest, AssimpImportsTheGlbWithUvsBonesAndMorphTargets) {
   for (const auto& m : re["meshes"])
     if (m["name"] == "face") targets = m["primitives"][0].value("targets", nlohmann::json::array()).size();
   std::printf("assimp export: %zu morph targets on the face\n", targets);
-  EXPECT_EQ(targets, model_->semantics.size());
+  EXPECT_EQ(targets, model_->semantics.size() + model_->expressions.size());
 }
 
 // A third importer when present: Blender's own (headless, tests/blender_import.py) gets a shape
@@ -341,7 +354,8 @@ TEST_F(SculptCliTest, BlenderImportsShapeKeysAndTheArmature) {
   for (const auto& [name, bones] : j["armatures"].items()) EXPECT_EQ(bones, nlohmann::json({"eye_l", "eye_r", "head", "jaw"}));
   const tinygltf::Model g = load_glb("b.glb");
   const tinygltf::Primitive& p = mesh_named(g, "face")->primitives[0];
-  ASSERT_EQ(face["shape_keys"].size(), model_->semantics.size() + 1);  // and the basis
+  ASSERT_EQ(face["shape_keys"].size(), model_->semantics.size() + model_->expressions.size() + 1);  // and the basis
+  EXPECT_EQ(face["shape_keys"].back(), model_->expressions.back().name);
   for (size_t k = 0; k < model_->semantics.size(); ++k) {
     const std::string name = model_->semantics[k].name;
     EXPECT_EQ(face["shape_keys"][k + 1], name);
@@ -485,7 +499,7 @@ TEST_F(SculptCliTest, LevelsOfDetailAreTheNestedSubdivisionLevels) {
   EXPECT_EQ(got, want);  // the base mesh's polygons
   for (const char* a : {"NORMAL", "TEXCOORD_0", "JOINTS_0", "WEIGHTS_0"}) EXPECT_TRUE(p1.attributes.count(a)) << a;
   ASSERT_EQ(p1.targets.size(), p0.targets.size());
-  ASSERT_EQ(p1.targets.size(), fine->semantics.size());
+  ASSERT_EQ(p1.targets.size(), fine->semantics.size() + fine->expressions.size());
   for (size_t k = 0; k < p1.targets.size(); ++k) {
     const std::vector<Vec3> d0 = vec3s(g, p0.targets[k].at("POSITION")), d1 = vec3s(g, p1.targets[k].at("POSITION"));
     for (size_t v = 0; v < d1.size(); ++v) ASSERT_EQ(d1[v], d0[v]) << "target " << k << " vertex " << v;

@@ -156,6 +156,37 @@ TEST_F(StudioTest, SessionsSavedByTheStudioOpenInTheCliExactly) {
   EXPECT_EQ(again.status, 0) << again.err;
 }
 
+// The expression preview: jawOpen drawn opens the mouth on the screen (pixels change about the
+// chin, not above the eyes), and the session saved after it is the one saved without it.
+TEST_F(StudioTest, ExpressionPreviewShowsOnTheFaceAndLeavesTheSession) {
+  const int chin = model_->landmarks.at("pogonion"), brow = model_->landmarks.at("glabella");
+  auto plain = studio("--backend cpu --screenshot " + path("neutral.png") + " --save " + path("neutral.session") +
+                      " --project " + std::to_string(chin));
+  ASSERT_EQ(plain.status, 0) << plain.err;
+  auto open = studio("--backend cpu --expression jawOpen=1,eyeBlink_L=0.5 --screenshot " + path("open.png") + " --save " +
+                     path("open.session") + " --project " + std::to_string(brow));
+  ASSERT_EQ(open.status, 0) << open.err;
+  EXPECT_EQ(testing::slurp_file(path("open.session")), testing::slurp_file(path("neutral.session")));
+  auto a = read_png(path("neutral.png")), b = read_png(path("open.png"));
+  ASSERT_TRUE(a.ok() && b.ok());
+  auto px = line(plain.out, "pixel")["pixel"], pb = line(open.out, "pixel")["pixel"];
+  const int cx = int(px[0].template get<double>()), cy = int(px[1].template get<double>());
+  const int by = int(pb[1].template get<double>());
+  int below = 0, above = 0;
+  for (int y = 0; y < a->height; ++y)
+    for (int x = cx - 60; x < cx + 60; ++x) {
+      const size_t i = (size_t(y) * a->width + x) * 3;
+      const bool changed = std::abs(a->rgb[i] - b->rgb[i]) + std::abs(a->rgb[i + 1] - b->rgb[i + 1]) > 30;
+      if (std::abs(y - cy) < 40) below += changed;
+      if (y < by - 40) above += changed;
+    }
+  EXPECT_GT(below, 500);
+  EXPECT_LT(above, 50);
+  auto bad = studio("--backend cpu --expression jawShut=1 --frames 1");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("jawShut"), std::string::npos) << bad.err;
+}
+
 // Drives the studio's window under Xvfb with xdotool: a left drag of 20 px to the right from
 // window pixel (x, y), then `keys` (xdotool key names), then Ctrl+Q. The session it saved on
 // the way out, or null (with the reason in `why`).

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -94,6 +95,8 @@ Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path) {
 
 Result<Corpus> build_corpus(const CorpusOptions& opt) {
   if (opt.subjects <= 0) return fail("--subjects must be at least 1 (got " + std::to_string(opt.subjects) + ")");
+  if (!(opt.ict_identity_sd >= 0 && opt.ict_identity_sd <= 3))
+    return fail("--ict-identity must be between 0 and 3 (got " + std::to_string(opt.ict_identity_sd) + ")");
   std::error_code ec;
   if (!std::filesystem::is_directory(opt.data_dir, ec))
     return fail("data directory " + opt.data_dir.string() + " does not exist");
@@ -118,11 +121,32 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     const int S = opt.subjects;
     const size_t nv = head->skin.V.size();
     Corpus c;
+    // The ICT face's correspondence with the template skin (optional data: without DATA/ict the
+    // corpus has no expressions, and --ict-identity is refused).
+    std::optional<IctFace> ict;
+    if (std::filesystem::exists(opt.data_dir / "ict" / "model.json", ec)) {
+      report("registering the ICT face", 0, 1);
+      auto loaded = load_ict_face(opt.data_dir / "ict", opt.ict_identity_sd > 0);
+      if (!loaded) return fail(loaded.error());
+      auto template_landmarks = find_skin_landmarks(head->skin);
+      if (!template_landmarks) return fail(template_landmarks.error());
+      auto corr = register_ict(*loaded, head->skin, *template_landmarks);
+      if (!corr) return fail(corr.error());
+      ict = std::move(*loaded);
+      c.ict = std::move(*corr);
+      c.has_ict = true;
+      report("registering the ICT face", 1, 1);
+    } else if (opt.ict_identity_sd > 0) {
+      return fail("--ict-identity: " + (opt.data_dir / "ict" / "model.json").string() + " does not exist");
+    }
+    c.ict_identity_sd = opt.ict_identity_sd;
     c.seed = opt.seed;
     c.data_dir = opt.data_dir;
     c.removed_interior = head->removed_interior;
     c.face_F = head->skin.F;
     for (const auto& t : cat->targets) c.target_names.push_back(t.name);
+    if (opt.ict_identity_sd > 0)
+      for (size_t k = 0; k < ict->identity.size(); ++k) c.target_names.push_back("ict-identity-" + std::to_string(k));
     c.draws.resize(S);
     c.face.resize(S);
     std::vector<std::vector<Vec3>> bone_driven(S);
@@ -134,6 +158,22 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     parallel_for(S, opt.threads, [&](int s) {
       SubjectDraw d = draw_subject(*cat, opt.seed, s);
       std::vector<Vec3> full = head->skin.V, bd = head->skin.V;
+      // A measured identity on top of the labelled targets. The ICT modes change the face's
+      // shape as scans of different people do, bone and soft tissue together, so they count as
+      // bone-driven: the bones below follow them as they follow the macro targets.
+      if (opt.ict_identity_sd > 0) {
+        const int K = static_cast<int>(ict->identity.size());
+        const std::vector<double> w = draw_identity_weights(opt.seed, s, K, opt.ict_identity_sd);
+        std::vector<Vec3> sum(ict->skin.V.size(), Vec3::Zero());
+        for (int k = 0; k < K; ++k)
+          for (size_t v = 0; v < sum.size(); ++v) sum[v] += w[k] * ict->identity[k][v];
+        const std::vector<Vec3> id = skin_offsets(c.ict, sum);
+        for (size_t v = 0; v < nv; ++v) {
+          full[v] += id[v];
+          bd[v] += id[v];
+        }
+        d.weights.insert(d.weights.end(), w.begin(), w.end());
+      }
       for (size_t t = 0; t < cat->targets.size(); ++t) {
         double w = d.weights[t];
         if (w == 0 || !cat->targets[t].touches_crop) continue;
@@ -165,6 +205,19 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
 
     c.face_uv = head->uv;
     c.helpers = helpers_on(*head, mean.V);
+    if (ict) {
+      report("transferring the ICT expressions", 0, 1);
+      std::vector<std::vector<Vec3>> mapped;
+      auto shapes = transfer_expressions(*ict, c.ict, mean.V, &mapped);
+      if (!shapes) return fail(shapes.error());
+      for (size_t e = 0; e < shapes->size(); ++e) {
+        double sq = 0;
+        for (size_t v = 0; v < nv; ++v) sq += ((*shapes)[e][v] - mapped[e][v]).squaredNorm();
+        c.expression_vs_mapped_rms_mm.push_back(std::sqrt(sq / nv));
+        c.expressions.push_back({ict->expression_names[e], std::move((*shapes)[e])});
+      }
+      report("transferring the ICT expressions", 1, 1);
+    }
 
     report("registering the bones to the mean head", 0, 1);
     // Landmarks are found on the symmetric MakeHuman base head (robust for any subject count) and
@@ -329,6 +382,14 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
     helpers.push_back({{"name", h.name}, {"mesh", mesh}, {"uv", uv}, {"follows", h.bone == kFollowsJaw ? "jaw" : h.bone == kFollowsSkull ? "skull" : "skin"}});
   }
 
+  if (c.has_ict)
+    if (auto st = write_png(dir / "ict_overlay.png", correspondence_picture(c.ict, c.face_F)); !st) return st;
+  if (!c.expressions.empty())
+    if (auto st = put(dir / "expressions.txt",
+                      expressions_text(c.expressions, "facesculpt stand-in corpus: the ICT expressions at weight 1 on the mean head, mm"));
+        !st)
+      return st;
+
   nlohmann::ordered_json j;
   j["format"] = "facesculpt-corpus";
   j["format_version"] = 1;
@@ -353,6 +414,7 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   j["landmarks"] = lm;
   if (!c.face_uv.empty()) j["face_uv"] = "face_uv.txt";
   if (!c.helpers.empty()) j["helpers"] = helpers;
+  if (!c.expressions.empty()) j["expressions"] = "expressions.txt";
   j["labels"] = {{"file", "subjects.csv"},
                  {"columns", {"id", "age", "gender", "ethnicity", "bmi", "african", "asian", "caucasian",
                               "gender_value", "thickness_factor"}}};
@@ -375,18 +437,34 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
     fits[f.name] = {{"target_mm", f.published_mm}, {"after_rigid_mm", f.rigid_mm},
                     {"after_smooth_mm", f.smooth_mm}, {"final_mm", f.final_mm}};
   j["generator"]["bone_registration"]["template_landmark_depths"] = fits;
+  if (c.has_ict) {
+    nlohmann::ordered_json vs = nlohmann::ordered_json::object();
+    for (size_t e = 0; e < c.expressions.size(); ++e) vs[c.expressions[e].name] = c.expression_vs_mapped_rms_mm[e];
+    j["generator"]["ict"] = {{"identity_sd", c.ict_identity_sd},
+                             {"identity_modes", c.ict_identity_sd > 0 ? 100 : 0},
+                             {"similarity_scale", c.ict.scale},
+                             {"similarity_landmark_rms_mm", c.ict.similarity_rms_mm},
+                             {"fit_rms_mm", c.ict.fit_rms_mm},
+                             {"fit_max_mm", c.ict.fit_max_mm},
+                             {"fit_vertices", c.ict.fit_vertices},
+                             {"landmark_rms_mm", c.ict.landmark_rms_mm},
+                             {"expression_transfer_vs_mapped_rms_mm", vs}};
+  }
   // The sources' notices travel with what is made from them (ArtiSynth's licence asks for it).
   std::error_code ec;
   std::filesystem::create_directory(dir / "licenses", ec);
   const std::pair<const char*, const char*> notices[] = {
       {"makehuman/LICENSE.ASSETS.md", "makehuman-CC0.md"},
       {"bones/artisynth/LICENSE", "artisynth-LICENSE.txt"},
-      {"bones/odedstein/README.md", "odedstein-skull-CC-BY-3.0.md"}};
+      {"bones/odedstein/README.md", "odedstein-skull-CC-BY-3.0.md"},
+      {"ict/LICENSE", "ict-facekit-MIT.txt"}};
   for (const auto& [from, to] : notices) {
+    if (!c.has_ict && std::string(to).rfind("ict", 0) == 0) continue;
     std::filesystem::copy_file(c.data_dir / from, dir / "licenses" / to, ec);
     if (ec) return fail("cannot copy the licence notice " + (c.data_dir / from).string() + ": " + ec.message());
   }
   j["licenses"] = {"licenses/makehuman-CC0.md", "licenses/artisynth-LICENSE.txt", "licenses/odedstein-skull-CC-BY-3.0.md"};
+  if (c.has_ict) j["licenses"].push_back("licenses/ict-facekit-MIT.txt");
   std::string corpus_json = j.dump(2) + "\n";
   if (auto st = put(dir / "corpus.json", corpus_json); !st) return st;
   if (auto st = put(dir / "report.json", report.dump(2) + "\n"); !st) return st;

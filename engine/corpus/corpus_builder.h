@@ -10,9 +10,11 @@
 #include <nlohmann/json.hpp>
 
 #include "corpus/bone_template.h"
+#include "corpus/ict_correspondence.h"
 #include "corpus/skin_landmarks.h"
 #include "corpus/subject_draw.h"
 #include "mesh.h"
+#include "model/expression.h"
 #include "model/helper_mesh.h"
 #include "result.h"
 
@@ -27,6 +29,9 @@ struct CorpusOptions {
   uint64_t seed = 1;
   nlohmann::json config;   // assets/stand_in_corpus.json
   int threads = 2;
+  // The ICT identity modes' spread per subject (docs/corpus.md#ict): weights N(0, s^2); 0 adds
+  // none. The ICT model's own spread is 1.
+  double ict_identity_sd = 0;
   Progress progress;       // may be empty
 };
 
@@ -45,6 +50,13 @@ struct Corpus {
   std::vector<Vec2> face_uv;                       // #V texture coordinates of the template
   std::vector<HelperMesh> helpers;                 // eyes, teeth, tongue at the mean head
   BoneRegistration registration;
+  // The ICT face (docs/corpus.md#ict), when DATA/ict has it: the correspondence with the template
+  // skin, and its expressions transferred onto the mean head.
+  bool has_ict = false;
+  IctCorrespondence ict;
+  std::vector<Expression> expressions;            // #E on the face topology
+  std::vector<double> expression_vs_mapped_rms_mm;  // #E the transfer against the mapped ICT offsets
+  double ict_identity_sd = 0;
   int removed_interior = 0;
   uint64_t seed = 0;
   std::filesystem::path data_dir;                  // where the sources were read (for notices)

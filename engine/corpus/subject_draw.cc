@@ -308,4 +308,11 @@ SubjectDraw draw_subject(const TargetCatalog& cat, uint64_t seed, int index) {
   return d;
 }
 
+std::vector<double> draw_identity_weights(uint64_t seed, int index, int count, double sd) {
+  Rng rng(seed * 0x100000001b3ull + static_cast<uint64_t>(index) * 0x9e3779b97f4a7c15ull + 0x1c7ull);
+  std::vector<double> w(count);
+  for (double& x : w) x = sd * rng.normal();
+  return w;
+}
+
 }  // namespace facesculpt

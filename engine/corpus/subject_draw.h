@@ -65,6 +65,10 @@ struct SubjectDraw {
 
 SubjectDraw draw_subject(const TargetCatalog& catalog, uint64_t seed, int index);
 
+// Subject `index`'s weights of `count` ICT identity modes, each N(0, sd^2), from a stream of its
+// own (so adding them leaves every other draw of the subject as it was).
+std::vector<double> draw_identity_weights(uint64_t seed, int index, int count, double sd);
+
 // The label-driven parts of the weights, added to `weights` (#targets): the macro mix
 // (ethnicity x gender x age, and the universal body-weight targets) and the BMI-driven fat and
 // volume targets. Exposed so that the generator's own truth (how the skin changes per year or

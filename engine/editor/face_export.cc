@@ -9,6 +9,7 @@
 
 #include "atomic_output.h"
 #include "editor/session.h"
+#include "model/deformation_transfer.h"
 #include "model/subdivision.h"
 #include "solver/gauss_newton.h"
 
@@ -398,7 +399,14 @@ Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, boo
   const bool skinned = h.jaw_weight.size() == h.face.size();
   for (const Part& p : parts_of(h)) {
     const bool face = p.name == "face";
-    scene.nodes.push_back(add_part(&m, p, skinned, face ? h.morphs : std::vector<FaceMorph>()));
+    std::vector<FaceMorph> jaw_open;
+    if (!face && p.joint == Joint::kJaw && !h.jaw_open.isIdentity()) {
+      const Vec3& c = h.joint_position[static_cast<int>(Joint::kJaw)];
+      FaceMorph f{"jawOpen", "weight", std::vector<Vec3>(p.V->size())};
+      for (size_t v = 0; v < p.V->size(); ++v) f.delta[v] = h.jaw_open * ((*p.V)[v] - c) + c - (*p.V)[v];
+      jaw_open.push_back(std::move(f));
+    }
+    scene.nodes.push_back(add_part(&m, p, skinned, face ? h.morphs : jaw_open));
     if (!face || lods->empty()) continue;
     // The coarser levels are nodes outside the scene that the face's node lists in MSFT_lod's
     // order, finest first; an engine without the extension shows the face.
@@ -518,11 +526,48 @@ Result<std::vector<FaceMorph>> slider_morphs(const Editor& editor) {
   return out;
 }
 
+Result<std::vector<FaceMorph>> expression_morphs(const Model& model, const std::vector<Vec3>& face) {
+  auto carried = carry_expressions(model.mean_face, face, model.faces, model.expressions);
+  if (!carried) return carried.error_with("expressions: ");
+  std::vector<FaceMorph> out;
+  for (Expression& e : *carried) out.push_back({e.name, "weight", std::move(e.delta)});
+  return out;
+}
+
+Eigen::Matrix3d jaw_rotation(const std::vector<Vec3>& face, const std::vector<Vec3>& delta, const Vec3& joint,
+                             int chin_vertex, double* miss_mm, double* motion_mm) {
+  std::vector<int> chin;
+  for (size_t v = 0; v < face.size(); ++v)
+    if ((face[v] - face[chin_vertex]).norm() < 20) chin.push_back(static_cast<int>(v));
+  // Kabsch about a fixed centre: R = U V^T of sum (q - joint)(p - joint)^T.
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  for (int v : chin) S += (face[v] + delta[v] - joint) * (face[v] - joint).transpose();
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(S, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+  if (R.determinant() < 0) R = svd.matrixU() * Eigen::Vector3d(1, 1, -1).asDiagonal() * svd.matrixV().transpose();
+  double miss = 0, motion = 0;
+  for (int v : chin) {
+    miss += (joint + R * (face[v] - joint) - face[v] - delta[v]).squaredNorm() / chin.size();
+    motion += delta[v].squaredNorm() / chin.size();
+  }
+  if (miss_mm) *miss_mm = std::sqrt(miss);
+  if (motion_mm) *motion_mm = std::sqrt(motion);
+  return R;
+}
+
 Result<ExportedHead> game_asset(const Editor& editor, const Session& session) {
   auto morphs = slider_morphs(editor);
   if (!morphs) return morphs;
   ExportedHead h = exported_head(editor);
+  auto expressions = expression_morphs(editor.model(), h.face);
+  if (!expressions) return expressions;
   h.morphs = std::move(*morphs);
+  const auto chin = editor.model().landmarks.find("pogonion");
+  for (FaceMorph& f : *expressions) {
+    if (f.name == "jawOpen" && chin != editor.model().landmarks.end() && h.jaw_weight.size() == h.face.size())
+      h.jaw_open = jaw_rotation(h.face, f.delta, h.joint_position[static_cast<int>(Joint::kJaw)], chin->second);
+    h.morphs.push_back(std::move(f));
+  }
   h.character = character_code(session, editor);
   return h;
 }

@@ -53,6 +53,9 @@ struct ExportedHead {
   std::vector<double> jaw_weight;         // #V: the face vertex's weight on the jaw (the rest on the head)
   Vec3 joint_position[kJointCount] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
   std::vector<FaceMorph> morphs;          // on the face (empty: none); see slider_morphs
+  // The jaw's turn about its joint at jawOpen = 1 (identity: none): the jaw, lower teeth and
+  // tongue carry it as their own jawOpen morph target (docs/design.md#expressions).
+  Eigen::Matrix3d jaw_open = Eigen::Matrix3d::Identity();
   nlohmann::json character;               // the character code for asset.extras (null: none)
   // Levels of detail of the face in a glTF: 1 + how many coarser Catmull-Clark levels, at most
   // 1 + the model's subdivisions (docs/design.md#export).
@@ -70,8 +73,20 @@ ExportedHead exported_head(const Editor& editor);
 // as it is. Refused during a gesture.
 Result<std::vector<FaceMorph>> slider_morphs(const Editor& editor);
 
+// The model's expressions (docs/design.md#expressions) carried onto `face` by deformation
+// transfer from the model's mean face: one morph target each, named by ARKit, unit "weight"
+// (ARKit weights run 0..1). Empty when the model has none.
+Result<std::vector<FaceMorph>> expression_morphs(const Model& model, const std::vector<Vec3>& face);
+
+// The rotation about `joint` that best carries the chin (the face vertices within 20 mm of
+// `chin_vertex`) from `face` to `face + delta`, least squares: q - joint = R (p - joint).
+// `miss_mm` (may be null) gets the RMS distance left, `motion_mm` the chin's RMS motion.
+Eigen::Matrix3d jaw_rotation(const std::vector<Vec3>& face, const std::vector<Vec3>& delta, const Vec3& joint,
+                             int chin_vertex, double* miss_mm = nullptr, double* motion_mm = nullptr);
+
 // What a game asset of the editor carries (facesculpt sculpt, the studio, the C ABI and Python
-// write it): exported_head, the sliders' morph targets and the character code of `session`,
+// write it): exported_head, the sliders' and the expressions' morph targets and the character
+// code of `session`,
 // which read_session opens again to go on editing. Refused during a gesture.
 Result<ExportedHead> game_asset(const Editor& editor, const Session& session);
 

@@ -48,7 +48,8 @@ Result<std::vector<Vec2>> read_uvs(const std::filesystem::path& path, size_t exp
   return uv;
 }
 
-// The optional parts that corpus.json names: the face's texture coordinates and the helpers.
+// The optional parts that corpus.json names: the face's texture coordinates, the expressions and
+// the helpers.
 Status read_template_extras(const std::filesystem::path& dir, const nlohmann::json& meta, CorpusData* c) {
   const auto meta_path = dir / "corpus.json";
   try {
@@ -56,6 +57,11 @@ Status read_template_extras(const std::filesystem::path& dir, const nlohmann::js
       auto uv = read_uvs(dir / meta.at("face_uv").get<std::string>(), c->subjects[0].face.size());
       if (!uv) return fail(uv.error());
       c->face_uv = std::move(*uv);
+    }
+    if (meta.contains("expressions")) {
+      auto ex = read_expressions(dir / meta.at("expressions").get<std::string>(), c->subjects[0].face.size());
+      if (!ex) return ex;
+      c->expressions = std::move(*ex);
     }
     if (!meta.contains("helpers")) return Ok{};
     for (const auto& h : meta.at("helpers")) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mesh.h"
+#include "model/expression.h"
 #include "model/helper_mesh.h"
 #include "result.h"
 
@@ -31,6 +32,7 @@ struct CorpusData {
   // Optional in the format (docs/corpus.md): empty when corpus.json names none.
   std::vector<Vec2> face_uv;             // #V texture coordinates of the face topology
   std::vector<HelperMesh> helpers;       // eyes, teeth, tongue at the corpus' mean head (no anchors)
+  std::vector<Expression> expressions;   // on the corpus' mean head (the mean of all its subjects)
 };
 
 // `progress(done, total)` may be empty.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mesh.h"
+#include "model/expression.h"
 #include "model/helper_mesh.h"
 
 namespace facesculpt {
@@ -82,6 +83,7 @@ struct Model {
   BoneModel skull, jaw;
   std::vector<SemanticDirection> semantics;
   std::vector<HelperMesh> helpers;          // eyes, teeth, tongue (may be empty)
+  std::vector<Expression> expressions;      // ARKit shapes on mean_face (may be empty)
   std::vector<std::string> training_ids, holdout_ids;
 };
 

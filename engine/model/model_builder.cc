@@ -4,11 +4,13 @@
 #include <atomic>
 #include <cmath>
 #include <thread>
+#include <tuple>
 #include <unordered_map>
 
 #include "bvh.h"
 #include "parallel_for.h"
 #include "corpus/bone_template.h"
+#include "model/deformation_transfer.h"
 #include "model/patch_layout.h"
 #include "model/pca.h"
 #include "model/subdivision.h"
@@ -25,7 +27,10 @@ Eigen::VectorXd flatten(const std::vector<Vec3>& P) {
   return x;
 }
 
-// For each vertex, the vertex nearest to its mirror image (-x, y, z), by a uniform grid.
+// For each vertex, the vertex at its mirror image (-x, y, z), as an involution
+// (mirror[mirror[v]] == v): candidate pairs within a few cells by a uniform grid, matched
+// greedily from the closest, so that two vertices never claim one partner (nearest-neighbour
+// alone did, where a face's asymmetry is as large as its vertex spacing: lids and lips).
 std::vector<int> mirror_map(const std::vector<Vec3>& V) {
   const double cell = 4.0;
   auto key = [&](const Vec3& p, int dx, int dy, int dz) {
@@ -35,25 +40,37 @@ std::vector<int> mirror_map(const std::vector<Vec3>& V) {
   };
   std::unordered_map<int64_t, std::vector<int>> grid;
   for (size_t v = 0; v < V.size(); ++v) grid[key(V[v], 0, 0, 0)].push_back(static_cast<int>(v));
-  std::vector<int> m(V.size());
-  for (size_t v = 0; v < V.size(); ++v) {
+  const int n = static_cast<int>(V.size());
+  std::vector<int> nearest(n, -1);
+  std::vector<std::tuple<double, int, int>> pairs;  // distance^2, v, u
+  constexpr size_t kCandidates = 12;  // per vertex, its nearest few
+  std::vector<std::pair<double, int>> near;
+  for (int v = 0; v < n; ++v) {
     Vec3 q(-V[v].x(), V[v].y(), V[v].z());
-    int best = -1;
-    double bd = 1e300;
-    for (int r = 1; best < 0; ++r)  // widen until something is found
+    near.clear();
+    for (int r = 1; near.empty(); ++r)  // widen until something is found
       for (int dx = -r; dx <= r; ++dx)
         for (int dy = -r; dy <= r; ++dy)
           for (int dz = -r; dz <= r; ++dz) {
             auto it = grid.find(key(q, dx, dy, dz));
             if (it == grid.end()) continue;
-            for (int u : it->second)
-              if (double d = (V[u] - q).squaredNorm(); d < bd) {
-                bd = d;
-                best = u;
-              }
+            for (int u : it->second) near.emplace_back((V[u] - q).squaredNorm(), u);
           }
-    m[v] = best;
+    const size_t k = std::min(kCandidates, near.size());
+    std::partial_sort(near.begin(), near.begin() + k, near.end());
+    nearest[v] = near[0].second;
+    for (size_t i = 0; i < k; ++i) pairs.emplace_back(near[i].first, std::min(v, near[i].second), std::max(v, near[i].second));
   }
+  // (v, u) and (u, v) measure the same pair: |V_u - M V_v| = |V_v - M V_u|; a pair found from
+  // both ends is listed twice, harmlessly.
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<int> m(n, -1);
+  for (const auto& [d, v, u] : pairs)
+    if (m[v] < 0 && m[u] < 0) m[v] = u, m[u] = v;
+  // A vertex whose partner a closer pair took (the crop and the cavities' removal are not exactly
+  // symmetric, so a few have none) takes its nearest, one way.
+  for (int v = 0; v < n; ++v)
+    if (m[v] < 0) m[v] = nearest[v];
   return m;
 }
 
@@ -164,6 +181,22 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
   m.mirror = mirror_map(m.mean_face);
   if (!corpus.face_uv.empty()) m.uv = subdivide_uvs(sub, corpus.face_uv);
   m.helpers = helpers_at_mean(corpus, m.mean_face);
+  if (!corpus.expressions.empty()) {
+    // From the corpus' mean head onto the training subjects' (they differ by the held-out
+    // subjects), then refined like the positions (Catmull-Clark is linear in them).
+    stage("carrying the expressions onto the mean face");
+    std::vector<Vec3> all(nv0, Vec3::Zero()), train(nv0, Vec3::Zero());
+    for (int s = 0; s < S_all; ++s)
+      for (int v = 0; v < nv0; ++v) {
+        all[v] += corpus.subjects[s].face[v] / S_all;
+        if (s < S) train[v] += corpus.subjects[s].face[v] / S;
+      }
+    auto carried = carry_expressions(all, train, corpus.face_F, corpus.expressions);
+    if (!carried) return carried;
+    for (Expression& e : *carried) m.expressions.push_back({e.name, subdivide_positions(sub, e.delta)});
+    // A rig's left and right shapes are mirror images (the scans' were 1-3 mm apart).
+    symmetrize_pairs(&m.expressions, m.mirror);
+  }
 
   stage("laying out " + std::to_string(opt.patches) + " patches");
   PatchLayout L = layout_patches(m.mean_face, m.faces, opt.patches, opt.band, opt.seed);

@@ -277,6 +277,14 @@ std::vector<std::pair<std::string, std::string>> sections(const Model& m) {
         w.ints(h.anchors);
       }
     });
+  if (!m.expressions.empty())
+    add("EXPR", [&](Writer& w) {
+      w.u64(m.expressions.size());
+      for (const Expression& e : m.expressions) {
+        w.str(e.name);
+        w.vec3s(e.delta);
+      }
+    });
   return out;
 }
 
@@ -438,6 +446,14 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
         h.anchors = r.ints();
         m.helpers.push_back(std::move(h));
       }
+    } else if (tag == "EXPR") {
+      uint64_t n = r.u64();
+      for (uint64_t i = 0; i < n && r.ok(); ++i) {
+        Expression e;
+        e.name = r.str();
+        e.delta = r.vec3s();
+        m.expressions.push_back(std::move(e));
+      }
     } else {
       continue;  // a section from a newer minor writer: skipped
     }
@@ -452,6 +468,8 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
       if (v < 0 || v >= nv) return fail(where + ": face index out of range");
   if (!m.uv.empty() && static_cast<int>(m.uv.size()) != nv) return fail(where + ": texture coordinate count differs from the face's");
   if (auto st = check_helpers(m, where); !st) return st;
+  for (const Expression& e : m.expressions)
+    if (static_cast<int>(e.delta.size()) != nv) return fail(where + ": expression " + e.name + " has not one offset per vertex");
   for (const Patch& p : m.patches) {
     if (p.weight.size() != p.vertices.size() || p.mean.rows() != static_cast<Eigen::Index>(p.vertices.size()) ||
         p.modes.rows() != 3 * p.mean.rows())

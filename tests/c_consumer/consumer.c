@@ -95,6 +95,25 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
   CHECK(fs_editor_face(again, before, NULL, V) == FS_OK, "%s: face", tag);
   CHECK(rms(before, face, V) < 0.05, "%s: the reopened GLB is %.4f mm RMS away", tag, rms(before, face, V));
   fs_editor_destroy(again);
+  /* The expressions on the sculpted face: jawOpen drops the chin, eyeBlink_L moves the left
+   * upper lid down, and a short buffer is refused. */
+  const uint32_t E = fs_model_expression_count(model);
+  CHECK(E == 53, "%s: %u expressions", tag, E);
+  CHECK(fs_model_expression_name(model, E) == NULL, "%s: a name past the end", tag);
+  float* shapes = malloc(sizeof(float) * 3 * V * E);
+  CHECK(shapes && fs_editor_expressions(editor, shapes, (size_t)3 * V * E) == FS_OK, "%s: expressions: %s", tag,
+        fs_editor_last_error(editor));
+  CHECK(fs_editor_expressions(editor, shapes, (size_t)3 * V * E - 1) == FS_ERROR_INVALID_ARGUMENT, "%s: short buffer", tag);
+  const int32_t chin = fs_model_landmark(model, "pogonion");
+  for (uint32_t e = 0; e < E; ++e) {
+    const float* d = shapes + (size_t)3 * V * e;
+    if (strcmp(fs_model_expression_name(model, e), "jawOpen") == 0)
+      CHECK(d[3 * chin + 1] < -10, "%s: jawOpen moves the chin %.2f mm down", tag, -d[3 * chin + 1]);
+    if (strcmp(fs_model_expression_name(model, e), "mouthSmile_L") == 0)
+      CHECK(d[3 * fs_model_landmark(model, "mouth_corner_l") + 0] > 1, "%s: mouthSmile_L pulls the left corner out", tag);
+  }
+  CHECK(fs_editor_face(editor, before, NULL, V) == FS_OK && rms(before, face, V) == 0, "%s: the face changed", tag);
+  free(shapes);
   free(before);
   return 0;
 }

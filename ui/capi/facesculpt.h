@@ -64,6 +64,10 @@ FS_API uint32_t fs_model_triangle_count(const fs_model* model); /* the faces, fa
 FS_API fs_result fs_model_triangles(const fs_model* model, uint32_t* indices, size_t capacity);
 /* The vertex of a named landmark ("nose_tip", ...), or -1. */
 FS_API int32_t fs_model_landmark(const fs_model* model, const char* name);
+/* The model's expression shapes (53 ARKit-named ones from a corpus with the ICT face; 0 without):
+ * how many, and the name of one ("jawOpen", "eyeBlink_L", ...; NULL out of range). */
+FS_API uint32_t fs_model_expression_count(const fs_model* model);
+FS_API const char* fs_model_expression_name(const fs_model* model, uint32_t index);
 
 /* ---- editors ---- */
 typedef struct fs_editor fs_editor;
@@ -133,6 +137,13 @@ typedef struct fs_face_buffer {
   uint32_t stride, position_offset, normal_offset;
 } fs_face_buffer;
 FS_API fs_result fs_editor_face_buffer(const fs_editor* editor, fs_face_buffer* out);
+
+/* Every expression carried onto the face as it is now (docs/design.md#expressions), as the glTF
+ * export's morph targets: `offsets` gets fs_model_expression_count x #V x 3 floats (expression,
+ * then vertex, then x y z), the offsets at weight 1 in millimetres; `float_capacity` its length
+ * in floats. Blending face + sum_e w_e offsets_e with w_e in 0..1 animates the sculpted face;
+ * the session's face is not changed. */
+FS_API fs_result fs_editor_expressions(fs_editor* editor, float* offsets, size_t float_capacity);
 
 /* Sessions (every op so far, replayable) and exports (.glb, .gltf or .obj by the extension);
  * files are written whole or not at all. A glTF or GLB is a game asset: the semantic sliders

@@ -160,6 +160,15 @@ int32_t fs_model_landmark(const fs_model* model, const char* name) {
   return it == model->model.landmarks.end() ? -1 : int32_t(it->second);
 }
 
+uint32_t fs_model_expression_count(const fs_model* model) {
+  return model ? uint32_t(model->model.expressions.size()) : 0;
+}
+
+const char* fs_model_expression_name(const fs_model* model, uint32_t index) {
+  if (!model || index >= model->model.expressions.size()) return nullptr;
+  return model->model.expressions[index].name.c_str();
+}
+
 fs_result fs_editor_create_cpu(const fs_model* model, uint64_t seed, fs_editor** out) {
   if (!model || !out) return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_create_cpu: null argument");
   *out = nullptr;
@@ -291,6 +300,26 @@ fs_result fs_editor_face(fs_editor* editor, float* positions, float* normals, si
         positions[3 * v + c] = float(X[v][c]);
         if (normals) normals[3 * v + c] = float(N[v][c]);
       }
+    return FS_OK;
+  });
+}
+
+fs_result fs_editor_expressions(fs_editor* editor, float* offsets, size_t float_capacity) {
+  if (!editor || !offsets) return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_expressions: null argument");
+  std::string* slot = &editor->error;
+  return guarded(slot, [&] {
+    const Model& m = editor->editor->model();
+    const size_t need = m.expressions.size() * m.mean_face.size() * 3;
+    if (float_capacity < need)
+      return failed(slot, FS_ERROR_INVALID_ARGUMENT,
+                    "fs_editor_expressions: capacity " + std::to_string(float_capacity) + " < " + std::to_string(need) + " floats");
+    if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
+    auto morphs = expression_morphs(m, editor->editor->face());
+    if (!morphs) return failed(slot, FS_ERROR_INTERNAL, morphs.error());
+    size_t k = 0;
+    for (const FaceMorph& f : *morphs)
+      for (const Vec3& d : f.delta)
+        for (int c = 0; c < 3; ++c) offsets[k++] = float(d[c]);
     return FS_OK;
   });
 }

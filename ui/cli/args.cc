@@ -1,6 +1,7 @@
 #include "args.h"
 
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <sstream>
 
@@ -52,6 +53,19 @@ Result<long> Args::get_int(const std::string& name, long lo, long hi) const {
   long v = std::strtol(s.c_str(), &end, 10);
   if (s.empty() || *end != '\0' || errno == ERANGE)
     return fail("facesculpt " + cmd_->name + ": --" + name + " must be an integer (got '" + s + "')");
+  if (v < lo || v > hi)
+    return fail("facesculpt " + cmd_->name + ": --" + name + " must be between " + std::to_string(lo) + " and " +
+                std::to_string(hi) + " (got " + s + ")");
+  return v;
+}
+
+Result<double> Args::get_double(const std::string& name, double lo, double hi) const {
+  std::string s = get(name);
+  errno = 0;
+  char* end = nullptr;
+  double v = std::strtod(s.c_str(), &end);
+  if (s.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(v))
+    return fail("facesculpt " + cmd_->name + ": --" + name + " must be a number (got '" + s + "')");
   if (v < lo || v > hi)
     return fail("facesculpt " + cmd_->name + ": --" + name + " must be between " + std::to_string(lo) + " and " +
                 std::to_string(hi) + " (got " + s + ")");

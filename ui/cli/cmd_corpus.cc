@@ -24,12 +24,13 @@ const Command kCorpus = {
     "Synthesizes the open stand-in corpus: per subject a skin (MakeHuman hm08 head), a skull and a\n"
     "jaw (ArtiSynth, registered and warped), in shared topologies, with labels and an anatomical\n"
     "sanity report. Deterministic for a given seed. See docs/corpus.md.",
-    "--out OUT [--data DIR] [--subjects N] [--seed S] [--quiet] [--force]",
+    "--out OUT [--data DIR] [--subjects N] [--seed S] [--ict-identity S] [--quiet] [--force]",
     {{"out", "OUT", "output directory (must not exist or be empty, unless --force)", ""},
      {"data", "DIR", "the open data (MakeHuman + ArtiSynth); $FACESCULPT_DATA overrides the default",
       default_data_dir()},
      {"subjects", "N", "number of subjects, balanced across gender and ethnicity", "240"},
      {"seed", "S", "random seed (non-negative integer)", "1"},
+     {"ict-identity", "S", "per subject, ICT identity modes with weights N(0, S^2) on top of the MakeHuman targets (0: none; 1: the ICT model's own spread; at most 3)", "0"},
      {"config", "FILE", "generator settings", std::string(FACESCULPT_ASSETS_DIR) + "/stand_in_corpus.json"},
      {"threads", "N", "worker threads", "2"},
      {"force", "", "replace OUT if it exists (only once the new corpus is complete)", ""},
@@ -67,6 +68,8 @@ int run_corpus(int argc, char** argv) {
   if (!seed) return std::fprintf(stderr, "%s\n", seed.error().c_str()), 2;
   auto threads = args->get_int("threads", 1, 64);
   if (!threads) return std::fprintf(stderr, "%s\n", threads.error().c_str()), 2;
+  auto ict_sd = args->get_double("ict-identity", 0, 3);
+  if (!ict_sd) return std::fprintf(stderr, "%s\n", ict_sd.error().c_str()), 2;
   auto config = load_corpus_config(args->get("config"));
   if (!config) return std::fprintf(stderr, "facesculpt corpus: %s\n", config.error().c_str()), 1;
 
@@ -76,6 +79,7 @@ int run_corpus(int argc, char** argv) {
   opt.seed = static_cast<uint64_t>(*seed);
   opt.config = *config;
   opt.threads = static_cast<int>(*threads);
+  opt.ict_identity_sd = *ict_sd;
   opt.progress = stderr_progress(args->flag("quiet"));
   const std::filesystem::path out = args->get("out");
   // Fail on an unusable output before the long work, not after.
@@ -103,6 +107,9 @@ int run_corpus(int argc, char** argv) {
     std::printf("    %-24s %8.1f %8.1f %6.1f %6.1f\n", name.c_str(), t["published_mm"].get<double>(),
                 t["mean_mm"].get<double>(), t["min_mm"].get<double>(), t["max_mm"].get<double>());
   std::printf("  correlation of thickness with BMI: %.3f\n", sanity.thickness_bmi_correlation);
+  if (c.has_ict)
+    std::printf("  ICT face: fit %.2f mm RMS, %.2f mm max over %d face vertices; %zu expressions; identity spread %g\n",
+                c.ict.fit_rms_mm, c.ict.fit_max_mm, c.ict.fit_vertices, c.expressions.size(), c.ict_identity_sd);
   return 0;
 }
 

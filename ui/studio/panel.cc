@@ -74,6 +74,22 @@ void sliders(const Editor& editor, PanelState* state, std::vector<Action>* out) 
     }
 }
 
+// The expression preview: one 0..1 slider per ARKit shape, grouped by the face part its name
+// starts with; they change what is drawn, not the face (no op, no undo step).
+void expressions(const Editor& editor, PanelState* state) {
+  const auto& E = editor.model().expressions;
+  if (E.empty()) return;
+  state->expression_weights.resize(E.size(), 0.0);
+  if (!ImGui::CollapsingHeader("Expressions (preview)")) return;
+  if (ImGui::Button("neutral")) std::fill(state->expression_weights.begin(), state->expression_weights.end(), 0.0);
+  for (const char* part : {"brow", "eye", "cheek", "nose", "jaw", "mouth"}) {
+    if (!ImGui::TreeNode(part)) continue;
+    for (size_t e = 0; e < E.size(); ++e)
+      if (E[e].name.rfind(part, 0) == 0) slider(E[e].name.c_str(), &state->expression_weights[e], 0, 1, "%.2f");
+    ImGui::TreePop();
+  }
+}
+
 void drag_tool(const Editor& editor, const PanelInfo& info, DragTool* tool, std::vector<Action>* out) {
   slider("inner (mm)", &tool->inner, 1, 60, "%.3f");
   slider("outer (mm)", &tool->outer, 2, 120, "%.3f");
@@ -131,6 +147,7 @@ std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int 
   mode_buttons(editor, &out);
   ImGui::Separator();
   sliders(editor, state, &out);
+  expressions(editor, state);
   ImGui::Separator();
   drag_tool(editor, info, tool, &out);
   ImGui::Separator();

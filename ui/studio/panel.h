@@ -16,6 +16,9 @@ struct PanelState {
   // The slider whose gesture is under way ("semantic:age", "bone:1:0"), or empty: its first
   // change begins the gesture, later ones move it, the release ends it (one undo step).
   std::string active_slider;
+  // The expression preview's weights, #E in 0..1 (docs/studio.md: the panel): shown on the
+  // face, never applied to it.
+  std::vector<double> expression_weights;
   char session_path[256] = "studio.session";
   char export_path[256] = "studio.glb";
 };

@@ -1,5 +1,6 @@
 #include "scene_meshes.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -111,6 +112,8 @@ Status SceneMeshes::refresh_bones(const Editor& editor) {
 Status SceneMeshes::refresh(const Editor& editor) {
   if (auto st = refresh_bones(editor); !st) return st;
   face_bvh_.reset();
+  shapes_.clear();  // an expression preview carries its shapes onto the new face
+  preview_weights_.clear();
   if (vulkan_) {
     face_stale_ = true;
     return Ok{};
@@ -148,11 +151,30 @@ const TriangleBvh* SceneMeshes::jaw_bvh() {
   return jaw_bvh_.get();
 }
 
+Status SceneMeshes::preview(const Editor& editor, const std::vector<double>& weights) {
+  previewing_ = std::any_of(weights.begin(), weights.end(), [](double w) { return w != 0; });
+  if (!previewing_ || weights == preview_weights_) return Ok{};
+  const std::vector<Vec3>* X = face();
+  if (!X) return fail(error_);
+  if (shapes_.empty()) {
+    auto morphs = expression_morphs(editor.model(), *X);
+    if (!morphs) return morphs;
+    for (FaceMorph& f : *morphs) shapes_.push_back(std::move(f.delta));
+  }
+  std::vector<Vec3> shown = *X;
+  for (size_t e = 0; e < std::min(weights.size(), shapes_.size()); ++e)
+    if (weights[e] != 0)
+      for (size_t v = 0; v < shown.size(); ++v) shown[v] += weights[e] * shapes_[e][v];
+  if (auto st = write_vertices(&preview_, shown, editor.model().faces); !st) return st;
+  preview_weights_ = weights;
+  return Ok{};
+}
+
 std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool) const {
   const float beside = float(kBonesBeside);
   std::vector<MeshDraw> d(3);
-  d[0] = {vulkan_ ? vulkan_->face_buffer() : face_.vertices.handle(), face_.indices.handle(), face_.count,
-          {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false};
+  const VkBuffer face = previewing_ ? preview_.vertices.handle() : vulkan_ ? vulkan_->face_buffer() : face_.vertices.handle();
+  d[0] = {face, face_.indices.handle(), face_.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false};
   d[1] = {skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {beside, 0, 0}, 1, false};
   d[2] = {jaw_.vertices.handle(), jaw_.indices.handle(), jaw_.count, {0.82f, 0.80f, 0.72f, 1}, {beside, 0, 0}, 1, false};
   // Picking read the face the focus was found on (a gesture keeps the one it began on: its

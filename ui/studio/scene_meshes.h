@@ -10,6 +10,7 @@
 
 #include "bvh.h"
 #include "editor/editor.h"
+#include "editor/face_export.h"
 #include "renderer.h"
 #include "viewport.h"
 #include "vulkan_solver.h"
@@ -29,6 +30,13 @@ class SceneMeshes : public PickTargets {
   // face's (the Vulkan solver's face buffer holds its face already). Picking's copies are
   // only marked out of date.
   Status refresh(const Editor& editor);
+  // The expression preview (docs/studio.md: the panel): with any weight non-zero, the face now
+  // plus sum_e weights[e] * (expression e carried onto it) is drawn instead of the face, from an
+  // upload (#V x 32 bytes when the weights or the face change); the editor, its face and the
+  // session stay as they are. weights  #E in 0..1 (empty or all zero: no preview).
+  Status preview(const Editor& editor, const std::vector<double>& weights);
+  bool previewing() const { return previewing_; }
+
   // The face and bones, and the region of influence around `focus` (a face vertex, or -1).
   std::vector<MeshDraw> draws(int focus, const DragTool& tool) const;
   // The view's picture of the scene now, for the Viewport; it picks on this object.
@@ -61,6 +69,10 @@ class SceneMeshes : public PickTargets {
   bool bones_shown_ = false;
   std::string error_;
   int face_reads_ = 0;
+  GpuMesh preview_;                          // the previewed face's vertices (face_'s indices)
+  bool previewing_ = false;
+  std::vector<double> preview_weights_;      // what preview_ shows
+  std::vector<std::vector<Vec3>> shapes_;    // #E the expressions on the face now (empty: stale)
 };
 
 }  // namespace facesculpt

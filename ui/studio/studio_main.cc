@@ -3,7 +3,10 @@
 // the Panel and the Viewport turn the user's input into actions; the frame loop joins them.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <sstream>
 
 #include "../cli/args.h"
 #include "app.h"
@@ -29,6 +32,7 @@ const Command kStudio = {
      {"save", "SESSION", "save the session (every op, the UI's included) when the studio exits", ""},
      {"script", "EDITS.json", "sculpt script applied before the frames", ""},
      {"screenshot", "OUT.png", "write the last frame to a PNG", ""},
+     {"expression", "NAME=W,...", "preview expressions at weights 0..1 (e.g. jawOpen=1,eyeBlink_L=1); the face is not changed", ""},
      {"frames", "N", "frames to run", "1"},
      {"pick", "X,Y", "print the face vertex under pixel (X, Y)", ""},
      {"project", "VERTEX", "print the pixel where a face vertex is drawn", ""},
@@ -40,7 +44,7 @@ const Command kStudio = {
      {"exercise-window", "", "resize, minimize and restore the window during the frames (for tests)", ""}}};
 
 struct Options {
-  std::string model, open, save, script, screenshot, backend;
+  std::string model, open, save, script, screenshot, backend, expression;
   std::optional<long> frames;  // --frames given: run that many and print their timings
   std::optional<Eigen::Vector2d> pick;
   std::optional<long> project;
@@ -65,7 +69,8 @@ Result<Options> parse_options(const Args& args) {
     return fail("facesculpt-studio: --pick wants X,Y");
   if (args.has("pick")) o.pick = Eigen::Vector2d(x, y);
   o.model = args.get("model");
-  for (auto [name, value] : {std::pair{"open", &o.open}, {"save", &o.save}, {"script", &o.script}, {"screenshot", &o.screenshot}})
+  for (auto [name, value] : {std::pair{"open", &o.open}, {"save", &o.save}, {"script", &o.script}, {"screenshot", &o.screenshot},
+                             {"expression", &o.expression}})
     if (args.has(name)) *value = args.get(name);
   o.backend = args.get("backend");
   o.app = {int(*width), int(*height), args.flag("headless"), args.flag("validation")};
@@ -98,6 +103,25 @@ Result<Start> read_start(const Options& o) {
   return s;
 }
 
+// --expression NAME=W,...: the preview's weights, one per expression of the model (#E).
+Result<std::vector<double>> expression_weights(const std::string& list, const Model& model) {
+  std::vector<double> w(model.expressions.size(), 0.0);
+  std::stringstream items(list);
+  for (std::string item; std::getline(items, item, ',');) {
+    const size_t eq = item.find('=');
+    const std::string name = item.substr(0, eq);
+    char* end = nullptr;
+    const double v = eq == std::string::npos ? NAN : std::strtod(item.c_str() + eq + 1, &end);
+    if (!(v >= 0 && v <= 1) || (end && *end))
+      return fail("--expression: '" + item + "': want NAME=W with W from 0 to 1");
+    size_t e = 0;
+    while (e < model.expressions.size() && model.expressions[e].name != name) ++e;
+    if (e == model.expressions.size()) return fail("--expression: the model has no expression '" + name + "'");
+    w[e] = v;
+  }
+  return w;
+}
+
 // A usage error, found only once the model is read.
 Status check_project(const Options& o, const Model& model) {
   if (o.project && *o.project >= long(model.mean_face.size()))
@@ -124,6 +148,9 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
   Frames frames;
   Viewport viewport;
   PanelState panel;
+  auto weights = expression_weights(o.expression, ws.editor().model());
+  if (!weights) return weights;
+  panel.expression_weights = std::move(*weights);
   DragTool tool;
   auto scene = [&] { return ws.meshes().scene(camera_view(ws.editor().model(), app.width(), app.height(), frames.camera), ws.editor()); };
   auto perform = [&](const std::vector<Action>& actions) {
@@ -140,6 +167,10 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
     perform(draw_panel(ws.editor(), panel_info(ws, frames, f), app.height(), &panel, &tool));
     for (const InputEvent& e : app.take_events()) perform(viewport.handle(e, scene(), &frames.camera, &tool));
     if (auto move = viewport.frame()) perform({*move});
+    if (auto st = ws.meshes().preview(ws.editor(), panel.expression_weights); !st) {
+      std::fprintf(stderr, "studio: expression preview: %s\n", st.error().c_str());
+      std::fill(panel.expression_weights.begin(), panel.expression_weights.end(), 0.0);
+    }
     const Scene now = scene();
     // The region of influence is shown where a drag would use it: in the direct mode.
     const int focus = ws.editor().mode() == EditMode::kDirect ? viewport.focus(now) : -1;
@@ -218,6 +249,7 @@ int main(int argc, char** argv) {
   auto start = read_start(*options);
   if (!start) return failed(start.error(), 1);
   if (auto st = check_project(*options, start->model); !st) return failed(st.error(), 2);
+  if (auto w = expression_weights(options->expression, start->model); !w) return failed(w.error(), 2);
   if (auto st = run(*options, std::move(*start)); !st) return failed(st.error(), 1);
   return 0;
 }
