@@ -187,24 +187,24 @@ Result<std::vector<std::vector<Vec3>>> transfer_expressions(const IctFace& ict, 
                                                             std::vector<std::vector<Vec3>>* direct) {
   const size_t nv = skin.size(), E = ict.expressions.size();
   if (nv != c.skin_to_ict.triangle.size()) return fail("expression transfer: the skin is not the correspondence's topology");
-  std::vector<std::vector<Vec3>> mapped(E);
-  std::vector<char> held(nv, 1);
-  for (size_t e = 0; e < E; ++e) {
-    mapped[e] = skin_offsets(c, ict.expressions[e]);
-    for (size_t v = 0; v < nv; ++v)
-      if (mapped[e][v].norm() >= 0.01) held[v] = 0;
-  }
   // The rims of the eye and mouth openings are pulled toward the correspondence's reading, so
   // that lids and lips that meet on the ICT face meet here too (gradients alone keep each lid's
   // shape but not where it ends against the other: 2.5 mm open after a blink without the pull).
+  // Each shape holds the vertices that ICT's own offsets leave (under 0.01 mm), so it stays as
+  // local as ICT's: one solve over every shape's region spread each one's residue thinly over
+  // the whole face.
   std::vector<std::vector<int>> faces;
   for (const Triangle& t : c.skin_triangles) faces.push_back({t.a, t.b, t.c});
-  auto dt = DeformationTransfer::make(skin, c.skin_triangles, held, rim_pull(skin, faces));
-  if (!dt) return dt.error_with("expression transfer: ");
+  const std::vector<double> pull = rim_pull(skin, faces);
   const Eigen::Matrix3d& R = c.rotation;
-  std::vector<std::vector<Vec3>> out(E);
+  std::vector<std::vector<Vec3>> mapped(E), out(E);
   std::vector<Vec3> moved(ict.skin.V.size());
   for (size_t e = 0; e < E; ++e) {
+    mapped[e] = skin_offsets(c, ict.expressions[e]);
+    std::vector<char> held(nv, 1);
+    for (size_t v = 0; v < nv; ++v) held[v] = mapped[e][v].norm() < 0.01;
+    auto dt = DeformationTransfer::make(skin, c.skin_triangles, held, pull);
+    if (!dt) return dt.error_with("expression transfer: " + ict.expression_names[e] + ": ");
     for (size_t v = 0; v < moved.size(); ++v) moved[v] = ict.skin.V[v] + ict.expressions[e][v];
     const auto G_ict = deformation_gradients(ict.skin.V, moved, c.ict_triangles);
     std::vector<Eigen::Matrix3d> G(c.skin_triangles.size(), Eigen::Matrix3d::Identity());

@@ -58,7 +58,7 @@ std::vector<Vec3> skin_offsets(const IctCorrespondence& c, const std::vector<Vec
 // The ICT expressions on `skin` (the skin the correspondence was made on, or one of its
 // topology near it): per expression the offsets (#V, mm, at weight 1) whose triangle gradients
 // best match those of the ICT shape under each skin triangle, rotated into the skin's frame
-// (deformation transfer); vertices that no expression moves by 0.01 mm in skin_offsets stay.
+// (deformation transfer); each holds the vertices its skin_offsets move by less than 0.01 mm.
 // `direct` (may be null) gets skin_offsets of each expression, the correspondence's reading.
 Result<std::vector<std::vector<Vec3>>> transfer_expressions(const IctFace& ict, const IctCorrespondence& c,
                                                             const std::vector<Vec3>& skin,

@@ -125,9 +125,11 @@ Result<std::vector<Expression>> carry_expressions(const std::vector<Vec3>& from,
   const std::vector<Triangle> T = triangulate(F);
   auto dt = DeformationTransfer::make(to, T, held, rim_pull(to, F));
   if (!dt) return dt;
-  // Each rim's vertices go where the similarity that carries the rim from `from` onto `to` puts
-  // their positions in the expression: lids that meet on `from` meet on `to`, wherever its rims
-  // are (the same offsets would leave a wider eye open).
+  // A rim vertex that the expression moves goes where the similarity that carries its rim from
+  // `from` onto `to` puts its position in the expression, so lids that meet on `from` meet on
+  // `to` whatever its eyes' shape (the same offsets left a held-out subject's eye 2 mm open after
+  // a blink); one that it leaves stays: a = s R d + alpha (T(from) - to), alpha = min(1, |d| / 1 mm)
+  // (T(from) - to is the rim's misfit to a similarity: every shape would carry it otherwise).
   const auto rims = opening_loops(to, F);
   std::vector<Eigen::Matrix4d> carry(rims.size());
   for (size_t r = 0; r < rims.size(); ++r) {
@@ -143,8 +145,18 @@ Result<std::vector<Expression>> carry_expressions(const std::vector<Vec3>& from,
   for (const Expression& e : expressions) {
     for (size_t v = 0; v < nv; ++v) moved[v] = from[v] + e.delta[v];
     for (size_t r = 0; r < rims.size(); ++r)
-      for (int v : rims[r]) anchor[v] = carry[r].block<3, 3>(0, 0) * moved[v] + carry[r].block<3, 1>(0, 3) - to[v];
-    out.push_back({e.name, dt->displacement(deformation_gradients(from, moved, T), anchor)});
+      for (int v : rims[r]) {
+        const Eigen::Matrix3d sR = carry[r].block<3, 3>(0, 0);
+        const Vec3 misfit = sR * from[v] + carry[r].block<3, 1>(0, 3) - to[v];
+        anchor[v] = sR * e.delta[v] + std::min(1.0, e.delta[v].norm()) * misfit;
+      }
+    std::vector<Vec3> d = dt->displacement(deformation_gradients(from, moved, T), anchor);
+    // The solve's far tails (its smooth residue across the whole free region) are zeroed under
+    // 10 um, the size under which a vertex is held: what a shape leaves alone stays untouched,
+    // and sparse in a model file or a glTF.
+    for (Vec3& x : d)
+      if (x.cwiseAbs().maxCoeff() < 0.01) x.setZero();
+    out.push_back({e.name, std::move(d)});
   }
   return out;
 }

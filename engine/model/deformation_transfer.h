@@ -50,7 +50,8 @@ std::vector<double> rim_pull(const std::vector<Vec3>& V, const std::vector<std::
 
 // Expressions of the face `from` carried onto `to` (same topology, polygons F): per expression
 // the displacement whose gradients match the expression's on `from`, the openings' rims pulled
-// to the same offsets, the vertices that no expression moves by 0.01 mm held.
+// (docs/design.md#expressions), the vertices that no expression moves by 0.01 mm held, offsets
+// under 0.01 mm zeroed.
 Result<std::vector<Expression>> carry_expressions(const std::vector<Vec3>& from, const std::vector<Vec3>& to,
                                                   const std::vector<std::vector<int>>& F,
                                                   const std::vector<Expression>& expressions);

@@ -277,12 +277,18 @@ std::vector<std::pair<std::string, std::string>> sections(const Model& m) {
         w.ints(h.anchors);
       }
     });
+  // Sparse: each shape as the vertices it moves (most leave most of the head alone).
   if (!m.expressions.empty())
     add("EXPR", [&](Writer& w) {
       w.u64(m.expressions.size());
       for (const Expression& e : m.expressions) {
+        std::vector<int> index;
+        std::vector<Vec3> value;
+        for (size_t v = 0; v < e.delta.size(); ++v)
+          if (e.delta[v] != Vec3::Zero()) index.push_back(static_cast<int>(v)), value.push_back(e.delta[v]);
         w.str(e.name);
-        w.vec3s(e.delta);
+        w.ints(index);
+        w.vec3s(value);
       }
     });
   return out;
@@ -448,10 +454,18 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
       }
     } else if (tag == "EXPR") {
       uint64_t n = r.u64();
+      const size_t nv = m.mean_face.size();  // MESH comes first
       for (uint64_t i = 0; i < n && r.ok(); ++i) {
         Expression e;
         e.name = r.str();
-        e.delta = r.vec3s();
+        const std::vector<int> index = r.ints();
+        const std::vector<Vec3> value = r.vec3s();
+        if (!r.ok() || index.size() != value.size()) return fail(where + ": section EXPR is malformed");
+        e.delta.assign(nv, Vec3::Zero());
+        for (size_t k = 0; k < index.size(); ++k) {
+          if (index[k] < 0 || static_cast<size_t>(index[k]) >= nv) return fail(where + ": expression " + e.name + ": vertex out of range");
+          e.delta[index[k]] = value[k];
+        }
         m.expressions.push_back(std::move(e));
       }
     } else {

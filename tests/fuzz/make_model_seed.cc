@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
   s.skull.assign(3, Vec3::Zero());
   s.jaw.assign(3, Vec3::Zero());
   m.semantics = {s};
+  m.expressions = {{"jawOpen", std::vector<Vec3>(4, Vec3(0, -1, 0))}};  // the optional EXPR section too
   m.training_ids = {"s0001"};
   const std::string bytes = model_bytes(m);
   if (auto back = model_from_bytes(bytes, "seed"); !back) return std::fprintf(stderr, "%s\n", back.error().c_str()), 1;

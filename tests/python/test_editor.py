@@ -175,6 +175,12 @@ def test_session_round_trip_and_export(model, cpu, tmp_path):
     again = facesculpt.Editor(model, backend="cpu", seed=3)
     assert again.open_session(str(glb)) == {"ops": 3, "backend": "cpu", "exact": True}
     assert np.array_equal(again.face(), cpu.face()) and again.redo_depth == 1
+    # The expressions on the face now: 53 ARKit shapes; jawOpen drops the chin, the face stays.
+    face = cpu.face()
+    shapes = cpu.expressions()
+    assert len(shapes) == 53 and shapes["jawOpen"].shape == face.shape
+    assert shapes["jawOpen"][model.landmarks["pogonion"], 1] < -10
+    assert np.array_equal(cpu.face(), face)
     with pytest.raises(facesculpt.Error, match="head.stl"):
         cpu.export(str(tmp_path / "head.stl"))
     with pytest.raises(facesculpt.Error, match="nowhere"):

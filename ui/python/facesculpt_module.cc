@@ -564,6 +564,16 @@ PYBIND11_MODULE(facesculpt, m) {
       .def("reset", &PyEditor::reset, py::arg("seed") = py::none(),
            "Back to the model's mean face: no history, no log (the seed kept unless given).")
       .def("face", [](const PyEditor& e) { return points(e.editor().face()); }, "(V, 3): the blended face, mm")
+      .def(
+          "expressions",
+          [](const PyEditor& e) {
+            auto shapes = expression_morphs(e.editor().model(), e.editor().face());
+            if (!shapes) raise(shapes.error());
+            py::dict out;
+            for (const FaceMorph& f : *shapes) out[py::str(f.name)] = points(f.delta);
+            return out;
+          },
+          "{ARKit name: (V, 3)}: each expression carried onto the face now, offsets at weight 1 (mm); the face is unchanged")
       .def("params", [](const PyEditor& e) { return params_dict(e.editor().params(), e.editor().model().modes); },
            "{'R': (K, 3, 3), 't': (K, 3), 'alpha': (K, M)}: per patch x = R (U + D alpha) + t")
       .def("bones",
