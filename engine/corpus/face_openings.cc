@@ -1,7 +1,6 @@
 #include "corpus/face_openings.h"
 
 #include <algorithm>
-#include <limits>
 
 #include "bvh.h"
 
@@ -70,22 +69,6 @@ int arc_middle(const std::vector<Vec3>& V, const std::vector<int>& arc) {
     if (run >= total / 2) return arc[k];
   }
   return arc.front();
-}
-
-double arc_gap(const std::vector<Vec3>& V, const std::vector<int>& a, const std::vector<int>& b) {
-  double worst = 0;
-  for (int v : a) {
-    double best = std::numeric_limits<double>::infinity();
-    for (size_t k = 0; k < b.size(); ++k) {
-      const Vec3& p = V[b[k]];
-      const Vec3& q = V[b[std::min(k + 1, b.size() - 1)]];
-      Vec3 d = q - p;
-      double t = d.squaredNorm() > 0 ? std::clamp((V[v] - p).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
-      best = std::min(best, (V[v] - (p + t * d)).norm());
-    }
-    worst = std::max(worst, best);
-  }
-  return worst;
 }
 
 EyeAperture eye_aperture(const TriangleBvh& skin, const Vec3& inner, const Vec3& outer, double depth_mm) {

@@ -1,6 +1,6 @@
 // The lids and lips of a face mesh: the boundary arcs of its eye and mouth openings between
-// their corners, for registering the lids and lips of another face model onto them and for
-// checking that an expression closes what it should.
+// their corners, and an eye's opening seen from the front, for registering the lids and lips of
+// another face model onto them and for checking that an expression closes what it should.
 #pragma once
 
 #include <vector>
@@ -25,10 +25,6 @@ Result<FaceOpenings> find_face_openings(const Mesh& face, const int eye_inner[2]
 
 // The middle vertex of an arc (by arc length).
 int arc_middle(const std::vector<Vec3>& V, const std::vector<int>& arc);
-
-// The widest gap between two arcs: the largest distance from a vertex of `a` to the polyline of
-// `b` (mm).
-double arc_gap(const std::vector<Vec3>& V, const std::vector<int>& a, const std::vector<int>& b);
 
 // An eye's opening seen from the front (-Z rays, columns 0.5 mm apart between the corners, rows
 // 0.1 mm apart): a ray is open where it meets no skin within `depth_mm` behind the corners.

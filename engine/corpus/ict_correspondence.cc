@@ -47,24 +47,23 @@ Result<IctCorrespondence> register_ict(const IctFace& ict, const Mesh& skin, con
   c.scale = S.block<3, 3>(0, 0).col(0).norm();
   c.rotation = S.block<3, 3>(0, 0) / c.scale;
   c.translation = S.block<3, 1>(0, 3);
+  auto to_skin = [&](const Vec3& p) { return Vec3(c.scale * c.rotation * p + c.translation); };
   Mesh target{std::vector<Vec3>(IV.size()), ict.skin.F};
-  for (size_t v = 0; v < IV.size(); ++v) target.V[v] = c.scale * c.rotation * IV[v] + c.translation;
+  for (size_t v = 0; v < IV.size(); ++v) target.V[v] = to_skin(IV[v]);
   double sim = 0;
-  for (size_t k = 0; k < src.size(); ++k) sim += ((c.scale * c.rotation * dst[k] + c.translation) - skin.V[src[k]]).squaredNorm();
+  for (size_t k = 0; k < src.size(); ++k) sim += (to_skin(dst[k]) - skin.V[src[k]]).squaredNorm();
   c.similarity_rms_mm = std::sqrt(sim / src.size());
 
-  // The lids and inner lips pull too: the middle of each skin arc onto the middle of the ICT's
-  // (iBUG 37/38 and 40/41 on the right lids, 43/44 and 46/47 on the left, 62 and 66 the lips).
+  // The lids and inner lips pull too: each lid's margin onto the mean of ICT's two points on it
+  // (iBUG 37/38 and 40/41 on the right lids, 43/44 and 46/47 on the left), the middle of each
+  // inner lip's arc onto ICT's (62, 66).
   const int inner[2] = {landmark_vertex(landmarks, "eye_inner_l"), landmark_vertex(landmarks, "eye_inner_r")};
   const int outer[2] = {landmark_vertex(landmarks, "eye_outer_l"), landmark_vertex(landmarks, "eye_outer_r")};
   auto openings = find_face_openings(skin, inner, outer, landmark_vertex(landmarks, "mouth_corner_l"),
                                      landmark_vertex(landmarks, "mouth_corner_r"));
   if (!openings) return openings.error_with("ICT correspondence: ");
   std::vector<LandmarkPair> pairs;
-  for (size_t k = 0; k < src.size(); ++k) pairs.push_back({src[k], c.scale * c.rotation * dst[k] + c.translation});
-  auto add = [&](const std::vector<int>& arc, int a, int b) {
-    pairs.push_back({arc_middle(skin.V, arc), c.scale * c.rotation * ict_point(a, b) + c.translation});
-  };
+  for (size_t k = 0; k < src.size(); ++k) pairs.push_back({src[k], to_skin(dst[k])});
   // The lid margins: the skin vertices nearest the aperture's edges seen from the front.
   const TriangleBvh skin_bvh(skin.V, triangulate(skin.F));
   auto nearest = [&](const Vec3& p) {
@@ -76,11 +75,11 @@ Result<IctCorrespondence> register_ict(const IctFace& ict, const Mesh& skin, con
   for (int s = 0; s < 2; ++s) {
     const EyeAperture a = eye_aperture(skin_bvh, skin.V[inner[s]], skin.V[outer[s]]);
     const int up[2][2] = {{43, 44}, {37, 38}}, low[2][2] = {{46, 47}, {40, 41}};
-    pairs.push_back({nearest(a.upper_margin), c.scale * c.rotation * ict_point(up[s][0], up[s][1]) + c.translation});
-    pairs.push_back({nearest(a.lower_margin), c.scale * c.rotation * ict_point(low[s][0], low[s][1]) + c.translation});
+    pairs.push_back({nearest(a.upper_margin), to_skin(ict_point(up[s][0], up[s][1]))});
+    pairs.push_back({nearest(a.lower_margin), to_skin(ict_point(low[s][0], low[s][1]))});
   }
-  add(openings->upper_lip, 62, 62);
-  add(openings->lower_lip, 66, 66);
+  pairs.push_back({arc_middle(skin.V, openings->upper_lip), to_skin(ict_point(62, 62))});
+  pairs.push_back({arc_middle(skin.V, openings->lower_lip), to_skin(ict_point(66, 66))});
 
   NonrigidIcpOptions opt;
   auto fit = nonrigid_icp(skin, std::vector<double>(skin.V.size(), 1.0), target, pairs, opt);
