@@ -474,6 +474,8 @@ TEST(ModelCliTest, BuildThenInfoJson) {
   EXPECT_EQ(j["patches"], 30);
   EXPECT_EQ(j["holdout_ids"].size(), 2u);
   EXPECT_EQ(j["corpus_subjects"], 24);
+  ASSERT_EQ(j["expressions"].size(), 53u);  // the fixture corpus carries the ICT expressions
+  EXPECT_EQ(j["expressions"][0], "browDown_L");
   // An existing model is not overwritten without --force; a damaged one is refused by info.
   cmd = std::string(FACESCULPT_BINARY) + " build --quiet --corpus " + TEST_CORPUS_DIR + " --out " + model.string() +
         " 2> /dev/null";

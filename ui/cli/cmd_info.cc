@@ -50,6 +50,9 @@ nlohmann::ordered_json model_info(const Model& m) {
   nlohmann::ordered_json sem = nlohmann::ordered_json::object();
   for (const auto& d : m.semantics) sem[d.name] = {{"unit", d.unit}, {"range", {d.lo, d.hi}}};
   j["semantic_features"] = sem;
+  nlohmann::ordered_json ex = nlohmann::ordered_json::array();
+  for (const Expression& e : m.expressions) ex.push_back(e.name);
+  j["expressions"] = ex;
   nlohmann::ordered_json lm = nlohmann::ordered_json::object();
   for (const auto& [name, v] : m.landmarks) lm[name] = v;
   j["landmarks"] = lm;
@@ -85,6 +88,9 @@ int run_info(int argc, char** argv) {
   std::printf("  skull: %zu vertices, %ld modes; jaw: %zu vertices, %ld modes\n", m->skull.mean.size(),
               static_cast<long>(m->skull.modes.cols()), m->jaw.mean.size(), static_cast<long>(m->jaw.modes.cols()));
   for (const auto& d : m->semantics) std::printf("  semantic %-10s %8.2f .. %-8.2f %s\n", d.name.c_str(), d.lo, d.hi, d.unit.c_str());
+  if (!m->expressions.empty())
+    std::printf("  expressions: %zu (ARKit names, %s .. %s)\n", m->expressions.size(), m->expressions.front().name.c_str(),
+                m->expressions.back().name.c_str());
   std::printf("  subjects: %zu training, %zu held out\n", m->training_ids.size(), m->holdout_ids.size());
   return 0;
 }
