@@ -2,12 +2,16 @@
 #include "corpus/corpus_builder.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
+#include <zlib.h>
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 
 #include "corpus/corpus_report.h"
+#include "corpus/ict_face.h"
 #include "test_data.h"
 
 namespace facesculpt {
@@ -231,6 +235,36 @@ TEST_F(CorpusTest, IctIdentityModesChangeTheFacesAndKeepTheBonesInside) {
   EXPECT_GT(face, 1.0);
   EXPECT_LT(face, 10.0);
   EXPECT_GT(skull, 0.3);  // the bones follow the identity
+}
+
+// A damaged ICT directory is refused with a one-line error naming the file: a delta file that
+// ends early, one that is not gzip, a model.json that is not JSON.
+TEST(IctFaceTest, DamagedFilesAreRefusedWithTheirNames) {
+  const std::filesystem::path src = testing::data_dir() / "ict";
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("fs_ict_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  for (const char* f : {"model.json", "neutral.obj"}) std::filesystem::create_symlink(src / f, dir / f);
+  {
+    gzFile g = gzopen((dir / "expression_deltas.i16.gz").c_str(), "wb");
+    const int16_t few[6] = {1, 2, 3, 4, 5, 6};
+    gzwrite(g, few, sizeof few);
+    gzclose(g);
+  }
+  auto r = load_ict_face(dir, false);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("expression_deltas.i16.gz: ends inside mode 0"), std::string::npos) << r.error();
+  std::ofstream(dir / "expression_deltas.i16.gz") << "not gzip at all";
+  r = load_ict_face(dir, false);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("expression_deltas.i16.gz"), std::string::npos) << r.error();
+  std::filesystem::remove(dir / "model.json");
+  std::ofstream(dir / "model.json") << "{\"vertices\": ";
+  r = load_ict_face(dir, false);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("model.json: not valid JSON"), std::string::npos) << r.error();
+  EXPECT_EQ(r.error().find('\n'), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(CorpusIctIdentityTest, AnIdentitySpreadOutOfRangeIsRefused) {
