@@ -86,6 +86,25 @@ TEST_F(CliTest, WritesTheDocumentedFilesInSharedTopologies) {
   EXPECT_EQ(report["summary"]["subjects"], 4);
   EXPECT_EQ(report["subjects"].size(), 4u);
   EXPECT_TRUE(report["summary"]["landmark_thickness"].contains("nasion"));
+  // The ICT face's correspondence: a skin line per face vertex, an ICT line per ICT face vertex
+  // (9,409), barycentric weights that sum to 1; the expressions and the overlay beside it.
+  std::ifstream map(out / "ict_map.txt");
+  int skin = 0, ict = 0, off = 0;
+  for (std::string l; std::getline(map, l);) {
+    if (l.empty() || (l[0] != 's' && l[0] != 'i')) continue;
+    std::istringstream ss(l.substr(2));
+    long v, t;
+    double b0, b1, b2;
+    ASSERT_TRUE(ss >> v >> t >> b0 >> b1 >> b2) << l;
+    if (t >= 0) EXPECT_NEAR(b0 + b1 + b2, 1.0, 1e-5) << l;
+    (l[0] == 's' ? skin : ict) += 1;
+    off += t < 0;
+  }
+  EXPECT_EQ(skin, corpus["parts"]["face"]["vertices"].get<int>());
+  EXPECT_EQ(ict, 9409);
+  EXPECT_LT(off, skin / 4);
+  EXPECT_EQ(corpus["expressions"], "expressions.txt");
+  EXPECT_TRUE(stdfs::exists(out / "expressions.txt") && stdfs::exists(out / "ict_overlay.png"));
   // Nothing but the corpus itself is left in the parent directory.
   int entries = 0;
   for (const auto& e : stdfs::directory_iterator(dir_)) entries += e.path().filename() == "corpus";

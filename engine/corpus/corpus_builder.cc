@@ -382,8 +382,10 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
     helpers.push_back({{"name", h.name}, {"mesh", mesh}, {"uv", uv}, {"follows", h.bone == kFollowsJaw ? "jaw" : h.bone == kFollowsSkull ? "skull" : "skin"}});
   }
 
-  if (c.has_ict)
+  if (c.has_ict) {
     if (auto st = write_png(dir / "ict_overlay.png", correspondence_picture(c.ict, c.face_F)); !st) return st;
+    if (auto st = put(dir / "ict_map.txt", correspondence_text(c.ict)); !st) return st;
+  }
   if (!c.expressions.empty())
     if (auto st = put(dir / "expressions.txt",
                       expressions_text(c.expressions, "facesculpt stand-in corpus: the ICT expressions at weight 1 on the mean head, mm"));

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "bvh.h"
 #include "corpus/face_openings.h"
@@ -135,6 +136,26 @@ Result<IctCorrespondence> register_ict(const IctFace& ict, const Mesh& skin, con
     c.ict_to_skin.barycentric[v] = m.barycentric;
   }
   return c;
+}
+
+std::string correspondence_text(const IctCorrespondence& c) {
+  std::string out = "# facesculpt: the ICT skin's correspondence with the template skin (docs/corpus.md)\n";
+  char buf[160];
+  auto map = [&](char tag, const SurfaceMap& m) {
+    for (size_t v = 0; v < m.triangle.size(); ++v) {
+      const Vec3& b = m.barycentric[v];
+      std::snprintf(buf, sizeof buf, "%c %zu %d %.6f %.6f %.6f\n", tag, v, m.triangle[v], b[0], b[1], b[2]);
+      out += buf;
+    }
+  };
+  map('s', c.skin_to_ict);
+  map('i', c.ict_to_skin);
+  for (auto [tag, T] : {std::pair{'t', &c.ict_triangles}, {'u', &c.skin_triangles}})
+    for (size_t t = 0; t < T->size(); ++t) {
+      std::snprintf(buf, sizeof buf, "%c %zu %d %d %d\n", tag, t, (*T)[t].a, (*T)[t].b, (*T)[t].c);
+      out += buf;
+    }
+  return out;
 }
 
 Image correspondence_picture(const IctCorrespondence& c, const std::vector<std::vector<int>>& skin_faces) {

@@ -46,6 +46,12 @@ struct IctCorrespondence {
 // (find_skin_landmarks). Fails when a landmark is missing or the ICP fails.
 Result<IctCorrespondence> register_ict(const IctFace& ict, const Mesh& skin, const std::vector<Landmark>& landmarks);
 
+// The maps as text (docs/corpus.md#ict): a line "s VERTEX TRIANGLE B0 B1 B2" per skin vertex
+// (onto ict_triangles; TRIANGLE -1 off the ICT skin), "i VERTEX TRIANGLE B0 B1 B2" per ICT face
+// vertex (onto skin_triangles), then the triangle lists "t ICT A B C" and "u SKIN A B C" the
+// indices refer to.
+std::string correspondence_text(const IctCorrespondence& c);
+
 // A picture of the two surfaces (docs/corpus.md#ict): the skin in a skin tone, the ICT skin in
 // blue, each drawn where it is in front (so the pattern shows where they part), front and side,
 // after the similarity and after the non-rigid fit.
