@@ -34,7 +34,8 @@ bool slider(const char* label, double* v, double lo, double hi, const char* form
 
 void status_lines(const PanelInfo& info) {
   ImGui::Text("backend: %s", info.backend.c_str());
-  ImGui::TextWrapped("%s", info.face_on_device ? "face drawn from the solver's device buffer"
+  ImGui::TextWrapped("%s", info.previewing       ? "expression preview uploaded (the face is unchanged)"
+                           : info.face_on_device ? "face drawn from the solver's device buffer"
                                                  : "face uploaded each change (cpu backend)");
   ImGui::Text("last solve: %.1f ms, %d GN / %d CG iterations", info.last_solve.solve_ms, info.last_solve.gn_iterations,
               info.last_solve.pcg_iterations);

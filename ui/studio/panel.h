@@ -27,6 +27,7 @@ struct PanelState {
 struct PanelInfo {
   std::string backend;  // "cpu", "vulkan (DEVICE)"
   bool face_on_device = false;  // drawn from the solver's buffer, or uploaded
+  bool previewing = false;      // an expression preview is drawn (uploaded) instead of the face
   OpReport last_solve;
   double frame_ms = 0;
   std::string message;  // the last action's outcome or error

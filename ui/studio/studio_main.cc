@@ -138,8 +138,10 @@ struct Frames {
 };
 
 PanelInfo panel_info(const Workspace& ws, const Frames& frames, long f) {
-  return {ws.backend().description, ws.backend().vulkan != nullptr, ws.last_solve(),
-          frames.ms.empty() ? 0.0 : frames.ms.back(), ws.message(), f};
+  PanelInfo info{ws.backend().description, ws.backend().vulkan != nullptr, false, ws.last_solve(),
+                 frames.ms.empty() ? 0.0 : frames.ms.back(), ws.message(), f};
+  info.previewing = ws.meshes().previewing();
+  return info;
 }
 
 // The frame loop: the panel, then the window's input, each action applied as it comes (so the
