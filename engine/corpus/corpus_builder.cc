@@ -121,6 +121,10 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     const int S = opt.subjects;
     const size_t nv = head->skin.V.size();
     Corpus c;
+    // Landmarks are found on the symmetric MakeHuman base head (robust for any subject count) and
+    // used by index on the mean head: for the ICT face's correspondence and the bones.
+    auto landmarks = find_skin_landmarks(head->skin);
+    if (!landmarks) return fail(landmarks.error());
     // The ICT face's correspondence with the template skin (optional data: without DATA/ict the
     // corpus has no expressions, and --ict-identity is refused).
     std::optional<IctFace> ict;
@@ -128,9 +132,7 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
       report("registering the ICT face", 0, 1);
       auto loaded = load_ict_face(opt.data_dir / "ict", opt.ict_identity_sd > 0);
       if (!loaded) return fail(loaded.error());
-      auto template_landmarks = find_skin_landmarks(head->skin);
-      if (!template_landmarks) return fail(template_landmarks.error());
-      auto corr = register_ict(*loaded, head->skin, *template_landmarks);
+      auto corr = register_ict(*loaded, head->skin, *landmarks);
       if (!corr) return fail(corr.error());
       ict = std::move(*loaded);
       c.ict = std::move(*corr);
@@ -220,10 +222,6 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     }
 
     report("registering the bones to the mean head", 0, 1);
-    // Landmarks are found on the symmetric MakeHuman base head (robust for any subject count) and
-    // used by index on the mean head.
-    auto landmarks = find_skin_landmarks(head->skin);
-    if (!landmarks) return fail(landmarks.error());
     std::map<std::string, double> published;
     for (const auto& [k, v] : opt.config.at("published_thickness_mm").items())
       if (v.is_number()) published[k] = v.get<double>();

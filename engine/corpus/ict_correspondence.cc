@@ -215,7 +215,7 @@ Result<std::vector<std::vector<Vec3>>> transfer_expressions(const IctFace& ict, 
   // the whole face.
   std::vector<std::vector<int>> faces;
   for (const Triangle& t : c.skin_triangles) faces.push_back({t.a, t.b, t.c});
-  const std::vector<double> pull = rim_pull(skin, faces);
+  const std::vector<double> pull = rim_pull(nv, opening_loops(skin, faces));
   const Eigen::Matrix3d& R = c.rotation;
   std::vector<std::vector<Vec3>> mapped(E), out(E);
   std::vector<Vec3> moved(ict.skin.V.size());

@@ -8,6 +8,9 @@ namespace {
 
 using Edges = Eigen::Matrix<double, 3, 2>;
 
+// D: a triangle's corner values (a, b, c) to its two edges (b - a, c - a).
+const Eigen::Matrix<double, 3, 2> kCornersToEdges = (Eigen::Matrix<double, 3, 2>() << -1, -1, 1, 0, 0, 1).finished();
+
 Edges edges(const std::vector<Vec3>& V, const Triangle& t) {
   Edges E;
   E << V[t.b] - V[t.a], V[t.c] - V[t.a];
@@ -51,7 +54,7 @@ Result<DeformationTransfer> DeformationTransfer::make(const std::vector<Vec3>& V
   // K = sum_t D_t (area_t M_t) D_t^T over the free vertices, D_t the 3 x 2 map from a
   // triangle's corner values to its two edges.
   std::vector<Eigen::Triplet<double>> trip;
-  const Eigen::Matrix<double, 3, 2> D = (Eigen::Matrix<double, 3, 2>() << -1, -1, 1, 0, 0, 1).finished();
+  const Eigen::Matrix<double, 3, 2>& D = kCornersToEdges;
   for (size_t t = 0; t < T.size(); ++t) {
     const Edges E = edges(V, T[t]);
     const Eigen::Matrix2d EtE = E.transpose() * E;
@@ -79,7 +82,7 @@ Result<DeformationTransfer> DeformationTransfer::make(const std::vector<Vec3>& V
 
 std::vector<Vec3> DeformationTransfer::displacement(const std::vector<Eigen::Matrix3d>& G,
                                                     const std::vector<Vec3>& anchor) const {
-  const Eigen::Matrix<double, 3, 2> D = (Eigen::Matrix<double, 3, 2>() << -1, -1, 1, 0, 0, 1).finished();
+  const Eigen::Matrix<double, 3, 2>& D = kCornersToEdges;
   const int n = static_cast<int>(solver_->rows());
   // b = sum_t D_t (area_t M_t) ((G_t - I) E_t)^T: the edge change each triangle asks for.
   Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, 3);
@@ -100,12 +103,12 @@ std::vector<Vec3> DeformationTransfer::displacement(const std::vector<Eigen::Mat
   return out;
 }
 
-std::vector<double> rim_pull(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F) {
+std::vector<double> rim_pull(size_t vertex_count, const std::vector<std::vector<int>>& rims) {
   // Against the cotangent weights' order 1: the rim follows its offsets within a fraction of a
   // millimetre (2.5 mm of a blink left open without it, 0.7 mm with it).
   constexpr double kRimPull = 10;
-  std::vector<double> w(V.size(), 0.0);
-  for (const auto& loop : opening_loops(V, F))
+  std::vector<double> w(vertex_count, 0.0);
+  for (const auto& loop : rims)
     for (int v : loop) w[v] = kRimPull;
   return w;
 }
@@ -123,14 +126,14 @@ Result<std::vector<Expression>> carry_expressions(const std::vector<Vec3>& from,
       if (e.delta[v].norm() >= 0.01) held[v] = 0;
   }
   const std::vector<Triangle> T = triangulate(F);
-  auto dt = DeformationTransfer::make(to, T, held, rim_pull(to, F));
+  const auto rims = opening_loops(to, F);
+  auto dt = DeformationTransfer::make(to, T, held, rim_pull(nv, rims));
   if (!dt) return dt;
   // A rim vertex that the expression moves goes where the similarity that carries its rim from
   // `from` onto `to` puts its position in the expression, so lids that meet on `from` meet on
   // `to` whatever its eyes' shape (the same offsets left a held-out subject's eye 2 mm open after
   // a blink); one that it leaves stays: a = s R d + alpha (T(from) - to), alpha = min(1, |d| / 1 mm)
   // (T(from) - to is the rim's misfit to a similarity: every shape would carry it otherwise).
-  const auto rims = opening_loops(to, F);
   std::vector<Eigen::Matrix4d> carry(rims.size());
   for (size_t r = 0; r < rims.size(); ++r) {
     Eigen::Matrix3Xd A(3, rims[r].size()), B(3, rims[r].size());

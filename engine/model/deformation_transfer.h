@@ -44,9 +44,10 @@ class DeformationTransfer {
   std::shared_ptr<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>> solver_;
 };
 
-// The anchor weights that hold the rims of a face's openings (opening_loops) to given offsets:
-// the pull that keeps lids and lips that meet in a deformation meeting (docs/design.md#expressions).
-std::vector<double> rim_pull(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F);
+// The anchor weights (#vertex_count) that hold the rims of a face's openings (its
+// opening_loops) to given offsets: the pull that keeps lids and lips that meet in a deformation
+// meeting (docs/design.md#expressions).
+std::vector<double> rim_pull(size_t vertex_count, const std::vector<std::vector<int>>& rims);
 
 // Expressions of the face `from` carried onto `to` (same topology, polygons F): per expression
 // the displacement whose gradients match the expression's on `from`, the openings' rims pulled

@@ -152,7 +152,9 @@ const TriangleBvh* SceneMeshes::jaw_bvh() {
 }
 
 Status SceneMeshes::preview(const Editor& editor, const std::vector<double>& weights) {
-  previewing_ = std::any_of(weights.begin(), weights.end(), [](double w) { return w != 0; });
+  // During a gesture the live face is drawn: carrying the shapes onto every frame's face would
+  // put a transfer (1.75 s at paper scale) into the frame loop.
+  previewing_ = !editor.in_gesture() && std::any_of(weights.begin(), weights.end(), [](double w) { return w != 0; });
   if (!previewing_ || weights == preview_weights_) return Ok{};
   const std::vector<Vec3>* X = face();
   if (!X) return fail(error_);

@@ -33,7 +33,8 @@ class SceneMeshes : public PickTargets {
   // The expression preview (docs/studio.md: the panel): with any weight non-zero, the face now
   // plus sum_e weights[e] * (expression e carried onto it) is drawn instead of the face, from an
   // upload (#V x 32 bytes when the weights or the face change); the editor, its face and the
-  // session stay as they are. weights  #E in 0..1 (empty or all zero: no preview).
+  // session stay as they are. weights  #E in 0..1 (empty or all zero: no preview). Off while a
+  // gesture is under way.
   Status preview(const Editor& editor, const std::vector<double>& weights);
   bool previewing() const { return previewing_; }
 
