@@ -64,6 +64,7 @@ add_library(facesculpt_core
   engine/model/pca.cc
   engine/model/deformation_transfer.cc
   engine/model/expression.cc
+  engine/model/anatomy_sites.cc
   engine/model/model_builder.cc
   engine/model/model_io.cc
   engine/solver/solver.cc

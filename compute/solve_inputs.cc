@@ -42,7 +42,7 @@ std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& L, const Model& mo
     const AnatomicalSample& a = model.samples[i];
     Vec3 p, n;
     sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &p, &n);
-    const double scale = c.anatomy_scale.empty() ? 1.0 : c.anatomy_scale[i];
+    const double scale = (c.anatomy_scale.empty() ? 1.0 : c.anatomy_scale[i]) * a.weight;
     targets[j] = {{float(p.x()), float(p.y()), float(p.z()), float(scale)}, {float(n.x()), float(n.y()), float(n.z()), 0}};
   }
   return targets;

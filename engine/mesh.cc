@@ -31,6 +31,17 @@ std::vector<Vec3> vertex_normals(const std::vector<Vec3>& V, const std::vector<s
   return N;
 }
 
+std::vector<double> vertex_areas(const std::vector<Vec3>& V, const std::vector<Triangle>& T) {
+  std::vector<double> A(V.size(), 0.0);
+  for (const Triangle& t : T) {
+    const double third = (V[t.b] - V[t.a]).cross(V[t.c] - V[t.a]).norm() / 6;  // area / 3
+    A[t.a] += third;
+    A[t.b] += third;
+    A[t.c] += third;
+  }
+  return A;
+}
+
 Mesh submesh(const Mesh& m, const std::vector<int>& keep_vertices, std::vector<int>* remap_out) {
   std::vector<int> remap(m.V.size(), -1);
   std::vector<int> keep = keep_vertices;

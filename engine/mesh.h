@@ -26,6 +26,12 @@ std::vector<Triangle> triangulate(const std::vector<std::vector<int>>& F);
 // Area-weighted per-vertex normals (unit length; zero for isolated vertices).
 std::vector<Vec3> vertex_normals(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F);
 
+// The area each vertex stands for: a third of each incident triangle's (mm^2 for a face in mm).
+//   V  #V by 3 vertex positions
+//   T  #T triangles
+// Returns #V areas (0 for isolated vertices); they sum to the surface's area.
+std::vector<double> vertex_areas(const std::vector<Vec3>& V, const std::vector<Triangle>& T);
+
 // Keeps the listed vertices (old indices, any order) and the faces whose vertices are all kept;
 // returns the new mesh and writes old -> new (-1 when dropped) into `remap` if given.
 Mesh submesh(const Mesh& m, const std::vector<int>& keep_vertices, std::vector<int>* remap = nullptr);

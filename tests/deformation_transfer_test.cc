@@ -13,22 +13,12 @@
 
 #include "bvh.h"
 #include "corpus/nonrigid_icp.h"
+#include "test_geometry.h"
 
 namespace facesculpt {
 namespace {
 
-// An n x n grid of quads in the z = 0 plane, `step` mm apart.
-Mesh grid(int n, double step) {
-  Mesh m;
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) m.V.push_back(Vec3(i * step, j * step, 0));
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      int a = j * (n + 1) + i;
-      m.F.push_back({a, a + 1, a + n + 2, a + n + 1});
-    }
-  return m;
-}
+using testing::grid;
 
 TEST(DeformationTransferTest, AUniformGradientIsReproducedExactly) {
   const Mesh m = grid(10, 2.0);

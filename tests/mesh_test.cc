@@ -2,26 +2,27 @@
 
 #include <gtest/gtest.h>
 
+#include "test_geometry.h"
+
 namespace facesculpt {
 namespace {
 
-// An n x n grid of quads in the z = 0 plane, counter-clockwise seen from +Z.
-Mesh grid(int n) {
-  Mesh m;
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) m.V.push_back({double(i), double(j), 0});
-  for (int j = 0; j < n; ++j)
-    for (int i = 0; i < n; ++i) {
-      int a = j * (n + 1) + i;
-      m.F.push_back({a, a + 1, a + n + 2, a + n + 1});
-    }
-  return m;
-}
+using testing::grid;
 
 TEST(MeshTest, NormalsOfAPlaneFaceUp) {
   Mesh m = grid(3);
   for (const Vec3& n : vertex_normals(m.V, m.F)) EXPECT_NEAR(n.z(), 1.0, 1e-12);
   EXPECT_EQ(triangulate(m.F).size(), 18u);
+}
+
+TEST(MeshTest, VertexAreasSumToTheSurfacesArea) {
+  Mesh m = grid(4, 2.0);  // 8 x 8 mm
+  const std::vector<double> A = vertex_areas(m.V, triangulate(m.F));
+  double sum = 0;
+  for (double a : A) sum += a;
+  EXPECT_NEAR(sum, 64.0, 1e-9);
+  // An inner vertex stands for a third of its six triangles (2 mm squares cut in two).
+  EXPECT_NEAR(A[2 * 5 + 2], 6 * 2.0 / 3, 1e-12);
 }
 
 TEST(MeshTest, BoundaryOfAGridIsOneLoopAroundIt) {

@@ -19,6 +19,7 @@
 #include "model/model_io.h"
 #include "model/bone_frame.h"
 #include "model/pca.h"
+#include "solver/gauss_newton.h"
 #include "solver/solver.h"
 #include "model_fixture.h"
 #include "test_data.h"
@@ -161,6 +162,49 @@ TEST_F(ModelTest, AnatomicalSamplesLieOverBoneWithPlausibleThickness) {
   EXPECT_LT(mean, 15.0);
 }
 
+// E_A weighs skin area, not samples (docs/design.md#anatomy-weight): every 4th vertex instead of
+// every 8th doubles the samples but not the skin they stand for, and a nose drag meets the same
+// resistance. With every sample weighing 1 (the models before the weights) it does not.
+TEST_F(ModelTest, TheAnatomyIsAsStiffAtEverySamplingStep) {
+  BuildOptions o;
+  o.patches = 40;
+  o.modes = 5;
+  o.holdout = kHoldout;
+  o.sample_stride = 4;
+  auto dense = build_model(*corpus_, o);
+  ASSERT_TRUE(dense.ok()) << dense.error();
+  auto area = [](const Model& m) {
+    double a = 0;
+    for (const AnatomicalSample& s : m.samples) a += s.weight * kAnatomyUnitArea;
+    return a;
+  };
+  EXPECT_GT(dense->samples.size(), 1.7 * model_->samples.size());
+  EXPECT_NEAR(area(*dense) / area(*model_), 1.0, 0.05) << area(*dense) << " against " << area(*model_) << " mm^2";
+  // How far the nose tip follows a 10 mm drag held by 5% of the vertices beyond 40 mm, at the
+  // direct mode's weights with E_A everywhere.
+  auto follow = [](const Model& m) {
+    const int tip = m.landmarks.at("nose_tip");
+    ConstraintSet c;
+    c.positions.push_back({tip, m.mean_face[tip] + Vec3(0, 0, 10), 1.0});
+    for (size_t v = 0; v < m.mean_face.size(); v += 20)
+      if ((m.mean_face[v] - m.mean_face[tip]).norm() > 40) c.positions.push_back({static_cast<int>(v), m.mean_face[v], 1.0});
+    c.weights = {0, 30, 0.8, 500, 1e-3};
+    auto params = rest_params(m);
+    GaussNewtonSolver solver;
+    auto rep = solver.solve(m, rest_bones(m), c, &params, {});
+    EXPECT_TRUE(rep.ok()) << rep.error();
+    return (blend(m, params)[tip] - m.mean_face[tip]).z();
+  };
+  auto uniform = [](Model m) {
+    for (AnatomicalSample& s : m.samples) s.weight = 1;
+    return m;
+  };
+  const double sparse_follow = follow(*model_), dense_follow = follow(*dense);
+  const double sparse_uniform = follow(uniform(*model_)), dense_uniform = follow(uniform(*dense));
+  EXPECT_NEAR(dense_follow / sparse_follow, 1.0, 0.1) << dense_follow << " against " << sparse_follow << " mm";
+  EXPECT_LT(dense_uniform / sparse_uniform, 0.9) << dense_uniform << " against " << sparse_uniform << " mm (uniform)";
+}
+
 // The anatomical subspace against the subjects it was fitted to (docs/model.md#anatomy): a
 // training subject's patch coefficients carry each sample's thickness and bone point from the
 // mean's towards the subject's own (measured on its own face and bones), explaining a share of
@@ -237,6 +281,33 @@ TEST_F(ModelTest, FileRoundTripsBitExactlyAndRejectsDamage) {
   auto newer = model_from_bytes(version, "m");
   ASSERT_FALSE(newer.ok());
   EXPECT_NE(newer.error().find("version 99"), std::string::npos) << newer.error();
+}
+
+// The samples' weights (AWGT) travel with the model; a bad one is refused with one line naming
+// the section, and a file without the section (written before it) loads with every weight 1.
+TEST_F(ModelTest, AnatomicalWeightsRoundTripAndBadOnesAreRefused) {
+  Model m = *model_;
+  m.samples[3].weight = 2.5;
+  auto back = model_from_bytes(model_bytes(m), "m");
+  ASSERT_TRUE(back.ok()) << back.error();
+  EXPECT_EQ(back->samples[3].weight, 2.5);
+  EXPECT_EQ(back->samples[4].weight, model_->samples[4].weight);
+  for (double bad : {0.0, -1.0, std::nan(""), 1e7}) {
+    m.samples[3].weight = bad;
+    auto refused = model_from_bytes(model_bytes(m), "m");
+    ASSERT_FALSE(refused.ok()) << bad;
+    EXPECT_NE(refused.error().find("anatomical sample 3"), std::string::npos) << refused.error();
+    EXPECT_NE(refused.error().find("AWGT"), std::string::npos) << refused.error();
+  }
+  std::string bytes = model_bytes(*model_);
+  const size_t tag = bytes.find("AWGT");
+  ASSERT_NE(tag, std::string::npos);
+  bytes[tag + 3] = 'X';  // a tag this build does not know: skipped
+  const uint32_t crc = uint32_t(crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), uInt(bytes.size() - 4)));
+  std::memcpy(&bytes[bytes.size() - 4], &crc, 4);
+  auto older = model_from_bytes(bytes, "m");
+  ASSERT_TRUE(older.ok()) << older.error();
+  for (const AnatomicalSample& a : older->samples) ASSERT_EQ(a.weight, 1.0);
 }
 
 // Format 1 (before texture coordinates and helpers) still loads, without them.

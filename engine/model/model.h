@@ -26,6 +26,11 @@ struct Patch {
 };
 
 // A skin vertex over bone, seen from one patch that holds it (E_A: docs/design.md#energy).
+// The unit of AnatomicalSample::weight (mm^2): lambda_A weighs this much skin like one sample.
+// About the skin one sample stood for on the default model when every sample weighed 1 (107,800
+// mm^2 over 871 samples), so that the paper's weights keep their overall strength there
+// (docs/design.md#anatomy-weight).
+inline constexpr double kAnatomyUnitArea = 125.0;
 struct AnatomicalSample {
   int vertex = -1, patch = -1, local = -1;  // face vertex; patch; its index within the patch
   int bone = 0;                             // 0 skull, 1 jaw
@@ -35,6 +40,9 @@ struct AnatomicalSample {
   Vec3 frame = Vec3::Zero();                // that direction in the triangle's frame (e1, e2, n):
                                             // e1 along edge ab, n the outward normal, e2 = n x e1
   double thickness = 0;                     // mean face's skin thickness along it (mm)
+  // The share of E_A this sample carries: the skin area it stands for (its site's cell, split over
+  // the patches that hold the vertex) in units of kAnatomyUnitArea (docs/design.md#anatomy-weight).
+  double weight = 1;
   // Compressed subspace: per patch mode k, the changes that the sparse combination of corpus
   // subjects expressing mode k brings to thickness, bone point and bone normal.
   Eigen::VectorXd d_thickness;              // M

@@ -13,6 +13,7 @@
 #include "model/deformation_transfer.h"
 #include "model/patch_layout.h"
 #include "model/pca.h"
+#include "model/anatomy_sites.h"
 #include "model/subdivision.h"
 #include "rigid_align.h"
 #include "model/bone_frame.h"
@@ -299,16 +300,27 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       Vec3 bary, normal, direction, frame;  // normal: outward triangle normal; direction: bone to skin
       double thickness;                     // the mean face's, so that the rest state has E_A = 0
     };
+    // The skin E_A samples: over bone within max_sample_thickness_mm, in front of it.
+    // Cartilage (nose tip, ears) and deep tissue are left free; under 0.5 mm the skin touches
+    // bone and has no thickness to keep.
+    std::vector<ClosestPoint> closest(nv);
+    std::vector<char> covered(nv, 0);
+    parallel_for(nv, opt.threads, [&](int v) {
+      const ClosestPoint c = bvh.closest(m.mean_face[v]);
+      closest[v] = c;
+      covered[v] = c.distance >= 0.5 && c.distance <= opt.max_sample_thickness_mm &&
+                   (m.mean_face[v] - c.point).dot(m.normals[v]) > 0;
+    });
     std::vector<Site> sites;
-    // Samples at every sample_stride-th corpus vertex (the first nv0 after subdivision, so the
-    // count does not grow with --subdivide), where the skin lies over bone within
-    // max_sample_thickness_mm: cartilage (nose tip, ears) and deep tissue are left free.
-    for (int v = 0; v < nv0; v += std::max(1, opt.sample_stride)) {
-      ClosestPoint c = bvh.closest(m.mean_face[v]);
-      // Under 0.5 mm the skin touches bone: no thickness to keep.
-      if (c.distance < 0.5 || c.distance > opt.max_sample_thickness_mm ||
-          (m.mean_face[v] - c.point).dot(m.normals[v]) <= 0)
-        continue;
+    // One site per sample_stride corpus vertices of that skin (of the first nv0 after
+    // subdivision, so the count does not grow with --subdivide), spread evenly over it.
+    std::vector<int> candidates;
+    for (int v = 0; v < nv0; ++v)
+      if (covered[v]) candidates.push_back(v);
+    const size_t stride = static_cast<size_t>(std::max(1, opt.sample_stride));
+    const std::vector<int> chosen = farthest_point_sites(m.mean_face, candidates, (candidates.size() + stride - 1) / stride);
+    for (int v : chosen) {
+      const ClosestPoint& c = closest[v];
       const Triangle& t = BT[c.triangle];
       const Vec3 u = (m.mean_face[v] - c.point).normalized();
       Vec3 e1, e2, n;
@@ -337,7 +349,14 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       bpt[i].colwise() -= Eigen::Vector3d(bpt[i].rowwise().mean());
       bnr[i].colwise() -= Eigen::Vector3d(bnr[i].rowwise().mean());
     }
-    for (const Site& site : sites) {
+    // Each site's weight is the skin it stands for (its geodesic cell on the covered skin),
+    // shared by the patches that see it: the term's stiffness per unit area, whatever the
+    // stride, the subdivision or the overlap (docs/design.md#anatomy-weight).
+    std::vector<int> site_vertex;
+    for (const Site& site : sites) site_vertex.push_back(site.v);
+    const std::vector<double> area = site_areas(m.mean_face, triangulate(m.faces), covered, site_vertex);
+    for (size_t i = 0; i < ns; ++i) {
+      const Site& site = sites[i];
       for (auto [k, local] : owners[site.v]) {
         AnatomicalSample a;
         a.vertex = site.v;
@@ -349,6 +368,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         a.normal = site.direction;
         a.frame = site.frame;
         a.thickness = site.thickness;
+        a.weight = area[i] / (owners[site.v].size() * kAnatomyUnitArea);
         a.d_thickness = Eigen::VectorXd::Zero(opt.modes);
         a.d_point = Eigen::MatrixXd::Zero(3, opt.modes);
         a.d_normal = Eigen::MatrixXd::Zero(3, opt.modes);

@@ -20,7 +20,7 @@ struct BuildOptions {
   double band = 0.5;      // patch overlap width, relative to the mean core radius
   int max_bone_modes = 20;
   double max_sample_thickness_mm = 20;  // anatomical samples only where skin lies this close over bone
-  int sample_stride = 8;                 // and at every n-th corpus vertex (docs/design.md#energy)
+  int sample_stride = 8;                 // one site per n such corpus vertices (docs/design.md#anatomy-weight)
   int threads = 2;
   std::function<void(const std::string& stage)> progress;  // may be empty
 };

@@ -277,6 +277,13 @@ std::vector<std::pair<std::string, std::string>> sections(const Model& m) {
         w.ints(h.anchors);
       }
     });
+  // Each anatomical sample's share of E_A. Older models have none: their samples weigh 1.
+  if (!m.samples.empty())
+    add("AWGT", [&](Writer& w) {
+      std::vector<double> weight;
+      for (const AnatomicalSample& a : m.samples) weight.push_back(a.weight);
+      w.doubles(weight);
+    });
   // Sparse: each shape as the vertices it moves (most leave most of the head alone).
   if (!m.expressions.empty())
     add("EXPR", [&](Writer& w) {
@@ -363,6 +370,8 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
 
   Model m;
   std::map<std::string, bool> seen;
+  std::vector<double> sample_weight;  // AWGT, applied once ANAT is read
+  bool have_sample_weight = false;
   for (const auto& [tag, span] : table) {
     Reader r(bytes.data() + span.first, span.second);
     seen[tag] = true;
@@ -452,6 +461,9 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
         h.anchors = r.ints();
         m.helpers.push_back(std::move(h));
       }
+    } else if (tag == "AWGT") {
+      sample_weight = r.doubles();
+      have_sample_weight = true;
     } else if (tag == "EXPR") {
       uint64_t n = r.u64();
       const size_t nv = m.mean_face.size();  // MESH comes first
@@ -475,6 +487,19 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
   }
   for (const char* tag : {"META", "MESH", "PTCH", "ANAT", "BONE", "SEMA"})
     if (!seen[tag]) return fail(where + ": section " + tag + " is missing");
+  if (have_sample_weight) {
+    if (sample_weight.size() != m.samples.size())
+      return fail(where + ": section AWGT has " + std::to_string(sample_weight.size()) + " weights for " +
+                  std::to_string(m.samples.size()) + " anatomical samples");
+    for (size_t j = 0; j < sample_weight.size(); ++j) {
+      // A weight is an area in units of kAnatomyUnitArea: positive, and no sample outweighs a
+      // whole head's skin.
+      if (!(sample_weight[j] > 0 && sample_weight[j] < 1e6))
+        return fail(where + ": anatomical sample " + std::to_string(j) + " has weight " + std::to_string(sample_weight[j]) +
+                    " (section AWGT; must be in (0, 1e6))");
+      m.samples[j].weight = sample_weight[j];
+    }
+  }
   // Cross-checks that keep later code from indexing out of bounds.
   const int nv = static_cast<int>(m.mean_face.size());
   for (const auto& f : m.faces)

@@ -139,7 +139,7 @@ void AlmProblem::evaluate(const Term& term, const PatchParams& pa, const PatchPa
     case Term::kAnatomy: {
       const AnatomicalSample& a = model_.samples[term.index];
       const double scale = constraints_.anatomy_scale.empty() ? 1.0 : constraints_.anatomy_scale[term.index];
-      const double s = std::sqrt(w.anatomy * scale);
+      const double s = std::sqrt(w.anatomy * scale * a.weight);
       const Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
       *r = s * anatomy_residual(a, x, bone_point_[term.index], bone_normal_[term.index], pa.alpha);
       if (Ja) {  // d r / d alpha = -(B + (n + N alpha) d_thickness^T + d(alpha) N), with R D from predict

@@ -18,7 +18,7 @@ Vec3 posed_vertex(const BoneModel& m, const std::vector<Vec3>& base, int v, cons
   return jaw ? Vec3(jaw->jaw_rotation * (x - jaw->jaw_pivot) + jaw->jaw_pivot + jaw->jaw_translation) : x;
 }
 
-// The fit's energy terms as one residual vector: per sample sqrt(w) anatomy_residual (the
+// The fit's energy terms as one residual vector: per sample sqrt(w a_j) anatomy_residual (the
 // solver's own E_A residual, at full weight) with the skin fixed, then sqrt(w) prior_mm c. Only
 // the bone vertices under a sample are posed for each c: a few thousand of the bones' ~15,000.
 class BoneResiduals {
@@ -49,7 +49,7 @@ class BoneResiduals {
       const AnatomicalSample& a = model_.samples[j];
       Vec3 b, dir;
       sample_on_bone(a, a.bone == 0 ? model_.skull : model_.jaw, a.bone == 0 ? bones_.skull : bones_.jaw, &b, &dir);
-      r.segment<3>(3 * j) = s_ * anatomy_residual(a, x_[j], b, dir, params_[a.patch].alpha);
+      r.segment<3>(3 * j) = s_ * std::sqrt(a.weight) * anatomy_residual(a, x_[j], b, dir, params_[a.patch].alpha);
     }
     r.tail(c.size()) = prior_ * c;
     return r;

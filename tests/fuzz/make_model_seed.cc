@@ -49,6 +49,7 @@ int main(int argc, char** argv) {
   a.barycentric = Vec3(1, 0, 0);
   a.normal = a.frame = Vec3(0, 0, 1);
   a.thickness = 10;
+  a.weight = 0.5;  // written in the AWGT section
   a.d_thickness = Eigen::VectorXd::Zero(1);
   a.d_point = a.d_normal = Eigen::MatrixXd::Zero(3, 1);
   m.samples = {a};

@@ -19,12 +19,13 @@ const Command kBuild = {
     "Builds the anatomical local model from a corpus directory (the stand-in from\n"
     "`facesculpt corpus`, or scans in the same format): patches, per-patch PCA, anatomical\n"
     "samples and their sparse subspace, bone PCA, semantic directions. See docs/model.md.",
-    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--holdout H] [--seed S]",
+    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S]",
     {{"corpus", "DIR", "corpus directory", ""},
      {"out", "MODEL", "model file to write (refused if it exists, unless --force)", ""},
      {"patches", "K", "number of patches", "165"},
      {"modes", "M", "PCA modes per patch", "5"},
      {"subdivide", "L", "Catmull-Clark refinements of the face before modelling (each ~4x vertices)", "0"},
+     {"sample-stride", "N", "anatomical samples at every N-th corpus vertex over bone (each weighs the skin it stands for)", "8"},
      {"holdout", "H", "keep the last H subjects out of the model (for facesculpt eval)", "0"},
      {"seed", "S", "seed of the patch layout", "1"},
      {"threads", "N", "worker threads", "2"},
@@ -47,6 +48,7 @@ int run_build(int argc, char** argv) {
   } ints[] = {{"patches", 1, 100000, &opt.patches},
               {"modes", 1, 1000, &opt.modes},
               {"subdivide", 0, 3, &opt.subdivide},
+              {"sample-stride", 1, 64, &opt.sample_stride},
               {"holdout", 0, 1000000, &opt.holdout},
               {"threads", 1, 64, &opt.threads}};
   for (auto& o : ints) {

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cstdio>
+#include <numeric>
 
 #include <nlohmann/json.hpp>
 
@@ -44,6 +45,10 @@ nlohmann::ordered_json model_info(const Model& m) {
   j["vertices_per_patch"] = stats(sizes);
   j["overlap_vertices"] = std::count_if(cover.begin(), cover.end(), [](int c) { return c >= 2; });
   j["anatomical_samples"] = m.samples.size();
+  std::vector<double> sample_weights;
+  for (const AnatomicalSample& a : m.samples) sample_weights.push_back(a.weight);
+  j["anatomical_sample_weight"] = stats(sample_weights);  // docs/design.md#anatomy-weight
+  j["anatomical_area_mm2"] = std::accumulate(sample_weights.begin(), sample_weights.end(), 0.0) * kAnatomyUnitArea;
   j["skull_vertices"] = m.skull.mean.size();
   j["jaw_vertices"] = m.jaw.mean.size();
   j["bone_modes"] = {{"skull", m.skull.modes.cols()}, {"jaw", m.jaw.modes.cols()}};
@@ -84,7 +89,9 @@ int run_info(int argc, char** argv) {
   std::printf("  variance captured per patch: mean %.3f, min %.3f, max %.3f\n",
               j["patch_variance_captured"]["mean"].get<double>(), j["patch_variance_captured"]["min"].get<double>(),
               j["patch_variance_captured"]["max"].get<double>());
-  std::printf("  anatomical samples: %zu\n", m->samples.size());
+  std::printf("  anatomical samples: %zu over %.0f cm^2 of skin; weight per sample mean %.2f (%.2f-%.2f)\n",
+              m->samples.size(), j["anatomical_area_mm2"].get<double>() / 100, j["anatomical_sample_weight"]["mean"].get<double>(),
+              j["anatomical_sample_weight"]["min"].get<double>(), j["anatomical_sample_weight"]["max"].get<double>());
   std::printf("  skull: %zu vertices, %ld modes; jaw: %zu vertices, %ld modes\n", m->skull.mean.size(),
               static_cast<long>(m->skull.modes.cols()), m->jaw.mean.size(), static_cast<long>(m->jaw.modes.cols()));
   for (const auto& d : m->semantics) std::printf("  semantic %-10s %8.2f .. %-8.2f %s\n", d.name.c_str(), d.lo, d.hi, d.unit.c_str());
