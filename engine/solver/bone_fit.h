@@ -28,8 +28,8 @@ BoneState posed_bones(const Model& model, const BonePose& pose, const Eigen::Vec
 
 struct BoneFitOptions {
   double anatomy = 500;  // E_A's weight per sample (the mode's), every sample at full weight
-  // The prior: |c|^2 costs as much as one sample's E_A at this residual (mm) per unit, so a
-  // coefficient moves only where many samples agree on it.
+  // The prior: |c|^2 costs as much as one unit-weight sample's E_A at this residual (mm) per
+  // unit, so a coefficient moves only where many samples agree on it.
   double prior_mm = 2.0;
   int iterations = 5;    // Gauss-Newton steps (each accepted only if it lowers the energy)
 };
@@ -40,7 +40,8 @@ struct BoneFit {
   int iterations = 0;
 };
 
-// min over c = (skull_pc, jaw_pc) of sum_j w |x_j - b_j(c) - d_j(alpha) n_j(c)|^2 + w prior_mm^2 |c|^2
+// min over c = (skull_pc, jaw_pc) of sum_j w a_j |x_j - b_j(c) - d_j(alpha) n_j(c)|^2 + w prior_mm^2 |c|^2
+// (a_j the sample's weight, docs/design.md#anatomy-weight)
 // with the skin fixed: x_j the prediction of sample j's vertex by its patch, d_j and the
 // subspace offsets from that patch's alpha, b_j and n_j the sample's point and bone-to-skin
 // direction on the bone posed from c. Gauss-Newton from the given coefficients, its Jacobian
