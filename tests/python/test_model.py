@@ -42,6 +42,14 @@ def test_load_model_shapes(model, model_path):
     var = model.variance
     assert var.shape == (K, M) and (var >= 0).all()
     assert model.sample_count > 0
+    # Each sample weighs the skin it stands for: together the skin over bone, a few hundred cm^2
+    # of a head (docs/design.md#anatomy-weight).
+    S = model.sample_count
+    w, sv = model.sample_weights, model.sample_vertices
+    assert w.shape == (S,) and sv.shape == (S,) and (w > 0).all()
+    assert sv.min() >= 0 and sv.max() < V
+    area_cm2 = w.sum() * model.unit_area / 100
+    assert 200 < area_cm2 < 2000, area_cm2
 
 
 def test_load_model_errors_name_the_file(tmp_path):

@@ -477,6 +477,27 @@ PYBIND11_MODULE(facesculpt, m) {
                              "N = 6 + M unknowns per patch: (d theta, d t, d alpha)")
       .def_property_readonly("sample_count", [](const PyModel& p) { return p.model->samples.size(); },
                              "anatomical samples (E_A)")
+      .def_property_readonly("sample_vertices",
+                             [](const PyModel& p) {
+                               const auto& S = p.model->samples;
+                               py::array_t<int32_t> a(py::ssize_t(S.size()));
+                               auto t = a.mutable_unchecked<1>();
+                               for (size_t j = 0; j < S.size(); ++j) t(j) = S[j].vertex;
+                               return a;
+                             },
+                             "(S,) int32: the face vertex of each anatomical sample (one per patch that holds it)")
+      .def_property_readonly("sample_weights",
+                             [](const PyModel& p) {
+                               const auto& S = p.model->samples;
+                               py::array_t<double> a(py::ssize_t(S.size()));
+                               auto t = a.mutable_unchecked<1>();
+                               for (size_t j = 0; j < S.size(); ++j) t(j) = S[j].weight;
+                               return a;
+                             },
+                             "(S,): each sample's a_j, the skin area it stands for in units of unit_area "
+                             "(docs/design.md#anatomy-weight)")
+      .def_property_readonly("unit_area", [](const PyModel&) { return kAnatomyUnitArea; },
+                             "A_0 (mm^2), the unit of sample_weights")
       .def_property_readonly("variance",
                              [](const PyModel& p) {
                                const Model& md = *p.model;
