@@ -479,20 +479,16 @@ PYBIND11_MODULE(facesculpt, m) {
                              "anatomical samples (E_A)")
       .def_property_readonly("sample_vertices",
                              [](const PyModel& p) {
-                               const auto& S = p.model->samples;
-                               py::array_t<int32_t> a(py::ssize_t(S.size()));
-                               auto t = a.mutable_unchecked<1>();
-                               for (size_t j = 0; j < S.size(); ++j) t(j) = S[j].vertex;
-                               return a;
+                               std::vector<int32_t> v;
+                               for (const AnatomicalSample& a : p.model->samples) v.push_back(a.vertex);
+                               return vector_array(v);
                              },
                              "(S,) int32: the face vertex of each anatomical sample (one per patch that holds it)")
       .def_property_readonly("sample_weights",
                              [](const PyModel& p) {
-                               const auto& S = p.model->samples;
-                               py::array_t<double> a(py::ssize_t(S.size()));
-                               auto t = a.mutable_unchecked<1>();
-                               for (size_t j = 0; j < S.size(); ++j) t(j) = S[j].weight;
-                               return a;
+                               std::vector<double> w;
+                               for (const AnatomicalSample& a : p.model->samples) w.push_back(a.weight);
+                               return vector_array(w);
                              },
                              "(S,): each sample's a_j, the skin area it stands for in units of unit_area "
                              "(docs/design.md#anatomy-weight)")
