@@ -543,10 +543,23 @@ TEST(ModelCliTest, BuildThenInfoJson) {
                           "corpus_subjects"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["patches"], 30);
+  EXPECT_GT(j["anatomical_sample_weight"]["min"].get<double>(), 0);
+  EXPECT_GT(j["anatomical_area_mm2"].get<double>(), 20000);  // the skin over bone: a few hundred cm^2
   EXPECT_EQ(j["holdout_ids"].size(), 2u);
   EXPECT_EQ(j["corpus_subjects"], 24);
   ASSERT_EQ(j["expressions"].size(), 53u);  // the fixture corpus carries the ICT expressions
   EXPECT_EQ(j["expressions"][0], "browDown_L");
+  // A sampling step out of range is refused with the option named, and nothing is written.
+  cmd = std::string(FACESCULPT_BINARY) + " build --quiet --sample-stride 0 --corpus " + TEST_CORPUS_DIR + " --out " +
+        (dir / "none.fsm").string() + " 2> " + (dir / "stride.txt").string();
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  {
+    std::ifstream e(dir / "stride.txt");
+    std::string first;
+    std::getline(e, first);
+    EXPECT_NE(first.find("--sample-stride"), std::string::npos) << first;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "none.fsm"));
   // An existing model is not overwritten without --force; a damaged one is refused by info.
   cmd = std::string(FACESCULPT_BINARY) + " build --quiet --corpus " + TEST_CORPUS_DIR + " --out " + model.string() +
         " 2> /dev/null";

@@ -25,12 +25,13 @@ struct Patch {
   double variance_captured = 0;  // fraction of the patch's total variance in its M modes
 };
 
-// A skin vertex over bone, seen from one patch that holds it (E_A: docs/design.md#energy).
 // The unit of AnatomicalSample::weight (mm^2): lambda_A weighs this much skin like one sample.
 // About the skin one sample stood for on the default model when every sample weighed 1 (107,800
 // mm^2 over 871 samples), so that the paper's weights keep their overall strength there
 // (docs/design.md#anatomy-weight).
 inline constexpr double kAnatomyUnitArea = 125.0;
+
+// A skin vertex over bone, seen from one patch that holds it (E_A: docs/design.md#energy).
 struct AnatomicalSample {
   int vertex = -1, patch = -1, local = -1;  // face vertex; patch; its index within the patch
   int bone = 0;                             // 0 skull, 1 jaw

@@ -25,7 +25,7 @@ const Command kBuild = {
      {"patches", "K", "number of patches", "165"},
      {"modes", "M", "PCA modes per patch", "5"},
      {"subdivide", "L", "Catmull-Clark refinements of the face before modelling (each ~4x vertices)", "0"},
-     {"sample-stride", "N", "anatomical samples at every N-th corpus vertex over bone (each weighs the skin it stands for)", "8"},
+     {"sample-stride", "N", "one anatomical sample site per N corpus vertices over bone, spread evenly (each weighs the skin it stands for)", "8"},
      {"holdout", "H", "keep the last H subjects out of the model (for facesculpt eval)", "0"},
      {"seed", "S", "seed of the patch layout", "1"},
      {"threads", "N", "worker threads", "2"},
