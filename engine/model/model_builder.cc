@@ -352,9 +352,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     // Each site's weight is the skin it stands for (its geodesic cell on the covered skin),
     // shared by the patches that see it: the term's stiffness per unit area, whatever the
     // stride, the subdivision or the overlap (docs/design.md#anatomy-weight).
-    std::vector<int> site_vertex;
-    for (const Site& site : sites) site_vertex.push_back(site.v);
-    const std::vector<double> area = site_areas(m.mean_face, triangulate(m.faces), covered, site_vertex);
+    const std::vector<double> area = site_areas(m.mean_face, triangulate(m.faces), covered, chosen);  // sites[i].v == chosen[i]
     for (size_t i = 0; i < ns; ++i) {
       const Site& site = sites[i];
       for (auto [k, local] : owners[site.v]) {

@@ -69,6 +69,14 @@ py::array_t<T> vector_array(const std::vector<T>& v) {
   return a;
 }
 
+// One field of every anatomical sample: (S,).
+template <class T>
+py::array_t<T> per_sample(const Model& m, T AnatomicalSample::*field) {
+  std::vector<T> v;
+  for (const AnatomicalSample& a : m.samples) v.push_back(a.*field);
+  return vector_array(v);
+}
+
 py::array_t<double> matrix(const Eigen::MatrixXd& M) {
   auto a = array({M.rows(), M.cols()});
   auto m = a.mutable_unchecked<2>();
@@ -477,19 +485,9 @@ PYBIND11_MODULE(facesculpt, m) {
                              "N = 6 + M unknowns per patch: (d theta, d t, d alpha)")
       .def_property_readonly("sample_count", [](const PyModel& p) { return p.model->samples.size(); },
                              "anatomical samples (E_A)")
-      .def_property_readonly("sample_vertices",
-                             [](const PyModel& p) {
-                               std::vector<int32_t> v;
-                               for (const AnatomicalSample& a : p.model->samples) v.push_back(a.vertex);
-                               return vector_array(v);
-                             },
+      .def_property_readonly("sample_vertices", [](const PyModel& p) { return per_sample(*p.model, &AnatomicalSample::vertex); },
                              "(S,) int32: the face vertex of each anatomical sample (one per patch that holds it)")
-      .def_property_readonly("sample_weights",
-                             [](const PyModel& p) {
-                               std::vector<double> w;
-                               for (const AnatomicalSample& a : p.model->samples) w.push_back(a.weight);
-                               return vector_array(w);
-                             },
+      .def_property_readonly("sample_weights", [](const PyModel& p) { return per_sample(*p.model, &AnatomicalSample::weight); },
                              "(S,): each sample's a_j, the skin area it stands for in units of unit_area "
                              "(docs/design.md#anatomy-weight)")
       .def_property_readonly("unit_area", [](const PyModel&) { return kAnatomyUnitArea; },

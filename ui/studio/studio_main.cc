@@ -138,10 +138,8 @@ struct Frames {
 };
 
 PanelInfo panel_info(const Workspace& ws, const Frames& frames, long f) {
-  PanelInfo info{ws.backend().description, ws.backend().vulkan != nullptr, false, ws.last_solve(),
-                 frames.ms.empty() ? 0.0 : frames.ms.back(), ws.message(), f};
-  info.previewing = ws.meshes().previewing();
-  return info;
+  return {ws.backend().description, ws.backend().vulkan != nullptr, ws.meshes().previewing(), ws.last_solve(),
+          frames.ms.empty() ? 0.0 : frames.ms.back(), ws.message(), f};
 }
 
 // The frame loop: the panel, then the window's input, each action applied as it comes (so the
