@@ -19,7 +19,7 @@ void main() {
   clear_acc();
   for (uint i = lid; i < info.y; i += LANES) {
     const uint e = info.x + i;
-    const vec4 vm = vertex_mean[cur * V + entry_info[e].x];
+    const vec4 vm = vertex_mean_of(cur * V + entry_info(e).x);
     const vec3 x = load_x(cur, e);
     jacobian(e, x - ps.t, ps.R);
     const float c = vm.w;
@@ -41,7 +41,7 @@ void main() {
     add_weighted(W, projection ? l * (d.x * r0 + d.y * r1) : l * (x - vec3(cs.tx, cs.ty, cs.tz)));
   }
   for (uint j = info.z + lid; j < info.z + info.w; j += LANES) {
-    const uint e = sample_info[j].x;
+    const uint e = sample_info(j).x;
     const vec3 x = load_x(cur, e);
     jacobian(e, x - ps.t, ps.R);
     float d;

@@ -16,7 +16,7 @@ void main() {
   const PatchState pa = load_patch(cur, info.x), pb = load_patch(cur, info.y);
   clear_acc();
   for (uint i = lid; i < info.w; i += LANES) {
-    const uvec2 s = pair_shared[info.z + i];
+    const uvec2 s = pair_shared(info.z + i);
     jacobian(s.y, load_x(cur, s.y) - pb.t, pb.R);
     [[unroll]] for (uint j = 0; j < N; ++j) Qb[j] = Q[j];
     jacobian(s.x, load_x(cur, s.x) - pa.t, pa.R);

@@ -6,9 +6,9 @@
 void vertex(uint v) {
   const uint cur = st.cur;
   vec3 x = vec3(0);
-  for (uint o = owner_offset[v]; o < owner_offset[v + 1u]; ++o) {
-    const uint e = owner_entry[o];
-    x += entry_mean[e].w * load_x(cur, e);
+  for (uint o = owner_offset(v); o < owner_offset(v + 1u); ++o) {
+    const uint e = owner_entry(o);
+    x += entry_mean(e).w * load_x(cur, e);
   }
   face[v].position = vec4(x, 1.0);
 }

@@ -34,18 +34,18 @@ const uint VERTEX_GROUPS = (V + kVertexGroup - 1u) / kVertexGroup;  // workgroup
 
 // The settings block (sp) and the state block (st) are declared in shader_interface.h.
 layout(std430, binding = kBindingPatchInfo) readonly buffer PatchInfo { uvec4 patch_info[]; };  // entry offset, count, sample offset, count
-layout(std430, binding = kBindingEntryMean) readonly buffer EntryMean { vec4 entry_mean[]; };   // U (xyz), blend weight (w)
-layout(std430, binding = kBindingEntryModes) readonly buffer EntryModes { vec4 entry_modes[]; }; // [e * M + m]: D column m (xyz)
-layout(std430, binding = kBindingEntryInfo) readonly buffer EntryInfo { uvec2 entry_info[]; };  // vertex, patch
-layout(std430, binding = kBindingOwnerOffset) readonly buffer OwnerOffset { uint owner_offset[]; }; // V + 1
-layout(std430, binding = kBindingOwnerEntry) readonly buffer OwnerEntry { uint owner_entry[]; };   // entries per vertex
+layout(binding = kTexelEntryMean) uniform samplerBuffer entry_mean_t;    // U (xyz), blend weight (w)
+layout(binding = kTexelEntryModes) uniform samplerBuffer entry_modes_t;  // [e * M + m]: D column m (xyz)
+layout(binding = kTexelEntryInfo) uniform usamplerBuffer entry_info_t;   // vertex, patch
+layout(binding = kTexelOwnerOffset) uniform usamplerBuffer owner_offset_t;  // V + 1
+layout(binding = kTexelOwnerEntry) uniform usamplerBuffer owner_entry_t;    // entries per vertex
 layout(std430, binding = kBindingPairInfo) readonly buffer PairInfo { uvec4 pair_info[]; };      // a < b, shared offset, count
-layout(std430, binding = kBindingPairShared) readonly buffer PairShared { uvec2 pair_shared[]; };  // (entry in a, entry in b)
-layout(std430, binding = kBindingBlockRow) readonly buffer BlockRow { uint block_row[]; };      // K + 1
-layout(std430, binding = kBindingBlockCol) readonly buffer BlockCol { uvec2 block_col[]; };     // (column patch, block index)
-layout(std430, binding = kBindingSampleInfo) readonly buffer SampleInfo { uvec4 sample_info[]; }; // entry, patch
-layout(std430, binding = kBindingSampleData) readonly buffer SampleData { float sample_data[]; };
-layout(std430, binding = kBindingSampleTarget) readonly buffer SampleTarget { vec4 sample_target[]; }; // [2j] bone point (w: E_A factor), [2j+1] bone normal
+layout(binding = kTexelPairShared) uniform usamplerBuffer pair_shared_t;    // (entry in a, entry in b)
+layout(binding = kTexelBlockRow) uniform usamplerBuffer block_row_t;        // K + 1
+layout(binding = kTexelBlockCol) uniform usamplerBuffer block_col_t;        // (column patch, block index)
+layout(binding = kTexelSampleInfo) uniform usamplerBuffer sample_info_t;    // entry, patch
+layout(binding = kTexelSampleData) uniform samplerBuffer sample_data_t;     // S * SD
+layout(binding = kTexelSampleTarget) uniform samplerBuffer sample_target_t; // [2j] bone point (w: E_A factor), [2j+1] bone normal
 layout(std430, binding = kBindingInvVariance) readonly buffer InvVariance { float inv_variance[]; };  // K * M
 layout(std430, binding = kBindingParams) buffer Params { float params[]; };                      // 2 slots * K * PS
 layout(std430, binding = kBindingBlocks) buffer Blocks { float blocks[]; };   // (K + 2P) blocks, N x N row-major; 0..K-1 diagonal
@@ -64,8 +64,23 @@ layout(std430, binding = kBindingVertexTriOffset) readonly buffer VertexTriOffse
 layout(std430, binding = kBindingVertexTri) readonly buffer VertexTri { uint vertex_tri[]; };
 // Per solve: the constraint terms of each patch, [0, K] offsets then (local entry, constraint) pairs.
 layout(std430, binding = kBindingTerms) readonly buffer Terms { uint terms[]; };
-layout(std430, binding = kBindingXs) buffer Xs { float xs[]; };              // 2 slots * E * 3: predictions
+layout(r32f, binding = kImageXs) writeonly uniform imageBuffer xs_out;    // 2 slots * E * 3: predictions
+layout(binding = kTexelXs) uniform samplerBuffer xs_t;                    // the same, read
 layout(std430, binding = kBindingVertexMean) buffer VertexMean { vec4 vertex_mean[]; };  // 2 slots * V: owners' mean, count
+layout(binding = kTexelVertexMean) uniform samplerBuffer vertex_mean_t;   // the same, read
+
+// Reads through the texel views (shader_interface.h: gathers on lavapipe).
+vec4 entry_mean(uint e) { return texelFetch(entry_mean_t, int(e)); }
+uvec2 entry_info(uint e) { return texelFetch(entry_info_t, int(e)).xy; }
+uint owner_offset(uint v) { return texelFetch(owner_offset_t, int(v)).x; }
+uint owner_entry(uint o) { return texelFetch(owner_entry_t, int(o)).x; }
+uvec2 pair_shared(uint i) { return texelFetch(pair_shared_t, int(i)).xy; }
+uint block_row(uint k) { return texelFetch(block_row_t, int(k)).x; }
+uvec2 block_col(uint b) { return texelFetch(block_col_t, int(b)).xy; }
+uvec4 sample_info(uint j) { return texelFetch(sample_info_t, int(j)); }
+float sample_data(uint i) { return texelFetch(sample_data_t, int(i)).x; }
+vec4 sample_target(uint i) { return texelFetch(sample_target_t, int(i)); }
+vec4 vertex_mean_of(uint i) { return texelFetch(vertex_mean_t, int(i)); }
 
 uint param_base(uint slot, uint k) { return (slot * K + k) * PS; }
 
@@ -87,38 +102,38 @@ PatchState load_patch(uint slot, uint k) {
   return s;
 }
 
-vec3 entry_mode(uint e, uint m) { return entry_modes[e * M + m].xyz; }
+vec3 entry_mode(uint e, uint m) { return texelFetch(entry_modes_t, int(e * M + m)).xyz; }
 
 // u = U + D alpha of entry e.
 vec3 shape_of(uint e, PatchState s) {
-  vec3 u = entry_mean[e].xyz;
+  vec3 u = entry_mean(e).xyz;
   for (uint m = 0; m < M; ++m) u += s.alpha[m] * entry_mode(e, m);
   return u;
 }
 
 vec3 load_x(uint slot, uint e) {
   const uint b = (slot * ENTRIES + e) * 3u;
-  return vec3(xs[b], xs[b + 1u], xs[b + 2u]);
+  return vec3(texelFetch(xs_t, int(b)).x, texelFetch(xs_t, int(b + 1u)).x, texelFetch(xs_t, int(b + 2u)).x);
 }
 
-float sample_thickness(uint j) { return sample_data[j * SD]; }
-float sample_dthickness(uint j, uint m) { return sample_data[j * SD + 1u + m]; }
+float sample_thickness(uint j) { return sample_data(j * SD); }
+float sample_dthickness(uint j, uint m) { return sample_data(j * SD + 1u + m); }
 vec3 sample_dpoint(uint j, uint m) {
   uint b = j * SD + 1u + M + 3u * m;
-  return vec3(sample_data[b], sample_data[b + 1u], sample_data[b + 2u]);
+  return vec3(sample_data(b), sample_data(b + 1u), sample_data(b + 2u));
 }
 vec3 sample_dnormal(uint j, uint m) {
   uint b = j * SD + 1u + 4u * M + 3u * m;
-  return vec3(sample_data[b], sample_data[b + 1u], sample_data[b + 2u]);
+  return vec3(sample_data(b), sample_data(b + 1u), sample_data(b + 2u));
 }
 
-float sample_weight(uint j) { return sample_target[2u * j].w; }  // the factor on its E_A weight
+float sample_weight(uint j) { return sample_target(2u * j).w; }  // the factor on its E_A weight
 
 // E_A residual direction for sample j (unweighted): r = x - b - B alpha - d (n + N alpha),
 // d = thickness + d_thickness . alpha; also d and n + N alpha for the Jacobian.
 vec3 anatomy_residual(uint j, PatchState s, vec3 x, out float d, out vec3 nn) {
-  vec3 b = sample_target[2u * j].xyz;
-  nn = sample_target[2u * j + 1u].xyz;
+  vec3 b = sample_target(2u * j).xyz;
+  nn = sample_target(2u * j + 1u).xyz;
   d = sample_thickness(j);
   for (uint m = 0; m < M; ++m) {
     const float a = s.alpha[m];

@@ -5,15 +5,26 @@
 // scalar leaves it; update.comp then applies the step. Each invocation owns rows
 // lid, lid + LANES, ...; r and p are read across invocations (the preconditioner's block, the
 // product), so their updates end with a workgroup barrier.
-// Vectors live in the Cg buffer: x, r, z, p, q, damping (K N each).
+// Vectors live in the Cg buffer: x, r, z, p, q, damping (K N each). Every access to them here
+// goes through its storage texel view, H and Minv (written by earlier dispatches) through
+// their uniform texel views: on lavapipe those are gathers, where storage-buffer loads in this
+// loop would each be a branchy loop over the lanes (shader_interface.h).
 #include "common.glsl"
+
+layout(binding = kTexelBlocks) uniform samplerBuffer blocks_t;
+layout(binding = kTexelMinv) uniform samplerBuffer minv_t;
+layout(r32f, binding = kImageCg) coherent uniform imageBuffer cg_t;
 
 const uint X = 0u, R = KN, Z = 2u * KN, PV = 3u * KN, QV = 4u * KN, DAMP = 5u * KN;
 
-// Buffer writes of this workgroup visible to all its invocations.
+float cg_load(uint i) { return imageLoad(cg_t, int(i)).x; }
+void cg_store(uint i, float v) { imageStore(cg_t, int(i), vec4(v)); }
+float h_entry(uint i) { return texelFetch(blocks_t, int(i)).x; }
+
+// Image writes of this workgroup visible to all its invocations.
 void sync() {
   if (LANES > 1u) {
-    memoryBarrierBuffer();
+    memoryBarrierImage();
     barrier();
   }
 }
@@ -22,7 +33,7 @@ void sync() {
 float precondition(uint row) {
   const uint k = row / N, l = row % N;
   float z = 0.0;
-  for (uint c = 0; c < N; ++c) z += minv[k * NN + l * N + c] * cg[R + k * N + c];
+  for (uint c = 0; c < N; ++c) z += texelFetch(minv_t, int(k * NN + l * N + c)).x * cg_load(R + k * N + c);
   return z;
 }
 
@@ -30,15 +41,15 @@ void main() {
   if (st.done != 0u) return;
   const uint lid = gl_LocalInvocationIndex;
   for (uint row = lid; row < KN; row += LANES) {
-    cg[X + row] = 0.0;
-    cg[R + row] = -gradient[row];
+    cg_store(X + row, 0.0);
+    cg_store(R + row, -gradient[row]);
   }
   sync();
   float rz_part = 0.0, rr_part = 0.0;
   for (uint row = lid; row < KN; row += LANES) {
-    const float z = precondition(row), r = cg[R + row];
-    cg[Z + row] = z;
-    cg[PV + row] = z;
+    const float z = precondition(row), r = cg_load(R + row);
+    cg_store(Z + row, z);
+    cg_store(PV + row, z);
     rz_part += r * z;
     rr_part += r * r;
   }
@@ -51,28 +62,28 @@ void main() {
     float pq_part = 0.0;
     for (uint row = lid; row < KN; row += LANES) {
       const uint k = row / N, l = row % N;
-      float q = cg[DAMP + row] * cg[PV + row];
-      for (uint b = block_row[k]; b < block_row[k + 1u]; ++b) {
-        const uvec2 cb = block_col[b];
+      float q = cg_load(DAMP + row) * cg_load(PV + row);
+      for (uint b = block_row(k); b < block_row(k + 1u); ++b) {
+        const uvec2 cb = block_col(b);
         const uint base = cb.y * NN + l * N, pc = PV + cb.x * N;
-        for (uint c = 0; c < N; ++c) q += blocks[base + c] * cg[pc + c];
+        for (uint c = 0; c < N; ++c) q += h_entry(base + c) * cg_load(pc + c);
       }
-      cg[QV + row] = q;
-      pq_part += cg[PV + row] * q;
+      cg_store(QV + row, q);
+      pq_part += cg_load(PV + row) * q;
     }
     const float pq = workgroup_sum(pq_part);
     if (!(pq > 0.0)) break;  // uniform: every invocation sums the same values
     const float alpha = rz / pq;  // x += alpha p, r -= alpha q
     for (uint row = lid; row < KN; row += LANES) {
-      cg[X + row] += alpha * cg[PV + row];
-      cg[R + row] -= alpha * cg[QV + row];
+      cg_store(X + row, cg_load(X + row) + alpha * cg_load(PV + row));
+      cg_store(R + row, cg_load(R + row) - alpha * cg_load(QV + row));
     }
     sync();
     rz_part = 0.0;
     rr_part = 0.0;
     for (uint row = lid; row < KN; row += LANES) {
-      const float z = precondition(row), r = cg[R + row];
-      cg[Z + row] = z;
+      const float z = precondition(row), r = cg_load(R + row);
+      cg_store(Z + row, z);
       rz_part += r * z;
       rr_part += r * r;
     }
@@ -80,7 +91,7 @@ void main() {
     rr = workgroup_sum(rr_part);
     const float beta = rz_next / rz;  // p = z + beta p
     rz = rz_next;
-    for (uint row = lid; row < KN; row += LANES) cg[PV + row] = cg[Z + row] + beta * cg[PV + row];
+    for (uint row = lid; row < KN; row += LANES) cg_store(PV + row, cg_load(Z + row) + beta * cg_load(PV + row));
     sync();
     ++it;
   }

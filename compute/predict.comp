@@ -20,13 +20,13 @@ void main() {
     const uint e = info.x + i;
     const vec3 x = ps.R * shape_of(e, ps) + ps.t;
     const uint b = (slot * ENTRIES + e) * 3u;
-    xs[b] = x.x;
-    xs[b + 1u] = x.y;
-    xs[b + 2u] = x.z;
+    imageStore(xs_out, int(b), vec4(x.x));
+    imageStore(xs_out, int(b + 1u), vec4(x.y));
+    imageStore(xs_out, int(b + 2u), vec4(x.z));
   }
   float en = 0.0;
   for (uint j = info.z + lid; j < info.z + info.w; j += LANES) {
-    const vec3 x = ps.R * shape_of(sample_info[j].x, ps) + ps.t;
+    const vec3 x = ps.R * shape_of(sample_info(j).x, ps) + ps.t;
     float d;
     vec3 nn;
     const vec3 r = anatomy_residual(j, ps, x, d, nn);

@@ -93,6 +93,31 @@ FS_CONST(kBindingXs, 28u);
 FS_CONST(kBindingVertexMean, 29u);
 FS_CONST(kBindingCount, 30u);
 
+// Texel-buffer views of some of those buffers, bound after them: the same memory, read through
+// the texture path. On lavapipe a storage-buffer load inside a loop or branch is a loop over
+// the SIMD lanes with a branch per lane and component, a texel fetch one gather: the PCG's
+// iteration ran 2.7x faster through these (docs/performance.md). A kernel reads through a
+// uniform view only what no invocation of its own dispatch writes; the PCG reads and writes its
+// vectors through the storage view and nothing else.
+FS_CONST(kTexelBlocks, 30u);        // uniform, R32F: blocks (H)
+FS_CONST(kTexelMinv, 31u);          // uniform, R32F: minv
+FS_CONST(kImageCg, 32u);            // storage, R32F: cg
+FS_CONST(kTexelEntryMean, 33u);     // uniform, RGBA32F
+FS_CONST(kTexelEntryModes, 34u);    // uniform, RGBA32F
+FS_CONST(kTexelEntryInfo, 35u);     // uniform, RG32UI
+FS_CONST(kTexelOwnerOffset, 36u);   // uniform, R32UI
+FS_CONST(kTexelOwnerEntry, 37u);    // uniform, R32UI
+FS_CONST(kTexelPairShared, 38u);    // uniform, RG32UI
+FS_CONST(kTexelBlockRow, 39u);      // uniform, R32UI
+FS_CONST(kTexelBlockCol, 40u);      // uniform, RG32UI
+FS_CONST(kTexelSampleInfo, 41u);    // uniform, RGBA32UI
+FS_CONST(kTexelSampleData, 42u);    // uniform, R32F
+FS_CONST(kTexelSampleTarget, 43u);  // uniform, RGBA32F
+FS_CONST(kTexelXs, 44u);            // uniform, R32F: xs, read (by all but predict)
+FS_CONST(kImageXs, 45u);            // storage, R32F: xs, written (by predict)
+FS_CONST(kTexelVertexMean, 46u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
+FS_CONST(kDescriptorCount, 47u);
+
 // What the host writes per solve (128 bytes): the energy weights, the stopping rules and the
 // Levenberg schedule (docs/design.md#levenberg): mu starts at lm_initial_mu; an accepted step
 // sets mu = max(mu / lm_decrease, lm_min_mu), a rejected one mu *= lm_increase, and

@@ -59,9 +59,39 @@ uint32_t subgroup_size(VkPhysicalDevice device) {
 
 const char* kernel_name(Kernel kernel) { return kNames[kernel]; }
 
+const std::vector<TexelView>& texel_views() {
+  using namespace gpu;
+  static const std::vector<TexelView> views = {
+      {kTexelBlocks, kBindingBlocks, VK_FORMAT_R32_SFLOAT, false},
+      {kTexelMinv, kBindingMinv, VK_FORMAT_R32_SFLOAT, false},
+      {kImageCg, kBindingCg, VK_FORMAT_R32_SFLOAT, true},
+      {kTexelEntryMean, kBindingEntryMean, VK_FORMAT_R32G32B32A32_SFLOAT, false},
+      {kTexelEntryModes, kBindingEntryModes, VK_FORMAT_R32G32B32A32_SFLOAT, false},
+      {kTexelEntryInfo, kBindingEntryInfo, VK_FORMAT_R32G32_UINT, false},
+      {kTexelOwnerOffset, kBindingOwnerOffset, VK_FORMAT_R32_UINT, false},
+      {kTexelOwnerEntry, kBindingOwnerEntry, VK_FORMAT_R32_UINT, false},
+      {kTexelPairShared, kBindingPairShared, VK_FORMAT_R32G32_UINT, false},
+      {kTexelBlockRow, kBindingBlockRow, VK_FORMAT_R32_UINT, false},
+      {kTexelBlockCol, kBindingBlockCol, VK_FORMAT_R32G32_UINT, false},
+      {kTexelSampleInfo, kBindingSampleInfo, VK_FORMAT_R32G32B32A32_UINT, false},
+      {kTexelSampleData, kBindingSampleData, VK_FORMAT_R32_SFLOAT, false},
+      {kTexelSampleTarget, kBindingSampleTarget, VK_FORMAT_R32G32B32A32_SFLOAT, false},
+      {kTexelXs, kBindingXs, VK_FORMAT_R32_SFLOAT, false},
+      {kImageXs, kBindingXs, VK_FORMAT_R32_SFLOAT, true},
+      {kTexelVertexMean, kBindingVertexMean, VK_FORMAT_R32G32B32A32_SFLOAT, false},
+  };
+  return views;
+}
+
 Result<SolverKernels> create_solver_kernels(VulkanContext* context, const DeviceLayout& L, int lanes_option) {
   SolverKernels out;
-  auto set = KernelSet::create(context->device(), gpu::kBindingCount, 16);
+  std::vector<VkDescriptorType> types(gpu::kBindingCount, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
+  for (const TexelView& v : texel_views()) {
+    if (v.binding != types.size()) return fail("vulkan solver: the texel views are not numbered in order");
+    types.push_back(v.storage ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER : VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
+  }
+  if (types.size() != gpu::kDescriptorCount) return fail("vulkan solver: a texel view is missing");
+  auto set = KernelSet::create(context->device(), types, 16);
   if (!set) return set;
   out.set = std::move(*set);
   const uint32_t subgroup = subgroup_size(context->physical_device());

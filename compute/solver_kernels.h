@@ -1,10 +1,12 @@
 // The solver's compute pipelines (docs/design.md#vulkan): one per kernel of compute/*.comp,
 // specialized for the model's sizes and the device's workgroup shape, all on one descriptor
-// set (binding i = buffer i, gpu::kBinding*) and a 4-byte push constant.
+// set (binding i = buffer i, gpu::kBinding*, then the texel-buffer views, gpu::kTexel* and
+// gpu::kImage*) and a 4-byte push constant.
 #pragma once
 
 #include <array>
 #include <memory>
+#include <vector>
 
 #include "device_layout.h"
 #include "vulkan/kernel_set.h"
@@ -24,6 +26,16 @@ struct SolverKernels {
   std::array<int, kKernelCount> index{};  // per Kernel: its pipeline in `set`
   VkPipeline pipeline(Kernel k) const { return set->pipeline(index[k]); }
 };
+
+// A texel-buffer view of the set: its binding, the storage-buffer binding whose buffer it
+// views, the texel format, and whether kernels also write through it (a storage texel buffer).
+struct TexelView {
+  uint32_t binding, buffer;
+  VkFormat format;
+  bool storage;
+};
+// Every view, in binding order from gpu::kBindingCount to gpu::kDescriptorCount - 1.
+const std::vector<TexelView>& texel_views();
 
 // `lanes`: invocations per workgroup, 0 for the device's choice (VulkanSolverOptions::lanes).
 // Fails on a device whose workgroups cannot hold one invocation per patch.

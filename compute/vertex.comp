@@ -14,14 +14,14 @@ void main() {
   for (uint t = lid; t < kVertexGroup; t += LANES) {
     const uint v = min(gl_WorkGroupID.x * kVertexGroup + t, V - 1u);
     const bool valid = gl_WorkGroupID.x * kVertexGroup + t < V;
-    const uint o0 = owner_offset[v], o1 = owner_offset[v + 1u];
+    const uint o0 = owner_offset(v), o1 = owner_offset(v + 1u);
     vec3 mean = vec3(0);
-    for (uint o = o0; o < o1; ++o) mean += load_x(slot, owner_entry[o]);
+    for (uint o = o0; o < o1; ++o) mean += load_x(slot, owner_entry(o));
     const float c = float(o1 - o0);
     mean /= max(c, 1.0);
     float s = 0.0;
     for (uint o = o0; o < o1; ++o) {
-      const vec3 d = load_x(slot, owner_entry[o]) - mean;
+      const vec3 d = load_x(slot, owner_entry(o)) - mean;
       s += dot(d, d);
     }
     if (valid) vertex_mean[slot * V + v] = vec4(mean, c);

@@ -64,8 +64,12 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   return s;
 }
 
-// A storage buffer (also a copy source and destination) at `binding`, bound in the set.
+// A storage buffer (also a copy source and destination, and a texel buffer where a view of it
+// is one) at `binding`, bound in the set.
 Status VulkanSolver::make_buffer(uint32_t binding, VkDeviceSize bytes, MemoryUse use, VkBufferUsageFlags extra) {
+  for (const TexelView& v : texel_views())
+    if (v.buffer == binding)
+      extra |= v.storage ? VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT : VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
   auto buf = context_->create_buffer(
       bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | extra,
       use);
@@ -134,6 +138,14 @@ Status VulkanSolver::create_buffers() {
     if (auto st = make_buffer(a.binding, a.bytes, a.use, a.extra); !st) return st;
   for (const Buffer& b : buffers_)
     if (!b.handle()) return fail("vulkan solver: a binding has no buffer");  // a binding left out above
+  // The views of buffers that keep their size (a view of a buffer that grows would need
+  // making again).
+  for (const TexelView& v : texel_views()) {
+    auto view = context_->create_buffer_view(buffers_[v.buffer], v.format, v.storage);
+    if (!view) return view;
+    views_.push_back(std::move(*view));
+    kernels_->set->bind(v.binding, views_.back().handle());
+  }
   const State zero{};
   if (auto st = transfer_->write(buffers_[kBindingState], 0, &zero, sizeof(zero)); !st) return st;
   uploaded_->constraint_capacity = kInitialConstraints;

@@ -137,6 +137,7 @@ class VulkanSolver : public Solver {
   std::unique_ptr<Transfer> transfer_;
   std::unique_ptr<CommandProgram> program_;
   std::vector<Buffer> buffers_;            // per binding (gpu::kBinding*)
+  std::vector<BufferView> views_;          // per texel view (texel_views()), after the buffers they view
   Buffer rest_params_;                     // K x PS floats, the source of reset_to_rest
   std::unique_ptr<UploadedInputs> uploaded_;  // what the device holds of the per-solve inputs
   std::vector<PatchParams> params_cache_;  // the device's parameters, when known

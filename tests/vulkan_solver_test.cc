@@ -612,5 +612,25 @@ TEST(VulkanContextTest, AdoptRefusesMissingHandlesAndPicksDevicesByName) {
   EXPECT_FALSE((*first)->device_name().empty());
 }
 
+TEST(VulkanContextTest, BufferViewsCoverTheirBufferAndRefuseFormatsOutsideTheirSet) {
+  ContextOptions co;
+  co.validation = true;
+  auto c = VulkanContext::create(co);
+  ASSERT_TRUE(c.ok()) << c.error();
+  VulkanContext& ctx = **c;
+  auto buf = ctx.create_buffer(64 * 16, VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT,
+                               MemoryUse::kDevice);
+  ASSERT_TRUE(buf.ok()) << buf.error();
+  for (VkFormat f : {VK_FORMAT_R32_SFLOAT, VK_FORMAT_R32G32_UINT, VK_FORMAT_R32G32B32A32_SFLOAT}) {
+    auto view = ctx.create_buffer_view(*buf, f, f == VK_FORMAT_R32_SFLOAT);
+    ASSERT_TRUE(view.ok()) << view.error();
+    EXPECT_NE(view->handle(), VkBufferView(VK_NULL_HANDLE));
+  }
+  auto bad = ctx.create_buffer_view(*buf, VK_FORMAT_R8_UNORM, false);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("unsupported format"), std::string::npos) << bad.error();
+  EXPECT_EQ(ctx.validation_messages(), 0) << ctx.last_validation_message();
+}
+
 }  // namespace
 }  // namespace facesculpt

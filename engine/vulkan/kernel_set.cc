@@ -2,15 +2,26 @@
 
 #include "vulkan/vulkan_context.h"
 
+#include <algorithm>
+
 namespace facesculpt {
 
-Result<std::unique_ptr<KernelSet>> KernelSet::create(VkDevice device, uint32_t bindings, uint32_t push_bytes) {
+Result<std::unique_ptr<KernelSet>> KernelSet::create(VkDevice device, const std::vector<VkDescriptorType>& types,
+                                                     uint32_t push_bytes) {
   std::unique_ptr<KernelSet> k(new KernelSet());
   k->device_ = device;
-  k->bindings_ = bindings;
+  k->types_ = types;
+  const uint32_t bindings = static_cast<uint32_t>(types.size());
   std::vector<VkDescriptorSetLayoutBinding> b(bindings);
-  for (uint32_t i = 0; i < bindings; ++i)
-    b[i] = {i, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+  std::vector<VkDescriptorPoolSize> sizes;
+  for (uint32_t i = 0; i < bindings; ++i) {
+    b[i] = {i, types[i], 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
+    auto same = [&](const VkDescriptorPoolSize& s) { return s.type == types[i]; };
+    if (auto it = std::find_if(sizes.begin(), sizes.end(), same); it != sizes.end())
+      ++it->descriptorCount;
+    else
+      sizes.push_back({types[i], 1});
+  }
   VkDescriptorSetLayoutCreateInfo lci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   lci.bindingCount = bindings;
   lci.pBindings = b.data();
@@ -24,11 +35,10 @@ Result<std::unique_ptr<KernelSet>> KernelSet::create(VkDevice device, uint32_t b
   pci.pPushConstantRanges = &range;
   if (VkResult r = vkCreatePipelineLayout(device, &pci, nullptr, &k->layout_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreatePipelineLayout", r);
-  VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, bindings};
   VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dpi.maxSets = 1;
-  dpi.poolSizeCount = 1;
-  dpi.pPoolSizes = &size;
+  dpi.poolSizeCount = static_cast<uint32_t>(sizes.size());
+  dpi.pPoolSizes = sizes.data();
   if (VkResult r = vkCreateDescriptorPool(device, &dpi, nullptr, &k->pool_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateDescriptorPool", r);
   VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
@@ -82,6 +92,16 @@ void KernelSet::bind(uint32_t binding, VkBuffer buffer) {
   w.descriptorCount = 1;
   w.descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
   w.pBufferInfo = &info;
+  vkUpdateDescriptorSets(device_, 1, &w, 0, nullptr);
+}
+
+void KernelSet::bind(uint32_t binding, VkBufferView view) {
+  VkWriteDescriptorSet w{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+  w.dstSet = set_;
+  w.dstBinding = binding;
+  w.descriptorCount = 1;
+  w.descriptorType = types_[binding];
+  w.pTexelBufferView = &view;
   vkUpdateDescriptorSets(device_, 1, &w, 0, nullptr);
 }
 

@@ -1,6 +1,6 @@
-// Compute pipelines that share one descriptor set of storage buffers and one push-constant
-// range: the solver's kernels all see the same buffers (binding i is buffer i in every
-// shader), so a recorded command buffer binds one set once.
+// Compute pipelines that share one descriptor set (storage buffers and texel-buffer views) and
+// one push-constant range: the solver's kernels all see the same buffers (binding i is the same
+// descriptor in every shader), so a recorded command buffer binds one set once.
 #pragma once
 
 #include "vulkan/vulkan_api.h"
@@ -15,8 +15,10 @@ namespace facesculpt {
 
 class KernelSet {
  public:
-  // `bindings` storage buffers at bindings 0..bindings-1; `push_bytes` of push constants.
-  static Result<std::unique_ptr<KernelSet>> create(VkDevice device, uint32_t bindings, uint32_t push_bytes);
+  // Binding i of type types[i] (VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, _UNIFORM_TEXEL_BUFFER or
+  // _STORAGE_TEXEL_BUFFER); `push_bytes` of push constants.
+  static Result<std::unique_ptr<KernelSet>> create(VkDevice device, const std::vector<VkDescriptorType>& types,
+                                                   uint32_t push_bytes);
   ~KernelSet();
   KernelSet(const KernelSet&) = delete;
   KernelSet& operator=(const KernelSet&) = delete;
@@ -24,9 +26,10 @@ class KernelSet {
   // A compute pipeline from SPIR-V `words` with specialization constants 0..n-1 = `spec`
   // (32-bit each). Returns the kernel's index.
   Result<int> add(const std::string& name, const std::vector<uint32_t>& words, const std::vector<uint32_t>& spec);
-  // Points binding `binding` at `buffer` (whole range). Invalidates recorded command buffers
-  // that use the set, as Vulkan says.
+  // Points storage-buffer binding `binding` at `buffer` (whole range), or a texel-buffer
+  // binding at `view`. Invalidates recorded command buffers that use the set, as Vulkan says.
   void bind(uint32_t binding, VkBuffer buffer);
+  void bind(uint32_t binding, VkBufferView view);
 
   VkPipeline pipeline(int kernel) const { return pipelines_[kernel]; }
   const std::string& name(int kernel) const { return names_[kernel]; }
@@ -37,7 +40,7 @@ class KernelSet {
  private:
   KernelSet() = default;
   VkDevice device_ = VK_NULL_HANDLE;
-  uint32_t bindings_ = 0;
+  std::vector<VkDescriptorType> types_;
   VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
   VkPipelineLayout layout_ = VK_NULL_HANDLE;
   VkDescriptorPool pool_ = VK_NULL_HANDLE;

@@ -58,6 +58,21 @@ void Buffer::reset() {
   counters_ = nullptr;
 }
 
+BufferView& BufferView::operator=(BufferView&& o) noexcept {
+  if (this != &o) {
+    reset();
+    std::swap(device_, o.device_);
+    std::swap(view_, o.view_);
+  }
+  return *this;
+}
+
+void BufferView::reset() {
+  if (view_) vkDestroyBufferView(device_, view_, nullptr);
+  device_ = VK_NULL_HANDLE;
+  view_ = VK_NULL_HANDLE;
+}
+
 Status Buffer::check_range(const char* what, VkDeviceSize offset, VkDeviceSize bytes) const {
   if (!mapped_) return fail(std::string("vulkan: ") + what + " of a buffer that is not host-visible");
   if (offset > size_ || bytes > size_ - offset)
@@ -99,7 +114,8 @@ std::string VulkanContext::last_validation_message() const {
 
 namespace {
 
-// What the solver's kernels need: Vulkan 1.1 subgroup arithmetic in compute shaders.
+// What the solver's kernels need: Vulkan 1.1 subgroup arithmetic in compute shaders, and the
+// descriptors of their one set.
 std::string unsuitable(VkPhysicalDevice pd) {
   VkPhysicalDeviceProperties p;
   vkGetPhysicalDeviceProperties(pd, &p);
@@ -112,6 +128,9 @@ std::string unsuitable(VkPhysicalDevice pd) {
       !(sg.supportedOperations & VK_SUBGROUP_FEATURE_ARITHMETIC_BIT) || sg.subgroupSize < 4)
     return "subgroup arithmetic in compute shaders (subgroup size >= 4) is required";
   if (p.limits.maxPerStageDescriptorStorageBuffers < 32) return "32 storage buffers per stage are required";
+  // The texel-buffer views (Vulkan guarantees 16 and 4).
+  if (p.limits.maxPerStageDescriptorSampledImages < 16) return "16 uniform texel buffers per stage are required";
+  if (p.limits.maxPerStageDescriptorStorageImages < 4) return "4 storage texel buffers per stage are required";
   return "";
 }
 
@@ -364,6 +383,48 @@ Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlag
       return vk_fail("vulkan: vkMapMemory", r);
   ++buffers_created_;
   return b;
+}
+
+namespace {
+
+// Bytes per texel of the 32-bit-component formats the views use; 0 for any other.
+VkDeviceSize texel_bytes(VkFormat format) {
+  switch (format) {
+    case VK_FORMAT_R32_SFLOAT:
+    case VK_FORMAT_R32_UINT: return 4;
+    case VK_FORMAT_R32G32_SFLOAT:
+    case VK_FORMAT_R32G32_UINT: return 8;
+    case VK_FORMAT_R32G32B32A32_SFLOAT:
+    case VK_FORMAT_R32G32B32A32_UINT: return 16;
+    default: return 0;
+  }
+}
+
+}  // namespace
+
+Result<BufferView> VulkanContext::create_buffer_view(const Buffer& buffer, VkFormat format, bool storage) {
+  const VkDeviceSize bytes = texel_bytes(format);
+  if (bytes == 0) return fail("vulkan: a buffer view of an unsupported format (" + std::to_string(format) + ")");
+  VkFormatProperties fp;
+  vkGetPhysicalDeviceFormatProperties(physical_, format, &fp);
+  const VkFormatFeatureFlags need =
+      storage ? VK_FORMAT_FEATURE_STORAGE_TEXEL_BUFFER_BIT : VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT;
+  if (!(fp.bufferFeatures & need))
+    return fail(std::string("vulkan: this device cannot read format ") + std::to_string(format) + " as a " +
+                (storage ? "storage" : "uniform") + " texel buffer");
+  const VkDeviceSize texels = buffer.size() / bytes;
+  if (texels > properties_.limits.maxTexelBufferElements)
+    return fail("vulkan: a texel buffer of " + std::to_string(texels) + " texels; this device allows at most " +
+                std::to_string(properties_.limits.maxTexelBufferElements) + " (maxTexelBufferElements)");
+  VkBufferViewCreateInfo vi{VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO};
+  vi.buffer = buffer.handle();
+  vi.format = format;
+  vi.range = texels * bytes;
+  BufferView v;
+  v.device_ = device_;
+  if (VkResult r = vkCreateBufferView(device_, &vi, nullptr, &v.view_); r != VK_SUCCESS)
+    return vk_fail("vulkan: vkCreateBufferView", r);
+  return v;
 }
 
 }  // namespace facesculpt

@@ -73,6 +73,23 @@ class Buffer {
   void* mapped_ = nullptr;
 };
 
+// A texel-buffer view of a whole Buffer (VK_FORMAT_R32_*, one texel per 4 to 16 bytes); move-only.
+// Kernels read through it where a storage-buffer load would cost more (compute/README.md).
+class BufferView {
+ public:
+  BufferView() = default;
+  BufferView(BufferView&& o) noexcept { *this = std::move(o); }
+  BufferView& operator=(BufferView&& o) noexcept;
+  ~BufferView() { reset(); }
+  void reset();
+  VkBufferView handle() const { return view_; }
+
+ private:
+  friend class VulkanContext;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkBufferView view_ = VK_NULL_HANDLE;
+};
+
 class VulkanContext {
  public:
   // Creates an instance (with validation on request), picks a physical device with a compute
@@ -114,6 +131,11 @@ class VulkanContext {
   // A buffer of `size` bytes; host-visible ones stay mapped for their lifetime.
   Result<Buffer> create_buffer(VkDeviceSize size, VkBufferUsageFlags usage, MemoryUse use);
   uint64_t buffers_created() const { return buffers_created_; }
+  // A view of all of `buffer` as texels of `format` (a 32-bit-per-component format), for a
+  // uniform texel buffer or, with `storage`, a storage texel buffer. Fails, naming the limit,
+  // where the device does not support the format so or the buffer holds more texels than
+  // maxTexelBufferElements.
+  Result<BufferView> create_buffer_view(const Buffer& buffer, VkFormat format, bool storage);
   // What the host has written into and read from this context's buffers so far.
   HostTraffic host_traffic() const;
   // A memory type allowed by `type_bits` with all of `want`, or -1.
