@@ -2,7 +2,8 @@
 // Gauss-Newton normal equations at the current parameters, diagonal part: one workgroup per
 // patch k writes its N x N block of H = J^T J and its part of g = J^T r, from
 //   its vertices' overlap pairs: c owners of a vertex with mean m give
-//     H += w_O (c - 1) P^T P,  g += w_O c P^T (x - m);
+//     H += w_O (c - 1) P^T P  (summed through the patch's moments: add_overlap_block),
+//     g += w_O c P^T (x - m)  (a pass over its vertices: only this needs the means);
 //   the position / projection constraints on its vertices, its anatomical samples, and its
 //   Tikhonov term (diagonal). P = [-[R u]x, I, R D] for R <- exp([dtheta]x) R.
 // The neighbour blocks are assemble_pairs.comp; each block has one owner, so no atomics.
@@ -20,10 +21,16 @@ void main() {
   for (uint i = lid; i < info.y; i += LANES) {
     const uint e = info.x + i;
     const vec4 vm = vertex_mean_of(cur * V + entry_info(e).x);
-    const vec3 x = load_x(cur, e);
-    jacobian(e, x - ps.t, ps.R);
+    const vec3 x = load_x(cur, e), y = x - ps.t;
     const float c = vm.w;
-    add_isotropic(c >= 2.0 ? wo * (c - 1.0) : 0.0, c >= 2.0 ? wo * c * (x - vm.xyz) : vec3(0));
+    const vec3 r = c >= 2.0 ? wo * c * (x - vm.xyz) : vec3(0);
+    // g += P^T r: (e_c x y).r = (y x r)_c, r, (R D_m).r
+    const vec3 yr = cross(y, r), rl = transpose(ps.R) * r;
+    [[unroll]] for (uint j = 0; j < 3u; ++j) {
+      acc[NN + j] += yr[j];
+      acc[NN + 3u + j] += r[j];
+    }
+    for (uint m = 0; m < M; ++m) acc[NN + 6u + m] += dot(entry_mode(e, m), rl);
   }
   const uint t0 = terms[k], t1 = terms[k + 1u];
   for (uint q = t0 + lid; q < t1; q += LANES) {
@@ -55,6 +62,7 @@ void main() {
   }
   reduce_acc();
   if (lid != 0u) return;
+  add_overlap_block(k, ps, ps, wo);
   const uint base = k * NN;
   for (uint r = 0; r < N; ++r) {
     const float tik = r >= 6u ? sp.w_tikhonov * inv_variance[k * M + r - 6u] : 0.0;  // r = sqrt(w_T / var) alpha

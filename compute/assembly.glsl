@@ -53,3 +53,69 @@ void reduce_acc() {
       acc[i] = t;
     }
 }
+
+// The overlap's block between patches a and b, rows a's unknowns and columns b's, from moment
+// record `rec` (device_layout.h: X_ij, ga, gb, n over the record's vertex pairs with weights s):
+//   acc += scale sum s P_a^T P_b,   P = [-[y]x, I, R D], y = R u, u = sum_i beta_i w^i.
+// Every sum is a contraction of the moments with the parameters: with B_ij = R_b X_ij R_a^T,
+//   sum y_b y_a^T = S = sum_ij beta_b,i beta_a,j B_ij
+//   rot-rot   (tr S) I - S                         (-[y_a]x)^T(-[y_b]x) = (y_a.y_b) I - y_b y_a^T
+//   rot-trans (e_c x Y_a)_d,  trans-rot (e_c x Y_b)_d,  Y = R sum_i beta_i g_i;  trans-trans n I
+//   rot-mode n   sum_j beta_a,j axial(B_(n+1)j)   (e_c x y_a).(R_b D_bn) = e_c.(y_a x R_b D_bn)
+//   mode m-rot  -sum_i beta_b,i axial(B_i(m+1))
+//   trans-mode n (R_b gb_(n+1)),  mode m-trans (R_a ga_(m+1)),  mode m-mode n tr B_(n+1)(m+1)
+// where axial(A) is the vector v with v x . = A - A^T over 2 (sum y x z = axial(sum z y^T)).
+// A few hundred loads per record instead of N^2 products per vertex (docs/design.md#vulkan).
+float moment(uint i) { return texelFetch(moments_t, int(i)).x; }
+vec3 moment3(uint i) { return vec3(moment(i), moment(i + 1u), moment(i + 2u)); }
+vec3 axial(mat3 A) { return vec3(A[1][2] - A[2][1], A[2][0] - A[0][2], A[0][1] - A[1][0]); }  // A[col][row]
+
+void add_overlap_block(uint rec, PatchState a, PatchState b, float scale) {
+  const uint L = M + 1u, MS = 9u * L * L + 6u * L + 1u;
+  const uint base = rec * MS, GA = base + 9u * L * L, GB = GA + 3u * L;
+  const mat3 RaT = transpose(a.R);
+  mat3 S = mat3(0);
+  [[unroll]] for (uint i = 0; i < L; ++i) {
+    const float bi = i == 0u ? 1.0 : b.alpha[i - 1u];
+    [[unroll]] for (uint j = 0; j < L; ++j) {
+      const float aj = j == 0u ? 1.0 : a.alpha[j - 1u];
+      const uint x = base + 9u * (i * L + j);
+      mat3 X;  // X[col][row]
+      [[unroll]] for (uint r = 0; r < 3u; ++r)
+        [[unroll]] for (uint c = 0; c < 3u; ++c) X[c][r] = moment(x + 3u * r + c);
+      const mat3 B = b.R * X * RaT;
+      S += (bi * aj) * B;
+      const vec3 ax = axial(B);
+      if (i > 0u)
+        [[unroll]] for (uint c = 0; c < 3u; ++c) acc[c * N + 5u + i] += scale * aj * ax[c];
+      if (j > 0u)
+        [[unroll]] for (uint d = 0; d < 3u; ++d) acc[(5u + j) * N + d] -= scale * bi * ax[d];
+      if (i > 0u && j > 0u) acc[(5u + j) * N + 5u + i] += scale * (B[0][0] + B[1][1] + B[2][2]);
+    }
+  }
+  vec3 ua = vec3(0), ub = vec3(0);
+  [[unroll]] for (uint i = 0; i < L; ++i) {
+    const vec3 ga = moment3(GA + 3u * i), gb = moment3(GB + 3u * i);
+    ua += (i == 0u ? 1.0 : a.alpha[i - 1u]) * ga;
+    ub += (i == 0u ? 1.0 : b.alpha[i - 1u]) * gb;
+    if (i > 0u) {
+      const vec3 ta = a.R * ga, tb = b.R * gb;
+      [[unroll]] for (uint c = 0; c < 3u; ++c) {
+        acc[(3u + c) * N + 5u + i] += scale * tb[c];  // trans-mode
+        acc[(5u + i) * N + 3u + c] += scale * ta[c];  // mode-trans
+      }
+    }
+  }
+  const vec3 Ya = a.R * ua, Yb = b.R * ub;
+  const float n = moment(GB + 3u * L), trS = S[0][0] + S[1][1] + S[2][2];
+  [[unroll]] for (uint c = 0; c < 3u; ++c) {
+    const vec3 ec = vec3(c == 0u, c == 1u, c == 2u);
+    const vec3 ra = cross(ec, Ya), rb = cross(ec, Yb);
+    [[unroll]] for (uint d = 0; d < 3u; ++d) {
+      acc[c * N + d] += scale * ((c == d ? trS : 0.0) - S[d][c]);  // S[d][c]: row c, column d
+      acc[c * N + 3u + d] += scale * ra[d];
+      acc[(3u + d) * N + c] += scale * rb[d];
+    }
+    acc[(3u + c) * N + 3u + c] += scale * n;
+  }
+}

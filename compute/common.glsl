@@ -68,6 +68,7 @@ layout(r32f, binding = kImageXs) writeonly uniform imageBuffer xs_out;    // 2 s
 layout(binding = kTexelXs) uniform samplerBuffer xs_t;                    // the same, read
 layout(std430, binding = kBindingVertexMean) buffer VertexMean { vec4 vertex_mean[]; };  // 2 slots * V: owners' mean, count
 layout(binding = kTexelVertexMean) uniform samplerBuffer vertex_mean_t;   // the same, read
+layout(binding = kTexelMoments) uniform samplerBuffer moments_t;         // (K + P) x MS: device_layout.h
 
 // Reads through the texel views (shader_interface.h: gathers on lavapipe).
 vec4 entry_mean(uint e) { return texelFetch(entry_mean_t, int(e)); }

@@ -1,5 +1,7 @@
 #include "device_layout.h"
 
+#include <Eigen/Core>
+
 #include <algorithm>
 #include <string>
 #include <utility>
@@ -134,6 +136,54 @@ void pack_triangles(const Model& model, DeviceLayout* L) {
 
 }  // namespace
 
+uint32_t DeviceLayout::moment_size() const {
+  const uint32_t l = M + 1;
+  return 9 * l * l + 6 * l + 1;
+}
+
+std::vector<float> overlap_moments(const DeviceLayout& L) {
+  const uint32_t l = L.M + 1, MS = L.moment_size();
+  std::vector<float> out(size_t(L.K + L.P) * MS);
+  // w^i at entry e
+  auto w = [&](uint32_t e, uint32_t i) {
+    const float* f = i == 0 ? &L.entry_mean[4 * size_t(e)] : &L.entry_modes[(size_t(e) * L.M + i - 1) * 4];
+    return Eigen::Vector3d(f[0], f[1], f[2]);
+  };
+  std::vector<double> acc(MS);
+  auto add = [&](uint32_t ea, uint32_t eb, double s) {
+    for (uint32_t i = 0; i < l; ++i) {
+      const Eigen::Vector3d wb = w(eb, i);
+      for (uint32_t j = 0; j < l; ++j) {
+        const Eigen::Vector3d wa = w(ea, j);
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) acc[9 * (i * l + j) + 3 * r + c] += s * wb[r] * wa[c];
+      }
+      for (int r = 0; r < 3; ++r) {
+        acc[9 * l * l + 3 * i + r] += s * w(ea, i)[r];
+        acc[9 * l * l + 3 * l + 3 * i + r] += s * wb[r];
+      }
+    }
+    acc[MS - 1] += s;
+  };
+  auto store = [&](uint32_t record) {
+    std::copy(acc.begin(), acc.end(), out.begin() + size_t(record) * MS);
+    std::fill(acc.begin(), acc.end(), 0.0);
+  };
+  for (uint32_t k = 0; k < L.K; ++k) {
+    for (uint32_t e = L.patch_info[4 * k]; e < L.patch_info[4 * k] + L.patch_info[4 * k + 1]; ++e) {
+      const uint32_t c = L.owner_count(L.entry_info[2 * e]);
+      if (c >= 2) add(e, e, double(c - 1));
+    }
+    store(k);
+  }
+  for (uint32_t p = 0; p < L.P; ++p) {
+    const uint32_t first = L.pair_info[4 * p + 2], count = L.pair_info[4 * p + 3];
+    for (uint32_t i = first; i < first + count; ++i) add(L.pair_shared[2 * i], L.pair_shared[2 * i + 1], 1.0);
+    store(L.K + p);
+  }
+  return out;
+}
+
 uint32_t DeviceLayout::vertex_groups() const { return (V + gpu::kVertexGroup - 1) / gpu::kVertexGroup; }
 uint32_t DeviceLayout::partial_count() const { return K + vertex_groups(); }
 
@@ -154,6 +204,7 @@ Result<DeviceLayout> make_device_layout(const Model& model) {
   pack_pairs(model, &L);
   pack_samples(model, &L);
   pack_triangles(model, &L);
+  L.overlap_moments = overlap_moments(L);
   return L;
 }
 

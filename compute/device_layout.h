@@ -37,6 +37,9 @@ struct DeviceLayout {
   std::vector<uint32_t> triangles;      // T x 4: a, b, c, 0
   std::vector<uint32_t> vertex_tri_offset;  // V + 1
   std::vector<uint32_t> vertex_tri;     // 3T: the triangles around each vertex
+  // The overlap term's moments (overlap_moments): (K + P) x MS(), patch k's at k (its own
+  // vertices, each weighing its owners - 1), pair p's at K + p (the vertices a and b share).
+  std::vector<float> overlap_moments;
   std::vector<int> sample_order;        // S: device sample j is model sample sample_order[j]
   uint64_t overlap_rows = 0;            // E_O residual rows: 3 per pair of patches sharing a vertex
 
@@ -49,12 +52,24 @@ struct DeviceLayout {
     }
   }
   uint32_t owner_count(uint32_t v) const { return owner_offset[v + 1] - owner_offset[v]; }
+  uint32_t moment_size() const;     // MS = 9 L^2 + 6 L + 1 floats per moment record, L = M + 1
   uint32_t vertex_groups() const;   // workgroups of the per-vertex kernels
   uint32_t partial_count() const;   // energy partial sums: one per patch, one per vertex group
 };
 
 // Refuses models the kernels cannot take: no patches, 0 or more than gpu::kMaxModes modes.
 Result<DeviceLayout> make_device_layout(const Model& model);
+
+// The moments from which the kernels assemble the overlap's blocks of H without a pass over
+// the vertices (docs/design.md#vulkan). With w^0 = U and w^(m+1) = D's column m at an entry
+// (entry_mean, entry_modes), so that u = U + D alpha = sum_i beta_i w^i with beta = (1, alpha),
+// a record over vertex pairs (entry ea of patch a, entry eb of patch b) with weights s holds
+//   X_ij = sum s w^i(eb) w^j(ea)^T   L x L 3 x 3 matrices, row-major, at 9 (i L + j)
+//   ga_j = sum s w^j(ea), gb_i = sum s w^i(eb)   3-vectors at 9 L^2 and 9 L^2 + 3 L
+//   n    = sum s                                  at 9 L^2 + 6 L
+// Patch k's record pairs each entry with itself, s = owners - 1 (0 for a vertex only k owns);
+// pair p's pairs the shared vertices' entries, s = 1. Accumulated in double.
+std::vector<float> overlap_moments(const DeviceLayout& layout);
 
 // E x 4 entry means and blend weights of `model` (entry_mean again, after baking changed the
 // patch means in place).

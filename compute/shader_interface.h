@@ -91,7 +91,8 @@ FS_CONST(kBindingVertexTri, 26u);
 FS_CONST(kBindingTerms, 27u);
 FS_CONST(kBindingXs, 28u);
 FS_CONST(kBindingVertexMean, 29u);
-FS_CONST(kBindingCount, 30u);
+FS_CONST(kBindingMoments, 30u);
+FS_CONST(kBindingCount, 31u);
 
 // Texel-buffer views of some of those buffers, bound after them: the same memory, read through
 // the texture path. On lavapipe a storage-buffer load inside a loop or branch is a loop over
@@ -99,24 +100,25 @@ FS_CONST(kBindingCount, 30u);
 // iteration ran 2.7x faster through these (docs/performance.md). A kernel reads through a
 // uniform view only what no invocation of its own dispatch writes; the PCG reads and writes its
 // vectors through the storage view and nothing else.
-FS_CONST(kTexelBlocks, 30u);        // uniform, R32F: blocks (H)
-FS_CONST(kTexelMinv, 31u);          // uniform, R32F: minv
-FS_CONST(kImageCg, 32u);            // storage, R32F: cg
-FS_CONST(kTexelEntryMean, 33u);     // uniform, RGBA32F
-FS_CONST(kTexelEntryModes, 34u);    // uniform, RGBA32F
-FS_CONST(kTexelEntryInfo, 35u);     // uniform, RG32UI
-FS_CONST(kTexelOwnerOffset, 36u);   // uniform, R32UI
-FS_CONST(kTexelOwnerEntry, 37u);    // uniform, R32UI
-FS_CONST(kTexelPairShared, 38u);    // uniform, RG32UI
-FS_CONST(kTexelBlockRow, 39u);      // uniform, R32UI
-FS_CONST(kTexelBlockCol, 40u);      // uniform, RG32UI
-FS_CONST(kTexelSampleInfo, 41u);    // uniform, RGBA32UI
-FS_CONST(kTexelSampleData, 42u);    // uniform, R32F
-FS_CONST(kTexelSampleTarget, 43u);  // uniform, RGBA32F
-FS_CONST(kTexelXs, 44u);            // uniform, R32F: xs, read (by all but predict)
-FS_CONST(kImageXs, 45u);            // storage, R32F: xs, written (by predict)
-FS_CONST(kTexelVertexMean, 46u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
-FS_CONST(kDescriptorCount, 47u);
+FS_CONST(kTexelBlocks, 31u);        // uniform, R32F: blocks (H)
+FS_CONST(kTexelMinv, 32u);          // uniform, R32F: minv
+FS_CONST(kImageCg, 33u);            // storage, R32F: cg
+FS_CONST(kTexelEntryMean, 34u);     // uniform, RGBA32F
+FS_CONST(kTexelEntryModes, 35u);    // uniform, RGBA32F
+FS_CONST(kTexelEntryInfo, 36u);     // uniform, RG32UI
+FS_CONST(kTexelOwnerOffset, 37u);   // uniform, R32UI
+FS_CONST(kTexelOwnerEntry, 38u);    // uniform, R32UI
+FS_CONST(kTexelPairShared, 39u);    // uniform, RG32UI
+FS_CONST(kTexelBlockRow, 40u);      // uniform, R32UI
+FS_CONST(kTexelBlockCol, 41u);      // uniform, RG32UI
+FS_CONST(kTexelSampleInfo, 42u);    // uniform, RGBA32UI
+FS_CONST(kTexelSampleData, 43u);    // uniform, R32F
+FS_CONST(kTexelSampleTarget, 44u);  // uniform, RGBA32F
+FS_CONST(kTexelXs, 45u);            // uniform, R32F: xs, read (by all but predict)
+FS_CONST(kImageXs, 46u);            // storage, R32F: xs, written (by predict)
+FS_CONST(kTexelVertexMean, 47u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
+FS_CONST(kTexelMoments, 48u);       // uniform, R32F: the overlap moments
+FS_CONST(kDescriptorCount, 49u);
 
 // What the host writes per solve (128 bytes): the energy weights, the stopping rules and the
 // Levenberg schedule (docs/design.md#levenberg): mu starts at lm_initial_mu; an accepted step

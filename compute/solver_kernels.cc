@@ -79,6 +79,7 @@ const std::vector<TexelView>& texel_views() {
       {kTexelXs, kBindingXs, VK_FORMAT_R32_SFLOAT, false},
       {kImageXs, kBindingXs, VK_FORMAT_R32_SFLOAT, true},
       {kTexelVertexMean, kBindingVertexMean, VK_FORMAT_R32G32B32A32_SFLOAT, false},
+      {kTexelMoments, kBindingMoments, VK_FORMAT_R32_SFLOAT, false},
   };
   return views;
 }

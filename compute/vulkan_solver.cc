@@ -98,7 +98,8 @@ std::vector<StaticArray> static_arrays(const DeviceLayout& L) {
           of(kBindingBlockRow, L.block_row),         of(kBindingBlockCol, L.block_col),
           of(kBindingSampleInfo, L.sample_info),     of(kBindingSampleData, L.sample_data),
           of(kBindingInvVariance, L.inv_variance),   of(kBindingTriangles, L.triangles),
-          of(kBindingVertexTriOffset, L.vertex_tri_offset), of(kBindingVertexTri, L.vertex_tri)};
+          of(kBindingVertexTriOffset, L.vertex_tri_offset), of(kBindingVertexTri, L.vertex_tri),
+          of(kBindingMoments, L.overlap_moments)};
 }
 
 }  // namespace
@@ -176,9 +177,14 @@ Status VulkanSolver::idle() const {
 Status VulkanSolver::model_changed(const Model& model) {
   if (auto st = idle(); !st) return st;
   if (&model != model_) return fail("vulkan solver: model_changed with a model other than its own");
-  const std::vector<float> entry_mean = pack_entry_means(model);
+  std::vector<float> entry_mean = pack_entry_means(model);
   if (entry_mean.size() != size_t(layout_->E) * 4) return fail("vulkan solver: the model's patches changed shape");
-  return transfer_->upload(buffers_[gpu::kBindingEntryMean], 0, entry_mean.data(), entry_mean.size() * 4);
+  layout_->entry_mean = std::move(entry_mean);
+  layout_->overlap_moments = overlap_moments(*layout_);  // they hold the means too
+  const std::vector<float>& em = layout_->entry_mean;
+  if (auto st = transfer_->upload(buffers_[gpu::kBindingEntryMean], 0, em.data(), em.size() * 4); !st) return st;
+  const std::vector<float>& mo = layout_->overlap_moments;
+  return transfer_->upload(buffers_[gpu::kBindingMoments], 0, mo.data(), mo.size() * 4);
 }
 
 Status VulkanSolver::reset_to_rest() {

@@ -175,6 +175,67 @@ TEST_F(DeviceLayoutTest, ConstraintTermsCountEveryOwner) {
   EXPECT_NEAR(back[7].alpha[1], params[7].alpha[1], 1e-6);
 }
 
+// The overlap moments hold what the assembly kernels contract: for any shapes alpha_a, alpha_b,
+// sum s u_b u_a^T = sum_ij beta_b,i beta_a,j X_ij with u = U + D alpha, beta = (1, alpha), and
+// likewise the first moments and the weight, over a pair's shared vertices (s = 1) and over a
+// patch's own vertices (s = owners - 1).
+TEST_F(DeviceLayoutTest, OverlapMomentsReproduceTheSumsOverTheVertices) {
+  const DeviceLayout& L = *layout_;
+  const uint32_t l = L.M + 1, MS = L.moment_size();
+  ASSERT_EQ(L.overlap_moments.size(), size_t(L.K + L.P) * MS);
+  Eigen::VectorXd aa(L.M), ab(L.M);
+  for (uint32_t m = 0; m < L.M; ++m) aa[m] = 0.3 * m - 0.5, ab[m] = 0.7 - 0.2 * m;
+  auto u = [&](uint32_t e, const Eigen::VectorXd& alpha) {
+    Eigen::Vector3d x(L.entry_mean[4 * e], L.entry_mean[4 * e + 1], L.entry_mean[4 * e + 2]);
+    for (uint32_t m = 0; m < L.M; ++m)
+      for (int c = 0; c < 3; ++c) x[c] += alpha[m] * L.entry_modes[(size_t(e) * L.M + m) * 4 + c];
+    return x;
+  };
+  auto check = [&](uint32_t record, const std::vector<std::pair<uint32_t, uint32_t>>& pairs, const std::vector<double>& s) {
+    Eigen::Matrix3d want = Eigen::Matrix3d::Zero(), got = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d want_a = Eigen::Vector3d::Zero(), got_a = Eigen::Vector3d::Zero();
+    double want_n = 0;
+    for (size_t q = 0; q < pairs.size(); ++q) {
+      want += s[q] * u(pairs[q].second, ab) * u(pairs[q].first, aa).transpose();
+      want_a += s[q] * u(pairs[q].first, aa);
+      want_n += s[q];
+    }
+    const float* rec = L.overlap_moments.data() + size_t(record) * MS;
+    for (uint32_t i = 0; i < l; ++i) {
+      const double bi = i == 0 ? 1.0 : ab[i - 1];
+      const double ai = i == 0 ? 1.0 : aa[i - 1];
+      for (int c = 0; c < 3; ++c) got_a[c] += ai * rec[9 * l * l + 3 * i + c];
+      for (uint32_t j = 0; j < l; ++j) {
+        const double aj = j == 0 ? 1.0 : aa[j - 1];
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) got(r, c) += bi * aj * rec[9 * (i * l + j) + 3 * r + c];
+      }
+    }
+    const double scale = std::max(1.0, want.cwiseAbs().maxCoeff());
+    EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-4 * scale) << "record " << record;
+    EXPECT_LT((got_a - want_a).cwiseAbs().maxCoeff(), 1e-4 * std::max(1.0, want_a.cwiseAbs().maxCoeff()));
+    EXPECT_FLOAT_EQ(rec[MS - 1], float(want_n)) << "record " << record;
+  };
+  for (uint32_t p = 0; p < L.P; p += std::max(1u, L.P / 7)) {
+    std::vector<std::pair<uint32_t, uint32_t>> shared;
+    for (uint32_t i = L.pair_info[4 * p + 2]; i < L.pair_info[4 * p + 2] + L.pair_info[4 * p + 3]; ++i)
+      shared.push_back({L.pair_shared[2 * i], L.pair_shared[2 * i + 1]});
+    ASSERT_FALSE(shared.empty());
+    check(L.K + p, shared, std::vector<double>(shared.size(), 1.0));
+  }
+  ab = aa;  // a patch with itself
+  for (uint32_t k = 0; k < L.K; k += std::max(1u, L.K / 7)) {
+    std::vector<std::pair<uint32_t, uint32_t>> own;
+    std::vector<double> s;
+    for (uint32_t e = L.patch_info[4 * k]; e < L.patch_info[4 * k] + L.patch_info[4 * k + 1]; ++e) {
+      own.push_back({e, e});
+      const uint32_t c = L.owner_count(L.entry_info[2 * e]);
+      s.push_back(c >= 2 ? c - 1.0 : 0.0);
+    }
+    check(k, own, s);
+  }
+}
+
 TEST(DeviceLayoutRefusals, ModelsTheKernelsCannotTake) {
   Model none;
   none.modes = 5;

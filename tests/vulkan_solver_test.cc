@@ -120,14 +120,26 @@ TEST_P(VulkanSolverTest, NormalEquationsMatchTheCpuReference) {
   BlockSparseMatrix H = normal_equations_structure(*model_, problem.block_size());
   Eigen::VectorXd g;
   assemble_normal_equations(problem, params, &H, &g);
-  double hmax = 0, herr = 0;
+  double hmax = 0, herr = 0, worst_block = 0;
   ASSERT_EQ(gpu->H.cols, H.cols);
+  const int n = problem.block_size();
   for (size_t i = 0; i < H.cols.size(); ++i)
     for (size_t b = 0; b < H.cols[i].size(); ++b) {
-      hmax = std::max(hmax, H.blocks[i][b].cwiseAbs().maxCoeff());
-      herr = std::max(herr, (gpu->H.blocks[i][b] - H.blocks[i][b]).cwiseAbs().maxCoeff());
+      const Eigen::MatrixXd& cpu = H.blocks[i][b];
+      const Eigen::MatrixXd err = (gpu->H.blocks[i][b] - cpu).cwiseAbs();
+      hmax = std::max(hmax, cpu.cwiseAbs().maxCoeff());
+      herr = std::max(herr, err.maxCoeff());
+      // Each 3 x 3 / 3 x M / M x M part (rotation, translation, modes) against its own size:
+      // the device sums the overlap through moments, the CPU over the vertices.
+      for (int r0 : {0, 3, 6})
+        for (int c0 : {0, 3, 6}) {
+          const int rn = r0 < 6 ? 3 : n - 6, cn = c0 < 6 ? 3 : n - 6;
+          const double size = cpu.block(r0, c0, rn, cn).cwiseAbs().maxCoeff();
+          if (size > 0) worst_block = std::max(worst_block, err.block(r0, c0, rn, cn).maxCoeff() / size);
+        }
     }
   EXPECT_LT(herr, 1e-5 * hmax) << "H max " << hmax;
+  EXPECT_LT(worst_block, 1e-4);
   // g sums residuals that nearly cancel (overlaps of 0.1 mm on coordinates of 100 mm), so
   // float32 keeps fewer of its digits.
   const double gmax = g.cwiseAbs().maxCoeff();
