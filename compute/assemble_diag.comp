@@ -63,14 +63,14 @@ void main() {
   reduce_acc();
   if (lid != 0u) return;
   add_overlap_block(k, ps, ps, wo);
-  const uint base = k * NN;
+  const uint base = k * BS;
   for (uint r = 0; r < N; ++r) {
     const float tik = r >= 6u ? sp.w_tikhonov * inv_variance[k * M + r - 6u] : 0.0;  // r = sqrt(w_T / var) alpha
     gradient[k * N + r] = acc[NN + r] + (r >= 6u ? tik * ps.alpha[r - 6u] : 0.0);
     for (uint c = r; c < N; ++c) {
       const float h = acc[r * N + c] + (c == r ? tik : 0.0);
-      blocks[base + r * N + c] = h;
-      blocks[base + c * N + r] = h;
+      blocks[base + r * NP + c] = h;
+      blocks[base + c * NP + r] = h;
     }
   }
 }

@@ -19,7 +19,7 @@ void main() {
   for (uint r = 0; r < N; ++r)
     for (uint c = 0; c < N; ++c) {
       const float h = acc[r * N + c];
-      blocks[(K + 2u * p) * NN + r * N + c] = h;       // (a, b)
-      blocks[(K + 2u * p + 1u) * NN + c * N + r] = h;  // (b, a) = (a, b)^T
+      blocks[(K + 2u * p) * BS + r * NP + c] = h;       // (a, b)
+      blocks[(K + 2u * p + 1u) * BS + c * NP + r] = h;  // (b, a) = (a, b)^T
     }
 }

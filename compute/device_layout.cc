@@ -198,6 +198,7 @@ Result<DeviceLayout> make_device_layout(const Model& model) {
   L.V = uint32_t(model.mean_face.size());
   L.S = uint32_t(model.samples.size());
   L.N = 6 + L.M;
+  L.NP = (L.N + 3) / 4 * 4;
   L.PS = 12 + L.M;
   L.SD = 1 + 7 * L.M;
   pack_entries(model, &L);

@@ -16,6 +16,8 @@ namespace facesculpt {
 struct DeviceLayout {
   uint32_t K = 0, M = 0, V = 0, E = 0, S = 0, P = 0;
   uint32_t N = 0;   // 6 + M unknowns per patch (d theta, d t, d alpha)
+  uint32_t NP = 0;  // N rounded up to a multiple of 4: the row stride of H's blocks on the device
+                    // and each patch's stride in the CG vectors, so that rows are vec4 fetches
   uint32_t PS = 0;  // 12 + M floats of parameters per patch (R row-major, t, alpha)
   uint32_t SD = 0;  // 1 + 7 M floats per sample
 

@@ -6,17 +6,17 @@
 #extension GL_EXT_control_flow_attributes : require
 #include "common.glsl"
 
-const uint DAMP = 5u * KN;  // in Cg: x, r, z, p, q, damping
+const uint DAMP = 5u * KNP;  // in Cg: x, r, z, p, q, damping
 
 void main() {
   const uint k = gl_GlobalInvocationID.x;
   if (k >= K || st.done != 0u) return;
   const float mu = st.mu;
   float A[NN];
-  [[unroll]] for (uint i = 0; i < NN; ++i) A[i] = blocks[k * NN + i];
+  [[unroll]] for (uint i = 0; i < NN; ++i) A[i] = blocks[k * BS + (i / N) * NP + i % N];
   [[unroll]] for (uint i = 0; i < N; ++i) {
     const float d = mu * max(A[i * N + i], 1e-9);
-    cg[DAMP + k * N + i] = d;
+    cg[DAMP + k * NP + i] = d;
     A[i * N + i] += d;
   }
   [[unroll]] for (uint j = 0; j < N; ++j) {  // lower Cholesky factor in place
@@ -44,6 +44,6 @@ void main() {
     [[unroll]] for (uint j = 0; j < N; ++j) {
       float t = 0.0;
       [[unroll]] for (uint p = max(i, j); p < N; ++p) t += L[p * N + i] * L[p * N + j];
-      minv[k * NN + i * N + j] = t;
+      minv[k * BS + i * NP + j] = t;
     }
 }

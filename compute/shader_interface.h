@@ -96,12 +96,12 @@ FS_CONST(kBindingCount, 31u);
 
 // Texel-buffer views of some of those buffers, bound after them: the same memory, read through
 // the texture path. On lavapipe a storage-buffer load inside a loop or branch is a loop over
-// the SIMD lanes with a branch per lane and component, a texel fetch one gather: the PCG's
-// iteration ran 2.7x faster through these (docs/performance.md). A kernel reads through a
+// the SIMD lanes with a branch per lane and component, a texel fetch one gather
+// (docs/performance.md has what each change bought). A kernel reads through a
 // uniform view only what no invocation of its own dispatch writes; the PCG reads and writes its
 // vectors through the storage view and nothing else.
-FS_CONST(kTexelBlocks, 31u);        // uniform, R32F: blocks (H)
-FS_CONST(kTexelMinv, 32u);          // uniform, R32F: minv
+FS_CONST(kTexelBlocks, 31u);        // uniform, RGBA32F: blocks (H)
+FS_CONST(kTexelMinv, 32u);          // uniform, RGBA32F: minv
 FS_CONST(kImageCg, 33u);            // storage, R32F: cg
 FS_CONST(kTexelEntryMean, 34u);     // uniform, RGBA32F
 FS_CONST(kTexelEntryModes, 35u);    // uniform, RGBA32F
@@ -118,7 +118,8 @@ FS_CONST(kTexelXs, 45u);            // uniform, R32F: xs, read (by all but predi
 FS_CONST(kImageXs, 46u);            // storage, R32F: xs, written (by predict)
 FS_CONST(kTexelVertexMean, 47u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
 FS_CONST(kTexelMoments, 48u);       // uniform, R32F: the overlap moments
-FS_CONST(kDescriptorCount, 49u);
+FS_CONST(kImageCg4, 49u);           // storage, RGBA32F: cg, read as vec4s (by the PCG)
+FS_CONST(kDescriptorCount, 50u);
 
 // What the host writes per solve (128 bytes): the energy weights, the stopping rules and the
 // Levenberg schedule (docs/design.md#levenberg): mu starts at lm_initial_mu; an accepted step

@@ -62,8 +62,8 @@ const char* kernel_name(Kernel kernel) { return kNames[kernel]; }
 const std::vector<TexelView>& texel_views() {
   using namespace gpu;
   static const std::vector<TexelView> views = {
-      {kTexelBlocks, kBindingBlocks, VK_FORMAT_R32_SFLOAT, false},
-      {kTexelMinv, kBindingMinv, VK_FORMAT_R32_SFLOAT, false},
+      {kTexelBlocks, kBindingBlocks, VK_FORMAT_R32G32B32A32_SFLOAT, false},
+      {kTexelMinv, kBindingMinv, VK_FORMAT_R32G32B32A32_SFLOAT, false},
       {kImageCg, kBindingCg, VK_FORMAT_R32_SFLOAT, true},
       {kTexelEntryMean, kBindingEntryMean, VK_FORMAT_R32G32B32A32_SFLOAT, false},
       {kTexelEntryModes, kBindingEntryModes, VK_FORMAT_R32G32B32A32_SFLOAT, false},
@@ -80,6 +80,7 @@ const std::vector<TexelView>& texel_views() {
       {kImageXs, kBindingXs, VK_FORMAT_R32_SFLOAT, true},
       {kTexelVertexMean, kBindingVertexMean, VK_FORMAT_R32G32B32A32_SFLOAT, false},
       {kTexelMoments, kBindingMoments, VK_FORMAT_R32_SFLOAT, false},
+      {kImageCg4, kBindingCg, VK_FORMAT_R32G32B32A32_SFLOAT, true},
   };
   return views;
 }

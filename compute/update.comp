@@ -7,7 +7,7 @@ void main() {
   const uint k = gl_GlobalInvocationID.x;
   if (k >= K || st.done != 0u) return;
   const uint cur = st.cur;
-  const uint src = param_base(cur, k), dst = param_base(1u - cur, k), dx = k * N;  // x is first in Cg
+  const uint src = param_base(cur, k), dst = param_base(1u - cur, k), dx = k * NP;  // x is first in Cg
   const vec3 th = vec3(cg[dx], cg[dx + 1u], cg[dx + 2u]);
   const float angle = length(th);
   mat3 E = mat3(1.0);

@@ -124,10 +124,10 @@ Status VulkanSolver::create_buffers() {
       {kBindingState, sizeof(State), MemoryUse::kUpload, VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT},
       {kBindingSampleTarget, VkDeviceSize(L.S) * sizeof(BoneTarget), MemoryUse::kUpload, 0},
       {kBindingParams, 2 * K * L.PS * f, MemoryUse::kDevice, 0},  // two slots: current, trial
-      {kBindingBlocks, (K + 2 * VkDeviceSize(L.P)) * N * N * f, MemoryUse::kDevice, 0},
+      {kBindingBlocks, (K + 2 * VkDeviceSize(L.P)) * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingGradient, K * N * f, MemoryUse::kDevice, 0},
-      {kBindingCg, 6 * K * N * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping
-      {kBindingMinv, K * N * N * f, MemoryUse::kDevice, 0},
+      {kBindingCg, 6 * K * L.NP * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping
+      {kBindingMinv, K * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingPartials, VkDeviceSize(L.partial_count()) * f, MemoryUse::kDevice, 0},
       {kBindingConstraints, VkDeviceSize(kInitialConstraints) * sizeof(Constraint), MemoryUse::kUpload, 0},
       {kBindingFace, VkDeviceSize(L.V) * 32, MemoryUse::kDevice, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT},

@@ -31,8 +31,8 @@ Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const
   if (auto st = s_.stage(bones, constraints); !st) return st;  // predictions and vertex means
   if (auto st = s_.program_->run(CommandProgram::Stage::kAssemble); !st) return st;
   const DeviceLayout& L = *s_.layout_;
-  const uint32_t N = L.N, NN = N * N;
-  auto blocks = download(gpu::kBindingBlocks, size_t(L.K + 2 * L.P) * NN);
+  const uint32_t N = L.N, NP = L.NP, BS = N * NP;
+  auto blocks = download(gpu::kBindingBlocks, size_t(L.K + 2 * L.P) * BS);
   if (!blocks) return blocks;
   auto g = download(gpu::kBindingGradient, size_t(L.K) * N);
   if (!g) return g;
@@ -43,8 +43,9 @@ Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const
   for (uint32_t k = 0; k < L.K; ++k)
     for (uint32_t b = L.block_row[k]; b < L.block_row[k + 1]; ++b) {
       ne.H.cols[k].push_back(int(L.block_col[2 * b]));
-      const float* B = blocks->data() + size_t(L.block_col[2 * b + 1]) * NN;
-      ne.H.blocks[k].push_back(Eigen::Map<const Eigen::Matrix<float, -1, -1, Eigen::RowMajor>>(B, N, N).cast<double>());
+      const float* B = blocks->data() + size_t(L.block_col[2 * b + 1]) * BS;  // rows NP apart
+      using Rows = Eigen::Matrix<float, -1, -1, Eigen::RowMajor>;
+      ne.H.blocks[k].push_back(Eigen::Map<const Rows, 0, Eigen::OuterStride<>>(B, N, N, Eigen::OuterStride<>(NP)).cast<double>());
     }
   ne.g = Eigen::Map<Eigen::VectorXf>(g->data(), g->size()).cast<double>();
   return ne;
@@ -63,9 +64,13 @@ Result<Eigen::VectorXd> VulkanSolverTesting::pcg(double mu, int iterations, doub
   if (auto st = s_.buffers_[gpu::kBindingState].write(0, &g, sizeof(g)); !st) return st;
   if (auto st = s_.program_->run(CommandProgram::Stage::kPcg); !st) return st;
   if (used) *used = int(state().pcg_iterations);
-  auto x = download(gpu::kBindingCg, size_t(s_.layout_->K) * s_.layout_->N);  // x is first in Cg
+  const DeviceLayout& L = *s_.layout_;
+  auto x = download(gpu::kBindingCg, size_t(L.K) * L.NP);  // x is first in Cg, NP floats per patch
   if (!x) return x;
-  return Eigen::VectorXd(Eigen::Map<Eigen::VectorXf>(x->data(), x->size()).cast<double>());
+  Eigen::VectorXd out(L.K * L.N);
+  for (uint32_t k = 0; k < L.K; ++k)
+    for (uint32_t l = 0; l < L.N; ++l) out[k * L.N + l] = (*x)[k * L.NP + l];
+  return out;
 }
 
 Result<double> VulkanSolverTesting::energy(const BoneState& bones, const ConstraintSet& constraints) {
