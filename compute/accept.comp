@@ -20,11 +20,12 @@ void set_dispatch() {
   const bool live = st.done == 0u;
   const bool assemble = live && st.need_assembly != 0u;
   st.dispatch_diag[0] = assemble ? K : 0u;
-  st.dispatch_pairs[0] = assemble ? P : 0u;
+  st.dispatch_pairs[0] = assemble ? (P + LANES - 1u) / LANES : 0u;  // assemble_pairs has these lanes too
   st.dispatch_patches[0] = live ? K : 0u;
   st.dispatch_vertices[0] = live ? VERTEX_GROUPS : 0u;
   st.dispatch_one[0] = live ? 1u : 0u;
   st.dispatch_final[0] = live ? 0u : VERTEX_GROUPS;
+  st.dispatch_patch_groups[0] = live ? (K + LANES - 1u) / LANES : 0u;  // precondition has these lanes too
   for (uint i = 1; i < 3u; ++i) {
     st.dispatch_final[i] = 1u;
     st.dispatch_diag[i] = 1u;
@@ -32,6 +33,7 @@ void set_dispatch() {
     st.dispatch_patches[i] = 1u;
     st.dispatch_vertices[i] = 1u;
     st.dispatch_one[i] = 1u;
+    st.dispatch_patch_groups[i] = 1u;
   }
 }
 

@@ -10,6 +10,8 @@
 #include "common.glsl"
 #include "assembly.glsl"
 
+layout(rgba32f, binding = kImageBlocks) writeonly uniform imageBuffer blocks_out;  // H as vec4s
+
 void main() {
   const uint k = gl_WorkGroupID.x, lid = gl_LocalInvocationIndex;
   const uint cur = st.cur;
@@ -63,14 +65,23 @@ void main() {
   reduce_acc();
   if (lid != 0u) return;
   add_overlap_block(k, ps, ps, wo);
-  const uint base = k * BS;
-  for (uint r = 0; r < N; ++r) {
-    const float tik = r >= 6u ? sp.w_tikhonov * inv_variance[k * M + r - 6u] : 0.0;  // r = sqrt(w_T / var) alpha
-    gradient[k * N + r] = acc[NN + r] + (r >= 6u ? tik * ps.alpha[r - 6u] : 0.0);
-    for (uint c = r; c < N; ++c) {
-      const float h = acc[r * N + c] + (c == r ? tik : 0.0);
-      blocks[base + r * NP + c] = h;
-      blocks[base + c * NP + r] = h;
+  // The Tikhonov term on the diagonal (r = sqrt(w_T / var) alpha), then the block's rows as
+  // NP / 4 vec4 stores from the upper triangle (the padding zero).
+  [[unroll]] for (uint m = 0; m < M; ++m) {
+    const uint r = 6u + m;
+    const float tik = sp.w_tikhonov * inv_variance[k * M + m];
+    acc[r * N + r] += tik;
+    acc[NN + r] += tik * ps.alpha[m];
+  }
+  [[unroll]] for (uint r = 0; r < N; ++r) {
+    gradient[k * N + r] = acc[NN + r];
+    [[unroll]] for (uint t = 0; t < NP / 4u; ++t) {
+      vec4 row = vec4(0);
+      [[unroll]] for (uint i = 0; i < 4u; ++i) {
+        const uint c = 4u * t + i;
+        row[i] = c >= N ? 0.0 : c >= r ? acc[r * N + c] : acc[c * N + r];
+      }
+      imageStore(blocks_out, int((k * BS + r * NP) / 4u + t), row);
     }
   }
 }

@@ -12,6 +12,7 @@ constexpr VkDeviceSize kDiagArgs = offsetof(gpu::State, dispatch_diag),
                        kPatchesArgs = offsetof(gpu::State, dispatch_patches),
                        kVerticesArgs = offsetof(gpu::State, dispatch_vertices),
                        kOneArgs = offsetof(gpu::State, dispatch_one),
+                       kPatchGroupsArgs = offsetof(gpu::State, dispatch_patch_groups),
                        kFinalArgs = offsetof(gpu::State, dispatch_final);
 
 }  // namespace
@@ -26,7 +27,8 @@ Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool
   p->kernels_ = kernels;
   p->state_ = state;
   p->patches_ = layout.K;
-  p->pairs_ = layout.P;
+  p->pair_groups_ = kernels->groups(layout.P);
+  p->patch_groups_ = kernels->groups(layout.K);
   p->vertex_groups_ = layout.vertex_groups();
   p->profile_ = profile;
   for (Chunk& c : p->chunks_) {
@@ -104,7 +106,7 @@ Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps) {
   for (int i = 0; i < steps; ++i) {
     dispatch(c, kDiag, 0, 0, kDiagArgs, ts);
     dispatch(c, kPairs, 0, 0, kPairsArgs, ts);
-    dispatch(c, kPrecondition, 0, 0, kOneArgs, ts);
+    dispatch(c, kPrecondition, 0, 0, kPatchGroupsArgs, ts);
     dispatch(c, kPcg, 0, 0, kOneArgs, ts);
     dispatch(c, kUpdate, 0, 0, kOneArgs, ts);
     dispatch(c, kPredict, gpu::kSlotTrial, 0, kPatchesArgs, ts);
@@ -135,8 +137,8 @@ Status CommandProgram::record_stages() {
   const std::vector<Step> programs[4] = {
       {{kBegin, gpu::kAcceptBegin, 1}, {kPredict, gpu::kSlotCurrent, K}, {kVertex, gpu::kSlotCurrent, VG},
        {kInitial, gpu::kAcceptInitial, 1}, {kBlend, 0, VG}, {kNormals, 0, VG}},
-      {{kDiag, 0, K}, {kPairs, 0, pairs_}},
-      {{kPrecondition, 0, 1}, {kPcg, 0, 1}, {kUpdate, 0, 1}},
+      {{kDiag, 0, K}, {kPairs, 0, pair_groups_}},
+      {{kPrecondition, 0, patch_groups_}, {kPcg, 0, 1}, {kUpdate, 0, 1}},
       {{kPredict, gpu::kSlotCurrent, K}, {kBlend, 0, VG}, {kNormals, 0, VG}},
   };
   for (int s = 0; s < 4; ++s) {

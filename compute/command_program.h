@@ -95,7 +95,7 @@ class CommandProgram {
   Transfer* transfer_ = nullptr;
   const SolverKernels* kernels_ = nullptr;
   const Buffer* state_ = nullptr;
-  uint32_t patches_ = 0, pairs_ = 0, vertex_groups_ = 0;
+  uint32_t patches_ = 0, pair_groups_ = 0, patch_groups_ = 0, vertex_groups_ = 0;
   bool profile_ = false;
   Chunk chunks_[3];  // first, more, finish
   VkCommandBuffer stages_[4] = {};  // per Stage

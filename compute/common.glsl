@@ -5,6 +5,7 @@
 // neighbouring patch pairs, M modes, N = 6 + M unknowns per patch (d theta, d t, d alpha).
 #extension GL_KHR_shader_subgroup_basic : require
 #extension GL_KHR_shader_subgroup_arithmetic : require
+#extension GL_EXT_control_flow_attributes : require
 
 #include "shader_interface.h"
 
@@ -42,7 +43,7 @@ layout(binding = kTexelEntryModes) uniform samplerBuffer entry_modes_t;  // [e *
 layout(binding = kTexelEntryInfo) uniform usamplerBuffer entry_info_t;   // vertex, patch
 layout(binding = kTexelOwnerOffset) uniform usamplerBuffer owner_offset_t;  // V + 1
 layout(binding = kTexelOwnerEntry) uniform usamplerBuffer owner_entry_t;    // entries per vertex
-layout(std430, binding = kBindingPairInfo) readonly buffer PairInfo { uvec4 pair_info[]; };      // a < b, shared offset, count
+layout(binding = kTexelPairInfo) uniform usamplerBuffer pair_info_t;      // a < b, shared offset, count
 layout(binding = kTexelPairShared) uniform usamplerBuffer pair_shared_t;    // (entry in a, entry in b)
 layout(binding = kTexelBlockRow) uniform usamplerBuffer block_row_t;        // K + 1
 layout(binding = kTexelBlockCol) uniform usamplerBuffer block_col_t;        // (column patch, block index)
@@ -72,12 +73,14 @@ layout(binding = kTexelXs) uniform samplerBuffer xs_t;                    // the
 layout(std430, binding = kBindingVertexMean) buffer VertexMean { vec4 vertex_mean[]; };  // 2 slots * V: owners' mean, count
 layout(binding = kTexelVertexMean) uniform samplerBuffer vertex_mean_t;   // the same, read
 layout(binding = kTexelMoments) uniform samplerBuffer moments_t;         // (K + P) x MS: device_layout.h
+layout(binding = kTexelParams) uniform samplerBuffer params_t;           // params, read (by all but update)
 
 // Reads through the texel views (shader_interface.h: gathers on lavapipe).
 vec4 entry_mean(uint e) { return texelFetch(entry_mean_t, int(e)); }
 uvec2 entry_info(uint e) { return texelFetch(entry_info_t, int(e)).xy; }
 uint owner_offset(uint v) { return texelFetch(owner_offset_t, int(v)).x; }
 uint owner_entry(uint o) { return texelFetch(owner_entry_t, int(o)).x; }
+uvec4 pair_info(uint p) { return texelFetch(pair_info_t, int(p)); }
 uvec2 pair_shared(uint i) { return texelFetch(pair_shared_t, int(i)).xy; }
 uint block_row(uint k) { return texelFetch(block_row_t, int(k)).x; }
 uvec2 block_col(uint b) { return texelFetch(block_col_t, int(b)).xy; }
@@ -95,6 +98,18 @@ struct PatchState {
   vec3 t;
   float alpha[MAXM];
 };
+
+// The same through the parameters' texel view, for a kernel whose invocations load different
+// patches (a storage-buffer load would be a loop over the lanes there).
+PatchState load_patch_fetched(uint slot, uint k) {
+  const int pb = int(param_base(slot, k));
+  PatchState s;
+  [[unroll]] for (uint r = 0; r < 3u; ++r)
+    [[unroll]] for (uint c = 0; c < 3u; ++c) s.R[c][r] = texelFetch(params_t, pb + int(3u * r + c)).x;
+  s.t = vec3(texelFetch(params_t, pb + 9).x, texelFetch(params_t, pb + 10).x, texelFetch(params_t, pb + 11).x);
+  [[unroll]] for (uint m = 0; m < MAXM; ++m) s.alpha[m] = m < M ? texelFetch(params_t, pb + 12 + int(m)).x : 0.0;
+  return s;
+}
 
 PatchState load_patch(uint slot, uint k) {
   const uint pb = param_base(slot, k);

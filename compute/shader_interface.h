@@ -119,7 +119,10 @@ FS_CONST(kImageXs, 46u);            // storage, R32F: xs, written (by predict)
 FS_CONST(kTexelVertexMean, 47u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
 FS_CONST(kTexelMoments, 48u);       // uniform, R32F: the overlap moments
 FS_CONST(kImageCg4, 49u);           // storage, RGBA32F: cg, read as vec4s (by the PCG)
-FS_CONST(kDescriptorCount, 50u);
+FS_CONST(kTexelParams, 50u);        // uniform, R32F: params, read (by assemble_pairs)
+FS_CONST(kImageBlocks, 51u);        // storage, RGBA32F: blocks, written (by assemble_pairs)
+FS_CONST(kTexelPairInfo, 52u);      // uniform, RGBA32UI
+FS_CONST(kDescriptorCount, 53u);
 
 // What the host writes per solve (128 bytes): the energy weights, the stopping rules and the
 // Levenberg schedule (docs/design.md#levenberg): mu starts at lm_initial_mu; an accepted step
@@ -159,9 +162,10 @@ layout(std430, binding = kBindingState) coherent buffer State {
   // Indirect dispatch arguments (x, y, z, unused) of the next step's kernels.
   uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
   uint dispatch_final[4];  // the blend: once done
+  uint dispatch_patch_groups[4];  // precondition: one invocation per patch, workgroups of its lanes
 #ifdef __cplusplus
 };
-static_assert(sizeof(State) == 160 && offsetof(State, dispatch_diag) == 64 && offsetof(State, dispatch_final) == 144);
+static_assert(sizeof(State) == 176 && offsetof(State, dispatch_diag) == 64 && offsetof(State, dispatch_final) == 144);
 #else
 } st;
 #endif

@@ -81,6 +81,9 @@ const std::vector<TexelView>& texel_views() {
       {kTexelVertexMean, kBindingVertexMean, VK_FORMAT_R32G32B32A32_SFLOAT, false},
       {kTexelMoments, kBindingMoments, VK_FORMAT_R32_SFLOAT, false},
       {kImageCg4, kBindingCg, VK_FORMAT_R32G32B32A32_SFLOAT, true},
+      {kTexelParams, kBindingParams, VK_FORMAT_R32_SFLOAT, false},
+      {kImageBlocks, kBindingBlocks, VK_FORMAT_R32G32B32A32_SFLOAT, true},
+      {kTexelPairInfo, kBindingPairInfo, VK_FORMAT_R32G32B32A32_UINT, false},
   };
   return views;
 }
@@ -109,13 +112,16 @@ Result<SolverKernels> create_solver_kernels(VulkanContext* context, const Device
     return std::min(cap, lanes_option > 0 ? uint32_t(lanes_option) : cpu_device ? subgroup : gpu_lanes);
   };
   const uint32_t lanes = lanes_or(gpu::kGpuLanes), pcg_lanes = lanes_or(gpu::kGpuPcgLanes);
+  out.lanes = lanes;
   for (int k = 0; k < kKernelCount; ++k) {
     if (k == kInitial || k == kAccept) {  // the pipeline of begin, in another push mode
       out.index[k] = out.index[kBegin];
       continue;
     }
-    // precondition and update: one invocation per patch, in one workgroup.
-    const uint32_t l = k == kPcg ? pcg_lanes : (k == kUpdate || k == kPrecondition) ? L.K : lanes;
+    // update: one invocation per patch, in one workgroup; precondition one per patch in
+    // workgroups of `lanes`, so that a CPU device spreads its Cholesky factorizations over
+    // its cores.
+    const uint32_t l = k == kPcg ? pcg_lanes : k == kUpdate ? L.K : lanes;
     std::vector<uint32_t> spec(gpu::kSpecCount);
     spec[gpu::kSpecModes] = L.M;
     spec[gpu::kSpecPatches] = L.K;

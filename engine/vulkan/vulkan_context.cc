@@ -128,8 +128,8 @@ std::string unsuitable(VkPhysicalDevice pd) {
       !(sg.supportedOperations & VK_SUBGROUP_FEATURE_ARITHMETIC_BIT) || sg.subgroupSize < 4)
     return "subgroup arithmetic in compute shaders (subgroup size >= 4) is required";
   if (p.limits.maxPerStageDescriptorStorageBuffers < 32) return "32 storage buffers per stage are required";
-  // The texel-buffer views (Vulkan guarantees 16 and 4).
-  if (p.limits.maxPerStageDescriptorSampledImages < 16) return "16 uniform texel buffers per stage are required";
+  // The texel-buffer views (Vulkan guarantees 16 and 4; desktop GPUs and lavapipe have far more).
+  if (p.limits.maxPerStageDescriptorSampledImages < 18) return "18 uniform texel buffers per stage are required";
   if (p.limits.maxPerStageDescriptorStorageImages < 4) return "4 storage texel buffers per stage are required";
   return "";
 }
