@@ -75,9 +75,9 @@ void add_overlap_block(uint rec, PatchState a, PatchState b, float scale) {
   const uint base = rec * MS, GA = base + 9u * L * L, GB = GA + 3u * L;
   const mat3 RaT = transpose(a.R);
   mat3 S = mat3(0);
-  [[unroll]] for (uint i = 0; i < L; ++i) {
+  for (uint i = 0; i < L; ++i) {
     const float bi = i == 0u ? 1.0 : b.alpha[i - 1u];
-    [[unroll]] for (uint j = 0; j < L; ++j) {
+    for (uint j = 0; j < L; ++j) {
       const float aj = j == 0u ? 1.0 : a.alpha[j - 1u];
       const uint x = base + 9u * (i * L + j);
       mat3 X;  // X[col][row]
@@ -94,7 +94,7 @@ void add_overlap_block(uint rec, PatchState a, PatchState b, float scale) {
     }
   }
   vec3 ua = vec3(0), ub = vec3(0);
-  [[unroll]] for (uint i = 0; i < L; ++i) {
+  for (uint i = 0; i < L; ++i) {
     const vec3 ga = moment3(GA + 3u * i), gb = moment3(GB + 3u * i);
     ua += (i == 0u ? 1.0 : a.alpha[i - 1u]) * ga;
     ub += (i == 0u ? 1.0 : b.alpha[i - 1u]) * gb;
