@@ -20,7 +20,7 @@ void set_dispatch() {
   const bool live = st.done == 0u;
   const bool assemble = live && st.need_assembly != 0u;
   st.dispatch_diag[0] = assemble ? K : 0u;
-  st.dispatch_pairs[0] = assemble ? (P + LANES - 1u) / LANES : 0u;  // assemble_pairs has these lanes too
+  st.dispatch_pairs[0] = assemble ? (K + P + LANES - 1u) / LANES : 0u;  // assemble_pairs has these lanes too
   st.dispatch_patches[0] = live ? K : 0u;
   st.dispatch_vertices[0] = live ? VERTEX_GROUPS : 0u;
   st.dispatch_one[0] = live ? 1u : 0u;

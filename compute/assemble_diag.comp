@@ -2,7 +2,7 @@
 // Gauss-Newton normal equations at the current parameters, diagonal part: one workgroup per
 // patch k writes its N x N block of H = J^T J and its part of g = J^T r, from
 //   its vertices' overlap pairs: c owners of a vertex with mean m give
-//     H += w_O (c - 1) P^T P  (summed through the patch's moments: add_overlap_block),
+//     H += w_O (c - 1) P^T P  (from the patch's moments, by assemble_pairs: block K + 2P + k),
 //     g += w_O c P^T (x - m)  (a pass over its vertices: only this needs the means);
 //   the position / projection constraints on its vertices, its anatomical samples, and its
 //   Tikhonov term (diagonal). P = [-[R u]x, I, R D] for R <- exp([dtheta]x) R.
@@ -11,6 +11,7 @@
 #include "assembly.glsl"
 
 layout(rgba32f, binding = kImageBlocks) writeonly uniform imageBuffer blocks_out;  // H as vec4s
+layout(binding = kTexelBlocks) uniform samplerBuffer blocks4;  // the same: the overlap part, read
 
 void main() {
   const uint k = gl_WorkGroupID.x, lid = gl_LocalInvocationIndex;
@@ -64,7 +65,15 @@ void main() {
   }
   reduce_acc();
   if (lid != 0u) return;
-  add_overlap_block(k, ps, ps, wo);
+  // The overlap part of the block, which assemble_pairs wrote (upper triangle; rows NP apart).
+  [[unroll]] for (uint r = 0; r < N; ++r)
+    [[unroll]] for (uint t = 0; t < NP / 4u; ++t) {
+      const vec4 h = texelFetch(blocks4, int(((K + 2u * P + k) * BS + r * NP) / 4u + t));
+      [[unroll]] for (uint i = 0; i < 4u; ++i) {
+        const uint c = 4u * t + i;
+        if (c >= r && c < N) acc[r * N + c] += h[i];
+      }
+    }
   // The Tikhonov term on the diagonal (r = sqrt(w_T / var) alpha), then the block's rows as
   // NP / 4 vec4 stores from the upper triangle (the padding zero).
   [[unroll]] for (uint m = 0; m < M; ++m) {

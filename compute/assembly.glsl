@@ -66,23 +66,21 @@ void reduce_acc() {
 //   trans-mode n (R_b gb_(n+1)),  mode m-trans (R_a ga_(m+1)),  mode m-mode n tr B_(n+1)(m+1)
 // where axial(A) is the vector v with v x . = A - A^T over 2 (sum y x z = axial(sum z y^T)).
 // A few hundred loads per record instead of N^2 products per vertex (docs/design.md#vulkan).
-float moment(uint i) { return texelFetch(moments_t, int(i)).x; }
-vec3 moment3(uint i) { return vec3(moment(i), moment(i + 1u), moment(i + 2u)); }
+vec4 moment4(uint i) { return texelFetch(moments_t, int(i)); }
 vec3 axial(mat3 A) { return vec3(A[1][2] - A[2][1], A[2][0] - A[0][2], A[0][1] - A[1][0]); }  // A[col][row]
 
 void add_overlap_block(uint rec, PatchState a, PatchState b, float scale) {
-  const uint L = M + 1u, MS = 9u * L * L + 6u * L + 1u;
-  const uint base = rec * MS, GA = base + 9u * L * L, GB = GA + 3u * L;
+  const uint L = M + 1u, MS4 = 3u * L * L + 2u * L + 1u;  // vec4s per record
+  const uint base = rec * MS4, GA = base + 3u * L * L, GB = GA + L;
   const mat3 RaT = transpose(a.R);
   mat3 S = mat3(0);
   for (uint i = 0; i < L; ++i) {
     const float bi = i == 0u ? 1.0 : b.alpha[i - 1u];
     for (uint j = 0; j < L; ++j) {
       const float aj = j == 0u ? 1.0 : a.alpha[j - 1u];
-      const uint x = base + 9u * (i * L + j);
-      mat3 X;  // X[col][row]
-      [[unroll]] for (uint r = 0; r < 3u; ++r)
-        [[unroll]] for (uint c = 0; c < 3u; ++c) X[c][r] = moment(x + 3u * r + c);
+      const uint x = base + 3u * (i * L + j);
+      // X from its rows; GLSL's mat3(v0, v1, v2) takes columns, so transpose.
+      const mat3 X = transpose(mat3(moment4(x).xyz, moment4(x + 1u).xyz, moment4(x + 2u).xyz));
       const mat3 B = b.R * X * RaT;
       S += (bi * aj) * B;
       const vec3 ax = axial(B);
@@ -94,8 +92,8 @@ void add_overlap_block(uint rec, PatchState a, PatchState b, float scale) {
     }
   }
   vec3 ua = vec3(0), ub = vec3(0);
-  for (uint i = 0; i < L; ++i) {
-    const vec3 ga = moment3(GA + 3u * i), gb = moment3(GB + 3u * i);
+  [[unroll]] for (uint i = 0; i < L; ++i) {
+    const vec3 ga = moment4(GA + i).xyz, gb = moment4(GB + i).xyz;
     ua += (i == 0u ? 1.0 : a.alpha[i - 1u]) * ga;
     ub += (i == 0u ? 1.0 : b.alpha[i - 1u]) * gb;
     if (i > 0u) {
@@ -107,7 +105,7 @@ void add_overlap_block(uint rec, PatchState a, PatchState b, float scale) {
     }
   }
   const vec3 Ya = a.R * ua, Yb = b.R * ub;
-  const float n = moment(GB + 3u * L), trS = S[0][0] + S[1][1] + S[2][2];
+  const float n = moment4(GB + L).x, trS = S[0][0] + S[1][1] + S[2][2];
   [[unroll]] for (uint c = 0; c < 3u; ++c) {
     const vec3 ec = vec3(c == 0u, c == 1u, c == 2u);
     const vec3 ra = cross(ec, Ya), rb = cross(ec, Yb);

@@ -27,7 +27,7 @@ Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool
   p->kernels_ = kernels;
   p->state_ = state;
   p->patches_ = layout.K;
-  p->pair_groups_ = kernels->groups(layout.P);
+  p->pair_groups_ = kernels->groups(layout.K + layout.P);
   p->patch_groups_ = kernels->groups(layout.K);
   p->vertex_groups_ = layout.vertex_groups();
   p->profile_ = profile;
@@ -104,8 +104,8 @@ Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps) {
     dispatch(c, kInitial, gpu::kAcceptInitial, 1, 0, ts);
   }
   for (int i = 0; i < steps; ++i) {
+    dispatch(c, kPairs, 0, 0, kPairsArgs, ts);  // first: assemble_diag adds its diagonal overlap blocks
     dispatch(c, kDiag, 0, 0, kDiagArgs, ts);
-    dispatch(c, kPairs, 0, 0, kPairsArgs, ts);
     dispatch(c, kPrecondition, 0, 0, kPatchGroupsArgs, ts);
     dispatch(c, kPcg, 0, 0, kOneArgs, ts);
     dispatch(c, kUpdate, 0, 0, kOneArgs, ts);
@@ -137,7 +137,7 @@ Status CommandProgram::record_stages() {
   const std::vector<Step> programs[4] = {
       {{kBegin, gpu::kAcceptBegin, 1}, {kPredict, gpu::kSlotCurrent, K}, {kVertex, gpu::kSlotCurrent, VG},
        {kInitial, gpu::kAcceptInitial, 1}, {kBlend, 0, VG}, {kNormals, 0, VG}},
-      {{kDiag, 0, K}, {kPairs, 0, pair_groups_}},
+      {{kPairs, 0, pair_groups_}, {kDiag, 0, K}},
       {{kPrecondition, 0, patch_groups_}, {kPcg, 0, 1}, {kUpdate, 0, 1}},
       {{kPredict, gpu::kSlotCurrent, K}, {kBlend, 0, VG}, {kNormals, 0, VG}},
   };

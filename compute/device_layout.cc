@@ -138,7 +138,7 @@ void pack_triangles(const Model& model, DeviceLayout* L) {
 
 uint32_t DeviceLayout::moment_size() const {
   const uint32_t l = M + 1;
-  return 9 * l * l + 6 * l + 1;
+  return 4 * (3 * l * l + 2 * l + 1);
 }
 
 std::vector<float> overlap_moments(const DeviceLayout& L) {
@@ -150,20 +150,21 @@ std::vector<float> overlap_moments(const DeviceLayout& L) {
     return Eigen::Vector3d(f[0], f[1], f[2]);
   };
   std::vector<double> acc(MS);
+  const uint32_t ga = 4 * 3 * l * l, gb = ga + 4 * l, n = gb + 4 * l;  // float offsets
   auto add = [&](uint32_t ea, uint32_t eb, double s) {
     for (uint32_t i = 0; i < l; ++i) {
       const Eigen::Vector3d wb = w(eb, i);
       for (uint32_t j = 0; j < l; ++j) {
         const Eigen::Vector3d wa = w(ea, j);
         for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 3; ++c) acc[9 * (i * l + j) + 3 * r + c] += s * wb[r] * wa[c];
+          for (int c = 0; c < 3; ++c) acc[4 * (3 * (i * l + j) + r) + c] += s * wb[r] * wa[c];
       }
       for (int r = 0; r < 3; ++r) {
-        acc[9 * l * l + 3 * i + r] += s * w(ea, i)[r];
-        acc[9 * l * l + 3 * l + 3 * i + r] += s * wb[r];
+        acc[ga + 4 * i + r] += s * w(ea, i)[r];
+        acc[gb + 4 * i + r] += s * wb[r];
       }
     }
-    acc[MS - 1] += s;
+    acc[n] += s;
   };
   auto store = [&](uint32_t record) {
     std::copy(acc.begin(), acc.end(), out.begin() + size_t(record) * MS);

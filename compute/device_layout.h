@@ -54,7 +54,7 @@ struct DeviceLayout {
     }
   }
   uint32_t owner_count(uint32_t v) const { return owner_offset[v + 1] - owner_offset[v]; }
-  uint32_t moment_size() const;     // MS = 9 L^2 + 6 L + 1 floats per moment record, L = M + 1
+  uint32_t moment_size() const;     // MS = 4 (3 L^2 + 2 L + 1) floats per moment record, L = M + 1
   uint32_t vertex_groups() const;   // workgroups of the per-vertex kernels
   uint32_t partial_count() const;   // energy partial sums: one per patch, one per vertex group
 };
@@ -63,12 +63,14 @@ struct DeviceLayout {
 Result<DeviceLayout> make_device_layout(const Model& model);
 
 // The moments from which the kernels assemble the overlap's blocks of H without a pass over
-// the vertices (docs/design.md#vulkan). With w^0 = U and w^(m+1) = D's column m at an entry
-// (entry_mean, entry_modes), so that u = U + D alpha = sum_i beta_i w^i with beta = (1, alpha),
-// a record over vertex pairs (entry ea of patch a, entry eb of patch b) with weights s holds
-//   X_ij = sum s w^i(eb) w^j(ea)^T   L x L 3 x 3 matrices, row-major, at 9 (i L + j)
-//   ga_j = sum s w^j(ea), gb_i = sum s w^i(eb)   3-vectors at 9 L^2 and 9 L^2 + 3 L
-//   n    = sum s                                  at 9 L^2 + 6 L
+// the vertices (docs/design.md#overlap-moments). With w^0 = U and w^(m+1) = D's column m at an
+// entry (entry_mean, entry_modes), so that u = U + D alpha = sum_i beta_i w^i with
+// beta = (1, alpha), a record over vertex pairs (entry ea of patch a, entry eb of patch b) with
+// weights s holds, in vec4s (xyz used, w 0) so that the kernels fetch a row at a time,
+//   X_ij = sum s w^i(eb) w^j(ea)^T   L x L 3 x 3 matrices: row r at vec4 3 (i L + j) + r
+//   ga_j = sum s w^j(ea)             at vec4 3 L^2 + j
+//   gb_i = sum s w^i(eb)             at vec4 3 L^2 + L + i
+//   n    = sum s                     at vec4 3 L^2 + 2 L (x)
 // Patch k's record pairs each entry with itself, s = owners - 1 (0 for a vertex only k owns);
 // pair p's pairs the shared vertices' entries, s = 1. Accumulated in double.
 std::vector<float> overlap_moments(const DeviceLayout& layout);

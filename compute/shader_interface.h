@@ -117,7 +117,7 @@ FS_CONST(kTexelSampleTarget, 44u);  // uniform, RGBA32F
 FS_CONST(kTexelXs, 45u);            // uniform, R32F: xs, read (by all but predict)
 FS_CONST(kImageXs, 46u);            // storage, R32F: xs, written (by predict)
 FS_CONST(kTexelVertexMean, 47u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
-FS_CONST(kTexelMoments, 48u);       // uniform, R32F: the overlap moments
+FS_CONST(kTexelMoments, 48u);       // uniform, RGBA32F: the overlap moments
 FS_CONST(kImageCg4, 49u);           // storage, RGBA32F: cg, read as vec4s (by the PCG)
 FS_CONST(kTexelParams, 50u);        // uniform, R32F: params, read (by assemble_pairs)
 FS_CONST(kImageBlocks, 51u);        // storage, RGBA32F: blocks, written (by assemble_pairs)

@@ -79,7 +79,7 @@ const std::vector<TexelView>& texel_views() {
       {kTexelXs, kBindingXs, VK_FORMAT_R32_SFLOAT, false},
       {kImageXs, kBindingXs, VK_FORMAT_R32_SFLOAT, true},
       {kTexelVertexMean, kBindingVertexMean, VK_FORMAT_R32G32B32A32_SFLOAT, false},
-      {kTexelMoments, kBindingMoments, VK_FORMAT_R32_SFLOAT, false},
+      {kTexelMoments, kBindingMoments, VK_FORMAT_R32G32B32A32_SFLOAT, false},
       {kImageCg4, kBindingCg, VK_FORMAT_R32G32B32A32_SFLOAT, true},
       {kTexelParams, kBindingParams, VK_FORMAT_R32_SFLOAT, false},
       {kImageBlocks, kBindingBlocks, VK_FORMAT_R32G32B32A32_SFLOAT, true},

@@ -25,7 +25,8 @@ struct SolverKernels {
   std::unique_ptr<KernelSet> set;
   std::array<int, kKernelCount> index{};  // per Kernel: its pipeline in `set`
   uint32_t lanes = 0;  // invocations per workgroup of every kernel but pcg and update
-  // Workgroups for one invocation per item (assemble_pairs: per pair; precondition: per patch).
+  // Workgroups for one invocation per item (assemble_pairs: per patch and pair; precondition:
+  // per patch).
   uint32_t groups(uint32_t items) const { return (items + lanes - 1) / lanes; }
   VkPipeline pipeline(Kernel k) const { return set->pipeline(index[k]); }
 };

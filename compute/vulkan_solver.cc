@@ -124,7 +124,8 @@ Status VulkanSolver::create_buffers() {
       {kBindingState, sizeof(State), MemoryUse::kUpload, VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT},
       {kBindingSampleTarget, VkDeviceSize(L.S) * sizeof(BoneTarget), MemoryUse::kUpload, 0},
       {kBindingParams, 2 * K * L.PS * f, MemoryUse::kDevice, 0},  // two slots: current, trial
-      {kBindingBlocks, (K + 2 * VkDeviceSize(L.P)) * N * L.NP * f, MemoryUse::kDevice, 0},
+      // H's K + 2P blocks, then K spare ones: the diagonal overlap parts (assemble_pairs.comp)
+      {kBindingBlocks, (2 * K + 2 * VkDeviceSize(L.P)) * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingGradient, K * N * f, MemoryUse::kDevice, 0},
       {kBindingCg, 6 * K * L.NP * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping
       {kBindingMinv, K * N * L.NP * f, MemoryUse::kDevice, 0},

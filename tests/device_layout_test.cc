@@ -200,21 +200,21 @@ TEST_F(DeviceLayoutTest, OverlapMomentsReproduceTheSumsOverTheVertices) {
       want_a += s[q] * u(pairs[q].first, aa);
       want_n += s[q];
     }
-    const float* rec = L.overlap_moments.data() + size_t(record) * MS;
+    const float* rec = L.overlap_moments.data() + size_t(record) * MS;  // vec4s
     for (uint32_t i = 0; i < l; ++i) {
       const double bi = i == 0 ? 1.0 : ab[i - 1];
       const double ai = i == 0 ? 1.0 : aa[i - 1];
-      for (int c = 0; c < 3; ++c) got_a[c] += ai * rec[9 * l * l + 3 * i + c];
+      for (int c = 0; c < 3; ++c) got_a[c] += ai * rec[4 * (3 * l * l + i) + c];
       for (uint32_t j = 0; j < l; ++j) {
         const double aj = j == 0 ? 1.0 : aa[j - 1];
         for (int r = 0; r < 3; ++r)
-          for (int c = 0; c < 3; ++c) got(r, c) += bi * aj * rec[9 * (i * l + j) + 3 * r + c];
+          for (int c = 0; c < 3; ++c) got(r, c) += bi * aj * rec[4 * (3 * (i * l + j) + r) + c];
       }
     }
     const double scale = std::max(1.0, want.cwiseAbs().maxCoeff());
     EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-4 * scale) << "record " << record;
     EXPECT_LT((got_a - want_a).cwiseAbs().maxCoeff(), 1e-4 * std::max(1.0, want_a.cwiseAbs().maxCoeff()));
-    EXPECT_FLOAT_EQ(rec[MS - 1], float(want_n)) << "record " << record;
+    EXPECT_FLOAT_EQ(rec[4 * (3 * l * l + 2 * l)], float(want_n)) << "record " << record;
   };
   for (uint32_t p = 0; p < L.P; p += std::max(1u, L.P / 7)) {
     std::vector<std::pair<uint32_t, uint32_t>> shared;
