@@ -8,12 +8,19 @@
 
 const uint DAMP = 5u * KNP;  // in Cg: x, r, z, p, q, damping
 
+layout(binding = kTexelBlocks) uniform samplerBuffer blocks4;
+
 void main() {
   const uint k = gl_GlobalInvocationID.x;
   if (k >= K || st.done != 0u) return;
   const float mu = st.mu;
-  float A[NN];
-  [[unroll]] for (uint i = 0; i < NN; ++i) A[i] = blocks[k * BS + (i / N) * NP + i % N];
+  float A[NN];  // H_kk through its texel view, a row at a time (rows NP apart)
+  [[unroll]] for (uint r = 0; r < N; ++r)
+    [[unroll]] for (uint t = 0; t < NP / 4u; ++t) {
+      const vec4 h = texelFetch(blocks4, int((k * BS + r * NP) / 4u + t));
+      [[unroll]] for (uint i = 0; i < 4u; ++i)
+        if (4u * t + i < N) A[r * N + 4u * t + i] = h[i];
+    }
   [[unroll]] for (uint i = 0; i < N; ++i) {
     const float d = mu * max(A[i * N + i], 1e-9);
     cg[DAMP + k * NP + i] = d;
