@@ -102,7 +102,7 @@ Result<SolverKernels> create_solver_kernels(VulkanContext* context, const Device
   const uint32_t subgroup = subgroup_size(context->physical_device());
   const VkPhysicalDeviceLimits& lim = context->properties().limits;
   const uint32_t max_group = std::min(lim.maxComputeWorkGroupSize[0], lim.maxComputeWorkGroupInvocations);
-  if (L.K > max_group)  // precondition and update run one workgroup of K invocations
+  if (L.K > max_group)  // update runs one workgroup of K invocations
     return fail("vulkan solver: " + std::to_string(L.K) + " patches; this device allows at most " +
                 std::to_string(max_group));
   // On a CPU device a workgroup of one subgroup (compute/README.md: shaped for lavapipe).
