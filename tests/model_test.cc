@@ -560,6 +560,16 @@ TEST(ModelCliTest, BuildThenInfoJson) {
     EXPECT_NE(first.find("--sample-stride"), std::string::npos) << first;
   }
   EXPECT_FALSE(std::filesystem::exists(dir / "none.fsm"));
+  // So are eval's rounds of bone inference, before any work.
+  cmd = std::string(FACESCULPT_BINARY) + " eval --quiet --bone-rounds 0 --model " + model.string() + " --corpus " +
+        TEST_CORPUS_DIR + " 2> " + (dir / "rounds.txt").string();
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  {
+    std::ifstream e(dir / "rounds.txt");
+    std::string first;
+    std::getline(e, first);
+    EXPECT_NE(first.find("--bone-rounds"), std::string::npos) << first;
+  }
   // An existing model is not overwritten without --force; a damaged one is refused by info.
   cmd = std::string(FACESCULPT_BINARY) + " build --quiet --corpus " + TEST_CORPUS_DIR + " --out " + model.string() +
         " 2> /dev/null";
@@ -607,6 +617,28 @@ TEST_F(ModelTest, EvalReproducesHeldOutFacesBetterWithMoreTargets) {
     EXPECT_LT(e["inferred_bones"][skin], e["inferred_bones"][dense]) << bone;
   }
   EXPECT_LT(e["alm_inferred_bones"]["dense"], e["alm"]["dense"]);
+}
+
+// More rounds of bone inference come nearer the joint minimum: the bones inferred from the
+// dense fill-in move toward the ones fitted to the subject's own skin.
+TEST_F(ModelTest, MoreBoneRoundsBringTheInferredBonesNearerTheSkinsOwn) {
+  auto three = evaluate_model(*model_, *corpus_, {}, 3), ten = evaluate_model(*model_, *corpus_, {}, 10);
+  ASSERT_TRUE(three.ok()) << three.error();
+  ASSERT_TRUE(ten.ok()) << ten.error();
+  std::map<std::string, double> e3, e10;
+  for (const auto& r : *three) e3[r.method + "/" + r.task] = r.rms_mm_mean;
+  for (const auto& r : *ten) e10[r.method + "/" + r.task] = r.rms_mm_mean;
+  for (const char* bone : {"skull", "jaw"}) {
+    const std::string dense = std::string("inferred_bones/") + bone + "_from_dense";
+    const std::string skin = std::string("inferred_bones/") + bone + "_from_skin";
+    std::printf("%s from the dense fill-in: 3 rounds %.3f mm, 10 rounds %.3f mm; from the skin %.3f mm\n", bone,
+                e3[dense], e10[dense], e10[skin]);
+    EXPECT_LT(e10[dense], e3[dense]) << bone;
+    EXPECT_LT(std::abs(e10[dense] - e10[skin]), std::abs(e3[dense] - e3[skin])) << bone;
+    EXPECT_EQ(e3[skin], e10[skin]) << bone;  // the skin's own fit does not depend on the rounds
+  }
+  EXPECT_FALSE(evaluate_model(*model_, *corpus_, {}, 0).ok());
+  EXPECT_FALSE(learning_curve(*model_, *corpus_, {8, 1000}, {}, kMaxEvalBoneRounds + 1).ok());
 }
 
 // The learning curve: a model and baselines from the first 8 training subjects, then the model

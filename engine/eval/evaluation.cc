@@ -136,7 +136,12 @@ void accumulate(EvalRow* row, double e, size_t count) {
 }  // namespace
 
 Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
-                                            const std::function<void(const std::string&)>& progress) {
+                                            const std::function<void(const std::string&)>& progress,
+                                            int bone_rounds) {
+  static_assert(kDefaultEvalBoneRounds == kBoneRounds, "the eval's default is the editor's");
+  if (bone_rounds < 1 || bone_rounds > kMaxEvalBoneRounds)
+    return fail("eval: --bone-rounds must be 1 to " + std::to_string(kMaxEvalBoneRounds) + ", not " +
+                std::to_string(bone_rounds));
   auto faces = eval_faces(model, corpus);
   if (!faces) return faces;
   const std::vector<std::vector<Vec3>>&training = faces->training, &held = faces->held;
@@ -201,7 +206,7 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
             BoneFitOptions fo;
             fo.anatomy = c.weights.anatomy;
             Eigen::VectorXd skull = skull0, jaw = jaw0;
-            auto st = follow_bones(model, rest_pose(model), params, fo, kBoneRounds, &skull, &jaw,
+            auto st = follow_bones(model, rest_pose(model), params, fo, bone_rounds, &skull, &jaw,
                                    [&](const BoneState& b) -> Status {
                                      bones = b;
                                      auto r = solver.solve(model, bones, c, &params, {});
@@ -238,7 +243,11 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
 }
 
 Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData& corpus, const std::vector<int>& sizes,
-                                            const std::function<void(const std::string&)>& progress) {
+                                            const std::function<void(const std::string&)>& progress,
+                                            int bone_rounds) {
+  if (bone_rounds < 1 || bone_rounds > kMaxEvalBoneRounds)  // before the first model is built
+    return fail("eval: --bone-rounds must be 1 to " + std::to_string(kMaxEvalBoneRounds) + ", not " +
+                std::to_string(bone_rounds));
   std::map<std::string, const CorpusSubject*> by_id;
   for (const auto& s : corpus.subjects) by_id[s.id] = &s;
   for (size_t i = 0; i < sizes.size(); ++i)  // all checked before the first model is built
@@ -267,12 +276,12 @@ Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData
     if (progress) progress("model from the first " + std::to_string(n) + " training subjects");
     auto m = build_model(part, o);
     if (!m) return fail("eval: " + std::to_string(n) + " training subjects: " + m.error());
-    auto r = evaluate_model(*m, part, progress);
+    auto r = evaluate_model(*m, part, progress, bone_rounds);
     if (!r) return r;
     rows.insert(rows.end(), r->begin(), r->end());
   }
   if (progress) progress("the model itself (" + std::to_string(model.training_ids.size()) + " training subjects)");
-  auto r = evaluate_model(model, corpus, progress);
+  auto r = evaluate_model(model, corpus, progress, bone_rounds);
   if (!r) return r;
   rows.insert(rows.end(), r->begin(), r->end());
   return rows;

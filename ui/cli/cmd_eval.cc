@@ -19,10 +19,11 @@ const Command kEval = {
     "reproduced from targets on every vertex (dense), at the landmarks, and at 50 random vertices,\n"
     "beside a global PCA model, Laplacian editing of the mean face, and the ALM without E_A.\n"
     "RMS over all face vertices, in mm. See docs/quality.md.",
-    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--edits] [--json]",
+    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--bone-rounds N] [--edits] [--json]",
     {{"model", "MODEL", "model file (built with --holdout H)", ""},
      {"corpus", "DIR", "the corpus the model was built from", ""},
      {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all", ""},
+     {"bone-rounds", "N", "rounds of bone inference for alm_inferred_bones (the editor's 3; at most 50)", "3"},
      {"edits", "", "also edit plausibility: drags from held-out faces, their distance from the face space", ""},
      {"json", "", "one JSON object per line", ""},
      {"quiet", "", "no progress on stderr", ""}}};
@@ -54,10 +55,22 @@ int run_eval(int argc, char** argv) {
         std::adjacent_find(sizes.begin(), sizes.end()) != sizes.end())
       return std::fprintf(stderr, "facesculpt eval: --train-sizes must be ascending, e.g. 10,20,40,all\n"), 2;
   }
+  int rounds = kDefaultEvalBoneRounds;
+  if (args->has("bone-rounds")) {
+    const std::string v = args->get("bone-rounds");
+    char* end = nullptr;
+    const long n = std::strtol(v.c_str(), &end, 10);
+    if (v.empty() || *end != '\0' || n < 1 || n > kMaxEvalBoneRounds)
+      return std::fprintf(stderr, "facesculpt eval: --bone-rounds: '%s' is not a count from 1 to %d\n", v.c_str(),
+                          kMaxEvalBoneRounds),
+             2;
+    rounds = int(n);
+  }
   auto say = [&](const std::string& s) {
     if (!quiet) std::fprintf(stderr, "eval: %s\n", s.c_str());
   };
-  auto rows = sizes.empty() ? evaluate_model(*model, *corpus, say) : learning_curve(*model, *corpus, sizes, say);
+  auto rows = sizes.empty() ? evaluate_model(*model, *corpus, say, rounds)
+                            : learning_curve(*model, *corpus, sizes, say, rounds);
   if (rows && args->flag("edits")) {
     auto edits = edit_plausibility(*model, *corpus, say);
     if (!edits) return std::fprintf(stderr, "facesculpt eval: %s\n", edits.error().c_str()), 1;
