@@ -10,9 +10,6 @@
 #include "common.glsl"
 #include "assembly.glsl"
 
-layout(rgba32f, binding = kImageBlocks) writeonly uniform imageBuffer blocks_out;  // H as vec4s
-layout(binding = kTexelBlocks) uniform samplerBuffer blocks4;  // the same: the overlap part, read
-
 void main() {
   const uint k = gl_WorkGroupID.x, lid = gl_LocalInvocationIndex;
   const uint cur = st.cur;
@@ -74,23 +71,13 @@ void main() {
         if (c >= r && c < N) acc[r * N + c] += h[i];
       }
     }
-  // The Tikhonov term on the diagonal (r = sqrt(w_T / var) alpha), then the block's rows as
-  // NP / 4 vec4 stores from the upper triangle (the padding zero).
+  // The Tikhonov term on the diagonal (r = sqrt(w_T / var) alpha), then g and the block.
   [[unroll]] for (uint m = 0; m < M; ++m) {
     const uint r = 6u + m;
     const float tik = sp.w_tikhonov * inv_variance[k * M + m];
     acc[r * N + r] += tik;
     acc[NN + r] += tik * ps.alpha[m];
   }
-  [[unroll]] for (uint r = 0; r < N; ++r) {
-    gradient[k * N + r] = acc[NN + r];
-    [[unroll]] for (uint t = 0; t < NP / 4u; ++t) {
-      vec4 row = vec4(0);
-      [[unroll]] for (uint i = 0; i < 4u; ++i) {
-        const uint c = 4u * t + i;
-        row[i] = c >= N ? 0.0 : c >= r ? acc[r * N + c] : acc[c * N + r];
-      }
-      imageStore(blocks_out, int((k * BS + r * NP) / 4u + t), row);
-    }
-  }
+  [[unroll]] for (uint r = 0; r < N; ++r) gradient[k * N + r] = acc[NN + r];
+  store_block(k, kFromUpper);
 }

@@ -13,36 +13,21 @@
 #include "common.glsl"
 #include "assembly.glsl"
 
-layout(rgba32f, binding = kImageBlocks) writeonly uniform imageBuffer blocks_out;  // H as vec4s
-
-// Row r of the block as NP / 4 vec4s (the padding zero), transposed or not, at block `dst`.
-void store_rows(uint dst, bool transposed) {
-  [[unroll]] for (uint r = 0; r < N; ++r)
-    [[unroll]] for (uint t = 0; t < NP / 4u; ++t) {
-      vec4 row = vec4(0);
-      [[unroll]] for (uint i = 0; i < 4u; ++i) {
-        const uint c = 4u * t + i;
-        row[i] = c < N ? (transposed ? acc[c * N + r] : acc[r * N + c]) : 0.0;
-      }
-      imageStore(blocks_out, int(dst * BS / 4u + r * NP / 4u + t), row);
-    }
-}
-
 void main() {
   const uint q = gl_GlobalInvocationID.x;
   if (q >= K + P) return;
   const uint cur = st.cur;
   clear_acc();
   if (q < K) {
-    const PatchState ps = load_patch_fetched(cur, q);
+    const PatchState ps = load_patch(cur, q);
     add_overlap_block(q, ps, ps, sp.w_overlap);
-    store_rows(K + 2u * P + q, false);
+    store_block(K + 2u * P + q, kAsIs);
     return;
   }
   const uint p = q - K;
   const uvec4 info = pair_info(p);
-  const PatchState pa = load_patch_fetched(cur, info.x), pb = load_patch_fetched(cur, info.y);
+  const PatchState pa = load_patch(cur, info.x), pb = load_patch(cur, info.y);
   add_overlap_block(q, pa, pb, -sp.w_overlap);
-  store_rows(K + 2u * p, false);      // (a, b)
-  store_rows(K + 2u * p + 1u, true);  // (b, a) = (a, b)^T
+  store_block(K + 2u * p, kAsIs);          // (a, b)
+  store_block(K + 2u * p + 1u, kTransposed);  // (b, a) = (a, b)^T
 }

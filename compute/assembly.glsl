@@ -54,6 +54,23 @@ void reduce_acc() {
     }
 }
 
+// How store_block reads acc's N x N block.
+const uint kAsIs = 0u, kTransposed = 1u, kFromUpper = 2u;  // kFromUpper: symmetric, from r <= c
+
+// acc's block into H's block `dst` as NP / 4 vec4 stores per row (the padding zero).
+void store_block(uint dst, uint how) {
+  [[unroll]] for (uint r = 0; r < N; ++r)
+    [[unroll]] for (uint t = 0; t < NP / 4u; ++t) {
+      vec4 row = vec4(0);
+      [[unroll]] for (uint i = 0; i < 4u; ++i) {
+        const uint c = 4u * t + i;
+        const bool swap = how == kTransposed || (how == kFromUpper && c < r);
+        row[i] = c < N ? (swap ? acc[c * N + r] : acc[r * N + c]) : 0.0;
+      }
+      imageStore(blocks_out, int((dst * BS + r * NP) / 4u + t), row);
+    }
+}
+
 // The overlap's block between patches a and b, rows a's unknowns and columns b's, from moment
 // record `rec` (device_layout.h: X_ij, ga, gb, n over the record's vertex pairs with weights s):
 //   acc += scale sum s P_a^T P_b,   P = [-[y]x, I, R D], y = R u, u = sum_i beta_i w^i.
@@ -65,7 +82,8 @@ void reduce_acc() {
 //   mode m-rot  -sum_i beta_b,i axial(B_i(m+1))
 //   trans-mode n (R_b gb_(n+1)),  mode m-trans (R_a ga_(m+1)),  mode m-mode n tr B_(n+1)(m+1)
 // where axial(A) is the vector v with v x . = A - A^T over 2 (sum y x z = axial(sum z y^T)).
-// A few hundred loads per record instead of N^2 products per vertex (docs/design.md#vulkan).
+// 3 (M + 1)^2 + 2 (M + 1) + 1 vec4 fetches per record instead of N^2 products per vertex
+// (docs/design.md#overlap-moments).
 vec4 moment4(uint i) { return texelFetch(moments_t, int(i)); }
 vec3 axial(mat3 A) { return vec3(A[1][2] - A[2][1], A[2][0] - A[0][2], A[0][1] - A[1][0]); }  // A[col][row]
 

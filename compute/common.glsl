@@ -52,7 +52,10 @@ layout(binding = kTexelSampleData) uniform samplerBuffer sample_data_t;     // S
 layout(binding = kTexelSampleTarget) uniform samplerBuffer sample_target_t; // [2j] bone point (w: E_A factor), [2j+1] bone normal
 layout(std430, binding = kBindingInvVariance) readonly buffer InvVariance { float inv_variance[]; };  // K * M
 layout(std430, binding = kBindingParams) buffer Params { float params[]; };                      // 2 slots * K * PS
-layout(std430, binding = kBindingBlocks) buffer Blocks { float blocks[]; };   // (K + 2P) blocks, N x N, rows NP apart; 0..K-1 diagonal
+// H: (K + 2P) blocks, N x N, rows NP apart (0..K-1 diagonal, K + 2p and K + 2p + 1 pair p's),
+// then K spare ones (assemble_pairs.comp); written and read as vec4 rows.
+layout(rgba32f, binding = kImageBlocks) writeonly uniform imageBuffer blocks_out;
+layout(binding = kTexelBlocks) uniform samplerBuffer blocks4;
 layout(std430, binding = kBindingGradient) buffer Gradient { float gradient[]; };  // K * N: J^T r
 layout(std430, binding = kBindingCg) coherent buffer Cg { float cg[]; };   // x, r, z, p, q, damping: 6 * K * NP
 layout(std430, binding = kBindingMinv) buffer Minv { float minv[]; };        // K blocks (as H's): inverse damped diagonal
@@ -91,33 +94,22 @@ vec4 vertex_mean_of(uint i) { return texelFetch(vertex_mean_t, int(i)); }
 
 uint param_base(uint slot, uint k) { return (slot * K + k) * PS; }
 
-// One patch's parameters in registers: load them at a kernel's top level, where uniform loads
-// are cheap.
+// One patch's parameters in registers, through the parameters' texel view (written by update
+// in an earlier dispatch): a gather, also where the invocations load different patches, as in
+// assemble_pairs (a storage-buffer load would be a loop over the lanes there).
 struct PatchState {
   mat3 R;
   vec3 t;
   float alpha[MAXM];
 };
 
-// The same through the parameters' texel view, for a kernel whose invocations load different
-// patches (a storage-buffer load would be a loop over the lanes there).
-PatchState load_patch_fetched(uint slot, uint k) {
+PatchState load_patch(uint slot, uint k) {
   const int pb = int(param_base(slot, k));
   PatchState s;
   [[unroll]] for (uint r = 0; r < 3u; ++r)
     [[unroll]] for (uint c = 0; c < 3u; ++c) s.R[c][r] = texelFetch(params_t, pb + int(3u * r + c)).x;
   s.t = vec3(texelFetch(params_t, pb + 9).x, texelFetch(params_t, pb + 10).x, texelFetch(params_t, pb + 11).x);
   [[unroll]] for (uint m = 0; m < MAXM; ++m) s.alpha[m] = m < M ? texelFetch(params_t, pb + 12 + int(m)).x : 0.0;
-  return s;
-}
-
-PatchState load_patch(uint slot, uint k) {
-  const uint pb = param_base(slot, k);
-  PatchState s;
-  for (uint r = 0; r < 3u; ++r)
-    for (uint c = 0; c < 3u; ++c) s.R[c][r] = params[pb + 3u * r + c];
-  s.t = vec3(params[pb + 9u], params[pb + 10u], params[pb + 11u]);
-  for (uint m = 0; m < MAXM; ++m) s.alpha[m] = m < M ? params[pb + 12u + m] : 0.0;
   return s;
 }
 

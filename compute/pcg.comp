@@ -10,11 +10,9 @@
 // their uniform texel views: on lavapipe those are gathers, where storage-buffer loads in this
 // loop would each be a branchy loop over the lanes (shader_interface.h). A row of a block and
 // a patch's segment of p are NP / 4 vec4 fetches.
-#extension GL_EXT_control_flow_attributes : require
 #include "common.glsl"
 
-layout(binding = kTexelBlocks) uniform samplerBuffer blocks4;   // H, rows of NP floats
-layout(binding = kTexelMinv) uniform samplerBuffer minv4;       // the same shape
+layout(binding = kTexelMinv) uniform samplerBuffer minv4;       // the shape of H's blocks
 layout(r32f, binding = kImageCg) coherent uniform imageBuffer cg_t;
 layout(rgba32f, binding = kImageCg4) coherent readonly uniform imageBuffer cg4;  // cg as vec4s
 

@@ -8,8 +8,6 @@
 
 const uint DAMP = 5u * KNP;  // in Cg: x, r, z, p, q, damping
 
-layout(binding = kTexelBlocks) uniform samplerBuffer blocks4;
-
 void main() {
   const uint k = gl_GlobalInvocationID.x;
   if (k >= K || st.done != 0u) return;

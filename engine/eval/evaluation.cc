@@ -133,15 +133,18 @@ void accumulate(EvalRow* row, double e, size_t count) {
   row->rms_mm_max = std::max(row->rms_mm_max, e);
 }
 
+Status check_bone_rounds(int rounds) {
+  if (rounds >= 1 && rounds <= kMaxEvalBoneRounds) return Ok{};
+  return fail("eval: --bone-rounds must be 1 to " + std::to_string(kMaxEvalBoneRounds) + ", not " +
+              std::to_string(rounds));
+}
+
 }  // namespace
 
 Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
                                             const std::function<void(const std::string&)>& progress,
                                             int bone_rounds) {
-  static_assert(kDefaultEvalBoneRounds == kBoneRounds, "the eval's default is the editor's");
-  if (bone_rounds < 1 || bone_rounds > kMaxEvalBoneRounds)
-    return fail("eval: --bone-rounds must be 1 to " + std::to_string(kMaxEvalBoneRounds) + ", not " +
-                std::to_string(bone_rounds));
+  if (auto st = check_bone_rounds(bone_rounds); !st) return st;
   auto faces = eval_faces(model, corpus);
   if (!faces) return faces;
   const std::vector<std::vector<Vec3>>&training = faces->training, &held = faces->held;
@@ -245,9 +248,7 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
 Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData& corpus, const std::vector<int>& sizes,
                                             const std::function<void(const std::string&)>& progress,
                                             int bone_rounds) {
-  if (bone_rounds < 1 || bone_rounds > kMaxEvalBoneRounds)  // before the first model is built
-    return fail("eval: --bone-rounds must be 1 to " + std::to_string(kMaxEvalBoneRounds) + ", not " +
-                std::to_string(bone_rounds));
+  if (auto st = check_bone_rounds(bone_rounds); !st) return st;  // before the first model is built
   std::map<std::string, const CorpusSubject*> by_id;
   for (const auto& s : corpus.subjects) by_id[s.id] = &s;
   for (size_t i = 0; i < sizes.size(); ++i)  // all checked before the first model is built

@@ -55,7 +55,7 @@ int run_eval(int argc, char** argv) {
         std::adjacent_find(sizes.begin(), sizes.end()) != sizes.end())
       return std::fprintf(stderr, "facesculpt eval: --train-sizes must be ascending, e.g. 10,20,40,all\n"), 2;
   }
-  int rounds = kDefaultEvalBoneRounds;
+  int rounds = kBoneRounds;
   if (args->has("bone-rounds")) {
     const std::string v = args->get("bone-rounds");
     char* end = nullptr;
