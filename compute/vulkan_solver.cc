@@ -299,7 +299,7 @@ Status VulkanSolver::write_changed(std::vector<T> next, std::vector<T>* cache, B
 
 Status VulkanSolver::submit(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options) {
   if (auto st = idle(); !st) return st;
-  if (auto st = validate_constraints(*model_, bones, constraints); !st) return st;
+  if (auto st = validate_fixed_bones(name(), *model_, bones, constraints); !st) return st;
   if (auto st = validate_levenberg(options.levenberg); !st) return st;
   call_start_ = transfer_->tally();
   if (auto st = upload_problem(bones, constraints, options); !st) return st;
@@ -374,7 +374,7 @@ Result<SolveReport> VulkanSolver::solve(const Model& model, const BoneState& bon
     return fail("vulkan solver: solve called with a model other than the one it was created for");
   if (params->size() != L.K) return fail("solve: parameters do not match the model's patches");
   // Checked before the parameters go up: a refused solve leaves the device as it was.
-  if (auto st = validate_constraints(*model_, bones, constraints); !st) return st;
+  if (auto st = validate_fixed_bones(name(), *model_, bones, constraints); !st) return st;
   if (auto st = validate_levenberg(options.levenberg); !st) return st;
   const HostTraffic start = transfer_->tally();
   if (auto st = sync_params(*params); !st) return st;
@@ -409,7 +409,7 @@ Status VulkanSolver::keep(const std::vector<PatchParams>& params) {
 // vertex means) and the blend at the current parameters.
 Status VulkanSolver::stage(const BoneState& bones, const ConstraintSet& constraints) {
   if (auto st = idle(); !st) return st;
-  if (auto st = validate_constraints(*model_, bones, constraints); !st) return st;
+  if (auto st = validate_fixed_bones(name(), *model_, bones, constraints); !st) return st;
   if (auto st = upload_problem(bones, constraints, SolveOptions()); !st) return st;
   return program_->run(CommandProgram::Stage::kEnergy);
 }

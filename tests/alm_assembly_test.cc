@@ -1,11 +1,13 @@
 // The per-vertex assembly of the CPU reference against AlmProblem's residual blocks: the same
-// energy, H and g at perturbed parameters with every kind of term, on any thread count.
+// energy, H and g at perturbed parameters with every kind of term, on any thread count; with the
+// bones as unknowns, H's border and corner and g's bone part against numeric derivatives.
 #include <gtest/gtest.h>
 
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "solver/alm_assembly.h"
 #include "solver/alm_problem.h"
+#include "solver/bone_fit.h"
 #include "solver_fixtures.h"
 
 namespace facesculpt {
@@ -38,12 +40,18 @@ double max_block_difference(const BlockSparseMatrix& A, const BlockSparseMatrix&
   return d;
 }
 
+// testing::mixed_constraints with every third sample's E_A released to a quarter: a drag's region.
+ConstraintSet released_constraints(const Model& m, uint32_t seed) {
+  ConstraintSet c = testing::mixed_constraints(m, seed);
+  c.anatomy_scale.assign(m.samples.size(), 1.0);
+  for (size_t j = 0; j < c.anatomy_scale.size(); j += 3) c.anatomy_scale[j] = 0.25;
+  return c;
+}
+
 TEST_F(AlmAssemblyTest, MatchesTheResidualBlocks) {
   const Model& m = *model_;
   const auto params = testing::jittered_params(m, 21);
-  ConstraintSet c = testing::mixed_constraints(m, 22);
-  c.anatomy_scale.assign(m.samples.size(), 1.0);
-  for (size_t j = 0; j < c.anatomy_scale.size(); j += 3) c.anatomy_scale[j] = 0.25;  // a released region
+  ConstraintSet c = released_constraints(m, 22);
   BoneState bones = rest_bones(m);
   const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.2, Vec3::UnitX()).toRotationMatrix();
   for (Vec3& v : bones.jaw) v = Q * (v - m.jaw.pivot) + m.jaw.pivot;  // an opened jaw
@@ -71,6 +79,94 @@ TEST_F(AlmAssemblyTest, MatchesTheResidualBlocks) {
   EXPECT_EQ(max_block_difference(H1, H3, &scale), 0.0);
   EXPECT_EQ((g1 - g3).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ(three.energy(params), one.energy(params));
+}
+
+// The bones as unknowns: g_c is half the energy's derivative in c (central differences, with
+// every term, released samples among them); the corner is g_c's derivative in c (J_c does not
+// depend on c, so that is J_c^T J_c exactly); the border is J_p^T J_c, with J_p the residual
+// blocks' own Jacobian and J_c the residuals' numeric derivative in c.
+TEST_F(AlmAssemblyTest, TheBonesBorderAndCornerAreTheEnergysDerivatives) {
+  const Model& m = *model_;
+  const auto params = testing::jittered_params(m, 31);
+  ConstraintSet c = released_constraints(m, 32);
+  const BonePose pose = rest_pose(m);
+  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()), jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
+  skull[0] = 0.7;
+  jaw[1] = -0.4;
+  const BoneState bones = posed_bones(m, pose, skull, jaw);
+  BoneFitOptions fo;
+  fo.anatomy = c.weights.anatomy;
+  c.bones = bone_unknowns(m, pose, skull, jaw, fo);
+  const int C = c.bones.count(), n = 6 + m.modes, K = int(m.patches.size());
+  ASSERT_GT(C, 2);
+  // The skin at the start a little away from params, so that the released samples' bone side
+  // reads another skin than the one the energy is taken at.
+  const auto start = testing::jittered_params(m, 33, 0.02);
+  Eigen::VectorXd at = c.bones.c0;
+  at[0] += 0.3;
+  at[C - 1] -= 0.2;
+
+  const OverlapTopology topo = overlap_topology(m);
+  AlmWorkspace w;
+  AlmAssembly problem(m, bones, c, topo, &w, 2);
+  problem.anchor_released(start);
+  auto gradient = [&](const Eigen::VectorXd& x, Eigen::VectorXd* g, BlockSparseMatrix* H) {
+    problem.set_bone_coefficients(x);
+    problem.normal_equations(params, H, g);
+  };
+  auto energy = [&](const Eigen::VectorXd& x) {
+    problem.set_bone_coefficients(x);
+    return problem.energy(params);
+  };
+  BlockSparseMatrix H = normal_equations_structure(m, n), Hh = H;
+  Eigen::VectorXd g, gu, gd;
+  gradient(at, &g, &H);
+  ASSERT_EQ(g.size(), K * n + C);
+  ASSERT_EQ(H.border.rows(), K * n);
+  ASSERT_EQ(H.corner.rows(), C);
+  constexpr double h = 1e-4;
+  double worst_g = 0, worst_corner = 0;
+  for (int k = 0; k < C; ++k) {
+    Eigen::VectorXd up = at, down = at;
+    up[k] += h;
+    down[k] -= h;
+    const double dE = (energy(up) - energy(down)) / (2 * h);
+    worst_g = std::max(worst_g, std::abs(g[K * n + k] - 0.5 * dE));
+    gradient(up, &gu, &Hh);
+    gradient(down, &gd, &Hh);
+    const Eigen::VectorXd dg = (gu.tail(C) - gd.tail(C)) / (2 * h);
+    worst_corner = std::max(worst_corner, (H.corner.col(k) - dg).cwiseAbs().maxCoeff());
+  }
+  const double g_scale = g.tail(C).cwiseAbs().maxCoeff(), corner_scale = H.corner.cwiseAbs().maxCoeff();
+  std::printf("bones: g_c %.3g off (of %.3g), corner %.3g off (of %.3g)\n", worst_g, g_scale, worst_corner, corner_scale);
+  EXPECT_LT(worst_g, 1e-6 * g_scale);
+  EXPECT_LT(worst_corner, 1e-6 * corner_scale);
+  EXPECT_LT((H.corner - H.corner.transpose()).cwiseAbs().maxCoeff(), 1e-12 * corner_scale);
+
+  // The border: the residual blocks with the bones at `at`, numerically differentiated in c.
+  ConstraintSet sparse = c;
+  sparse.weights.overlap = 0;  // the border comes from the anatomy alone; this keeps J small
+  AlmProblem blocks(m, bones, sparse);
+  AlmAssembly few(m, bones, sparse, topo, &w, 1);
+  few.set_bone_coefficients(at);
+  few.normal_equations(params, &Hh, &gu);
+  blocks.set_bone_coefficients(at);
+  const Eigen::MatrixXd Jp = blocks.dense_jacobian(params);
+  Eigen::MatrixXd Jc(Jp.rows(), C);
+  for (int k = 0; k < C; ++k) {
+    Eigen::VectorXd up = at, down = at;
+    up[k] += h;
+    down[k] -= h;
+    blocks.set_bone_coefficients(up);
+    const Eigen::VectorXd ru = blocks.residual_vector(params);
+    blocks.set_bone_coefficients(down);
+    Jc.col(k) = (ru - blocks.residual_vector(params)) / (2 * h);
+  }
+  const Eigen::MatrixXd border = Jp.transpose() * Jc;
+  const double border_scale = border.cwiseAbs().maxCoeff();
+  std::printf("bones: border %.3g off (of %.3g)\n", (Hh.border - border).cwiseAbs().maxCoeff(), border_scale);
+  EXPECT_GT(border_scale, 0);
+  EXPECT_LT((Hh.border - border).cwiseAbs().maxCoeff(), 1e-6 * border_scale);
 }
 
 TEST_F(AlmAssemblyTest, TopologyPairsEveryOwnerPairOnce) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "editor/edit_mode.h"
+#include "model/bone_frame.h"
 #include "model_fixture.h"
 #include "solver/gauss_newton.h"
 #include "test_data.h"
@@ -85,6 +86,108 @@ TEST_F(BoneFitTest, AHeldOutSkinGivesBonesCloserToItsOwnThanTheMean) {
 TEST_F(BoneFitTest, TheParamsOfAFaceBlendBackToIt) {
   const CorpusSubject& s = corpus_->subjects[0];
   EXPECT_LT(rms(blend(*model_, params_of_face(*model_, s.face)), s.face), 1.2);
+}
+
+// The bones as unknowns are linearized about the bones given: each sample's bone point and
+// direction at c0 + dc are those of the posed bones to second order in dc (a tenth of a
+// standard deviation here).
+TEST_F(BoneFitTest, TheBonesUnknownsFollowThePosedBonesToFirstOrder) {
+  const Model& m = *model_;
+  const BonePose pose = rest_pose(m);
+  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()), jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
+  skull[1] = 0.8;
+  jaw[0] = -0.6;
+  const BoneUnknowns u = bone_unknowns(m, pose, skull, jaw, {});
+  ASSERT_EQ(u.count(), skull.size() + jaw.size());
+  EXPECT_DOUBLE_EQ(u.prior, 500 * 2.0 * 2.0);  // w_A prior_mm^2
+  for (const double step : {0.1, 0.05}) {
+    Eigen::VectorXd dc(u.count());
+    for (Eigen::Index k = 0; k < dc.size(); ++k) dc[k] = step * ((k % 3) - 1.0);
+    const BoneState from = posed_bones(m, pose, skull, jaw);
+    const BoneState to = posed_bones(m, pose, skull + dc.head(skull.size()), jaw + dc.tail(jaw.size()));
+    double moved = 0, point_off = 0, normal_off = 0, turned = 0;
+    for (size_t j = 0; j < m.samples.size(); ++j) {
+      const AnatomicalSample& a = m.samples[j];
+      const BoneModel& bone = a.bone == 0 ? m.skull : m.jaw;
+      Vec3 p0, n0, p1, n1;
+      sample_on_bone(a, bone, a.bone == 0 ? from.skull : from.jaw, &p0, &n0);
+      sample_on_bone(a, bone, a.bone == 0 ? to.skull : to.jaw, &p1, &n1);
+      moved = std::max(moved, (p1 - p0).norm());
+      turned = std::max(turned, (n1 - n0).norm());
+      point_off = std::max(point_off, (p1 - p0 - u.point.middleRows(3 * j, 3) * dc).norm());
+      normal_off = std::max(normal_off, (n1 - n0 - u.normal.middleRows(3 * j, 3) * dc).norm());
+    }
+    std::printf("dc %.2f: points moved up to %.3f mm (linear model off by %.2e), directions turned %.4f (off %.2e)\n",
+                step, moved, point_off, turned, normal_off);
+    EXPECT_GT(moved, 0.1);
+    EXPECT_LT(point_off, 1e-2 * moved);
+    EXPECT_LT(normal_off, 0.05 * turned);
+  }
+}
+
+// The skin and the bones in one solve: from a held-out subject's whole skin as targets, the
+// solve's bones are a minimum of the joint energy in c too (fitting the bones to its skin again
+// moves them little), closer to the subject's own than the mean bones, and the joint energy
+// ends below the fixed-bone solve's.
+TEST_F(BoneFitTest, OneJointSolveReachesTheMinimumInTheBones) {
+  const Model& m = *model_;
+  const CorpusSubject& s = corpus_->subjects[corpus_->subjects.size() - 1];
+  ConstraintSet c;
+  for (size_t v = 0; v < s.face.size(); ++v) c.positions.push_back({int(v), s.face[v], 1.0});
+  c.weights = mode_weights(EditMode::kDirect);
+  c.weights.projection = 0;
+  GaussNewtonSolver solver;
+  auto fixed = rest_params(m);
+  auto plain = solver.solve(m, rest_bones(m), c, &fixed, {});
+  ASSERT_TRUE(plain.ok()) << plain.error();
+  auto params = fixed;
+  BoneFitOptions fo;
+  fo.anatomy = c.weights.anatomy;
+  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()), jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
+  ConstraintSet joint = c;
+  std::vector<double> energies;
+  auto st = solve_with_bones(m, rest_pose(m), fo, kJointRounds, &skull, &jaw, [&](const BoneState& b, const BoneUnknowns& u) {
+    joint.bones = u;
+    auto r = solver.solve(m, b, joint, &params, {});
+    if (r) energies.push_back(r->final_energy);
+    return r;
+  });
+  ASSERT_TRUE(st.ok()) << st.error();
+  ASSERT_EQ(energies.size(), size_t(kJointRounds));
+  // Below the fixed bones' minimum: the prior costs less than the bones save.
+  EXPECT_LT(energies.back(), plain->final_energy);
+  auto again = fit_bones(m, params, rest_pose(m), skull, jaw, fo);
+  ASSERT_TRUE(again.ok()) << again.error();
+  Eigen::VectorXd c_joint(skull.size() + jaw.size()), c_fit(c_joint.size());
+  c_joint << skull, jaw;
+  c_fit << again->skull_pc, again->jaw_pc;
+  const BoneState b = posed_bones(m, rest_pose(m), skull, jaw);
+  std::printf("joint: E %.1f (bones fixed %.1f); |c| %.3f, a fit to its skin moves c by %.4f; skull %.2f -> %.2f mm, "
+              "jaw %.2f -> %.2f mm from its own\n",
+              energies.back(), plain->final_energy, c_joint.norm(), (c_fit - c_joint).norm(), rms(m.skull.mean, s.skull),
+              rms(b.skull, s.skull), rms(m.jaw.mean, s.jaw), rms(b.jaw, s.jaw));
+  EXPECT_GT(c_joint.norm(), 0.3);
+  EXPECT_LT((c_fit - c_joint).norm(), 0.05 * c_joint.norm());
+  EXPECT_LT(rms(b.skull, s.skull) + rms(b.jaw, s.jaw), rms(m.skull.mean, s.skull) + rms(m.jaw.mean, s.jaw));
+}
+
+// Only backends that solve the bones take them as unknowns; the others say so.
+TEST_F(BoneFitTest, BackendsThatKeepTheBonesFixedRefuseThemAsUnknowns) {
+  const Model& m = *model_;
+  ConstraintSet c;
+  c.positions.push_back({m.landmarks.at("nose_tip"), m.mean_face[m.landmarks.at("nose_tip")], 1.0});
+  c.bones = bone_unknowns(m, rest_pose(m), Eigen::VectorXd::Zero(m.skull.variance.size()),
+                          Eigen::VectorXd::Zero(m.jaw.variance.size()), {});
+  const BoneState bones = rest_bones(m);
+  EXPECT_TRUE(validate_constraints(m, bones, c).ok());
+  const Status st = validate_fixed_bones("vulkan", m, bones, c);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.error().find("vulkan"), std::string::npos) << st.error();
+  c.bones.prior = 0;
+  EXPECT_FALSE(validate_constraints(m, bones, c).ok());
+  c.bones.prior = 1;
+  c.bones.point.conservativeResize(c.bones.point.rows() - 3, Eigen::NoChange);
+  EXPECT_FALSE(validate_constraints(m, bones, c).ok());
 }
 
 }  // namespace

@@ -619,23 +619,23 @@ TEST_F(ModelTest, EvalReproducesHeldOutFacesBetterWithMoreTargets) {
   EXPECT_LT(e["alm_inferred_bones"]["dense"], e["alm"]["dense"]);
 }
 
-// More rounds of bone inference come nearer the joint minimum: the bones inferred from the
-// dense fill-in move toward the ones fitted to the subject's own skin.
-TEST_F(ModelTest, MoreBoneRoundsBringTheInferredBonesNearerTheSkinsOwn) {
-  auto three = evaluate_model(*model_, *corpus_, {}, 3), ten = evaluate_model(*model_, *corpus_, {}, 10);
-  ASSERT_TRUE(three.ok()) << three.error();
-  ASSERT_TRUE(ten.ok()) << ten.error();
-  std::map<std::string, double> e3, e10;
-  for (const auto& r : *three) e3[r.method + "/" + r.task] = r.rms_mm_mean;
-  for (const auto& r : *ten) e10[r.method + "/" + r.task] = r.rms_mm_mean;
+// The joint solve of skin and bones has converged in the editor's rounds: re-linearizing the
+// bones twice as often moves the bones inferred from the dense fill-in by a small part of what
+// inferring them moved them (from the mean bones).
+TEST_F(ModelTest, TheEditorsJointRoundsHaveConvergedTheInferredBones) {
+  auto once = evaluate_model(*model_, *corpus_, {}, kJointRounds), twice = evaluate_model(*model_, *corpus_, {}, 2 * kJointRounds);
+  ASSERT_TRUE(once.ok()) << once.error();
+  ASSERT_TRUE(twice.ok()) << twice.error();
+  std::map<std::string, double> e1, e2;
+  for (const auto& r : *once) e1[r.method + "/" + r.task] = r.rms_mm_mean;
+  for (const auto& r : *twice) e2[r.method + "/" + r.task] = r.rms_mm_mean;
   for (const char* bone : {"skull", "jaw"}) {
     const std::string dense = std::string("inferred_bones/") + bone + "_from_dense";
-    const std::string skin = std::string("inferred_bones/") + bone + "_from_skin";
-    std::printf("%s from the dense fill-in: 3 rounds %.3f mm, 10 rounds %.3f mm; from the skin %.3f mm\n", bone,
-                e3[dense], e10[dense], e10[skin]);
-    EXPECT_LT(e10[dense], e3[dense]) << bone;
-    EXPECT_LT(std::abs(e10[dense] - e10[skin]), std::abs(e3[dense] - e3[skin])) << bone;
-    EXPECT_EQ(e3[skin], e10[skin]) << bone;  // the skin's own fit does not depend on the rounds
+    const std::string mean = std::string("mean_bones/") + bone + "_from_dense";
+    std::printf("%s from the dense fill-in: mean bones %.3f mm, %d rounds %.3f mm, %d rounds %.3f mm\n", bone, e1[mean],
+                kJointRounds, e1[dense], 2 * kJointRounds, e2[dense]);
+    EXPECT_LT(e1[dense], e1[mean]) << bone;
+    EXPECT_LT(std::abs(e2[dense] - e1[dense]), 0.1 * (e1[mean] - e1[dense])) << bone;
   }
   EXPECT_FALSE(evaluate_model(*model_, *corpus_, {}, 0).ok());
   EXPECT_FALSE(learning_curve(*model_, *corpus_, {8, 1000}, {}, kMaxEvalBoneRounds + 1).ok());

@@ -433,9 +433,10 @@ TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
   EXPECT_GT(moved, 2.0);
 }
 
-// Bones that follow the skin are the same on both backends: the bones are an input of each
-// backend's solve, and the fits between the solves run on the host (docs/design.md#bone-inference),
-// so a chin drag ends with the same inferred coefficients and face to float precision.
+// Bones that follow the skin are the same on both backends: the drag's own solve runs on each,
+// and the joint solve of skin and bones after it on the editor's CPU reference where the
+// backend keeps the bones fixed (docs/design.md#bone-inference), so a chin drag ends with the
+// same inferred coefficients and face to float precision.
 TEST_P(VulkanSolverTest, BonesFollowingTheSkinMatchTheCpuBackend) {
   ops::Drag drag;
   drag.point.landmark = "pogonion";

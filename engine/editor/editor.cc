@@ -467,29 +467,38 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   return checked;
 }
 
-// The bones follow the skin (docs/design.md#bone-inference): each round fits them to the skin
-// and solves the skin again over them, each solve checked as the op's own.
+// The bones follow the skin (docs/design.md#bone-inference): as unknowns of the skin's solve
+// (kJointRounds linearizations), on the editor's CPU reference where the backend keeps the
+// bones fixed, so that every backend infers the same bones. Each solve is checked as the op's own.
 Status Editor::follow_with_bones(const ConstraintSet& c, const SolveOptions& opt, OpReport* r) {
   BoneFitOptions fo;
   fo.anatomy = c.weights.anatomy;  // at full weight where a drag released E_A: the skin moved there
-  return follow_bones(model_, bone_pose(), state_.params, fo, kBoneRounds, &state_.skull_pc, &state_.jaw_pc,
-                      [&](const BoneState& bones) -> Status {
-                        state_.bones = bones;
-                        const auto t0 = std::chrono::steady_clock::now();
-                        auto rep = solver_->solve(model_, state_.bones, c, &state_.params, opt);
-                        const double ms =
-                            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-                        if (!rep) return rep;
-                        auto again = checked_report(r->op, *rep, ms);
-                        if (!again) return again;
-                        r->solve_ms += ms;
-                        r->gn_iterations += again->gn_iterations;
-                        r->pcg_iterations += again->pcg_iterations;
-                        r->h2d_bytes += again->h2d_bytes;
-                        r->d2h_bytes += again->d2h_bytes;
-                        r->energy_after = again->energy_after;
-                        return Ok{};
-                      });
+  Solver* solver = solver_->solves_bones() ? solver_ : &cpu_;
+  auto solve = [&](const BoneState& bones, const ConstraintSet& with) -> Result<SolveReport> {
+    state_.bones = bones;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto rep = solver->solve(model_, state_.bones, with, &state_.params, opt);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!rep) return rep;
+    auto again = checked_report(r->op, *rep, ms);
+    if (!again) return again;
+    r->solve_ms += ms;
+    r->gn_iterations += again->gn_iterations;
+    r->pcg_iterations += again->pcg_iterations;
+    r->h2d_bytes += again->h2d_bytes;
+    r->d2h_bytes += again->d2h_bytes;
+    r->energy_after = again->energy_after;
+    return rep;
+  };
+  ConstraintSet joint = c;
+  auto st = solve_with_bones(model_, bone_pose(), fo, kJointRounds, &state_.skull_pc, &state_.jaw_pc,
+                             [&](const BoneState& bones, const BoneUnknowns& u) {
+                               joint.bones = u;
+                               return solve(bones, joint);
+                             });
+  if (!st) return st;
+  state_.bones = posed_bones(model_, bone_pose(), state_.skull_pc, state_.jaw_pc);
+  return Ok{};
 }
 
 // No silent failure: a solve that overflowed, or ended above where it started (every accepted

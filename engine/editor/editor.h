@@ -153,8 +153,8 @@ class Editor {
   Result<OpReport> set_mode(EditMode mode);
   Result<OpReport> set_symmetry(bool on);
   Result<OpReport> set_bones_follow(bool on);
-  // After a direct edit's solve with bones_follow: the bones fitted to the skin, the skin solved
-  // again over them, kBoneRounds times; `r` becomes the whole op's report.
+  // After a direct edit's solve with bones_follow: the skin solved again with the bones'
+  // coefficients as unknowns (solve_with_bones); `r` becomes the whole op's report.
   Status follow_with_bones(const ConstraintSet& c, const SolveOptions& opt, OpReport* r);
   Result<OpReport> undo();
   Result<OpReport> redo();

@@ -209,14 +209,14 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
             BoneFitOptions fo;
             fo.anatomy = c.weights.anatomy;
             Eigen::VectorXd skull = skull0, jaw = jaw0;
-            auto st = follow_bones(model, rest_pose(model), params, fo, bone_rounds, &skull, &jaw,
-                                   [&](const BoneState& b) -> Status {
-                                     bones = b;
-                                     auto r = solver.solve(model, bones, c, &params, {});
-                                     if (!r) return r;
-                                     return Ok{};
-                                   });
+            ConstraintSet joint = c;
+            auto st = solve_with_bones(model, rest_pose(model), fo, bone_rounds, &skull, &jaw,
+                                       [&](const BoneState& b, const BoneUnknowns& u) {
+                                         joint.bones = u;
+                                         return solver.solve(model, b, joint, &params, {});
+                                       });
             if (!st) return st;
+            bones = posed_bones(model, rest_pose(model), skull, jaw);
             inferred[h] = bones;
           }
           result = blend(model, params);

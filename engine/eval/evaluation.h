@@ -25,15 +25,15 @@ struct EvalRow {
   double reach = -1;
 };
 
-// Rounds of bone inference for alm_inferred_bones: by default the editor's bones_follow
-// (kBoneRounds); more come nearer the joint minimum of skin and bones (docs/quality.md#bones).
+// Rounds of bone inference for alm_inferred_bones (solve_with_bones' linearizations): by
+// default the editor's bones_follow (kJointRounds) (docs/quality.md#bones).
 inline constexpr int kMaxEvalBoneRounds = 50;
 
 // `corpus` must be the one the model was built from (training and held-out ids resolve there).
 // `bone_rounds` 1..kMaxEvalBoneRounds.
 Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
                                             const std::function<void(const std::string&)>& progress = {},
-                                            int bone_rounds = kBoneRounds);
+                                            int bone_rounds = kJointRounds);
 
 // Edit plausibility: from each held-out face, the editor's drag (its region, holds and handle
 // weight) of the nose tip, chin, cheek, mouth corner and upper lip by 5-8 mm, by the ALM (from
@@ -50,6 +50,6 @@ Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusD
 // `model` itself. Sizes are ascending; one at or above the training count stands for all.
 Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData& corpus, const std::vector<int>& sizes,
                                             const std::function<void(const std::string&)>& progress = {},
-                                            int bone_rounds = kBoneRounds);
+                                            int bone_rounds = kJointRounds);
 
 }  // namespace facesculpt

@@ -184,7 +184,7 @@ double AlmAssembly::energy(const std::vector<PatchParams>& P) {
       partial[k] += r.squaredNorm();
     }
   });
-  double e = overlap_energy();
+  double e = overlap_energy() + (others_.bone_count() > 0 ? others_.bone_energy() : 0.0);
   for (double s : partial) e += s;
   return e;
 }
@@ -194,17 +194,34 @@ void AlmAssembly::normal_equations(const std::vector<PatchParams>& P, BlockSpars
   const int K = int(model_.patches.size()), n = n_;
   for (auto& row : H->blocks)
     for (auto& b : row) b.setZero();
-  g->setZero(K * n);
+  const int C = others_.bone_count();
+  g->setZero(K * n + C);
+  // The bones' coupling: patch a's rows of the border are its own; its anatomy terms' parts
+  // of the corner and of g_c are summed per patch, then in patch order (no thread decides).
+  std::vector<Eigen::MatrixXd> corner_part(C > 0 ? K : 0);
+  std::vector<Eigen::VectorXd> gc_part(C > 0 ? K : 0);
+  if (C > 0) {
+    H->border.setZero(K * n, C);
+    H->corner.setZero(C, C);
+  }
   const double w = w_overlap_;
   parallel_for(K, threads_, [&](int a) {
     Eigen::MatrixXd& Haa = H->at(a, a);
     auto ga = g->segment(a * n, n);
     Eigen::VectorXd r;
-    Eigen::MatrixXd J, A, Ab;
+    Eigen::MatrixXd J, A, Ab, Jc;
     for (int t : patch_terms_[a]) {
-      others_.evaluate(others_.terms()[t], P[a], nullptr, &r, &J, nullptr);
+      const AlmProblem::Term& term = others_.terms()[t];
+      others_.evaluate(term, P[a], nullptr, &r, &J, nullptr);
       Haa.noalias() += J.transpose().lazyProduct(J);
       ga.noalias() += J.transpose().lazyProduct(r);
+      if (C > 0 && term.kind == AlmProblem::Term::kAnatomy) {
+        if (corner_part[a].size() == 0) corner_part[a].setZero(C, C), gc_part[a].setZero(C);
+        others_.bone_jacobian(term, P[a], &Jc);
+        H->border.middleRows(a * n, n).noalias() += J.transpose() * Jc;
+        corner_part[a].noalias() += Jc.transpose() * Jc;
+        gc_part[a].noalias() += Jc.transpose() * r;
+      }
     }
     if (!(w > 0)) return;
     // The overlap rows of patch a's shared vertices, kChunk vertices at a time, scaled so
@@ -243,6 +260,13 @@ void AlmAssembly::normal_equations(const std::vector<PatchParams>& P, BlockSpars
       H->at(b, a) = Hab.transpose();
     }
   });
+  if (C == 0) return;
+  auto gc = g->tail(C);
+  for (int a = 0; a < K; ++a)
+    if (corner_part[a].size() > 0) H->corner += corner_part[a], gc += gc_part[a];
+  Eigen::VectorXd gb = Eigen::VectorXd::Zero(C);
+  others_.add_bone_terms(&H->corner, &gb);
+  gc += gb;
 }
 
 }  // namespace facesculpt

@@ -65,8 +65,13 @@ class AlmAssembly {
 
   int residual_count() const;  // as AlmProblem's with the overlap as pairs
   double energy(const std::vector<PatchParams>& params);
-  // H (with normal_equations_structure's blocks) and g at params.
+  // H (with normal_equations_structure's blocks) and g at params; with the bones as unknowns
+  // also H's border and corner and g's last C entries, at the coefficients last set.
   void normal_equations(const std::vector<PatchParams>& params, BlockSparseMatrix* H, Eigen::VectorXd* g);
+  // The bones as unknowns (AlmProblem's): the coefficients the next energy and normal
+  // equations are taken at, and the skin the released samples' bone side reads.
+  void set_bone_coefficients(const Eigen::VectorXd& c) { others_.set_bone_coefficients(c); }
+  void anchor_released(const std::vector<PatchParams>& start) { others_.anchor_released(start); }
 
  private:
   // x_ at params (and the Jacobian parts p_ = R u, B_ = R D if asked), then xbar_.

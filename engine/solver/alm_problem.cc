@@ -39,6 +39,11 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
     bone_point_.push_back(p);
     bone_normal_.push_back(n);
   }
+  if (bone_count() > 0) {
+    bone_point0_ = bone_point_;
+    bone_normal0_ = bone_normal_;
+    bone_c_ = constraints.bones.c0;
+  }
   const EnergyWeights& w = constraints.weights;
   for (const Patch& p : model.patches)
     for (int k = 0; k < model.modes; ++k)
@@ -174,11 +179,74 @@ void AlmProblem::for_each_residual(const std::vector<PatchParams>& P, const Visi
 }
 
 double AlmProblem::energy(const std::vector<PatchParams>& params) const {
-  double e = 0;
+  double e = bone_count() > 0 ? bone_energy() : 0.0;
   for_each_residual(
       params, [&](const Eigen::VectorXd& r, int, const Eigen::MatrixXd&, int, const Eigen::MatrixXd&) { e += r.squaredNorm(); },
       false);
   return e;
+}
+
+void AlmProblem::set_bone_coefficients(const Eigen::VectorXd& c) {
+  const BoneUnknowns& u = constraints_.bones;
+  const Eigen::VectorXd dc = c - u.c0;
+  for (size_t j = 0; j < bone_point_.size(); ++j) {
+    bone_point_[j] = bone_point0_[j] + u.point.middleRows<3>(3 * j) * dc;
+    bone_normal_[j] = bone_normal0_[j] + u.normal.middleRows<3>(3 * j) * dc;
+  }
+  bone_c_ = c;
+}
+
+void AlmProblem::bone_jacobian(const Term& t, const PatchParams& pa, Eigen::MatrixXd* Jc) const {
+  const AnatomicalSample& a = model_.samples[t.index];
+  const double scale = constraints_.anatomy_scale.empty() ? 1.0 : constraints_.anatomy_scale[t.index];
+  const double s = std::sqrt(constraints_.weights.anatomy * scale * a.weight);
+  const double d = a.thickness + a.d_thickness.dot(pa.alpha);
+  const BoneUnknowns& u = constraints_.bones;
+  *Jc = -s * (u.point.middleRows(3 * t.index, 3) + d * u.normal.middleRows(3 * t.index, 3));
+}
+
+void AlmProblem::anchor_released(const std::vector<PatchParams>& start) {
+  anchors_.clear();
+  const double w = constraints_.weights.anatomy;
+  if (bone_count() == 0 || !(w > 0) || constraints_.anatomy_scale.empty()) return;
+  for (size_t j = 0; j < model_.samples.size(); ++j) {
+    const double released = 1 - constraints_.anatomy_scale[j];
+    if (!(released > 0)) continue;
+    const AnatomicalSample& a = model_.samples[j];
+    const PatchParams& q = start[a.patch];
+    const Vec3 x = patch_prediction(model_.patches[a.patch], a.local, q);
+    // At c0: the bones' side of r = x - b(c) - B alpha - d (n(c) + N alpha) about it.
+    anchors_.push_back({int(j), std::sqrt(w * released * a.weight),
+                        anatomy_residual(a, x, bone_point0_[j], bone_normal0_[j], q.alpha),
+                        a.thickness + a.d_thickness.dot(q.alpha)});
+  }
+}
+
+double AlmProblem::bone_energy() const {
+  const BoneUnknowns& u = constraints_.bones;
+  const Eigen::VectorXd dc = bone_c_ - u.c0;
+  double e = u.prior * bone_c_.squaredNorm();
+  for (const Anchor& h : anchors_) {
+    // r = r0 - (Pb_j + d Pn_j) (c - c0): linear in c
+    const Vec3 r = h.r0 - (u.point.middleRows<3>(3 * h.sample) + h.d * u.normal.middleRows<3>(3 * h.sample)) * dc;
+    e += h.s * h.s * r.squaredNorm();
+  }
+  return e;
+}
+
+void AlmProblem::add_bone_terms(Eigen::MatrixXd* Hcc, Eigen::VectorXd* gc) const {
+  const BoneUnknowns& u = constraints_.bones;
+  const Eigen::VectorXd dc = bone_c_ - u.c0;
+  // prior |c|^2 as the residual sqrt(prior) c: J^T J = prior I, J^T r = prior c
+  Hcc->diagonal().array() += u.prior;
+  *gc += u.prior * bone_c_;
+  for (const Anchor& h : anchors_) {
+    const Eigen::MatrixXd J =
+        -h.s * (u.point.middleRows(3 * h.sample, 3) + h.d * u.normal.middleRows(3 * h.sample, 3));  // 3 x C
+    const Vec3 r = h.s * h.r0 + J * dc;
+    Hcc->noalias() += J.transpose() * J;
+    gc->noalias() += J.transpose() * r;
+  }
 }
 
 void AlmProblem::apply_update(const Eigen::VectorXd& dx, int n, std::vector<PatchParams>* params) {

@@ -39,7 +39,21 @@ class AlmProblem {
                                    const Eigen::MatrixXd& Jb)>;
   void for_each_residual(const std::vector<PatchParams>& params, const Visit& visit, bool jacobians = true) const;
 
+  // Every term's energy, with the bones' terms (bone_energy) when they are unknowns.
   double energy(const std::vector<PatchParams>& params) const;
+
+  // The bones as unknowns (ConstraintSet::bones, C = bone_count() > 0): the samples' bone
+  // points and directions at coefficients c (they start at c0), the 3 x C Jacobian of an
+  // anatomy term's residual, d r / d c = -s (Pb_j + d_j(alpha) Pn_j), and the terms on c
+  // alone: the prior and the released samples' bone side, which reads the skin `start`
+  // (anchor_released, before the first energy) as constants.
+  int bone_count() const { return constraints_.bones.count(); }
+  void set_bone_coefficients(const Eigen::VectorXd& c);
+  void bone_jacobian(const Term& t, const PatchParams& pa, Eigen::MatrixXd* Jc) const;
+  void anchor_released(const std::vector<PatchParams>& start);
+  double bone_energy() const;
+  // Hcc += the terms' C x C J^T J, gc += their J^T r.
+  void add_bone_terms(Eigen::MatrixXd* Hcc, Eigen::VectorXd* gc) const;
 
   // Applies a stacked update dx (patches x block) to params.
   static void apply_update(const Eigen::VectorXd& dx, int block, std::vector<PatchParams>* params);
@@ -55,6 +69,17 @@ class AlmProblem {
   std::vector<int> owner_offset_;                          // #V + 1
   std::vector<std::pair<int, int>> owners_;
   std::vector<Vec3> bone_point_, bone_normal_;            // per anatomical sample, current bone
+  std::vector<Vec3> bone_point0_, bone_normal0_;          // the same at c0 (bones as unknowns)
+  Eigen::VectorXd bone_c_;                                // C: the current coefficients
+  // Released samples (s_j < 1), bone side: sample, sqrt(w_A a_j (1 - s_j)), residual at the
+  // start skin and c0, and the thickness d_j there.
+  struct Anchor {
+    int sample;
+    double s;
+    Vec3 r0;
+    double d;
+  };
+  std::vector<Anchor> anchors_;
   std::vector<double> tikhonov_;                          // per patch and mode: sqrt weight
   std::vector<Term> terms_;
   int residual_count_ = 0;

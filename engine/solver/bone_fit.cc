@@ -130,15 +130,57 @@ Result<BoneFit> fit_bones(const Model& model, const std::vector<PatchParams>& pa
   return fit;
 }
 
-Status follow_bones(const Model& model, const BonePose& pose, const std::vector<PatchParams>& params,
-                    const BoneFitOptions& options, int rounds, Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
-                    const std::function<Status(const BoneState&)>& solve_skin) {
+BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen::VectorXd& skull_pc,
+                           const Eigen::VectorXd& jaw_pc, const BoneFitOptions& o) {
+  const Eigen::Index ks = skull_pc.size(), C = ks + jaw_pc.size(), S = Eigen::Index(model.samples.size());
+  BoneUnknowns u;
+  u.c0.resize(C);
+  u.c0 << skull_pc, jaw_pc;
+  u.prior = o.anatomy * o.prior_mm * o.prior_mm;
+  u.point.setZero(3 * S, C);
+  u.normal.setZero(3 * S, C);
+  constexpr double kStep = 1e-4;  // standard deviations, as fit_bones
+  for (Eigen::Index j = 0; j < S; ++j) {
+    const AnatomicalSample& a = model.samples[j];
+    const bool skull = a.bone == 0;
+    const BoneModel& bone = skull ? model.skull : model.jaw;
+    const std::vector<Vec3>& base = skull ? pose.skull_base : pose.jaw_base;
+    const Triangle& t = bone.triangles[a.triangle];
+    const Eigen::VectorXd& c = skull ? skull_pc : jaw_pc;
+    const Eigen::Index first = skull ? 0 : ks;
+    // The sample's point and direction on its triangle posed from coefficients e.
+    auto at = [&](const Eigen::VectorXd& e, Vec3* point, Vec3* dir) {
+      const BonePose* jaw = skull ? nullptr : &pose;
+      const Vec3 A = posed_vertex(bone, base, t.a, e, jaw), B = posed_vertex(bone, base, t.b, e, jaw),
+                 Cv = posed_vertex(bone, base, t.c, e, jaw);
+      *point = a.barycentric[0] * A + a.barycentric[1] * B + a.barycentric[2] * Cv +
+               frame_direction(A, B, Cv, a.normal, a.offset);
+      *dir = frame_direction(A, B, Cv, a.normal, a.frame);
+    };
+    for (Eigen::Index k = 0; k < c.size(); ++k) {
+      Eigen::VectorXd up = c, down = c;
+      up[k] += kStep;
+      down[k] -= kStep;
+      Vec3 pu, du, pd, dd;
+      at(up, &pu, &du);
+      at(down, &pd, &dd);
+      u.point.block<3, 1>(3 * j, first + k) = (pu - pd) / (2 * kStep);
+      u.normal.block<3, 1>(3 * j, first + k) = (du - dd) / (2 * kStep);
+    }
+  }
+  return u;
+}
+
+Status solve_with_bones(const Model& model, const BonePose& pose, const BoneFitOptions& options, int rounds,
+                        Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
+                        const std::function<Result<SolveReport>(const BoneState&, const BoneUnknowns&)>& solve) {
   for (int round = 0; round < rounds; ++round) {
-    auto fit = fit_bones(model, params, pose, *skull_pc, *jaw_pc, options);
-    if (!fit) return fit;
-    *skull_pc += kOverRelaxation * (fit->skull_pc - *skull_pc);
-    *jaw_pc += kOverRelaxation * (fit->jaw_pc - *jaw_pc);
-    if (auto st = solve_skin(posed_bones(model, pose, *skull_pc, *jaw_pc)); !st) return st;
+    auto rep = solve(posed_bones(model, pose, *skull_pc, *jaw_pc), bone_unknowns(model, pose, *skull_pc, *jaw_pc, options));
+    if (!rep) return rep;
+    if (rep->bone_coefficients.size() != skull_pc->size() + jaw_pc->size())
+      return fail("bones with the skin: the solve gave no bone coefficients (its backend keeps the bones fixed)");
+    *skull_pc = rep->bone_coefficients.head(skull_pc->size());
+    *jaw_pc = rep->bone_coefficients.tail(jaw_pc->size());
   }
   return Ok{};
 }

@@ -49,16 +49,21 @@ struct BoneFit {
 Result<BoneFit> fit_bones(const Model& model, const std::vector<PatchParams>& params, const BonePose& pose,
                           const Eigen::VectorXd& skull_pc, const Eigen::VectorXd& jaw_pc, const BoneFitOptions& options);
 
-// The skin and the bones together, by over-relaxed block coordinate descent on the ALM energy
-// and the bones' prior: `rounds` times, the bones fitted to the skin as it stands (fit_bones),
-// the coefficients moved kOverRelaxation times that step (for a quadratic fit still a
-// decrease: 2 would only match it), then the skin solved again over them by `solve_skin`,
-// which leaves its result in the parameters the fit reads (`params`).
-inline constexpr double kOverRelaxation = 1.8;
-inline constexpr int kBoneRounds = 3;  // what the editor's bones_follow and the eval run
-Status follow_bones(const Model& model, const BonePose& pose, const std::vector<PatchParams>& params,
-                    const BoneFitOptions& options, int rounds, Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
-                    const std::function<Status(const BoneState&)>& solve_skin);
+// The bones as unknowns of the skin's solve (ConstraintSet::bones), linearized about the
+// bones posed from (skull_pc, jaw_pc): per sample the Jacobians of its bone point and
+// direction by central differences in c (both turn with the triangle frame only through the
+// bake offset and the direction), and the prior w_A prior_mm^2 |c|^2 of fit_bones.
+BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen::VectorXd& skull_pc,
+                           const Eigen::VectorXd& jaw_pc, const BoneFitOptions& options);
+
+// The skin and the bones in one Gauss-Newton solve (docs/design.md#bone-inference): `rounds`
+// times, the bones posed from the coefficients as they stand and linearized there
+// (bone_unknowns), `solve` run with them as unknowns, and the coefficients it reports taken.
+// A round after the first only re-linearizes the directions, so one or two suffice.
+inline constexpr int kJointRounds = 2;
+Status solve_with_bones(const Model& model, const BonePose& pose, const BoneFitOptions& options, int rounds,
+                        Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
+                        const std::function<Result<SolveReport>(const BoneState&, const BoneUnknowns&)>& solve);
 
 // The ALM parameters that reproduce `face` (#V, the model's topology) best, patch by patch
 // (each patch's coefficients and rigid motion fitted alone): the skin of a scan, for fit_bones.

@@ -21,6 +21,11 @@ void BlockSparseMatrix::multiply(const Eigen::VectorXd& x, Eigen::VectorXd* y) c
     for (size_t k = 0; k < cols[i].size(); ++k)
       // Coefficient-wise: an 11 x 11 block is too small for the general matrix-vector kernel.
       y->segment(i * n, n).noalias() += blocks[i][k].lazyProduct(x.segment(cols[i][k] * n, n));
+  if (corner.rows() == 0) return;
+  // [y_p; y_c] += [B x_c; B^T x_p + Cc x_c]
+  const Eigen::Index kn = Eigen::Index(cols.size()) * n, C = corner.rows();
+  y->head(kn).noalias() += border * x.tail(C);
+  y->tail(C).noalias() += border.transpose() * x.head(kn) + corner * x.tail(C);
 }
 
 int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
@@ -36,13 +41,25 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
     D.diagonal() += damping[i];
     inv[i].compute(D);
   }
+  // The corner (bones as unknowns) is one more diagonal block, of its own size.
+  const Eigen::Index C = A.corner.rows();
+  Eigen::VectorXd corner_damping;
+  Eigen::LDLT<Eigen::MatrixXd> corner_inv;
+  if (C > 0) {
+    Eigen::MatrixXd D = A.corner;
+    corner_damping = mu * D.diagonal().cwiseMax(1e-9);
+    D.diagonal() += corner_damping;
+    corner_inv.compute(D);
+  }
   auto apply_A = [&](const Eigen::VectorXd& p, Eigen::VectorXd* q) {
     A.multiply(p, q);
     for (int i = 0; i < K; ++i) q->segment(i * n, n) += damping[i].cwiseProduct(p.segment(i * n, n));
+    if (C > 0) q->tail(C) += corner_damping.cwiseProduct(p.tail(C));
   };
   auto precondition = [&](const Eigen::VectorXd& r, Eigen::VectorXd* z) {
     z->resize(r.size());
     for (int i = 0; i < K; ++i) z->segment(i * n, n) = inv[i].solve(r.segment(i * n, n));
+    if (C > 0) z->tail(C) = corner_inv.solve(r.tail(C));
   };
   x->setZero(b.size());
   Eigen::VectorXd r = b, z, p, q;
@@ -145,8 +162,16 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
   }
   BlockSparseMatrix& H = layout_->H;
   AlmAssembly problem(model, bones, c, layout_->topology, &layout_->workspace, solve_threads(opt));
+  // With the bones as unknowns, x = (the patches' updates, c) and H has its border and corner.
+  const int C = c.bones.count();
+  Eigen::VectorXd bone_c = c.bones.c0;
+  if (C == 0) H.border.resize(0, 0), H.corner.resize(0, 0);
+  if (C > 0) {
+    problem.set_bone_coefficients(bone_c);
+    problem.anchor_released(*params);
+  }
   SolveReport rep;
-  rep.unknowns = K * n;
+  rep.unknowns = K * n + C;
   rep.residuals = problem.residual_count();
 
   double energy = problem.energy(*params);
@@ -157,18 +182,22 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
   for (int it = 0; it < opt.max_iterations; ++it) {
     ++rep.gn_iterations;
     Eigen::VectorXd g;
+    if (C > 0) problem.set_bone_coefficients(bone_c);
     problem.normal_equations(*params, &H, &g);
     bool accepted = false;
     for (int attempt = 0; attempt < lm.max_rejections && !accepted; ++attempt) {
       Eigen::VectorXd dx;
       rep.pcg_iterations += pcg(H, mu, -g, &dx, opt.max_pcg_iterations, opt.pcg_tolerance);
       std::vector<PatchParams> trial = *params;
-      AlmProblem::apply_update(dx, n, &trial);
+      AlmProblem::apply_update(dx.head(K * n), n, &trial);
+      const Eigen::VectorXd trial_c = bone_c + dx.tail(C);
+      if (C > 0) problem.set_bone_coefficients(trial_c);
       const double e = problem.energy(trial);
       if (std::isfinite(e) && e <= energy) {
         const double decrease = (energy - e) / std::max(energy, 1e-300);
         const bool undamped = mu <= LevenbergOptions::kConvergedMu;
         *params = std::move(trial);
+        bone_c = trial_c;
         energy = e;
         rep.accepted_energies.push_back(e);
         mu = std::max(mu / lm.decrease, lm.min_mu);
@@ -176,6 +205,7 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
         // Converged: a step not shortened by damping gained too little, or nothing is left.
         if ((undamped && decrease < opt.relative_tolerance) || energy <= opt.absolute_tolerance) {
           rep.final_energy = energy;
+          if (C > 0) rep.bone_coefficients = bone_c;
           return rep;
         }
       } else {
@@ -185,6 +215,7 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
     if (!accepted) break;  // no damping found a decrease: at a minimum to numerical precision
   }
   rep.final_energy = energy;
+  if (C > 0) rep.bone_coefficients = bone_c;
   return rep;
 }
 

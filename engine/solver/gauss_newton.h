@@ -17,6 +17,11 @@ struct BlockSparseMatrix {
   int n = 0;                                     // block size
   std::vector<std::vector<int>> cols;            // per block row: column patches, ascending
   std::vector<std::vector<Eigen::MatrixXd>> blocks;
+  // With the bones as unknowns (C > 0), x = (patches' updates, c): their couplings in the
+  // dense border and corner, [A B; B^T Cc]. Both empty otherwise.
+  Eigen::MatrixXd border;                        // K n x C
+  Eigen::MatrixXd corner;                        // C x C
+  int unknowns() const { return int(cols.size()) * n + int(corner.rows()); }
   // y = A x
   void multiply(const Eigen::VectorXd& x, Eigen::VectorXd* y) const;
   Eigen::MatrixXd& at(int i, int j);             // the block (i, j); must exist
@@ -29,8 +34,8 @@ BlockSparseMatrix normal_equations_structure(const Model& model, int block_size)
 void assemble_normal_equations(const AlmProblem& problem, const std::vector<PatchParams>& params,
                                BlockSparseMatrix* H, Eigen::VectorXd* g);
 
-// Preconditioned CG on (A + mu diag(A)) x = b with the inverse damped diagonal blocks as
-// preconditioner; returns the iterations used.
+// Preconditioned CG on (A + mu diag(A)) x = b with the inverse damped diagonal blocks (and
+// the corner, with the bones as unknowns) as preconditioner; returns the iterations used.
 int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
         double tolerance);
 
@@ -46,6 +51,7 @@ class GaussNewtonSolver : public Solver {
   GaussNewtonSolver();
   ~GaussNewtonSolver() override;
   const char* name() const override { return "cpu"; }
+  bool solves_bones() const override { return true; }
   // Energy and normal equations through AlmAssembly; the overlap topology and the structure
   // of H are kept between solves on one patch layout (a gesture's frames build neither).
   Result<SolveReport> solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,

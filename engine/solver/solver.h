@@ -30,6 +30,23 @@ struct EnergyWeights {    // lambda per term (docs/design.md#weights) and the Ti
   double tikhonov = 1e-3; // per unit of alpha^2, relative to a mode's standard deviation (see docs)
 };
 
+// The bones' PCA coefficients c (C: skull's, then jaw's; standard deviations) as unknowns of
+// the solve (docs/design.md#bone-inference). About the bones the solve is given, which are
+// posed from c0, sample j's bone point and bone-to-skin direction are taken as
+//   b_j(c) = b_j + Pb_j (c - c0)   (exact: the bones are linear in c),
+//   n_j(c) = n_j + Pn_j (c - c0)   (to first order: n turns with its triangle),
+// and the energy gains prior |c|^2. A sample whose E_A a drag released (anatomy_scale s_j < 1)
+// keeps the rest of its weight, (1 - s_j), on the bones' side alone: there its residual reads
+// the skin as it stood at the solve's start, so the skin the user moved tells the bones where
+// to go without being held back by them.
+struct BoneUnknowns {
+  Eigen::VectorXd c0;      // C
+  Eigen::MatrixXd point;   // 3S x C: rows 3j..3j+2 are Pb_j
+  Eigen::MatrixXd normal;  // 3S x C: Pn_j
+  double prior = 0;        // > 0 when C > 0
+  int count() const { return int(c0.size()); }
+};
+
 struct ConstraintSet {
   std::vector<PositionTarget> positions;
   std::vector<ProjectionTarget> projections;
@@ -38,6 +55,9 @@ struct ConstraintSet {
   // Per anatomical sample, a factor in [0, 1] on its E_A weight (empty: all 1). A direct drag
   // releases the anatomy inside its region of influence, where the user overrides it.
   std::vector<double> anatomy_scale;
+  // Empty (count() 0): the bones are fixed, as in the paper. Only backends whose
+  // solves_bones() is true take them.
+  BoneUnknowns bones;
 };
 
 // Current bone shapes and poses: skull and jaw vertex positions in the head frame.
@@ -102,6 +122,7 @@ struct SolveReport {
   double initial_energy = 0, final_energy = 0;
   std::vector<double> accepted_energies;  // energy after each accepted step
   int unknowns = 0, residuals = 0;
+  Eigen::VectorXd bone_coefficients;      // the solved c (C), when the bones were unknowns
   // Device backends: bytes moved host -> device and back, and compute dispatches run (0 on CPU).
   uint64_t h2d_bytes = 0, d2h_bytes = 0;
   int dispatches = 0;
@@ -116,6 +137,10 @@ inline constexpr const char* kNotFiniteAtStart =
 // Rejects what no solve should see: vertex out of range, NaN/Inf, negative weights, no
 // constraints at all. One line naming the offending entry.
 Status validate_constraints(const Model& model, const BoneState& bones, const ConstraintSet& constraints);
+// validate_constraints, and for a backend that cannot take the bones as unknowns a refusal of
+// constraints that ask for them, naming `backend`.
+Status validate_fixed_bones(const char* backend, const Model& model, const BoneState& bones,
+                            const ConstraintSet& constraints);
 
 // Blended face: each vertex the weighted mean of its patches' predictions. #V positions.
 std::vector<Vec3> blend(const Model& model, const std::vector<PatchParams>& params);
@@ -124,6 +149,8 @@ class Solver {
  public:
   virtual ~Solver() = default;
   virtual const char* name() const = 0;
+  // Whether solve() takes the bones as unknowns (ConstraintSet::bones); others refuse them.
+  virtual bool solves_bones() const { return false; }
   // The model's patch means changed in place (baking): backends that keep a copy refresh it.
   virtual Status model_changed(const Model&) { return Ok{}; }
   // Solves from `params` (warm start) and leaves the result there.

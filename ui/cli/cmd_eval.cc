@@ -23,7 +23,7 @@ const Command kEval = {
     {{"model", "MODEL", "model file (built with --holdout H)", ""},
      {"corpus", "DIR", "the corpus the model was built from", ""},
      {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all", ""},
-     {"bone-rounds", "N", "rounds of bone inference for alm_inferred_bones (the editor's 3; at most 50)", "3"},
+     {"bone-rounds", "N", "joint solves of skin and bones for alm_inferred_bones (the editor's 2; at most 50)", "2"},
      {"edits", "", "also edit plausibility: drags from held-out faces, their distance from the face space", ""},
      {"json", "", "one JSON object per line", ""},
      {"quiet", "", "no progress on stderr", ""}}};
@@ -55,7 +55,7 @@ int run_eval(int argc, char** argv) {
         std::adjacent_find(sizes.begin(), sizes.end()) != sizes.end())
       return std::fprintf(stderr, "facesculpt eval: --train-sizes must be ascending, e.g. 10,20,40,all\n"), 2;
   }
-  int rounds = kBoneRounds;
+  int rounds = kJointRounds;
   if (args->has("bone-rounds")) {
     const std::string v = args->get("bone-rounds");
     char* end = nullptr;

@@ -120,7 +120,7 @@ class TermCost : public ceres::CostFunction {
 
 Result<SolveReport> CeresAlmSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
                                            std::vector<PatchParams>* params, const SolveOptions& opt) {
-  if (auto st = validate_constraints(model, bones, c); !st) return fail(st.error());
+  if (auto st = validate_fixed_bones(name(), model, bones, c); !st) return fail(st.error());
   const AlmProblem problem(model, bones, c);
   const int K = problem.patches(), M = model.modes;
   std::vector<std::array<double, 9>> R(K);
@@ -192,7 +192,7 @@ Result<SolveReport> CeresAlmSolver::solve(const Model& model, const BoneState& b
 
 Result<double> ceres_jacobian_check(const Model& model, const BoneState& bones, const ConstraintSet& c,
                                     const std::vector<PatchParams>& params) {
-  if (auto st = validate_constraints(model, bones, c); !st) return fail(st.error());
+  if (auto st = validate_fixed_bones("ceres", model, bones, c); !st) return fail(st.error());
   const AlmProblem problem(model, bones, c);
   const int M = model.modes;
   RotationManifold so3;
