@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "editor/edit_mode.h"
 #include "model/bone_frame.h"
 #include "model_fixture.h"
@@ -123,6 +125,59 @@ TEST_F(BoneFitTest, TheBonesUnknownsFollowThePosedBonesToFirstOrder) {
     EXPECT_LT(point_off, 1e-2 * moved);
     EXPECT_LT(normal_off, 0.05 * turned);
   }
+}
+
+// Each sample's bone-to-skin direction is continuous in the bones' coefficients, also for the
+// samples whose direction lies nearly in their triangle's plane (an edge seen from the skin),
+// where a frame oriented by the direction itself flips (by about 2) as soon as the triangle
+// turns past it: for the 5 samples of the model nearest to that, the bones walked along the
+// coefficients' direction that turns the triangle's normal across the bone-to-skin direction
+// fastest, to twice where it crosses (within 4 standard deviations), in steps of 1/200.
+TEST_F(BoneFitTest, TheSamplesDirectionsTurnContinuouslyWithTheBones) {
+  const Model& m = *model_;
+  const BonePose pose = rest_pose(m);
+  const Eigen::Index ks = m.skull.variance.size(), kj = m.jaw.variance.size();
+  auto posed = [&](const Eigen::VectorXd& c) { return posed_bones(m, pose, c.head(ks), c.tail(kj)); };
+  // The cosine between sample j's triangle normal (unoriented) and its bone-to-skin direction.
+  auto cosine = [&](size_t j, const BoneState& b) {
+    const AnatomicalSample& a = m.samples[j];
+    const std::vector<Vec3>& V = a.bone == 0 ? b.skull : b.jaw;
+    const Triangle& t = (a.bone == 0 ? m.skull : m.jaw).triangles[a.triangle];
+    return (V[t.b] - V[t.a]).cross(V[t.c] - V[t.a]).normalized().dot(a.normal);
+  };
+  const BoneState mean = posed(Eigen::VectorXd::Zero(ks + kj));
+  std::vector<size_t> order(m.samples.size());
+  for (size_t j = 0; j < order.size(); ++j) order[j] = j;
+  std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return std::abs(cosine(x, mean)) < std::abs(cosine(y, mean)); });
+  int crossed = 0;
+  double worst = 0;
+  for (size_t q = 0; q < 5; ++q) {
+    const size_t j = order[q];
+    Eigen::VectorXd grad(ks + kj);
+    for (Eigen::Index k = 0; k < grad.size(); ++k) {
+      Eigen::VectorXd e = Eigen::VectorXd::Zero(ks + kj);
+      e[k] = 1e-3;
+      grad[k] = (cosine(j, posed(e)) - cosine(j, posed(-e))) / 2e-3;
+    }
+    const double c0 = cosine(j, mean), reach = std::min(4.0, 2 * std::abs(c0) / grad.norm());
+    const Eigen::VectorXd to = (c0 > 0 ? -reach : reach) * grad.normalized();
+    Vec3 before, p, now;
+    const AnatomicalSample& a = m.samples[j];
+    const BoneModel& bone = a.bone == 0 ? m.skull : m.jaw;
+    sample_on_bone(a, bone, a.bone == 0 ? mean.skull : mean.jaw, &p, &before);
+    for (int i = 1; i <= 200; ++i) {
+      const BoneState b = posed(to * (i / 200.0));
+      sample_on_bone(a, bone, a.bone == 0 ? b.skull : b.jaw, &p, &now);
+      worst = std::max(worst, (now - before).norm());
+      before = now;
+    }
+    const double end = cosine(j, posed(to));
+    std::printf("sample %zu: cosine %.3f at the mean, %.3f after %.2f standard deviations\n", j, c0, end, to.norm());
+    crossed += (end > 0) != (c0 > 0);
+  }
+  std::printf("largest step of a direction: %.2e\n", worst);
+  EXPECT_GE(crossed, 1);  // some triangle did turn across its sample's direction
+  EXPECT_LT(worst, 0.05);
 }
 
 // The skin and the bones in one solve: from a held-out subject's whole skin as targets, the

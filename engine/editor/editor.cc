@@ -468,7 +468,7 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
 }
 
 // The bones follow the skin (docs/design.md#bone-inference): as unknowns of the skin's solve
-// (kJointRounds linearizations), on the editor's CPU reference where the backend keeps the
+// (kJointRounds linearization), on the editor's CPU reference where the backend keeps the
 // bones fixed, so that every backend infers the same bones. Each solve is checked as the op's own.
 Status Editor::follow_with_bones(const ConstraintSet& c, const SolveOptions& opt, OpReport* r) {
   BoneFitOptions fo;
@@ -646,9 +646,8 @@ Status Editor::bake_now() {
     Vec3 b, n;
     sample_on_bone(a, bm, V, &b, &n);
     const Vec3 r = X[a.vertex] - b - a.thickness * n;
-    const Triangle& t = bm.triangles[a.triangle];
     Vec3 e1, e2, nn;
-    triangle_frame(V[t.a], V[t.b], V[t.c], a.normal, &e1, &e2, &nn);
+    sample_frame(a, bm, V, &e1, &e2, &nn);
     a.offset += Vec3(e1.dot(r), e2.dot(r), nn.dot(r));
   }
   state_.jaw_pivot += state_.jaw_translate;  // the rotation is about the pivot

@@ -24,14 +24,34 @@ inline Vec3 frame_direction(const Vec3& a, const Vec3& b, const Vec3& c, const V
   return f[0] * e1 + f[1] * e2 + f[2] * n;
 }
 
-// An anatomical sample's point on bone V (#B, the sample's bone in its current shape and
-// pose) plus its bake offset, and its bone-to-skin direction there.
+// What orients an anatomical sample's triangle frame on any shape of its bone: the triangle's
+// normal on the mean bone, turned to the skin (a.normal), as the model builder oriented it for
+// every subject. Orienting by the bone-to-skin direction itself would flip the frame where that
+// direction lies nearly in the triangle's plane (an edge seen from the skin) as soon as the
+// bone changes a little: a jump in E_A that a solve in the bones' coefficients runs into.
+inline Vec3 sample_outward(const AnatomicalSample& a, const BoneModel& bone) {
+  const Triangle& t = bone.triangles[a.triangle];
+  const Vec3 n = (bone.mean[t.b] - bone.mean[t.a]).cross(bone.mean[t.c] - bone.mean[t.a]);
+  return n.dot(a.normal) < 0 ? Vec3(-n) : n;
+}
+
+// The sample's triangle frame on bone V (#B, the bone in its current shape and pose).
+inline void sample_frame(const AnatomicalSample& a, const BoneModel& bone, const std::vector<Vec3>& V, Vec3* e1, Vec3* e2,
+                         Vec3* n) {
+  const Triangle& t = bone.triangles[a.triangle];
+  triangle_frame(V[t.a], V[t.b], V[t.c], sample_outward(a, bone), e1, e2, n);
+}
+
+// An anatomical sample's point on bone V plus its bake offset, and its bone-to-skin direction
+// there, both in sample_frame's frame.
 inline void sample_on_bone(const AnatomicalSample& a, const BoneModel& bone, const std::vector<Vec3>& V, Vec3* point,
                            Vec3* direction) {
   const Triangle& t = bone.triangles[a.triangle];
-  *point = a.barycentric[0] * V[t.a] + a.barycentric[1] * V[t.b] + a.barycentric[2] * V[t.c] +
-           frame_direction(V[t.a], V[t.b], V[t.c], a.normal, a.offset);
-  *direction = frame_direction(V[t.a], V[t.b], V[t.c], a.normal, a.frame);
+  Vec3 e1, e2, n;
+  sample_frame(a, bone, V, &e1, &e2, &n);
+  *point = a.barycentric[0] * V[t.a] + a.barycentric[1] * V[t.b] + a.barycentric[2] * V[t.c] + a.offset[0] * e1 +
+           a.offset[1] * e2 + a.offset[2] * n;
+  *direction = a.frame[0] * e1 + a.frame[1] * e2 + a.frame[2] * n;
 }
 
 }  // namespace facesculpt

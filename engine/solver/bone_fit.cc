@@ -148,14 +148,15 @@ BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen
     const Triangle& t = bone.triangles[a.triangle];
     const Eigen::VectorXd& c = skull ? skull_pc : jaw_pc;
     const Eigen::Index first = skull ? 0 : ks;
-    // The sample's point and direction on its triangle posed from coefficients e.
+    // The sample's point and direction (sample_on_bone's) on its triangle posed from coefficients e.
+    const Vec3 outward = sample_outward(a, bone);
     auto at = [&](const Eigen::VectorXd& e, Vec3* point, Vec3* dir) {
       const BonePose* jaw = skull ? nullptr : &pose;
       const Vec3 A = posed_vertex(bone, base, t.a, e, jaw), B = posed_vertex(bone, base, t.b, e, jaw),
                  Cv = posed_vertex(bone, base, t.c, e, jaw);
       *point = a.barycentric[0] * A + a.barycentric[1] * B + a.barycentric[2] * Cv +
-               frame_direction(A, B, Cv, a.normal, a.offset);
-      *dir = frame_direction(A, B, Cv, a.normal, a.frame);
+               frame_direction(A, B, Cv, outward, a.offset);
+      *dir = frame_direction(A, B, Cv, outward, a.frame);
     };
     for (Eigen::Index k = 0; k < c.size(); ++k) {
       Eigen::VectorXd up = c, down = c;

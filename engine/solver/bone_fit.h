@@ -59,8 +59,9 @@ BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen
 // The skin and the bones in one Gauss-Newton solve (docs/design.md#bone-inference): `rounds`
 // times, the bones posed from the coefficients as they stand and linearized there
 // (bone_unknowns), `solve` run with them as unknowns, and the coefficients it reports taken.
-// A round after the first only re-linearizes the directions, so one or two suffice.
-inline constexpr int kJointRounds = 2;
+// A round after the first only re-linearizes the directions: on the default model's eval a
+// second one moved the inferred bones and fill-ins by at most 0.011 mm (docs/quality.md#bones).
+inline constexpr int kJointRounds = 1;
 Status solve_with_bones(const Model& model, const BonePose& pose, const BoneFitOptions& options, int rounds,
                         Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
                         const std::function<Result<SolveReport>(const BoneState&, const BoneUnknowns&)>& solve);

@@ -41,15 +41,28 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
     D.diagonal() += damping[i];
     inv[i].compute(D);
   }
-  // The corner (bones as unknowns) is one more diagonal block, of its own size.
-  const Eigen::Index C = A.corner.rows();
+  // With the bones as unknowns the preconditioner keeps the border: M = [D B; B^T Hc], D the
+  // damped diagonal blocks, solved exactly through its Schur complement S = Hc - B^T D^-1 B
+  // (C x C): with W = D^-1 B,
+  //   z_c = S^-1 (r_c - W^T r_p),   z_p = D^-1 r_p - W z_c.
+  // The bones couple to every patch with samples, so block-Jacobi alone (the corner on its
+  // own) took about ten times the CG iterations. Should S not be positive definite (D is not
+  // A), the corner alone stands in for it.
+  const Eigen::Index C = A.corner.rows(), kn = Eigen::Index(K) * n;
   Eigen::VectorXd corner_damping;
-  Eigen::LDLT<Eigen::MatrixXd> corner_inv;
+  Eigen::MatrixXd W;
+  Eigen::LDLT<Eigen::MatrixXd> schur;
   if (C > 0) {
-    Eigen::MatrixXd D = A.corner;
-    corner_damping = mu * D.diagonal().cwiseMax(1e-9);
-    D.diagonal() += corner_damping;
-    corner_inv.compute(D);
+    Eigen::MatrixXd Hc = A.corner;
+    corner_damping = mu * Hc.diagonal().cwiseMax(1e-9);
+    Hc.diagonal() += corner_damping;
+    W.resize(kn, C);
+    for (int i = 0; i < K; ++i) W.middleRows(i * n, n) = inv[i].solve(A.border.middleRows(i * n, n));
+    schur.compute(Hc - A.border.transpose() * W);
+    if (schur.info() != Eigen::Success || !(schur.vectorD().array() > 0).all()) {
+      W.setZero();
+      schur.compute(Hc);
+    }
   }
   auto apply_A = [&](const Eigen::VectorXd& p, Eigen::VectorXd* q) {
     A.multiply(p, q);
@@ -59,7 +72,9 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
   auto precondition = [&](const Eigen::VectorXd& r, Eigen::VectorXd* z) {
     z->resize(r.size());
     for (int i = 0; i < K; ++i) z->segment(i * n, n) = inv[i].solve(r.segment(i * n, n));
-    if (C > 0) z->tail(C) = corner_inv.solve(r.tail(C));
+    if (C == 0) return;
+    z->tail(C) = schur.solve(r.tail(C) - W.transpose() * r.head(kn));
+    z->head(kn).noalias() -= W * z->tail(C);
   };
   x->setZero(b.size());
   Eigen::VectorXd r = b, z, p, q;

@@ -23,7 +23,7 @@ const Command kEval = {
     {{"model", "MODEL", "model file (built with --holdout H)", ""},
      {"corpus", "DIR", "the corpus the model was built from", ""},
      {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all", ""},
-     {"bone-rounds", "N", "joint solves of skin and bones for alm_inferred_bones (the editor's 2; at most 50)", "2"},
+     {"bone-rounds", "N", "joint solves of skin and bones for alm_inferred_bones, each linearizing the bones again (the editor's 1; at most 50)", "1"},
      {"edits", "", "also edit plausibility: drags from held-out faces, their distance from the face space", ""},
      {"json", "", "one JSON object per line", ""},
      {"quiet", "", "no progress on stderr", ""}}};
