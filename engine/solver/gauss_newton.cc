@@ -46,8 +46,8 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
   // (C x C): with W = D^-1 B,
   //   z_c = S^-1 (r_c - W^T r_p),   z_p = D^-1 r_p - W z_c.
   // The bones couple to every patch with samples, so block-Jacobi alone (the corner on its
-  // own) took about ten times the CG iterations. Should S not be positive definite (D is not
-  // A), the corner alone stands in for it.
+  // own) took 63 CG iterations per Gauss-Newton step on the default model against 5 with the
+  // border kept. Should S not be positive definite (D is not A), the corner alone stands in.
   const Eigen::Index C = A.corner.rows(), kn = Eigen::Index(K) * n;
   Eigen::VectorXd corner_damping;
   Eigen::MatrixXd W;

@@ -21,7 +21,6 @@ struct BlockSparseMatrix {
   // dense border and corner, [A B; B^T Cc]. Both empty otherwise.
   Eigen::MatrixXd border;                        // K n x C
   Eigen::MatrixXd corner;                        // C x C
-  int unknowns() const { return int(cols.size()) * n + int(corner.rows()); }
   // y = A x
   void multiply(const Eigen::VectorXd& x, Eigen::VectorXd* y) const;
   Eigen::MatrixXd& at(int i, int j);             // the block (i, j); must exist
