@@ -199,10 +199,8 @@ TEST_F(BoneFitTest, OneJointSolveReachesTheMinimumInTheBones) {
   BoneFitOptions fo;
   fo.anatomy = c.weights.anatomy;
   Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()), jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
-  ConstraintSet joint = c;
   std::vector<double> energies;
-  auto st = solve_with_bones(m, rest_pose(m), fo, kJointRounds, &skull, &jaw, [&](const BoneState& b, const BoneUnknowns& u) {
-    joint.bones = u;
+  auto st = solve_with_bones(m, rest_pose(m), c, fo, kJointRounds, &skull, &jaw, [&](const BoneState& b, const ConstraintSet& joint) {
     auto r = solver.solve(m, b, joint, &params, {});
     if (r) energies.push_back(r->final_energy);
     return r;
@@ -216,7 +214,7 @@ TEST_F(BoneFitTest, OneJointSolveReachesTheMinimumInTheBones) {
   Eigen::VectorXd c_joint(skull.size() + jaw.size()), c_fit(c_joint.size());
   c_joint << skull, jaw;
   c_fit << again->skull_pc, again->jaw_pc;
-  const BoneState b = posed_bones(m, rest_pose(m), skull, jaw);
+  const BoneState& b = *st;
   std::printf("joint: E %.1f (bones fixed %.1f); |c| %.3f, a fit to its skin moves c by %.4f; skull %.2f -> %.2f mm, "
               "jaw %.2f -> %.2f mm from its own\n",
               energies.back(), plain->final_energy, c_joint.norm(), (c_fit - c_joint).norm(), rms(m.skull.mean, s.skull),

@@ -490,14 +490,9 @@ Status Editor::follow_with_bones(const ConstraintSet& c, const SolveOptions& opt
     r->energy_after = again->energy_after;
     return rep;
   };
-  ConstraintSet joint = c;
-  auto st = solve_with_bones(model_, bone_pose(), fo, kJointRounds, &state_.skull_pc, &state_.jaw_pc,
-                             [&](const BoneState& bones, const BoneUnknowns& u) {
-                               joint.bones = u;
-                               return solve(bones, joint);
-                             });
-  if (!st) return st;
-  state_.bones = posed_bones(model_, bone_pose(), state_.skull_pc, state_.jaw_pc);
+  auto bones = solve_with_bones(model_, bone_pose(), c, fo, kJointRounds, &state_.skull_pc, &state_.jaw_pc, solve);
+  if (!bones) return bones;
+  state_.bones = std::move(*bones);
   return Ok{};
 }
 

@@ -201,23 +201,19 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
           c.weights.projection = 0;
           if (method == "alm_no_anatomy") c.weights.anatomy = 0;
           auto params = rest_params(model);
-          BoneState bones = rest_bones(model);
-          auto rep = solver.solve(model, bones, c, &params, {});
+          auto rep = solver.solve(model, rest_bones(model), c, &params, {});
           if (!rep) return rep;
           // As the editor's bones_follow (docs/design.md#bone-inference).
           if (method == "alm_inferred_bones") {
             BoneFitOptions fo;
             fo.anatomy = c.weights.anatomy;
             Eigen::VectorXd skull = skull0, jaw = jaw0;
-            ConstraintSet joint = c;
-            auto st = solve_with_bones(model, rest_pose(model), fo, bone_rounds, &skull, &jaw,
-                                       [&](const BoneState& b, const BoneUnknowns& u) {
-                                         joint.bones = u;
-                                         return solver.solve(model, b, joint, &params, {});
-                                       });
-            if (!st) return st;
-            bones = posed_bones(model, rest_pose(model), skull, jaw);
-            inferred[h] = bones;
+            auto found = solve_with_bones(model, rest_pose(model), c, fo, bone_rounds, &skull, &jaw,
+                                          [&](const BoneState& b, const ConstraintSet& joint) {
+                                            return solver.solve(model, b, joint, &params, {});
+                                          });
+            if (!found) return found;
+            inferred[h] = std::move(*found);
           }
           result = blend(model, params);
         }

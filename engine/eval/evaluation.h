@@ -25,8 +25,8 @@ struct EvalRow {
   double reach = -1;
 };
 
-// Rounds of bone inference for alm_inferred_bones (solve_with_bones' linearizations): by
-// default the editor's bones_follow (kJointRounds) (docs/quality.md#bones).
+// Rounds of bone inference for alm_inferred_bones (solve_with_bones' linearizations); by
+// default the editor's bones_follow, kJointRounds (docs/quality.md#bones).
 inline constexpr int kMaxEvalBoneRounds = 50;
 
 // `corpus` must be the one the model was built from (training and held-out ids resolve there).

@@ -42,16 +42,23 @@ inline void sample_frame(const AnatomicalSample& a, const BoneModel& bone, const
   triangle_frame(V[t.a], V[t.b], V[t.c], sample_outward(a, bone), e1, e2, n);
 }
 
-// An anatomical sample's point on bone V plus its bake offset, and its bone-to-skin direction
-// there, both in sample_frame's frame.
+// An anatomical sample's point on its triangle (A, B, C: the triangle's vertices in the bone's
+// current shape and pose) plus its bake offset, and its bone-to-skin direction there, both in
+// sample_frame's frame.
+inline void sample_on_triangle(const AnatomicalSample& a, const BoneModel& bone, const Vec3& A, const Vec3& B,
+                               const Vec3& C, Vec3* point, Vec3* direction) {
+  Vec3 e1, e2, n;
+  triangle_frame(A, B, C, sample_outward(a, bone), &e1, &e2, &n);
+  *point = a.barycentric[0] * A + a.barycentric[1] * B + a.barycentric[2] * C + a.offset[0] * e1 + a.offset[1] * e2 +
+           a.offset[2] * n;
+  *direction = a.frame[0] * e1 + a.frame[1] * e2 + a.frame[2] * n;
+}
+
+// The same on bone V (#B).
 inline void sample_on_bone(const AnatomicalSample& a, const BoneModel& bone, const std::vector<Vec3>& V, Vec3* point,
                            Vec3* direction) {
   const Triangle& t = bone.triangles[a.triangle];
-  Vec3 e1, e2, n;
-  sample_frame(a, bone, V, &e1, &e2, &n);
-  *point = a.barycentric[0] * V[t.a] + a.barycentric[1] * V[t.b] + a.barycentric[2] * V[t.c] + a.offset[0] * e1 +
-           a.offset[1] * e2 + a.offset[2] * n;
-  *direction = a.frame[0] * e1 + a.frame[1] * e2 + a.frame[2] * n;
+  sample_on_triangle(a, bone, V[t.a], V[t.b], V[t.c], point, direction);
 }
 
 }  // namespace facesculpt

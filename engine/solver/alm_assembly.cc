@@ -184,7 +184,7 @@ double AlmAssembly::energy(const std::vector<PatchParams>& P) {
       partial[k] += r.squaredNorm();
     }
   });
-  double e = overlap_energy() + (others_.bone_count() > 0 ? others_.bone_energy() : 0.0);
+  double e = overlap_energy() + others_.bone_energy();
   for (double s : partial) e += s;
   return e;
 }

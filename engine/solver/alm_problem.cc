@@ -143,8 +143,7 @@ void AlmProblem::evaluate(const Term& term, const PatchParams& pa, const PatchPa
     }
     case Term::kAnatomy: {
       const AnatomicalSample& a = model_.samples[term.index];
-      const double scale = constraints_.anatomy_scale.empty() ? 1.0 : constraints_.anatomy_scale[term.index];
-      const double s = std::sqrt(w.anatomy * scale * a.weight);
+      const double s = anatomy_sqrt_weight(term.index);
       const Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
       *r = s * anatomy_residual(a, x, bone_point_[term.index], bone_normal_[term.index], pa.alpha);
       if (Ja) {  // d r / d alpha = -(B + (n + N alpha) d_thickness^T + d(alpha) N), with R D from predict
@@ -179,7 +178,7 @@ void AlmProblem::for_each_residual(const std::vector<PatchParams>& P, const Visi
 }
 
 double AlmProblem::energy(const std::vector<PatchParams>& params) const {
-  double e = bone_count() > 0 ? bone_energy() : 0.0;
+  double e = bone_energy();
   for_each_residual(
       params, [&](const Eigen::VectorXd& r, int, const Eigen::MatrixXd&, int, const Eigen::MatrixXd&) { e += r.squaredNorm(); },
       false);
@@ -196,10 +195,14 @@ void AlmProblem::set_bone_coefficients(const Eigen::VectorXd& c) {
   bone_c_ = c;
 }
 
+double AlmProblem::anatomy_sqrt_weight(int j) const {
+  const double scale = constraints_.anatomy_scale.empty() ? 1.0 : constraints_.anatomy_scale[j];
+  return std::sqrt(constraints_.weights.anatomy * scale * model_.samples[j].weight);
+}
+
 void AlmProblem::bone_jacobian(const Term& t, const PatchParams& pa, Eigen::MatrixXd* Jc) const {
   const AnatomicalSample& a = model_.samples[t.index];
-  const double scale = constraints_.anatomy_scale.empty() ? 1.0 : constraints_.anatomy_scale[t.index];
-  const double s = std::sqrt(constraints_.weights.anatomy * scale * a.weight);
+  const double s = anatomy_sqrt_weight(t.index);
   const double d = a.thickness + a.d_thickness.dot(pa.alpha);
   const BoneUnknowns& u = constraints_.bones;
   *Jc = -s * (u.point.middleRows(3 * t.index, 3) + d * u.normal.middleRows(3 * t.index, 3));
@@ -223,6 +226,7 @@ void AlmProblem::anchor_released(const std::vector<PatchParams>& start) {
 }
 
 double AlmProblem::bone_energy() const {
+  if (bone_count() == 0) return 0;
   const BoneUnknowns& u = constraints_.bones;
   const Eigen::VectorXd dc = bone_c_ - u.c0;
   double e = u.prior * bone_c_.squaredNorm();

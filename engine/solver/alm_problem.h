@@ -51,7 +51,7 @@ class AlmProblem {
   void set_bone_coefficients(const Eigen::VectorXd& c);
   void bone_jacobian(const Term& t, const PatchParams& pa, Eigen::MatrixXd* Jc) const;
   void anchor_released(const std::vector<PatchParams>& start);
-  double bone_energy() const;
+  double bone_energy() const;  // 0 without bone unknowns
   // Hcc += the terms' C x C J^T J, gc += their J^T r.
   void add_bone_terms(Eigen::MatrixXd* Hcc, Eigen::VectorXd* gc) const;
 
@@ -63,6 +63,8 @@ class AlmProblem {
   Eigen::MatrixXd dense_jacobian(const std::vector<PatchParams>& params) const;
 
  private:
+  double anatomy_sqrt_weight(int sample) const;  // sqrt(w_A s_j a_j)
+
   const Model& model_;
   const ConstraintSet& constraints_;
   // Vertex v's owners (patch, local index): owners_[owner_offset_[v] .. owner_offset_[v + 1]).

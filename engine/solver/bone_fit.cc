@@ -148,15 +148,11 @@ BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen
     const Triangle& t = bone.triangles[a.triangle];
     const Eigen::VectorXd& c = skull ? skull_pc : jaw_pc;
     const Eigen::Index first = skull ? 0 : ks;
-    // The sample's point and direction (sample_on_bone's) on its triangle posed from coefficients e.
-    const Vec3 outward = sample_outward(a, bone);
+    // The sample's point and direction on its triangle posed from coefficients e.
     auto at = [&](const Eigen::VectorXd& e, Vec3* point, Vec3* dir) {
       const BonePose* jaw = skull ? nullptr : &pose;
-      const Vec3 A = posed_vertex(bone, base, t.a, e, jaw), B = posed_vertex(bone, base, t.b, e, jaw),
-                 Cv = posed_vertex(bone, base, t.c, e, jaw);
-      *point = a.barycentric[0] * A + a.barycentric[1] * B + a.barycentric[2] * Cv +
-               frame_direction(A, B, Cv, outward, a.offset);
-      *dir = frame_direction(A, B, Cv, outward, a.frame);
+      sample_on_triangle(a, bone, posed_vertex(bone, base, t.a, e, jaw), posed_vertex(bone, base, t.b, e, jaw),
+                         posed_vertex(bone, base, t.c, e, jaw), point, dir);
     };
     for (Eigen::Index k = 0; k < c.size(); ++k) {
       Eigen::VectorXd up = c, down = c;
@@ -172,18 +168,21 @@ BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen
   return u;
 }
 
-Status solve_with_bones(const Model& model, const BonePose& pose, const BoneFitOptions& options, int rounds,
-                        Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
-                        const std::function<Result<SolveReport>(const BoneState&, const BoneUnknowns&)>& solve) {
+Result<BoneState> solve_with_bones(const Model& model, const BonePose& pose, const ConstraintSet& constraints,
+                                   const BoneFitOptions& options, int rounds, Eigen::VectorXd* skull_pc,
+                                   Eigen::VectorXd* jaw_pc,
+                                   const std::function<Result<SolveReport>(const BoneState&, const ConstraintSet&)>& solve) {
+  ConstraintSet joint = constraints;
   for (int round = 0; round < rounds; ++round) {
-    auto rep = solve(posed_bones(model, pose, *skull_pc, *jaw_pc), bone_unknowns(model, pose, *skull_pc, *jaw_pc, options));
+    joint.bones = bone_unknowns(model, pose, *skull_pc, *jaw_pc, options);
+    auto rep = solve(posed_bones(model, pose, *skull_pc, *jaw_pc), joint);
     if (!rep) return rep;
     if (rep->bone_coefficients.size() != skull_pc->size() + jaw_pc->size())
       return fail("bones with the skin: the solve gave no bone coefficients (its backend keeps the bones fixed)");
     *skull_pc = rep->bone_coefficients.head(skull_pc->size());
     *jaw_pc = rep->bone_coefficients.tail(jaw_pc->size());
   }
-  return Ok{};
+  return posed_bones(model, pose, *skull_pc, *jaw_pc);
 }
 
 std::vector<PatchParams> params_of_face(const Model& model, const std::vector<Vec3>& face) {

@@ -58,13 +58,15 @@ BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen
 
 // The skin and the bones in one Gauss-Newton solve (docs/design.md#bone-inference): `rounds`
 // times, the bones posed from the coefficients as they stand and linearized there
-// (bone_unknowns), `solve` run with them as unknowns, and the coefficients it reports taken.
+// (bone_unknowns), `solve` run over them with `constraints` and those unknowns, and the
+// coefficients it reports taken. Gives the bones posed from the last ones.
 // A round after the first only re-linearizes the directions: on the default model's eval a
 // second one moved the inferred bones and fill-ins by at most 0.011 mm (docs/quality.md#bones).
 inline constexpr int kJointRounds = 1;
-Status solve_with_bones(const Model& model, const BonePose& pose, const BoneFitOptions& options, int rounds,
-                        Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
-                        const std::function<Result<SolveReport>(const BoneState&, const BoneUnknowns&)>& solve);
+Result<BoneState> solve_with_bones(const Model& model, const BonePose& pose, const ConstraintSet& constraints,
+                                   const BoneFitOptions& options, int rounds, Eigen::VectorXd* skull_pc,
+                                   Eigen::VectorXd* jaw_pc,
+                                   const std::function<Result<SolveReport>(const BoneState&, const ConstraintSet&)>& solve);
 
 // The ALM parameters that reproduce `face` (#V, the model's topology) best, patch by patch
 // (each patch's coefficients and rigid motion fitted alone): the skin of a scan, for fit_bones.

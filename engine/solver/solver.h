@@ -33,7 +33,7 @@ struct EnergyWeights {    // lambda per term (docs/design.md#weights) and the Ti
 // The bones' PCA coefficients c (C: skull's, then jaw's; standard deviations) as unknowns of
 // the solve (docs/design.md#bone-inference). About the bones the solve is given, which are
 // posed from c0, sample j's bone point and bone-to-skin direction are taken as
-//   b_j(c) = b_j + Pb_j (c - c0)   (exact: the bones are linear in c),
+//   b_j(c) = b_j + Pb_j (c - c0)   (exact but for a bake offset, which turns with the triangle),
 //   n_j(c) = n_j + Pn_j (c - c0)   (to first order: n turns with its triangle),
 // and the energy gains prior |c|^2. A sample whose E_A a drag released (anatomy_scale s_j < 1)
 // keeps the rest of its weight, (1 - s_j), on the bones' side alone: there its residual reads
