@@ -26,7 +26,17 @@ void set_dispatch() {
   st.dispatch_one[0] = live ? 1u : 0u;
   st.dispatch_final[0] = live ? 0u : VERTEX_GROUPS;
   st.dispatch_patch_groups[0] = live ? (K + LANES - 1u) / LANES : 0u;  // precondition has these lanes too
+  // The bones' kernels (bone_rows has these lanes too), only with the bones as unknowns.
+  const bool bones = bones_active();
+  st.dispatch_bone_rows[0] = assemble && bones ? (S + LANES - 1u) / LANES : 0u;
+  st.dispatch_bone_border[0] = assemble && bones ? K : 0u;
+  st.dispatch_bone_schur[0] = live && bones ? K : 0u;
+  st.dispatch_bone_corner[0] = live && bones ? NB : 0u;
   for (uint i = 1; i < 3u; ++i) {
+    st.dispatch_bone_rows[i] = 1u;
+    st.dispatch_bone_border[i] = 1u;
+    st.dispatch_bone_schur[i] = 1u;
+    st.dispatch_bone_corner[i] = 1u;
     st.dispatch_final[i] = 1u;
     st.dispatch_diag[i] = 1u;
     st.dispatch_pairs[i] = 1u;

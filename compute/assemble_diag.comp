@@ -49,14 +49,8 @@ void main() {
   }
   for (uint j = info.z + lid; j < info.z + info.w; j += LANES) {
     const uint e = sample_info(j).x;
-    const vec3 x = load_x(cur, e);
-    jacobian(e, x - ps.t, ps.R);
     float d;
-    vec3 nn;
-    const vec3 r = anatomy_residual(j, ps, x, d, nn);
-    // The target moves with alpha: d(b + B a + d(a) (n + N a))/d a_m = B_m + (n + N a) dd_m + d N_m.
-    [[unroll]] for (uint m = 0; m < M; ++m)
-      Q[6u + m] -= sample_dpoint(j, m) + nn * sample_dthickness(j, m) + d * sample_dnormal(j, m);
+    const vec3 r = anatomy_jacobian(j, cur, e, ps, load_x(cur, e), d);
     const float w = wa * sample_weight(j);
     add_isotropic(w, w * r);
   }

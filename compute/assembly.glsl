@@ -17,6 +17,18 @@ void jacobian(uint e, vec3 y, mat3 R) {
   [[unroll]] for (uint m = 0; m < M; ++m) Q[6u + m] = R * entry_mode(e, m);
 }
 
+// Q of sample j's prediction x (entry e) and its unweighted E_A residual at the parameters of
+// `slot`, d its soft-tissue thickness. The target moves with alpha, so the mode columns lose
+// d(b + B a + d(a) (n + N a))/d a_m = B_m + (n + N a) dd_m + d N_m.
+vec3 anatomy_jacobian(uint j, uint slot, uint e, PatchState ps, vec3 x, out float d) {
+  jacobian(e, x - ps.t, ps.R);
+  vec3 nn;
+  const vec3 r = anatomy_residual(j, slot, ps, x, d, nn);
+  [[unroll]] for (uint m = 0; m < M; ++m)
+    Q[6u + m] -= sample_dpoint(j, m) + nn * sample_dthickness(j, m) + d * sample_dnormal(j, m);
+  return r;
+}
+
 // H += s Q^T Q, g += Q^T r (upper triangle of H).
 void add_isotropic(float s, vec3 r) {
   [[unroll]] for (uint j = 0; j < N; ++j) {

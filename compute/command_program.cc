@@ -13,7 +13,15 @@ constexpr VkDeviceSize kDiagArgs = offsetof(gpu::State, dispatch_diag),
                        kVerticesArgs = offsetof(gpu::State, dispatch_vertices),
                        kOneArgs = offsetof(gpu::State, dispatch_one),
                        kPatchGroupsArgs = offsetof(gpu::State, dispatch_patch_groups),
-                       kFinalArgs = offsetof(gpu::State, dispatch_final);
+                       kFinalArgs = offsetof(gpu::State, dispatch_final),
+                       kBoneRowsArgs = offsetof(gpu::State, dispatch_bone_rows),
+                       kBoneBorderArgs = offsetof(gpu::State, dispatch_bone_border),
+                       kBoneSchurArgs = offsetof(gpu::State, dispatch_bone_schur),
+                       kBoneCornerArgs = offsetof(gpu::State, dispatch_bone_corner);
+
+bool bone_kernel(Kernel k) {
+  return k == kBoneRows || k == kBoneBorder || k == kBoneSchur || k == kBoneCorner || k == kPcgBones;
+}
 
 }  // namespace
 
@@ -30,6 +38,8 @@ Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool
   p->pair_groups_ = kernels->groups(layout.K + layout.P);
   p->patch_groups_ = kernels->groups(layout.K);
   p->vertex_groups_ = layout.vertex_groups();
+  p->sample_groups_ = kernels->groups(layout.S);
+  p->bones_ = layout.NB;
   p->profile_ = profile;
   for (Chunk& c : p->chunks_) {
     auto cmd = pool->allocate();
@@ -106,8 +116,13 @@ Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps) {
   for (int i = 0; i < steps; ++i) {
     dispatch(c, kPairs, 0, 0, kPairsArgs, ts);  // first: assemble_diag adds its diagonal overlap blocks
     dispatch(c, kDiag, 0, 0, kDiagArgs, ts);
+    dispatch(c, kBoneRows, 0, 0, kBoneRowsArgs, ts);
+    dispatch(c, kBoneBorder, 0, 0, kBoneBorderArgs, ts);
     dispatch(c, kPrecondition, 0, 0, kPatchGroupsArgs, ts);
-    dispatch(c, kPcg, 0, 0, kOneArgs, ts);
+    dispatch(c, kBoneSchur, 0, 0, kBoneSchurArgs, ts);  // after precondition: W = D^-1 B
+    dispatch(c, kBoneCorner, 0, 0, kBoneCornerArgs, ts);
+    dispatch(c, kPcg, 0, 0, kOneArgs, ts);       // each of the two returns at once
+    dispatch(c, kPcgBones, 0, 0, kOneArgs, ts);  // unless the bones' header is its own
     dispatch(c, kUpdate, 0, 0, kOneArgs, ts);
     dispatch(c, kPredict, gpu::kSlotTrial, 0, kPatchesArgs, ts);
     dispatch(c, kVertex, gpu::kSlotTrial, 0, kVerticesArgs, ts);
@@ -137,8 +152,9 @@ Status CommandProgram::record_stages() {
   const std::vector<Step> programs[4] = {
       {{kBegin, gpu::kAcceptBegin, 1}, {kPredict, gpu::kSlotCurrent, K}, {kVertex, gpu::kSlotCurrent, VG},
        {kInitial, gpu::kAcceptInitial, 1}, {kBlend, 0, VG}, {kNormals, 0, VG}},
-      {{kPairs, 0, pair_groups_}, {kDiag, 0, K}},
-      {{kPrecondition, 0, patch_groups_}, {kPcg, 0, 1}, {kUpdate, 0, 1}},
+      {{kPairs, 0, pair_groups_}, {kDiag, 0, K}, {kBoneRows, 0, sample_groups_}, {kBoneBorder, 0, K}},
+      {{kPrecondition, 0, patch_groups_}, {kBoneSchur, 0, K}, {kBoneCorner, 0, bones_}, {kPcg, 0, 1},
+       {kPcgBones, 0, 1}, {kUpdate, 0, 1}},
       {{kPredict, gpu::kSlotCurrent, K}, {kBlend, 0, VG}, {kNormals, 0, VG}},
   };
   for (int s = 0; s < 4; ++s) {
@@ -157,11 +173,12 @@ Status CommandProgram::replay(int chunk) {
   return pool_->submit(chunks_[chunk].cmd);
 }
 
-Status CommandProgram::start(int max_steps) {
+Status CommandProgram::start(int max_steps, bool bones) {
   if (running_) return fail("vulkan solver: a solve is in flight (poll or wait for it first)");
   if (!solve_recorded_)
     if (auto st = record_solve(); !st) return st;
   run_ = {};
+  run_.bones = bones;
   max_steps_ = max_steps;
   steps_ = kFirstSteps;
   if (auto st = replay(kFirst); !st) return st;
@@ -198,8 +215,8 @@ Result<bool> CommandProgram::advance(bool wait) {
   return true;
 }
 
-Result<CommandProgram::Run> CommandProgram::solve(int max_steps) {
-  if (auto st = start(max_steps); !st) return st;
+Result<CommandProgram::Run> CommandProgram::solve(int max_steps, bool bones) {
+  if (auto st = start(max_steps, bones); !st) return st;
   if (auto r = advance(true); !r) return r;
   return run_;
 }
@@ -211,15 +228,16 @@ Status CommandProgram::run(Stage stage) {
   return pool_->submit_and_wait(stages_[int(stage)]);
 }
 
-int CommandProgram::dispatches_run(const gpu::State& g) {
-  // Per step the four kernels after the assembly always run; the assembly only for a step
-  // that follows an acceptance (a Gauss-Newton iteration); accept's blend once at the end.
-  return kPreamble + 2 * int(g.gn_iterations) + 6 * int(g.steps) + 2;
+int CommandProgram::dispatches_run(const gpu::State& g, bool bones) {
+  // Per step the seven kernels after the assembly always run, both pcg pipelines among them
+  // (nine with the bones); the assembly (two, four with the bones) only for a step that
+  // follows an acceptance (a Gauss-Newton iteration); accept's blend once at the end.
+  return kPreamble + (bones ? 4 : 2) * int(g.gn_iterations) + (bones ? 9 : 7) * int(g.steps) + 2;
 }
 
 // The timestamps `ts` of `chunk` into `times` (per Kernel, then idle); `*step` is the global
 // step index of the chunk's first step, advanced past it.
-void CommandProgram::time_chunk(const Chunk& c, bool first, bool last, int* step, const gpu::State& g,
+void CommandProgram::time_chunk(const Chunk& c, bool first, bool last, int* step, const gpu::State& g, bool bones,
                                 const std::vector<uint64_t>& ts, std::vector<KernelTime>* times) const {
   const double period = context_->properties().limits.timestampPeriod * 1e-6;  // ms per tick
   const size_t start = first ? kPreamble : 0;
@@ -228,8 +246,9 @@ void CommandProgram::time_chunk(const Chunk& c, bool first, bool last, int* step
     const bool in_steps = i >= start && i < c.timed.size() - 2;
     const int s = *step + int(i - start) / kStepDispatches;
     const bool blend = k == kBlend || k == kNormals;
-    const bool live = in_steps ? s < int(g.steps) : !blend || last;
-    const bool assembly = k == kDiag || k == kPairs;
+    // Without the bones their kernels' empty dispatches are idle time, and with them pcg's.
+    const bool live = (in_steps ? s < int(g.steps) : !blend || last) && (bones ? k != kPcg : !bone_kernel(k));
+    const bool assembly = k == kDiag || k == kPairs || k == kBoneRows || k == kBoneBorder;
     const bool counted = live && !(assembly && (*times)[k].dispatches >= int(g.gn_iterations));
     KernelTime& t = live ? (*times)[k] : (*times)[kKernelCount];
     t.dispatches += counted ? 1 : 0;
@@ -252,7 +271,7 @@ Result<std::vector<KernelTime>> CommandProgram::kernel_times(const Run& run, con
         res != VK_SUCCESS)
       return vk_fail("vulkan: vkGetQueryPoolResults", res);
     // A chunk replayed twice holds only its last replay's timestamps; each replay is counted with them.
-    time_chunk(c, run.chunks[r] == kFirst, run.chunks[r] == run.chunks.back(), &step, g, ts, &times);
+    time_chunk(c, run.chunks[r] == kFirst, run.chunks[r] == run.chunks.back(), &step, g, run.bones, ts, &times);
   }
   std::vector<KernelTime> out;
   for (auto& t : times)

@@ -4,8 +4,10 @@
 //   first:  begin, predict, vertex, initial, then kFirstSteps steps, then the blend
 //   more:   kMoreSteps steps, then the blend   (replayed while the device is not done)
 //   finish: the blend only                     (when the step cap stopped the device)
-// A step is assemble_diag, assemble_pairs, precondition, pcg, update, predict(trial),
-// vertex(trial), accept, all dispatched indirectly with sizes accept.comp writes into the
+// A step is assemble_pairs, assemble_diag, bone_rows, assemble_bones, precondition, bone_schur,
+// bone_corner, pcg, pcg_bones, update, predict(trial), vertex(trial), accept (the bones' four
+// empty unless the bones are unknowns, and one of the two pcg pipelines returning at once),
+// all dispatched indirectly with sizes accept.comp writes into the
 // State buffer: once the device is done they are 0, the remaining steps cost an empty
 // dispatch each, and the chunk's blend (sized the other way round) runs. After each chunk the
 // host reads the 4-byte done flag (through the Transfer, which counts it). A solve can be
@@ -28,12 +30,12 @@ class CommandProgram {
  public:
   static constexpr int kFirstSteps = 4, kMoreSteps = 6;
   static constexpr int kPreamble = 4;        // begin, predict, vertex, initial
-  static constexpr int kStepDispatches = 8;  // per step
+  static constexpr int kStepDispatches = 13;  // per step
 
   enum class Stage {
     kEnergy,    // begin, predict, vertex, initial (E at the current parameters), blend, normals
-    kAssemble,  // assemble_diag, assemble_pairs at the current parameters
-    kPcg,       // precondition, pcg, update with the State's mu
+    kAssemble,  // assemble_pairs, assemble_diag, bone_rows, assemble_bones at the current parameters
+    kPcg,       // precondition, bone_schur, bone_corner, pcg, pcg_bones, update with the State's mu
     kShow,      // predict, blend, normals of the current parameters
   };
 
@@ -53,10 +55,12 @@ class CommandProgram {
     std::vector<int> chunks;  // which ran: 0 first, 1 more, 2 finish
     int dispatches_recorded = 0;
     int done_reads = 0;  // times the host read the done flag (after each chunk but a finish)
+    bool bones = false;  // the bones were unknowns (their kernels ran)
   };
-  Result<Run> solve(int max_steps);  // start, then advance until it is over
-  // Submits the first chunk and returns (refused while a solve is in flight).
-  Status start(int max_steps);
+  Result<Run> solve(int max_steps, bool bones = false);  // start, then advance until it is over
+  // Submits the first chunk and returns (refused while a solve is in flight). `bones`: the
+  // bones buffer asks for the bones as unknowns (for the counts and times).
+  Status start(int max_steps, bool bones = false);
   // True once the solve is over; without `wait`, false while the device still works (the
   // next chunk is submitted when one ends). True with no solve in flight.
   Result<bool> advance(bool wait);
@@ -68,7 +72,7 @@ class CommandProgram {
   // after the device stopped are summed as "idle" (their cost is real too). Profile only.
   Result<std::vector<KernelTime>> kernel_times(const Run& run, const gpu::State& state) const;
   // Dispatches of a solve that did work, given its final state.
-  static int dispatches_run(const gpu::State& state);
+  static int dispatches_run(const gpu::State& state, bool bones);
   int recordings() const { return recordings_; }  // times the solve chunks were recorded
 
  private:
@@ -87,7 +91,7 @@ class CommandProgram {
   Status record_chunk(Chunk* chunk, bool start, int steps);
   Status record_solve();
   Status record_stages();
-  void time_chunk(const Chunk& chunk, bool first, bool last, int* step, const gpu::State& g,
+  void time_chunk(const Chunk& chunk, bool first, bool last, int* step, const gpu::State& g, bool bones,
                   const std::vector<uint64_t>& ts, std::vector<KernelTime>* times) const;
 
   VulkanContext* context_ = nullptr;
@@ -95,7 +99,7 @@ class CommandProgram {
   Transfer* transfer_ = nullptr;
   const SolverKernels* kernels_ = nullptr;
   const Buffer* state_ = nullptr;
-  uint32_t patches_ = 0, pair_groups_ = 0, patch_groups_ = 0, vertex_groups_ = 0;
+  uint32_t patches_ = 0, pair_groups_ = 0, patch_groups_ = 0, vertex_groups_ = 0, sample_groups_ = 0, bones_ = 0;
   bool profile_ = false;
   Chunk chunks_[3];  // first, more, finish
   VkCommandBuffer stages_[4] = {};  // per Stage

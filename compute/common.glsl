@@ -15,6 +15,7 @@ layout(constant_id = kSpecVertices) const uint V = 1;
 layout(constant_id = kSpecSamples) const uint S = 0;
 layout(constant_id = kSpecPairs) const uint P = 0;
 layout(constant_id = kSpecEntries) const uint ENTRIES = 1;  // E
+layout(constant_id = kSpecBones) const uint NB = 0;         // bone coefficients: skull, then jaw modes
 // Invocations per workgroup (specialization constant kSpecLanes): kGpuLanes on a GPU
 // (kGpuPcgLanes for the PCG); on a CPU device (lavapipe) the subgroup size, 8; K for
 // precondition and update. lavapipe runs a workgroup's invocations on one thread in SIMD
@@ -35,6 +36,21 @@ const uint KNP = K * NP;
 const uint PS = 12u + M;      // floats per patch parameters: R (row-major), t, alpha
 const uint SD = 1u + 7u * M;  // floats per sample: thickness, d_thickness (M), d_point (3M), d_normal (3M)
 const uint VERTEX_GROUPS = (V + kVertexGroup - 1u) / kVertexGroup;  // workgroups of vertex.comp, blend, normals
+
+// The bones buffer (docs/design.md#bone-inference; DeviceLayout::bone_floats() on the host),
+// in floats unless named ...4 (vec4s). What the host writes per solve: a header (active,
+// prior, k0, 0), c0, the released anchors' quadratic g_a (NB) and H_a (NB x NB, row-major),
+// then per device sample j and coefficient i the vec4s Pb_j[:, i] and Pn_j[:, i] (w 0).
+const uint BI_PRIOR = 1u, BI_K0 = 2u, BI_C0 = 4u, BI_GA = 4u + NB, BI_HA = 4u + 2u * NB;
+const uint BI_JAC4 = (4u + 2u * NB + NB * NB + 3u) / 4u;
+// What the kernels write: the border B (K N x NB, row (k, l) at (k N + l) NB), W = D^-1 B
+// (the same shape), the corner H_c (NB x NB, undamped), the Schur part B^T W (NB x NB), g_c
+// (NB), then per sample its rows scaled by sqrt(w): Q (N vec4s), J_c (NB), r (1).
+const uint BW_BORDER = 4u * (BI_JAC4 + 2u * S * NB), BW_W = BW_BORDER + KN * NB, BW_HC = BW_W + KN * NB;
+const uint BW_SCHUR = BW_HC + NB * NB, BW_GC = BW_SCHUR + NB * NB;
+const uint BW_ROWS4 = (BW_GC + NB + 3u) / 4u, ROW4 = N + NB + 1u;
+// The PCG's step in the bones (NB floats) after its six vectors in Cg.
+const uint CG_BONES = 6u * KNP;
 
 // The settings block (sp) and the state block (st) are declared in shader_interface.h.
 layout(std430, binding = kBindingPatchInfo) readonly buffer PatchInfo { uvec4 patch_info[]; };  // entry offset, count, sample offset, count
@@ -57,7 +73,7 @@ layout(std430, binding = kBindingParams) buffer Params { float params[]; };     
 layout(rgba32f, binding = kImageBlocks) writeonly uniform imageBuffer blocks_out;
 layout(binding = kTexelBlocks) uniform samplerBuffer blocks4;
 layout(std430, binding = kBindingGradient) buffer Gradient { float gradient[]; };  // K * N: J^T r
-layout(std430, binding = kBindingCg) coherent buffer Cg { float cg[]; };   // x, r, z, p, q, damping: 6 * K * NP
+layout(std430, binding = kBindingCg) coherent buffer Cg { float cg[]; };   // x, r, z, p, q, damping: 6 * K * NP; the bones' step: NB
 layout(std430, binding = kBindingMinv) buffer Minv { float minv[]; };        // K blocks (as H's): inverse damped diagonal
 layout(std430, binding = kBindingPartials) buffer Partials { float partials[]; };
 layout(std430, binding = kBindingConstraints) readonly buffer Constraints { Constraint constraints[]; };
@@ -77,6 +93,9 @@ layout(std430, binding = kBindingVertexMean) buffer VertexMean { vec4 vertex_mea
 layout(binding = kTexelVertexMean) uniform samplerBuffer vertex_mean_t;   // the same, read
 layout(binding = kTexelMoments) uniform samplerBuffer moments_t;         // (K + P) x MS: device_layout.h
 layout(binding = kTexelParams) uniform samplerBuffer params_t;           // params, read (by all but update)
+layout(std430, binding = kBindingBones) buffer Bones { float bones[]; };  // the layout above
+layout(binding = kTexelBones) uniform samplerBuffer bones_t;             // the same, read
+layout(binding = kTexelBones4) uniform samplerBuffer bones4_t;           // the same, read as vec4s
 
 // Reads through the texel views (shader_interface.h: gathers on lavapipe).
 vec4 entry_mean(uint e) { return texelFetch(entry_mean_t, int(e)); }
@@ -93,6 +112,21 @@ vec4 sample_target(uint i) { return texelFetch(sample_target_t, int(i)); }
 vec4 vertex_mean_of(uint i) { return texelFetch(vertex_mean_t, int(i)); }
 
 uint param_base(uint slot, uint k) { return (slot * K + k) * PS; }
+// After both slots of patch parameters, both slots of the NB bone coefficients.
+uint bone_param(uint slot, uint i) { return 2u * K * PS + slot * NB + i; }
+
+float bone_float(uint i) { return texelFetch(bones_t, int(i)).x; }
+// Whether this solve has the bones as unknowns (the header's first float).
+bool bones_active() { return NB > 0u && bone_float(0u) != 0.0; }
+// The bones' coefficients of this solve: NB with the bones as unknowns, else 0. The kernels
+// that run either way take the bones' work in loops up to it rather than under an if: lavapipe
+// runs an if's body masked whatever its condition, a loop only while some lane is in it.
+uint bone_count() { return bones_active() ? NB : 0u; }
+// c_i - c0_i at the parameters of `slot`.
+float bone_delta(uint slot, uint i) { return texelFetch(params_t, int(bone_param(slot, i))).x - bone_float(BI_C0 + i); }
+// Sample j's bone point and direction Jacobians, column i (d b_j / d c_i, d n_j / d c_i).
+vec3 bone_dpoint(uint j, uint i) { return texelFetch(bones4_t, int(BI_JAC4 + 2u * (j * NB + i))).xyz; }
+vec3 bone_dnormal(uint j, uint i) { return texelFetch(bones4_t, int(BI_JAC4 + 2u * (j * NB + i) + 1u)).xyz; }
 
 // One patch's parameters in registers, through the parameters' texel view (written by update
 // in an earlier dispatch): a gather, also where the invocations load different patches, as in
@@ -141,10 +175,16 @@ vec3 sample_dnormal(uint j, uint m) {
 float sample_weight(uint j) { return sample_target(2u * j).w; }  // the factor on its E_A weight
 
 // E_A residual direction for sample j (unweighted): r = x - b - B alpha - d (n + N alpha),
-// d = thickness + d_thickness . alpha; also d and n + N alpha for the Jacobian.
-vec3 anatomy_residual(uint j, PatchState s, vec3 x, out float d, out vec3 nn) {
+// d = thickness + d_thickness . alpha; also d and n + N alpha for the Jacobian. With the bones
+// as unknowns, b and n move with the coefficients of `slot`: b + Pb (c - c0), n + Pn (c - c0).
+vec3 anatomy_residual(uint j, uint slot, PatchState s, vec3 x, out float d, out vec3 nn) {
   vec3 b = sample_target(2u * j).xyz;
   nn = sample_target(2u * j + 1u).xyz;
+  for (uint i = 0; i < bone_count(); ++i) {
+    const float dc = bone_delta(slot, i);
+    b += dc * bone_dpoint(j, i);
+    nn += dc * bone_dnormal(j, i);
+  }
   d = sample_thickness(j);
   for (uint m = 0; m < M; ++m) {
     const float a = s.alpha[m];

@@ -187,6 +187,12 @@ std::vector<float> overlap_moments(const DeviceLayout& L) {
 
 uint32_t DeviceLayout::vertex_groups() const { return (V + gpu::kVertexGroup - 1) / gpu::kVertexGroup; }
 uint32_t DeviceLayout::partial_count() const { return K + vertex_groups(); }
+uint32_t DeviceLayout::bone_jacobian_offset() const { return (4 + 2 * NB + NB * NB + 3) / 4 * 4; }
+uint32_t DeviceLayout::bone_input_floats() const { return bone_jacobian_offset() + 8 * S * NB; }
+uint32_t DeviceLayout::bone_floats() const {
+  const uint32_t end_gc = bone_input_floats() + 2 * K * N * NB + 2 * NB * NB + NB;  // border, W, H_c, B^T W, g_c
+  return (end_gc + 3) / 4 * 4 + 4 * S * (N + NB + 1);                               // the samples' rows
+}
 
 Result<DeviceLayout> make_device_layout(const Model& model) {
   if (model.modes < 1 || model.modes > int(gpu::kMaxModes))
@@ -202,6 +208,7 @@ Result<DeviceLayout> make_device_layout(const Model& model) {
   L.NP = (L.N + 3) / 4 * 4;
   L.PS = 12 + L.M;
   L.SD = 1 + 7 * L.M;
+  L.NB = uint32_t(model.skull.variance.size() + model.jaw.variance.size());
   pack_entries(model, &L);
   pack_pairs(model, &L);
   pack_samples(model, &L);

@@ -20,6 +20,7 @@ struct DeviceLayout {
                     // and each patch's stride in the CG vectors, so that rows are vec4 fetches
   uint32_t PS = 0;  // 12 + M floats of parameters per patch (R row-major, t, alpha)
   uint32_t SD = 0;  // 1 + 7 M floats per sample
+  uint32_t NB = 0;  // bone coefficients: the skull's modes, then the jaw's
 
   std::vector<uint32_t> patch_info;     // K x 4: first entry, entry count, first sample, sample count
   std::vector<float> entry_mean;        // E x 4: U (xyz, relative to the centroid), blend weight
@@ -57,9 +58,17 @@ struct DeviceLayout {
   uint32_t moment_size() const;     // MS = 4 (3 L^2 + 2 L + 1) floats per moment record, L = M + 1
   uint32_t vertex_groups() const;   // workgroups of the per-vertex kernels
   uint32_t partial_count() const;   // energy partial sums: one per patch, one per vertex group
+  // The bones buffer (common.glsl's BI_* and BW_*): the floats the host writes per solve with
+  // the bones as unknowns (header, c0, g_a, H_a, then per sample and coefficient the vec4s
+  // Pb and Pn from float bone_jacobian_offset()), and the whole buffer with what the kernels
+  // write after them.
+  uint32_t bone_jacobian_offset() const;
+  uint32_t bone_input_floats() const;
+  uint32_t bone_floats() const;
 };
 
 // Refuses models the kernels cannot take: no patches, 0 or more than gpu::kMaxModes modes.
+// (Models with more than gpu::kMaxBones bone coefficients are taken; their bones stay fixed.)
 Result<DeviceLayout> make_device_layout(const Model& model);
 
 // The moments from which the kernels assemble the overlap's blocks of H without a pass over

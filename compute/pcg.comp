@@ -10,7 +10,19 @@
 // their uniform texel views: on lavapipe those are gathers, where storage-buffer loads in this
 // loop would each be a branchy loop over the lanes (shader_interface.h). A row of a block and
 // a patch's segment of p are NP / 4 vec4 fetches.
+// With the bones as unknowns (docs/design.md#bone-inference) the vectors gain NB bone rows,
+// kept in shared memory: the product adds B p_c to the patches' rows and B^T p_p + (H_c + D_c)
+// p_c to the bones', and the preconditioner keeps the border, M = [D B; B^T H_c + D_c], solved
+// through its Schur complement S = H_c + D_c - B^T W (W = D^-1 B, bone_schur.comp):
+// z_c = S^-1 (r_c - W^T r_p), z_p = D^-1 r_p - W z_c. S is factored here, once per call
+// (H_c + D_c alone, block-Jacobi, where S is not positive definite). Two pipelines of this
+// kernel run in every step, specialized with and without the bones (kSpecBonesOn); each returns
+// at once unless the bones buffer's header agrees with it, so that the one without bones has
+// none of their code (lavapipe runs an if's body masked whatever its condition).
 #include "common.glsl"
+
+layout(constant_id = kSpecBonesOn) const uint BONES_ON = 0;
+const bool BONES = BONES_ON != 0u;
 
 layout(binding = kTexelMinv) uniform samplerBuffer minv4;       // the shape of H's blocks
 layout(r32f, binding = kImageCg) coherent uniform imageBuffer cg_t;
@@ -34,41 +46,165 @@ float row_times_segment(samplerBuffer m, int row4, int seg4) {
   return s;
 }
 
-// Image writes of this workgroup visible to all its invocations.
+// Image and shared writes of this workgroup visible to all its invocations.
 void sync() {
   if (LANES > 1u) {
     memoryBarrierImage();
+    memoryBarrierShared();
     barrier();
   }
+}
+
+// The bones' rows of x, r, z, p, q, and t = W^T r_p; H_c + D_c and the factor L of S (or of
+// H_c + D_c), lower triangles packed: (i, i2 <= i) at i (i + 1) / 2 + i2.
+const uint BX = 0u, BR = 1u, BZ = 2u, BP = 3u, BQ = 4u, BT = 5u;
+const uint TRI = kMaxBones * (kMaxBones + 1u) / 2u;
+shared float bv[6][kMaxBones];
+shared float hd[TRI], lf[TRI];
+shared uint schur;  // 1: lf factors S, 0: H_c + D_c
+uint tri(uint i, uint i2) { return i * (i + 1u) / 2u + i2; }
+float hd_at(uint i, uint i2) { return i >= i2 ? hd[tri(i, i2)] : hd[tri(i2, i)]; }
+
+// lf = L L^T in place; false at a pivot that is not clearly positive.
+bool factor_bones() {
+  for (uint j = 0; j < NB; ++j) {
+    float s = lf[tri(j, j)];
+    for (uint p = 0; p < j; ++p) s -= lf[tri(j, p)] * lf[tri(j, p)];
+    if (!(s > 1e-6 * hd[tri(j, j)])) return false;
+    const float ljj = sqrt(s);
+    lf[tri(j, j)] = ljj;
+    for (uint i = j + 1u; i < NB; ++i) {
+      float t = lf[tri(i, j)];
+      for (uint p = 0; p < j; ++p) t -= lf[tri(i, p)] * lf[tri(j, p)];
+      lf[tri(i, j)] = t / ljj;
+    }
+  }
+  return true;
+}
+
+// The bones' setup, from bone_corner.comp's H_c, B^T W and g_c: x_c = 0, r_c = -g_c, the damped
+// corner and its factor. Every invocation calls it (barriers).
+void setup_bones() {
+  const uint lid = gl_LocalInvocationIndex;
+  const float mu = st.mu;
+  for (uint t = lid; t < NB * NB; t += LANES) {
+    const uint i = t / NB, i2 = t % NB;
+    if (i2 > i) continue;
+    float h = bone_float(BW_HC + t);
+    if (i == i2) h += mu * max(h, 1e-9);  // Levenberg, as the patches' blocks
+    hd[tri(i, i2)] = h;
+    lf[tri(i, i2)] = h - bone_float(BW_SCHUR + t);
+  }
+  for (uint i = lid; i < NB; i += LANES) {
+    bv[BX][i] = 0.0;
+    bv[BR][i] = -bone_float(BW_GC + i);
+  }
+  memoryBarrierShared();
+  barrier();
+  if (lid == 0u) {
+    schur = factor_bones() ? 1u : 0u;
+    if (schur == 0u) {
+      for (uint t = 0; t < NB * (NB + 1u) / 2u; ++t) lf[t] = hd[t];
+      factor_bones();  // H_c + D_c: positive definite (the prior)
+    }
+  }
+  memoryBarrierShared();
+  barrier();
+}
+
+// out[i] = sum over the patch rows of M[row][i] v[row] for i < NB, M at `base` in the bones
+// buffer (the border or W), v at `vec` in Cg.
+void bone_dots(uint base, uint vec, uint out_slot) {
+  const uint lid = gl_LocalInvocationIndex;
+  for (uint i = 0; i < NB; ++i) {
+    float part = 0.0;
+    for (uint row = lid; row < KN; row += LANES)
+      part += bone_float(base + row * NB + i) * cg_load(vec + (row / N) * NP + row % N);
+    const float s = workgroup_sum(part);
+    if (lid == 0u) bv[out_slot][i] = s;
+  }
+  memoryBarrierShared();
+  barrier();
+}
+
+// The bones' part of z = M^-1 r before the patches' rows: z_c = L^-T L^-1 (r_c - W^T r_p)
+// (W^T r_p left out with the block-Jacobi fallback). Every invocation calls it.
+void precondition_bones() {
+  if (schur != 0u) bone_dots(BW_W, R, BT);
+  if (gl_LocalInvocationIndex == 0u) {
+    for (uint i = 0; i < NB; ++i) {  // forward: L y = r_c - t
+      float s = bv[BR][i] - (schur != 0u ? bv[BT][i] : 0.0);
+      for (uint i2 = 0; i2 < i; ++i2) s -= lf[tri(i, i2)] * bv[BZ][i2];
+      bv[BZ][i] = s / lf[tri(i, i)];
+    }
+    for (uint i = NB; i-- > 0u;) {  // back: L^T z = y
+      float s = bv[BZ][i];
+      for (uint i2 = i + 1u; i2 < NB; ++i2) s -= lf[tri(i2, i)] * bv[BZ][i2];
+      bv[BZ][i] = s / lf[tri(i, i)];
+    }
+  }
+  memoryBarrierShared();
+  barrier();
+}
+
+// Row `row` of W z_c (0 with the fallback) and of B p_c.
+float w_times_zc(uint row) {
+  float s = 0.0;
+  if (schur != 0u)
+    for (uint i = 0; i < NB; ++i) s += bone_float(BW_W + row * NB + i) * bv[BZ][i];
+  return s;
+}
+float border_times_pc(uint row) {
+  float s = 0.0;
+  for (uint i = 0; i < NB; ++i) s += bone_float(BW_BORDER + row * NB + i) * bv[BP][i];
+  return s;
+}
+// Invocation 0's share of a dot product over the bones' rows.
+float bone_dot(uint a, uint b) {
+  float s = 0.0;
+  if (gl_LocalInvocationIndex == 0u)
+    for (uint i = 0; i < NB; ++i) s += bv[a][i] * bv[b][i];
+  return s;
 }
 
 // z = Minv r for row (k, l).
 float precondition(uint k, uint l) { return row_times_segment(minv4, int((k * BS + l * NP) / 4u), int((R + k * NP) / 4u)); }
 
 void main() {
-  if (st.done != 0u) return;
+  if (st.done != 0u || bones_active() != BONES) return;
   const uint lid = gl_LocalInvocationIndex;
+  const bool bones = BONES;  // a constant: the branches on it are compiled in or out
   for (uint row = lid; row < KN; row += LANES) {
     const uint i = (row / N) * NP + row % N;
     cg_store(X + i, 0.0);
     cg_store(R + i, -gradient[row]);
   }
   sync();
+  if (bones) {
+    setup_bones();
+    precondition_bones();
+  }
   float rz_part = 0.0, rr_part = 0.0;
   for (uint row = lid; row < KN; row += LANES) {
     const uint k = row / N, l = row % N, i = k * NP + l;
-    const float z = precondition(k, l), r = cg_load(R + i);
+    const float z = precondition(k, l) - (bones ? w_times_zc(row) : 0.0), r = cg_load(R + i);
     cg_store(Z + i, z);
     cg_store(PV + i, z);
     rz_part += r * z;
     rr_part += r * r;
+  }
+  if (bones) {
+    rz_part += bone_dot(BR, BZ);
+    rr_part += bone_dot(BR, BR);
+    if (lid == 0u)
+      for (uint i = 0; i < NB; ++i) bv[BP][i] = bv[BZ][i];
   }
   sync();
   float rz = workgroup_sum(rz_part), rr = workgroup_sum(rr_part);
   const float stop = sp.pcg_tol * sp.pcg_tol * rr;
   uint it = 0u;
   while (it < sp.max_pcg && rr > stop) {
-    // q = (H + D) p, block rows
+    // q = (H + D) p, block rows (and the border's columns)
     float pq_part = 0.0;
     for (uint row = lid; row < KN; row += LANES) {
       const uint k = row / N, l = row % N, i = k * NP + l;
@@ -77,8 +213,20 @@ void main() {
         const uvec2 cb = block_col(b);
         q += row_times_segment(blocks4, int((cb.y * BS + l * NP) / 4u), int((PV + cb.x * NP) / 4u));
       }
+      if (bones) q += border_times_pc(row);
       cg_store(QV + i, q);
       pq_part += cg_load(PV + i) * q;
+    }
+    if (bones) {  // q_c = B^T p_p + (H_c + D_c) p_c
+      bone_dots(BW_BORDER, PV, BQ);
+      if (lid == 0u)
+        for (uint i = 0; i < NB; ++i) {
+          float h = 0.0;
+          for (uint i2 = 0; i2 < NB; ++i2) h += hd_at(i, i2) * bv[BP][i2];
+          bv[BQ][i] += h;
+        }
+      sync();
+      pq_part += bone_dot(BP, BQ);
     }
     const float pq = workgroup_sum(pq_part);
     if (!(pq > 0.0)) break;  // uniform: every invocation sums the same values
@@ -88,15 +236,25 @@ void main() {
       cg_store(X + i, cg_load(X + i) + alpha * cg_load(PV + i));
       cg_store(R + i, cg_load(R + i) - alpha * cg_load(QV + i));
     }
+    if (bones && lid == 0u)
+      for (uint i = 0; i < NB; ++i) {
+        bv[BX][i] += alpha * bv[BP][i];
+        bv[BR][i] -= alpha * bv[BQ][i];
+      }
     sync();
+    if (bones) precondition_bones();
     rz_part = 0.0;
     rr_part = 0.0;
     for (uint row = lid; row < KN; row += LANES) {
       const uint k = row / N, l = row % N, i = k * NP + l;
-      const float z = precondition(k, l), r = cg_load(R + i);
+      const float z = precondition(k, l) - (bones ? w_times_zc(row) : 0.0), r = cg_load(R + i);
       cg_store(Z + i, z);
       rz_part += r * z;
       rr_part += r * r;
+    }
+    if (bones) {
+      rz_part += bone_dot(BR, BZ);
+      rr_part += bone_dot(BR, BR);
     }
     const float rz_next = workgroup_sum(rz_part);
     rr = workgroup_sum(rr_part);
@@ -106,8 +264,12 @@ void main() {
       const uint i = (row / N) * NP + row % N;
       cg_store(PV + i, cg_load(Z + i) + beta * cg_load(PV + i));
     }
+    if (bones && lid == 0u)
+      for (uint i = 0; i < NB; ++i) bv[BP][i] = bv[BZ][i] + beta * bv[BP][i];
     sync();
     ++it;
   }
   if (lid == 0u) st.pcg_iterations += it;
+  if (bones && lid == 0u)  // the bones' step, for update.comp
+    for (uint i = 0; i < NB; ++i) cg_store(CG_BONES + i, bv[BX][i]);
 }

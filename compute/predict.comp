@@ -4,10 +4,25 @@
 // and the energy of the terms that belong to the patch alone: its anatomical samples (E_A),
 // the position and projection constraints on its vertices (E_P, E_M: a constraint counts once
 // per patch that holds its vertex, as in the CPU reference) and its Tikhonov term.
-// One partial sum per patch: partials[k].
+// One partial sum per patch: partials[k]; patch 0's holds the bones' own terms too when the
+// bones are unknowns.
 #include "common.glsl"
 
 layout(push_constant) uniform Push { uint which; } pc;
+
+// The bones' own terms at the coefficients of `slot` (docs/design.md#bone-inference): the prior
+// w_A prior_mm^2 |c|^2 and the released anchors' k0 + 2 g_a . dc + dc^T H_a dc, dc = c - c0.
+float bone_energy(uint slot) {
+  const uint nb = bone_count();
+  float e = nb > 0u ? bone_float(BI_K0) : 0.0;
+  for (uint i = 0; i < nb; ++i) {
+    const float c = texelFetch(params_t, int(bone_param(slot, i))).x, dc = bone_delta(slot, i);
+    float h = 0.0;
+    for (uint i2 = 0; i2 < nb; ++i2) h += bone_float(BI_HA + i * NB + i2) * bone_delta(slot, i2);
+    e += bone_float(BI_PRIOR) * c * c + dc * (2.0 * bone_float(BI_GA + i) + h);
+  }
+  return e;
+}
 
 void main() {
   const uint k = gl_WorkGroupID.x, lid = gl_LocalInvocationIndex;
@@ -29,7 +44,7 @@ void main() {
     const vec3 x = ps.R * shape_of(sample_info(j).x, ps) + ps.t;
     float d;
     vec3 nn;
-    const vec3 r = anatomy_residual(j, ps, x, d, nn);
+    const vec3 r = anatomy_residual(j, slot, ps, x, d, nn);
     en += wa * sample_weight(j) * dot(r, r);
   }
   const uint t0 = terms[k], t1 = terms[k + 1u];
@@ -49,6 +64,7 @@ void main() {
   float tik = 0.0;
   for (uint m = 0; m < M; ++m) tik += sp.w_tikhonov * inv_variance[k * M + m] * ps.alpha[m] * ps.alpha[m];
   en += lid == 0u ? tik : 0.0;
+  if (k == 0u && lid == 0u) en += bone_energy(slot);  // once, in patch 0's partial (0 without bones)
   en = workgroup_sum(en);
   if (lid == 0u) partials[k] = en;
 }

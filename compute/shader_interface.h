@@ -22,6 +22,9 @@ struct mat4 {
 
 // The most modes a model may have: the kernels keep a patch's alpha in registers (MAXM).
 FS_CONST(kMaxModes, 10u);
+// The most bone coefficients (skull + jaw modes) the kernels take as unknowns: the PCG keeps
+// the bones' damped corner and its factor in shared memory (2 x 820 floats at 40).
+FS_CONST(kMaxBones, 40u);
 // A constraint record's vertex_kind: the vertex, with this bit set for a projection target.
 FS_CONST(kProjectionBit, 0x80000000u);
 // Vertices per workgroup of vertex.comp, blend.comp and normals.comp (and energy partials).
@@ -43,7 +46,9 @@ FS_CONST(kSpecPairs, 4u);     // P
 FS_CONST(kSpecLanes, 5u);     // local_size_x
 FS_CONST(kSpecSubgroup, 6u);  // the device's subgroup size
 FS_CONST(kSpecEntries, 7u);   // E
-FS_CONST(kSpecCount, 8u);
+FS_CONST(kSpecBones, 8u);     // NB: the model's bone coefficients (skull + jaw modes)
+FS_CONST(kSpecBonesOn, 9u);   // pcg: 1 for its pipeline with the bones as unknowns
+FS_CONST(kSpecCount, 10u);
 
 // Push constant of predict.comp and vertex.comp: which parameter slot they read.
 FS_CONST(kSlotCurrent, 0u);
@@ -92,7 +97,12 @@ FS_CONST(kBindingTerms, 27u);
 FS_CONST(kBindingXs, 28u);
 FS_CONST(kBindingVertexMean, 29u);
 FS_CONST(kBindingMoments, 30u);
-FS_CONST(kBindingCount, 31u);
+// The bones as unknowns (docs/design.md#bone-inference): what the host writes per solve (the
+// coefficients' start, prior and released anchors, the samples' Jacobians), then what the
+// kernels assemble (border, W, corner, the samples' rows). One buffer: lavapipe allows 32
+// storage buffers per stage.
+FS_CONST(kBindingBones, 31u);
+FS_CONST(kBindingCount, 32u);
 
 // Texel-buffer views of some of those buffers, bound after them: the same memory, read through
 // the texture path. On lavapipe a storage-buffer load inside a loop or branch is a loop over
@@ -100,29 +110,31 @@ FS_CONST(kBindingCount, 31u);
 // (docs/performance.md has what each change bought). A kernel reads through a
 // uniform view only what no invocation of its own dispatch writes; the PCG reads and writes its
 // vectors through the storage view and nothing else.
-FS_CONST(kTexelBlocks, 31u);        // uniform, RGBA32F: blocks (H)
-FS_CONST(kTexelMinv, 32u);          // uniform, RGBA32F: minv
-FS_CONST(kImageCg, 33u);            // storage, R32F: cg
-FS_CONST(kTexelEntryMean, 34u);     // uniform, RGBA32F
-FS_CONST(kTexelEntryModes, 35u);    // uniform, RGBA32F
-FS_CONST(kTexelEntryInfo, 36u);     // uniform, RG32UI
-FS_CONST(kTexelOwnerOffset, 37u);   // uniform, R32UI
-FS_CONST(kTexelOwnerEntry, 38u);    // uniform, R32UI
-FS_CONST(kTexelPairShared, 39u);    // uniform, RG32UI
-FS_CONST(kTexelBlockRow, 40u);      // uniform, R32UI
-FS_CONST(kTexelBlockCol, 41u);      // uniform, RG32UI
-FS_CONST(kTexelSampleInfo, 42u);    // uniform, RGBA32UI
-FS_CONST(kTexelSampleData, 43u);    // uniform, R32F
-FS_CONST(kTexelSampleTarget, 44u);  // uniform, RGBA32F
-FS_CONST(kTexelXs, 45u);            // uniform, R32F: xs, read (by all but predict)
-FS_CONST(kImageXs, 46u);            // storage, R32F: xs, written (by predict)
-FS_CONST(kTexelVertexMean, 47u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
-FS_CONST(kTexelMoments, 48u);       // uniform, RGBA32F: the overlap moments
-FS_CONST(kImageCg4, 49u);           // storage, RGBA32F: cg, read as vec4s (by the PCG)
-FS_CONST(kTexelParams, 50u);        // uniform, R32F: params, read (by assemble_pairs)
-FS_CONST(kImageBlocks, 51u);        // storage, RGBA32F: blocks, written (by assemble_pairs)
-FS_CONST(kTexelPairInfo, 52u);      // uniform, RGBA32UI
-FS_CONST(kDescriptorCount, 53u);
+FS_CONST(kTexelBlocks, 32u);        // uniform, RGBA32F: blocks (H)
+FS_CONST(kTexelMinv, 33u);          // uniform, RGBA32F: minv
+FS_CONST(kImageCg, 34u);            // storage, R32F: cg
+FS_CONST(kTexelEntryMean, 35u);     // uniform, RGBA32F
+FS_CONST(kTexelEntryModes, 36u);    // uniform, RGBA32F
+FS_CONST(kTexelEntryInfo, 37u);     // uniform, RG32UI
+FS_CONST(kTexelOwnerOffset, 38u);   // uniform, R32UI
+FS_CONST(kTexelOwnerEntry, 39u);    // uniform, R32UI
+FS_CONST(kTexelPairShared, 40u);    // uniform, RG32UI
+FS_CONST(kTexelBlockRow, 41u);      // uniform, R32UI
+FS_CONST(kTexelBlockCol, 42u);      // uniform, RG32UI
+FS_CONST(kTexelSampleInfo, 43u);    // uniform, RGBA32UI
+FS_CONST(kTexelSampleData, 44u);    // uniform, R32F
+FS_CONST(kTexelSampleTarget, 45u);  // uniform, RGBA32F
+FS_CONST(kTexelXs, 46u);            // uniform, R32F: xs, read (by all but predict)
+FS_CONST(kImageXs, 47u);            // storage, R32F: xs, written (by predict)
+FS_CONST(kTexelVertexMean, 48u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
+FS_CONST(kTexelMoments, 49u);       // uniform, RGBA32F: the overlap moments
+FS_CONST(kImageCg4, 50u);           // storage, RGBA32F: cg, read as vec4s (by the PCG)
+FS_CONST(kTexelParams, 51u);        // uniform, R32F: params, read (by assemble_pairs)
+FS_CONST(kImageBlocks, 52u);        // storage, RGBA32F: blocks, written (by assemble_pairs)
+FS_CONST(kTexelPairInfo, 53u);      // uniform, RGBA32UI
+FS_CONST(kTexelBones, 54u);         // uniform, R32F: bones, read
+FS_CONST(kTexelBones4, 55u);        // uniform, RGBA32F: bones, read as vec4s
+FS_CONST(kDescriptorCount, 56u);
 
 // What the host writes per solve (128 bytes): the energy weights, the stopping rules and the
 // Levenberg schedule (docs/design.md#levenberg): mu starts at lm_initial_mu; an accepted step
@@ -163,9 +175,12 @@ layout(std430, binding = kBindingState) coherent buffer State {
   uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
   uint dispatch_final[4];  // the blend: once done
   uint dispatch_patch_groups[4];  // precondition: one invocation per patch, workgroups of its lanes
+  // The bones' kernels, 0 unless the bones are unknowns: per sample, per patch (assembly),
+  // per patch (every step), per bone coefficient (every step).
+  uint dispatch_bone_rows[4], dispatch_bone_border[4], dispatch_bone_schur[4], dispatch_bone_corner[4];
 #ifdef __cplusplus
 };
-static_assert(sizeof(State) == 176 && offsetof(State, dispatch_diag) == 64 && offsetof(State, dispatch_final) == 144);
+static_assert(sizeof(State) == 240 && offsetof(State, dispatch_diag) == 64 && offsetof(State, dispatch_final) == 144);
 #else
 } st;
 #endif

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "model/bone_frame.h"
+#include "solver/alm_problem.h"
 
 namespace facesculpt {
 
@@ -46,6 +47,38 @@ std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& L, const Model& mo
     targets[j] = {{float(p.x()), float(p.y()), float(p.z()), float(scale)}, {float(n.x()), float(n.y()), float(n.z()), 0}};
   }
   return targets;
+}
+
+std::vector<float> pack_bone_inputs(const DeviceLayout& L, const Model& model, const BoneState& bones,
+                                    const ConstraintSet& c, const std::vector<PatchParams>& start) {
+  const BoneUnknowns& u = c.bones;
+  if (u.count() == 0) return std::vector<float>(4, 0.0f);
+  std::vector<Vec3> points(model.samples.size()), normals(model.samples.size());
+  for (size_t i = 0; i < model.samples.size(); ++i) {
+    const AnatomicalSample& a = model.samples[i];
+    sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &points[i], &normals[i]);
+  }
+  const ReleasedAnchors anchors = released_anchors(model, c, points, normals, start);
+  const uint32_t NB = L.NB;
+  std::vector<float> out(L.bone_input_floats(), 0.0f);
+  out[0] = 1;
+  out[1] = float(u.prior);
+  out[2] = float(anchors.k0);
+  for (uint32_t i = 0; i < NB; ++i) {
+    out[4 + i] = float(u.c0[i]);
+    out[4 + NB + i] = float(anchors.g[i]);
+    for (uint32_t i2 = 0; i2 < NB; ++i2) out[4 + 2 * NB + i * NB + i2] = float(anchors.H(i, i2));
+  }
+  float* jac = out.data() + L.bone_jacobian_offset();
+  for (uint32_t j = 0; j < L.S; ++j) {
+    const int s = L.sample_order[j];
+    for (uint32_t i = 0; i < NB; ++i)
+      for (int r = 0; r < 3; ++r) {
+        jac[8 * (j * NB + i) + r] = float(u.point(3 * s + r, i));
+        jac[8 * (j * NB + i) + 4 + r] = float(u.normal(3 * s + r, i));
+      }
+  }
+  return out;
 }
 
 static_assert(gpu::kConvergedMu == float(LevenbergOptions::kConvergedMu), "one convergence rule for both backends");

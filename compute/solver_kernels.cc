@@ -40,12 +40,27 @@ const std::vector<uint32_t> kBlendSpv = {
 const std::vector<uint32_t> kNormalsSpv = {
 #include "normals.comp.inc"
 };
+const std::vector<uint32_t> kBoneRowsSpv = {
+#include "bone_rows.comp.inc"
+};
+const std::vector<uint32_t> kBoneBorderSpv = {
+#include "assemble_bones.comp.inc"
+};
+const std::vector<uint32_t> kBoneSchurSpv = {
+#include "bone_schur.comp.inc"
+};
+const std::vector<uint32_t> kBoneCornerSpv = {
+#include "bone_corner.comp.inc"
+};
 
-const char* const kNames[kKernelCount] = {"begin",        "predict", "vertex", "initial", "assemble_diag", "assemble_pairs",
-                                          "precondition", "pcg",     "update", "accept",  "blend",         "normals"};
+const char* const kNames[kKernelCount] = {"begin",        "predict",        "vertex",     "initial",    "assemble_diag",
+                                          "assemble_pairs", "precondition", "pcg",        "update",     "accept",
+                                          "blend",        "normals",        "bone_rows",  "assemble_bones", "bone_schur",
+                                          "bone_corner",  "pcg_bones"};
 const std::vector<uint32_t>* const kSpv[kKernelCount] = {
-    &kAcceptSpv, &kPredictSpv, &kVertexSpv, &kAcceptSpv, &kDiagSpv,  &kPairsSpv,
-    &kPreconditionSpv, &kPcgSpv, &kUpdateSpv, &kAcceptSpv, &kBlendSpv, &kNormalsSpv};
+    &kAcceptSpv,   &kPredictSpv,    &kVertexSpv,    &kAcceptSpv,    &kDiagSpv,     &kPairsSpv,
+    &kPreconditionSpv, &kPcgSpv,    &kUpdateSpv,    &kAcceptSpv,    &kBlendSpv,    &kNormalsSpv,
+    &kBoneRowsSpv, &kBoneBorderSpv, &kBoneSchurSpv, &kBoneCornerSpv, &kPcgSpv};
 
 uint32_t subgroup_size(VkPhysicalDevice device) {
   VkPhysicalDeviceSubgroupProperties sg{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
@@ -84,6 +99,8 @@ const std::vector<TexelView>& texel_views() {
       {kTexelParams, kBindingParams, VK_FORMAT_R32_SFLOAT, false},
       {kImageBlocks, kBindingBlocks, VK_FORMAT_R32G32B32A32_SFLOAT, true},
       {kTexelPairInfo, kBindingPairInfo, VK_FORMAT_R32G32B32A32_UINT, false},
+      {kTexelBones, kBindingBones, VK_FORMAT_R32_SFLOAT, false},
+      {kTexelBones4, kBindingBones, VK_FORMAT_R32G32B32A32_SFLOAT, false},
   };
   return views;
 }
@@ -121,7 +138,7 @@ Result<SolverKernels> create_solver_kernels(VulkanContext* context, const Device
     // update: one invocation per patch, in one workgroup; precondition one per patch in
     // workgroups of `lanes`, so that a CPU device spreads its Cholesky factorizations over
     // its cores.
-    const uint32_t l = k == kPcg ? pcg_lanes : k == kUpdate ? L.K : lanes;
+    const uint32_t l = k == kPcg || k == kPcgBones ? pcg_lanes : k == kUpdate ? L.K : lanes;
     std::vector<uint32_t> spec(gpu::kSpecCount);
     spec[gpu::kSpecModes] = L.M;
     spec[gpu::kSpecPatches] = L.K;
@@ -131,6 +148,8 @@ Result<SolverKernels> create_solver_kernels(VulkanContext* context, const Device
     spec[gpu::kSpecLanes] = l;
     spec[gpu::kSpecSubgroup] = subgroup;
     spec[gpu::kSpecEntries] = L.E;
+    spec[gpu::kSpecBones] = L.NB;
+    spec[gpu::kSpecBonesOn] = k == kPcgBones ? 1 : 0;
     auto index = out.set->add(kNames[k], *kSpv[k], spec);
     if (!index) return index;
     out.index[k] = *index;

@@ -15,8 +15,11 @@
 namespace facesculpt {
 
 // The solver's dispatches. begin, initial and accept are accept.comp in its three push modes.
+// bone_rows, assemble_bones, bone_schur, bone_corner and pcg_bones (pcg.comp specialized with
+// the bones) do work only with the bones as unknowns, pcg only without.
 enum Kernel {
   kBegin, kPredict, kVertex, kInitial, kDiag, kPairs, kPrecondition, kPcg, kUpdate, kAccept, kBlend, kNormals,
+  kBoneRows, kBoneBorder, kBoneSchur, kBoneCorner, kPcgBones,
   kKernelCount
 };
 const char* kernel_name(Kernel kernel);  // "predict", "assemble_diag", ...
@@ -26,7 +29,7 @@ struct SolverKernels {
   std::array<int, kKernelCount> index{};  // per Kernel: its pipeline in `set`
   uint32_t lanes = 0;  // invocations per workgroup of every kernel but pcg and update
   // Workgroups for one invocation per item (assemble_pairs: per patch and pair; precondition:
-  // per patch).
+  // per patch; bone_rows: per sample).
   uint32_t groups(uint32_t items) const { return (items + lanes - 1) / lanes; }
   VkPipeline pipeline(Kernel k) const { return set->pipeline(index[k]); }
 };

@@ -1,6 +1,7 @@
 #version 450
 // The trial parameters in the other slot from the PCG's step dx (one invocation per patch):
-//   R' = exp([dtheta]x) R, t' = t + dt, alpha' = alpha + dalpha.
+//   R' = exp([dtheta]x) R, t' = t + dt, alpha' = alpha + dalpha; with the bones as unknowns
+//   also c' = c + dc (invocation 0).
 #include "common.glsl"
 
 void main() {
@@ -25,4 +26,6 @@ void main() {
     for (uint c = 0; c < 3u; ++c) params[dst + 3u * r + c] = Rn[c][r];
   for (uint i = 0; i < 3u; ++i) params[dst + 9u + i] = params[src + 9u + i] + cg[dx + 3u + i];
   for (uint m = 0; m < M; ++m) params[dst + 12u + m] = params[src + 12u + m] + cg[dx + 6u + m];
+  for (uint i = 0; i < (k == 0u ? bone_count() : 0u); ++i)
+    params[bone_param(1u - cur, i)] = params[bone_param(cur, i)] + cg[CG_BONES + i];
 }

@@ -123,11 +123,12 @@ Status VulkanSolver::create_buffers() {
       {kBindingSettings, sizeof(SolveSettings), MemoryUse::kUpload, 0},
       {kBindingState, sizeof(State), MemoryUse::kUpload, VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT},
       {kBindingSampleTarget, VkDeviceSize(L.S) * sizeof(BoneTarget), MemoryUse::kUpload, 0},
-      {kBindingParams, 2 * K * L.PS * f, MemoryUse::kDevice, 0},  // two slots: current, trial
+      // two slots (current, trial) of the patches' parameters, then two of the bone coefficients
+      {kBindingParams, (2 * K * L.PS + 2 * VkDeviceSize(L.NB)) * f, MemoryUse::kDevice, 0},
       // H's K + 2P blocks, then K spare ones: the diagonal overlap parts (assemble_pairs.comp)
       {kBindingBlocks, (2 * K + 2 * VkDeviceSize(L.P)) * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingGradient, K * N * f, MemoryUse::kDevice, 0},
-      {kBindingCg, 6 * K * L.NP * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping
+      {kBindingCg, (6 * K * L.NP + L.NB) * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping; the bones' step
       {kBindingMinv, K * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingPartials, VkDeviceSize(L.partial_count()) * f, MemoryUse::kDevice, 0},
       {kBindingConstraints, VkDeviceSize(kInitialConstraints) * sizeof(Constraint), MemoryUse::kUpload, 0},
@@ -135,6 +136,7 @@ Status VulkanSolver::create_buffers() {
       {kBindingTerms, (K + 1 + 2 * 2 * kInitialConstraints) * f, MemoryUse::kUpload, 0},
       {kBindingXs, 2 * VkDeviceSize(L.E) * 3 * f, MemoryUse::kDevice, 0},
       {kBindingVertexMean, 2 * VkDeviceSize(L.V) * 16, MemoryUse::kDevice, 0},
+      {kBindingBones, VkDeviceSize(std::max(L.bone_floats(), 4u)) * f, MemoryUse::kDevice, 0},
   };
   for (const Alloc& a : allocs)
     if (auto st = make_buffer(a.binding, a.bytes, a.use, a.extra); !st) return st;
@@ -150,6 +152,8 @@ Status VulkanSolver::create_buffers() {
   }
   const State zero{};
   if (auto st = transfer_->write(buffers_[kBindingState], 0, &zero, sizeof(zero)); !st) return st;
+  uploaded_->bone_inputs.assign(4, 0.0f);  // the header: no bone unknowns
+  if (auto st = transfer_->upload(buffers_[kBindingBones], 0, uploaded_->bone_inputs.data(), 16); !st) return st;
   uploaded_->constraint_capacity = kInitialConstraints;
   uploaded_->terms_capacity = uint32_t(K + 1 + 2 * 2 * kInitialConstraints);
   auto rest = context_->create_buffer(K * L.PS * f, VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
@@ -273,9 +277,31 @@ Status VulkanSolver::upload_constraints(const ConstraintSet& c) {
   return write_changed(std::move(terms), &up.terms, &buffers_[gpu::kBindingTerms]);
 }
 
-// The settings, and the constraint records, terms and bone targets that changed.
-Status VulkanSolver::upload_problem(const BoneState& bones, const ConstraintSet& c, const SolveOptions& opt) {
+// With the bones as unknowns: their inputs (the released anchors read the parameters the solve
+// starts from, read back first if this solver does not know them) and c0 in both slots of the
+// coefficients; without, the header that says so (only when that changes).
+Status VulkanSolver::upload_bones(const BoneState& bones, const ConstraintSet& c, const Eigen::VectorXd* coefficients) {
+  const int C = c.bones.count();
+  if (C > 0 && !params_known_)
+    if (auto p = read_params(); !p) return p;
+  if (auto st = write_changed(pack_bone_inputs(*layout_, *model_, bones, c, params_cache_), &uploaded_->bone_inputs,
+                              &buffers_[gpu::kBindingBones]);
+      !st)
+    return st;
+  if (C == 0) return Ok{};
+  std::vector<float> c0(2 * size_t(C));
+  const Eigen::VectorXd& from = coefficients ? *coefficients : c.bones.c0;
+  if (from.size() != C) return fail("vulkan solver: bone coefficients of the wrong size");
+  for (int i = 0; i < C; ++i) c0[i] = c0[C + i] = float(from[i]);
+  const VkDeviceSize offset = 2 * VkDeviceSize(layout_->K) * layout_->PS * 4;
+  return transfer_->upload(buffers_[gpu::kBindingParams], offset, c0.data(), c0.size() * 4);
+}
+
+// The settings, and the constraint records, terms, bone targets and bone inputs that changed.
+Status VulkanSolver::upload_problem(const BoneState& bones, const ConstraintSet& c, const SolveOptions& opt,
+                                    const Eigen::VectorXd* coefficients) {
   if (auto st = upload_constraints(c); !st) return st;
+  if (auto st = upload_bones(bones, c, coefficients); !st) return st;
   if (auto st = write_changed(pack_bone_targets(*layout_, *model_, bones, c), &uploaded_->targets,
                               &buffers_[gpu::kBindingSampleTarget]);
       !st)
@@ -285,11 +311,14 @@ Status VulkanSolver::upload_problem(const BoneState& bones, const ConstraintSet&
 }
 
 // The runs of `next` that differ from `*cache` (or lie beyond it) written to `dst`; `next`
-// becomes the cache. A solve uploads only what changed.
+// becomes the cache. A solve uploads only what changed; into a buffer the host cannot map,
+// as one span from the first change to the last (one staged copy).
 template <class T>
 Status VulkanSolver::write_changed(std::vector<T> next, std::vector<T>* cache, Buffer* dst) {
-  for (const auto& [begin, end] : changed_runs(next, *cache))
-    if (auto st = transfer_->write(*dst, begin * sizeof(T), &next[begin], (end - begin) * sizeof(T)); !st) {
+  auto runs = changed_runs(next, *cache);
+  if (!dst->host_visible() && runs.size() > 1) runs = {{runs.front().first, runs.back().second}};
+  for (const auto& [begin, end] : runs)
+    if (auto st = transfer_->upload(*dst, begin * sizeof(T), &next[begin], (end - begin) * sizeof(T)); !st) {
       cache->clear();  // the device's copy is unknown now: all of it goes next time
       return st;
     }
@@ -297,14 +326,26 @@ Status VulkanSolver::write_changed(std::vector<T> next, std::vector<T>* cache, B
   return Ok{};
 }
 
+bool VulkanSolver::solves_bones() const { return layout_->NB <= gpu::kMaxBones; }
+
+// validate_constraints, and bone unknowns only where the kernels take them.
+Status VulkanSolver::validate(const BoneState& bones, const ConstraintSet& constraints) const {
+  if (constraints.bones.count() > 0 && !solves_bones())
+    return fail("vulkan: the model has " + std::to_string(layout_->NB) + " bone coefficients; the kernels take at most " +
+                std::to_string(gpu::kMaxBones) + " as unknowns (the cpu backend takes any number)");
+  return validate_constraints(*model_, bones, constraints);
+}
+
 Status VulkanSolver::submit(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options) {
   if (auto st = idle(); !st) return st;
-  if (auto st = validate_fixed_bones(name(), *model_, bones, constraints); !st) return st;
+  if (auto st = validate(bones, constraints); !st) return st;
   if (auto st = validate_levenberg(options.levenberg); !st) return st;
   call_start_ = transfer_->tally();
   if (auto st = upload_problem(bones, constraints, options); !st) return st;
   // Room for rejected steps: the cap, plus the schedule's rejections in a row.
-  if (auto st = program_->start(std::max(options.max_iterations, 1) + std::max(options.levenberg.max_rejections, 0)); !st)
+  if (auto st = program_->start(std::max(options.max_iterations, 1) + std::max(options.levenberg.max_rejections, 0),
+                                constraints.bones.count() > 0);
+      !st)
     return st;
   params_known_ = false;
   residuals_ = residual_rows(*layout_, constraints);
@@ -339,8 +380,15 @@ Result<SolveReport> VulkanSolver::finish() {
   gpu::State g{};
   if (auto st = transfer_->read(buffers_[gpu::kBindingState], 0, &g, kReportBytes); !st) return st;
   const CommandProgram::Run& run = program_->last_run();
+  std::vector<float> coefficients(run.bones ? layout_->NB : 0);
+  if (run.bones) {  // the bones' coefficients the solve ended at, from the current slot
+    const VkDeviceSize offset = (2 * VkDeviceSize(layout_->K) * layout_->PS + g.cur * layout_->NB) * 4;
+    if (auto st = transfer_->download(buffers_[gpu::kBindingParams], offset, coefficients.data(), coefficients.size() * 4);
+        !st)
+      return st;
+  }
   const HostTraffic moved = since(transfer_->tally(), call_start_);
-  traffic_ = {moved.h2d_bytes, moved.d2h_bytes, run.dispatches_recorded, CommandProgram::dispatches_run(g)};
+  traffic_ = {moved.h2d_bytes, moved.d2h_bytes, run.dispatches_recorded, CommandProgram::dispatches_run(g, run.bones)};
   kernel_times_.clear();
   if (options_.profile) {
     auto times = program_->kernel_times(run, g);
@@ -353,7 +401,8 @@ Result<SolveReport> VulkanSolver::finish() {
   rep.final_energy = g.e_current;
   rep.gn_iterations = int(g.gn_iterations);
   rep.pcg_iterations = int(g.pcg_iterations);
-  rep.unknowns = int(layout_->K * layout_->N);
+  rep.unknowns = int(layout_->K * layout_->N + coefficients.size());
+  if (run.bones) rep.bone_coefficients = Eigen::Map<const Eigen::VectorXf>(coefficients.data(), coefficients.size()).cast<double>();
   rep.residuals = int(residuals_);
   rep.h2d_bytes = traffic_.h2d_bytes;
   rep.d2h_bytes = traffic_.d2h_bytes;
@@ -374,7 +423,7 @@ Result<SolveReport> VulkanSolver::solve(const Model& model, const BoneState& bon
     return fail("vulkan solver: solve called with a model other than the one it was created for");
   if (params->size() != L.K) return fail("solve: parameters do not match the model's patches");
   // Checked before the parameters go up: a refused solve leaves the device as it was.
-  if (auto st = validate_fixed_bones(name(), *model_, bones, constraints); !st) return st;
+  if (auto st = validate(bones, constraints); !st) return st;
   if (auto st = validate_levenberg(options.levenberg); !st) return st;
   const HostTraffic start = transfer_->tally();
   if (auto st = sync_params(*params); !st) return st;
@@ -407,10 +456,10 @@ Status VulkanSolver::keep(const std::vector<PatchParams>& params) {
 
 // For the test hooks: the problem uploaded, then the start of a solve (energy, predictions,
 // vertex means) and the blend at the current parameters.
-Status VulkanSolver::stage(const BoneState& bones, const ConstraintSet& constraints) {
+Status VulkanSolver::stage(const BoneState& bones, const ConstraintSet& constraints, const Eigen::VectorXd* coefficients) {
   if (auto st = idle(); !st) return st;
-  if (auto st = validate_fixed_bones(name(), *model_, bones, constraints); !st) return st;
-  if (auto st = upload_problem(bones, constraints, SolveOptions()); !st) return st;
+  if (auto st = validate(bones, constraints); !st) return st;
+  if (auto st = upload_problem(bones, constraints, SolveOptions(), coefficients); !st) return st;
   return program_->run(CommandProgram::Stage::kEnergy);
 }
 

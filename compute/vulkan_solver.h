@@ -54,6 +54,9 @@ class VulkanSolver : public Solver {
                                                       const VulkanSolverOptions& options = {});
   ~VulkanSolver() override;
   const char* name() const override { return "vulkan"; }
+  // The bones as unknowns (ConstraintSet::bones) for models with at most gpu::kMaxBones (40)
+  // bone coefficients; the solve reports the coefficients it ends at (NB floats read back).
+  bool solves_bones() const override;
 
   // The Solver interface: uploads `params` if they differ from the device's, solves, and reads
   // them back (K x (12 + M) floats each way: use solve_resident to keep them on the device).
@@ -119,13 +122,18 @@ class VulkanSolver : public Solver {
   Status make_buffer(uint32_t binding, VkDeviceSize bytes, MemoryUse use, VkBufferUsageFlags extra = 0);
   Status upload_model();
   Status idle() const;  // refuses while a solve is in flight
+  Status validate(const BoneState& bones, const ConstraintSet& constraints) const;
   bool holds(const std::vector<PatchParams>& params) const;  // the device has them, as far as known
   Status upload_constraints(const ConstraintSet& constraints);
-  Status upload_problem(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options);
+  // `coefficients` (test hooks): the bones' coefficients to start from instead of c0.
+  Status upload_problem(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options,
+                        const Eigen::VectorXd* coefficients = nullptr);
+  Status upload_bones(const BoneState& bones, const ConstraintSet& constraints, const Eigen::VectorXd* coefficients);
   template <class T>
   Status write_changed(std::vector<T> next, std::vector<T>* cache, Buffer* dst);
   Result<SolveReport> finish();
-  Status stage(const BoneState& bones, const ConstraintSet& constraints);  // for the test hooks
+  Status stage(const BoneState& bones, const ConstraintSet& constraints,
+               const Eigen::VectorXd* coefficients = nullptr);  // for the test hooks
   friend class VulkanSolverTesting;
 
   VulkanContext* context_ = nullptr;

@@ -4,6 +4,7 @@
 
 #include "command_program.h"
 #include "device_layout.h"
+#include "solve_inputs.h"
 #include "solver_kernels.h"
 #include "vulkan/transfer.h"
 
@@ -27,8 +28,9 @@ Result<std::vector<float>> VulkanSolverTesting::download(uint32_t binding, size_
 }
 
 Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const BoneState& bones,
-                                                                           const ConstraintSet& constraints) {
-  if (auto st = s_.stage(bones, constraints); !st) return st;  // predictions and vertex means
+                                                                           const ConstraintSet& constraints,
+                                                                           const Eigen::VectorXd* at) {
+  if (auto st = s_.stage(bones, constraints, at); !st) return st;  // predictions and vertex means
   if (auto st = s_.program_->run(CommandProgram::Stage::kAssemble); !st) return st;
   const DeviceLayout& L = *s_.layout_;
   const uint32_t N = L.N, NP = L.NP, BS = N * NP;
@@ -48,6 +50,13 @@ Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const
       ne.H.blocks[k].push_back(Eigen::Map<const Rows, 0, Eigen::OuterStride<>>(B, N, N, Eigen::OuterStride<>(NP)).cast<double>());
     }
   ne.g = Eigen::Map<Eigen::VectorXf>(g->data(), g->size()).cast<double>();
+  if (constraints.bones.count() > 0) {  // the border, after the bones buffer's inputs
+    const size_t rows = size_t(L.K) * N, offset = L.bone_input_floats();
+    auto b = download(gpu::kBindingBones, offset + rows * L.NB);
+    if (!b) return b;
+    using Rows = Eigen::Matrix<float, -1, -1, Eigen::RowMajor>;
+    ne.border = Eigen::Map<const Rows>(b->data() + offset, rows, L.NB).cast<double>();
+  }
   return ne;
 }
 
@@ -65,16 +74,21 @@ Result<Eigen::VectorXd> VulkanSolverTesting::pcg(double mu, int iterations, doub
   if (auto st = s_.program_->run(CommandProgram::Stage::kPcg); !st) return st;
   if (used) *used = int(state().pcg_iterations);
   const DeviceLayout& L = *s_.layout_;
-  auto x = download(gpu::kBindingCg, size_t(L.K) * L.NP);  // x is first in Cg, NP floats per patch
+  // x is first in Cg, NP floats per patch; the bones' step after the six vectors.
+  const bool bones = !s_.uploaded_->bone_inputs.empty() && s_.uploaded_->bone_inputs[0] != 0;
+  const size_t KNP = size_t(L.K) * L.NP, C = bones ? L.NB : 0;
+  auto x = download(gpu::kBindingCg, 6 * KNP + C);
   if (!x) return x;
-  Eigen::VectorXd out(L.K * L.N);
+  Eigen::VectorXd out(L.K * L.N + C);
   for (uint32_t k = 0; k < L.K; ++k)
     for (uint32_t l = 0; l < L.N; ++l) out[k * L.N + l] = (*x)[k * L.NP + l];
+  for (size_t i = 0; i < C; ++i) out[L.K * L.N + i] = (*x)[6 * KNP + i];
   return out;
 }
 
-Result<double> VulkanSolverTesting::energy(const BoneState& bones, const ConstraintSet& constraints) {
-  if (auto st = s_.stage(bones, constraints); !st) return st;
+Result<double> VulkanSolverTesting::energy(const BoneState& bones, const ConstraintSet& constraints,
+                                           const Eigen::VectorXd* at) {
+  if (auto st = s_.stage(bones, constraints, at); !st) return st;
   return double(state().e_initial);
 }
 

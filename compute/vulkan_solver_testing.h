@@ -18,15 +18,19 @@ class VulkanSolverTesting {
 
   struct NormalEquations {
     BlockSparseMatrix H;  // diagonal and neighbour blocks, both triangles
-    Eigen::VectorXd g;    // K N
+    Eigen::VectorXd g;    // K N (the patches' rows)
+    Eigen::MatrixXd border;  // K N x NB with the bones as unknowns, else empty
   };
-  // H = J^T J and g = J^T r at the device's current parameters.
-  Result<NormalEquations> assemble(const BoneState& bones, const ConstraintSet& constraints);
+  // H = J^T J and g = J^T r at the device's current parameters (and the bones' coefficients
+  // `at`, c0 when null).
+  Result<NormalEquations> assemble(const BoneState& bones, const ConstraintSet& constraints,
+                                   const Eigen::VectorXd* at = nullptr);
   // PCG with Levenberg mu on the last assembled system: at most `iterations`, stopping at a
-  // relative residual of `tolerance` (0: never); the iterations used in *used.
+  // relative residual of `tolerance` (0: never); the iterations used in *used. K N rows, then
+  // the NB bones' with the bones as unknowns.
   Result<Eigen::VectorXd> pcg(double mu, int iterations, double tolerance = 0, int* used = nullptr);
-  // E at the current parameters; also blends them into the face buffer.
-  Result<double> energy(const BoneState& bones, const ConstraintSet& constraints);
+  // E at the current parameters (and coefficients `at`); also blends them into the face buffer.
+  Result<double> energy(const BoneState& bones, const ConstraintSet& constraints, const Eigen::VectorXd* at = nullptr);
 
   // From now on every call of the solver fails as on a lost device (VK_ERROR_DEVICE_LOST,
   // ErrorKind::kDevice): what a host sees when the driver resets the GPU mid-session.

@@ -41,17 +41,10 @@ double max_block_difference(const BlockSparseMatrix& A, const BlockSparseMatrix&
 }
 
 // testing::mixed_constraints with every third sample's E_A released to a quarter: a drag's region.
-ConstraintSet released_constraints(const Model& m, uint32_t seed) {
-  ConstraintSet c = testing::mixed_constraints(m, seed);
-  c.anatomy_scale.assign(m.samples.size(), 1.0);
-  for (size_t j = 0; j < c.anatomy_scale.size(); j += 3) c.anatomy_scale[j] = 0.25;
-  return c;
-}
-
 TEST_F(AlmAssemblyTest, MatchesTheResidualBlocks) {
   const Model& m = *model_;
   const auto params = testing::jittered_params(m, 21);
-  ConstraintSet c = released_constraints(m, 22);
+  ConstraintSet c = testing::released_constraints(m, 22);
   BoneState bones = rest_bones(m);
   const Eigen::Matrix3d Q = Eigen::AngleAxisd(0.2, Vec3::UnitX()).toRotationMatrix();
   for (Vec3& v : bones.jaw) v = Q * (v - m.jaw.pivot) + m.jaw.pivot;  // an opened jaw
@@ -88,15 +81,8 @@ TEST_F(AlmAssemblyTest, MatchesTheResidualBlocks) {
 TEST_F(AlmAssemblyTest, TheBonesBorderAndCornerAreTheEnergysDerivatives) {
   const Model& m = *model_;
   const auto params = testing::jittered_params(m, 31);
-  ConstraintSet c = released_constraints(m, 32);
-  const BonePose pose = rest_pose(m);
-  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()), jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
-  skull[0] = 0.7;
-  jaw[1] = -0.4;
-  const BoneState bones = posed_bones(m, pose, skull, jaw);
-  BoneFitOptions fo;
-  fo.anatomy = c.weights.anatomy;
-  c.bones = bone_unknowns(m, pose, skull, jaw, fo);
+  ConstraintSet c = testing::released_constraints(m, 32);
+  const BoneState bones = testing::with_bone_unknowns(m, &c);
   const int C = c.bones.count(), n = 6 + m.modes, K = int(m.patches.size());
   ASSERT_GT(C, 2);
   // The skin at the start a little away from params, so that the released samples' bone side

@@ -233,9 +233,9 @@ TEST_F(BoneFitTest, BackendsThatKeepTheBonesFixedRefuseThemAsUnknowns) {
                           Eigen::VectorXd::Zero(m.jaw.variance.size()), {});
   const BoneState bones = rest_bones(m);
   EXPECT_TRUE(validate_constraints(m, bones, c).ok());
-  const Status st = validate_fixed_bones("vulkan", m, bones, c);
+  const Status st = validate_fixed_bones("ceres", m, bones, c);
   ASSERT_FALSE(st.ok());
-  EXPECT_NE(st.error().find("vulkan"), std::string::npos) << st.error();
+  EXPECT_NE(st.error().find("ceres"), std::string::npos) << st.error();
   c.bones.prior = 0;
   EXPECT_FALSE(validate_constraints(m, bones, c).ok());
   c.bones.prior = 1;

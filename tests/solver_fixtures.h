@@ -1,10 +1,11 @@
-// Solver test data shared by the CPU and Vulkan suites: perturbed patch parameters and a
-// constraint set with both position and projection targets.
+// Solver test data shared by the CPU and Vulkan suites: perturbed patch parameters, a
+// constraint set with both position and projection targets, and the bones as unknowns.
 #pragma once
 
 #include <Eigen/Geometry>
 #include <random>
 
+#include "solver/bone_fit.h"
 #include "solver/solver.h"
 
 namespace facesculpt::testing {
@@ -52,6 +53,28 @@ inline ConstraintSet mixed_constraints(const Model& model, uint32_t seed, double
     c.projections.push_back({k, h.head<2>() / h.w() + Eigen::Vector2d(0.003 * g(rng), 0.003 * g(rng)), 1.0});
   }
   return c;
+}
+
+// mixed_constraints with every third anatomical sample released to 0.25, as a drag's region does.
+inline ConstraintSet released_constraints(const Model& model, uint32_t seed) {
+  ConstraintSet c = mixed_constraints(model, seed);
+  c.anatomy_scale.assign(model.samples.size(), 1.0);
+  for (size_t j = 0; j < c.anatomy_scale.size(); j += 3) c.anatomy_scale[j] = 0.25;
+  return c;
+}
+
+// The bones' coefficients as unknowns of `c` (at E_A's weight), about bones posed from the rest
+// pose at skull mode 0 = 0.7 and jaw mode 1 = -0.4 standard deviations (which it returns).
+inline BoneState with_bone_unknowns(const Model& model, ConstraintSet* c) {
+  const BonePose pose = rest_pose(model);
+  Eigen::VectorXd skull = Eigen::VectorXd::Zero(model.skull.variance.size()),
+                  jaw = Eigen::VectorXd::Zero(model.jaw.variance.size());
+  skull[0] = 0.7;
+  jaw[1] = -0.4;
+  BoneFitOptions fo;
+  fo.anatomy = c->weights.anatomy;
+  c->bones = bone_unknowns(model, pose, skull, jaw, fo);
+  return posed_bones(model, pose, skull, jaw);
 }
 
 }  // namespace facesculpt::testing

@@ -3,7 +3,9 @@
 // solve, replayed command buffers, the bytes each solve moves, and bad input.
 #include <gtest/gtest.h>
 
+#include "solver/alm_assembly.h"
 #include "solver/alm_problem.h"
+#include "solver/bone_fit.h"
 #include "solver/gauss_newton.h"
 #include "bench/gesture.h"
 #include "bench/scenarios.h"
@@ -433,10 +435,109 @@ TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
   EXPECT_GT(moved, 2.0);
 }
 
-// Bones that follow the skin are the same on both backends: the drag's own solve runs on each,
-// and the joint solve of skin and bones after it on the editor's CPU reference where the
-// backend keeps the bones fixed (docs/design.md#bone-inference), so a chin drag ends with the
-// same inferred coefficients and face to float precision.
+// With the bones as unknowns, at coefficients away from the c0 the bones are posed at and with
+// a third of the samples released: the device's energy (the samples' bone offsets, the prior,
+// the released anchors) and border are the CPU reference's, and so are its PCG iterates after
+// one and ten CG iterations (the border in the product, the bones' corner and gradient, the
+// Schur complement in the preconditioner), the bones' rows included.
+TEST_P(VulkanSolverTest, TheBonesBorderEnergyAndPcgMatchTheCpuReference) {
+  const Model& m = *model_;
+  const auto params = jittered(11);
+  ConstraintSet c = testing::released_constraints(m, 12);
+  const BoneState bones = testing::with_bone_unknowns(m, &c);
+  const int C = c.bones.count(), KN = int(m.patches.size()) * (6 + m.modes);
+  ASSERT_GT(C, 2);
+  Eigen::VectorXd at = c.bones.c0;
+  at[0] += 0.3;
+  at[C - 1] -= 0.2;
+  const OverlapTopology topo = overlap_topology(m);
+  AlmWorkspace w;
+  AlmAssembly problem(m, bones, c, topo, &w, 1);
+  problem.anchor_released(params);
+  problem.set_bone_coefficients(at);
+  BlockSparseMatrix H = normal_equations_structure(m, 6 + m.modes);
+  Eigen::VectorXd g;
+  problem.normal_equations(params, &H, &g);
+
+  ASSERT_TRUE(solver_->set_params(params).ok());
+  auto e = hooks_->energy(bones, c, &at);
+  ASSERT_TRUE(e.ok()) << e.error();
+  const double cpu = problem.energy(params);
+  EXPECT_NEAR(*e, cpu, 1e-4 * cpu);
+  auto gpu = hooks_->assemble(bones, c, &at);
+  ASSERT_TRUE(gpu.ok()) << gpu.error();
+  ASSERT_EQ(gpu->border.rows(), KN);
+  ASSERT_EQ(gpu->border.cols(), C);
+  const double bmax = H.border.cwiseAbs().maxCoeff(), berr = (gpu->border - H.border).cwiseAbs().maxCoeff();
+  std::printf("border: largest %.3g, largest difference %.3g\n", bmax, berr);
+  EXPECT_GT(bmax, 0);
+  EXPECT_LT(berr, 1e-4 * bmax);
+  EXPECT_LT((gpu->g - g.head(KN)).cwiseAbs().maxCoeff(), 1e-4 * g.cwiseAbs().maxCoeff());
+  for (int iterations : {1, 10}) {
+    Eigen::VectorXd x;
+    pcg(H, 1e-4, -g, &x, iterations, 0);
+    auto y = hooks_->pcg(1e-4, iterations);
+    ASSERT_TRUE(y.ok()) << y.error();
+    ASSERT_EQ(y->size(), KN + C);
+    const double err = (*y - x).cwiseAbs().maxCoeff(), bone_err = (y->tail(C) - x.tail(C)).cwiseAbs().maxCoeff();
+    std::printf("%d CG iterations: largest difference %.3g (bones %.3g) of %.3g (bones %.3g)\n", iterations, err,
+                bone_err, x.cwiseAbs().maxCoeff(), x.tail(C).cwiseAbs().maxCoeff());
+    EXPECT_LT(err, 2e-3 * x.cwiseAbs().maxCoeff()) << iterations << " iterations";
+    EXPECT_LT(bone_err, 2e-3 * x.tail(C).cwiseAbs().maxCoeff()) << iterations << " iterations";
+  }
+}
+
+// The skin and the bones in one solve on the device (docs/design.md#bone-inference): from the
+// skin over a jaw moved 5 mm forward (the anatomical scenario's solve), the mean bones, half of
+// the samples released to 0.3, the bones' coefficients as unknowns. The device starts at the CPU's energy (the prior and the
+// released samples' anchors included) and ends at it (both results in the CPU's double energy
+// at their own coefficients), at the same coefficients and face, and its preconditioner keeps
+// the border (CG iterations per Gauss-Newton step as few as the CPU's, within 2x).
+TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
+  const Model& m = *model_;
+  auto sc = make_scenario(m, "anatomical");
+  ASSERT_TRUE(sc.ok()) << sc.error();
+  const Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()),
+                        jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
+  const BoneState bones = posed_bones(m, rest_pose(m), skull, jaw);
+  ConstraintSet c = sc->constraints;
+  GaussNewtonSolver cpu;
+  auto start = rest_params(m);
+  ASSERT_TRUE(cpu.solve(m, sc->bones, c, &start, {}).ok());
+  c.anatomy_scale.assign(m.samples.size(), 1.0);
+  for (size_t j = 0; j < m.samples.size(); j += 2) c.anatomy_scale[j] = 0.3;
+  BoneFitOptions fo;
+  fo.anatomy = c.weights.anatomy;
+  c.bones = bone_unknowns(m, rest_pose(m), skull, jaw, fo);
+  auto p_cpu = start, p_gpu = start;
+  auto r_cpu = cpu.solve(m, bones, c, &p_cpu, {});
+  ASSERT_TRUE(r_cpu.ok()) << r_cpu.error();
+  auto r_gpu = solver_->solve(m, bones, c, &p_gpu, {});
+  ASSERT_TRUE(r_gpu.ok()) << r_gpu.error();
+  ASSERT_EQ(r_gpu->bone_coefficients.size(), c.bones.count());
+  EXPECT_EQ(r_gpu->unknowns, r_cpu->unknowns);
+  EXPECT_NEAR(r_gpu->initial_energy, r_cpu->initial_energy, 1e-4 * r_cpu->initial_energy);
+  auto energy_at = [&](const std::vector<PatchParams>& p, const Eigen::VectorXd& coefficients) {
+    AlmProblem problem(m, bones, c);
+    problem.anchor_released(start);
+    problem.set_bone_coefficients(coefficients);
+    return problem.energy(p);
+  };
+  const double e_cpu = energy_at(p_cpu, r_cpu->bone_coefficients), e_gpu = energy_at(p_gpu, r_gpu->bone_coefficients);
+  const double moved = r_cpu->bone_coefficients.norm(), apart = (r_gpu->bone_coefficients - r_cpu->bone_coefficients).norm();
+  std::printf("energy %.6g -> cpu %.6g, vulkan %.6g; |c| %.3f, %.2e apart; CG per GN step cpu %.1f, vulkan %.1f\n",
+              energy_at(start, c.bones.c0), e_cpu, e_gpu, moved, apart,
+              double(r_cpu->pcg_iterations) / r_cpu->gn_iterations, double(r_gpu->pcg_iterations) / r_gpu->gn_iterations);
+  EXPECT_LT(std::abs(e_gpu - e_cpu), 1e-3 * e_cpu);
+  EXPECT_LT(e_gpu, 0.99 * energy_at(start, c.bones.c0));  // it did move
+  EXPECT_GT(moved, 0.1);                                  // and the bones with it
+  EXPECT_LT(apart, 0.05 * moved);
+  EXPECT_LT(rms(blend(m, p_gpu), blend(m, p_cpu)), 0.05);
+}
+
+// Bones that follow the skin are the same on both backends: the drag's own solve and the joint
+// solve of skin and bones after it run on each (docs/design.md#bone-inference), so a chin drag
+// ends with the same inferred coefficients and face to float precision.
 TEST_P(VulkanSolverTest, BonesFollowingTheSkinMatchTheCpuBackend) {
   ops::Drag drag;
   drag.point.landmark = "pogonion";

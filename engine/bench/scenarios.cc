@@ -4,6 +4,7 @@
 
 #include "editor/edit_mode.h"
 #include "editor/region.h"
+#include "solver/bone_fit.h"
 
 namespace facesculpt {
 
@@ -32,8 +33,17 @@ Result<Scenario> make_scenario(const Model& model, const std::string& name, uint
   } else if (name == "anatomical") {
     for (Vec3& v : s.bones.jaw) v += Vec3(0, 0, 5);
     s.constraints.weights = mode_weights(EditMode::kAnatomical);
+  } else if (name == "bones") {
+    auto it = model.landmarks.find("pogonion");
+    if (it == model.landmarks.end()) return fail("scenario bones: the model has no pogonion landmark");
+    s.constraints.positions = drag_targets(X, it->second, X[it->second] + Vec3(0, 0, 6), 15, 40, 0.05, seed);
+    s.constraints.weights = mode_weights(EditMode::kDirect);
+    BoneFitOptions fo;
+    fo.anatomy = s.constraints.weights.anatomy;
+    s.constraints.bones = bone_unknowns(model, rest_pose(model), Eigen::VectorXd::Zero(model.skull.variance.size()),
+                                        Eigen::VectorXd::Zero(model.jaw.variance.size()), fo);
   } else {
-    return fail("unknown scenario '" + name + "' (direct, semantic, anatomical)");
+    return fail("unknown scenario '" + name + "' (direct, semantic, anatomical, bones)");
   }
   return s;
 }

@@ -469,7 +469,8 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
 
 // The bones follow the skin (docs/design.md#bone-inference): as unknowns of the skin's solve
 // (kJointRounds linearization), on the editor's CPU reference where the backend keeps the
-// bones fixed, so that every backend infers the same bones. Each solve is checked as the op's own.
+// bones fixed (Ceres; a Vulkan solver of a model with more bone coefficients than its kernels
+// take), so that every backend infers the same bones. Each solve is checked as the op's own.
 Status Editor::follow_with_bones(const ConstraintSet& c, const SolveOptions& opt, OpReport* r) {
   BoneFitOptions fo;
   fo.anatomy = c.weights.anatomy;  // at full weight where a drag released E_A: the skin moved there

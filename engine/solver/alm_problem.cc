@@ -208,33 +208,42 @@ void AlmProblem::bone_jacobian(const Term& t, const PatchParams& pa, Eigen::Matr
   *Jc = -s * (u.point.middleRows(3 * t.index, 3) + d * u.normal.middleRows(3 * t.index, 3));
 }
 
-void AlmProblem::anchor_released(const std::vector<PatchParams>& start) {
-  anchors_.clear();
-  const double w = constraints_.weights.anatomy;
-  if (bone_count() == 0 || !(w > 0) || constraints_.anatomy_scale.empty()) return;
-  for (size_t j = 0; j < model_.samples.size(); ++j) {
-    const double released = 1 - constraints_.anatomy_scale[j];
+ReleasedAnchors released_anchors(const Model& model, const ConstraintSet& c, const std::vector<Vec3>& points,
+                                 const std::vector<Vec3>& normals, const std::vector<PatchParams>& start) {
+  const BoneUnknowns& u = c.bones;
+  ReleasedAnchors out;
+  out.H = Eigen::MatrixXd::Zero(u.count(), u.count());
+  out.g = Eigen::VectorXd::Zero(u.count());
+  const double w = c.weights.anatomy;
+  if (u.count() == 0 || !(w > 0) || c.anatomy_scale.empty()) return out;
+  for (size_t j = 0; j < model.samples.size(); ++j) {
+    const double released = 1 - c.anatomy_scale[j];
     if (!(released > 0)) continue;
-    const AnatomicalSample& a = model_.samples[j];
+    const AnatomicalSample& a = model.samples[j];
     const PatchParams& q = start[a.patch];
-    const Vec3 x = patch_prediction(model_.patches[a.patch], a.local, q);
+    const Vec3 x = patch_prediction(model.patches[a.patch], a.local, q);
     // At c0: the bones' side of r = x - b(c) - B alpha - d (n(c) + N alpha) about it.
-    anchors_.push_back({int(j), std::sqrt(w * released * a.weight),
-                        anatomy_residual(a, x, bone_point0_[j], bone_normal0_[j], q.alpha),
-                        a.thickness + a.d_thickness.dot(q.alpha)});
+    const double s = std::sqrt(w * released * a.weight), d0 = a.thickness + a.d_thickness.dot(q.alpha);
+    const Vec3 r0 = s * anatomy_residual(a, x, points[j], normals[j], q.alpha);
+    const Eigen::MatrixXd J = -s * (u.point.middleRows<3>(3 * j) + d0 * u.normal.middleRows<3>(3 * j));  // 3 x C
+    out.H.noalias() += J.transpose() * J;
+    out.g.noalias() += J.transpose() * r0;
+    out.k0 += r0.squaredNorm();
   }
+  return out;
+}
+
+void AlmProblem::anchor_released(const std::vector<PatchParams>& start) {
+  anchors_ = released_anchors(model_, constraints_, bone_point0_, bone_normal0_, start);
 }
 
 double AlmProblem::bone_energy() const {
   if (bone_count() == 0) return 0;
   const BoneUnknowns& u = constraints_.bones;
   const Eigen::VectorXd dc = bone_c_ - u.c0;
+  // prior |c|^2 + k0 + 2 g . dc + dc^T H dc
   double e = u.prior * bone_c_.squaredNorm();
-  for (const Anchor& h : anchors_) {
-    // r = r0 - (Pb_j + d Pn_j) (c - c0): linear in c
-    const Vec3 r = h.r0 - (u.point.middleRows<3>(3 * h.sample) + h.d * u.normal.middleRows<3>(3 * h.sample)) * dc;
-    e += h.s * h.s * r.squaredNorm();
-  }
+  if (anchors_.g.size() == dc.size()) e += anchors_.k0 + dc.dot(2 * anchors_.g + anchors_.H * dc);
   return e;
 }
 
@@ -244,13 +253,9 @@ void AlmProblem::add_bone_terms(Eigen::MatrixXd* Hcc, Eigen::VectorXd* gc) const
   // prior |c|^2 as the residual sqrt(prior) c: J^T J = prior I, J^T r = prior c
   Hcc->diagonal().array() += u.prior;
   *gc += u.prior * bone_c_;
-  for (const Anchor& h : anchors_) {
-    const Eigen::MatrixXd J =
-        -h.s * (u.point.middleRows(3 * h.sample, 3) + h.d * u.normal.middleRows(3 * h.sample, 3));  // 3 x C
-    const Vec3 r = h.s * h.r0 + J * dc;
-    Hcc->noalias() += J.transpose() * J;
-    gc->noalias() += J.transpose() * r;
-  }
+  if (anchors_.g.size() != dc.size()) return;
+  *Hcc += anchors_.H;
+  gc->noalias() += anchors_.g + anchors_.H * dc;
 }
 
 void AlmProblem::apply_update(const Eigen::VectorXd& dx, int n, std::vector<PatchParams>* params) {

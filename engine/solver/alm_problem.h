@@ -10,6 +10,21 @@
 
 namespace facesculpt {
 
+// The released samples' terms on the bones alone (docs/design.md#bone-inference), a quadratic
+// in dc = c - c0:
+//   sum_j |s_j r0_j + J_j dc|^2 = k0 + 2 g . dc + dc^T H dc,
+// s_j^2 = w_A w_j (1 - scale_j) over the samples a drag released (scale_j < 1), r0_j the
+// sample's residual with the skin `start` over its bone point and direction at c0, J_j =
+// -s_j (Pb_j + d0_j Pn_j) with d0_j its thickness there. Zero without released samples.
+//   points, normals  #samples bone points and directions at c0 (sample_on_bone)
+struct ReleasedAnchors {
+  Eigen::MatrixXd H;  // C x C
+  Eigen::VectorXd g;  // C
+  double k0 = 0;
+};
+ReleasedAnchors released_anchors(const Model& model, const ConstraintSet& constraints, const std::vector<Vec3>& points,
+                                 const std::vector<Vec3>& normals, const std::vector<PatchParams>& start);
+
 class AlmProblem {
  public:
   // kLeftOut: no overlap terms, for an assembly that takes the overlap per vertex (alm_assembly.h).
@@ -73,15 +88,7 @@ class AlmProblem {
   std::vector<Vec3> bone_point_, bone_normal_;            // per anatomical sample, current bone
   std::vector<Vec3> bone_point0_, bone_normal0_;          // the same at c0 (bones as unknowns)
   Eigen::VectorXd bone_c_;                                // C: the current coefficients
-  // Released samples (s_j < 1), bone side: sample, sqrt(w_A a_j (1 - s_j)), residual at the
-  // start skin and c0, and the thickness d_j there.
-  struct Anchor {
-    int sample;
-    double s;
-    Vec3 r0;
-    double d;
-  };
-  std::vector<Anchor> anchors_;
+  ReleasedAnchors anchors_;                               // the released samples' bone side
   std::vector<double> tikhonov_;                          // per patch and mode: sqrt weight
   std::vector<Term> terms_;
   int residual_count_ = 0;

@@ -29,7 +29,7 @@ const Command kBench = {
     "bench",
     "Times the ALM solve on the benchmark edits (each from the mean face, with the paper's weights\n"
     "for its mode): direct (nose tip 10 mm forward), semantic (age +20 years), anatomical (jaw 5 mm\n"
-    "forward). The median and minimum over --runs timed solves after one warm-up. The vulkan\n"
+    "forward), and on request bones (chin 6 mm forward, the bones' coefficients as unknowns). The median and minimum over --runs timed solves after one warm-up. The vulkan\n"
     "backend keeps the parameters on the device (each run starts from the rest parameters by a\n"
     "device copy) and also reports the bytes it moved, its dispatches and per-kernel times.\n"
     "The gesture scenario runs the studio's path instead, through the editor: a nose-tip drag of\n"
@@ -37,7 +37,7 @@ const Command kBench = {
     "per-frame iterations) and then released; per frame its time and the bytes moved. Every\n"
     "backend's result is also evaluated in double by the CPU reference (dE/E cpu: its energy\n"
     "against the cpu backend's), so that no backend wins by stopping early. See docs/performance.md.",
-    "--model MODEL[,MODEL...] [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,gesture] [--runs N] [--frames N] [--threads N] [--scaling] [--json]",
+    "--model MODEL[,MODEL...] [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,bones,gesture] [--runs N] [--frames N] [--threads N] [--scaling] [--json]",
     {{"model", "MODEL", "model file, or several comma-separated", ""},
      {"backend", "LIST",
       "comma-separated backends: cpu (the reference), vulkan, ceres (sparse normal Cholesky), ceres-cgnr, "
@@ -49,7 +49,7 @@ const Command kBench = {
 #endif
      {"device", "NAME", "vulkan device: index or part of its name (default: the best; $FACESCULPT_DEVICE)", ""},
      {"validation", "", "vulkan: enable the Khronos validation layer (slower; fails on any message)", ""},
-     {"scenario", "LIST", "comma-separated scenarios: direct, semantic, anatomical, gesture", "direct,semantic,anatomical"},
+     {"scenario", "LIST", "comma-separated scenarios: direct, semantic, anatomical, bones (a chin drag with the bones as unknowns: backends that keep them fixed are left out), gesture", "direct,semantic,anatomical"},
      {"frames", "N", "gesture: frames before the release", "60"},
      {"runs", "N", "timed runs per backend and scenario", "5"},
      {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
@@ -247,6 +247,7 @@ int run_bench(int argc, char** argv) {
     for (const auto& backend : backends) {
       for (const Scenario& sc : scenarios) {
         auto solver = backend == "vulkan" ? nullptr : make_solver(backend);
+        if (sc.constraints.bones.count() > 0 && solver && !solver->solves_bones()) continue;  // ceres
         const SolveOptions opt = base;
         std::vector<double> ms;
         SolveReport rep;
@@ -280,7 +281,9 @@ int run_bench(int argc, char** argv) {
           result = std::move(*p);
         }
 #endif
-        const double e_double = AlmProblem(*model, sc.bones, sc.constraints).energy(result);
+        AlmProblem problem(*model, sc.bones, sc.constraints);
+        if (sc.constraints.bones.count() > 0) problem.set_bone_coefficients(rep.bone_coefficients);
+        const double e_double = problem.energy(result);
         if (backend == "cpu") cpu_energy[sc.name] = e_double;
         const auto cpu = cpu_energy.find(sc.name);
         const double de = cpu == cpu_energy.end() ? NAN : (e_double - cpu->second) / cpu->second;

@@ -1,0 +1,44 @@
+#version 450
+// With the bones as unknowns, row i of the bones' corner of the normal equations (one
+// workgroup per coefficient), at the current parameters:
+//   H_c[i][i2]   = sum_j (s J_c)_j[i] . (s J_c)_j[i2] + H_a[i][i2] + prior [i == i2]
+//   (B^T W)[i][i2] = sum over the patch rows of B[row][i] W[row][i2]
+//   g_c[i]       = sum_j (s J_c)_j[i] . (s r)_j + prior c_i + g_a[i] + (H_a dc)_i
+// H_c undamped: the PCG adds the damping and factors S = H_c + D_c - B^T W.
+#include "common.glsl"
+
+void main() {
+  const uint i = gl_WorkGroupID.x, lid = gl_LocalInvocationIndex;
+  if (st.done != 0u || !bones_active()) return;
+  const uint cur = st.cur;
+  const float prior = bone_float(BI_PRIOR);
+  for (uint i2 = lid; i2 < NB; i2 += LANES) {
+    float h = bone_float(BI_HA + i * NB + i2) + (i == i2 ? prior : 0.0);
+    for (uint j = 0; j < S; ++j) {
+      const int row = int(BW_ROWS4 + j * ROW4 + N);
+      h += dot(texelFetch(bones4_t, row + int(i)).xyz, texelFetch(bones4_t, row + int(i2)).xyz);
+    }
+    float p = 0.0;
+    for (uint k = 0; k < K; ++k) {
+      if (patch_info[k].w == 0u) continue;  // no samples: no border
+      for (uint l = 0; l < N; ++l) {
+        const uint r = (k * N + l) * NB;
+        p += bone_float(BW_BORDER + r + i) * bone_float(BW_W + r + i2);
+      }
+    }
+    bones[BW_HC + i * NB + i2] = h;
+    bones[BW_SCHUR + i * NB + i2] = p;
+  }
+  float g = 0.0;
+  for (uint j = lid; j < S; j += LANES) {
+    const int row = int(BW_ROWS4 + j * ROW4 + N);
+    g += dot(texelFetch(bones4_t, row + int(i)).xyz, texelFetch(bones4_t, row + int(NB)).xyz);
+  }
+  g = workgroup_sum(g);
+  if (lid == 0u) {
+    float ha = 0.0;
+    for (uint i2 = 0; i2 < NB; ++i2) ha += bone_float(BI_HA + i * NB + i2) * bone_delta(cur, i2);
+    const float c = texelFetch(params_t, int(bone_param(cur, i))).x;
+    bones[BW_GC + i] = g + prior * c + bone_float(BI_GA + i) + ha;
+  }
+}
