@@ -4,7 +4,8 @@
 //   H_c[i][i2]   = sum_j (s J_c)_j[i] . (s J_c)_j[i2] + H_a[i][i2] + prior [i == i2]
 //   (B^T W)[i][i2] = sum over the patch rows of B[row][i] W[row][i2]
 //   g_c[i]       = sum_j (s J_c)_j[i] . (s r)_j + prior c_i + g_a[i] + (H_a dc)_i
-// H_c undamped: the PCG adds the damping and factors S = H_c + D_c - B^T W.
+// H_c undamped: the PCG adds the damping and factors S = H_c + D_c - B^T W. Both symmetric:
+// only i2 <= i is written.
 #include "common.glsl"
 
 void main() {
@@ -12,7 +13,7 @@ void main() {
   if (st.done != 0u || !bones_active()) return;
   const uint cur = st.cur;
   const float prior = bone_float(BI_PRIOR);
-  for (uint i2 = lid; i2 < NB; i2 += LANES) {
+  for (uint i2 = lid; i2 <= i; i2 += LANES) {  // the lower triangles: all the PCG reads
     float h = bone_float(BI_HA + i * NB + i2) + (i == i2 ? prior : 0.0);
     for (uint j = 0; j < S; ++j) {
       const int row = int(BW_ROWS4 + j * ROW4 + N);

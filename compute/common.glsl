@@ -67,7 +67,7 @@ layout(binding = kTexelSampleInfo) uniform usamplerBuffer sample_info_t;    // e
 layout(binding = kTexelSampleData) uniform samplerBuffer sample_data_t;     // S * SD
 layout(binding = kTexelSampleTarget) uniform samplerBuffer sample_target_t; // [2j] bone point (w: E_A factor), [2j+1] bone normal
 layout(std430, binding = kBindingInvVariance) readonly buffer InvVariance { float inv_variance[]; };  // K * M
-layout(std430, binding = kBindingParams) buffer Params { float params[]; };                      // 2 slots * K * PS
+layout(std430, binding = kBindingParams) buffer Params { float params[]; };  // 2 slots * K * PS, then 2 slots * NB
 // H: (K + 2P) blocks, N x N, rows NP apart (0..K-1 diagonal, K + 2p and K + 2p + 1 pair p's),
 // then K spare ones (assemble_pairs.comp); written and read as vec4 rows.
 layout(rgba32f, binding = kImageBlocks) writeonly uniform imageBuffer blocks_out;
