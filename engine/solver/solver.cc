@@ -69,7 +69,7 @@ Status validate_constraints(const Model& model, const BoneState& bones, const Co
 
 Status validate_fixed_bones(const char* backend, const Model& model, const BoneState& bones, const ConstraintSet& c) {
   if (c.bones.count() > 0)
-    return fail(std::string(backend) + ": this backend keeps the bones fixed; bones as unknowns need the cpu backend");
+    return fail(std::string(backend) + ": this backend keeps the bones fixed; bones as unknowns need the cpu or vulkan backend");
   return validate_constraints(model, bones, c);
 }
 
