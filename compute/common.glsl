@@ -180,7 +180,8 @@ float sample_weight(uint j) { return sample_target(2u * j).w; }  // the factor o
 vec3 anatomy_residual(uint j, uint slot, PatchState s, vec3 x, out float d, out vec3 nn) {
   vec3 b = sample_target(2u * j).xyz;
   nn = sample_target(2u * j + 1u).xyz;
-  for (uint i = 0; i < bone_count(); ++i) {
+  const uint nb = bone_count();
+  for (uint i = 0; i < nb; ++i) {
     const float dc = bone_delta(slot, i);
     b += dc * bone_dpoint(j, i);
     nn += dc * bone_dnormal(j, i);

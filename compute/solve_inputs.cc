@@ -2,7 +2,6 @@
 
 #include <algorithm>
 
-#include "model/bone_frame.h"
 #include "solver/alm_problem.h"
 
 namespace facesculpt {
@@ -35,30 +34,25 @@ std::vector<uint32_t> pack_terms(const DeviceLayout& L, const std::vector<gpu::C
   return terms;
 }
 
-std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& L, const Model& model, const BoneState& bones,
-                                          const ConstraintSet& c) {
+std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& L, const Model& model, const std::vector<Vec3>& points,
+                                          const std::vector<Vec3>& directions, const ConstraintSet& c) {
   std::vector<BoneTarget> targets(L.S);
   for (uint32_t j = 0; j < L.S; ++j) {
     const int i = L.sample_order[j];
     const AnatomicalSample& a = model.samples[i];
-    Vec3 p, n;
-    sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &p, &n);
+    const Vec3 &p = points[i], &n = directions[i];
     const double scale = (c.anatomy_scale.empty() ? 1.0 : c.anatomy_scale[i]) * a.weight;
     targets[j] = {{float(p.x()), float(p.y()), float(p.z()), float(scale)}, {float(n.x()), float(n.y()), float(n.z()), 0}};
   }
   return targets;
 }
 
-std::vector<float> pack_bone_inputs(const DeviceLayout& L, const Model& model, const BoneState& bones,
-                                    const ConstraintSet& c, const std::vector<PatchParams>& start) {
+std::vector<float> pack_bone_inputs(const DeviceLayout& L, const Model& model, const std::vector<Vec3>& points,
+                                    const std::vector<Vec3>& directions, const ConstraintSet& c,
+                                    const std::vector<PatchParams>& start) {
   const BoneUnknowns& u = c.bones;
   if (u.count() == 0) return std::vector<float>(4, 0.0f);
-  std::vector<Vec3> points(model.samples.size()), normals(model.samples.size());
-  for (size_t i = 0; i < model.samples.size(); ++i) {
-    const AnatomicalSample& a = model.samples[i];
-    sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &points[i], &normals[i]);
-  }
-  const ReleasedAnchors anchors = released_anchors(model, c, points, normals, start);
+  const ReleasedAnchors anchors = released_anchors(model, c, points, directions, start);
   const uint32_t NB = L.NB;
   std::vector<float> out(L.bone_input_floats(), 0.0f);
   out[0] = 1;

@@ -38,16 +38,19 @@ std::vector<gpu::Constraint> pack_constraints(const ConstraintSet& constraints);
 std::vector<uint32_t> pack_terms(const DeviceLayout& layout, const std::vector<gpu::Constraint>& records,
                                  const EnergyWeights& weights);
 
-// S targets in device sample order.
-std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& layout, const Model& model, const BoneState& bones,
+// S targets in device sample order, from every sample's bone point and direction
+// (samples_on_bones, model order).
+std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& layout, const Model& model,
+                                          const std::vector<Vec3>& points, const std::vector<Vec3>& directions,
                                           const ConstraintSet& constraints);
 
 // The bones buffer's per-solve part (DeviceLayout::bone_input_floats()): with the bones as
 // unknowns the header (1, prior, k0, 0), c0, the released anchors' g and H (row-major) with the
 // skin `start`, and per device sample j and coefficient i the vec4s Pb_j[:, i], Pn_j[:, i];
-// without, the header alone, all 0.
-std::vector<float> pack_bone_inputs(const DeviceLayout& layout, const Model& model, const BoneState& bones,
-                                    const ConstraintSet& constraints, const std::vector<PatchParams>& start);
+// without, the header alone, all 0. `points`, `directions`: as pack_bone_targets', at c0.
+std::vector<float> pack_bone_inputs(const DeviceLayout& layout, const Model& model, const std::vector<Vec3>& points,
+                                    const std::vector<Vec3>& directions, const ConstraintSet& constraints,
+                                    const std::vector<PatchParams>& start);
 
 // The settings block of a solve with `constraint_count` records.
 gpu::SolveSettings pack_settings(const ConstraintSet& constraints, const SolveOptions& options,

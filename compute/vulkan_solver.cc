@@ -280,12 +280,13 @@ Status VulkanSolver::upload_constraints(const ConstraintSet& c) {
 // With the bones as unknowns: their inputs (the released anchors read the parameters the solve
 // starts from, read back first if this solver does not know them) and c0 in both slots of the
 // coefficients; without, the header that says so (only when that changes).
-Status VulkanSolver::upload_bones(const BoneState& bones, const ConstraintSet& c, const Eigen::VectorXd* coefficients) {
+Status VulkanSolver::upload_bones(const std::vector<Vec3>& points, const std::vector<Vec3>& directions,
+                                  const ConstraintSet& c, const Eigen::VectorXd* coefficients) {
   const int C = c.bones.count();
   if (C > 0 && !params_known_)
     if (auto p = read_params(); !p) return p;
-  if (auto st = write_changed(pack_bone_inputs(*layout_, *model_, bones, c, params_cache_), &uploaded_->bone_inputs,
-                              &buffers_[gpu::kBindingBones]);
+  if (auto st = write_changed(pack_bone_inputs(*layout_, *model_, points, directions, c, params_cache_),
+                              &uploaded_->bone_inputs, &buffers_[gpu::kBindingBones]);
       !st)
     return st;
   if (C == 0) return Ok{};
@@ -301,8 +302,10 @@ Status VulkanSolver::upload_bones(const BoneState& bones, const ConstraintSet& c
 Status VulkanSolver::upload_problem(const BoneState& bones, const ConstraintSet& c, const SolveOptions& opt,
                                     const Eigen::VectorXd* coefficients) {
   if (auto st = upload_constraints(c); !st) return st;
-  if (auto st = upload_bones(bones, c, coefficients); !st) return st;
-  if (auto st = write_changed(pack_bone_targets(*layout_, *model_, bones, c), &uploaded_->targets,
+  std::vector<Vec3> points, directions;  // the samples' on the bones given: both uploads read them
+  samples_on_bones(*model_, bones, &points, &directions);
+  if (auto st = upload_bones(points, directions, c, coefficients); !st) return st;
+  if (auto st = write_changed(pack_bone_targets(*layout_, *model_, points, directions, c), &uploaded_->targets,
                               &buffers_[gpu::kBindingSampleTarget]);
       !st)
     return st;

@@ -128,7 +128,8 @@ class VulkanSolver : public Solver {
   // `coefficients` (test hooks): the bones' coefficients to start from instead of c0.
   Status upload_problem(const BoneState& bones, const ConstraintSet& constraints, const SolveOptions& options,
                         const Eigen::VectorXd* coefficients = nullptr);
-  Status upload_bones(const BoneState& bones, const ConstraintSet& constraints, const Eigen::VectorXd* coefficients);
+  Status upload_bones(const std::vector<Vec3>& points, const std::vector<Vec3>& directions,
+                      const ConstraintSet& constraints, const Eigen::VectorXd* coefficients);
   template <class T>
   Status write_changed(std::vector<T> next, std::vector<T>* cache, Buffer* dst);
   Result<SolveReport> finish();

@@ -88,9 +88,7 @@ TEST_F(AlmAssemblyTest, TheBonesBorderAndCornerAreTheEnergysDerivatives) {
   // The skin at the start a little away from params, so that the released samples' bone side
   // reads another skin than the one the energy is taken at.
   const auto start = testing::jittered_params(m, 33, 0.02);
-  Eigen::VectorXd at = c.bones.c0;
-  at[0] += 0.3;
-  at[C - 1] -= 0.2;
+  const Eigen::VectorXd at = testing::off_c0(c.bones);
 
   const OverlapTopology topo = overlap_topology(m);
   AlmWorkspace w;

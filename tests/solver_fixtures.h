@@ -77,4 +77,12 @@ inline BoneState with_bone_unknowns(const Model& model, ConstraintSet* c) {
   return posed_bones(model, pose, skull, jaw);
 }
 
+// Bone coefficients away from the c0 of `u` (its first one + 0.3, its last - 0.2).
+inline Eigen::VectorXd off_c0(const BoneUnknowns& u) {
+  Eigen::VectorXd at = u.c0;
+  at[0] += 0.3;
+  at[at.size() - 1] -= 0.2;
+  return at;
+}
+
 }  // namespace facesculpt::testing

@@ -447,9 +447,7 @@ TEST_P(VulkanSolverTest, TheBonesBorderEnergyAndPcgMatchTheCpuReference) {
   const BoneState bones = testing::with_bone_unknowns(m, &c);
   const int C = c.bones.count(), KN = int(m.patches.size()) * (6 + m.modes);
   ASSERT_GT(C, 2);
-  Eigen::VectorXd at = c.bones.c0;
-  at[0] += 0.3;
-  at[C - 1] -= 0.2;
+  const Eigen::VectorXd at = testing::off_c0(c.bones);
   const OverlapTopology topo = overlap_topology(m);
   AlmWorkspace w;
   AlmAssembly problem(m, bones, c, topo, &w, 1);

@@ -3,8 +3,6 @@
 #include <cmath>
 #include <limits>
 
-#include "model/bone_frame.h"
-
 namespace facesculpt {
 namespace {
 
@@ -33,16 +31,13 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
   };
   // The anatomical targets follow the current bone: the sample's triangle and barycentric
   // weights on the edited, posed bone, and the bone-to-skin direction in that triangle's frame.
-  for (const AnatomicalSample& a : model.samples) {
-    Vec3 p, n;
-    sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &p, &n);
-    bone_point_.push_back(p);
-    bone_normal_.push_back(n);
-  }
+  samples_on_bones(model, bones, &bone_point_, &bone_normal_);
   if (bone_count() > 0) {
     bone_point0_ = bone_point_;
     bone_normal0_ = bone_normal_;
     bone_c_ = constraints.bones.c0;
+    anchors_.H = Eigen::MatrixXd::Zero(bone_count(), bone_count());  // none until anchor_released
+    anchors_.g = Eigen::VectorXd::Zero(bone_count());
   }
   const EnergyWeights& w = constraints.weights;
   for (const Patch& p : model.patches)
@@ -242,9 +237,7 @@ double AlmProblem::bone_energy() const {
   const BoneUnknowns& u = constraints_.bones;
   const Eigen::VectorXd dc = bone_c_ - u.c0;
   // prior |c|^2 + k0 + 2 g . dc + dc^T H dc
-  double e = u.prior * bone_c_.squaredNorm();
-  if (anchors_.g.size() == dc.size()) e += anchors_.k0 + dc.dot(2 * anchors_.g + anchors_.H * dc);
-  return e;
+  return u.prior * bone_c_.squaredNorm() + anchors_.k0 + dc.dot(2 * anchors_.g + anchors_.H * dc);
 }
 
 void AlmProblem::add_bone_terms(Eigen::MatrixXd* Hcc, Eigen::VectorXd* gc) const {
@@ -253,7 +246,6 @@ void AlmProblem::add_bone_terms(Eigen::MatrixXd* Hcc, Eigen::VectorXd* gc) const
   // prior |c|^2 as the residual sqrt(prior) c: J^T J = prior I, J^T r = prior c
   Hcc->diagonal().array() += u.prior;
   *gc += u.prior * bone_c_;
-  if (anchors_.g.size() != dc.size()) return;
   *Hcc += anchors_.H;
   gc->noalias() += anchors_.g + anchors_.H * dc;
 }

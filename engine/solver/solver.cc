@@ -2,9 +2,22 @@
 
 #include <cmath>
 
+#include "model/bone_frame.h"
+
 namespace facesculpt {
 
 BoneState rest_bones(const Model& model) { return {model.skull.mean, model.jaw.mean}; }
+
+void samples_on_bones(const Model& model, const BoneState& bones, std::vector<Vec3>* points,
+                      std::vector<Vec3>* directions) {
+  points->resize(model.samples.size());
+  directions->resize(model.samples.size());
+  for (size_t j = 0; j < model.samples.size(); ++j) {
+    const AnatomicalSample& a = model.samples[j];
+    sample_on_bone(a, a.bone == 0 ? model.skull : model.jaw, a.bone == 0 ? bones.skull : bones.jaw, &(*points)[j],
+                   &(*directions)[j]);
+  }
+}
 
 std::vector<PatchParams> rest_params(const Model& model) {
   std::vector<PatchParams> p(model.patches.size());

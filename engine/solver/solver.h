@@ -65,6 +65,10 @@ struct BoneState {
   std::vector<Vec3> skull, jaw;
 };
 BoneState rest_bones(const Model& model);
+// Every anatomical sample's bone point and bone-to-skin direction on `bones` (sample_on_bone).
+//   points, directions  #samples each
+void samples_on_bones(const Model& model, const BoneState& bones, std::vector<Vec3>* points,
+                      std::vector<Vec3>* directions);
 
 // Per patch: x_v = R (U_v + D_v alpha) + t.
 struct PatchParams {

@@ -29,9 +29,10 @@ const Command kBench = {
     "bench",
     "Times the ALM solve on the benchmark edits (each from the mean face, with the paper's weights\n"
     "for its mode): direct (nose tip 10 mm forward), semantic (age +20 years), anatomical (jaw 5 mm\n"
-    "forward), and on request bones (chin 6 mm forward, the bones' coefficients as unknowns). The median and minimum over --runs timed solves after one warm-up. The vulkan\n"
-    "backend keeps the parameters on the device (each run starts from the rest parameters by a\n"
-    "device copy) and also reports the bytes it moved, its dispatches and per-kernel times.\n"
+    "forward), and on request bones (chin 6 mm forward, the bones' coefficients as unknowns). The\n"
+    "median and minimum over --runs timed solves after one warm-up. The vulkan backend keeps the\n"
+    "parameters on the device (each run starts from the rest parameters by a device copy) and also\n"
+    "reports the bytes it moved, its dispatches and per-kernel times.\n"
     "The gesture scenario runs the studio's path instead, through the editor: a nose-tip drag of\n"
     "10 mm and an age slider from 0 to 20, each over --frames frames (warm-started, the studio's\n"
     "per-frame iterations) and then released; per frame its time and the bytes moved. Every\n"
