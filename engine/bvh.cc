@@ -121,6 +121,28 @@ int TriangleBvh::build(int begin, int end) {
   return id;
 }
 
+void TriangleBvh::refit(const std::vector<Vec3>& V) {
+  V_ = V;
+  // build() numbers a node before its children, so a reverse sweep meets children first.
+  for (int id = static_cast<int>(nodes_.size()) - 1; id >= 0; --id) {
+    Node& n = nodes_[id];
+    if (n.left >= 0) {
+      n.lo = nodes_[n.left].lo.cwiseMin(nodes_[n.right].lo);
+      n.hi = nodes_[n.left].hi.cwiseMax(nodes_[n.right].hi);
+      continue;
+    }
+    n.lo = Vec3::Constant(std::numeric_limits<double>::max());
+    n.hi = -n.lo;
+    for (int i = n.begin; i < n.end; ++i) {
+      const Triangle& t = T_[order_[i]];
+      for (int v : {t.a, t.b, t.c}) {
+        n.lo = n.lo.cwiseMin(V_[v]);
+        n.hi = n.hi.cwiseMax(V_[v]);
+      }
+    }
+  }
+}
+
 ClosestPoint TriangleBvh::closest(const Vec3& p) const {
   ClosestPoint best;
   best.distance = std::numeric_limits<double>::max();

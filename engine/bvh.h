@@ -22,6 +22,12 @@ class TriangleBvh {
   // V  #V by 3 positions; T  #T triangles. Copies both.
   TriangleBvh(const std::vector<Vec3>& V, const std::vector<Triangle>& T);
 
+  // Moves the vertices to V (#V by 3, as many as the tree was built on; the same triangles) and
+  // refits every box to them, bottom-up, keeping the tree. Queries stay exact whatever V is;
+  // they are as fast as a rebuilt tree's while V is a smooth or rigid motion of the positions
+  // the tree was built on. O(#T), against the build's O(#T log #T).
+  void refit(const std::vector<Vec3>& V);
+
   ClosestPoint closest(const Vec3& p) const;
   // Number of surface crossings of the ray o + t d, t > 0 (d need not be unit length).
   int crossings(const Vec3& o, const Vec3& d) const;

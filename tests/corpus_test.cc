@@ -277,18 +277,8 @@ TEST(CorpusIctIdentityTest, AnIdentitySpreadOutOfRangeIsRefused) {
   }
 }
 
-TEST(CorpusDeterminismTest, SameSeedSameCorpusOtherSeedOther) {
-  auto a = build_corpus(options(3, 11));
-  auto b = build_corpus(options(3, 11));
-  auto c = build_corpus(options(3, 12));
-  ASSERT_TRUE(a.ok() && b.ok() && c.ok());
-  for (int s = 0; s < 3; ++s) {
-    EXPECT_EQ(a->face[s], b->face[s]);
-    EXPECT_EQ(a->skull[s], b->skull[s]);
-    EXPECT_EQ(a->jaw[s], b->jaw[s]);
-    EXPECT_GT(rms(a->face[s], c->face[s]), 1.0);
-  }
-}
+// Determinism (same seed, same bytes; another seed, other shapes) is held on the files the
+// corpus command writes: CliTest.SameSeedGivesIdenticalBytesOtherSeedOtherShapes.
 
 TEST(CorpusErrorsTest, BadOptionsAreRejected) {
   auto o = options(0, 1);

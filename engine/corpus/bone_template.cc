@@ -8,6 +8,7 @@
 #include "bvh.h"
 #include "corpus/closed_skin.h"
 #include "obj_io.h"
+#include "parallel_for.h"
 
 namespace facesculpt {
 namespace {
@@ -234,7 +235,7 @@ Result<BoneTemplate> load_artisynth_bones(const std::filesystem::path& data_dir)
 Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
                                         std::vector<Landmark>* landmarks,
                                         const std::map<std::string, double>& published,
-                                        double rbf_sigma_mm) {
+                                        double rbf_sigma_mm, int threads) {
   std::vector<Vec3> V0;
   std::vector<Triangle> T;
   bone_soup(bones->skull, bones->jaw, &V0, &T);
@@ -329,10 +330,18 @@ Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
 
   std::vector<int> probe;
   for (size_t v = 0; v < V0.size(); v += 8) probe.push_back(static_cast<int>(v));
+  // Every pose below is a smooth motion of the placed bones, so one tree built here is refitted
+  // to each instead of built again (the same answers: TriangleBvh::refit).
+  const TriangleBvh placed(V0, T);
+  auto tree_on = [&](const std::vector<Vec3>& W) {
+    TriangleBvh bvh = placed;
+    bvh.refit(W);
+    return bvh;
+  };
   auto residuals = [&](const Pose& p, std::vector<Vec3>* moved) {
     std::vector<Vec3> W(V0.size());
     for (size_t i = 0; i < V0.size(); ++i) W[i] = p.apply(V0[i], pivot, i >= static_cast<size_t>(nskull), condyles);
-    TriangleBvh bvh(W, T);
+    const TriangleBvh bvh = tree_on(W);
     Eigen::VectorXd r(m + probe.size());
     for (int i = 0; i < m; ++i) r[i] = soft_tissue_depth(bvh, sites[i].second, site_n[i]) - target[i];
     for (size_t k = 0; k < probe.size(); ++k)
@@ -349,12 +358,14 @@ Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
   for (int it = 0; it < 60; ++it) {
     Eigen::MatrixXd J(r.size(), Pose::kParams);
     const double h[Pose::kParams] = {1e-3, 0.05, 0.05, 1e-3, 1e-3, 1e-3, 1e-3, 0.05, 0.05};
-    for (int k = 0; k < Pose::kParams; ++k) {
-      Pose a = pose, b = pose;
-      a[k] += h[k];
-      b[k] -= h[k];
-      J.col(k) = (residuals(a, nullptr) - residuals(b, nullptr)) / (2 * h[k]);
-    }
+    // r(pose + h e_k) at 2k, r(pose - h e_k) at 2k + 1: independent, so in parallel.
+    std::vector<Eigen::VectorXd> side(2 * Pose::kParams);
+    parallel_for(2 * Pose::kParams, threads, [&](int j) {
+      Pose q = pose;
+      q[j / 2] += j % 2 ? -h[j / 2] : h[j / 2];
+      side[j] = residuals(q, nullptr);
+    });
+    for (int k = 0; k < Pose::kParams; ++k) J.col(k) = (side[2 * k] - side[2 * k + 1]) / (2 * h[k]);
     Eigen::MatrixXd A = J.transpose() * J;
     Eigen::VectorXd grad = J.transpose() * r;
     bool improved = false;
@@ -392,7 +403,7 @@ Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
   // by its remaining error, and spread that displacement with ridge-regularized Gaussian RBFs.
   // Several rounds, because each is partial and moving the bone changes which point is closest.
   for (int round = 0; round < 12; ++round) {
-    TriangleBvh bvh(W, T);
+    const TriangleBvh bvh = tree_on(W);
     std::vector<Vec3> c(m), u(m);
     for (int i = 0; i < m; ++i) {
       Vec3 cp;
@@ -418,7 +429,7 @@ Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
     }
   }
   {
-    TriangleBvh b2(W, T);
+    const TriangleBvh b2 = tree_on(W);
     for (int i = 0; i < m; ++i) out.fits[i].smooth_mm = soft_tissue_depth(b2, sites[i].second, site_n[i]);
   }
   // Skull and jaw separately: pushing the lower teeth must not dent the maxilla above them.
@@ -429,7 +440,7 @@ Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
     std::copy(skull.begin(), skull.end(), W.begin());
     std::copy(jaw.begin(), jaw.end(), W.begin() + nskull);
   }
-  TriangleBvh bvh(W, T);
+  const TriangleBvh bvh = tree_on(W);
   for (int i = 0; i < m; ++i) out.fits[i].final_mm = soft_tissue_depth(bvh, sites[i].second, site_n[i]);
 
   for (int v = 0; v < nskull; ++v) bones->skull.V[v] = W[v];

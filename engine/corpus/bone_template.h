@@ -54,11 +54,12 @@ struct BoneRegistration {
 // the midsagittal plane, a scale per axis) fitted by Levenberg-Marquardt to the published
 // thickness at the landmarks, then a Gaussian-RBF displacement (sigma `rbf_sigma_mm`) that
 // takes out what remains. Adds the bone-defined skin landmarks gonion_l/r and zygion_l/r to
-// `landmarks`. `published` maps landmark names to thickness in mm.
+// `landmarks`. `published` maps landmark names to thickness in mm. The fit's numeric
+// derivatives run on `threads` threads; the result does not depend on how many.
 Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
                                         std::vector<Landmark>* landmarks,
                                         const std::map<std::string, double>& published,
-                                        double rbf_sigma_mm);
+                                        double rbf_sigma_mm, int threads = 1);
 
 // Soft-tissue depth at skin point s with outward normal n: the distance to the nearest bone
 // point, negative when that point lies in front of the skin (bone showing through).

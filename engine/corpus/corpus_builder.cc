@@ -230,7 +230,7 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
       for (const auto& [k, v] : opt.config.at("registration_only_thickness_mm").items())
         if (v.is_number()) placement[k] = v.get<double>();
     auto reg = register_bones(&*bones, mean, &*landmarks, placement,
-                              opt.config.value("registration_rbf_sigma_mm", 18.0));
+                              opt.config.value("registration_rbf_sigma_mm", 18.0), opt.threads);
     if (!reg) return fail(reg.error());
     report("registering the bones to the mean head", 1, 1);
     c.landmarks = *landmarks;
