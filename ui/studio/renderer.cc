@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <cstring>
 
+#include "vk_check.h"
+
 namespace facesculpt {
 namespace {
 
@@ -22,11 +24,6 @@ struct Push {
   float clip_from_head[16];
   float color[4], offset[4], light[4];
 };
-
-Status check(VkResult r, const char* what) {
-  if (r != VK_SUCCESS) return vk_fail(std::string("studio: ") + what, r);
-  return Ok{};
-}
 
 VkResult module(VkDevice d, const std::vector<uint32_t>& words, VkShaderModule* m) {
   VkShaderModuleCreateInfo ci{VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO};
@@ -96,7 +93,7 @@ Status Renderer::make_pass() {
   rp.pSubpasses = &sub;
   rp.dependencyCount = 2;
   rp.pDependencies = dep;
-  if (auto st = check(vkCreateRenderPass(d, &rp, nullptr, &pass_), "vkCreateRenderPass"); !st) return st;
+  if (auto st = studio_check(vkCreateRenderPass(d, &rp, nullptr, &pass_), "vkCreateRenderPass"); !st) return st;
   return Ok{};
 }
 
@@ -107,7 +104,7 @@ Status Renderer::make_pipelines() {
   VkPipelineLayoutCreateInfo pl{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   pl.pushConstantRangeCount = 1;
   pl.pPushConstantRanges = &range;
-  if (auto st = check(vkCreatePipelineLayout(d, &pl, nullptr, &layout_), "vkCreatePipelineLayout"); !st)
+  if (auto st = studio_check(vkCreatePipelineLayout(d, &pl, nullptr, &layout_), "vkCreatePipelineLayout"); !st)
     return st;
   VkShaderModule vs = VK_NULL_HANDLE, fs = VK_NULL_HANDLE;  // destroyed below, made or not
   VkResult res = module(d, kMeshVert, &vs);
@@ -175,7 +172,7 @@ Status Renderer::make_pipelines() {
   if (res == VK_SUCCESS) res = vkCreateGraphicsPipelines(d, VK_NULL_HANDLE, 1, &gp, nullptr, &blended_);
   vkDestroyShaderModule(d, vs, nullptr);
   vkDestroyShaderModule(d, fs, nullptr);
-  return check(res, "vkCreateGraphicsPipelines");
+  return studio_check(res, "vkCreateGraphicsPipelines");
 }
 
 Status Renderer::make_commands() {
@@ -183,17 +180,17 @@ Status Renderer::make_commands() {
   VkCommandPoolCreateInfo cp{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   cp.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
   cp.queueFamilyIndex = ctx_->queue_family();
-  if (auto st = check(vkCreateCommandPool(d, &cp, nullptr, &pool_), "vkCreateCommandPool"); !st) return st;
+  if (auto st = studio_check(vkCreateCommandPool(d, &cp, nullptr, &pool_), "vkCreateCommandPool"); !st) return st;
   VkCommandBuffer cmds[2];
   VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
   ai.commandPool = pool_;
   ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
   ai.commandBufferCount = 2;
-  if (auto st = check(vkAllocateCommandBuffers(d, &ai, cmds), "vkAllocateCommandBuffers"); !st) return st;
+  if (auto st = studio_check(vkAllocateCommandBuffers(d, &ai, cmds), "vkAllocateCommandBuffers"); !st) return st;
   frame_cmd_ = cmds[0];
   once_cmd_ = cmds[1];
   VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-  if (auto st = check(vkCreateFence(d, &fi, nullptr, &fence_), "vkCreateFence"); !st) return st;
+  if (auto st = studio_check(vkCreateFence(d, &fi, nullptr, &fence_), "vkCreateFence"); !st) return st;
   return Ok{};
 }
 
@@ -228,7 +225,7 @@ void Renderer::destroy_targets() {
 
 Status Renderer::resize(int width, int height) {
   if (width < 1 || height < 1) return fail("studio: the target must be at least 1 x 1 pixels");
-  if (auto st = check(vkDeviceWaitIdle(ctx_->device()), "vkDeviceWaitIdle"); !st) return st;
+  if (auto st = studio_check(vkDeviceWaitIdle(ctx_->device()), "vkDeviceWaitIdle"); !st) return st;
   destroy_targets();
   width_ = width;
   height_ = height;
@@ -249,7 +246,7 @@ Status Renderer::make_targets() {
     ci.tiling = VK_IMAGE_TILING_OPTIMAL;
     ci.usage = usage;
     ci.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-    if (auto st = check(vkCreateImage(d, &ci, nullptr, img), "vkCreateImage"); !st) return st;
+    if (auto st = studio_check(vkCreateImage(d, &ci, nullptr, img), "vkCreateImage"); !st) return st;
     VkMemoryRequirements req;
     vkGetImageMemoryRequirements(d, *img, &req);
     int type = ctx_->find_memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
@@ -257,14 +254,14 @@ Status Renderer::make_targets() {
     VkMemoryAllocateInfo mi{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     mi.allocationSize = req.size;
     mi.memoryTypeIndex = uint32_t(type);
-    if (auto st = check(vkAllocateMemory(d, &mi, nullptr, mem), "vkAllocateMemory"); !st) return st;
-    if (auto st = check(vkBindImageMemory(d, *img, *mem, 0), "vkBindImageMemory"); !st) return st;
+    if (auto st = studio_check(vkAllocateMemory(d, &mi, nullptr, mem), "vkAllocateMemory"); !st) return st;
+    if (auto st = studio_check(vkBindImageMemory(d, *img, *mem, 0), "vkBindImageMemory"); !st) return st;
     VkImageViewCreateInfo vi{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
     vi.image = *img;
     vi.viewType = VK_IMAGE_VIEW_TYPE_2D;
     vi.format = format;
     vi.subresourceRange = {aspect, 0, 1, 0, 1};
-    return check(vkCreateImageView(d, &vi, nullptr, view), "vkCreateImageView");
+    return studio_check(vkCreateImageView(d, &vi, nullptr, view), "vkCreateImageView");
   };
   if (auto st = image(kColorFormat, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT,
                       VK_IMAGE_ASPECT_COLOR_BIT, &color_, &color_mem_, &color_view_);
@@ -282,7 +279,7 @@ Status Renderer::make_targets() {
   fb.width = uint32_t(width_);
   fb.height = uint32_t(height_);
   fb.layers = 1;
-  if (auto st = check(vkCreateFramebuffer(d, &fb, nullptr, &framebuffer_), "vkCreateFramebuffer"); !st) return st;
+  if (auto st = studio_check(vkCreateFramebuffer(d, &fb, nullptr, &framebuffer_), "vkCreateFramebuffer"); !st) return st;
   auto rb = ctx_->create_buffer(VkDeviceSize(width_) * height_ * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::kReadback);
   if (!rb) return fail(rb.error());
   readback_ = std::move(*rb);
@@ -367,15 +364,15 @@ Result<Image> Renderer::read_pixels() {
 }
 
 Result<VkCommandBuffer> Renderer::begin_once() {
-  if (auto st = check(vkResetCommandBuffer(once_cmd_, 0), "vkResetCommandBuffer"); !st) return fail(st.error());
+  if (auto st = studio_check(vkResetCommandBuffer(once_cmd_, 0), "vkResetCommandBuffer"); !st) return fail(st.error());
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-  if (auto st = check(vkBeginCommandBuffer(once_cmd_, &bi), "vkBeginCommandBuffer"); !st) return fail(st.error());
+  if (auto st = studio_check(vkBeginCommandBuffer(once_cmd_, &bi), "vkBeginCommandBuffer"); !st) return fail(st.error());
   return once_cmd_;
 }
 
 Status Renderer::end_once(VkCommandBuffer cmd) {
-  if (auto st = check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return st;
+  if (auto st = studio_check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return st;
   return submit(cmd);
 }
 
@@ -383,9 +380,9 @@ Status Renderer::submit(VkCommandBuffer cmd) {
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd;
-  if (auto st = check(vkResetFences(ctx_->device(), 1, &fence_), "vkResetFences"); !st) return st;
-  if (auto st = check(vkQueueSubmit(ctx_->queue(), 1, &si, fence_), "vkQueueSubmit"); !st) return st;
-  return check(vkWaitForFences(ctx_->device(), 1, &fence_, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+  if (auto st = studio_check(vkResetFences(ctx_->device(), 1, &fence_), "vkResetFences"); !st) return st;
+  if (auto st = studio_check(vkQueueSubmit(ctx_->queue(), 1, &si, fence_), "vkQueueSubmit"); !st) return st;
+  return studio_check(vkWaitForFences(ctx_->device(), 1, &fence_, VK_TRUE, UINT64_MAX), "vkWaitForFences");
 }
 
 }  // namespace facesculpt

@@ -4,19 +4,13 @@
 #include <cstdio>
 #include <string>
 
+#include "vk_check.h"
+
 namespace facesculpt {
-namespace {
-
-Status check(VkResult r, const char* what) {
-  if (r != VK_SUCCESS) return vk_fail(std::string("studio: ") + what, r);
-  return Ok{};
-}
-
-}  // namespace
 
 Result<std::unique_ptr<Swapchain>> Swapchain::create(VulkanContext* ctx, VkSurfaceKHR surface, int width, int height) {
   VkBool32 supported = VK_FALSE;
-  if (auto st = check(vkGetPhysicalDeviceSurfaceSupportKHR(ctx->physical_device(), ctx->queue_family(), surface, &supported),
+  if (auto st = studio_check(vkGetPhysicalDeviceSurfaceSupportKHR(ctx->physical_device(), ctx->queue_family(), surface, &supported),
                       "vkGetPhysicalDeviceSurfaceSupportKHR");
       !st)
     return fail(st.error());
@@ -26,7 +20,7 @@ Result<std::unique_ptr<Swapchain>> Swapchain::create(VulkanContext* ctx, VkSurfa
   s->surface_ = surface;
   VkSemaphoreCreateInfo si{VK_STRUCTURE_TYPE_SEMAPHORE_CREATE_INFO};
   for (VkSemaphore* sem : {&s->acquired_, &s->rendered_})
-    if (auto st = check(vkCreateSemaphore(ctx->device(), &si, nullptr, sem), "vkCreateSemaphore"); !st) return fail(st.error());
+    if (auto st = studio_check(vkCreateSemaphore(ctx->device(), &si, nullptr, sem), "vkCreateSemaphore"); !st) return fail(st.error());
   if (auto st = s->recreate(width, height); !st) return fail(st.error());
   return s;
 }
@@ -47,13 +41,13 @@ void Swapchain::destroy() {
 }
 
 Status Swapchain::recreate(int width, int height) {
-  if (auto st = check(vkDeviceWaitIdle(ctx_->device()), "vkDeviceWaitIdle"); !st) return st;
+  if (auto st = studio_check(vkDeviceWaitIdle(ctx_->device()), "vkDeviceWaitIdle"); !st) return st;
   VkSurfaceCapabilitiesKHR caps;
   VkPhysicalDevice pd = ctx_->physical_device();
-  if (auto st = check(vkGetPhysicalDeviceSurfaceCapabilitiesKHR(pd, surface_, &caps), "vkGetPhysicalDeviceSurfaceCapabilitiesKHR"); !st)
+  if (auto st = studio_check(vkGetPhysicalDeviceSurfaceCapabilitiesKHR(pd, surface_, &caps), "vkGetPhysicalDeviceSurfaceCapabilitiesKHR"); !st)
     return st;
   uint32_t n = 0;
-  if (auto st = check(vkGetPhysicalDeviceSurfaceFormatsKHR(pd, surface_, &n, nullptr), "vkGetPhysicalDeviceSurfaceFormatsKHR"); !st)
+  if (auto st = studio_check(vkGetPhysicalDeviceSurfaceFormatsKHR(pd, surface_, &n, nullptr), "vkGetPhysicalDeviceSurfaceFormatsKHR"); !st)
     return st;
   std::vector<VkSurfaceFormatKHR> formats(n);
   if (VkResult r = vkGetPhysicalDeviceSurfaceFormatsKHR(pd, surface_, &n, formats.data()); r != VK_SUCCESS && r != VK_INCOMPLETE)
@@ -88,16 +82,16 @@ Status Swapchain::recreate(int width, int height) {
   if (VkResult r = vkCreateSwapchainKHR(ctx_->device(), &ci, nullptr, &swapchain_); r != VK_SUCCESS)
     return vk_fail("studio: vkCreateSwapchainKHR", r);
   if (old) vkDestroySwapchainKHR(ctx_->device(), old, nullptr);
-  if (auto st = check(vkGetSwapchainImagesKHR(ctx_->device(), swapchain_, &n, nullptr), "vkGetSwapchainImagesKHR"); !st) return st;
+  if (auto st = studio_check(vkGetSwapchainImagesKHR(ctx_->device(), swapchain_, &n, nullptr), "vkGetSwapchainImagesKHR"); !st) return st;
   images_.resize(n);
-  return check(vkGetSwapchainImagesKHR(ctx_->device(), swapchain_, &n, images_.data()), "vkGetSwapchainImagesKHR");
+  return studio_check(vkGetSwapchainImagesKHR(ctx_->device(), swapchain_, &n, images_.data()), "vkGetSwapchainImagesKHR");
 }
 
 Result<bool> Swapchain::present(VkCommandBuffer cmd, VkImage source, int sw, int sh, VkFence fence) {
   uint32_t index = 0;
   VkResult r = vkAcquireNextImageKHR(ctx_->device(), swapchain_, UINT64_MAX, acquired_, VK_NULL_HANDLE, &index);
   if (r == VK_ERROR_OUT_OF_DATE_KHR) {
-    if (auto st = check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return fail(st.error());
+    if (auto st = studio_check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return fail(st.error());
     return false;
   }
   if (r != VK_SUCCESS && r != VK_SUBOPTIMAL_KHR) return vk_fail("studio: vkAcquireNextImageKHR", r);
@@ -126,7 +120,7 @@ Result<bool> Swapchain::present(VkCommandBuffer cmd, VkImage source, int sw, int
                  VK_FILTER_NEAREST);
   transition(VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_IMAGE_LAYOUT_PRESENT_SRC_KHR, VK_ACCESS_TRANSFER_WRITE_BIT, 0,
              VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT);
-  if (auto st = check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return fail(st.error());
+  if (auto st = studio_check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return fail(st.error());
   const VkPipelineStageFlags wait = VK_PIPELINE_STAGE_TRANSFER_BIT;
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.waitSemaphoreCount = 1;
@@ -136,7 +130,7 @@ Result<bool> Swapchain::present(VkCommandBuffer cmd, VkImage source, int sw, int
   si.pCommandBuffers = &cmd;
   si.signalSemaphoreCount = 1;
   si.pSignalSemaphores = &rendered_;
-  if (auto st = check(vkResetFences(ctx_->device(), 1, &fence), "vkResetFences"); !st) return fail(st.error());
+  if (auto st = studio_check(vkResetFences(ctx_->device(), 1, &fence), "vkResetFences"); !st) return fail(st.error());
   if (VkResult q = vkQueueSubmit(ctx_->queue(), 1, &si, fence); q != VK_SUCCESS) return vk_fail("studio: vkQueueSubmit", q);
   VkPresentInfoKHR pi{VK_STRUCTURE_TYPE_PRESENT_INFO_KHR};
   pi.waitSemaphoreCount = 1;
@@ -145,7 +139,7 @@ Result<bool> Swapchain::present(VkCommandBuffer cmd, VkImage source, int sw, int
   pi.pSwapchains = &swapchain_;
   pi.pImageIndices = &index;
   VkResult p = vkQueuePresentKHR(ctx_->queue(), &pi);
-  if (auto st = check(vkWaitForFences(ctx_->device(), 1, &fence, VK_TRUE, UINT64_MAX), "vkWaitForFences"); !st)
+  if (auto st = studio_check(vkWaitForFences(ctx_->device(), 1, &fence, VK_TRUE, UINT64_MAX), "vkWaitForFences"); !st)
     return fail(st.error());
   if (p == VK_ERROR_OUT_OF_DATE_KHR || p == VK_SUBOPTIMAL_KHR || r == VK_SUBOPTIMAL_KHR) return false;
   if (p != VK_SUCCESS) return vk_fail("studio: vkQueuePresentKHR", p);
