@@ -10,14 +10,10 @@
 #include <string>
 
 #include "camera.h"
+#include "vk_check.h"
 
 namespace facesculpt {
 namespace {
-
-Status vk_check(VkResult r, const char* what) {
-  if (r != VK_SUCCESS) return vk_fail(std::string("studio: ") + what, r);
-  return Ok{};
-}
 
 // Dear ImGui's Vulkan backend reports its own calls' results through a plain function (it
 // takes no user pointer): the first failure is kept here and fails the frame that follows.
@@ -121,7 +117,7 @@ Status App::open_window() {
   if (!sc) return sc;
   swapchain_ = std::move(*sc);
   VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-  if (auto st = vk_check(vkCreateFence(context_->device(), &fi, nullptr, &present_fence_), "vkCreateFence"); !st) return st;
+  if (auto st = studio_check(vkCreateFence(context_->device(), &fi, nullptr, &present_fence_), "vkCreateFence"); !st) return st;
   install_callbacks();
   return Ok{};
 }
@@ -148,7 +144,7 @@ Status App::init_imgui() {
   dpi.maxSets = 8;
   dpi.poolSizeCount = 1;
   dpi.pPoolSizes = &ps;
-  if (auto st = vk_check(vkCreateDescriptorPool(context_->device(), &dpi, nullptr, &ui_pool_), "vkCreateDescriptorPool"); !st)
+  if (auto st = studio_check(vkCreateDescriptorPool(context_->device(), &dpi, nullptr, &ui_pool_), "vkCreateDescriptorPool"); !st)
     return st;
   ImGui_ImplVulkan_InitInfo ii{};
   ii.Instance = context_->instance();
@@ -256,16 +252,16 @@ Status App::end_frame(const std::vector<MeshDraw>& meshes, const View& view) {
   ImGui::Render();
   if (imgui_vk_result != VK_SUCCESS) return vk_fail("studio: Dear ImGui's Vulkan backend", imgui_vk_result);
   VkCommandBuffer cmd = renderer_->frame_command_buffer();
-  if (auto st = vk_check(vkResetCommandBuffer(cmd, 0), "vkResetCommandBuffer"); !st) return st;
+  if (auto st = studio_check(vkResetCommandBuffer(cmd, 0), "vkResetCommandBuffer"); !st) return st;
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-  if (auto st = vk_check(vkBeginCommandBuffer(cmd, &bi), "vkBeginCommandBuffer"); !st) return st;
+  if (auto st = studio_check(vkBeginCommandBuffer(cmd, &bi), "vkBeginCommandBuffer"); !st) return st;
   const VkRect2D vp{{kPanelWidth, 0}, {uint32_t(std::max(0, width() - kPanelWidth)), uint32_t(height())}};
   if (auto st = renderer_->draw(meshes, view_projection(view), (view.eye - view.target).normalized(), vp,
                                 ImGui::GetDrawData(), cmd);
       !st)
     return st;
   if (!window_) {
-    if (auto st = vk_check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return st;
+    if (auto st = studio_check(vkEndCommandBuffer(cmd), "vkEndCommandBuffer"); !st) return st;
     return renderer_->submit(cmd);
   }
   auto presented = swapchain_->present(cmd, renderer_->color_image(), width(), height(), present_fence_);

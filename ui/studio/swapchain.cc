@@ -11,7 +11,7 @@ namespace facesculpt {
 Result<std::unique_ptr<Swapchain>> Swapchain::create(VulkanContext* ctx, VkSurfaceKHR surface, int width, int height) {
   VkBool32 supported = VK_FALSE;
   if (auto st = studio_check(vkGetPhysicalDeviceSurfaceSupportKHR(ctx->physical_device(), ctx->queue_family(), surface, &supported),
-                      "vkGetPhysicalDeviceSurfaceSupportKHR");
+                             "vkGetPhysicalDeviceSurfaceSupportKHR");
       !st)
     return fail(st.error());
   if (!supported) return fail("studio: the device's queue cannot present to this window");
