@@ -2,12 +2,13 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 link_libraries(facesculpt_source_paths)  # every test finds the checkout's assets and data
 
-# Geometry and file formats: no data, no GPU.
+# Geometry, file formats and the CG: no data, no GPU.
 add_executable(unit_tests
   obj_io_test.cc
   target_io_test.cc
   mesh_test.cc
   bvh_test.cc
+  pcg_test.cc
   closed_skin_test.cc
   atomic_output_test.cc
   deformation_transfer_test.cc

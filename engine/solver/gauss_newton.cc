@@ -15,32 +15,84 @@ Eigen::MatrixXd& BlockSparseMatrix::at(int i, int j) {
   return blocks[i][it - cols[i].begin()];
 }
 
-void BlockSparseMatrix::multiply(const Eigen::VectorXd& x, Eigen::VectorXd* y) const {
-  y->setZero(x.size());
-  for (size_t i = 0; i < cols.size(); ++i)
-    for (size_t k = 0; k < cols[i].size(); ++k)
-      // Coefficient-wise: an 11 x 11 block is too small for the general matrix-vector kernel.
-      y->segment(i * n, n).noalias() += blocks[i][k].lazyProduct(x.segment(cols[i][k] * n, n));
-  if (corner.rows() == 0) return;
-  // [y_p; y_c] += [B x_c; B^T x_p + Cc x_c]
-  const Eigen::Index kn = Eigen::Index(cols.size()) * n, C = corner.rows();
-  y->head(kn).noalias() += border * x.tail(C);
-  y->tail(C).noalias() += border.transpose() * x.head(kn) + corner * x.tail(C);
-}
+namespace {
 
-int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
-        double tolerance) {
-  const int K = static_cast<int>(A.cols.size()), n = A.n;
-  // Damped diagonal blocks and their inverses (the block-Jacobi preconditioner).
-  std::vector<Eigen::VectorXd> damping(K);
-  std::vector<Eigen::LDLT<Eigen::MatrixXd>> inv(K);
-  for (int i = 0; i < K; ++i) {
-    const auto it = std::lower_bound(A.cols[i].begin(), A.cols[i].end(), i);
-    Eigen::MatrixXd D = A.blocks[i][it - A.cols[i].begin()];
-    damping[i] = mu * D.diagonal().cwiseMax(1e-9);
-    D.diagonal() += damping[i];
-    inv[i].compute(D);
+// The damped system A + D (D = mu diag(A), floored) packed for the CG's products, with its
+// preconditioner. A is symmetric, so only its upper blocks are kept, row by row in one array
+// (each n x n, column-major; a row's first block is its diagonal one, D folded in), and the
+// lower ones are applied as their transposes: half the bytes a product streams. Minv holds the
+// inverse damped diagonal blocks, so that preconditioning is a product too, not two triangular
+// solves. N is n where it is fixed at compile time (as Ceres specializes its block sizes):
+// Eigen then unrolls and vectorizes the 11 x 11 products, which at the dynamic size are loops of
+// a few elements each.
+template <int N>
+class PackedSystem {
+ public:
+  using Block = Eigen::Matrix<double, N, N>;
+  using Segment = Eigen::Matrix<double, N, 1>;
+
+  PackedSystem(const BlockSparseMatrix& A, double mu) : K_(int(A.cols.size())), n_(A.n), nn_(size_t(n_) * n_) {
+    first_.assign(K_ + 1, 0);
+    minv_.resize(K_ * nn_);
+    for (int i = 0; i < K_; ++i) {
+      for (size_t k = 0; k < A.cols[i].size(); ++k) {
+        const int j = A.cols[i][k];
+        if (j < i) continue;
+        col_.push_back(j);
+        upper_.resize(upper_.size() + nn_);
+        Eigen::Map<Block> B(upper_.data() + upper_.size() - nn_, n_, n_);
+        B = A.blocks[i][k];
+        if (j == i) {
+          B.diagonal() += mu * B.diagonal().cwiseMax(1e-9);
+          Eigen::Map<Block>(minv_.data() + i * nn_, n_, n_) = B.ldlt().solve(Block::Identity(n_, n_));
+        }
+      }
+      first_[i + 1] = int(col_.size());
+    }
   }
+
+  // q = (A + D) p over the patches' rows (the first K n entries of p and q).
+  void multiply(const double* p, double* q) const {
+    std::fill(q, q + size_t(K_) * n_, 0.0);
+    for (int i = 0; i < K_; ++i) {
+      const Eigen::Map<const Segment> p_i(p + i * n_, n_);
+      Segment q_i = Segment::Zero(n_);
+      for (int k = first_[i]; k < first_[i + 1]; ++k) {
+        const Eigen::Map<const Block> B(upper_.data() + k * nn_, n_, n_);
+        const int j = col_[k];
+        q_i.noalias() += B.lazyProduct(Eigen::Map<const Segment>(p + j * n_, n_));  // q_i += A_ij p_j
+        if (j != i) Eigen::Map<Segment>(q + j * n_, n_).noalias() += B.transpose().lazyProduct(p_i);  // q_j += A_ij^T p_i
+      }
+      Eigen::Map<Segment>(q + i * n_, n_) += q_i;
+    }
+  }
+  // z_i = (A_ii + D_ii)^-1 r_i for every patch i.
+  void precondition(const double* r, double* z) const {
+    for (int i = 0; i < K_; ++i)
+      Eigen::Map<Segment>(z + i * n_, n_).noalias() =
+          Eigen::Map<const Block>(minv_.data() + i * nn_, n_, n_).lazyProduct(Eigen::Map<const Segment>(r + i * n_, n_));
+  }
+  // W = (A_ii + D_ii)^-1 B_i block row by block row (B: K n x C).
+  Eigen::MatrixXd inverse_diagonal_times(const Eigen::MatrixXd& B) const {
+    Eigen::MatrixXd W(B.rows(), B.cols());
+    for (int i = 0; i < K_; ++i)
+      W.middleRows(i * n_, n_).noalias() =
+          Eigen::Map<const Block>(minv_.data() + i * nn_, n_, n_) * B.middleRows(i * n_, n_);
+    return W;
+  }
+
+ private:
+  int K_, n_;
+  size_t nn_;
+  std::vector<int> first_, col_;  // block row i's blocks: [first_[i], first_[i + 1]), columns col_
+  std::vector<double> upper_, minv_;
+};
+
+template <int N>
+int packed_pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x,
+               int max_iterations, double tolerance) {
+  const PackedSystem<N> M(A, mu);
+  const int K = static_cast<int>(A.cols.size()), n = A.n;
   // With the bones as unknowns the preconditioner keeps the border: M = [D B; B^T Hc], D the
   // damped diagonal blocks, solved exactly through its Schur complement S = Hc - B^T D^-1 B
   // (C x C): with W = D^-1 B,
@@ -49,15 +101,12 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
   // own) took 63 CG iterations per Gauss-Newton step on the default model against 5 with the
   // border kept. Should S not be positive definite (D is not A), the corner alone stands in.
   const Eigen::Index C = A.corner.rows(), kn = Eigen::Index(K) * n;
-  Eigen::VectorXd corner_damping;
-  Eigen::MatrixXd W;
+  Eigen::MatrixXd Hc, W;
   Eigen::LDLT<Eigen::MatrixXd> schur;
   if (C > 0) {
-    Eigen::MatrixXd Hc = A.corner;
-    corner_damping = mu * Hc.diagonal().cwiseMax(1e-9);
-    Hc.diagonal() += corner_damping;
-    W.resize(kn, C);
-    for (int i = 0; i < K; ++i) W.middleRows(i * n, n) = inv[i].solve(A.border.middleRows(i * n, n));
+    Hc = A.corner;
+    Hc.diagonal() += mu * Hc.diagonal().cwiseMax(1e-9);
+    W = M.inverse_diagonal_times(A.border);
     schur.compute(Hc - A.border.transpose() * W);
     if (schur.info() != Eigen::Success || !(schur.vectorD().array() > 0).all()) {
       W.setZero();
@@ -65,13 +114,16 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
     }
   }
   auto apply_A = [&](const Eigen::VectorXd& p, Eigen::VectorXd* q) {
-    A.multiply(p, q);
-    for (int i = 0; i < K; ++i) q->segment(i * n, n) += damping[i].cwiseProduct(p.segment(i * n, n));
-    if (C > 0) q->tail(C) += corner_damping.cwiseProduct(p.tail(C));
+    q->resize(p.size());
+    M.multiply(p.data(), q->data());
+    if (C == 0) return;
+    // [q_p; q_c] += [B p_c; B^T p_p + Hc p_c]
+    q->head(kn).noalias() += A.border * p.tail(C);
+    q->tail(C).noalias() = A.border.transpose() * p.head(kn) + Hc * p.tail(C);
   };
   auto precondition = [&](const Eigen::VectorXd& r, Eigen::VectorXd* z) {
     z->resize(r.size());
-    for (int i = 0; i < K; ++i) z->segment(i * n, n) = inv[i].solve(r.segment(i * n, n));
+    M.precondition(r.data(), z->data());
     if (C == 0) return;
     z->tail(C) = schur.solve(r.tail(C) - W.transpose() * r.head(kn));
     z->head(kn).noalias() -= W * z->tail(C);
@@ -94,6 +146,15 @@ int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::
     rz = rz_next;
   }
   return it;
+}
+
+}  // namespace
+
+int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
+        double tolerance) {
+  // 11: six rigid unknowns and the five modes of the paper's models.
+  if (A.n == 11) return packed_pcg<11>(A, mu, b, x, max_iterations, tolerance);
+  return packed_pcg<Eigen::Dynamic>(A, mu, b, x, max_iterations, tolerance);
 }
 
 BlockSparseMatrix normal_equations_structure(const Model& model, int n) {

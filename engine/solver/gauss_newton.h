@@ -21,8 +21,6 @@ struct BlockSparseMatrix {
   // dense border and corner, [A B; B^T Cc]. Both empty otherwise.
   Eigen::MatrixXd border;                        // K n x C
   Eigen::MatrixXd corner;                        // C x C
-  // y = A x
-  void multiply(const Eigen::VectorXd& x, Eigen::VectorXd* y) const;
   Eigen::MatrixXd& at(int i, int j);             // the block (i, j); must exist
 };
 
