@@ -4,9 +4,11 @@
 //   kAcceptInitial: E = sum of the energy partials at the current parameters;
 //   kAcceptStep: E_trial from the partials; accept (swap slots, mu = max(mu / lm_decrease,
 //     lm_min_mu)) when it did not rise, reject (mu *= lm_increase) otherwise; stop on a small
-//     relative decrease of a step taken at mu <= kConvergedMu, a tiny E, the iteration cap, lm_max_rejections rejections in a row, or
-//     a rise within float rounding (below the relative tolerance). Then the next step's
-//     dispatch sizes: 0 once done.
+//     relative decrease of a step taken at mu <= kConvergedMu, a tiny E, the iteration cap,
+//     lm_max_rejections rejections in a row, a rise within float rounding (below the
+//     relative tolerance), or a step at mu <= kConvergedMu whose model decrease (pcg.comp) is
+//     below the relative tolerance, kept or not. Then the next step's dispatch sizes: 0 once
+//     done.
 // The same rules and schedule as the CPU reference (engine/solver/gauss_newton.cc,
 // docs/design.md#levenberg); the host writes the schedule into the settings block per solve.
 #include "common.glsl"
@@ -75,6 +77,12 @@ void main() {
     st.e_trial = E;
     const float before = st.e_current;
     const bool undamped = st.mu <= kConvergedMu;  // a step shortened by damping is not convergence
+    // Near the minimum a float E moves by its rounding from one parameter set to the next
+    // (up to ~1.5e-5 of E, docs/design.md#solver), so the observed change of a step can
+    // be noise either way; the model's own price of the step is not. An undamped step that the
+    // model prices below the tolerance ends the solve, whether its trial E came out a little
+    // lower (kept) or a little higher (the current parameters stay).
+    const bool negligible = undamped && st.model_decrease < sp.rel_tol * max(before, 1e-30);
     if (!isnan(E) && !isinf(E) && E <= before) {
       const float decrease = (before - E) / max(before, 1e-30);
       st.cur = 1u - st.cur;
@@ -83,7 +91,7 @@ void main() {
       st.mu = max(st.mu / sp.lm_decrease, sp.lm_min_mu);
       st.attempts = 0u;
       st.need_assembly = 1u;
-      if ((undamped && decrease < sp.rel_tol) || E <= sp.abs_tol || st.gn_iterations >= sp.max_gn) st.done = 1u;
+      if ((undamped && decrease < sp.rel_tol) || negligible || E <= sp.abs_tol || st.gn_iterations >= sp.max_gn) st.done = 1u;
     } else {
       st.mu *= sp.lm_increase;
       st.attempts += 1u;
@@ -91,7 +99,7 @@ void main() {
       // A rise within the relative tolerance is float32 rounding of E (the host floors the
       // tolerance at that resolution): converged, not worth more damped retries.
       const bool noise = undamped && !isnan(E) && !isinf(E) && E - before <= sp.rel_tol * max(before, 1e-30);
-      if (st.attempts >= sp.lm_max_rejections || noise) st.done = 1u;
+      if (st.attempts >= sp.lm_max_rejections || noise || negligible) st.done = 1u;
     }
   }
   set_dispatch();

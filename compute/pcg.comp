@@ -203,6 +203,10 @@ void main() {
   float rz = workgroup_sum(rz_part), rr = workgroup_sum(rr_part);
   const float stop = sp.pcg_tol * sp.pcg_tol * rr;
   uint it = 0u;
+  // b.x for b = -g, summed as x grows: b.x_k = sum_j alpha_j r_j.z_j (b.p_j = r_j.p_j = r_j.z_j),
+  // a sum of positive terms. It prices the step: E = |r(dx)|^2 falls by
+  // m = -2 g.dx - dx.H dx = b.x + dx.D dx >= b.x when (H + D) dx = b (accept.comp).
+  float bx = 0.0;
   while (it < sp.max_pcg && rr > stop) {
     // q = (H + D) p, block rows (and the border's columns)
     float pq_part = 0.0;
@@ -231,6 +235,7 @@ void main() {
     const float pq = workgroup_sum(pq_part);
     if (!(pq > 0.0)) break;  // uniform: every invocation sums the same values
     const float alpha = rz / pq;  // x += alpha p, r -= alpha q
+    bx += alpha * rz;
     for (uint row = lid; row < KN; row += LANES) {
       const uint i = (row / N) * NP + row % N;
       cg_store(X + i, cg_load(X + i) + alpha * cg_load(PV + i));
@@ -269,7 +274,10 @@ void main() {
     sync();
     ++it;
   }
-  if (lid == 0u) st.pcg_iterations += it;
+  if (lid == 0u) {
+    st.pcg_iterations += it;
+    st.model_decrease = bx;
+  }
   if (bones && lid == 0u)  // the bones' step, for update.comp
     for (uint i = 0; i < NB; ++i) cg_store(CG_BONES + i, bv[BX][i]);
 }

@@ -170,7 +170,10 @@ layout(std430, binding = kBindingState) coherent buffer State {
   float mu;
   uint attempts, need_assembly;
   float e_trial;
-  uint pad0, pad1, pad2, pad3;
+  // The last PCG's step dx as the Gauss-Newton model prices it: -g.dx, at most the model's
+  // decrease of E and nearly all of it at small mu (pcg.comp, read by accept.comp).
+  float model_decrease;
+  uint pad1, pad2, pad3;
   // Indirect dispatch arguments (x, y, z, unused) of the next step's kernels.
   uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
   uint dispatch_final[4];  // the blend: once done

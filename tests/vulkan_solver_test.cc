@@ -435,6 +435,36 @@ TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
   EXPECT_GT(moved, 2.0);
 }
 
+// Near the minimum a float energy moves by its rounding from one parameter set to the next
+// (on the default model up to 1.5e-5 of E, more than the device's relative tolerance), so a
+// trial could look like a rise, be rejected, and the damping climb for tens of iterations of
+// noise. The device stops on the model's own price of the step instead: from the CPU
+// reference's minimum it stops at once, at the CPU's energy. The face stands 1.7 m from the
+// origin (a standing character's head in a game's world), which makes the rounding of the
+// predictions, and so of E, larger: there the old rule took 20 iterations on the drag.
+TEST_P(VulkanSolverTest, FloatRoundingOfTheEnergyDoesNotKeepTheSolveGoing) {
+  for (const char* name : {"direct", "semantic", "anatomical"}) {
+    auto sc = make_scenario(*model_, name);
+    ASSERT_TRUE(sc.ok()) << sc.error();
+    const Vec3 away(0, 1700, 0);
+    for (auto& t : sc->constraints.positions) t.target += away;
+    for (auto* b : {&sc->bones.skull, &sc->bones.jaw}) for (Vec3& v : *b) v += away;
+    SolveOptions tight;
+    tight.relative_tolerance = 1e-12;
+    GaussNewtonSolver cpu;
+    auto p = rest_params(*model_);
+    for (auto& q : p) q.t += away;
+    ASSERT_TRUE(cpu.solve(*model_, sc->bones, sc->constraints, &p, tight).ok());
+    const AlmProblem problem(*model_, sc->bones, sc->constraints);
+    const double e_min = problem.energy(p);
+    auto r = solver_->solve(*model_, sc->bones, sc->constraints, &p, SolveOptions{});
+    ASSERT_TRUE(r.ok()) << r.error();
+    std::printf("%s from the minimum: %d GN, %d CG; energy %.9g -> %.9g\n", name, r->gn_iterations, r->pcg_iterations, e_min, problem.energy(p));
+    EXPECT_LE(r->gn_iterations, 2) << name;
+    EXPECT_LT(problem.energy(p) - e_min, 1e-5 * e_min) << name;
+  }
+}
+
 // With the bones as unknowns, at coefficients away from the c0 the bones are posed at and with
 // a third of the samples released: the device's energy (the samples' bone offsets, the prior,
 // the released anchors) and border are the CPU reference's, and so are its PCG iterates after
