@@ -1,6 +1,7 @@
 #include "command_program.h"
 
 #include <cstddef>
+#include <string>
 
 namespace facesculpt {
 namespace {
@@ -18,10 +19,6 @@ constexpr VkDeviceSize kDiagArgs = offsetof(gpu::State, dispatch_diag),
                        kBoneBorderArgs = offsetof(gpu::State, dispatch_bone_border),
                        kBoneSchurArgs = offsetof(gpu::State, dispatch_bone_schur),
                        kBoneCornerArgs = offsetof(gpu::State, dispatch_bone_corner);
-
-bool bone_kernel(Kernel k) {
-  return k == kBoneRows || k == kBoneBorder || k == kBoneSchur || k == kBoneCorner || k == kPcgBones;
-}
 
 }  // namespace
 
@@ -41,11 +38,12 @@ Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool
   p->sample_groups_ = kernels->groups(layout.S);
   p->bones_ = layout.NB;
   p->profile_ = profile;
-  for (Chunk& c : p->chunks_) {
-    auto cmd = pool->allocate();
-    if (!cmd) return cmd;
-    c.cmd = *cmd;
-  }
+  for (auto& kind : p->chunks_)
+    for (Chunk& c : kind) {
+      auto cmd = pool->allocate();
+      if (!cmd) return cmd;
+      c.cmd = *cmd;
+    }
   for (VkCommandBuffer& s : p->stages_) {
     auto cmd = pool->allocate();
     if (!cmd) return cmd;
@@ -55,8 +53,9 @@ Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool
 }
 
 CommandProgram::~CommandProgram() {
-  for (const Chunk& c : chunks_)
-    if (c.queries) vkDestroyQueryPool(context_->device(), c.queries, nullptr);
+  for (const auto& kind : chunks_)
+    for (const Chunk& c : kind)
+      if (c.queries) vkDestroyQueryPool(context_->device(), c.queries, nullptr);
 }
 
 Status CommandProgram::begin(VkCommandBuffer cmd) {
@@ -70,6 +69,7 @@ Status CommandProgram::begin(VkCommandBuffer cmd) {
 // offset `indirect` when that is not 0; then a barrier, and a timestamp when `timed`.
 void CommandProgram::dispatch(VkCommandBuffer c, Kernel kernel, uint32_t push, uint32_t groups, VkDeviceSize indirect,
                               Chunk* timed) {
+  ++recording_dispatches_;
   vkCmdBindPipeline(c, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->pipeline(kernel));
   vkCmdPushConstants(c, kernels_->set->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, 4, &push);
   if (indirect) vkCmdDispatchIndirect(c, state_->handle(), indirect);
@@ -97,12 +97,14 @@ Status CommandProgram::start_timing(Chunk* ch) {
   return Ok{};
 }
 
-// One chunk: the start (when `start`), `steps` Gauss-Newton steps, and the blend (indirect:
-// it runs once the device is done; always when `steps` is 0).
-Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps) {
+// One chunk: the start (when `start`), `steps` Gauss-Newton steps (with the bones' kernels when
+// `bones`), and the blend (indirect: it runs once the device is done; always when `steps` is 0).
+Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps, bool bones) {
   VkCommandBuffer c = ch->cmd;
   if (auto st = begin(c); !st) return st;
-  ch->dispatches = (start ? kPreamble : 0) + kStepDispatches * steps + 2;
+  // The timestamps' count; what was recorded is counted below.
+  ch->dispatches = (start ? kPreamble : 0) + step_dispatches(bones) * steps + 2;
+  recording_dispatches_ = 0;
   ch->timed.clear();
   Chunk* ts = profile_ ? ch : nullptr;
   if (ts)
@@ -116,13 +118,17 @@ Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps) {
   for (int i = 0; i < steps; ++i) {
     dispatch(c, kPairs, 0, 0, kPairsArgs, ts);  // first: assemble_diag adds its diagonal overlap blocks
     dispatch(c, kDiag, 0, 0, kDiagArgs, ts);
-    dispatch(c, kBoneRows, 0, 0, kBoneRowsArgs, ts);
-    dispatch(c, kBoneBorder, 0, 0, kBoneBorderArgs, ts);
+    if (bones) {
+      dispatch(c, kBoneRows, 0, 0, kBoneRowsArgs, ts);
+      dispatch(c, kBoneBorder, 0, 0, kBoneBorderArgs, ts);
+    }
     dispatch(c, kPrecondition, 0, 0, kPatchGroupsArgs, ts);
-    dispatch(c, kBoneSchur, 0, 0, kBoneSchurArgs, ts);  // after precondition: W = D^-1 B
-    dispatch(c, kBoneCorner, 0, 0, kBoneCornerArgs, ts);
-    dispatch(c, kPcg, 0, 0, kOneArgs, ts);       // each of the two returns at once
-    dispatch(c, kPcgBones, 0, 0, kOneArgs, ts);  // unless the bones' header is its own
+    if (bones) {
+      dispatch(c, kBoneSchur, 0, 0, kBoneSchurArgs, ts);  // after precondition: W = D^-1 B
+      dispatch(c, kBoneCorner, 0, 0, kBoneCornerArgs, ts);
+    }
+    // Each pcg pipeline also returns at once unless the bones' header is its kind.
+    dispatch(c, bones ? kPcgBones : kPcg, 0, 0, kOneArgs, ts);
     dispatch(c, kUpdate, 0, 0, kOneArgs, ts);
     dispatch(c, kPredict, gpu::kSlotTrial, 0, kPatchesArgs, ts);
     dispatch(c, kVertex, gpu::kSlotTrial, 0, kVerticesArgs, ts);
@@ -131,14 +137,18 @@ Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps) {
   dispatch(c, kBlend, 0, steps ? 0 : vertex_groups_, steps ? kFinalArgs : 0, ts);
   dispatch(c, kNormals, 0, steps ? 0 : vertex_groups_, steps ? kFinalArgs : 0, ts);
   host_read_barrier(c);
+  if (recording_dispatches_ != ch->dispatches)
+    return fail("vulkan solver: a chunk recorded " + std::to_string(recording_dispatches_) + " dispatches, not " +
+                std::to_string(ch->dispatches));
   return end_commands(c);
 }
 
-Status CommandProgram::record_solve() {
-  if (auto st = record_chunk(&chunks_[kFirst], true, kFirstSteps); !st) return st;
-  if (auto st = record_chunk(&chunks_[kMore], false, kMoreSteps); !st) return st;
-  if (auto st = record_chunk(&chunks_[kFinish], false, 0); !st) return st;
-  solve_recorded_ = true;
+Status CommandProgram::record_solve(bool bones) {
+  Chunk* kind = chunks_[bones];
+  if (auto st = record_chunk(&kind[kFirst], true, kFirstSteps, bones); !st) return st;
+  if (auto st = record_chunk(&kind[kMore], false, kMoreSteps, bones); !st) return st;
+  if (auto st = record_chunk(&kind[kFinish], false, 0, bones); !st) return st;
+  solve_recorded_[bones] = true;
   ++recordings_;
   return Ok{};
 }
@@ -169,14 +179,15 @@ Status CommandProgram::record_stages() {
 
 Status CommandProgram::replay(int chunk) {
   run_.chunks.push_back(chunk);
-  run_.dispatches_recorded += chunks_[chunk].dispatches;
-  return pool_->submit(chunks_[chunk].cmd);
+  const Chunk& c = chunks_[run_.bones][chunk];
+  run_.dispatches_recorded += c.dispatches;
+  return pool_->submit(c.cmd);
 }
 
 Status CommandProgram::start(int max_steps, bool bones) {
   if (running_) return fail("vulkan solver: a solve is in flight (poll or wait for it first)");
-  if (!solve_recorded_)
-    if (auto st = record_solve(); !st) return st;
+  if (!solve_recorded_[bones])
+    if (auto st = record_solve(bones); !st) return st;
   run_ = {};
   run_.bones = bones;
   max_steps_ = max_steps;
@@ -229,10 +240,10 @@ Status CommandProgram::run(Stage stage) {
 }
 
 int CommandProgram::dispatches_run(const gpu::State& g, bool bones) {
-  // Per step the seven kernels after the assembly always run, both pcg pipelines among them
-  // (nine with the bones); the assembly (two, four with the bones) only for a step that
-  // follows an acceptance (a Gauss-Newton iteration); accept's blend once at the end.
-  return kPreamble + (bones ? 4 : 2) * int(g.gn_iterations) + (bones ? 9 : 7) * int(g.steps) + 2;
+  // Per step the six kernels after the assembly always run (eight with the bones); the
+  // assembly (two, four with the bones) only for a step that follows an acceptance (a
+  // Gauss-Newton iteration); accept's blend once at the end.
+  return kPreamble + (bones ? 4 : 2) * int(g.gn_iterations) + (bones ? 8 : 6) * int(g.steps) + 2;
 }
 
 // The timestamps `ts` of `chunk` into `times` (per Kernel, then idle); `*step` is the global
@@ -244,17 +255,16 @@ void CommandProgram::time_chunk(const Chunk& c, bool first, bool last, int* step
   for (size_t i = 0; i < c.timed.size(); ++i) {
     const Kernel k = c.timed[i];
     const bool in_steps = i >= start && i < c.timed.size() - 2;
-    const int s = *step + int(i - start) / kStepDispatches;
+    const int s = *step + int(i - start) / step_dispatches(bones);
     const bool blend = k == kBlend || k == kNormals;
-    // Without the bones their kernels' empty dispatches are idle time, and with them pcg's.
-    const bool live = (in_steps ? s < int(g.steps) : !blend || last) && (bones ? k != kPcg : !bone_kernel(k));
+    const bool live = in_steps ? s < int(g.steps) : !blend || last;
     const bool assembly = k == kDiag || k == kPairs || k == kBoneRows || k == kBoneBorder;
     const bool counted = live && !(assembly && (*times)[k].dispatches >= int(g.gn_iterations));
     KernelTime& t = live ? (*times)[k] : (*times)[kKernelCount];
     t.dispatches += counted ? 1 : 0;
     t.ms += (ts[i + 1] - ts[i]) * period;
   }
-  *step += int(c.timed.size() - start - 2) / kStepDispatches;
+  *step += int(c.timed.size() - start - 2) / step_dispatches(bones);
 }
 
 Result<std::vector<KernelTime>> CommandProgram::kernel_times(const Run& run, const gpu::State& g) const {
@@ -263,7 +273,7 @@ Result<std::vector<KernelTime>> CommandProgram::kernel_times(const Run& run, con
   times[kKernelCount].kernel = "idle";
   int step = 0;
   for (size_t r = 0; r < run.chunks.size(); ++r) {
-    const Chunk& c = chunks_[run.chunks[r]];
+    const Chunk& c = chunks_[run.bones][run.chunks[r]];
     std::vector<uint64_t> ts(c.timed.size() + 1);
     if (VkResult res = vkGetQueryPoolResults(context_->device(), c.queries, 0, uint32_t(ts.size()),
                                              ts.size() * 8, ts.data(), 8,

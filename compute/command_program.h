@@ -4,10 +4,13 @@
 //   first:  begin, predict, vertex, initial, then kFirstSteps steps, then the blend
 //   more:   kMoreSteps steps, then the blend   (replayed while the device is not done)
 //   finish: the blend only                     (when the step cap stopped the device)
-// A step is assemble_pairs, assemble_diag, bone_rows, assemble_bones, precondition, bone_schur,
-// bone_corner, pcg, pcg_bones, update, predict(trial), vertex(trial), accept (the bones' four
-// empty unless the bones are unknowns, and one of the two pcg pipelines returning at once),
-// all dispatched indirectly with sizes accept.comp writes into the
+// A step is assemble_pairs, assemble_diag, precondition, pcg, update, predict(trial),
+// vertex(trial), accept; with the bones as unknowns bone_rows and assemble_bones after the
+// assembly, bone_schur and bone_corner after precondition, and pcg_bones for pcg. The two kinds
+// of solve have their own chunks, each recorded when a solve first needs it, so that a solve
+// without bone unknowns neither waits on the bones' empty dispatches (about 50 us each on
+// lavapipe) nor compiles their pipelines (llvmpipe compiles at a pipeline's first dispatch).
+// Every step's kernels are dispatched indirectly with sizes accept.comp writes into the
 // State buffer: once the device is done they are 0, the remaining steps cost an empty
 // dispatch each, and the chunk's blend (sized the other way round) runs. After each chunk the
 // host reads the 4-byte done flag (through the Transfer, which counts it). A solve can be
@@ -30,7 +33,8 @@ class CommandProgram {
  public:
   static constexpr int kFirstSteps = 4, kMoreSteps = 6;
   static constexpr int kPreamble = 4;        // begin, predict, vertex, initial
-  static constexpr int kStepDispatches = 13;  // per step
+  // Per step: without and with the bones as unknowns.
+  static constexpr int step_dispatches(bool bones) { return bones ? 12 : 8; }
 
   enum class Stage {
     kEnergy,    // begin, predict, vertex, initial (E at the current parameters), blend, normals
@@ -47,7 +51,7 @@ class CommandProgram {
   ~CommandProgram();
 
   // The buffers were rebound (grown): record everything again before the next replay.
-  void invalidate() { solve_recorded_ = stages_recorded_ = false; }
+  void invalidate() { solve_recorded_[0] = solve_recorded_[1] = stages_recorded_ = false; }
 
   // Replays one solve: the first chunk, further chunks while the device is not done and fewer
   // than `max_steps` steps ran, and the finish when the cap stopped it.
@@ -73,14 +77,14 @@ class CommandProgram {
   Result<std::vector<KernelTime>> kernel_times(const Run& run, const gpu::State& state) const;
   // Dispatches of a solve that did work, given its final state.
   static int dispatches_run(const gpu::State& state, bool bones);
-  int recordings() const { return recordings_; }  // times the solve chunks were recorded
+  int recordings() const { return recordings_; }  // times a kind's solve chunks were recorded
 
  private:
   struct Chunk {
     VkCommandBuffer cmd = VK_NULL_HANDLE;
     VkQueryPool queries = VK_NULL_HANDLE;
     std::vector<Kernel> timed;  // per dispatch, when profiling
-    int dispatches = 0;
+    int dispatches = 0;         // recorded in it (counted by dispatch())
   };
   CommandProgram() = default;
   Status replay(int chunk);  // submits it, no wait
@@ -88,8 +92,8 @@ class CommandProgram {
   void dispatch(VkCommandBuffer cmd, Kernel kernel, uint32_t push, uint32_t groups, VkDeviceSize indirect,
                 Chunk* timed = nullptr);
   Status start_timing(Chunk* chunk);
-  Status record_chunk(Chunk* chunk, bool start, int steps);
-  Status record_solve();
+  Status record_chunk(Chunk* chunk, bool start, int steps, bool bones);
+  Status record_solve(bool bones);
   Status record_stages();
   void time_chunk(const Chunk& chunk, bool first, bool last, int* step, const gpu::State& g, bool bones,
                   const std::vector<uint64_t>& ts, std::vector<KernelTime>* times) const;
@@ -101,14 +105,15 @@ class CommandProgram {
   const Buffer* state_ = nullptr;
   uint32_t patches_ = 0, pair_groups_ = 0, patch_groups_ = 0, vertex_groups_ = 0, sample_groups_ = 0, bones_ = 0;
   bool profile_ = false;
-  Chunk chunks_[3];  // first, more, finish
+  Chunk chunks_[2][3];  // [bones as unknowns][first, more, finish]
   VkCommandBuffer stages_[4] = {};  // per Stage
-  bool solve_recorded_ = false, stages_recorded_ = false;
+  bool solve_recorded_[2] = {false, false}, stages_recorded_ = false;
   // The solve in flight (or the last): what ran, the steps submitted so far, the cap.
   Run run_;
   int steps_ = 0, max_steps_ = 0;
   bool running_ = false;
   int recordings_ = 0;
+  int recording_dispatches_ = 0;  // dispatch() calls since record_chunk began
 };
 
 }  // namespace facesculpt

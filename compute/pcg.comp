@@ -16,9 +16,10 @@
 // through its Schur complement S = H_c + D_c - B^T W (W = D^-1 B, bone_schur.comp):
 // z_c = S^-1 (r_c - W^T r_p), z_p = D^-1 r_p - W z_c. S is factored here, once per call
 // (H_c + D_c alone, block-Jacobi, where S is not positive definite). Two pipelines of this
-// kernel run in every step, specialized with and without the bones (kSpecBonesOn); each returns
-// at once unless the bones buffer's header agrees with it, so that the one without bones has
-// none of their code (lavapipe runs an if's body masked whatever its condition).
+// kernel, specialized with and without the bones (kSpecBonesOn), so that the one without bones
+// has none of their code (lavapipe runs an if's body masked whatever its condition); a step
+// dispatches the one of its kind (command_program.h), and each returns at once unless the
+// bones buffer's header agrees with it.
 #include "common.glsl"
 
 layout(constant_id = kSpecBonesOn) const uint BONES_ON = 0;

@@ -561,6 +561,30 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
   EXPECT_GT(moved, 0.1);                                  // and the bones with it
   EXPECT_LT(apart, 0.05 * moved);
   EXPECT_LT(rms(blend(m, p_gpu), blend(m, p_cpu)), 0.05);
+
+  // Each kind of solve replays its own command buffers: a step of 12 dispatches with the bones'
+  // kernels, of 8 without them (none of their dispatches, not even empty ones), and a solve
+  // without bone unknowns after a joint one still reaches the CPU's energy.
+  auto recorded = [](const CommandProgram::Run& run, int per_step) {
+    int n = 0;
+    for (int chunk : run.chunks)
+      n += chunk == 0 ? CommandProgram::kPreamble + CommandProgram::kFirstSteps * per_step + 2
+           : chunk == 1 ? CommandProgram::kMoreSteps * per_step + 2 : 2;
+    return n;
+  };
+  const CommandProgram::Run joint = hooks_->last_run();
+  EXPECT_TRUE(joint.bones);
+  EXPECT_EQ(joint.dispatches_recorded, recorded(joint, 12));
+  auto p_plain = start, p_plain_cpu = start;
+  auto r_plain = solver_->solve(m, sc->bones, sc->constraints, &p_plain, {});
+  ASSERT_TRUE(r_plain.ok()) << r_plain.error();
+  const CommandProgram::Run plain = hooks_->last_run();
+  EXPECT_FALSE(plain.bones);
+  EXPECT_EQ(plain.dispatches_recorded, recorded(plain, 8));
+  ASSERT_TRUE(cpu.solve(m, sc->bones, sc->constraints, &p_plain_cpu, {}).ok());
+  const AlmProblem plain_problem(m, sc->bones, sc->constraints);
+  EXPECT_LT(std::abs(plain_problem.energy(p_plain) - plain_problem.energy(p_plain_cpu)),
+            1e-3 * plain_problem.energy(p_plain_cpu));
 }
 
 // Bones that follow the skin are the same on both backends: the drag's own solve and the joint
