@@ -2,9 +2,17 @@
 // Block-Jacobi preconditioned conjugate gradients on (H + mu diag(H)) dx = -g (the damping and
 // the inverse diagonal blocks from precondition.comp), the whole solve in one workgroup (K N
 // unknowns: a few thousand), so that the iteration count is decided on the device and no
-// scalar leaves it; update.comp then applies the step. Each invocation owns rows
-// lid, lid + LANES, ...; r and p are read across invocations (the preconditioner's block, the
-// product), so their updates end with a workgroup barrier.
+// scalar leaves it; update.comp then applies the step. Each invocation owns patches
+// lid, lid + LANES, ... and their N rows (unrolled); p is read across invocations (the
+// product), so the vectors' updates end with a workgroup barrier.
+// Per patch, not per row, because llvmpipe ends every loop of an invocation once all of them
+// together have gone round 65,535 times (LP_MAX_TGSI_LOOP_ITERATIONS, shared by a shader's
+// loops; unrolled loops do not count): with a row per invocation on a CPU device (8 lanes),
+// the product's loop over rows and blocks went round ~3,000 times a CG iteration, so every
+// call stopped after about 22 iterations whatever its tolerance, its last iteration's sums cut
+// short. A patch per invocation goes round ~280 times an iteration on the default model: 234
+// iterations, above max_pcg (200). With the bones as unknowns bone_dots' NB sums over the
+// patches add 2 NB K / LANES a CG iteration (~1,300 on the default model: about 40 iterations).
 // Vectors live in the Cg buffer: x, r, z, p, q, damping (K NP each). Every access to them here
 // goes through its storage texel views, H and Minv (written by earlier dispatches) through
 // their uniform texel views: on lavapipe those are gathers, where storage-buffer loads in this
@@ -35,17 +43,6 @@ const uint CHUNKS = NP / 4u;  // vec4s per row of a block, per patch segment
 
 float cg_load(uint i) { return imageLoad(cg_t, int(i)).x; }
 void cg_store(uint i, float v) { imageStore(cg_t, int(i), vec4(v)); }
-
-// Row l of the NP-strided matrix at texel `row4` times the segment of vector `seg4`: the
-// padding (columns N..NP-1, never written) is selected away, not multiplied.
-float row_times_segment(samplerBuffer m, int row4, int seg4) {
-  float s = 0.0;
-  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) {
-    const bvec4 live = lessThan(uvec4(4u * t) + uvec4(0u, 1u, 2u, 3u), uvec4(N));
-    s += dot(mix(vec4(0), texelFetch(m, row4 + int(t)), live), mix(vec4(0), imageLoad(cg4, seg4 + int(t)), live));
-  }
-  return s;
-}
 
 // Image and shared writes of this workgroup visible to all its invocations.
 void sync() {
@@ -119,8 +116,8 @@ void bone_dots(uint base, uint vec, uint out_slot) {
   const uint lid = gl_LocalInvocationIndex;
   for (uint i = 0; i < NB; ++i) {
     float part = 0.0;
-    for (uint row = lid; row < KN; row += LANES)
-      part += bone_float(base + row * NB + i) * cg_load(vec + (row / N) * NP + row % N);
+    for (uint k = lid; k < K; k += LANES)
+      [[unroll]] for (uint l = 0; l < N; ++l) part += bone_float(base + (k * N + l) * NB + i) * cg_load(vec + k * NP + l);
     const float s = workgroup_sum(part);
     if (lid == 0u) bv[out_slot][i] = s;
   }
@@ -149,15 +146,16 @@ void precondition_bones() {
 }
 
 // Row `row` of W z_c (0 with the fallback) and of B p_c.
+// (Unrolled: called per row, a loop here would spend llvmpipe's loop budget NB times a row.)
 float w_times_zc(uint row) {
   float s = 0.0;
   if (schur != 0u)
-    for (uint i = 0; i < NB; ++i) s += bone_float(BW_W + row * NB + i) * bv[BZ][i];
+    [[unroll]] for (uint i = 0; i < NB; ++i) s += bone_float(BW_W + row * NB + i) * bv[BZ][i];
   return s;
 }
 float border_times_pc(uint row) {
   float s = 0.0;
-  for (uint i = 0; i < NB; ++i) s += bone_float(BW_BORDER + row * NB + i) * bv[BP][i];
+  [[unroll]] for (uint i = 0; i < NB; ++i) s += bone_float(BW_BORDER + row * NB + i) * bv[BP][i];
   return s;
 }
 // Invocation 0's share of a dot product over the bones' rows.
@@ -168,32 +166,57 @@ float bone_dot(uint a, uint b) {
   return s;
 }
 
-// z = Minv r for row (k, l).
-float precondition(uint k, uint l) { return row_times_segment(minv4, int((k * BS + l * NP) / 4u), int((R + k * NP) / 4u)); }
+// The vec4s of `seg4` (a patch's segment of a vector in Cg), the padding zeroed.
+void load_segment(int seg4, out vec4 v[CHUNKS]) {
+  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) {
+    const bvec4 live = lessThan(uvec4(4u * t) + uvec4(0u, 1u, 2u, 3u), uvec4(N));
+    v[t] = mix(vec4(0), imageLoad(cg4, seg4 + int(t)), live);
+  }
+}
+// Row `row4` of an NP-strided matrix times the segment v (its padding already zero, so the
+// matrix's, never written, multiplies zeros: selected away too, in case it holds a NaN).
+float row_times(samplerBuffer m, int row4, const vec4 v[CHUNKS]) {
+  float s = 0.0;
+  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) {
+    const bvec4 live = lessThan(uvec4(4u * t) + uvec4(0u, 1u, 2u, 3u), uvec4(N));
+    s += dot(mix(vec4(0), texelFetch(m, row4 + int(t)), live), v[t]);
+  }
+  return s;
+}
+
+// Patch k's rows of z = M^-1 r (the bones' part of z_c already in bv[BZ]): its segment of r
+// fetched once for the N rows of Minv_kk. Adds r.z and r.r over the rows to the partial sums;
+// `first` also starts p = z.
+void precondition_patch(uint k, bool first, inout float rz_part, inout float rr_part) {
+  vec4 rk[CHUNKS];
+  load_segment(int((R + k * NP) / 4u), rk);
+  [[unroll]] for (uint l = 0; l < N; ++l) {
+    const uint i = k * NP + l;
+    const float z = row_times(minv4, int((k * BS + l * NP) / 4u), rk) - (BONES ? w_times_zc(k * N + l) : 0.0);
+    const float r = rk[l / 4u][l % 4u];
+    cg_store(Z + i, z);
+    if (first) cg_store(PV + i, z);
+    rz_part += r * z;
+    rr_part += r * r;
+  }
+}
 
 void main() {
   if (st.done != 0u || bones_active() != BONES) return;
   const uint lid = gl_LocalInvocationIndex;
   const bool bones = BONES;  // a constant: the branches on it are compiled in or out
-  for (uint row = lid; row < KN; row += LANES) {
-    const uint i = (row / N) * NP + row % N;
-    cg_store(X + i, 0.0);
-    cg_store(R + i, -gradient[row]);
-  }
+  for (uint k = lid; k < K; k += LANES)
+    [[unroll]] for (uint l = 0; l < N; ++l) {
+      cg_store(X + k * NP + l, 0.0);
+      cg_store(R + k * NP + l, -gradient[k * N + l]);
+    }
   sync();
   if (bones) {
     setup_bones();
     precondition_bones();
   }
   float rz_part = 0.0, rr_part = 0.0;
-  for (uint row = lid; row < KN; row += LANES) {
-    const uint k = row / N, l = row % N, i = k * NP + l;
-    const float z = precondition(k, l) - (bones ? w_times_zc(row) : 0.0), r = cg_load(R + i);
-    cg_store(Z + i, z);
-    cg_store(PV + i, z);
-    rz_part += r * z;
-    rr_part += r * r;
-  }
+  for (uint k = lid; k < K; k += LANES) precondition_patch(k, true, rz_part, rr_part);
   if (bones) {
     rz_part += bone_dot(BR, BZ);
     rr_part += bone_dot(BR, BR);
@@ -209,18 +232,26 @@ void main() {
   // m = -2 g.dx - dx.H dx = b.x + dx.D dx >= b.x when (H + D) dx = b (accept.comp).
   float bx = 0.0;
   while (it < sp.max_pcg && rr > stop) {
-    // q = (H + D) p, block rows (and the border's columns)
+    // q = (H + D) p, a block row per invocation (and the border's columns): each block's
+    // segment of p is fetched once for its N rows, which on lavapipe's gathers is about half
+    // the fetches of a row per invocation.
     float pq_part = 0.0;
-    for (uint row = lid; row < KN; row += LANES) {
-      const uint k = row / N, l = row % N, i = k * NP + l;
-      float q = cg_load(DAMP + i) * cg_load(PV + i);
+    for (uint k = lid; k < K; k += LANES) {
+      float qk[NP];
+      [[unroll]] for (uint l = 0; l < NP; ++l) qk[l] = 0.0;
       for (uint b = block_row(k); b < block_row(k + 1u); ++b) {
         const uvec2 cb = block_col(b);
-        q += row_times_segment(blocks4, int((cb.y * BS + l * NP) / 4u), int((PV + cb.x * NP) / 4u));
+        vec4 pj[CHUNKS];
+        load_segment(int((PV + cb.x * NP) / 4u), pj);
+        [[unroll]] for (uint l = 0; l < N; ++l) qk[l] += row_times(blocks4, int((cb.y * BS + l * NP) / 4u), pj);
       }
-      if (bones) q += border_times_pc(row);
-      cg_store(QV + i, q);
-      pq_part += cg_load(PV + i) * q;
+      [[unroll]] for (uint l = 0; l < N; ++l) {
+        const uint i = k * NP + l;
+        const float pi = cg_load(PV + i);
+        const float q = qk[l] + cg_load(DAMP + i) * pi + (bones ? border_times_pc(k * N + l) : 0.0);
+        cg_store(QV + i, q);
+        pq_part += pi * q;
+      }
     }
     if (bones) {  // q_c = B^T p_p + (H_c + D_c) p_c
       bone_dots(BW_BORDER, PV, BQ);
@@ -237,11 +268,12 @@ void main() {
     if (!(pq > 0.0)) break;  // uniform: every invocation sums the same values
     const float alpha = rz / pq;  // x += alpha p, r -= alpha q
     bx += alpha * rz;
-    for (uint row = lid; row < KN; row += LANES) {
-      const uint i = (row / N) * NP + row % N;
-      cg_store(X + i, cg_load(X + i) + alpha * cg_load(PV + i));
-      cg_store(R + i, cg_load(R + i) - alpha * cg_load(QV + i));
-    }
+    for (uint k = lid; k < K; k += LANES)
+      [[unroll]] for (uint l = 0; l < N; ++l) {
+        const uint i = k * NP + l;
+        cg_store(X + i, cg_load(X + i) + alpha * cg_load(PV + i));
+        cg_store(R + i, cg_load(R + i) - alpha * cg_load(QV + i));
+      }
     if (bones && lid == 0u)
       for (uint i = 0; i < NB; ++i) {
         bv[BX][i] += alpha * bv[BP][i];
@@ -251,13 +283,7 @@ void main() {
     if (bones) precondition_bones();
     rz_part = 0.0;
     rr_part = 0.0;
-    for (uint row = lid; row < KN; row += LANES) {
-      const uint k = row / N, l = row % N, i = k * NP + l;
-      const float z = precondition(k, l) - (bones ? w_times_zc(row) : 0.0), r = cg_load(R + i);
-      cg_store(Z + i, z);
-      rz_part += r * z;
-      rr_part += r * r;
-    }
+    for (uint k = lid; k < K; k += LANES) precondition_patch(k, false, rz_part, rr_part);
     if (bones) {
       rz_part += bone_dot(BR, BZ);
       rr_part += bone_dot(BR, BR);
@@ -266,10 +292,11 @@ void main() {
     rr = workgroup_sum(rr_part);
     const float beta = rz_next / rz;  // p = z + beta p
     rz = rz_next;
-    for (uint row = lid; row < KN; row += LANES) {
-      const uint i = (row / N) * NP + row % N;
-      cg_store(PV + i, cg_load(Z + i) + beta * cg_load(PV + i));
-    }
+    for (uint k = lid; k < K; k += LANES)
+      [[unroll]] for (uint l = 0; l < N; ++l) {
+        const uint i = k * NP + l;
+        cg_store(PV + i, cg_load(Z + i) + beta * cg_load(PV + i));
+      }
     if (bones && lid == 0u)
       for (uint i = 0; i < NB; ++i) bv[BP][i] = bv[BZ][i] + beta * bv[BP][i];
     sync();

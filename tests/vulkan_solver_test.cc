@@ -157,6 +157,38 @@ TEST_P(VulkanSolverTest, NormalEquationsMatchTheCpuReference) {
   }
 }
 
+// The device's PCG runs the iterations its tolerance asks for, as many as the CPU reference's
+// on the same system, and its answer is that system's: llvmpipe ends every loop of an
+// invocation once they have gone round 65,535 times in all, which with a row per invocation
+// stopped every call after a few tens of iterations, whatever the tolerance (pcg.comp).
+// The paper's 165 patches, so that the system and its loops have the default model's size.
+TEST_P(VulkanSolverTest, ThePcgRunsTheIterationsItsToleranceAsks) {
+  auto m = testing::fixture_model(165);
+  ASSERT_TRUE(m.ok()) << m.error();
+  VulkanSolverOptions vo;
+  vo.lanes = GetParam();
+  auto solver = VulkanSolver::create(context_.get(), *m, vo);
+  ASSERT_TRUE(solver.ok()) << solver.error();
+  VulkanSolverTesting hooks(solver->get());
+  auto sc = make_scenario(*m, "anatomical");
+  ASSERT_TRUE(sc.ok()) << sc.error();
+  ASSERT_TRUE((*solver)->set_params(rest_params(*m)).ok());
+  auto ne = hooks.assemble(sc->bones, sc->constraints);
+  ASSERT_TRUE(ne.ok()) << ne.error();
+  BlockSparseMatrix H = ne->H;
+  for (double tol : {1e-3, 1e-5}) {
+    int used = 0;
+    auto x = hooks.pcg(1e-4, 200, tol, &used);
+    ASSERT_TRUE(x.ok()) << x.error();
+    Eigen::VectorXd expected;
+    const int cpu_used = pcg(H, 1e-4, -ne->g, &expected, 2000, tol);
+    std::printf("tolerance %g: device %d CG iterations, cpu %d; relative difference %.3g\n", tol, used, cpu_used,
+                (*x - expected).norm() / expected.norm());
+    EXPECT_NEAR(used, cpu_used, 2 + 0.05 * cpu_used) << tol;
+    EXPECT_LT((*x - expected).norm(), 1e-3 * expected.norm()) << tol;
+  }
+}
+
 // With the jaw opened 20 degrees (bone targets far from where the model learned them) the
 // device's energy and normal equations are still the CPU reference's.
 TEST_P(VulkanSolverTest, AnatomyMatchesTheCpuWithTheJawTurned) {
