@@ -11,8 +11,10 @@
 // the product's loop over rows and blocks went round ~3,000 times a CG iteration, so every
 // call stopped after about 22 iterations whatever its tolerance, its last iteration's sums cut
 // short. A patch per invocation goes round ~280 times an iteration on the default model: 234
-// iterations, above max_pcg (200). With the bones as unknowns bone_dots' NB sums over the
-// patches add 2 NB K / LANES a CG iteration (~1,300 on the default model: about 40 iterations).
+// iterations, above max_pcg (200). With the bones as unknowns their loops over the NB bones
+// (bone_dots' sums, invocation 0's corner product and triangular solves) spend the rest: the
+// joint solve's PCG stops at 30 iterations on a CPU device (the joint solves take at most about
+// 12 a call); unrolling those loops lifted it but made the joint solves a third slower.
 // Vectors live in the Cg buffer: x, r, z, p, q, damping (K NP each). Every access to them here
 // goes through its storage texel views, H and Minv (written by earlier dispatches) through
 // their uniform texel views: on lavapipe those are gathers, where storage-buffer loads in this

@@ -187,6 +187,37 @@ TEST_P(VulkanSolverTest, ThePcgRunsTheIterationsItsToleranceAsks) {
     EXPECT_NEAR(used, cpu_used, 2 + 0.05 * cpu_used) << tol;
     EXPECT_LT((*x - expected).norm(), 1e-3 * expected.norm()) << tol;
   }
+  // The same with the bones' coefficients as unknowns (the border, the corner, their Schur
+  // complement in the preconditioner), on the CPU's assembly of the same system.
+  const auto params = testing::jittered_params(*m, 11, 0.03, 0.5);
+  ConstraintSet c = testing::released_constraints(*m, 12);
+  const BoneState bones = testing::with_bone_unknowns(*m, &c);
+  const Eigen::VectorXd at = testing::off_c0(c.bones);
+  const OverlapTopology topo = overlap_topology(*m);
+  AlmWorkspace w;
+  AlmAssembly problem(*m, bones, c, topo, &w, 1);
+  problem.anchor_released(params);
+  problem.set_bone_coefficients(at);
+  BlockSparseMatrix Hb = normal_equations_structure(*m, 6 + m->modes);
+  Eigen::VectorXd gb;
+  problem.normal_equations(params, &Hb, &gb);
+  ASSERT_TRUE((*solver)->set_params(params).ok());
+  ASSERT_TRUE(hooks.assemble(bones, c, &at).ok());
+  // mu 1e-8, 20 iterations on the CPU (the row-per-invocation kernel stopped at 9). Not
+  // 1e-9's 50: on a CPU device the joint PCG still stops at 30, its loops over the NB bones
+  // (invocation 0's corner product and triangular solves) spending the budget; unrolling them
+  // lifted that but made the joint solves a third slower, and they take at most about 12 a call.
+  for (double tol : {1e-6}) {
+    int used = 0;
+    auto x = hooks.pcg(1e-8, 200, tol, &used);
+    ASSERT_TRUE(x.ok()) << x.error();
+    Eigen::VectorXd expected;
+    const int cpu_used = pcg(Hb, 1e-8, -gb, &expected, 2000, tol);
+    std::printf("bones, tolerance %g: device %d CG iterations, cpu %d; relative difference %.3g\n", tol, used,
+                cpu_used, (*x - expected).norm() / expected.norm());
+    EXPECT_NEAR(used, cpu_used, 2 + 0.05 * cpu_used) << tol;
+    EXPECT_LT((*x - expected).norm(), 1e-2 * expected.norm()) << tol;
+  }
 }
 
 // With the jaw opened 20 degrees (bone targets far from where the model learned them) the
