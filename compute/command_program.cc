@@ -137,10 +137,11 @@ Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps, bool bones
   dispatch(c, kBlend, 0, steps ? 0 : vertex_groups_, steps ? kFinalArgs : 0, ts);
   dispatch(c, kNormals, 0, steps ? 0 : vertex_groups_, steps ? kFinalArgs : 0, ts);
   host_read_barrier(c);
+  if (auto st = end_commands(c); !st) return st;
   if (recording_dispatches_ != ch->dispatches)
     return fail("vulkan solver: a chunk recorded " + std::to_string(recording_dispatches_) + " dispatches, not " +
                 std::to_string(ch->dispatches));
-  return end_commands(c);
+  return Ok{};
 }
 
 Status CommandProgram::record_solve(bool bones) {
