@@ -84,7 +84,7 @@ class CommandProgram {
     VkCommandBuffer cmd = VK_NULL_HANDLE;
     VkQueryPool queries = VK_NULL_HANDLE;
     std::vector<Kernel> timed;  // per dispatch, when profiling
-    int dispatches = 0;         // recorded in it (counted by dispatch())
+    int dispatches = 0;         // in it: step_dispatches' count, which record_chunk checks
   };
   CommandProgram() = default;
   Status replay(int chunk);  // submits it, no wait

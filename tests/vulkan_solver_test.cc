@@ -522,7 +522,8 @@ TEST_P(VulkanSolverTest, FloatRoundingOfTheEnergyDoesNotKeepTheSolveGoing) {
     const double e_min = problem.energy(p);
     auto r = solver_->solve(*model_, sc->bones, sc->constraints, &p, SolveOptions{});
     ASSERT_TRUE(r.ok()) << r.error();
-    std::printf("%s from the minimum: %d GN, %d CG; energy %.9g -> %.9g\n", name, r->gn_iterations, r->pcg_iterations, e_min, problem.energy(p));
+    std::printf("%s from the minimum: %d GN, %d CG; energy %.9g -> %.9g\n", name, r->gn_iterations,
+                r->pcg_iterations, e_min, problem.energy(p));
     EXPECT_LE(r->gn_iterations, 2) << name;
     EXPECT_LT(problem.energy(p) - e_min, 1e-5 * e_min) << name;
   }
@@ -627,7 +628,8 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
 
   // Each kind of solve replays its own command buffers: a step of 12 dispatches with the bones'
   // kernels, of 8 without them (none of their dispatches, not even empty ones), and a solve
-  // without bone unknowns after a joint one still reaches the CPU's energy.
+  // without bone unknowns after a joint one, from the rest parameters, still reaches the CPU's
+  // energy (at `start`, the CPU's solve of the same constraints from the same place).
   auto recorded = [](const CommandProgram::Run& run, int per_step) {
     int n = 0;
     for (int chunk : run.chunks)
@@ -638,16 +640,14 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
   const CommandProgram::Run joint = hooks_->last_run();
   EXPECT_TRUE(joint.bones);
   EXPECT_EQ(joint.dispatches_recorded, recorded(joint, 12));
-  auto p_plain = start, p_plain_cpu = start;
+  auto p_plain = rest_params(m);
   auto r_plain = solver_->solve(m, sc->bones, sc->constraints, &p_plain, {});
   ASSERT_TRUE(r_plain.ok()) << r_plain.error();
   const CommandProgram::Run plain = hooks_->last_run();
   EXPECT_FALSE(plain.bones);
   EXPECT_EQ(plain.dispatches_recorded, recorded(plain, 8));
-  ASSERT_TRUE(cpu.solve(m, sc->bones, sc->constraints, &p_plain_cpu, {}).ok());
   const AlmProblem plain_problem(m, sc->bones, sc->constraints);
-  EXPECT_LT(std::abs(plain_problem.energy(p_plain) - plain_problem.energy(p_plain_cpu)),
-            1e-3 * plain_problem.energy(p_plain_cpu));
+  EXPECT_LT(std::abs(plain_problem.energy(p_plain) - plain_problem.energy(start)), 1e-3 * plain_problem.energy(start));
 }
 
 // Bones that follow the skin are the same on both backends: the drag's own solve and the joint
