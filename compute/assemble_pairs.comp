@@ -18,16 +18,15 @@ void main() {
   if (q >= K + P) return;
   const uint cur = st.cur;
   clear_acc();
-  if (q < K) {
-    const PatchState ps = load_patch(cur, q);
-    add_overlap_block(q, ps, ps, sp.w_overlap);
+  const bool diagonal = q < K;
+  const uvec2 ab = diagonal ? uvec2(q) : pair_info(q - K).xy;
+  const PatchState pa = load_patch(cur, ab.x), pb = load_patch(cur, ab.y);
+  add_overlap_block(q, pa, pb, diagonal ? sp.w_overlap : -sp.w_overlap);
+  if (diagonal) {
     store_block(K + 2u * P + q, kAsIs);
     return;
   }
   const uint p = q - K;
-  const uvec4 info = pair_info(p);
-  const PatchState pa = load_patch(cur, info.x), pb = load_patch(cur, info.y);
-  add_overlap_block(q, pa, pb, -sp.w_overlap);
-  store_block(K + 2u * p, kAsIs);          // (a, b)
+  store_block(K + 2u * p, kAsIs);             // (a, b)
   store_block(K + 2u * p + 1u, kTransposed);  // (b, a) = (a, b)^T
 }

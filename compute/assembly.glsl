@@ -29,10 +29,16 @@ vec3 anatomy_jacobian(uint j, uint slot, uint e, PatchState ps, vec3 x, out floa
   return r;
 }
 
+// The loops below have constant bounds and test the triangle inside: Mesa's NIR unrolls a
+// loop nest only from its innermost loop out, so an inner loop starting at the outer index
+// (k = j) stays a loop, and acc and Q, indexed by it, go to scratch memory as arrays, each
+// access a loop over the SIMD lanes on lavapipe (docs/performance.md#triangular-loops).
+
 // H += s Q^T Q, g += Q^T r (upper triangle of H).
 void add_isotropic(float s, vec3 r) {
   [[unroll]] for (uint j = 0; j < N; ++j) {
-    [[unroll]] for (uint k = j; k < N; ++k) acc[j * N + k] += s * dot(Q[j], Q[k]);
+    [[unroll]] for (uint k = 0; k < N; ++k)
+      if (k >= j) acc[j * N + k] += s * dot(Q[j], Q[k]);
     acc[NN + j] += dot(Q[j], r);
   }
 }
@@ -41,7 +47,8 @@ void add_isotropic(float s, vec3 r) {
 void add_weighted(mat3 W, vec3 r) {
   [[unroll]] for (uint k = 0; k < N; ++k) {
     const vec3 wq = W * Q[k];
-    [[unroll]] for (uint j = 0; j <= k; ++j) acc[j * N + k] += dot(Q[j], wq);
+    [[unroll]] for (uint j = 0; j < N; ++j)
+      if (j <= k) acc[j * N + k] += dot(Q[j], wq);
   }
   [[unroll]] for (uint j = 0; j < N; ++j) acc[NN + j] += dot(Q[j], r);
 }
@@ -104,9 +111,9 @@ void add_overlap_block(uint rec, PatchState a, PatchState b, float scale) {
   const uint base = rec * MS4, GA = base + 3u * L * L, GB = GA + L;
   const mat3 RaT = transpose(a.R);
   mat3 S = mat3(0);
-  for (uint i = 0; i < L; ++i) {
+  [[unroll]] for (uint i = 0; i < L; ++i) {
     const float bi = i == 0u ? 1.0 : b.alpha[i - 1u];
-    for (uint j = 0; j < L; ++j) {
+    [[unroll]] for (uint j = 0; j < L; ++j) {
       const float aj = j == 0u ? 1.0 : a.alpha[j - 1u];
       const uint x = base + 3u * (i * L + j);
       // X from its rows; GLSL's mat3(v0, v1, v2) takes columns, so transpose.

@@ -37,7 +37,7 @@ const bool BONES = BONES_ON != 0u;
 
 layout(binding = kTexelMinv) uniform samplerBuffer minv4;       // the shape of H's blocks
 layout(r32f, binding = kImageCg) coherent uniform imageBuffer cg_t;
-layout(rgba32f, binding = kImageCg4) coherent readonly uniform imageBuffer cg4;  // cg as vec4s
+layout(rgba32f, binding = kImageCg4) coherent uniform imageBuffer cg4;  // cg as vec4s
 
 // Vector v's entry for row (k, l) is at v + k NP + l: each patch's segment starts on a vec4.
 const uint X = 0u, R = KNP, Z = 2u * KNP, PV = 3u * KNP, QV = 4u * KNP, DAMP = 5u * KNP;
@@ -175,6 +175,12 @@ void load_segment(int seg4, out vec4 v[CHUNKS]) {
     v[t] = mix(vec4(0), imageLoad(cg4, seg4 + int(t)), live);
   }
 }
+// v into the segment at `seg4` (its padding zero). The vectors' updates go a vec4 at a time:
+// a row at a time they were three times the image operations of the product's fetches.
+void store_segment(int seg4, const vec4 v[CHUNKS]) {
+  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) imageStore(cg4, seg4 + int(t), v[t]);
+}
+int segment(uint vec, uint k) { return int((vec + k * NP) / 4u); }
 // Row `row4` of an NP-strided matrix times the segment v (its padding already zero, so the
 // matrix's, never written, multiplies zeros: selected away too, in case it holds a NaN).
 float row_times(samplerBuffer m, int row4, const vec4 v[CHUNKS]) {
@@ -190,17 +196,18 @@ float row_times(samplerBuffer m, int row4, const vec4 v[CHUNKS]) {
 // fetched once for the N rows of Minv_kk. Adds r.z and r.r over the rows to the partial sums;
 // `first` also starts p = z.
 void precondition_patch(uint k, bool first, inout float rz_part, inout float rr_part) {
-  vec4 rk[CHUNKS];
-  load_segment(int((R + k * NP) / 4u), rk);
+  vec4 rk[CHUNKS], zk[CHUNKS];
+  load_segment(segment(R, k), rk);
+  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) zk[t] = vec4(0);
   [[unroll]] for (uint l = 0; l < N; ++l) {
-    const uint i = k * NP + l;
     const float z = row_times(minv4, int((k * BS + l * NP) / 4u), rk) - (BONES ? w_times_zc(k * N + l) : 0.0);
     const float r = rk[l / 4u][l % 4u];
-    cg_store(Z + i, z);
-    if (first) cg_store(PV + i, z);
+    zk[l / 4u][l % 4u] = z;
     rz_part += r * z;
     rr_part += r * r;
   }
+  store_segment(segment(Z, k), zk);
+  if (first) store_segment(segment(PV, k), zk);
 }
 
 void main() {
@@ -239,21 +246,21 @@ void main() {
     // the fetches of a row per invocation.
     float pq_part = 0.0;
     for (uint k = lid; k < K; k += LANES) {
-      float qk[NP];
-      [[unroll]] for (uint l = 0; l < NP; ++l) qk[l] = 0.0;
+      vec4 qk[CHUNKS], pk[CHUNKS], dk[CHUNKS];
+      load_segment(segment(PV, k), pk);
+      load_segment(segment(DAMP, k), dk);
+      [[unroll]] for (uint t = 0; t < CHUNKS; ++t) qk[t] = dk[t] * pk[t];
       for (uint b = block_row(k); b < block_row(k + 1u); ++b) {
         const uvec2 cb = block_col(b);
         vec4 pj[CHUNKS];
-        load_segment(int((PV + cb.x * NP) / 4u), pj);
-        [[unroll]] for (uint l = 0; l < N; ++l) qk[l] += row_times(blocks4, int((cb.y * BS + l * NP) / 4u), pj);
+        load_segment(segment(PV, cb.x), pj);
+        [[unroll]] for (uint l = 0; l < N; ++l)
+          qk[l / 4u][l % 4u] += row_times(blocks4, int((cb.y * BS + l * NP) / 4u), pj);
       }
-      [[unroll]] for (uint l = 0; l < N; ++l) {
-        const uint i = k * NP + l;
-        const float pi = cg_load(PV + i);
-        const float q = qk[l] + cg_load(DAMP + i) * pi + (bones ? border_times_pc(k * N + l) : 0.0);
-        cg_store(QV + i, q);
-        pq_part += pi * q;
-      }
+      if (bones)
+        [[unroll]] for (uint l = 0; l < N; ++l) qk[l / 4u][l % 4u] += border_times_pc(k * N + l);
+      store_segment(segment(QV, k), qk);
+      [[unroll]] for (uint t = 0; t < CHUNKS; ++t) pq_part += dot(pk[t], qk[t]);
     }
     if (bones) {  // q_c = B^T p_p + (H_c + D_c) p_c
       bone_dots(BW_BORDER, PV, BQ);
@@ -270,12 +277,19 @@ void main() {
     if (!(pq > 0.0)) break;  // uniform: every invocation sums the same values
     const float alpha = rz / pq;  // x += alpha p, r -= alpha q
     bx += alpha * rz;
-    for (uint k = lid; k < K; k += LANES)
-      [[unroll]] for (uint l = 0; l < N; ++l) {
-        const uint i = k * NP + l;
-        cg_store(X + i, cg_load(X + i) + alpha * cg_load(PV + i));
-        cg_store(R + i, cg_load(R + i) - alpha * cg_load(QV + i));
+    for (uint k = lid; k < K; k += LANES) {
+      vec4 xk[CHUNKS], rk[CHUNKS], pk[CHUNKS], qk[CHUNKS];
+      load_segment(segment(X, k), xk);
+      load_segment(segment(R, k), rk);
+      load_segment(segment(PV, k), pk);
+      load_segment(segment(QV, k), qk);
+      [[unroll]] for (uint t = 0; t < CHUNKS; ++t) {
+        xk[t] += alpha * pk[t];
+        rk[t] -= alpha * qk[t];
       }
+      store_segment(segment(X, k), xk);
+      store_segment(segment(R, k), rk);
+    }
     if (bones && lid == 0u)
       for (uint i = 0; i < NB; ++i) {
         bv[BX][i] += alpha * bv[BP][i];
@@ -294,11 +308,13 @@ void main() {
     rr = workgroup_sum(rr_part);
     const float beta = rz_next / rz;  // p = z + beta p
     rz = rz_next;
-    for (uint k = lid; k < K; k += LANES)
-      [[unroll]] for (uint l = 0; l < N; ++l) {
-        const uint i = k * NP + l;
-        cg_store(PV + i, cg_load(Z + i) + beta * cg_load(PV + i));
-      }
+    for (uint k = lid; k < K; k += LANES) {
+      vec4 zk[CHUNKS], pk[CHUNKS];
+      load_segment(segment(Z, k), zk);
+      load_segment(segment(PV, k), pk);
+      [[unroll]] for (uint t = 0; t < CHUNKS; ++t) pk[t] = zk[t] + beta * pk[t];
+      store_segment(segment(PV, k), pk);
+    }
     if (bones && lid == 0u)
       for (uint i = 0; i < NB; ++i) bv[BP][i] = bv[BZ][i] + beta * bv[BP][i];
     sync();
