@@ -86,7 +86,7 @@ void store_block(uint dst, uint how) {
         const bool swap = how == kTransposed || (how == kFromUpper && c < r);
         row[i] = c < N ? (swap ? acc[c * N + r] : acc[r * N + c]) : 0.0;
       }
-      imageStore(blocks_out, int((dst * BS + r * NP) / 4u + t), row);
+      imageStore(blocks_rw, int((dst * BS + r * NP) / 4u + t), row);
     }
 }
 

@@ -69,8 +69,10 @@ layout(binding = kTexelSampleTarget) uniform samplerBuffer sample_target_t; // [
 layout(std430, binding = kBindingInvVariance) readonly buffer InvVariance { float inv_variance[]; };  // K * M
 layout(std430, binding = kBindingParams) buffer Params { float params[]; };  // 2 slots * K * PS, then 2 slots * NB
 // H: (K + 2P) blocks, N x N, rows NP apart (0..K-1 diagonal, K + 2p and K + 2p + 1 pair p's),
-// then K spare ones (assemble_pairs.comp); written and read as vec4 rows.
-layout(rgba32f, binding = kImageBlocks) writeonly uniform imageBuffer blocks_out;
+// then K spare ones (assemble_pairs.comp); written and read as vec4 rows: the assembly writes
+// them and the PCG's product reads them through the storage view (llvmpipe inlines an image
+// load, where a texel fetch is a call to a sampling function), the rest through the texel view.
+layout(rgba32f, binding = kImageBlocks) uniform imageBuffer blocks_rw;
 layout(binding = kTexelBlocks) uniform samplerBuffer blocks4;
 layout(std430, binding = kBindingGradient) buffer Gradient { float gradient[]; };  // K * N: J^T r
 layout(std430, binding = kBindingCg) coherent buffer Cg { float cg[]; };   // x, r, z, p, q, damping: 6 * K * NP; the bones' step: NB

@@ -16,8 +16,8 @@
 // joint solve's PCG stops at 30 iterations on a CPU device (the joint solves take at most about
 // 12 a call); unrolling those loops lifted it but made the joint solves a third slower.
 // Vectors live in the Cg buffer: x, r, z, p, q, damping (K NP each). Every access to them here
-// goes through its storage texel views, H and Minv (written by earlier dispatches) through
-// their uniform texel views: on lavapipe those are gathers, where storage-buffer loads in this
+// goes through its storage texel views, H through its storage view and Minv through its
+// uniform texel view (both written by earlier dispatches): on lavapipe those are gathers, where storage-buffer loads in this
 // loop would each be a branchy loop over the lanes (shader_interface.h). A row of a block and
 // a patch's segment of p are NP / 4 vec4 fetches.
 // With the bones as unknowns (docs/design.md#bone-inference) the vectors gain NB bone rows,
@@ -192,6 +192,17 @@ float row_times(samplerBuffer m, int row4, const vec4 v[CHUNKS]) {
   return s;
 }
 
+// The same for a row of H, through its storage view (an inlined gather on llvmpipe, not a
+// call: a CG iteration 0.071 -> 0.067 ms on the default model).
+float block_row_times(int row4, const vec4 v[CHUNKS]) {
+  float s = 0.0;
+  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) {
+    const bvec4 live = lessThan(uvec4(4u * t) + uvec4(0u, 1u, 2u, 3u), uvec4(N));
+    s += dot(mix(vec4(0), imageLoad(blocks_rw, row4 + int(t)), live), v[t]);
+  }
+  return s;
+}
+
 // Patch k's rows of z = M^-1 r (the bones' part of z_c already in bv[BZ]): its segment of r
 // fetched once for the N rows of Minv_kk. Adds r.z and r.r over the rows to the partial sums;
 // `first` also starts p = z.
@@ -255,7 +266,7 @@ void main() {
         vec4 pj[CHUNKS];
         load_segment(segment(PV, cb.x), pj);
         [[unroll]] for (uint l = 0; l < N; ++l)
-          qk[l / 4u][l % 4u] += row_times(blocks4, int((cb.y * BS + l * NP) / 4u), pj);
+          qk[l / 4u][l % 4u] += block_row_times(int((cb.y * BS + l * NP) / 4u), pj);
       }
       if (bones)
         [[unroll]] for (uint l = 0; l < N; ++l) qk[l / 4u][l % 4u] += border_times_pc(k * N + l);

@@ -130,7 +130,7 @@ FS_CONST(kTexelVertexMean, 48u);    // uniform, RGBA32F: vertex_mean, read (by a
 FS_CONST(kTexelMoments, 49u);       // uniform, RGBA32F: the overlap moments
 FS_CONST(kImageCg4, 50u);           // storage, RGBA32F: cg, read as vec4s (by the PCG)
 FS_CONST(kTexelParams, 51u);        // uniform, R32F: params, read (by assemble_pairs)
-FS_CONST(kImageBlocks, 52u);        // storage, RGBA32F: blocks, written (by assemble_pairs)
+FS_CONST(kImageBlocks, 52u);        // storage, RGBA32F: blocks, written (by the assembly) and read by the PCG
 FS_CONST(kTexelPairInfo, 53u);      // uniform, RGBA32UI
 FS_CONST(kTexelBones, 54u);         // uniform, R32F: bones, read
 FS_CONST(kTexelBones4, 55u);        // uniform, RGBA32F: bones, read as vec4s
