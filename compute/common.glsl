@@ -98,6 +98,10 @@ layout(binding = kTexelParams) uniform samplerBuffer params_t;           // para
 layout(std430, binding = kBindingBones) buffer Bones { float bones[]; };  // the layout above
 layout(binding = kTexelBones) uniform samplerBuffer bones_t;             // the same, read
 layout(binding = kTexelBones4) uniform samplerBuffer bones4_t;           // the same, read as vec4s
+layout(binding = kTexelVertexTriOffset) uniform usamplerBuffer vertex_tri_offset_t;  // V + 1
+layout(binding = kTexelVertexTri) uniform usamplerBuffer vertex_tri_t;
+layout(binding = kTexelTriangles) uniform usamplerBuffer triangles_t;
+layout(binding = kTexelFace) uniform samplerBuffer face_t;  // the face as vec4s: [2v] position, [2v + 1] normal
 
 // Reads through the texel views (shader_interface.h: gathers on lavapipe).
 vec4 entry_mean(uint e) { return texelFetch(entry_mean_t, int(e)); }

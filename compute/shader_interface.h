@@ -134,7 +134,11 @@ FS_CONST(kImageBlocks, 52u);        // storage, RGBA32F: blocks, written (by the
 FS_CONST(kTexelPairInfo, 53u);      // uniform, RGBA32UI
 FS_CONST(kTexelBones, 54u);         // uniform, R32F: bones, read
 FS_CONST(kTexelBones4, 55u);        // uniform, RGBA32F: bones, read as vec4s
-FS_CONST(kDescriptorCount, 56u);
+FS_CONST(kTexelVertexTriOffset, 56u);  // uniform, R32UI (by normals)
+FS_CONST(kTexelVertexTri, 57u);        // uniform, R32UI (by normals)
+FS_CONST(kTexelTriangles, 58u);        // uniform, RGBA32UI (by normals)
+FS_CONST(kTexelFace, 59u);             // uniform, RGBA32F: face, read (its positions, by normals)
+FS_CONST(kDescriptorCount, 60u);
 
 // What the host writes per solve (128 bytes): the energy weights, the stopping rules and the
 // Levenberg schedule (docs/design.md#levenberg): mu starts at lm_initial_mu; an accepted step

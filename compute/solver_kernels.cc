@@ -101,6 +101,10 @@ const std::vector<TexelView>& texel_views() {
       {kTexelPairInfo, kBindingPairInfo, VK_FORMAT_R32G32B32A32_UINT, false},
       {kTexelBones, kBindingBones, VK_FORMAT_R32_SFLOAT, false},
       {kTexelBones4, kBindingBones, VK_FORMAT_R32G32B32A32_SFLOAT, false},
+      {kTexelVertexTriOffset, kBindingVertexTriOffset, VK_FORMAT_R32_UINT, false},
+      {kTexelVertexTri, kBindingVertexTri, VK_FORMAT_R32_UINT, false},
+      {kTexelTriangles, kBindingTriangles, VK_FORMAT_R32G32B32A32_UINT, false},
+      {kTexelFace, kBindingFace, VK_FORMAT_R32G32B32A32_SFLOAT, false},
   };
   return views;
 }

@@ -15,15 +15,21 @@ void main() {
     const uint v = min(gl_WorkGroupID.x * kVertexGroup + t, V - 1u);
     const bool valid = gl_WorkGroupID.x * kVertexGroup + t < V;
     const uint o0 = owner_offset(v), o1 = owner_offset(v + 1u);
-    vec3 mean = vec3(0);
-    for (uint o = o0; o < o1; ++o) mean += load_x(slot, owner_entry(o));
+    // One pass over the owners, shifted by the first one's prediction x0 so that the sum of
+    // squares does not cancel in float32: with d_i = x_i - x0,
+    //   mean = x0 + sum d_i / c,  sum |x_i - mean|^2 = sum |d_i|^2 - |sum d_i|^2 / c.
+    // (Two passes, the mean first, fetched every prediction twice.)
     const float c = float(o1 - o0);
-    mean /= max(c, 1.0);
-    float s = 0.0;
-    for (uint o = o0; o < o1; ++o) {
-      const vec3 d = load_x(slot, owner_entry(o)) - mean;
-      s += dot(d, d);
+    const vec3 x0 = o1 > o0 ? load_x(slot, owner_entry(o0)) : vec3(0);
+    vec3 sd = vec3(0);
+    float sdd = 0.0;
+    for (uint o = o0 + 1u; o < o1; ++o) {
+      const vec3 d = load_x(slot, owner_entry(o)) - x0;
+      sd += d;
+      sdd += dot(d, d);
     }
+    const vec3 mean = x0 + sd / max(c, 1.0);
+    const float s = max(sdd - dot(sd, sd) / max(c, 1.0), 0.0);
     if (valid) vertex_mean[slot * V + v] = vec4(mean, c);
     en += valid ? sp.w_overlap * c * s : 0.0;
   }
