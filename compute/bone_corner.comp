@@ -19,16 +19,18 @@ void main() {
       const int row = int(BW_ROWS4 + j * ROW4 + N);
       h += dot(texelFetch(bones4_t, row + int(i)).xyz, texelFetch(bones4_t, row + int(i2)).xyz);
     }
-    float p = 0.0;
-    for (uint k = 0; k < K; ++k) {
-      if (patch_info[k].w == 0u) continue;  // no samples: no border
-      for (uint l = 0; l < N; ++l) {
-        const uint r = (k * N + l) * NB;
-        p += bone_float(BW_BORDER + r + i) * bone_float(BW_W + r + i2);
-      }
-    }
     bones[BW_HC + i * NB + i2] = h;
-    bones[BW_SCHUR + i * NB + i2] = p;
+  }
+  // Row i of B^T W four columns an invocation, W's rows read as vec4s (rows NBP apart): half
+  // the fetches of a column an invocation, each of them a call on llvmpipe. The patches
+  // without samples have zero rows in B, summed all the same (a test of them would be a load
+  // per patch inside the loop).
+  for (uint c = lid; c < NBP / 4u && 4u * c <= i; c += LANES) {
+    vec4 p = vec4(0);
+    for (uint r = 0; r < KN; ++r)
+      p += bone_float(BW_BORDER + r * NBP + i) * texelFetch(bones4_t, int((BW_W + r * NBP) / 4u + c));
+    [[unroll]] for (uint q = 0; q < 4u; ++q)
+      if (4u * c + q <= i) bones[BW_SCHUR + i * NB + 4u * c + q] = p[q];
   }
   float g = 0.0;
   for (uint j = lid; j < S; j += LANES) {

@@ -43,10 +43,13 @@ const uint VERTEX_GROUPS = (V + kVertexGroup - 1u) / kVertexGroup;  // workgroup
 // then per device sample j and coefficient i the vec4s Pb_j[:, i] and Pn_j[:, i] (w 0).
 const uint BI_PRIOR = 1u, BI_K0 = 2u, BI_C0 = 4u, BI_GA = 4u + NB, BI_HA = 4u + 2u * NB;
 const uint BI_JAC4 = (4u + 2u * NB + NB * NB + 3u) / 4u;
-// What the kernels write: the border B (K N x NB, row (k, l) at (k N + l) NB), W = D^-1 B
-// (the same shape), the corner H_c (NB x NB, undamped), the Schur part B^T W (NB x NB), g_c
-// (NB), then per sample its rows scaled by sqrt(w): Q (N vec4s), J_c (NB), r (1).
-const uint BW_BORDER = 4u * (BI_JAC4 + 2u * S * NB), BW_W = BW_BORDER + KN * NB, BW_HC = BW_W + KN * NB;
+// What the kernels write: the border B (K N x NB, row (k, l) at (k N + l) NBP, the padding
+// zero), W = D^-1 B (the same shape), the corner H_c (NB x NB, undamped), the Schur part B^T W
+// (NB x NB), g_c (NB), then per sample its rows scaled by sqrt(w): Q (N vec4s), J_c (NB), r (1).
+// B's and W's rows are NBP = NB rounded up to 4 floats apart, so that the PCG reads them as
+// vec4s: a scalar texel fetch is a call on llvmpipe, and the joint PCG's time was in them.
+const uint NBP = (NB + 3u) / 4u * 4u;
+const uint BW_BORDER = 4u * (BI_JAC4 + 2u * S * NB), BW_W = BW_BORDER + KN * NBP, BW_HC = BW_W + KN * NBP;
 const uint BW_SCHUR = BW_HC + NB * NB, BW_GC = BW_SCHUR + NB * NB;
 const uint BW_ROWS4 = (BW_GC + NB + 3u) / 4u, ROW4 = N + NB + 1u;
 // The PCG's step in the bones (NB floats) after its six vectors in Cg.

@@ -12,9 +12,10 @@
 // call stopped after about 22 iterations whatever its tolerance, its last iteration's sums cut
 // short. A patch per invocation goes round ~280 times an iteration on the default model: 234
 // iterations, above max_pcg (200). With the bones as unknowns their loops over the NB bones
-// (bone_dots' sums, invocation 0's corner product and triangular solves) spend the rest: the
-// joint solve's PCG stops at 30 iterations on a CPU device (the joint solves take at most about
-// 12 a call); unrolling those loops lifted it but made the joint solves a third slower.
+// (bone_dots' sums, four columns a round; the corner product, a row per invocation; invocation
+// 0's triangular solves) spend the rest: a joint PCG call stops after about 31 iterations on a
+// CPU device (20 before bone_dots went four columns at a time; the joint solves take at most
+// about 12 a call); unrolling those loops lifted it but made the joint solves a third slower.
 // Vectors live in the Cg buffer: x, r, z, p, q, damping (K NP each). Every access to them here
 // goes through its storage texel views, H through its storage view and Minv through its
 // uniform texel view (both written by earlier dispatches): on lavapipe those are gathers, where storage-buffer loads in this
@@ -112,16 +113,28 @@ void setup_bones() {
   barrier();
 }
 
+// Four of the bones' entries from `slot` from i4 on, those past NB zero (never written).
+vec4 bv4(uint slot, uint i4) {
+  const bvec4 live = lessThan(uvec4(i4) + uvec4(0u, 1u, 2u, 3u), uvec4(NB));
+  return mix(vec4(0), vec4(bv[slot][min(i4, NB - 1u)], bv[slot][min(i4 + 1u, NB - 1u)],
+                           bv[slot][min(i4 + 2u, NB - 1u)], bv[slot][min(i4 + 3u, NB - 1u)]), live);
+}
+
 // out[i] = sum over the patch rows of M[row][i] v[row] for i < NB, M at `base` in the bones
-// buffer (the border or W), v at `vec` in Cg.
+// buffer (the border or W, rows NBP apart), v at `vec` in Cg: four columns at a time, a vec4
+// fetch of each row's (a quarter of the fetches and of the loops' rounds, against
+// llvmpipe's loop budget, of a column at a time).
 void bone_dots(uint base, uint vec, uint out_slot) {
   const uint lid = gl_LocalInvocationIndex;
-  for (uint i = 0; i < NB; ++i) {
-    float part = 0.0;
+  for (uint c = 0; c < NBP / 4u; ++c) {
+    vec4 part = vec4(0);
     for (uint k = lid; k < K; k += LANES)
-      [[unroll]] for (uint l = 0; l < N; ++l) part += bone_float(base + (k * N + l) * NB + i) * cg_load(vec + k * NP + l);
-    const float s = workgroup_sum(part);
-    if (lid == 0u) bv[out_slot][i] = s;
+      [[unroll]] for (uint l = 0; l < N; ++l)
+        part += texelFetch(bones4_t, int((base + (k * N + l) * NBP) / 4u + c)) * cg_load(vec + k * NP + l);
+    const vec4 s = vec4(workgroup_sum(part.x), workgroup_sum(part.y), workgroup_sum(part.z), workgroup_sum(part.w));
+    if (lid == 0u)
+      [[unroll]] for (uint q = 0; q < 4u; ++q)
+        if (4u * c + q < NB) bv[out_slot][4u * c + q] = s[q];
   }
   memoryBarrierShared();
   barrier();
@@ -152,12 +165,14 @@ void precondition_bones() {
 float w_times_zc(uint row) {
   float s = 0.0;
   if (schur != 0u)
-    [[unroll]] for (uint i = 0; i < NB; ++i) s += bone_float(BW_W + row * NB + i) * bv[BZ][i];
+    [[unroll]] for (uint c = 0; c < NBP / 4u; ++c)
+      s += dot(texelFetch(bones4_t, int((BW_W + row * NBP) / 4u + c)), bv4(BZ, 4u * c));
   return s;
 }
 float border_times_pc(uint row) {
   float s = 0.0;
-  [[unroll]] for (uint i = 0; i < NB; ++i) s += bone_float(BW_BORDER + row * NB + i) * bv[BP][i];
+  [[unroll]] for (uint c = 0; c < NBP / 4u; ++c)
+    s += dot(texelFetch(bones4_t, int((BW_BORDER + row * NBP) / 4u + c)), bv4(BP, 4u * c));
   return s;
 }
 // Invocation 0's share of a dot product over the bones' rows.
@@ -275,12 +290,11 @@ void main() {
     }
     if (bones) {  // q_c = B^T p_p + (H_c + D_c) p_c
       bone_dots(BW_BORDER, PV, BQ);
-      if (lid == 0u)
-        for (uint i = 0; i < NB; ++i) {
-          float h = 0.0;
-          for (uint i2 = 0; i2 < NB; ++i2) h += hd_at(i, i2) * bv[BP][i2];
-          bv[BQ][i] += h;
-        }
+      for (uint i = lid; i < NB; i += LANES) {  // a row each: NB / LANES rounds of the loop budget, not NB
+        float h = 0.0;
+        for (uint i2 = 0; i2 < NB; ++i2) h += hd_at(i, i2) * bv[BP][i2];
+        bv[BQ][i] += h;
+      }
       sync();
       pq_part += bone_dot(BP, BQ);
     }
