@@ -12,10 +12,11 @@
 // call stopped after about 22 iterations whatever its tolerance, its last iteration's sums cut
 // short. A patch per invocation goes round ~280 times an iteration on the default model: 234
 // iterations, above max_pcg (200). With the bones as unknowns their loops over the NB bones
-// (bone_dots' sums, four columns a round; the corner product, a row per invocation; invocation
-// 0's triangular solves) spend the rest: a joint PCG call stops after about 31 iterations on a
-// CPU device (20 before bone_dots went four columns at a time; the joint solves take at most
-// about 12 a call); unrolling those loops lifted it but made the joint solves a third slower.
+// (bone_dots' sums, four columns a round; the corner product and the preconditioner's two
+// triangular products, a row per invocation) spend the rest: a joint PCG call stops after about
+// 58 iterations on a CPU device (20 with a column a round and invocation 0's substitutions; the
+// joint solves take at most about 12 a call). Unrolling those loops instead lifted it too, but
+// made the joint solves a third slower.
 // Vectors live in the Cg buffer: x, r, z, p, q, damping (K NP each). Every access to them here
 // goes through its storage texel views, H through its storage view and Minv through its
 // uniform texel view (both written by earlier dispatches): on lavapipe those are gathers, where storage-buffer loads in this
@@ -61,7 +62,7 @@ void sync() {
 const uint BX = 0u, BR = 1u, BZ = 2u, BP = 3u, BQ = 4u, BT = 5u;
 const uint TRI = kMaxBones * (kMaxBones + 1u) / 2u;
 shared float bv[6][kMaxBones];
-shared float hd[TRI], lf[TRI];
+shared float hd[TRI], lf[TRI], li[TRI];  // li: L^-1, lower, packed as lf
 shared uint schur;  // 1: lf factors S, 0: H_c + D_c
 uint tri(uint i, uint i2) { return i * (i + 1u) / 2u + i2; }
 float hd_at(uint i, uint i2) { return i >= i2 ? hd[tri(i, i2)] : hd[tri(i2, i)]; }
@@ -111,6 +112,20 @@ void setup_bones() {
   }
   memoryBarrierShared();
   barrier();
+  // li = L^-1, a column per invocation (columns are independent): li_jj = 1 / l_jj,
+  // li_ij = -(sum_{p = j}^{i - 1} l_ip li_pj) / l_ii for i > j. Made once per call, so that each
+  // preconditioning is two triangular products spread over the invocations instead of two
+  // substitutions in invocation 0 (which spent most of its share of llvmpipe's loop budget).
+  for (uint j = lid; j < NB; j += LANES) {
+    li[tri(j, j)] = 1.0 / lf[tri(j, j)];
+    for (uint i = j + 1u; i < NB; ++i) {
+      float t = 0.0;
+      for (uint p = j; p < i; ++p) t -= lf[tri(i, p)] * li[tri(p, j)];
+      li[tri(i, j)] = t / lf[tri(i, i)];
+    }
+  }
+  memoryBarrierShared();
+  barrier();
 }
 
 // Four of the bones' entries from `slot` from i4 on, those past NB zero (never written).
@@ -142,19 +157,22 @@ void bone_dots(uint base, uint vec, uint out_slot) {
 
 // The bones' part of z = M^-1 r before the patches' rows: z_c = L^-T L^-1 (r_c - W^T r_p)
 // (W^T r_p left out with the block-Jacobi fallback). Every invocation calls it.
+// A row per invocation: y = L^-1 (r_c - t) into bv[BQ] (free between the product's uses of
+// q_c), then z_c = L^-T y.
 void precondition_bones() {
   if (schur != 0u) bone_dots(BW_W, R, BT);
-  if (gl_LocalInvocationIndex == 0u) {
-    for (uint i = 0; i < NB; ++i) {  // forward: L y = r_c - t
-      float s = bv[BR][i] - (schur != 0u ? bv[BT][i] : 0.0);
-      for (uint i2 = 0; i2 < i; ++i2) s -= lf[tri(i, i2)] * bv[BZ][i2];
-      bv[BZ][i] = s / lf[tri(i, i)];
-    }
-    for (uint i = NB; i-- > 0u;) {  // back: L^T z = y
-      float s = bv[BZ][i];
-      for (uint i2 = i + 1u; i2 < NB; ++i2) s -= lf[tri(i2, i)] * bv[BZ][i2];
-      bv[BZ][i] = s / lf[tri(i, i)];
-    }
+  const uint lid = gl_LocalInvocationIndex;
+  for (uint i = lid; i < NB; i += LANES) {
+    float s = 0.0;
+    for (uint i2 = 0; i2 <= i; ++i2) s += li[tri(i, i2)] * (bv[BR][i2] - (schur != 0u ? bv[BT][i2] : 0.0));
+    bv[BQ][i] = s;
+  }
+  memoryBarrierShared();
+  barrier();
+  for (uint i = lid; i < NB; i += LANES) {
+    float s = 0.0;
+    for (uint i2 = i; i2 < NB; ++i2) s += li[tri(i2, i)] * bv[BQ][i2];
+    bv[BZ][i] = s;
   }
   memoryBarrierShared();
   barrier();
