@@ -19,7 +19,8 @@ void main() {
   const uint cur = st.cur;
   clear_acc();
   const bool diagonal = q < K;
-  const uvec2 ab = diagonal ? uvec2(q) : pair_info(q - K).xy;
+  uvec2 ab = uvec2(q);  // the patch twice, or the pair's two (fetched only for a pair record)
+  if (!diagonal) ab = pair_info(q - K).xy;
   const PatchState pa = load_patch(cur, ab.x), pb = load_patch(cur, ab.y);
   add_overlap_block(q, pa, pb, diagonal ? sp.w_overlap : -sp.w_overlap);
   if (diagonal) {
