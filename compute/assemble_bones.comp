@@ -11,7 +11,8 @@ void main() {
   for (uint t = lid; t < N * NBP; t += LANES) {
     const uint l = t / NBP, i = t % NBP;
     float b = 0.0;
-    for (uint j = info.z; j < (i < NB ? info.z + info.w : 0u); ++j) {
+    const uint j1 = i < NB ? info.z + info.w : info.z;  // none for the padding
+    for (uint j = info.z; j < j1; ++j) {
       const int row = int(BW_ROWS4 + j * ROW4);
       b += dot(texelFetch(bones4_t, row + int(l)).xyz, texelFetch(bones4_t, row + int(N + i)).xyz);
     }

@@ -241,10 +241,10 @@ Status CommandProgram::run(Stage stage) {
 }
 
 int CommandProgram::dispatches_run(const gpu::State& g, bool bones) {
-  // Per step the six kernels after the assembly always run (eight with the bones); the
-  // assembly (two, four with the bones) only for a step that follows an acceptance (a
-  // Gauss-Newton iteration); accept's blend once at the end.
-  return kPreamble + (bones ? 4 : 2) * int(g.gn_iterations) + (bones ? 8 : 6) * int(g.steps) + 2;
+  // Per step the kernels after the assembly always run; the assembly only for a step that
+  // follows an acceptance (a Gauss-Newton iteration); accept's blend once at the end.
+  const int assembly = assembly_dispatches(bones), rest = step_dispatches(bones) - assembly;
+  return kPreamble + assembly * int(g.gn_iterations) + rest * int(g.steps) + 2;
 }
 
 // The timestamps `ts` of `chunk` into `times` (per Kernel, then idle); `*step` is the global

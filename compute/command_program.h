@@ -33,8 +33,10 @@ class CommandProgram {
  public:
   static constexpr int kFirstSteps = 4, kMoreSteps = 6;
   static constexpr int kPreamble = 4;        // begin, predict, vertex, initial
-  // Per step: without and with the bones as unknowns.
+  // Per step, without and with the bones as unknowns; of them the assembly's (assemble_pairs,
+  // assemble_diag, and bone_rows, assemble_bones), which a step runs only after an acceptance.
   static constexpr int step_dispatches(bool bones) { return bones ? 12 : 8; }
+  static constexpr int assembly_dispatches(bool bones) { return bones ? 4 : 2; }
 
   enum class Stage {
     kEnergy,    // begin, predict, vertex, initial (E at the current parameters), blend, normals

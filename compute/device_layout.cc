@@ -189,9 +189,9 @@ uint32_t DeviceLayout::vertex_groups() const { return (V + gpu::kVertexGroup - 1
 uint32_t DeviceLayout::partial_count() const { return K + vertex_groups(); }
 uint32_t DeviceLayout::bone_jacobian_offset() const { return (4 + 2 * NB + NB * NB + 3) / 4 * 4; }
 uint32_t DeviceLayout::bone_input_floats() const { return bone_jacobian_offset() + 8 * S * NB; }
+uint32_t DeviceLayout::bone_row_stride() const { return (NB + 3) / 4 * 4; }
 uint32_t DeviceLayout::bone_floats() const {
-  const uint32_t NBP = (NB + 3) / 4 * 4;  // the border's and W's row stride (common.glsl)
-  const uint32_t end_gc = bone_input_floats() + 2 * K * N * NBP + 2 * NB * NB + NB;  // border, W, H_c, B^T W, g_c
+  const uint32_t end_gc = bone_input_floats() + 2 * K * N * bone_row_stride() + 2 * NB * NB + NB;  // border, W, H_c, B^T W, g_c
   return (end_gc + 3) / 4 * 4 + 4 * S * (N + NB + 1);                               // the samples' rows
 }
 

@@ -65,6 +65,8 @@ struct DeviceLayout {
   uint32_t bone_jacobian_offset() const;
   uint32_t bone_input_floats() const;
   uint32_t bone_floats() const;
+  // NBP: the row stride of the border B and of W in that buffer, NB rounded up to 4 floats.
+  uint32_t bone_row_stride() const;
 };
 
 // Refuses models the kernels cannot take: no patches, 0 or more than gpu::kMaxModes modes.

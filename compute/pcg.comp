@@ -19,8 +19,9 @@
 // made the joint solves a third slower.
 // Vectors live in the Cg buffer: x, r, z, p, q, damping (K NP each). Every access to them here
 // goes through its storage texel views, H through its storage view and Minv through its
-// uniform texel view (both written by earlier dispatches): on lavapipe those are gathers, where storage-buffer loads in this
-// loop would each be a branchy loop over the lanes (shader_interface.h). A row of a block and
+// uniform texel view (both written by earlier dispatches): on lavapipe those are gathers,
+// where storage-buffer loads in this loop would each be a branchy loop over the lanes
+// (shader_interface.h). A row of a block and
 // a patch's segment of p are NP / 4 vec4 fetches.
 // With the bones as unknowns (docs/design.md#bone-inference) the vectors gain NB bone rows,
 // kept in shared memory: the product adds B p_c to the patches' rows and B^T p_p + (H_c + D_c)
@@ -201,12 +202,11 @@ float bone_dot(uint a, uint b) {
   return s;
 }
 
+// Which of a row's vec4 `t` are columns (< N), not padding.
+bvec4 live_chunk(uint t) { return lessThan(uvec4(4u * t) + uvec4(0u, 1u, 2u, 3u), uvec4(N)); }
 // The vec4s of `seg4` (a patch's segment of a vector in Cg), the padding zeroed.
 void load_segment(int seg4, out vec4 v[CHUNKS]) {
-  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) {
-    const bvec4 live = lessThan(uvec4(4u * t) + uvec4(0u, 1u, 2u, 3u), uvec4(N));
-    v[t] = mix(vec4(0), imageLoad(cg4, seg4 + int(t)), live);
-  }
+  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) v[t] = mix(vec4(0), imageLoad(cg4, seg4 + int(t)), live_chunk(t));
 }
 // v into the segment at `seg4` (its padding zero). The vectors' updates go a vec4 at a time:
 // a row at a time they were three times the image operations of the product's fetches.
@@ -214,25 +214,19 @@ void store_segment(int seg4, const vec4 v[CHUNKS]) {
   [[unroll]] for (uint t = 0; t < CHUNKS; ++t) imageStore(cg4, seg4 + int(t), v[t]);
 }
 int segment(uint vec, uint k) { return int((vec + k * NP) / 4u); }
-// Row `row4` of an NP-strided matrix times the segment v (its padding already zero, so the
-// matrix's, never written, multiplies zeros: selected away too, in case it holds a NaN).
-float row_times(samplerBuffer m, int row4, const vec4 v[CHUNKS]) {
+// A row's vec4 `t` (h) times the segment v's (v's padding already zero, so the matrix's,
+// never written, multiplies zeros: selected away too, in case it holds a NaN).
+float chunk_dot(vec4 h, const vec4 v[CHUNKS], uint t) { return dot(mix(vec4(0), h, live_chunk(t)), v[t]); }
+// Row `row4` of Minv, then of H's blocks, times the segment v. H's through its storage view (an
+// inlined gather on llvmpipe, not a call: a CG iteration 0.071 -> 0.067 ms on the default model).
+float minv_row_times(int row4, const vec4 v[CHUNKS]) {
   float s = 0.0;
-  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) {
-    const bvec4 live = lessThan(uvec4(4u * t) + uvec4(0u, 1u, 2u, 3u), uvec4(N));
-    s += dot(mix(vec4(0), texelFetch(m, row4 + int(t)), live), v[t]);
-  }
+  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) s += chunk_dot(texelFetch(minv4, row4 + int(t)), v, t);
   return s;
 }
-
-// The same for a row of H, through its storage view (an inlined gather on llvmpipe, not a
-// call: a CG iteration 0.071 -> 0.067 ms on the default model).
 float block_row_times(int row4, const vec4 v[CHUNKS]) {
   float s = 0.0;
-  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) {
-    const bvec4 live = lessThan(uvec4(4u * t) + uvec4(0u, 1u, 2u, 3u), uvec4(N));
-    s += dot(mix(vec4(0), imageLoad(blocks_rw, row4 + int(t)), live), v[t]);
-  }
+  [[unroll]] for (uint t = 0; t < CHUNKS; ++t) s += chunk_dot(imageLoad(blocks_rw, row4 + int(t)), v, t);
   return s;
 }
 
@@ -244,7 +238,7 @@ void precondition_patch(uint k, bool first, inout float rz_part, inout float rr_
   load_segment(segment(R, k), rk);
   [[unroll]] for (uint t = 0; t < CHUNKS; ++t) zk[t] = vec4(0);
   [[unroll]] for (uint l = 0; l < N; ++l) {
-    const float z = row_times(minv4, int((k * BS + l * NP) / 4u), rk) - (BONES ? w_times_zc(k * N + l) : 0.0);
+    const float z = minv_row_times(int((k * BS + l * NP) / 4u), rk) - (BONES ? w_times_zc(k * N + l) : 0.0);
     const float r = rk[l / 4u][l % 4u];
     zk[l / 4u][l % 4u] = z;
     rz_part += r * z;

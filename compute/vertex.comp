@@ -20,7 +20,8 @@ void main() {
     //   mean = x0 + sum d_i / c,  sum |x_i - mean|^2 = sum |d_i|^2 - |sum d_i|^2 / c.
     // (Two passes, the mean first, fetched every prediction twice.)
     const float c = float(o1 - o0);
-    const vec3 x0 = o1 > o0 ? load_x(slot, owner_entry(o0)) : vec3(0);
+    vec3 x0 = vec3(0);  // fetched under the test: owner o0 is the next vertex's, or none, when c = 0
+    if (o1 > o0) x0 = load_x(slot, owner_entry(o0));
     vec3 sd = vec3(0);
     float sdd = 0.0;
     for (uint o = o0 + 1u; o < o1; ++o) {

@@ -51,7 +51,7 @@ Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const
     }
   ne.g = Eigen::Map<Eigen::VectorXf>(g->data(), g->size()).cast<double>();
   if (constraints.bones.count() > 0) {  // the border, after the bones buffer's inputs
-    const size_t rows = size_t(L.K) * N, offset = L.bone_input_floats(), stride = (L.NB + 3) / 4 * 4;
+    const size_t rows = size_t(L.K) * N, offset = L.bone_input_floats(), stride = L.bone_row_stride();
     auto b = download(gpu::kBindingBones, offset + rows * stride);
     if (!b) return b;
     using Rows = Eigen::Matrix<float, -1, -1, Eigen::RowMajor>;

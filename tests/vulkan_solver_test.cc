@@ -203,11 +203,10 @@ TEST_P(VulkanSolverTest, ThePcgRunsTheIterationsItsToleranceAsks) {
   problem.normal_equations(params, &Hb, &gb);
   ASSERT_TRUE((*solver)->set_params(params).ok());
   ASSERT_TRUE(hooks.assemble(bones, c, &at).ok());
-  // mu 1e-8, 20 iterations on the CPU (the row-per-invocation kernel stopped at 9). Not
-  // 1e-9's 50: on a CPU device the joint PCG still stops at 30, its loops over the NB bones
-  // (invocation 0's corner product and triangular solves) spending the budget; unrolling them
-  // lifted that but made the joint solves a third slower, and they take at most about 12 a call.
-  for (double tol : {1e-6}) {
+  // mu 1e-8: 20 iterations on the CPU at 1e-6, 50 at 1e-9. The row-per-invocation kernel
+  // stopped at 9; with a bone column a round and invocation 0's substitutions, at 30 (its loops
+  // over the NB bones spent llvmpipe's loop budget, pcg.comp).
+  for (double tol : {1e-6, 1e-9}) {
     int used = 0;
     auto x = hooks.pcg(1e-8, 200, tol, &used);
     ASSERT_TRUE(x.ok()) << x.error();
