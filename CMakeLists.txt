@@ -67,6 +67,9 @@ add_library(facesculpt_core
   engine/model/anatomy_sites.cc
   engine/model/model_builder.cc
   engine/model/model_io.cc
+  engine/model/character_rig.cc
+  engine/model/character_reader.cc
+  engine/corpus/makehuman_body.cc
   engine/solver/solver.cc
   engine/solver/alm_assembly.cc
   engine/solver/bone_fit.cc
@@ -82,6 +85,7 @@ add_library(facesculpt_core
   engine/editor/editor.cc
   engine/editor/session.cc
   engine/editor/face_export.cc
+  engine/editor/character.cc
 )
 target_include_directories(facesculpt_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/engine> $<INSTALL_INTERFACE:include/facesculpt>)

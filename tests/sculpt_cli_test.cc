@@ -87,8 +87,10 @@ class SculptCliTest : public ::testing::Test {
   }
   static std::string path(const std::string& name) { return (*dir_ / name).string(); }
   static void write(const std::string& name, const std::string& text) { std::ofstream(*dir_ / name) << text; }
+  // The head export (--head-only: the model has a character, whose export character_test.cc
+  // checks); sessions, reports and OBJ are the same either way.
   static CliRun sculpt(const std::string& args) {
-    return facesculpt("sculpt --model " + path("m.fsm") + " --backend cpu --quiet " + args, *dir_);
+    return facesculpt("sculpt --model " + path("m.fsm") + " --backend cpu --quiet --head-only " + args, *dir_);
   }
   static tinygltf::Model load_glb(const std::string& name) {
     tinygltf::Model g;

@@ -13,6 +13,7 @@
 #include "bvh.h"
 #include "parallel_for.h"
 #include "corpus/closed_skin.h"
+#include "corpus/makehuman_body.h"
 #include "corpus/makehuman_head.h"
 #include "obj_io.h"
 #include "rigid_align.h"
@@ -115,12 +116,23 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     auto cat = load_catalog(opt.data_dir, *head, opt.config);
     if (!cat) return fail(cat.error());
     report("loading morph targets", 1, 1);
+    // The whole character around the head (optional data: without the rig, models export the
+    // head alone).
+    std::optional<CharacterRig> character;
+    if (std::filesystem::exists(opt.data_dir / "makehuman/rigs/default.mhskel", ec)) {
+      report("loading the MakeHuman character", 0, 1);
+      auto rig = load_makehuman_character(opt.data_dir, *head, opt.config);
+      if (!rig) return fail(rig.error());
+      character = std::move(*rig);
+      report("loading the MakeHuman character", 1, 1);
+    }
     auto bones = load_artisynth_bones(opt.data_dir);
     if (!bones) return fail(bones.error());
 
     const int S = opt.subjects;
     const size_t nv = head->skin.V.size();
     Corpus c;
+    if (character) c.character = std::move(*character);
     // Landmarks are found on the symmetric MakeHuman base head (robust for any subject count) and
     // used by index on the mean head: for the ICT face's correspondence and the bones.
     auto landmarks = find_skin_landmarks(head->skin);
@@ -384,6 +396,8 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
     if (auto st = write_png(dir / "ict_overlay.png", correspondence_picture(c.ict, c.face_F)); !st) return st;
     if (auto st = put(dir / "ict_map.txt", correspondence_text(c.ict)); !st) return st;
   }
+  if (!c.character.empty())
+    if (auto st = write_character(dir, c.character); !st) return st;
   if (!c.expressions.empty())
     if (auto st = put(dir / "expressions.txt",
                       expressions_text(c.expressions, "facesculpt stand-in corpus: the ICT expressions at weight 1 on the mean head, mm"));
@@ -415,6 +429,7 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   if (!c.face_uv.empty()) j["face_uv"] = "face_uv.txt";
   if (!c.helpers.empty()) j["helpers"] = helpers;
   if (!c.expressions.empty()) j["expressions"] = "expressions.txt";
+  if (!c.character.empty()) j["character"] = "character/rig.json";
   j["labels"] = {{"file", "subjects.csv"},
                  {"columns", {"id", "age", "gender", "ethnicity", "bmi", "african", "asian", "caucasian",
                               "gender_value", "thickness_factor"}}};

@@ -11,6 +11,7 @@
 
 #include "corpus/bone_template.h"
 #include "corpus/ict_correspondence.h"
+#include "model/character_rig.h"
 #include "corpus/skin_landmarks.h"
 #include "corpus/subject_draw.h"
 #include "mesh.h"
@@ -58,6 +59,9 @@ struct Corpus {
   std::vector<double> expression_vs_mapped_rms_mm;  // #E the transfer against the mapped ICT offsets
   double ict_identity_sd = 0;
   int removed_interior = 0;
+  // The whole MakeHuman character (docs/corpus.md#character), when DATA has its rig; empty
+  // otherwise.
+  CharacterRig character;
   uint64_t seed = 0;
   std::filesystem::path data_dir;                  // where the sources were read (for notices)
 };
@@ -68,7 +72,7 @@ Result<Corpus> build_corpus(const CorpusOptions& options);
 Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path);
 
 // Writes OUT/{subjects.csv, targets.csv, corpus.json, report.json, <id>/{face,skull,jaw}.obj,
-// face_uv.txt, helpers/<name>.obj and helpers/<name>_uv.txt}
+// face_uv.txt, helpers/<name>.obj and helpers/<name>_uv.txt, character/...}
 // into a staging directory renamed to `out` at the end; `report` is the measured sanity report.
 Status write_corpus(const Corpus& corpus, const nlohmann::json& report, const std::filesystem::path& out,
                     bool replace, const Progress& progress);

@@ -142,6 +142,14 @@ Status add_textures_and_helpers(const std::filesystem::path& base_path, const st
   auto uv = vertex_uvs(tex->F["body"], tex->vt, head->base_index);
   if (!uv) return fail(base_path.string() + ": " + uv.error());
   head->uv = std::move(*uv);
+  int body_count = 0;
+  for (const auto& f : head->body_F)
+    for (int v : f) body_count = std::max(body_count, v + 1);
+  std::vector<int> body(body_count);
+  for (int v = 0; v < body_count; ++v) body[v] = v;
+  auto body_uv = vertex_uvs(tex->F["body"], tex->vt, body);
+  if (!body_uv) return fail(base_path.string() + ": " + body_uv.error());
+  head->body_uv = std::move(*body_uv);
   for (const HelperGroup& g : kHelperGroups) {
     auto h = helper_mesh(g, tex->F[g.group], base_mm, tex->vt);
     if (!h) return fail(base_path.string() + ": " + h.error());
@@ -245,6 +253,8 @@ Result<MakeHumanHead> crop_makehuman_head(const std::filesystem::path& data_dir)
   head.crop_index.assign(base->V.size(), -1);
   for (size_t v = 0; v < head.base_index.size(); ++v) head.crop_index[head.base_index[v]] = static_cast<int>(v);
   head.removed_interior = removed;
+  head.base_V = base->V;
+  head.body_F = base->F;
   if (auto st = add_textures_and_helpers(base_path, base->V, &head); !st) return st;
   return head;
 }

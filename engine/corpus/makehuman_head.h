@@ -24,6 +24,12 @@ struct MakeHumanHead {
   // The eyes, teeth and tongue (base.obj's helper groups, mm, same frame as `skin`; the same
   // rule for their texture coordinates); their anchors are left for the model to choose.
   std::vector<HelperMesh> helpers;
+  // The whole of base.obj, for the character (docs/design.md#character): every vertex (mm, the
+  // body's and the helpers'), the body group's polygons over them, and one texture coordinate per
+  // body vertex (the same rule as `uv`). Body vertices are the first #body_uv.
+  std::vector<Vec3> base_V;
+  std::vector<std::vector<int>> body_F;
+  std::vector<Vec2> body_uv;
 };
 
 // base.obj's helper groups that become parts of the head: group, name, what carries it.

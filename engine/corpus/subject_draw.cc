@@ -73,25 +73,6 @@ const char* ethnicity_name(int e) {
   return names[e];
 }
 
-double makehuman_age_parameter(double years) {
-  if (years < 11) return 0.1875 * std::max(0.0, years - 1) / 10;
-  if (years < 25) return 0.1875 + 0.3125 * (years - 11) / 14;
-  return std::min(1.0, 0.5 + 0.5 * (years - 25) / 65);
-}
-
-std::array<double, 4> makehuman_age_weights(double a) {
-  const double knots[4] = {0, 0.1875, 0.5, 1};
-  std::array<double, 4> w{};
-  for (int k = 0; k < 3; ++k)
-    if (a >= knots[k] && a <= knots[k + 1]) {
-      double t = (a - knots[k]) / (knots[k + 1] - knots[k]);
-      w[k] = 1 - t;
-      w[k + 1] = t;
-      break;
-    }
-  return w;
-}
-
 Result<TargetCatalog> load_catalog(const std::filesystem::path& data_dir, const MakeHumanHead& head,
                                    const nlohmann::json& config) {
   TargetCatalog cat;
@@ -221,13 +202,13 @@ void add_macro_weights(const TargetCatalog& cat, const SubjectLabels& s, std::ve
   const auto& B = cat.config.at("bmi_targets");
   const double ref = B.at("reference_bmi").get<double>();
   double w = std::clamp(0.5 + B.at("universal_weight_per_unit").get<double>() * (s.bmi - ref), 0.0, 1.0);
-  const double ww[3] = {std::max(0.0, 1 - 2 * w), 0, std::max(0.0, 2 * w - 1)};
+  const std::array<double, 3> ww = makehuman_body_weight_weights(w);
   for (int g = 0; g < 2; ++g)
     for (int a = 0; a < 4; ++a) {
       for (int e = 0; e < 3; ++e) W[cat.macro[e][g][a]] += s.ethnic[e] * gw[g] * aw[a];
       for (int k = 0; k < 3; ++k)
         for (int part : cat.universal[g][a][k])
-          W[part] += gw[g] * aw[a] * (k == 1 ? 1 - ww[0] - ww[2] : ww[k]);
+          W[part] += gw[g] * aw[a] * ww[k];
     }
 
 }

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "corpus/makehuman_head.h"
+#include "model/character_rig.h"
 #include "result.h"
 
 namespace facesculpt {
@@ -75,10 +76,5 @@ std::vector<double> draw_identity_weights(uint64_t seed, int index, int count, d
 // per BMI unit) can be computed by changing one label.
 void add_macro_weights(const TargetCatalog& catalog, const SubjectLabels& labels, std::vector<double>* weights);
 void add_bmi_weights(const TargetCatalog& catalog, const SubjectLabels& labels, std::vector<double>* weights);
-
-// MakeHuman's age parameter in [0, 1] for an age in years, and the tent weights of its
-// baby/child/young/old targets.
-double makehuman_age_parameter(double years);
-std::array<double, 4> makehuman_age_weights(double a);
 
 }  // namespace facesculpt

@@ -26,6 +26,10 @@ struct Part {
   const std::vector<double>* jaw_weight = nullptr;  // #V on the jaw (the rest on `joint`), or null
   Joint joint = Joint::kHead;                // the whole part's joint when jaw_weight is null
   const std::vector<std::vector<int>>* polygons = nullptr;  // the OBJ's faces (null: T)
+  // The character's parts name their joints by bone index: per vertex (`skin`) or the whole part's
+  // (`bone`, when >= 0); both unset: the head's joints above.
+  const CharacterSkin* skin = nullptr;
+  int bone = -1;
 };
 
 std::vector<Part> parts_of(const ExportedHead& h) {
@@ -162,7 +166,12 @@ std::pair<int, int> add_skin_attributes(tinygltf::Model* m, const Part& p) {
   const size_t n = p.V->size();
   std::vector<uint8_t> joints(4 * n, 0);
   std::vector<float> weights(4 * n, 0.f);
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = 0; i < n && (p.skin || p.bone >= 0); ++i)
+    for (int k = 0; k < 4; ++k) {
+      joints[4 * i + k] = uint8_t(p.skin ? p.skin->joint[i][k] : k == 0 ? p.bone : 0);
+      weights[4 * i + k] = p.skin ? p.skin->weight[i][k] : k == 0 ? 1.f : 0.f;
+    }
+  for (size_t i = 0; i < n && !p.skin && p.bone < 0; ++i) {
     const float jaw = p.jaw_weight ? float(std::clamp((*p.jaw_weight)[i], 0.0, 1.0)) : 0.f;
     if (!p.jaw_weight || jaw == 0.f) {
       joints[4 * i] = uint8_t(p.joint);
@@ -383,6 +392,174 @@ Result<std::vector<FaceLod>> face_lods(const ExportedHead& h) {
   return out;
 }
 
+// ---- the character's glTF ----
+
+// The skeleton's nodes, each at its head relative to its parent's (no rotation: every bone's
+// frame is the head frame's axes, docs/design.md#character-skeleton), and the skin over them.
+// Returns the root nodes.
+std::vector<int> add_character_skeleton(tinygltf::Model* m, const ExportedBody& b) {
+  const int first = static_cast<int>(m->nodes.size());
+  const int n = static_cast<int>(b.bone_names.size());
+  std::vector<float> ibm;
+  std::vector<int> roots;
+  for (int k = 0; k < n; ++k) {
+    tinygltf::Node node;
+    node.name = b.bone_names[k];
+    const int parent = b.bone_parent[k];
+    const Vec3 local = parent < 0 ? b.bone_head[k] : Vec3(b.bone_head[k] - b.bone_head[parent]);
+    if (local.squaredNorm() > 0) node.translation = {local.x(), local.y(), local.z()};
+    m->nodes.push_back(node);
+    if (parent < 0) roots.push_back(first + k);
+    else m->nodes[first + parent].children.push_back(first + k);
+    Eigen::Matrix4f inv = Eigen::Matrix4f::Identity();
+    inv.block<3, 1>(0, 3) = -b.bone_head[k].cast<float>();
+    ibm.insert(ibm.end(), inv.data(), inv.data() + 16);
+  }
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, ibm.data(), ibm.size() * 4, 0);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = n;
+  a.type = TINYGLTF_TYPE_MAT4;
+  tinygltf::Skin skin;
+  skin.name = "character";
+  for (int k = 0; k < n; ++k) skin.joints.push_back(first + k);
+  if (roots.size() == 1) skin.skeleton = roots[0];
+  skin.inverseBindMatrices = push_accessor(m, std::move(a));
+  m->skins.push_back(skin);
+  return roots;
+}
+
+// The skin material in the labels' colour and the eyes' material with the iris texture (its PNG
+// in the buffer), made before the parts so that material_of finds them.
+void add_character_materials(tinygltf::Model* m, const ExportedBody& b) {
+  tinygltf::Material skin;
+  skin.name = "skin";
+  skin.pbrMetallicRoughness.baseColorFactor = {b.skin_colour.x(), b.skin_colour.y(), b.skin_colour.z(), 1.0};
+  skin.pbrMetallicRoughness.metallicFactor = 0.0;
+  skin.pbrMetallicRoughness.roughnessFactor = 0.5;
+  m->materials.push_back(skin);
+  tinygltf::Image image;
+  image.name = "iris";
+  image.mimeType = "image/png";
+  image.bufferView = add_view(m, b.eye_png.data(), b.eye_png.size(), 0);
+  m->images.push_back(image);
+  tinygltf::Sampler sampler;
+  sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
+  sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR;
+  m->samplers.push_back(sampler);
+  tinygltf::Texture texture;
+  texture.source = 0;
+  texture.sampler = 0;
+  m->textures.push_back(texture);
+  tinygltf::Material eye;
+  eye.name = "eye";
+  eye.pbrMetallicRoughness.baseColorTexture.index = 0;
+  eye.pbrMetallicRoughness.metallicFactor = 0.0;
+  eye.pbrMetallicRoughness.roughnessFactor = 0.1;
+  m->materials.push_back(eye);
+}
+
+// A coarser level's values from the finest's: the face's first vertices, the same body
+// vertices, its own seam centres (means, so that positions and displacements alike follow).
+template <class T>
+std::vector<T> level_values(const CharacterTopology& fine, const CharacterTopology& level, const std::vector<T>& x) {
+  std::vector<T> out(x.begin(), x.begin() + level.face_vertices);
+  out.insert(out.end(), x.begin() + fine.face_vertices, x.begin() + fine.face_vertices + fine.body_vertex.size());
+  for (const auto& p : level.centre_of) {
+    T c = T::Zero();
+    for (int v : p) c += out[v] / static_cast<double>(p.size());
+    out.push_back(c);
+  }
+  return out;
+}
+
+// Joint influences of a coarser level: its vertices' from the finest (centres: the strongest of
+// their polygon's first vertex, which sits on the seam's body side).
+CharacterSkin level_skin(const CharacterTopology& fine, const CharacterTopology& level, const CharacterSkin& s) {
+  CharacterSkin out;
+  auto take = [&](int v) {
+    out.joint.push_back(s.joint[v]);
+    out.weight.push_back(s.weight[v]);
+  };
+  for (int v = 0; v < level.face_vertices; ++v) take(v);
+  for (size_t k = 0; k < fine.body_vertex.size(); ++k) take(fine.face_vertices + static_cast<int>(k));
+  for (const auto& p : level.centre_of) {
+    out.joint.push_back(out.joint[p[0]]);
+    out.weight.push_back(out.weight[p[0]]);
+  }
+  return out;
+}
+
+Status export_character_gltf(const std::filesystem::path& path, const ExportedHead& h, bool binary) {
+  const ExportedBody& b = h.body;
+  tinygltf::Model m;
+  m.asset.version = "2.0";
+  m.asset.generator = "facesculpt";
+  tinygltf::Value::Object extras;
+  extras["units"] = tinygltf::Value(std::string("millimetres"));
+  extras["frame"] = tinygltf::Value(std::string("head frame: +x the subject's left, +y up, +z forward"));
+  if (!h.character.is_null()) extras["facesculpt"] = gltf_value(h.character);
+  m.asset.extras = tinygltf::Value(extras);
+  m.buffers.resize(1);
+  add_character_materials(&m, b);
+  tinygltf::Scene scene;
+  Part body{"body", "skin", &b.V, triangulate(b.topology.F), &b.uv, nullptr, Joint::kHead, &b.topology.F, &b.skin, -1};
+  scene.nodes.push_back(add_part(&m, body, true, b.morphs));
+  // Coarser levels of the face part: nodes outside the scene that the body's node lists in
+  // MSFT_lod's order, finest first.
+  std::vector<std::vector<Vec3>> lod_V;
+  std::vector<std::vector<Vec2>> lod_uv;
+  std::vector<CharacterSkin> lod_skin;
+  tinygltf::Value::Array ids;
+  for (const CharacterTopology& level : b.lods) {
+    lod_V.push_back(level_values(b.topology, level, b.V));
+    lod_uv.push_back(level_values(b.topology, level, b.uv));
+    lod_skin.push_back(level_skin(b.topology, level, b.skin));
+  }
+  for (size_t l = 0; l < b.lods.size(); ++l) {
+    std::vector<FaceMorph> morphs;
+    for (const FaceMorph& f : b.morphs) morphs.push_back({f.name, f.unit, level_values(b.topology, b.lods[l], f.delta)});
+    Part q{"body_lod" + std::to_string(l + 1), "skin", &lod_V[l], triangulate(b.lods[l].F), &lod_uv[l], nullptr,
+           Joint::kHead, nullptr, &lod_skin[l], -1};
+    ids.push_back(tinygltf::Value(add_part(&m, q, true, morphs)));
+  }
+  if (!ids.empty()) {
+    tinygltf::Value::Object lod;
+    lod["ids"] = tinygltf::Value(ids);
+    m.nodes[scene.nodes.back()].extensions["MSFT_lod"] = tinygltf::Value(lod);
+    m.extensionsUsed.push_back("MSFT_lod");
+  }
+  CharacterSkin eye_skin;
+  for (int j : b.eye_joint) {
+    eye_skin.joint.push_back({j, 0, 0, 0});
+    eye_skin.weight.push_back({1.f, 0.f, 0.f, 0.f});
+  }
+  Part eyes{"eyes", "eye", &b.eyes, triangulate(b.eye_F), &b.eye_uv, nullptr, Joint::kHead, &b.eye_F, &eye_skin, -1};
+  scene.nodes.push_back(add_part(&m, eyes, true, {}));
+  const Vec3& jaw_joint = h.joint_position[static_cast<int>(Joint::kJaw)];
+  for (const Part& p : parts_of(h)) {
+    if (p.name == "face" || p.name.rfind("eye", 0) == 0) continue;  // in the body; the proxy
+    if ((p.name == "skull" || p.name == "jaw") && !h.with_bones) continue;
+    Part q = p;
+    q.bone = p.joint == Joint::kJaw ? b.jaw_bone : b.head_bone;
+    std::vector<FaceMorph> jaw_open;
+    if (p.joint == Joint::kJaw && !h.jaw_open.isIdentity()) {
+      FaceMorph f{"jawOpen", "weight", std::vector<Vec3>(p.V->size())};
+      for (size_t v = 0; v < p.V->size(); ++v) f.delta[v] = h.jaw_open * ((*p.V)[v] - jaw_joint) + jaw_joint - (*p.V)[v];
+      jaw_open.push_back(std::move(f));
+    }
+    scene.nodes.push_back(add_part(&m, q, true, jaw_open));
+  }
+  for (int root : add_character_skeleton(&m, b)) scene.nodes.push_back(root);
+  m.scenes.push_back(scene);
+  m.defaultScene = 0;
+  std::ostringstream out;
+  tinygltf::TinyGLTF writer;
+  if (!writer.WriteGltfSceneToStream(&m, out, !binary, binary))
+    return fail("export: could not encode " + path.string());
+  return write_file_atomic(path, out.str());
+}
+
 Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, bool binary) {
   auto lods = face_lods(h);
   if (!lods) return fail("export: " + path.string() + ": " + lods.error());
@@ -572,15 +749,85 @@ Result<ExportedHead> game_asset(const Editor& editor, const Session& session) {
   return h;
 }
 
+Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& h) {
+  const Model& model = editor.model();
+  const CharacterRig& rig = model.character;
+  if (rig.empty()) return fail("character: the model carries none (built before format 3: export with --head-only)");
+  if (rig.bones.size() > 255) return fail("character: more than 255 bones");
+  ExportedBody b;
+  const int nv = static_cast<int>(h.face.size());
+  b.topology = character_topology(model, h.faces, nv);
+  // Coarser levels, as the head's: each the polygons one Catmull-Clark level down.
+  const std::vector<std::vector<int>>* F = &h.faces;
+  std::vector<std::vector<std::vector<int>>> levels;
+  for (int l = 1; l < h.lods; ++l) {
+    auto coarse = coarser_faces(*F);
+    if (!coarse) return fail("character: " + coarse.error() + " (level " + std::to_string(l) + ")");
+    levels.push_back(std::move(*coarse));
+    F = &levels.back();
+    int n = 0;
+    for (const auto& f : *F)
+      for (int v : f) n = std::max(n, v + 1);
+    b.lods.push_back(character_topology(model, *F, n));
+  }
+  const BodyField field(rig);
+  const Vec3 jaw = h.joint_position[static_cast<int>(Joint::kJaw)];
+  const std::array<Vec3, 2> eyes = {h.joint_position[static_cast<int>(Joint::kEyeL)],
+                                    h.joint_position[static_cast<int>(Joint::kEyeR)]};
+  const CharacterPose pose = character_pose(model, field, b.topology, h.face, character_labels(model, editor), jaw, eyes);
+  b.V = pose.V;
+  b.bone_head = pose.bone_head;
+  b.uv = character_uv(model, b.topology);
+  b.skin = character_skin(model, b.topology, h.jaw_weight);
+  for (const SkeletonBone& s : rig.bones) {
+    b.bone_names.push_back(s.name);
+    b.bone_parent.push_back(s.parent);
+  }
+  b.head_bone = std::max(0, bone_index(rig, "head"));
+  b.jaw_bone = std::max(0, bone_index(rig, "jaw"));
+  // The morph targets on the body: a slider's the character one unit further (its face from the
+  // solver's linearization, its body from the macro targets), an expression's the face alone.
+  for (const FaceMorph& f : h.morphs) {
+    FaceMorph out{f.name, f.unit, std::vector<Vec3>(b.V.size(), Vec3::Zero())};
+    const bool slider = std::any_of(model.semantics.begin(), model.semantics.end(),
+                                    [&](const SemanticDirection& d) { return d.name == f.name; });
+    if (slider) {
+      std::vector<Vec3> face = h.face;
+      for (int v = 0; v < nv; ++v) face[v] += f.delta[v];
+      const CharacterPose moved =
+          character_pose(model, field, b.topology, face, character_labels(model, editor, f.name), jaw, eyes);
+      for (size_t v = 0; v < b.V.size(); ++v) out.delta[v] = moved.V[v] - pose.V[v];
+    } else {
+      for (int v = 0; v < nv; ++v) out.delta[v] = f.delta[v];
+      const int first = b.topology.face_vertices + static_cast<int>(b.topology.body_vertex.size());
+      for (size_t c = 0; c < b.topology.centre_of.size(); ++c) {
+        Vec3 d = Vec3::Zero();
+        for (int v : b.topology.centre_of[c]) d += out.delta[v] / static_cast<double>(b.topology.centre_of[c].size());
+        out.delta[first + c] = d;
+      }
+    }
+    b.morphs.push_back(std::move(out));
+  }
+  b.eyes = eye_proxy_positions(model, h, &b.eye_joint);
+  b.eye_F = rig.eyes.F;
+  b.eye_uv = rig.eyes.uv;
+  b.eye_png = rig.eyes.texture_png;
+  b.skin_colour = skin_colour(character_labels(model, editor));
+  return b;
+}
+
 Status export_head(const std::filesystem::path& path, const ExportedHead& head) {
   const std::string ext = path.extension().string();
   if (ext == ".obj") return export_obj(path, head);
-  if (ext == ".gltf") return export_gltf(path, head, false);
-  if (ext == ".glb") return export_gltf(path, head, true);
+  const bool character = !head.body.V.empty();
+  if (ext == ".gltf") return character ? export_character_gltf(path, head, false) : export_gltf(path, head, false);
+  if (ext == ".glb") return character ? export_character_gltf(path, head, true) : export_gltf(path, head, true);
   return fail("export: " + path.string() + ": unknown format (use .gltf, .glb or .obj)");
 }
 
-Status export_editor(const std::filesystem::path& path, const Editor& editor, const Session& session, int lods) {
+Status export_editor(const std::filesystem::path& path, const Editor& editor, const Session& session,
+                     const ExportOptions& options) {
+  const int lods = options.lods;
   const std::string ext = path.extension().string();
   const int most = editor.model().subdivisions + 1;
   if (lods < 1 || lods > most)
@@ -593,6 +840,12 @@ Status export_editor(const std::filesystem::path& path, const Editor& editor, co
   auto head = game_asset(editor, session);
   if (!head) return head.error_with("export: ");
   head->lods = lods;
+  if (!options.head_only && !editor.model().character.empty()) {
+    auto body = exported_body(editor, *head);
+    if (!body) return body.error_with("export: ");
+    head->body = std::move(*body);
+    head->with_bones = options.with_bones;
+  }
   return export_head(path, *head);
 }
 

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "editor/character.h"
 #include "editor/editor.h"
 #include "editor/session.h"
 #include "model/model.h"
@@ -41,6 +42,27 @@ struct FaceMorph {
   std::vector<Vec3> delta;             // #V displacements (mm) at weight 1
 };
 
+// The whole character of a game asset (docs/design.md#character): one skinned body mesh with
+// the face set into it, MakeHuman's default skeleton, the eyeball proxy with its iris texture.
+struct ExportedBody {
+  CharacterTopology topology;             // the finest level
+  std::vector<CharacterTopology> lods;    // coarser levels of the face part (MSFT_lod), finest first
+  std::vector<Vec3> V;                    // #C positions (the face's #V first, as ExportedHead::face)
+  std::vector<Vec2> uv;                   // #C
+  CharacterSkin skin;                     // #C
+  std::vector<FaceMorph> morphs;          // #C displacements each: sliders (whole body), expressions (face)
+  std::vector<std::string> bone_names;    // the skeleton, parents first
+  std::vector<int> bone_parent;
+  std::vector<Vec3> bone_head;            // bind positions (head frame, mm)
+  int head_bone = 0, jaw_bone = 0, eye_bone[2] = {0, 0};
+  std::vector<Vec3> eyes;                 // #P the eyeball proxy's positions
+  std::vector<std::vector<int>> eye_F;
+  std::vector<Vec2> eye_uv;               // #P
+  std::vector<int> eye_joint;             // #P bone of each
+  std::string eye_png;                    // iris texture (PNG bytes)
+  Vec3 skin_colour = Vec3(0.6, 0.4, 0.3); // linear RGB
+};
+
 struct ExportedHead {
   std::vector<Vec3> face;                 // #V
   std::vector<std::vector<int>> faces;    // the model's polygons
@@ -60,6 +82,16 @@ struct ExportedHead {
   // Levels of detail of the face in a glTF: 1 + how many coarser Catmull-Clark levels, at most
   // 1 + the model's subdivisions (docs/design.md#export).
   int lods = 1;
+  // The whole character (empty V: the head alone, as a model without a character exports).
+  ExportedBody body;
+  bool with_bones = true;                 // the skull and jaw as meshes (a character: only on request)
+};
+
+// What an export writes besides the face: levels of detail, the head alone or the character.
+struct ExportOptions {
+  int lods = 1;
+  bool head_only = false;                 // today's head, even when the model has a character
+  bool with_bones = false;                // the character's skull and jaw meshes (hidden by default)
 };
 
 // What an editor shows now: its face and bones with the model's polygons and bone triangles,
@@ -90,12 +122,20 @@ Eigen::Matrix3d jaw_rotation(const std::vector<Vec3>& face, const std::vector<Ve
 // which read_session opens again to go on editing. Refused during a gesture.
 Result<ExportedHead> game_asset(const Editor& editor, const Session& session);
 
+// The character of `head` (which game_asset made for `editor`, morph targets included): the body,
+// its skeleton and weights, the body's morph targets (each slider's whole-body change: the face's
+// from `head.morphs`, the body's from the macro targets one unit further), the eyes. The model
+// must have a character.
+Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& head);
+
 // By the extension of `path`: .gltf, .glb or .obj.
 Status export_head(const std::filesystem::path& path, const ExportedHead& head);
 
-// What an editor shows, to `path` by its extension: a glTF or GLB as game_asset with `lods`
-// levels of detail, an OBJ as exported_head. The one export that the CLI, the studio, the C
+// What an editor shows, to `path` by its extension: a glTF or GLB as game_asset with
+// `options.lods` levels of detail, the whole character when the model has one (unless
+// `options.head_only`); an OBJ as exported_head. The one export that the CLI, the studio, the C
 // ABI and Python share.
-Status export_editor(const std::filesystem::path& path, const Editor& editor, const Session& session, int lods = 1);
+Status export_editor(const std::filesystem::path& path, const Editor& editor, const Session& session,
+                     const ExportOptions& options = {});
 
 }  // namespace facesculpt

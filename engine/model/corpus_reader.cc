@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/character_reader.h"
 #include "obj_io.h"
 
 namespace facesculpt {
@@ -27,27 +28,6 @@ Result<double> number(const std::string& s, const std::string& where) {
   return v;
 }
 
-// A texture coordinate file: "u v" per line, `expected` lines.
-Result<std::vector<Vec2>> read_uvs(const std::filesystem::path& path, size_t expected) {
-  std::ifstream in(path);
-  if (!in) return fail(path.string() + ": cannot open");
-  std::vector<Vec2> uv;
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    std::istringstream ss(line);
-    Vec2 t;
-    std::string rest;
-    if (!(ss >> t[0] >> t[1]) || (ss >> rest) || !std::isfinite(t[0]) || !std::isfinite(t[1]))
-      return fail(path.string() + ":" + std::to_string(uv.size() + 1) + ": expected \"u v\"");
-    uv.push_back(t);
-  }
-  if (uv.size() != expected)
-    return fail(path.string() + ": " + std::to_string(uv.size()) + " texture coordinates for " + std::to_string(expected) +
-                " vertices");
-  return uv;
-}
-
 // The optional parts that corpus.json names: the face's texture coordinates, the expressions and
 // the helpers.
 Status read_template_extras(const std::filesystem::path& dir, const nlohmann::json& meta, CorpusData* c) {
@@ -62,6 +42,11 @@ Status read_template_extras(const std::filesystem::path& dir, const nlohmann::js
       auto ex = read_expressions(dir / meta.at("expressions").get<std::string>(), c->subjects[0].face.size());
       if (!ex) return ex;
       c->expressions = std::move(*ex);
+    }
+    if (meta.contains("character")) {
+      auto rig = read_character(dir / meta.at("character").get<std::string>(), c->subjects[0].face.size());
+      if (!rig) return rig;
+      c->character = std::move(*rig);
     }
     if (!meta.contains("helpers")) return Ok{};
     for (const auto& h : meta.at("helpers")) {
@@ -89,6 +74,27 @@ Status read_template_extras(const std::filesystem::path& dir, const nlohmann::js
 }
 
 }  // namespace
+
+// A texture coordinate file: "u v" per line, `expected` lines.
+Result<std::vector<Vec2>> read_uvs(const std::filesystem::path& path, size_t expected) {
+  std::ifstream in(path);
+  if (!in) return fail(path.string() + ": cannot open");
+  std::vector<Vec2> uv;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::istringstream ss(line);
+    Vec2 t;
+    std::string rest;
+    if (!(ss >> t[0] >> t[1]) || (ss >> rest) || !std::isfinite(t[0]) || !std::isfinite(t[1]))
+      return fail(path.string() + ":" + std::to_string(uv.size() + 1) + ": expected \"u v\"");
+    uv.push_back(t);
+  }
+  if (uv.size() != expected)
+    return fail(path.string() + ": " + std::to_string(uv.size()) + " texture coordinates for " + std::to_string(expected) +
+                " vertices");
+  return uv;
+}
 
 Result<CorpusData> read_corpus(const std::filesystem::path& dir, const std::function<void(int, int)>& progress) {
   std::error_code ec;

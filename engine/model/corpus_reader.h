@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mesh.h"
+#include "model/character_rig.h"
 #include "model/expression.h"
 #include "model/helper_mesh.h"
 #include "result.h"
@@ -33,7 +34,11 @@ struct CorpusData {
   std::vector<Vec2> face_uv;             // #V texture coordinates of the face topology
   std::vector<HelperMesh> helpers;       // eyes, teeth, tongue at the corpus' mean head (no anchors)
   std::vector<Expression> expressions;   // on the corpus' mean head (the mean of all its subjects)
+  CharacterRig character;                // the whole character around the head, or empty
 };
+
+// A texture coordinate file: "u v" per line, `expected` lines.
+Result<std::vector<Vec2>> read_uvs(const std::filesystem::path& path, size_t expected);
 
 // `progress(done, total)` may be empty.
 Result<CorpusData> read_corpus(const std::filesystem::path& dir,

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mesh.h"
+#include "model/character_rig.h"
 #include "model/expression.h"
 #include "model/helper_mesh.h"
 
@@ -74,9 +75,9 @@ struct SemanticDirection {
 };
 
 struct Model {
-  // 2 added the texture coordinates and the helper meshes; files of version 1 still load
-  // (without them).
-  static constexpr int kFormatVersion = 2;
+  // 2 added the texture coordinates and the helper meshes, 3 the character; files of versions
+  // 1 and 2 still load (without them: their exports are the head alone).
+  static constexpr int kFormatVersion = 3;
   static constexpr int kOldestFormatVersion = 1;
   std::vector<Vec3> mean_face;              // #V
   std::vector<std::vector<int>> faces;      // quads (or polygons)
@@ -93,6 +94,7 @@ struct Model {
   std::vector<SemanticDirection> semantics;
   std::vector<HelperMesh> helpers;          // eyes, teeth, tongue (may be empty)
   std::vector<Expression> expressions;      // ARKit shapes on mean_face (may be empty)
+  CharacterRig character;                   // the whole character around the face (may be empty)
   std::vector<std::string> training_ids, holdout_ids;
 };
 

@@ -142,6 +142,22 @@ std::vector<HelperMesh> helpers_at_mean(const CorpusData& corpus, const std::vec
   return out;
 }
 
+// The labels of the mean face: the training subjects' mean age and BMI, and the fractions of
+// them male and of each ethnicity, in the units of the semantic sliders (whose 0 is this face).
+CharacterLabels training_labels(const CorpusData& corpus, int S) {
+  CharacterLabels l;
+  l.age = l.gender = l.bmi = 0;
+  l.ethnic = {0, 0, 0};
+  for (int s = 0; s < S; ++s) {
+    const CorpusSubject& c = corpus.subjects[s];
+    l.age += c.age / S;
+    l.bmi += c.bmi / S;
+    l.gender += (c.male ? 1.0 : 0.0) / S;
+    l.ethnic[c.ethnicity] += 1.0 / S;
+  }
+  return l;
+}
+
 }  // namespace
 
 Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
@@ -182,6 +198,10 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
   m.mirror = mirror_map(m.mean_face);
   if (!corpus.face_uv.empty()) m.uv = subdivide_uvs(sub, corpus.face_uv);
   m.helpers = helpers_at_mean(corpus, m.mean_face);
+  if (!corpus.character.empty()) {
+    m.character = corpus.character;
+    m.character.mean = training_labels(corpus, S);
+  }
   if (!corpus.expressions.empty()) {
     // From the corpus' mean head onto the training subjects' (they differ by the held-out
     // subjects), then refined like the positions (Catmull-Clark is linear in them).

@@ -2,10 +2,13 @@
 
 #include <zlib.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
 #include "atomic_output.h"
+#include "model/character_reader.h"
 
 namespace facesculpt {
 namespace {
@@ -52,6 +55,27 @@ class Writer {
   void polygons(const std::vector<std::vector<int>>& F) {
     u64(F.size());
     for (const auto& f : F) ints(f);
+  }
+  // Single precision where a double's digits carry nothing (MakeHuman's offsets and weights,
+  // given to 5 decimals): half the size of the character's largest section.
+  void vec3fs(const std::vector<Vec3>& V) {
+    u64(V.size());
+    for (const Vec3& v : V)
+      for (int k = 0; k < 3; ++k) {
+        const float f = static_cast<float>(v[k]);
+        raw(&f, 4);
+      }
+  }
+  void floats(const std::vector<double>& v) {
+    u64(v.size());
+    for (double x : v) {
+      const float f = static_cast<float>(x);
+      raw(&f, 4);
+    }
+  }
+  void strs(const std::vector<std::string>& v) {
+    u64(v.size());
+    for (const std::string& x : v) str(x);
   }
   void raw(const void* p, size_t n) { buf_.append(static_cast<const char*>(p), n); }
   std::string& buf() { return buf_; }
@@ -126,6 +150,29 @@ class Reader {
     if (M.cols() > 1) ok_ = false;
     return M.cols() == 1 ? Eigen::VectorXd(M.col(0)) : Eigen::VectorXd();
   }
+  std::vector<Vec3> vec3fs() {
+    uint64_t n = u64();
+    if (!need_items(n, 12)) return {};
+    std::vector<Vec3> V(n);
+    for (auto& v : V)
+      for (int k = 0; k < 3; ++k) v[k] = f32();
+    return V;
+  }
+  std::vector<double> floats() {
+    uint64_t n = u64();
+    if (!need_items(n, 4)) return {};
+    std::vector<double> v(n);
+    for (double& x : v) x = f32();
+    return v;
+  }
+  std::vector<std::string> strs() {
+    uint64_t n = u64();
+    if (!need_items(n, 4)) return {};
+    std::vector<std::string> v;
+    for (uint64_t i = 0; i < n && ok_; ++i) v.push_back(str());
+    return v;
+  }
+  float f32() { float v = 0; raw(&v, 4); return v; }
   std::vector<std::vector<int>> polygons() {
     uint64_t n = u64();
     if (!need_items(n, 8)) return {};
@@ -189,6 +236,87 @@ BoneModel read_bone(Reader& r) {
     b.pivot = tp[1];
   }
   return b;
+}
+
+// The character (format 3): body, skeleton, weights, macro targets, eyes, labels.
+void write_character(Writer& w, const CharacterRig& c) {
+  w.vec3s(c.body);
+  w.polygons(c.body_faces);
+  w.vec2s(c.body_uv);
+  w.ints(c.face_body);
+  w.strs(c.joint_names);
+  w.vec3s(c.joints);
+  w.u64(c.bones.size());
+  for (size_t b = 0; b < c.bones.size(); ++b) {
+    w.str(c.bones[b].name);
+    w.ints({c.bones[b].parent, c.bones[b].head, c.bones[b].tail});
+    w.ints(c.weights[b].vertex);
+    w.floats(c.weights[b].weight);
+  }
+  w.u64(c.macro.size());
+  for (const MacroTarget& t : c.macro) {
+    w.str(t.name);
+    w.ints({t.ethnicity, t.gender, t.age, t.body_weight});
+    w.ints(t.vertex);
+    w.vec3fs(t.delta);
+    w.vec3fs(t.joint_delta);
+  }
+  w.doubles({c.reference_bmi, c.weight_per_bmi, c.mean.age, c.mean.gender, c.mean.ethnic[0], c.mean.ethnic[1],
+             c.mean.ethnic[2], c.mean.bmi});
+  w.polygons(c.eyes.F);
+  w.vec2s(c.eyes.uv);
+  w.strs(c.eyes.helper);
+  w.ints(c.eyes.local);
+  w.str(c.eyes.texture_png);
+}
+
+CharacterRig read_character(Reader& r) {
+  CharacterRig c;
+  c.body = r.vec3s();
+  c.body_faces = r.polygons();
+  c.body_uv = r.vec2s();
+  c.face_body = r.ints();
+  c.joint_names = r.strs();
+  c.joints = r.vec3s();
+  uint64_t n = r.u64();
+  for (uint64_t i = 0; i < n && r.ok(); ++i) {
+    SkeletonBone b;
+    b.name = r.str();
+    const std::vector<int> x = r.ints();
+    if (x.size() == 3) b.parent = x[0], b.head = x[1], b.tail = x[2];
+    else b.head = -1;  // rejected by check_character
+    BoneWeights w;
+    w.vertex = r.ints();
+    w.weight = r.floats();
+    c.bones.push_back(std::move(b));
+    c.weights.push_back(std::move(w));
+  }
+  n = r.u64();
+  for (uint64_t i = 0; i < n && r.ok(); ++i) {
+    MacroTarget t;
+    t.name = r.str();
+    const std::vector<int> x = r.ints();
+    if (x.size() == 4) t.ethnicity = x[0], t.gender = x[1], t.age = x[2], t.body_weight = x[3];
+    else t.gender = -1;  // rejected by check_character
+    t.vertex = r.ints();
+    t.delta = r.vec3fs();
+    t.joint_delta = r.vec3fs();
+    c.macro.push_back(std::move(t));
+  }
+  const std::vector<double> d = r.doubles();
+  if (d.size() == 8) {
+    c.reference_bmi = d[0];
+    c.weight_per_bmi = d[1];
+    c.mean = {d[2], d[3], {d[4], d[5], d[6]}, d[7]};
+  } else {
+    c.reference_bmi = NAN;  // rejected by check_character
+  }
+  c.eyes.F = r.polygons();
+  c.eyes.uv = r.vec2s();
+  c.eyes.helper = r.strs();
+  c.eyes.local = r.ints();
+  c.eyes.texture_png = r.str();
+  return c;
 }
 
 // Sections, in file order: tag and contents.
@@ -298,6 +426,7 @@ std::vector<std::pair<std::string, std::string>> sections(const Model& m) {
         w.vec3s(value);
       }
     });
+  if (!m.character.empty()) add("CHAR", [&](Writer& w) { write_character(w, m.character); });
   return out;
 }
 
@@ -461,6 +590,9 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
         h.anchors = r.ints();
         m.helpers.push_back(std::move(h));
       }
+    } else if (tag == "CHAR") {
+      m.character = read_character(r);
+      if (m.character.empty()) return fail(where + ": section CHAR has no body");
     } else if (tag == "AWGT") {
       sample_weight = r.doubles();
       have_sample_weight = true;
@@ -507,6 +639,18 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
       if (v < 0 || v >= nv) return fail(where + ": face index out of range");
   if (!m.uv.empty() && static_cast<int>(m.uv.size()) != nv) return fail(where + ": texture coordinate count differs from the face's");
   if (auto st = check_helpers(m, where); !st) return st;
+  if (!m.character.empty()) {
+    // The character binds the corpus' (unsubdivided) face vertices, the first of the face.
+    const size_t nv0 = m.character.face_body.size();
+    if (nv0 > m.mean_face.size()) return fail(where + ": section CHAR binds more face vertices than the face has");
+    if (auto st = check_character(m.character, nv0, where + " (section CHAR)"); !st) return st;
+    for (size_t k = 0; k < m.character.eyes.helper.size(); ++k) {
+      const auto h = std::find_if(m.helpers.begin(), m.helpers.end(),
+                                  [&](const HelperMesh& x) { return x.name == m.character.eyes.helper[k]; });
+      if (h == m.helpers.end() || m.character.eyes.local[k] >= static_cast<int>(h->V.size()))
+        return fail(where + ": section CHAR: eye vertex " + std::to_string(k) + " names no vertex of a helper");
+    }
+  }
   for (const Expression& e : m.expressions)
     if (static_cast<int>(e.delta.size()) != nv) return fail(where + ": expression " + e.name + " has not one offset per vertex");
   for (const Patch& p : m.patches) {

@@ -29,12 +29,14 @@ const Command kSculpt = {
     "writes the face and bones (.gltf/.glb/.obj), the session and a per-op report. Every op is\n"
     "checked before the first one runs; on any error nothing is written.",
     "--model MODEL [--script EDITS.json] [--open SESSION] [--save SESSION] [--out FILE] [--backend B] "
-    "[--report REPORT.json] [--lods N]",
+    "[--report REPORT.json] [--lods N] [--head-only] [--with-bones]",
     {{"model", "MODEL", "model file", ""},
      {"script", "EDITS.json", "the ops to apply: {\"version\": 1, \"ops\": [...]}", ""},
      {"open", "SESSION", "continue from a session saved with --save, or from a .gltf/.glb that sculpt wrote (same model)", ""},
      {"save", "SESSION", "write the session: the model's identity and every op so far, undo history included", ""},
-     {"out", "FILE", "write the face, skull and jaw: .gltf, .glb or .obj (bones beside it)", ""},
+     {"out", "FILE", "write the sculpt: .gltf/.glb the whole character (body, skeleton, eyes), .obj the face, skull and jaw", ""},
+     {"head-only", "", "a .gltf/.glb of the head alone (face, skull, jaw, eyes, teeth, tongue), as a model without a character writes", ""},
+     {"with-bones", "", "the character's skull and jaw as meshes too (hidden by default in engines: leave them out)", ""},
      {"lods", "N", "levels of detail of the face in a .gltf/.glb: 1 + up to the model's subdivisions coarser ones", "1"},
      {"backend", "B", "vulkan (falls back to cpu, and says so) or cpu", "vulkan"},
      {"device", "NAME", "vulkan device: index or part of its name", ""},
@@ -67,7 +69,10 @@ Status write_outputs(const Args& args, int lods, const Editor& editor, const std
                      const SolverBackend& solver, const json& report, double seconds) {
   const Session session = session_of(editor, model_id, solver.name);
   if (args.has("out"))
-    if (auto st = export_editor(args.get("out"), editor, session, lods); !st) return st;
+    if (auto st = export_editor(args.get("out"), editor, session,
+                                {.lods = lods, .head_only = args.flag("head-only"), .with_bones = args.flag("with-bones")});
+        !st)
+      return st;
   if (args.has("save"))
     if (auto st = write_session(args.get("save"), session); !st) return st;
   if (args.has("report")) {

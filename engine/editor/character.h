@@ -1,0 +1,97 @@
+// The whole character of a sculpted face (docs/design.md#character): MakeHuman's hm08 body in
+// the shape the semantic sliders give, the face set into it exactly, the rest of the head and
+// the neck carried by a harmonic displacement field from the face, MakeHuman's default
+// skeleton with its weights, and the eyeball proxy.
+#pragma once
+
+#include <Eigen/Sparse>
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "editor/editor.h"
+#include "model/model.h"
+#include "result.h"
+
+namespace facesculpt {
+
+struct ExportedHead;
+
+// How the character's one mesh is made of a face level and the body: its vertices are the face's
+// first `face_vertices`, then the body vertices the face does not replace (`body_vertex`), then
+// the centres of the body polygons at the seam that the face's finer boundary splits (each the
+// mean of its polygon's vertices, so that the mesh has no T-junction and no crack).
+struct CharacterTopology {
+  int face_vertices = 0;                  // n: the face level's vertices (the first of the face)
+  std::vector<int> body_vertex;           // #R body vertices after the face's, ascending
+  std::vector<std::vector<int>> centre_of;  // #S polygons (character indices) of the seam centres
+  std::vector<std::vector<int>> F;        // the mesh's polygons over n + #R + #S vertices
+  int vertex_count() const { return face_vertices + static_cast<int>(body_vertex.size() + centre_of.size()); }
+};
+
+// The mesh of `model`'s character around the face polygons `face_F` (the model's faces, or a
+// coarser level of them) over the first `face_vertices` face vertices. The model must have a
+// character.
+CharacterTopology character_topology(const Model& model, const std::vector<std::vector<int>>& face_F, int face_vertices);
+
+// The displacement field of the body outside the face (docs/design.md#character-seam):
+// biharmonic (the uniform Laplacian over the body's edges, squared) with the face's offsets as
+// its boundary values and zero below the shoulders (60 mm below the clavicles' heads). Factorized once per
+// model; solving is a back substitution.
+class BodyField {
+ public:
+  explicit BodyField(const CharacterRig& rig);
+  // d (#B): `face_offset` (#B, used at the face's body vertices `is_face`) extended over the rest.
+  std::vector<Vec3> extend(const std::vector<Vec3>& face_offset) const;
+  double neck_base_y() const { return neck_base_y_; }  // rest frame: the neck01 joint's height
+  double fade_end_y() const { return fade_end_y_; }    // rest frame: below it the field is zero
+  const std::vector<char>& is_face() const { return is_face_; }
+
+ private:
+  std::vector<char> is_face_;             // #B: replaced by a face vertex
+  std::vector<int> free_;                 // body vertices solved for
+  std::vector<int> slot_;                 // #B: index into free_, or -1
+  Eigen::SparseMatrix<double> coupling_;  // #free by #B: -(L^T L) restricted (rows free, columns fixed)
+  std::shared_ptr<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>> solver_;
+  double neck_base_y_ = 0, fade_end_y_ = 0;
+};
+
+// The labels of the editor's face: the model's mean labels moved by its semantic sliders (age,
+// BMI and gender add; an ethnicity's slider s mixes s of that ethnicity alone into the mean's
+// mix). `step` (may be empty) moves that one slider one unit further.
+CharacterLabels character_labels(const Model& model, const Editor& editor, const std::string& step = "");
+
+// The body and skeleton of the character for a face: positions in the head frame (mm).
+struct CharacterPose {
+  std::vector<Vec3> V;                    // #C positions of the topology's vertices
+  std::vector<Vec3> bone_head;            // #bones: where each bone's head sits
+  std::vector<Vec3> body_offset;          // #B the field d (docs/design.md#character-seam)
+};
+
+// `face` (#V, the model's face topology), placed into the body shaped for `labels`; the jaw bone at
+// `jaw_joint` and the eyes at `eye_centre` (eye.L = eye_l, the subject's left, +x).
+CharacterPose character_pose(const Model& model, const BodyField& field, const CharacterTopology& topology,
+                             const std::vector<Vec3>& face, const CharacterLabels& labels, const Vec3& jaw_joint,
+                             const std::array<Vec3, 2>& eye_centre);
+
+// Up to four joint influences per vertex of the topology, normalized: MakeHuman's weights over
+// the body; on the face the model's jaw weight takes the place of MakeHuman's head and facial bones
+// (docs/design.md#character-skin). `jaw_weight`: #V of the face.
+struct CharacterSkin {
+  std::vector<std::array<int, 4>> joint;  // #C bone indices
+  std::vector<std::array<float, 4>> weight;
+};
+CharacterSkin character_skin(const Model& model, const CharacterTopology& topology, const std::vector<double>& jaw_weight);
+
+// Texture coordinates of the topology's vertices: the model's on the face, the body's elsewhere.
+std::vector<Vec2> character_uv(const Model& model, const CharacterTopology& topology);
+
+// The eyeball proxy where the sculpted face puts the eye helpers: #P positions; `joint` gets the
+// bone of each vertex (eye.L or eye.R).
+std::vector<Vec3> eye_proxy_positions(const Model& model, const ExportedHead& head, std::vector<int>* joint);
+
+// The skin's base colour (linear RGB) for the labels' ethnic mix (docs/design.md#character-skin).
+Vec3 skin_colour(const CharacterLabels& labels);
+
+}  // namespace facesculpt
