@@ -17,6 +17,7 @@
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "model/model_io.h"
+#include "model/subdivision.h"
 #include "test_data.h"
 
 namespace facesculpt {
@@ -213,6 +214,62 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
   EXPECT_LE(drag_below, 0.1);
   EXPECT_EQ(drag_shoulders, 0.0);
   EXPECT_GT(age_below, 1.0);
+}
+
+// Edges used by one polygon only (the mesh's own boundary: its holes).
+int open_edges(const std::vector<std::vector<int>>& F) {
+  std::map<std::pair<int, int>, int> uses;
+  for (const auto& f : F)
+    for (size_t k = 0; k < f.size(); ++k) {
+      const int a = f[k], b = f[(k + 1) % f.size()];
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  int n = 0;
+  for (const auto& [e, u] : uses) n += u == 1;
+  return n;
+}
+
+// No crack where the face meets the body, also when the face is subdivided (its boundary then has
+// vertices that the body's polygons do not: they are split at the seam): the character has the
+// open edges hm08's body has, no more, at every level of detail.
+TEST_F(CharacterTest, NoCrackAtTheSeamOnASubdividedFace) {
+  const int body_open = open_edges(model_->character.body_faces);
+  const CharacterTopology t0 = character_topology(*model_, model_->faces, int(model_->mean_face.size()));
+  EXPECT_EQ(open_edges(t0.F), body_open);
+  EXPECT_TRUE(t0.centre_of.empty());
+  auto c = read_corpus(TEST_CORPUS_DIR);
+  ASSERT_TRUE(c.ok()) << c.error();
+  BuildOptions o;
+  o.patches = 40;
+  o.subdivide = 2;
+  auto m = build_model(*c, o);
+  ASSERT_TRUE(m.ok()) << m.error();
+  const CharacterTopology t2 = character_topology(*m, m->faces, int(m->mean_face.size()));
+  auto coarse = coarser_faces(m->faces);
+  ASSERT_TRUE(coarse.ok());
+  int n1 = 0;
+  for (const auto& f : *coarse)
+    for (int v : f) n1 = std::max(n1, v + 1);
+  const CharacterTopology t1 = character_topology(*m, *coarse, n1);
+  std::printf("open edges: body %d; character at 0, 1, 2 subdivisions %d, %d, %d (%zu, %zu seam polygons split)\n", body_open,
+              open_edges(t0.F), open_edges(t1.F), open_edges(t2.F), t1.centre_of.size(), t2.centre_of.size());
+  EXPECT_EQ(open_edges(t1.F), body_open);
+  EXPECT_EQ(open_edges(t2.F), body_open);
+  EXPECT_GT(t2.centre_of.size(), 100u);
+  // Its character with two levels of detail: the body's coarser level is an MSFT_lod node, and
+  // the validator accepts the whole.
+  ASSERT_TRUE(save_model(*m, *dir_ / "m2.fsm").ok());
+  const CliRun r = facesculpt("sculpt --model " + path("m2.fsm") + " --backend cpu --quiet --script " + path("drag.json") +
+                                  " --lods 3 --out " + path("lod.glb"),
+                              *dir_);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const tinygltf::Model g = load_glb("lod.glb");
+  EXPECT_TRUE(mesh_named(g, "body_lod1") && mesh_named(g, "body_lod2"));
+  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("lod.glb") +
+                          " > " + path("lod.txt") + " 2>&1";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << testing::slurp_file(path("lod.txt"));
+  EXPECT_NE(testing::slurp_file(path("lod.txt")).find(": 0 errors, 0 warnings"), std::string::npos)
+      << testing::slurp_file(path("lod.txt"));
 }
 
 // The skeleton is MakeHuman's default (163 bones, every one a joint of the skin); the jaw bone at

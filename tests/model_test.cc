@@ -315,6 +315,7 @@ TEST_F(ModelTest, VersionOneFilesStillLoadWithoutUvsOrHelpers) {
   Model old = *model_;
   old.uv.clear();
   old.helpers.clear();
+  old.character = CharacterRig{};  // format 3: the eyes of a character are the helpers'
   std::string bytes = model_bytes(old);
   EXPECT_EQ(bytes.find("UVCO"), std::string::npos);
   const uint32_t one = 1;

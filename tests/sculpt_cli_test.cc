@@ -330,21 +330,20 @@ TEST_F(SculptCliTest, AssimpImportsTheGlbWithUvsBonesAndMorphTargets) {
   EXPECT_EQ(targets, model_->semantics.size() + model_->expressions.size());
 }
 
-// A third importer when present: Blender's own (headless, tests/blender_import.py) gets a shape
-// key per slider on the face that moves it as the morph target does, an armature of the four
-// joints and their vertex groups. Blender is not in tools/setup (about 300 MB): without it the
-// test says so and is skipped.
+// A third importer: Blender's own (headless, tests/blender_import.py) gets a shape key per slider
+// on the face that moves it as the morph target does, an armature of the four joints and their
+// vertex groups. Blender is not in tools/setup (about 300 MB) but in tools/test: without it the
+// test fails.
 TEST_F(SculptCliTest, BlenderImportsShapeKeysAndTheArmature) {
-  if (std::system("command -v blender > /dev/null 2>&1") != 0) {
-    std::printf("NOTICE: Blender is not installed (Debian package blender): the Blender import check is skipped\n");
-    GTEST_SKIP() << "blender not installed";
-  }
+  ASSERT_EQ(std::system("command -v blender > /dev/null 2>&1"), 0)
+      << "Blender is not installed (Debian package blender; tools/test installs it)";
   ASSERT_EQ(sculpt("--script " + fig8() + " --out " + path("b.glb")).status, 0);
   const std::string cmd = "cd " + path("") + " && blender -b --factory-startup --python-exit-code 1 --python " +
                           std::string(FACESCULPT_SOURCE_DIR) + "/tests/blender_import.py -- " + path("b.glb") + " > " +
                           path("blender.txt") + " 2>&1";
-  (void)std::system(cmd.c_str());  // its output says what went wrong, if anything
-  const std::string said = testing::slurp_file(path("blender.txt"));
+  const int status = std::system(cmd.c_str());
+  const std::string said = testing::slurp_file(path("blender.txt"));  // what went wrong, if anything
+  ASSERT_EQ(status, 0) << said;
   const size_t at = said.find("FACESCULPT ");
   ASSERT_NE(at, std::string::npos) << said;
   const auto j = nlohmann::json::parse(said.substr(at + 11, said.find('\n', at) - at - 11));
@@ -468,7 +467,7 @@ TEST_F(SculptCliTest, LevelsOfDetailAreTheNestedSubdivisionLevels) {
   ASSERT_TRUE(fine.ok()) << fine.error();
   ASSERT_TRUE(save_model(*fine, *dir_ / "m1.fsm").ok());
   auto sculpt1 = [&](const std::string& args) {
-    return facesculpt("sculpt --model " + path("m1.fsm") + " --backend cpu --quiet " + args, *dir_);
+    return facesculpt("sculpt --model " + path("m1.fsm") + " --backend cpu --quiet --head-only " + args, *dir_);
   };
   auto r = sculpt1("--script " + fig8() + " --lods 2 --out " + path("lod.glb"));
   ASSERT_EQ(r.status, 0) << r.err;

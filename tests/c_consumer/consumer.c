@@ -114,6 +114,33 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
   }
   CHECK(fs_editor_face(editor, before, NULL, V) == FS_OK && rms(before, face, V) == 0, "%s: the face changed", tag);
   free(shapes);
+  /* The whole character, as an engine that builds its own mesh reads it: the face's vertices
+   * first and where fs_editor_face puts them, weights that sum to 1 over valid bones, MakeHuman's
+   * 163 bones with the root first, and short buffers refused. */
+  const uint32_t B = fs_model_bone_count(model);
+  CHECK(B == 163, "%s: %u bones", tag, B);
+  CHECK(fs_model_bone_parent(model, 0) == -1 && fs_model_bone_name(model, B) == NULL, "%s: bone table", tag);
+  uint32_t CV = 0, CT = 0;
+  CHECK(fs_editor_character_size(editor, &CV, &CT) == FS_OK && CV > V + 9000 && CT > 20000, "%s: character size %u, %u: %s", tag,
+        CV, CT, fs_editor_last_error(editor));
+  float* cpos = malloc(sizeof(float) * 3 * CV);
+  float* cw = malloc(sizeof(float) * 4 * CV);
+  uint16_t* cj = malloc(sizeof(uint16_t) * 4 * CV);
+  uint32_t* ct = malloc(sizeof(uint32_t) * 3 * CT);
+  float* ibm = malloc(sizeof(float) * 16 * B);
+  CHECK(fs_editor_character(editor, cpos, ct, cj, cw, ibm, CV, CT, B) == FS_OK, "%s: character: %s", tag,
+        fs_editor_last_error(editor));
+  CHECK(rms(cpos, face, V) < 1e-4, "%s: the character's face is %.2e mm RMS from the face", tag, rms(cpos, face, V));
+  for (uint32_t v = 0; v < CV; ++v) {
+    const float sum = cw[4 * v] + cw[4 * v + 1] + cw[4 * v + 2] + cw[4 * v + 3];
+    CHECK(sum > 0.999f && sum < 1.001f, "%s: vertex %u's weights sum to %f", tag, v, sum);
+    for (int k = 0; k < 4; ++k) CHECK(cj[4 * v + k] < B, "%s: vertex %u names bone %u", tag, v, cj[4 * v + k]);
+  }
+  for (uint32_t t = 0; t < 3 * CT; ++t) CHECK(ct[t] < CV, "%s: triangle index %u out of range", tag, ct[t]);
+  CHECK(ibm[15] == 1.0f && ibm[0] == 1.0f, "%s: inverse bind matrix 0", tag);
+  CHECK(fs_editor_character(editor, cpos, NULL, NULL, NULL, NULL, CV - 1, 0, 0) == FS_ERROR_INVALID_ARGUMENT,
+        "%s: a short vertex buffer was accepted", tag);
+  free(cpos), free(cw), free(cj), free(ct), free(ibm);
   free(before);
   return 0;
 }

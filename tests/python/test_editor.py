@@ -168,6 +168,15 @@ def test_session_round_trip_and_export(model, cpu, tmp_path):
     assert opened == {"ops": 3, "backend": "cpu", "exact": True}
     assert np.array_equal(other.face(), cpu.face()) and other.seed == 1 and other.redo_depth == 1
 
+    # The whole character: the face first, where face() puts it; MakeHuman's 163 bones; weights
+    # that sum to 1.
+    ch = cpu.character()
+    assert ch["positions"].shape[0] > cpu.face().shape[0] + 9000
+    assert np.abs(ch["positions"][: cpu.face().shape[0]] - cpu.face()).max() < 1e-9
+    assert len(ch["bones"]) == 163 and ch["parents"][0] == -1 and ch["heads"].shape == (163, 3)
+    assert np.allclose(ch["weights"].sum(axis=1), 1, atol=1e-5) and ch["joints"].max() < 163
+    assert ch["triangles"].max() < ch["positions"].shape[0]
+
     glb = tmp_path / "head.glb"
     cpu.export(str(glb))
     assert glb.read_bytes()[:4] == b"glTF"

@@ -154,6 +154,25 @@ FS_API fs_result fs_editor_save_session(fs_editor* editor, const char* path);
 FS_API fs_result fs_editor_open_session(fs_editor* editor, const char* path);
 FS_API fs_result fs_editor_export(fs_editor* editor, const char* path);
 
+/* The whole character (docs/design.md#character): MakeHuman's body with the sculpted face set in,
+ * on MakeHuman's default skeleton, for an engine that builds its own mesh (fs_editor_export
+ * writes the same as a GLB). 0 bones: the model carries no character (built before format 3). */
+FS_API uint32_t fs_model_bone_count(const fs_model* model);
+FS_API const char* fs_model_bone_name(const fs_model* model, uint32_t index); /* NULL out of range */
+FS_API int32_t fs_model_bone_parent(const fs_model* model, uint32_t index);   /* -1: the root */
+/* The character's counts as the editor's face makes it now (its vertex count grows with a
+ * subdivided face's seam). */
+FS_API fs_result fs_editor_character_size(fs_editor* editor, uint32_t* vertex_count, uint32_t* triangle_count);
+/* The character now, into caller-owned arrays (any may be NULL: not written): `positions` 3
+ * floats a vertex (mm, head frame; the face's fs_editor_vertex_count vertices first, as
+ * fs_editor_face gives them), `triangles` 3 indices a triangle, `joints` and `weights` 4 a
+ * vertex (bone indices and their weights, summing to 1), `inverse_bind` 16 floats a bone
+ * (column-major, the bind pose's inverse: the bone's head at the origin). Capacities in vertices,
+ * triangles and bones. */
+FS_API fs_result fs_editor_character(fs_editor* editor, float* positions, uint32_t* triangles, uint16_t* joints,
+                                     float* weights, float* inverse_bind, size_t vertex_capacity,
+                                     size_t triangle_capacity, size_t bone_capacity);
+
 #ifdef __cplusplus
 }
 #endif

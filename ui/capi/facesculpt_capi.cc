@@ -169,6 +169,20 @@ const char* fs_model_expression_name(const fs_model* model, uint32_t index) {
   return model->model.expressions[index].name.c_str();
 }
 
+uint32_t fs_model_bone_count(const fs_model* model) {
+  return model ? uint32_t(model->model.character.bones.size()) : 0;
+}
+
+const char* fs_model_bone_name(const fs_model* model, uint32_t index) {
+  if (!model || index >= model->model.character.bones.size()) return nullptr;
+  return model->model.character.bones[index].name.c_str();
+}
+
+int32_t fs_model_bone_parent(const fs_model* model, uint32_t index) {
+  if (!model || index >= model->model.character.bones.size()) return -1;
+  return model->model.character.bones[index].parent;
+}
+
 fs_result fs_editor_create_cpu(const fs_model* model, uint64_t seed, fs_editor** out) {
   if (!model || !out) return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_create_cpu: null argument");
   *out = nullptr;
@@ -320,6 +334,70 @@ fs_result fs_editor_expressions(fs_editor* editor, float* offsets, size_t float_
     for (const FaceMorph& f : *morphs)
       for (const Vec3& d : f.delta)
         for (int c = 0; c < 3; ++c) offsets[k++] = float(d[c]);
+    return FS_OK;
+  });
+}
+
+namespace {
+// The character of the editor's face now (no morph targets: an engine blends its own).
+Result<ExportedBody> character_now(fs_editor* editor) {
+  if (editor->editor->in_flight()) return Error{"a solve is in flight (poll it first)"};
+  if (editor->editor->model().character.empty()) return Error{"the model carries no character (built before format 3)"};
+  return exported_body(*editor->editor, exported_head(*editor->editor));
+}
+}  // namespace
+
+fs_result fs_editor_character_size(fs_editor* editor, uint32_t* vertex_count, uint32_t* triangle_count) {
+  if (!editor || !vertex_count || !triangle_count)
+    return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character_size: null argument");
+  std::string* slot = &editor->error;
+  return guarded(slot, [&] {
+    if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
+    if (editor->editor->model().character.empty())
+      return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character_size: the model carries no character");
+    const Model& m = editor->editor->model();
+    const CharacterTopology t = character_topology(m, m.faces, int(m.mean_face.size()));
+    *vertex_count = uint32_t(t.vertex_count());
+    *triangle_count = uint32_t(triangulate(t.F).size());
+    return FS_OK;
+  });
+}
+
+fs_result fs_editor_character(fs_editor* editor, float* positions, uint32_t* triangles, uint16_t* joints, float* weights,
+                              float* inverse_bind, size_t vertex_capacity, size_t triangle_capacity, size_t bone_capacity) {
+  if (!editor) return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character: null editor");
+  std::string* slot = &editor->error;
+  return guarded(slot, [&] {
+    if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
+    auto body = character_now(editor);
+    if (!body) return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character: " + body.error());
+    const std::vector<Triangle> T = triangulate(body->topology.F);
+    const size_t nv = body->V.size(), nb = body->bone_head.size();
+    if ((positions || joints || weights) && vertex_capacity < nv)
+      return failed(slot, FS_ERROR_INVALID_ARGUMENT,
+                    "fs_editor_character: vertex capacity " + std::to_string(vertex_capacity) + " < " + std::to_string(nv));
+    if (triangles && triangle_capacity < T.size())
+      return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character: triangle capacity " +
+                                                          std::to_string(triangle_capacity) + " < " + std::to_string(T.size()));
+    if (inverse_bind && bone_capacity < nb)
+      return failed(slot, FS_ERROR_INVALID_ARGUMENT,
+                    "fs_editor_character: bone capacity " + std::to_string(bone_capacity) + " < " + std::to_string(nb));
+    for (size_t v = 0; v < nv; ++v)
+      for (int k = 0; k < 4; ++k) {
+        if (positions && k < 3) positions[3 * v + k] = float(body->V[v][k]);
+        if (joints) joints[4 * v + k] = uint16_t(body->skin.joint[v][k]);
+        if (weights) weights[4 * v + k] = body->skin.weight[v][k];
+      }
+    for (size_t t = 0; triangles && t < T.size(); ++t) {
+      triangles[3 * t] = uint32_t(T[t].a);
+      triangles[3 * t + 1] = uint32_t(T[t].b);
+      triangles[3 * t + 2] = uint32_t(T[t].c);
+    }
+    for (size_t b = 0; inverse_bind && b < nb; ++b) {
+      Eigen::Matrix4f inv = Eigen::Matrix4f::Identity();
+      inv.block<3, 1>(0, 3) = -body->bone_head[b].cast<float>();
+      std::copy(inv.data(), inv.data() + 16, inverse_bind + 16 * b);
+    }
     return FS_OK;
   });
 }

@@ -589,6 +589,39 @@ PYBIND11_MODULE(facesculpt, m) {
             return out;
           },
           "{ARKit name: (V, 3)}: each expression carried onto the face now, offsets at weight 1 (mm); the face is unchanged")
+      .def(
+          "character",
+          [](const PyEditor& e) {
+            if (e.editor().model().character.empty()) raise("the model carries no character (built before format 3)");
+            auto body = exported_body(e.editor(), exported_head(e.editor()));
+            if (!body) raise(body.error());
+            const std::vector<Triangle> T = triangulate(body->topology.F);
+            const py::ssize_t nv = py::ssize_t(body->V.size()), nb = py::ssize_t(body->bone_head.size());
+            py::array_t<uint32_t> tri({py::ssize_t(T.size()), py::ssize_t(3)});
+            py::array_t<uint16_t> joints({nv, py::ssize_t(4)});
+            py::array_t<float> weights({nv, py::ssize_t(4)});
+            auto t = tri.mutable_unchecked<2>();
+            for (size_t k = 0; k < T.size(); ++k) t(k, 0) = T[k].a, t(k, 1) = T[k].b, t(k, 2) = T[k].c;
+            auto j = joints.mutable_unchecked<2>();
+            auto w = weights.mutable_unchecked<2>();
+            for (py::ssize_t v = 0; v < nv; ++v)
+              for (int k = 0; k < 4; ++k) j(v, k) = uint16_t(body->skin.joint[v][k]), w(v, k) = body->skin.weight[v][k];
+            py::list names;
+            for (const std::string& n : body->bone_names) names.append(n);
+            py::dict d;
+            d["positions"] = points(body->V);
+            d["triangles"] = tri;
+            d["joints"] = joints;
+            d["weights"] = weights;
+            d["bones"] = names;
+            d["parents"] = vector_array(body->bone_parent);
+            d["heads"] = points(body->bone_head);
+            (void)nb;
+            return d;
+          },
+          "The whole character now (docs/design.md#character): {'positions': (C, 3) mm, the face's V first;\n"
+          "'triangles': (T, 3); 'joints', 'weights': (C, 4) bone indices and weights summing to 1; 'bones': names;\n"
+          "'parents': (B,) (-1 the root); 'heads': (B, 3) bind positions (the inverse bind matrix translates by -head)}")
       .def("params", [](const PyEditor& e) { return params_dict(e.editor().params(), e.editor().model().modes); },
            "{'R': (K, 3, 3), 't': (K, 3), 'alpha': (K, M)}: per patch x = R (U + D alpha) + t")
       .def("bones",
@@ -607,7 +640,8 @@ PYBIND11_MODULE(facesculpt, m) {
       .def("open_session", &PyEditor::open_session, py::arg("path"),
            "Resets to the session's seed and replays its ops; returns {ops, backend, exact} (exact: the face\n"
            "is the saved one bit for bit).")
-      .def("export", &PyEditor::export_head, py::arg("path"), "Writes face, skull and jaw: .gltf, .glb or .obj.")
+      .def("export", &PyEditor::export_head, py::arg("path"),
+           "Writes the sculpt: .gltf/.glb the whole character (body, skeleton, eyes), .obj the face, skull and jaw.")
       .def("energy_terms", &PyEditor::energy_terms, py::arg("params") = py::none(),
            "The CPU reference's energy per term at the editor's parameters (or `params`, as params() gives\n"
            "them): {E_P, E_M, E_O, E_A, E_T, E}.")
