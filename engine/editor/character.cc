@@ -295,18 +295,31 @@ CharacterSkin character_skin(const Model& model, const CharacterTopology& t, con
     }
     return out;
   };
-  // A refined face vertex takes the body weights of the nearest coarse vertex (on the mean face).
+  // A refined face vertex takes the body weights of the nearest coarse vertex (on the mean face),
+  // found in a grid of 8 mm cells around it.
   std::vector<int> coarse(t.face_vertices);
+  constexpr double kCell = 8.0;
+  auto cell = [&](const Vec3& p) {
+    return std::array<long, 3>{long(std::floor(p.x() / kCell)), long(std::floor(p.y() / kCell)), long(std::floor(p.z() / kCell))};
+  };
+  std::map<std::array<long, 3>, std::vector<int>> grid;
+  for (int c = 0; c < nv0; ++c) grid[cell(model.mean_face[c])].push_back(c);
   for (int i = 0; i < t.face_vertices; ++i) {
-    if (i < nv0) {
-      coarse[i] = i;
-      continue;
-    }
+    coarse[i] = i < nv0 ? i : 0;
+    if (i < nv0) continue;
     double best = 1e300;
-    for (int c = 0; c < nv0; ++c) {
-      const double d = (model.mean_face[i] - model.mean_face[c]).squaredNorm();
-      if (d < best) best = d, coarse[i] = c;
-    }
+    const auto k = cell(model.mean_face[i]);
+    for (int r = 1; best == 1e300; ++r)  // widen until a coarse vertex is found
+      for (long x = k[0] - r; x <= k[0] + r; ++x)
+        for (long y = k[1] - r; y <= k[1] + r; ++y)
+          for (long z = k[2] - r; z <= k[2] + r; ++z) {
+            const auto it = grid.find({x, y, z});
+            if (it == grid.end()) continue;
+            for (int c : it->second) {
+              const double d = (model.mean_face[i] - model.mean_face[c]).squaredNorm();
+              if (d < best) best = d, coarse[i] = c;
+            }
+          }
   }
   std::vector<Influences> all;
   all.reserve(t.vertex_count());

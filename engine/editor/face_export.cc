@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <optional>
 #include <tuple>
 
 #include "atomic_output.h"
@@ -749,7 +750,7 @@ Result<ExportedHead> game_asset(const Editor& editor, const Session& session) {
   return h;
 }
 
-Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& h) {
+Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& h, const BodyField* given) {
   const Model& model = editor.model();
   const CharacterRig& rig = model.character;
   if (rig.empty()) return fail("character: the model carries none (built before format 3: export with --head-only)");
@@ -770,7 +771,9 @@ Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& h) 
       for (int v : f) n = std::max(n, v + 1);
     b.lods.push_back(character_topology(model, *F, n));
   }
-  const BodyField field(rig);
+  std::optional<BodyField> made;
+  if (!given) made.emplace(rig);
+  const BodyField& field = given ? *given : *made;
   const Vec3 jaw = h.joint_position[static_cast<int>(Joint::kJaw)];
   const std::array<Vec3, 2> eyes = {h.joint_position[static_cast<int>(Joint::kEyeL)],
                                     h.joint_position[static_cast<int>(Joint::kEyeR)]};

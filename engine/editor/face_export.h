@@ -125,8 +125,9 @@ Result<ExportedHead> game_asset(const Editor& editor, const Session& session);
 // The character of `head` (which game_asset made for `editor`, morph targets included): the body,
 // its skeleton and weights, the body's morph targets (each slider's whole-body change: the face's
 // from `head.morphs`, the body's from the macro targets one unit further), the eyes. The model
-// must have a character.
-Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& head);
+// must have a character. `field` (may be null: made here) is the model's BodyField, for a caller
+// that makes many.
+Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& head, const BodyField* field = nullptr);
 
 // By the extension of `path`: .gltf, .glb or .obj.
 Status export_head(const std::filesystem::path& path, const ExportedHead& head);

@@ -151,6 +151,7 @@ std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int 
   expressions(editor, state);
   ImGui::Separator();
   drag_tool(editor, info, tool, &out);
+  if (!editor.model().character.empty()) ImGui::Checkbox("whole body", &state->show_body);
   ImGui::Separator();
   files(state, &out);
   ImGui::Separator();

@@ -19,6 +19,7 @@ struct PanelState {
   // The expression preview's weights, #E in 0..1 (docs/studio.md: the panel): shown on the
   // face, never applied to it.
   std::vector<double> expression_weights;
+  bool show_body = false;  // the character's whole body (off: the neck and shoulders only)
   char session_path[256] = "studio.session";
   char export_path[256] = "studio.glb";
 };

@@ -81,7 +81,49 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
                          Mesh{&model.jaw.triangles, &m->jaw_}})
     if (auto st = upload_indices(ctx, *T, mesh); !st) return fail("index buffers: " + st.error());
   if (auto st = upload_sphere(ctx, &m->sphere_); !st) return fail("sphere buffers: " + st.error());
+  if (!model.character.empty()) {
+    // The body's own polygons (after the face's in the character's list) and those of the neck
+    // and shoulders: every vertex on the face or above the field's end (60 mm below the
+    // clavicles).
+    const CharacterTopology t = character_topology(model, model.faces, int(model.mean_face.size()));
+    m->field_ = std::make_unique<BodyField>(model.character);
+    m->body_polygons_.assign(t.F.begin() + model.faces.size(), t.F.end());
+    auto high = [&](int v) {
+      const int k = v - t.face_vertices;
+      return k < 0 || k >= int(t.body_vertex.size()) || model.character.body[t.body_vertex[k]].y() >= m->field_->fade_end_y();
+    };
+    std::vector<std::vector<int>> neck;
+    for (const auto& f : m->body_polygons_)
+      if (std::all_of(f.begin(), f.end(), high)) neck.push_back(f);
+    if (auto st = upload_indices(ctx, triangulate(m->body_polygons_), &m->body_); !st) return fail("body: " + st.error());
+    if (auto st = upload_indices(ctx, triangulate(neck), &m->neck_); !st) return fail("neck: " + st.error());
+    if (auto st = upload_indices(ctx, triangulate(model.character.eyes.F), &m->eyes_); !st) return fail("eyes: " + st.error());
+    for (const HelperMesh& h : model.helpers) {
+      GpuMesh* g = h.name == "teeth_upper" ? &m->teeth_upper_ : h.name == "teeth_lower" ? &m->teeth_lower_ : h.name == "tongue" ? &m->tongue_ : nullptr;
+      if (g)
+        if (auto st = upload_indices(ctx, triangulate(h.F), g); !st) return fail(h.name + ": " + st.error());
+    }
+  }
   return m;
+}
+
+Status SceneMeshes::refresh_character(const Editor& editor) {
+  if (!field_ || editor.in_gesture()) return Ok{};
+  const ExportedHead h = exported_head(editor);
+  auto body = exported_body(editor, h, field_.get());
+  if (!body) return body;
+  // The body buffer holds the whole character (the seam's polygons reach into the face's
+  // vertices); the face itself is drawn from its own buffer.
+  std::vector<std::vector<int>> all = editor.model().faces;
+  all.insert(all.end(), body_polygons_.begin(), body_polygons_.end());
+  if (auto st = write_vertices(&body_, body->V, all); !st) return st;
+  if (auto st = write_vertices(&eyes_, body->eyes, body->eye_F); !st) return st;
+  for (const PlacedHelper& x : h.helpers) {
+    GpuMesh* g = x.name == "teeth_upper" ? &teeth_upper_ : x.name == "teeth_lower" ? &teeth_lower_ : x.name == "tongue" ? &tongue_ : nullptr;
+    if (g)
+      if (auto st = write_vertices(g, x.V, x.F); !st) return st;
+  }
+  return Ok{};
 }
 
 // Writes the rows into the mesh's vertex buffer, reusing it when the size fits (frames wait
@@ -111,6 +153,7 @@ Status SceneMeshes::refresh_bones(const Editor& editor) {
 
 Status SceneMeshes::refresh(const Editor& editor) {
   if (auto st = refresh_bones(editor); !st) return st;
+  if (auto st = refresh_character(editor); !st) return fail("the character: " + st.error());
   face_bvh_.reset();
   shapes_.clear();  // an expression preview carries its shapes onto the new face
   preview_weights_.clear();
@@ -172,13 +215,21 @@ Status SceneMeshes::preview(const Editor& editor, const std::vector<double>& wei
   return Ok{};
 }
 
-std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool) const {
+std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool, bool body) const {
   const float beside = float(kBonesBeside);
   std::vector<MeshDraw> d(3);
   const VkBuffer face = previewing_ ? preview_.vertices.handle() : vulkan_ ? vulkan_->face_buffer() : face_.vertices.handle();
   d[0] = {face, face_.indices.handle(), face_.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false};
   d[1] = {skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {beside, 0, 0}, 1, false};
   d[2] = {jaw_.vertices.handle(), jaw_.indices.handle(), jaw_.count, {0.82f, 0.80f, 0.72f, 1}, {beside, 0, 0}, 1, false};
+  if (body_.vertices.handle()) {
+    const GpuMesh& b = body ? body_ : neck_;
+    d.push_back({body_.vertices.handle(), b.indices.handle(), b.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false});
+    d.push_back({eyes_.vertices.handle(), eyes_.indices.handle(), eyes_.count, {0.93f, 0.93f, 0.91f, 1}, {0, 0, 0}, 1, false});
+    for (auto [g, c] : {std::pair{&teeth_upper_, 0.95f}, {&teeth_lower_, 0.95f}})
+      d.push_back({g->vertices.handle(), g->indices.handle(), g->count, {c, 0.93f, 0.86f, 1}, {0, 0, 0}, 1, false});
+    d.push_back({tongue_.vertices.handle(), tongue_.indices.handle(), tongue_.count, {0.75f, 0.36f, 0.38f, 1}, {0, 0, 0}, 1, false});
+  }
   // Picking read the face the focus was found on (a gesture keeps the one it began on: its
   // region is centred there).
   if (focus < 0 || size_t(focus) >= face_now_.size()) return d;

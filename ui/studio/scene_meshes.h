@@ -1,4 +1,5 @@
-// What the 3D view draws and picks (docs/studio.md#structure): the face, the skull and jaw
+// What the 3D view draws and picks (docs/studio.md#structure): the face, the character around it
+// (the neck and, shown on request, the body; the eyes, teeth and tongue), the skull and jaw
 // beside it and the region spheres on the GPU. The face is drawn straight from the Vulkan
 // solver's buffer when there is one (docs/design.md#vulkan), from an upload otherwise; what
 // picking needs on the host (the face, its BVH, the jaw's) is brought up to date only when a
@@ -38,8 +39,9 @@ class SceneMeshes : public PickTargets {
   Status preview(const Editor& editor, const std::vector<double>& weights);
   bool previewing() const { return previewing_; }
 
-  // The face and bones, and the region of influence around `focus` (a face vertex, or -1).
-  std::vector<MeshDraw> draws(int focus, const DragTool& tool) const;
+  // The face, the character around it (`body`: the whole body; otherwise the neck and shoulders
+  // only), the bones, and the region of influence around `focus` (a face vertex, or -1).
+  std::vector<MeshDraw> draws(int focus, const DragTool& tool, bool body = true) const;
   // The view's picture of the scene now, for the Viewport; it picks on this object.
   Scene scene(const View& view, const Editor& editor);
 
@@ -55,6 +57,9 @@ class SceneMeshes : public PickTargets {
   SceneMeshes() = default;
   Status write_vertices(GpuMesh* mesh, const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F);
   Status refresh_bones(const Editor& editor);
+  // The character around the face (docs/design.md#character) for the face now: after each op,
+  // not during a gesture (the body is set once the face is; face edits leave it nearly still).
+  Status refresh_character(const Editor& editor);
 
   VulkanContext* ctx_ = nullptr;
   VulkanSolver* vulkan_ = nullptr;
@@ -62,6 +67,11 @@ class SceneMeshes : public PickTargets {
   std::vector<Triangle> face_tris_;
   std::vector<std::vector<int>> skull_polygons_, jaw_polygons_;
   GpuMesh face_, skull_, jaw_, sphere_;
+  // The character: the body's polygons outside the face over its vertices (whole, and the neck
+  // and shoulders alone), the eyeball proxy, teeth and tongue. Empty when the model has none.
+  GpuMesh body_, neck_, eyes_, teeth_upper_, teeth_lower_, tongue_;
+  std::vector<std::vector<int>> body_polygons_;
+  std::unique_ptr<BodyField> field_;
   std::vector<Vec3> face_now_;   // the face as last known on the host
   bool face_stale_ = true;       // the device's face changed since face_now_ was read
   std::vector<Vec3> jaw_drawn_;  // the jaw as drawn (beside the face)

@@ -174,7 +174,7 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
     const Scene now = scene();
     // The region of influence is shown where a drag would use it: in the direct mode.
     const int focus = ws.editor().mode() == EditMode::kDirect ? viewport.focus(now) : -1;
-    if (auto st = app.end_frame(ws.meshes().draws(focus, tool), now.view); !st) return st;
+    if (auto st = app.end_frame(ws.meshes().draws(focus, tool, panel.show_body), now.view); !st) return st;
     frames.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     const HostTraffic bytes1 = app.context()->host_traffic();
     frames.h2d.push_back(bytes1.h2d_bytes - bytes0.h2d_bytes);
