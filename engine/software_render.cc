@@ -147,4 +147,23 @@ Result<Image> read_png(const std::filesystem::path& path) {
   return img;
 }
 
+Result<Image> decode_png(const std::string& bytes, const std::string& where) {
+  png_image im{};
+  im.version = PNG_IMAGE_VERSION;
+  if (!png_image_begin_read_from_memory(&im, bytes.data(), bytes.size()))
+    return fail(where + ": not a readable PNG (" + im.message + ")");
+  im.format = PNG_FORMAT_RGB;
+  Image img;
+  img.width = static_cast<int>(im.width);
+  img.height = static_cast<int>(im.height);
+  img.rgb.resize(PNG_IMAGE_SIZE(im));
+  const png_color white{255, 255, 255};
+  if (!png_image_finish_read(&im, &white, img.rgb.data(), 0, nullptr)) {
+    const std::string why = im.message;
+    png_image_free(&im);
+    return fail(where + ": not a readable PNG (" + why + ")");
+  }
+  return img;
+}
+
 }  // namespace facesculpt

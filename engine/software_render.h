@@ -38,5 +38,8 @@ Image tile_images(const std::vector<Image>& tiles, int columns, const Vec3& back
 Status write_png(const std::filesystem::path& path, const Image& image);
 // Reads a PNG as 8-bit RGB.
 Result<Image> read_png(const std::filesystem::path& path);
+// A PNG held in memory (`bytes`), to 8-bit RGB, alpha composited over white; `where` names it in
+// errors.
+Result<Image> decode_png(const std::string& bytes, const std::string& where);
 
 }  // namespace facesculpt

@@ -327,7 +327,8 @@ Status Renderer::draw(const std::vector<MeshDraw>& meshes, const Eigen::Matrix4d
       std::memcpy(p.clip_from_head, clip.data(), sizeof p.clip_from_head);  // column-major, as GLSL
       std::memcpy(p.color, m.color, sizeof p.color);
       p.offset[0] = m.offset[0], p.offset[1] = m.offset[1], p.offset[2] = m.offset[2], p.offset[3] = m.scale;
-      p.light[0] = float(light.x()), p.light[1] = float(light.y()), p.light[2] = float(light.z()), p.light[3] = 0;
+      p.light[0] = float(light.x()), p.light[1] = float(light.y()), p.light[2] = float(light.z());
+      p.light[3] = m.vertex_colors ? 1.f : 0.f;
       vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof p, &p);
       const VkDeviceSize zero = 0;
       vkCmdBindVertexBuffers(cmd, 0, 1, &m.vertices, &zero);

@@ -9,15 +9,29 @@
 namespace facesculpt {
 namespace {
 
-// {vec4 position, vec4 normal} rows for a mesh.
-std::vector<float> vertex_rows(const std::vector<Vec3>& V, const std::vector<Vec3>& N) {
+// {vec4 position, vec4 normal} rows for a mesh; the normal's w a packed colour when `rgb` is set.
+std::vector<float> vertex_rows(const std::vector<Vec3>& V, const std::vector<Vec3>& N,
+                               const std::vector<float>* rgb = nullptr) {
   std::vector<float> f(V.size() * 8);
   for (size_t i = 0; i < V.size(); ++i) {
     for (int c = 0; c < 3; ++c) f[8 * i + c] = float(V[i][c]), f[8 * i + 4 + c] = float(N[i][c]);
     f[8 * i + 3] = 1;
-    f[8 * i + 7] = 0;
+    f[8 * i + 7] = rgb ? (*rgb)[i] : 0;
   }
   return f;
+}
+
+// The texture's colour at each texture coordinate (bottom-up, as OBJ), nearest texel, packed as
+// r * 65536 + g * 256 + b.
+std::vector<float> sampled_colours(const Image& tex, const std::vector<Vec2>& uv) {
+  std::vector<float> out;
+  for (const Vec2& t : uv) {
+    const int x = std::clamp(int(t.x() * tex.width), 0, tex.width - 1);
+    const int y = std::clamp(int((1 - t.y()) * tex.height), 0, tex.height - 1);
+    const unsigned char* p = &tex.rgb[(size_t(y) * tex.width + x) * 3];
+    out.push_back(float(p[0] * 65536 + p[1] * 256 + p[2]));
+  }
+  return out;
 }
 
 std::vector<std::vector<int>> polygons(const std::vector<Triangle>& T) {
@@ -83,8 +97,7 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
   if (auto st = upload_sphere(ctx, &m->sphere_); !st) return fail("sphere buffers: " + st.error());
   if (!model.character.empty()) {
     // The body's own polygons (after the face's in the character's list) and those of the neck
-    // and shoulders: every vertex on the face or above the field's end (60 mm below the
-    // clavicles).
+    // and shoulders: a vertex on the face or above the field's end (60 mm below the clavicles).
     const CharacterTopology t = character_topology(model, model.faces, int(model.mean_face.size()));
     m->field_ = std::make_unique<BodyField>(model.character);
     m->body_polygons_.assign(t.F.begin() + model.faces.size(), t.F.end());
@@ -94,10 +107,17 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
     };
     std::vector<std::vector<int>> neck;
     for (const auto& f : m->body_polygons_)
-      if (std::all_of(f.begin(), f.end(), high)) neck.push_back(f);
+      if (std::any_of(f.begin(), f.end(), high)) neck.push_back(f);
     if (auto st = upload_indices(ctx, triangulate(m->body_polygons_), &m->body_); !st) return fail("body: " + st.error());
     if (auto st = upload_indices(ctx, triangulate(neck), &m->neck_); !st) return fail("neck: " + st.error());
-    if (auto st = upload_indices(ctx, triangulate(model.character.eyes.F), &m->eyes_); !st) return fail("eyes: " + st.error());
+    // The eyes: the proxy refined so that its vertices hold the iris (a 96-vertex proxy would
+    // show a smear), coloured from the texture once.
+    const EyeProxy& e = model.character.eyes;
+    auto tex = decode_png(e.texture_png, "the model's eye texture");
+    if (!tex) return tex;
+    m->eye_refined_ = catmull_clark(int(e.uv.size()), e.F, 3);
+    m->eye_rgb_ = sampled_colours(*tex, subdivide_uvs(m->eye_refined_, e.uv));
+    if (auto st = upload_indices(ctx, triangulate(m->eye_refined_.F), &m->eyes_); !st) return fail("eyes: " + st.error());
     for (const HelperMesh& h : model.helpers) {
       GpuMesh* g = h.name == "teeth_upper" ? &m->teeth_upper_ : h.name == "teeth_lower" ? &m->teeth_lower_ : h.name == "tongue" ? &m->tongue_ : nullptr;
       if (g)
@@ -117,7 +137,8 @@ Status SceneMeshes::refresh_character(const Editor& editor) {
   std::vector<std::vector<int>> all = editor.model().faces;
   all.insert(all.end(), body_polygons_.begin(), body_polygons_.end());
   if (auto st = write_vertices(&body_, body->V, all); !st) return st;
-  if (auto st = write_vertices(&eyes_, body->eyes, body->eye_F); !st) return st;
+  if (auto st = write_vertices(&eyes_, subdivide_positions(eye_refined_, body->eyes), eye_refined_.F, &eye_rgb_); !st)
+    return st;
   for (const PlacedHelper& x : h.helpers) {
     GpuMesh* g = x.name == "teeth_upper" ? &teeth_upper_ : x.name == "teeth_lower" ? &teeth_lower_ : x.name == "tongue" ? &tongue_ : nullptr;
     if (g)
@@ -128,8 +149,9 @@ Status SceneMeshes::refresh_character(const Editor& editor) {
 
 // Writes the rows into the mesh's vertex buffer, reusing it when the size fits (frames wait
 // for their fence, so nothing reads it meanwhile).
-Status SceneMeshes::write_vertices(GpuMesh* mesh, const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F) {
-  const auto rows = vertex_rows(V, vertex_normals(V, F));
+Status SceneMeshes::write_vertices(GpuMesh* mesh, const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F,
+                                   const std::vector<float>* rgb) {
+  const auto rows = vertex_rows(V, vertex_normals(V, F), rgb);
   const size_t bytes = rows.size() * 4;
   if (mesh->vertices.handle() && mesh->vertices.size() >= bytes) return mesh->vertices.write(0, rows.data(), bytes);
   auto buf = upload_buffer(ctx_, rows.data(), bytes, VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
@@ -225,7 +247,7 @@ std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool, bool b
   if (body_.vertices.handle()) {
     const GpuMesh& b = body ? body_ : neck_;
     d.push_back({body_.vertices.handle(), b.indices.handle(), b.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false});
-    d.push_back({eyes_.vertices.handle(), eyes_.indices.handle(), eyes_.count, {0.93f, 0.93f, 0.91f, 1}, {0, 0, 0}, 1, false});
+    d.push_back({eyes_.vertices.handle(), eyes_.indices.handle(), eyes_.count, {1, 1, 1, 1}, {0, 0, 0}, 1, false, true});
     for (auto [g, c] : {std::pair{&teeth_upper_, 0.95f}, {&teeth_lower_, 0.95f}})
       d.push_back({g->vertices.handle(), g->indices.handle(), g->count, {c, 0.93f, 0.86f, 1}, {0, 0, 0}, 1, false});
     d.push_back({tongue_.vertices.handle(), tongue_.indices.handle(), tongue_.count, {0.75f, 0.36f, 0.38f, 1}, {0, 0, 0}, 1, false});

@@ -12,6 +12,7 @@
 #include "bvh.h"
 #include "editor/editor.h"
 #include "editor/face_export.h"
+#include "model/subdivision.h"
 #include "renderer.h"
 #include "viewport.h"
 #include "vulkan_solver.h"
@@ -55,7 +56,9 @@ class SceneMeshes : public PickTargets {
 
  private:
   SceneMeshes() = default;
-  Status write_vertices(GpuMesh* mesh, const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F);
+  // `rgb` (may be null): per vertex a packed 8-bit colour for the normal's w (mesh.vert).
+  Status write_vertices(GpuMesh* mesh, const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F,
+                        const std::vector<float>* rgb = nullptr);
   Status refresh_bones(const Editor& editor);
   // The character around the face (docs/design.md#character) for the face now: after each op,
   // not during a gesture (the body is set once the face is; face edits leave it nearly still).
@@ -71,6 +74,8 @@ class SceneMeshes : public PickTargets {
   // and shoulders alone), the eyeball proxy, teeth and tongue. Empty when the model has none.
   GpuMesh body_, neck_, eyes_, teeth_upper_, teeth_lower_, tongue_;
   std::vector<std::vector<int>> body_polygons_;
+  Subdivision eye_refined_;          // the proxy three Catmull-Clark levels finer, for its iris
+  std::vector<float> eye_rgb_;       // #refined: the iris texture at each refined vertex, packed
   std::unique_ptr<BodyField> field_;
   std::vector<Vec3> face_now_;   // the face as last known on the host
   bool face_stale_ = true;       // the device's face changed since face_now_ was read

@@ -41,6 +41,7 @@ const Command kStudio = {
      {"backend", "B", "vulkan (falls back to cpu) or cpu", "vulkan"},
      {"validation", "", "enable the Khronos validation layer; any message fails the run", ""},
      {"headless", "", "render offscreen even when a display is present", ""},
+     {"body", "", "start with the character's whole body shown (the panel's 'whole body'; off: the neck and shoulders)", ""},
      {"exercise-window", "", "resize, minimize and restore the window during the frames (for tests)", ""}}};
 
 struct Options {
@@ -50,6 +51,7 @@ struct Options {
   std::optional<long> project;
   AppOptions app;
   bool exercise = false;
+  bool body = false;
 };
 
 Result<Options> parse_options(const Args& args) {
@@ -75,6 +77,7 @@ Result<Options> parse_options(const Args& args) {
   o.backend = args.get("backend");
   o.app = {int(*width), int(*height), args.flag("headless"), args.flag("validation")};
   o.exercise = args.flag("exercise-window");
+  o.body = args.flag("body");
   return o;
 }
 
@@ -148,6 +151,7 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
   Frames frames;
   Viewport viewport;
   PanelState panel;
+  panel.show_body = o.body;
   auto weights = expression_weights(o.expression, ws.editor().model());
   if (!weights) return weights;
   panel.expression_weights = std::move(*weights);
