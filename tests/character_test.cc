@@ -12,6 +12,7 @@
 #include <set>
 
 #include "cli_run.h"
+#include "gltf_read.h"
 #include "editor/character.h"
 #include "editor/face_export.h"
 #include "model/corpus_reader.h"
@@ -24,50 +25,6 @@ namespace facesculpt {
 namespace {
 
 namespace fs = std::filesystem;
-
-// An accessor's elements as doubles, sparse ones included.
-std::vector<std::vector<double>> elements(const tinygltf::Model& g, int index) {
-  const tinygltf::Accessor& a = g.accessors[index];
-  const int comps = tinygltf::GetNumComponentsInType(a.type);
-  std::vector<std::vector<double>> out(a.count, std::vector<double>(comps, 0.0));
-  auto component = [&](const unsigned char* p, int type) -> double {
-    if (type == TINYGLTF_COMPONENT_TYPE_FLOAT) return *reinterpret_cast<const float*>(p);
-    if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE) return *p;
-    if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) return *reinterpret_cast<const uint16_t*>(p);
-    return *reinterpret_cast<const uint32_t*>(p);
-  };
-  const int size = tinygltf::GetComponentSizeInBytes(a.componentType);
-  if (a.bufferView >= 0) {
-    const tinygltf::BufferView& v = g.bufferViews[a.bufferView];
-    const unsigned char* p = g.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset;
-    for (size_t i = 0; i < a.count; ++i)
-      for (int c = 0; c < comps; ++c) out[i][c] = component(p + (i * comps + c) * size, a.componentType);
-  }
-  if (a.sparse.isSparse) {
-    const tinygltf::BufferView& iv = g.bufferViews[a.sparse.indices.bufferView];
-    const tinygltf::BufferView& vv = g.bufferViews[a.sparse.values.bufferView];
-    const unsigned char* ip = g.buffers[iv.buffer].data.data() + iv.byteOffset + a.sparse.indices.byteOffset;
-    const unsigned char* vp = g.buffers[vv.buffer].data.data() + vv.byteOffset + a.sparse.values.byteOffset;
-    const int isize = tinygltf::GetComponentSizeInBytes(a.sparse.indices.componentType);
-    for (int k = 0; k < a.sparse.count; ++k) {
-      const size_t i = size_t(component(ip + k * isize, a.sparse.indices.componentType));
-      for (int c = 0; c < comps; ++c) out[i][c] = component(vp + (k * comps + c) * size, a.componentType);
-    }
-  }
-  return out;
-}
-
-std::vector<Vec3> vec3s(const tinygltf::Model& g, int index) {
-  std::vector<Vec3> V;
-  for (const auto& e : elements(g, index)) V.push_back({e[0], e[1], e[2]});
-  return V;
-}
-
-const tinygltf::Mesh* mesh_named(const tinygltf::Model& g, const std::string& name) {
-  for (const auto& m : g.meshes)
-    if (m.name == name) return &m;
-  return nullptr;
-}
 
 int node_named(const tinygltf::Model& g, const std::string& name) {
   for (size_t n = 0; n < g.nodes.size(); ++n)
@@ -265,11 +222,8 @@ TEST_F(CharacterTest, NoCrackAtTheSeamOnASubdividedFace) {
   ASSERT_EQ(r.status, 0) << r.err;
   const tinygltf::Model g = load_glb("lod.glb");
   EXPECT_TRUE(mesh_named(g, "body_lod1") && mesh_named(g, "body_lod2"));
-  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("lod.glb") +
-                          " > " + path("lod.txt") + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << testing::slurp_file(path("lod.txt"));
-  EXPECT_NE(testing::slurp_file(path("lod.txt")).find(": 0 errors, 0 warnings"), std::string::npos)
-      << testing::slurp_file(path("lod.txt"));
+  const Verdict v = validate_gltf(path("lod.glb"), path("lod.txt"));
+  EXPECT_TRUE(v.clean()) << v.said;
 }
 
 // The skeleton is MakeHuman's default (163 bones, every one a joint of the skin); the jaw bone at
@@ -390,13 +344,9 @@ TEST_F(CharacterTest, EyesTextureMorphTargetsAndTheValidator) {
   const tinygltf::Model b = load_glb("bones.glb");
   EXPECT_TRUE(mesh_named(b, "skull") && mesh_named(b, "jaw"));
 
-  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("drag.glb") +
-                          " > " + path("validator.txt") + " 2>&1";
-  const int st = std::system(cmd.c_str());
-  const std::string said = testing::slurp_file(path("validator.txt"));
-  std::printf("%s", said.c_str());
-  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << said;
-  EXPECT_NE(said.find(": 0 errors, 0 warnings"), std::string::npos) << said;
+  const Verdict v = validate_gltf(path("drag.glb"), path("validator.txt"));
+  std::printf("%s", v.said.c_str());
+  EXPECT_TRUE(v.clean()) << v.said;
 }
 
 // assimp reads the character: its meshes, the body's vertices, and as bones at least every joint

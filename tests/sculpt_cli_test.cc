@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
+#include "gltf_read.h"
 #include "editor/editor.h"
 #include "editor/face_export.h"
 #include "editor/session.h"
@@ -21,51 +22,6 @@ namespace facesculpt {
 namespace {
 
 namespace fs = std::filesystem;
-
-// An accessor's elements as doubles (#count by its component count), sparse ones included: the
-// base (zeros without a bufferView), then the sparse values at their indices.
-std::vector<std::vector<double>> elements(const tinygltf::Model& g, int index) {
-  const tinygltf::Accessor& a = g.accessors[index];
-  const int comps = tinygltf::GetNumComponentsInType(a.type);
-  std::vector<std::vector<double>> out(a.count, std::vector<double>(comps, 0.0));
-  auto component = [&](const unsigned char* p, int type) -> double {
-    if (type == TINYGLTF_COMPONENT_TYPE_FLOAT) return *reinterpret_cast<const float*>(p);
-    if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE) return *p;
-    if (type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) return *reinterpret_cast<const uint16_t*>(p);
-    return *reinterpret_cast<const uint32_t*>(p);
-  };
-  const int size = tinygltf::GetComponentSizeInBytes(a.componentType);
-  if (a.bufferView >= 0) {
-    const tinygltf::BufferView& v = g.bufferViews[a.bufferView];
-    const unsigned char* p = g.buffers[v.buffer].data.data() + v.byteOffset + a.byteOffset;
-    for (size_t i = 0; i < a.count; ++i)
-      for (int c = 0; c < comps; ++c) out[i][c] = component(p + (i * comps + c) * size, a.componentType);
-  }
-  if (a.sparse.isSparse) {
-    const tinygltf::BufferView& iv = g.bufferViews[a.sparse.indices.bufferView];
-    const tinygltf::BufferView& vv = g.bufferViews[a.sparse.values.bufferView];
-    const unsigned char* ip = g.buffers[iv.buffer].data.data() + iv.byteOffset + a.sparse.indices.byteOffset;
-    const unsigned char* vp = g.buffers[vv.buffer].data.data() + vv.byteOffset + a.sparse.values.byteOffset;
-    const int isize = tinygltf::GetComponentSizeInBytes(a.sparse.indices.componentType);
-    for (int k = 0; k < a.sparse.count; ++k) {
-      const size_t i = size_t(component(ip + k * isize, a.sparse.indices.componentType));
-      for (int c = 0; c < comps; ++c) out[i][c] = component(vp + (k * comps + c) * size, a.componentType);
-    }
-  }
-  return out;
-}
-
-std::vector<Vec3> vec3s(const tinygltf::Model& g, int index) {
-  std::vector<Vec3> V;
-  for (const auto& e : elements(g, index)) V.push_back({e[0], e[1], e[2]});
-  return V;
-}
-
-const tinygltf::Mesh* mesh_named(const tinygltf::Model& g, const std::string& name) {
-  for (const auto& m : g.meshes)
-    if (m.name == name) return &m;
-  return nullptr;
-}
 
 class SculptCliTest : public ::testing::Test {
  protected:
@@ -239,13 +195,9 @@ TEST_F(SculptCliTest, GlbIsAGameAssetWithUvsHelpersSkinAndMorphTargets) {
   }
   for (const char* n : {"skull", "teeth_upper", "eye_l"}) EXPECT_TRUE(mesh_named(g, n)->primitives[0].targets.empty()) << n;
 
-  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("game.glb") +
-                          " > " + path("validator.txt") + " 2>&1";
-  const int st = std::system(cmd.c_str());
-  const std::string said = testing::slurp_file(path("validator.txt"));
-  std::printf("%s", said.c_str());
-  EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << said;
-  EXPECT_NE(said.find(": 0 errors, 0 warnings"), std::string::npos) << said;
+  const Verdict v = validate_gltf(path("game.glb"), path("validator.txt"));
+  std::printf("%s", v.said.c_str());
+  EXPECT_TRUE(v.clean()) << v.said;
 }
 
 // A morph target dialled to 1 is the face the slider gives one unit further: for a slider at a
@@ -432,11 +384,8 @@ TEST_F(SculptCliTest, TargetsThatMoveFewVerticesAreSparse) {
   const std::vector<Vec3> back = vec3s(g, prim.targets[0].at("POSITION"));
   for (size_t v = 0; v < back.size(); ++v) ASSERT_LT((back[v] - few.delta[v]).norm(), 1e-6) << v;
   EXPECT_FALSE(g.accessors[prim.targets[1].at("POSITION")].sparse.isSparse);
-  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("sparse.glb") +
-                          " > " + path("validator_sparse.txt") + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << testing::slurp_file(path("validator_sparse.txt"));
-  EXPECT_NE(testing::slurp_file(path("validator_sparse.txt")).find(": 0 errors, 0 warnings"), std::string::npos)
-      << testing::slurp_file(path("validator_sparse.txt"));
+  const Verdict v = validate_gltf(path("sparse.glb"), path("validator_sparse.txt"));
+  EXPECT_TRUE(v.clean()) << v.said;
 }
 
 TEST_F(SculptCliTest, SessionsContinueExactlyAndUndoRedoRoundTrips) {
@@ -471,10 +420,8 @@ TEST_F(SculptCliTest, LevelsOfDetailAreTheNestedSubdivisionLevels) {
   };
   auto r = sculpt1("--script " + fig8() + " --lods 2 --out " + path("lod.glb"));
   ASSERT_EQ(r.status, 0) << r.err;
-  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + path("lod.glb") +
-                          " > " + path("lod_validator.txt") + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << testing::slurp_file(path("lod_validator.txt"));
-  EXPECT_NE(testing::slurp_file(path("lod_validator.txt")).find(": 0 errors, 0 warnings"), std::string::npos);
+  const Verdict v = validate_gltf(path("lod.glb"), path("lod_validator.txt"));
+  EXPECT_TRUE(v.clean()) << v.said;
 
   const tinygltf::Model g = load_glb("lod.glb");
   const tinygltf::Node* face = nullptr;

@@ -283,11 +283,32 @@ void add_morphs(tinygltf::Model* m, const std::vector<FaceMorph>& morphs, tinygl
   mesh->extras = tinygltf::Value(extras);
 }
 
+// A skin over the nodes first .. first + #heads - 1, each joint's inverse bind matrix undoing its
+// head (every joint's frame has the head frame's axes).
+void add_skin(tinygltf::Model* m, const std::string& name, int first, const std::vector<Vec3>& heads, int skeleton) {
+  std::vector<float> ibm;
+  for (const Vec3& h : heads) {
+    Eigen::Matrix4f inv = Eigen::Matrix4f::Identity();
+    inv.block<3, 1>(0, 3) = -h.cast<float>();
+    ibm.insert(ibm.end(), inv.data(), inv.data() + 16);  // column-major, as glTF stores them
+  }
+  tinygltf::Accessor a;
+  a.bufferView = add_view(m, ibm.data(), ibm.size() * 4, 0);
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.count = heads.size();
+  a.type = TINYGLTF_TYPE_MAT4;
+  tinygltf::Skin skin;
+  skin.name = name;
+  for (size_t k = 0; k < heads.size(); ++k) skin.joints.push_back(first + int(k));
+  skin.skeleton = skeleton;
+  skin.inverseBindMatrices = push_accessor(m, std::move(a));
+  m->skins.push_back(skin);
+}
+
 // The joint nodes: head at the origin (the root), jaw and eyes its children at their bind
 // positions; the inverse bind matrices undo those positions.
 int add_skeleton(tinygltf::Model* m, const ExportedHead& h) {
   const int first = static_cast<int>(m->nodes.size());
-  std::vector<float> ibm;
   for (int j = 0; j < kJointCount; ++j) {
     tinygltf::Node n;
     n.name = kJointNames[j];
@@ -296,21 +317,8 @@ int add_skeleton(tinygltf::Model* m, const ExportedHead& h) {
     if (j == 0)
       for (int c = 1; c < kJointCount; ++c) n.children.push_back(first + c);
     m->nodes.push_back(n);
-    Eigen::Matrix4f inv = Eigen::Matrix4f::Identity();
-    inv.block<3, 1>(0, 3) = -h.joint_position[j].cast<float>();
-    ibm.insert(ibm.end(), inv.data(), inv.data() + 16);  // column-major, as glTF stores them
   }
-  tinygltf::Accessor a;
-  a.bufferView = add_view(m, ibm.data(), ibm.size() * 4, 0);
-  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  a.count = kJointCount;
-  a.type = TINYGLTF_TYPE_MAT4;
-  tinygltf::Skin skin;
-  skin.name = "head";
-  for (int j = 0; j < kJointCount; ++j) skin.joints.push_back(first + j);
-  skin.skeleton = first;
-  skin.inverseBindMatrices = push_accessor(m, std::move(a));
-  m->skins.push_back(skin);
+  add_skin(m, "head", first, std::vector<Vec3>(h.joint_position, h.joint_position + kJointCount), first);
   return first;
 }
 
@@ -393,6 +401,28 @@ Result<std::vector<FaceLod>> face_lods(const ExportedHead& h) {
   return out;
 }
 
+// An asset with its units, frame and character code, and one empty buffer.
+tinygltf::Model empty_asset(const ExportedHead& h) {
+  tinygltf::Model m;
+  m.asset.version = "2.0";
+  m.asset.generator = "facesculpt";
+  tinygltf::Value::Object extras;
+  extras["units"] = tinygltf::Value(std::string("millimetres"));
+  extras["frame"] = tinygltf::Value(std::string("head frame: +x the subject's left, +y up, +z forward"));
+  if (!h.character.is_null()) extras["facesculpt"] = gltf_value(h.character);
+  m.asset.extras = tinygltf::Value(extras);
+  m.buffers.resize(1);
+  return m;
+}
+
+// Encodes `m` (.glb when `binary`) and writes it whole or not at all.
+Status write_asset(const std::filesystem::path& path, tinygltf::Model* m, bool binary) {
+  std::ostringstream out;
+  tinygltf::TinyGLTF writer;
+  if (!writer.WriteGltfSceneToStream(m, out, !binary, binary)) return fail("export: could not encode " + path.string());
+  return write_file_atomic(path, out.str());
+}
+
 // ---- the character's glTF ----
 
 // The skeleton's nodes, each at its head relative to its parent's (no rotation: every bone's
@@ -401,7 +431,6 @@ Result<std::vector<FaceLod>> face_lods(const ExportedHead& h) {
 std::vector<int> add_character_skeleton(tinygltf::Model* m, const ExportedBody& b) {
   const int first = static_cast<int>(m->nodes.size());
   const int n = static_cast<int>(b.bone_names.size());
-  std::vector<float> ibm;
   std::vector<int> roots;
   for (int k = 0; k < n; ++k) {
     tinygltf::Node node;
@@ -412,21 +441,8 @@ std::vector<int> add_character_skeleton(tinygltf::Model* m, const ExportedBody& 
     m->nodes.push_back(node);
     if (parent < 0) roots.push_back(first + k);
     else m->nodes[first + parent].children.push_back(first + k);
-    Eigen::Matrix4f inv = Eigen::Matrix4f::Identity();
-    inv.block<3, 1>(0, 3) = -b.bone_head[k].cast<float>();
-    ibm.insert(ibm.end(), inv.data(), inv.data() + 16);
   }
-  tinygltf::Accessor a;
-  a.bufferView = add_view(m, ibm.data(), ibm.size() * 4, 0);
-  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  a.count = n;
-  a.type = TINYGLTF_TYPE_MAT4;
-  tinygltf::Skin skin;
-  skin.name = "character";
-  for (int k = 0; k < n; ++k) skin.joints.push_back(first + k);
-  if (roots.size() == 1) skin.skeleton = roots[0];
-  skin.inverseBindMatrices = push_accessor(m, std::move(a));
-  m->skins.push_back(skin);
+  add_skin(m, "character", first, b.bone_head, roots.size() == 1 ? roots[0] : -1);
   return roots;
 }
 
@@ -493,15 +509,7 @@ CharacterSkin level_skin(const CharacterTopology& fine, const CharacterTopology&
 
 Status export_character_gltf(const std::filesystem::path& path, const ExportedHead& h, bool binary) {
   const ExportedBody& b = h.body;
-  tinygltf::Model m;
-  m.asset.version = "2.0";
-  m.asset.generator = "facesculpt";
-  tinygltf::Value::Object extras;
-  extras["units"] = tinygltf::Value(std::string("millimetres"));
-  extras["frame"] = tinygltf::Value(std::string("head frame: +x the subject's left, +y up, +z forward"));
-  if (!h.character.is_null()) extras["facesculpt"] = gltf_value(h.character);
-  m.asset.extras = tinygltf::Value(extras);
-  m.buffers.resize(1);
+  tinygltf::Model m = empty_asset(h);
   add_character_materials(&m, b);
   tinygltf::Scene scene;
   Part body{"body", "skin", &b.V, triangulate(b.topology.F), &b.uv, nullptr, Joint::kHead, &b.topology.F, &b.skin, -1};
@@ -554,25 +562,13 @@ Status export_character_gltf(const std::filesystem::path& path, const ExportedHe
   for (int root : add_character_skeleton(&m, b)) scene.nodes.push_back(root);
   m.scenes.push_back(scene);
   m.defaultScene = 0;
-  std::ostringstream out;
-  tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToStream(&m, out, !binary, binary))
-    return fail("export: could not encode " + path.string());
-  return write_file_atomic(path, out.str());
+  return write_asset(path, &m, binary);
 }
 
 Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, bool binary) {
   auto lods = face_lods(h);
   if (!lods) return fail("export: " + path.string() + ": " + lods.error());
-  tinygltf::Model m;
-  m.asset.version = "2.0";
-  m.asset.generator = "facesculpt";
-  tinygltf::Value::Object extras;
-  extras["units"] = tinygltf::Value(std::string("millimetres"));
-  extras["frame"] = tinygltf::Value(std::string("head frame: +x the subject's left, +y up, +z forward"));
-  if (!h.character.is_null()) extras["facesculpt"] = gltf_value(h.character);
-  m.asset.extras = tinygltf::Value(extras);
-  m.buffers.resize(1);
+  tinygltf::Model m = empty_asset(h);
   tinygltf::Scene scene;
   const bool skinned = h.jaw_weight.size() == h.face.size();
   for (const Part& p : parts_of(h)) {
@@ -604,11 +600,7 @@ Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, boo
   if (skinned) scene.nodes.push_back(add_skeleton(&m, h));
   m.scenes.push_back(scene);
   m.defaultScene = 0;
-  std::ostringstream out;
-  tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToStream(&m, out, !binary, binary))
-    return fail("export: could not encode " + path.string());
-  return write_file_atomic(path, out.str());
+  return write_asset(path, &m, binary);
 }
 
 // ---- placing the parts ----
