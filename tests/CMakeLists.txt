@@ -139,3 +139,15 @@ add_executable(kill_tests atomic_kill_test.cc)
 target_link_libraries(kill_tests PRIVATE facesculpt_core GTest::gtest_main)
 target_compile_definitions(kill_tests PRIVATE TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
 gtest_discover_tests(kill_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+
+# The exported character in Blender's and Godot 3's own glTF importers, headless
+# (tools/import-check; `ctest -L import_check`): fails without blender or godot3, which
+# tools/test installs (tools/setup does not: 188 MB of packages, 700 MB installed). Outputs
+# (blender.json, godot.json, render.png, timings.json, logs) kept in import-check/.
+add_executable(import_check_tests import_check_test.cc)
+target_link_libraries(import_check_tests PRIVATE GTest::gtest_main)
+target_compile_definitions(import_check_tests PRIVATE FACESCULPT_BINARY="$<TARGET_FILE:facesculpt>"
+  TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm" IMPORT_CHECK_OUT="${CMAKE_CURRENT_BINARY_DIR}/import-check")
+add_dependencies(import_check_tests facesculpt)
+add_test(NAME import_check COMMAND import_check_tests)
+set_tests_properties(import_check PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 1200 LABELS import_check)

@@ -377,7 +377,8 @@ TEST_F(SculptCliTest, TargetsThatMoveFewVerticesAreSparse) {
   const tinygltf::Accessor& a = g.accessors[prim.targets[0].at("POSITION")];
   EXPECT_TRUE(a.sparse.isSparse);
   EXPECT_EQ(a.sparse.count, 4);
-  EXPECT_EQ(a.bufferView, -1);
+  ASSERT_GE(a.bufferView, 0);  // on a view of zeros (Godot 3.2 needs one)
+  EXPECT_EQ(g.bufferViews[a.bufferView].byteLength, 12 * h.face.size());
   EXPECT_NEAR(a.minValues[1], -1, 1e-6);
   EXPECT_NEAR(a.maxValues[1], 0, 1e-6);
   EXPECT_NEAR(a.maxValues[0], 5.0, 1e-6);

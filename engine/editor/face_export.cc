@@ -200,6 +200,21 @@ std::pair<int, int> add_skin_attributes(tinygltf::Model* m, const Part& p) {
 constexpr double kSparseFraction = 1.0 / 3.0;
 constexpr float kUnmoved = 1e-6f;  // mm: below it a vertex counts as unmoved (float noise)
 
+// A view of `count` zero vec3s, one per count in the asset, that sparse targets stand on. glTF
+// lets a sparse accessor go without one (zeros by definition), but Godot 3.2's importer then
+// never finishes (measured: a 13,380-vertex character with 53 such targets did not import in
+// 500 s; with this view it does in 11 s, the GLB 167 KB larger).
+int zero_view(tinygltf::Model* m, size_t count) {
+  const std::string name = "zeros_" + std::to_string(count);
+  for (size_t k = 0; k < m->bufferViews.size(); ++k)
+    if (m->bufferViews[k].name == name) return static_cast<int>(k);
+  const std::vector<float> zeros(3 * count, 0.f);
+  const int view = add_view(m, zeros.data(), zeros.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER);
+  m->bufferViews[view].name = name;
+  m->bufferViews[view].byteStride = 12;
+  return view;
+}
+
 // A morph target's POSITION displacements: sparse when few vertices move, with the bounds of
 // every element (unmoved ones are zero) as the specification asks of POSITION accessors.
 int add_target_accessor(tinygltf::Model* m, const std::vector<Vec3>& delta) {
@@ -210,13 +225,14 @@ int add_target_accessor(tinygltf::Model* m, const std::vector<Vec3>& delta) {
   std::vector<Vec3> stored;  // what a reader reconstructs: zero, then the moved values
   for (uint32_t i : moved) stored.push_back(delta[i]);
   tinygltf::Accessor a;
+  a.bufferView = zero_view(m, delta.size());
   a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
   a.count = delta.size();
   a.type = TINYGLTF_TYPE_VEC3;
   if (moved.size() < delta.size()) stored.push_back(Vec3::Zero());
   float_bounds(stored, &a.minValues, &a.maxValues);
   if (moved.size() < delta.size()) stored.pop_back();
-  if (!moved.empty()) {  // none moved: no bufferView and no sparse, all zeros by definition
+  if (!moved.empty()) {  // none moved: the zeros alone
     std::vector<float> f;
     for (const Vec3& v : stored)
       for (int c = 0; c < 3; ++c) f.push_back(float(v[c]));

@@ -63,6 +63,23 @@ int main(int argc, char** argv) {
   m.semantics = {s};
   m.expressions = {{"jawOpen", std::vector<Vec3>(4, Vec3(0, -1, 0))}};  // the optional EXPR section too
   m.training_ids = {"s0001"};
+  // The optional CHAR section: the face in a body of six vertices, a two-bone skeleton, one
+  // macro target, no eyes.
+  CharacterRig& c = m.character;
+  c.body = {{0, 0, 10}, {10, 0, 10}, {10, 10, 10}, {0, 10, 10}, {0, -10, 10}, {10, -10, 10}};
+  c.body_faces = {{0, 1, 2, 3}, {4, 5, 1, 0}};
+  c.body_uv.assign(6, Vec2(0.5, 0.5));
+  c.face_body = {0, 1, 2, 3};
+  c.joint_names = {"root____head", "head____head"};
+  c.joints = {{5, -10, 5}, {5, 5, 5}};
+  c.bones = {{"root", -1, 0, 1}, {"head", 0, 1, 0}};
+  c.weights = {{{4, 5}, {1, 1}}, {{0, 1, 2, 3}, {1, 1, 1, 1}}};
+  MacroTarget t;
+  t.name = "african-female-young", t.ethnicity = 0, t.gender = 0, t.age = 2;
+  t.vertex = {4};
+  t.delta = {{0, -1, 0}};
+  t.joint_delta = {{0, 0, 0}, {0, 0, 0}};
+  c.macro = {t};
   const std::string bytes = model_bytes(m);
   if (auto back = model_from_bytes(bytes, "seed"); !back) return std::fprintf(stderr, "%s\n", back.error().c_str()), 1;
   std::ofstream(argv[1], std::ios::binary) << '\0' << bytes;  // first byte 0: the harness keeps the CRC
