@@ -59,7 +59,7 @@ struct Corpus {
   std::vector<double> expression_vs_mapped_rms_mm;  // #E the transfer against the mapped ICT offsets
   double ict_identity_sd = 0;
   int removed_interior = 0;
-  // The whole MakeHuman character (docs/corpus.md#character), when DATA has its rig; empty
+  // The whole MakeHuman character (docs/corpus.md, the character/ folder), when DATA has its rig; empty
   // otherwise.
   CharacterRig character;
   uint64_t seed = 0;

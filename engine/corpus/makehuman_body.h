@@ -1,7 +1,7 @@
 // The whole MakeHuman character the stand-in corpus is cut from (docs/design.md#character): the
 // hm08 body, the default skeleton and its weights, the macro targets over the body and the
 // eyeball proxy, read from the open data and written beside the corpus' subjects
-// (OUT/character/, docs/corpus.md#character) for the model to carry.
+// (OUT/character/, docs/corpus.md, the character/ folder) for the model to carry.
 #pragma once
 
 #include <filesystem>

@@ -1,4 +1,4 @@
-// Reads a corpus' character (OUT/character/rig.json and the files it names, docs/corpus.md#character)
+// Reads a corpus' character (OUT/character/rig.json and the files it names, docs/corpus.md, the character/ folder)
 // and checks every index in it.
 #pragma once
 
