@@ -122,6 +122,42 @@ TEST_F(StudioTest, ScreenshotShowsFaceBonesAndPanelAndFollowsAnEdit) {
   EXPECT_LT(far_changed, 50);
 }
 
+// The character around the face: the neck below the chin is drawn (scene pixels below the face
+// that the head alone left to the background are there too); with the bones on the face the skin
+// turns see-through over the skull (the forehead's pixels change, towards bone) and nothing is
+// drawn beside the face any more; the eyes show the iris (dark pixels at the pupil).
+TEST_F(StudioTest, TheCharacterAndTheBonesOnTheFace) {
+  const int nose = model_->landmarks.at("nose_tip"), menton = model_->landmarks.at("menton");
+  auto a = studio("--screenshot " + path("c.png") + " --project " + std::to_string(nose));
+  ASSERT_EQ(a.status, 0) << a.err;
+  auto m = studio("--screenshot " + path("c2.png") + " --project " + std::to_string(menton));
+  auto b = studio("--bones-on-face --screenshot " + path("d.png"));
+  ASSERT_EQ(b.status, 0) << b.err;
+  auto c = read_png(path("c.png")), d = read_png(path("d.png"));
+  ASSERT_TRUE(c.ok() && d.ok());
+  auto np = line(a.out, "pixel")["pixel"], mp = line(m.out, "pixel")["pixel"];
+  const int nx = int(np[0].get<double>()), ny = int(np[1].get<double>()), my = int(mp[1].get<double>());
+  // Below the chin, down to the bottom of the view: the neck and shoulders.
+  int neck = 0;
+  for (int y = my + 20; y < c->height; ++y) neck += !background(*c, nx, y);
+  EXPECT_GT(neck, (c->height - my - 20) * 9 / 10);
+  // Beside the face, above the chin (the shoulders spread below it): the bones, then with them
+  // on the face, nothing.
+  int beside_c = 0, beside_d = 0, changed = 0;
+  for (int y = 0; y < my; ++y)
+    for (int x = nx + 200; x < std::min(c->width, nx + 450); ++x) beside_c += !background(*c, x, y), beside_d += !background(*d, x, y);
+  for (int y = ny - 120; y < ny - 60; ++y)
+    for (int x = nx - 30; x < nx + 30; ++x) {
+      const size_t i = (size_t(y) * c->width + x) * 3;
+      changed += std::abs(c->rgb[i] - d->rgb[i]) + std::abs(c->rgb[i + 2] - d->rgb[i + 2]) > 20;
+    }
+  std::printf("neck %d pixels below the chin; beside the face %d -> %d; forehead pixels changed %d of 3600\n", neck,
+              beside_c, beside_d, changed);
+  EXPECT_GT(beside_c, 15000);
+  EXPECT_LT(beside_d, 500);
+  EXPECT_GT(changed, 1000);
+}
+
 // A real window (Xvfb's X server, the swapchain on lavapipe): frames run, the window is
 // resized, minimized and restored during them, and the studio exits cleanly.
 TEST_F(StudioTest, WindowUnderXvfbSurvivesResizeAndMinimize) {

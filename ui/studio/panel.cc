@@ -151,7 +151,12 @@ std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int 
   expressions(editor, state);
   ImGui::Separator();
   drag_tool(editor, info, tool, &out);
-  if (!editor.model().character.empty()) ImGui::Checkbox("whole body", &state->show_body);
+  if (!editor.model().character.empty()) {
+    ImGui::Checkbox("whole body", &state->show_body);
+    ImGui::SameLine();
+  }
+  ImGui::Checkbox("bones on the face", &state->bones_on_face);
+  if (ImGui::IsItemHovered()) ImGui::SetTooltip("the skull and jaw see-through on the face; off: beside it, where the jaw drags");
   ImGui::Separator();
   files(state, &out);
   ImGui::Separator();

@@ -20,6 +20,7 @@ struct PanelState {
   // face, never applied to it.
   std::vector<double> expression_weights;
   bool show_body = false;  // the character's whole body (off: the neck and shoulders only)
+  bool bones_on_face = false;  // the skull and jaw see-through on the face (off: beside it)
   char session_path[256] = "studio.session";
   char export_path[256] = "studio.glb";
 };

@@ -212,6 +212,7 @@ const TriangleBvh* SceneMeshes::face_bvh() {
 }
 
 const TriangleBvh* SceneMeshes::jaw_bvh() {
+  if (bones_on_face_) return nullptr;
   if (!jaw_bvh_ && bones_shown_) jaw_bvh_ = std::make_unique<TriangleBvh>(jaw_drawn_, model_->jaw.triangles);
   return jaw_bvh_.get();
 }
@@ -241,12 +242,16 @@ std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool, bool b
   const float beside = float(kBonesBeside);
   std::vector<MeshDraw> d(3);
   const VkBuffer face = previewing_ ? preview_.vertices.handle() : vulkan_ ? vulkan_->face_buffer() : face_.vertices.handle();
-  d[0] = {face, face_.indices.handle(), face_.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false};
-  d[1] = {skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {beside, 0, 0}, 1, false};
-  d[2] = {jaw_.vertices.handle(), jaw_.indices.handle(), jaw_.count, {0.82f, 0.80f, 0.72f, 1}, {beside, 0, 0}, 1, false};
+  // With the bones on the face the skin turns see-through (blended after the opaque meshes,
+  // without depth writes) over them, so the skin's relation to the bone shows.
+  const bool xray = bones_on_face_;
+  const float skin_alpha = xray ? 0.35f : 1.f, x = xray ? 0.f : beside;
+  d[0] = {face, face_.indices.handle(), face_.count, {0.86f, 0.70f, 0.62f, skin_alpha}, {0, 0, 0}, 1, xray};
+  d[1] = {skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {x, 0, 0}, 1, false};
+  d[2] = {jaw_.vertices.handle(), jaw_.indices.handle(), jaw_.count, {0.82f, 0.80f, 0.72f, 1}, {x, 0, 0}, 1, false};
   if (body_.vertices.handle()) {
     const GpuMesh& b = body ? body_ : neck_;
-    d.push_back({body_.vertices.handle(), b.indices.handle(), b.count, {0.86f, 0.70f, 0.62f, 1}, {0, 0, 0}, 1, false});
+    d.push_back({body_.vertices.handle(), b.indices.handle(), b.count, {0.86f, 0.70f, 0.62f, skin_alpha}, {0, 0, 0}, 1, xray});
     d.push_back({eyes_.vertices.handle(), eyes_.indices.handle(), eyes_.count, {1, 1, 1, 1}, {0, 0, 0}, 1, false, true});
     for (auto [g, c] : {std::pair{&teeth_upper_, 0.95f}, {&teeth_lower_, 0.95f}})
       d.push_back({g->vertices.handle(), g->indices.handle(), g->count, {c, 0.93f, 0.86f, 1}, {0, 0, 0}, 1, false});

@@ -43,6 +43,9 @@ class SceneMeshes : public PickTargets {
   // The face, the character around it (`body`: the whole body; otherwise the neck and shoulders
   // only), the bones, and the region of influence around `focus` (a face vertex, or -1).
   std::vector<MeshDraw> draws(int focus, const DragTool& tool, bool body = true) const;
+  // The skull and jaw inside a see-through skin (true) or beside the face, where the jaw can be
+  // dragged (false; jaw_bvh() is null while they are on the face).
+  void set_bones_on_face(bool on) { bones_on_face_ = on; }
   // The view's picture of the scene now, for the Viewport; it picks on this object.
   Scene scene(const View& view, const Editor& editor);
 
@@ -83,6 +86,7 @@ class SceneMeshes : public PickTargets {
   std::unique_ptr<TriangleBvh> face_bvh_, jaw_bvh_;  // null: to be built when asked for
   BoneState shown_bones_;                            // what the bone buffers hold
   bool bones_shown_ = false;
+  bool bones_on_face_ = false;
   std::string error_;
   int face_reads_ = 0;
   GpuMesh preview_;                          // the previewed face's vertices (face_'s indices)

@@ -42,6 +42,7 @@ const Command kStudio = {
      {"validation", "", "enable the Khronos validation layer; any message fails the run", ""},
      {"headless", "", "render offscreen even when a display is present", ""},
      {"body", "", "start with the character's whole body shown (the panel's 'whole body'; off: the neck and shoulders)", ""},
+     {"bones-on-face", "", "start with the skull and jaw see-through on the face (the panel's 'bones on the face')", ""},
      {"exercise-window", "", "resize, minimize and restore the window during the frames (for tests)", ""}}};
 
 struct Options {
@@ -51,7 +52,7 @@ struct Options {
   std::optional<long> project;
   AppOptions app;
   bool exercise = false;
-  bool body = false;
+  bool body = false, bones_on_face = false;
 };
 
 Result<Options> parse_options(const Args& args) {
@@ -78,6 +79,7 @@ Result<Options> parse_options(const Args& args) {
   o.app = {int(*width), int(*height), args.flag("headless"), args.flag("validation")};
   o.exercise = args.flag("exercise-window");
   o.body = args.flag("body");
+  o.bones_on_face = args.flag("bones-on-face");
   return o;
 }
 
@@ -152,6 +154,7 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
   Viewport viewport;
   PanelState panel;
   panel.show_body = o.body;
+  panel.bones_on_face = o.bones_on_face;
   auto weights = expression_weights(o.expression, ws.editor().model());
   if (!weights) return weights;
   panel.expression_weights = std::move(*weights);
@@ -169,6 +172,7 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
     if (!drawing) return drawing;
     if (!*drawing) continue;
     perform(draw_panel(ws.editor(), panel_info(ws, frames, f), app.height(), &panel, &tool));
+    ws.meshes().set_bones_on_face(panel.bones_on_face);  // before this frame's picks
     for (const InputEvent& e : app.take_events()) perform(viewport.handle(e, scene(), &frames.camera, &tool));
     if (auto move = viewport.frame()) perform({*move});
     if (auto st = ws.meshes().preview(ws.editor(), panel.expression_weights); !st) {
