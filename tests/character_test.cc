@@ -149,10 +149,10 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
     std::printf("%s: mean |Laplacian of the displacement| at the seam %.4f mm (%d vertices), inside the face %.4f mm\n",
                 name, seam, ns, inside);
     EXPECT_GT(ns, 50);
-    // The drag's seam is flat; under an age edit the body's own change (the macro targets) meets
-    // the face's with a mild crease: 1.21x the face's mean on the fixture model (a harmonic field
-    // gave 3.3x, a field fading out at the neck's base 3.5x; docs/design.md#character-seam).
-    EXPECT_LE(seam, 1.25 * inside) << name;
+    // The drag's seam is flat; under an age edit the seam is within 1.4% of the face's own mean
+    // on the fixture model (a harmonic field gave 3.5x, a biharmonic one 1.12x;
+    // docs/design.md#character-seam).
+    EXPECT_LE(seam, 1.05 * inside) << name;
   }
   const BodyField field(model_->character);
   double drag_below = 0, age_below = 0, drag_shoulders = 0;
@@ -165,6 +165,20 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
     age_below = std::max(age_below, (V2[nv + k] - V0[nv + k]).norm());
     if (y < field.fade_end_y()) drag_shoulders = std::max(drag_shoulders, (V1[nv + k] - V0[nv + k]).norm());
   }
+  // No overshoot in the neck between the face and the fade's end (|x| < 70 mm: the shoulders
+  // beside it follow the macro targets' own change): under age +15 no neck vertex moves further
+  // than the face's boundary or the body just below the fade.
+  double band = 0, bound = 0;
+  for (size_t k = 0; k < t.body_vertex.size(); ++k) {
+    const Vec3& r = model_->character.body[t.body_vertex[k]];
+    const double m = (V2[nv + k] - V0[nv + k]).norm();
+    if (r.y() >= field.fade_end_y() && std::abs(r.x()) < 70) band = std::max(band, m);
+    if (r.y() < field.fade_end_y() && r.y() > field.fade_end_y() - 40) bound = std::max(bound, m);
+  }
+  for (int v = 0; v < nv; ++v)
+    if (std::any_of(nbr[v].begin(), nbr[v].end(), [&](int n) { return n >= nv; })) bound = std::max(bound, (V2[v] - V0[v]).norm());
+  std::printf("age +15: the band moves at most %.2f mm, its ends %.2f mm\n", band, bound);
+  EXPECT_LE(band, bound * 1.05);
   std::printf("below the neck (%d vertices): a nose drag moves them at most %.2e mm (%.1e below the fade), age +15 %.1f mm\n",
               below, drag_below, drag_shoulders, age_below);
   EXPECT_GT(below, 5000);

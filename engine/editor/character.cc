@@ -157,10 +157,10 @@ BodyField::BodyField(const CharacterRig& rig) {
       slot_[b] = static_cast<int>(free_.size());
       free_.push_back(b);
     }
-  // Biharmonic: minimize |L d|^2 over the free vertices, L the uniform Laplacian of the whole
-  // body, (L^T L)_ff d_f = -(L^T L)_fc d_c. Its rows reach two rings, so the field meets the
-  // face with the face's slope as well as its values (docs/design.md#character-seam: a harmonic
-  // field leaves a crease at the seam).
+  // Fourth order: minimize |L^2 d|^2 over the free vertices, L the uniform Laplacian of the whole
+  // body, (L^2^T L^2)_ff d_f = -(L^2^T L^2)_fc d_c. Its rows reach four rings, so the field meets
+  // the face with the face's slope and curvature as well as its values (docs/design.md#character-seam:
+  // a harmonic field leaves a crease at the seam, a biharmonic one a slight one).
   std::vector<std::vector<int>> ring(nb);
   for (auto [a, b] : body_edges(rig)) {
     ring[a].push_back(b);
@@ -174,7 +174,8 @@ BodyField::BodyField(const CharacterRig& rig) {
   }
   Eigen::SparseMatrix<double> L(nb, nb);
   L.setFromTriplets(Lt.begin(), Lt.end());
-  const Eigen::SparseMatrix<double> Q = Eigen::SparseMatrix<double>(L.transpose()) * L;
+  const Eigen::SparseMatrix<double> L2 = L * L;
+  const Eigen::SparseMatrix<double> Q = Eigen::SparseMatrix<double>(L2.transpose()) * L2;
   const int nf = static_cast<int>(free_.size());
   std::vector<Eigen::Triplet<double>> A, C;
   for (int k = 0; k < Q.outerSize(); ++k)
@@ -192,17 +193,14 @@ BodyField::BodyField(const CharacterRig& rig) {
   solver_ = std::make_shared<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>>(M);
 }
 
-std::vector<Vec3> BodyField::extend(const std::vector<Vec3>& face_offset) const {
+std::vector<Vec3> BodyField::extend(const std::vector<Vec3>& fixed_offset) const {
   const int nb = static_cast<int>(is_face_.size());
   Eigen::MatrixX3d fixed = Eigen::MatrixX3d::Zero(nb, 3);
   for (int b = 0; b < nb; ++b)
-    if (is_face_[b]) fixed.row(b) = face_offset[b].transpose();
+    if (slot_[b] < 0) fixed.row(b) = fixed_offset[b].transpose();
   const Eigen::MatrixX3d x = solver_->solve(coupling_ * fixed);
   std::vector<Vec3> d(nb, Vec3::Zero());
-  for (int b = 0; b < nb; ++b) {
-    if (is_face_[b]) d[b] = face_offset[b];
-    else if (slot_[b] >= 0) d[b] = x.row(slot_[b]).transpose();
-  }
+  for (int b = 0; b < nb; ++b) d[b] = slot_[b] < 0 ? fixed_offset[b] : Vec3(x.row(slot_[b]).transpose());
   return d;
 }
 
@@ -228,16 +226,24 @@ CharacterPose character_pose(const Model& model, const BodyField& field, const C
                              const std::array<Vec3, 2>& eye_centre) {
   const CharacterRig& rig = model.character;
   const size_t nv0 = rig.face_body.size();
-  std::vector<Vec3> V, J;
-  shaped_body(rig, macro_weights(rig, labels), &V, &J);
-  // Into the head frame as the corpus put its subjects: the rigid motion that best carries the
-  // shaped head onto the template's (macro targets also move and turn the head).
-  Eigen::Matrix3d R;
-  Vec3 tr;
-  rigid_align(gather(V, rig.face_body), gather(rig.body, rig.face_body), &R, &tr);
-  for (Vec3& v : V) v = R * v + tr;
-  for (Vec3& j : J) j = R * j + tr;
+  // The body for `labels` and for the mean face's labels, each put into the head frame as the
+  // corpus put its subjects: the rigid motion that best carries the shaped head onto the
+  // template's (macro targets also move and turn the head).
+  auto shaped = [&](const CharacterLabels& l, std::vector<Vec3>* V, std::vector<Vec3>* J) {
+    shaped_body(rig, macro_weights(rig, l), V, J);
+    Eigen::Matrix3d R;
+    Vec3 tr;
+    rigid_align(gather(*V, rig.face_body), gather(rig.body, rig.face_body), &R, &tr);
+    for (Vec3& v : *V) v = R * v + tr;
+    for (Vec3& j : *J) j = R * j + tr;
+  };
+  std::vector<Vec3> V, J, Vl, Jl;
+  shaped(rig.mean, &V, &J);
+  shaped(labels, &Vl, &Jl);
+  // Offsets from the mean face's body: the face's on the face, the labels' body below the fade;
+  // between them the field blends the two (docs/design.md#character-seam).
   std::vector<Vec3> offset(V.size(), Vec3::Zero());
+  for (size_t b = 0; b < V.size(); ++b) offset[b] = Vl[b] - V[b];
   for (size_t i = 0; i < nv0; ++i) offset[rig.face_body[i]] = face[i] - V[rig.face_body[i]];
   CharacterPose pose;
   pose.body_offset = field.extend(offset);

@@ -35,17 +35,19 @@ struct CharacterTopology {
 // character.
 CharacterTopology character_topology(const Model& model, const std::vector<std::vector<int>>& face_F, int face_vertices);
 
-// The displacement field of the body outside the face (docs/design.md#character-seam):
-// biharmonic (the uniform Laplacian over the body's edges, squared) with the face's offsets as
-// its boundary values and zero below the shoulders (60 mm below the clavicles' heads). Factorized once per
+// The displacement field of the body from the mean face's body (docs/design.md#character-seam):
+// the face's offsets on the face, the labels' body below the shoulders (60 mm below the
+// clavicles' heads), and between them the field that minimizes |L^2 d|^2 (L the uniform
+// Laplacian over the body's edges), so the neck blends the two smoothly. Factorized once per
 // model; solving is a back substitution.
 class BodyField {
  public:
   explicit BodyField(const CharacterRig& rig);
-  // d (#B): `face_offset` (#B, used at the face's body vertices `is_face`) extended over the rest.
-  std::vector<Vec3> extend(const std::vector<Vec3>& face_offset) const;
+  // d (#B): `fixed_offset` (#B, used where the field is fixed: the face and below the fade)
+  // extended over the rest.
+  std::vector<Vec3> extend(const std::vector<Vec3>& fixed_offset) const;
   double neck_base_y() const { return neck_base_y_; }  // rest frame: the neck01 joint's height
-  double fade_end_y() const { return fade_end_y_; }    // rest frame: below it the field is zero
+  double fade_end_y() const { return fade_end_y_; }    // rest frame: below it the labels' body
   const std::vector<char>& is_face() const { return is_face_; }
 
  private:
@@ -66,7 +68,7 @@ CharacterLabels character_labels(const Model& model, const Editor& editor, const
 struct CharacterPose {
   std::vector<Vec3> V;                    // #C positions of the topology's vertices
   std::vector<Vec3> bone_head;            // #bones: where each bone's head sits
-  std::vector<Vec3> body_offset;          // #B the field d (docs/design.md#character-seam)
+  std::vector<Vec3> body_offset;          // #B the field d from the mean face's body (docs/design.md#character-seam)
 };
 
 // `face` (#V, the model's face topology), placed into the body shaped for `labels`; the jaw bone at
