@@ -283,5 +283,29 @@ TEST(BenchCliTest, ScalingAndEqualAnswersAreReported) {
   EXPECT_NE(one.err.find("--scaling needs two or more models"), std::string::npos) << one.err;
 }
 
+// energy_vs_cpu in any backend order (the cpu reference solves first), and a backend whose
+// converged energy is further from the reference's than --energy-tolerance fails the run, naming
+// it.
+TEST(BenchCliTest, EveryBackendIsHeldToTheCpuReferencesEnergy) {
+  const stdfs::path dir = testing::fresh_temp_dir("bench-energy");
+  const std::string common = std::string("bench --model ") + TEST_MODEL + " --backend vulkan,cpu --scenario direct --runs 1";
+  CliRun r = facesculpt(common + " --json", dir);
+  CliRun strict = facesculpt(common + " --energy-tolerance 1e-12", dir);
+  stdfs::remove_all(dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  std::istringstream lines(r.out);
+  std::vector<std::string> order;
+  for (std::string l; std::getline(lines, l);) {
+    const auto j = nlohmann::json::parse(l);
+    order.push_back(j["backend"]);
+    ASSERT_TRUE(j.contains("energy_vs_cpu")) << l;
+    std::printf("%s: energy_vs_cpu %+.2e\n", j["backend"].get<std::string>().c_str(), j["energy_vs_cpu"].get<double>());
+    EXPECT_LE(std::abs(j["energy_vs_cpu"].get<double>()), 1e-5) << l;
+  }
+  EXPECT_EQ(order, (std::vector<std::string>{"cpu", "vulkan"}));
+  EXPECT_EQ(strict.status, 1) << strict.err;
+  EXPECT_NE(strict.err.find("vulkan, direct: energy"), std::string::npos) << strict.err;
+}
+
 }  // namespace
 }  // namespace facesculpt

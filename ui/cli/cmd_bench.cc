@@ -53,6 +53,7 @@ const Command kBench = {
      {"scenario", "LIST", "comma-separated scenarios: direct, semantic, anatomical, bones (a chin drag with the bones as unknowns: backends that keep them fixed are left out), gesture", "direct,semantic,anatomical"},
      {"frames", "N", "gesture: frames before the release", "60"},
      {"runs", "N", "timed runs per backend and scenario", "5"},
+     {"energy-tolerance", "T", "fail (exit 1) when a backend's converged energy differs from the cpu reference's by more than T, relatively (the cpu backend in --backend)", "1e-5"},
      {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
      {"threads", "N", "CPU threads of the cpu and ceres backends (0: the machine's cores)", "0"},
      {"scaling", "", "with several --model files (e.g. built with --subdivide 0, 1, 2 from one corpus): time per vertex, largest over smallest", ""},
@@ -165,6 +166,8 @@ int run_bench(int argc, char** argv) {
   if (!threads) return std::fprintf(stderr, "%s\n", threads.error().c_str()), 2;
   auto frames = args->get_int("frames", 1, 100000);
   if (!frames) return std::fprintf(stderr, "%s\n", frames.error().c_str()), 2;
+  auto tolerance = args->get_double("energy-tolerance", 0, 1);
+  if (!tolerance) return std::fprintf(stderr, "%s\n", tolerance.error().c_str()), 2;
   const std::vector<std::string> paths = split(args->get("model"));
   const bool scaling = args->flag("scaling");
   if (scaling && paths.size() < 2)
@@ -191,7 +194,11 @@ int run_bench(int argc, char** argv) {
       return std::fprintf(stderr, "facesculpt bench: backend '%s' is not in this build (built without %s)\n",
                           backend.c_str(), ceres ? "Ceres" : "Vulkan"), 2;
   }
-  const auto backends = split(args->get("backend"));
+  // The cpu reference solves first whatever the order given, so that every other backend's
+  // energy_vs_cpu is measured against it.
+  std::vector<std::string> backends = split(args->get("backend"));
+  std::stable_partition(backends.begin(), backends.end(), [](const std::string& b) { return b == "cpu"; });
+  std::string energy_failure;  // the first backend and scenario past --energy-tolerance
   SolveOptions base;
   base.max_iterations = static_cast<int>(*iters);
   base.threads = static_cast<int>(*threads);
@@ -288,6 +295,12 @@ int run_bench(int argc, char** argv) {
         if (backend == "cpu") cpu_energy[sc.name] = e_double;
         const auto cpu = cpu_energy.find(sc.name);
         const double de = cpu == cpu_energy.end() ? NAN : (e_double - cpu->second) / cpu->second;
+        if (std::isfinite(de) && std::abs(de) > *tolerance && energy_failure.empty()) {
+          char why[160];
+          std::snprintf(why, sizeof why, "%s, %s: energy %+.2e from the cpu reference's (--energy-tolerance %.1e)",
+                        backend.c_str(), sc.name.c_str(), de, *tolerance);
+          energy_failure = why;
+        }
         std::sort(ms.begin(), ms.end());
         const double median = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
         const double per_kvert = median / (model->mean_face.size() / 1000.0);
@@ -378,6 +391,7 @@ int run_bench(int argc, char** argv) {
     }
   }
   if (scaling) print_scaling(points, json);
+  if (!energy_failure.empty()) return std::fprintf(stderr, "facesculpt bench: %s\n", energy_failure.c_str()), 1;
   return 0;
 }
 
