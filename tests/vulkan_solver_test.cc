@@ -3,6 +3,8 @@
 // solve, replayed command buffers, the bytes each solve moves, and bad input.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+
 #include "solver/alm_assembly.h"
 #include "solver/alm_problem.h"
 #include "solver/bone_fit.h"
@@ -18,6 +20,10 @@
 namespace facesculpt {
 namespace {
 
+// The validation layer is on unless FACESCULPT_NO_VALIDATION is set: tools/gpu-check sets it on
+// a GPU machine without the layer installed, and says so.
+bool validation_wanted() { return std::getenv("FACESCULPT_NO_VALIDATION") == nullptr; }
+
 class VulkanSolverTest : public ::testing::TestWithParam<int> {
  protected:
   static void SetUpTestSuite() {
@@ -30,7 +36,7 @@ class VulkanSolverTest : public ::testing::TestWithParam<int> {
   // lanes: 0 = the device's choice (lavapipe: the subgroup size), 64 = the GPU shape.
   void SetUp() override {
     ContextOptions co;
-    co.validation = true;
+    co.validation = validation_wanted();
     auto ctx = VulkanContext::create(co);
     ASSERT_TRUE(ctx.ok()) << ctx.error();
     context_ = std::move(*ctx);
@@ -842,7 +848,7 @@ TEST(VulkanContextTest, AdoptRefusesMissingHandlesAndPicksDevicesByName) {
 
 TEST(VulkanContextTest, BufferViewsCoverTheirBufferAndRefuseFormatsOutsideTheirSet) {
   ContextOptions co;
-  co.validation = true;
+  co.validation = validation_wanted();
   auto c = VulkanContext::create(co);
   ASSERT_TRUE(c.ok()) << c.error();
   VulkanContext& ctx = **c;
