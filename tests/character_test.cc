@@ -67,13 +67,7 @@ class CharacterTest : public ::testing::Test {
   static CliRun sculpt(const std::string& args) {
     return facesculpt("sculpt --model " + path("m.fsm") + " --backend cpu --quiet " + args, *dir_);
   }
-  static tinygltf::Model load_glb(const std::string& name) {
-    tinygltf::Model g;
-    tinygltf::TinyGLTF loader;
-    std::string err, warn;
-    EXPECT_TRUE(loader.LoadBinaryFromFile(&g, &err, &warn, path(name))) << err;
-    return g;
-  }
+  static tinygltf::Model load_glb(const std::string& name) { return read_glb(path(name)); }
   static std::vector<Vec3> body_positions(const tinygltf::Model& g) {
     return vec3s(g, mesh_named(g, "body")->primitives[0].attributes.at("POSITION"));
   }

@@ -2,6 +2,7 @@
 // and meshes by name.
 #pragma once
 
+#include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
 #include <sys/wait.h>
@@ -15,6 +16,15 @@
 #include "mesh.h"
 
 namespace facesculpt {
+
+// A GLB file as tinygltf reads it (a failed read fails the calling test and gives an empty model).
+inline tinygltf::Model read_glb(const std::filesystem::path& path) {
+  tinygltf::Model g;
+  tinygltf::TinyGLTF loader;
+  std::string err, warn;
+  EXPECT_TRUE(loader.LoadBinaryFromFile(&g, &err, &warn, path.string())) << err;
+  return g;
+}
 
 // An accessor's elements as doubles (#count by its component count), sparse ones included: the
 // base (zeros without a bufferView), then the sparse values at their indices.

@@ -48,13 +48,7 @@ class SculptCliTest : public ::testing::Test {
   static CliRun sculpt(const std::string& args) {
     return facesculpt("sculpt --model " + path("m.fsm") + " --backend cpu --quiet --head-only " + args, *dir_);
   }
-  static tinygltf::Model load_glb(const std::string& name) {
-    tinygltf::Model g;
-    tinygltf::TinyGLTF loader;
-    std::string err, warn;
-    EXPECT_TRUE(loader.LoadBinaryFromFile(&g, &err, &warn, path(name))) << err;
-    return g;
-  }
+  static tinygltf::Model load_glb(const std::string& name) { return read_glb(path(name)); }
   static std::string fig8() { return std::string(FACESCULPT_SOURCE_DIR) + "/assets/examples/fig8.json"; }
 
   static fs::path* dir_;

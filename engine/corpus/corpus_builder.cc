@@ -118,7 +118,7 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     report("loading morph targets", 1, 1);
     // The whole character around the head (optional data: without the rig, models export the
     // head alone).
-    std::optional<CharacterRig> character;
+    CharacterRig character;
     if (std::filesystem::exists(opt.data_dir / "makehuman/rigs/default.mhskel", ec)) {
       report("loading the MakeHuman character", 0, 1);
       auto rig = load_makehuman_character(opt.data_dir, *head, opt.config);
@@ -132,7 +132,7 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     const int S = opt.subjects;
     const size_t nv = head->skin.V.size();
     Corpus c;
-    if (character) c.character = std::move(*character);
+    c.character = std::move(character);
     // Landmarks are found on the symmetric MakeHuman base head (robust for any subject count) and
     // used by index on the mean head: for the ICT face's correspondence and the bones.
     auto landmarks = find_skin_landmarks(head->skin);

@@ -7,14 +7,13 @@
 #include <sstream>
 
 #include "atomic_output.h"
+#include "corpus/subject_draw.h"
 #include "obj_io.h"
 #include "target_io.h"
 
 namespace facesculpt {
 namespace {
 
-constexpr double kDecimetreToMm = 100.0;
-const char* const kEthnic[3] = {"african", "asian", "caucasian"};
 const char* const kGender[2] = {"female", "male"};
 const char* const kAge[4] = {"baby", "child", "young", "old"};
 const char* const kWeight[3] = {"minweight", "averageweight", "maxweight"};
@@ -137,7 +136,7 @@ Status add_macro_targets(const std::filesystem::path& dir, int base_count, int b
   for (int g = 0; g < 2; ++g)
     for (int a = 0; a < 4; ++a) {
       for (int e = 0; e < 3; ++e)
-        if (auto st = add(std::string(kEthnic[e]) + "-" + kGender[g] + "-" + kAge[a], e, g, a, 1); !st) return st;
+        if (auto st = add(std::string(ethnicity_name(e)) + "-" + kGender[g] + "-" + kAge[a], e, g, a, 1); !st) return st;
       for (int w = 0; w < 3; ++w)
         if (auto st = add(std::string("universal-") + kGender[g] + "-" + kAge[a] + "-averagemuscle-" + kWeight[w], -1, g, a, w);
             !st)

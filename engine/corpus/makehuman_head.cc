@@ -14,7 +14,6 @@
 namespace facesculpt {
 namespace {
 
-constexpr double kDecimetreToMm = 100.0;
 constexpr double kNeckMarginMm = 20.0;
 constexpr int kCavityMinVertices = 20;  // eye sockets have 46, the mouth ~400, pockets <= 5
 

@@ -12,6 +12,9 @@
 
 namespace facesculpt {
 
+// base.obj and MakeHuman's targets are in decimetres; the corpus in millimetres.
+inline constexpr double kDecimetreToMm = 100.0;
+
 struct MakeHumanHead {
   Mesh skin;                     // the crop: #V positions (mm, +Y up, +Z forward), quads
   std::vector<int> base_index;   // #V: crop vertex -> hm08 vertex index

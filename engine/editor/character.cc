@@ -137,10 +137,19 @@ CharacterTopology character_topology(const Model& model, const std::vector<std::
   return t;
 }
 
+void aligned_body(const CharacterRig& rig, const CharacterLabels& labels, std::vector<Vec3>* V, std::vector<Vec3>* J) {
+  shaped_body(rig, macro_weights(rig, labels), V, J);
+  Eigen::Matrix3d R;
+  Vec3 tr;
+  rigid_align(gather(*V, rig.face_body), gather(rig.body, rig.face_body), &R, &tr);
+  for (Vec3& v : *V) v = R * v + tr;
+  for (Vec3& j : *J) j = R * j + tr;
+}
+
 BodyField::BodyField(const CharacterRig& rig) {
   const int nb = static_cast<int>(rig.body.size());
-  is_face_.assign(nb, 0);
-  for (int b : rig.face_body) is_face_[b] = 1;
+  std::vector<char> is_face(nb, 0);
+  for (int b : rig.face_body) is_face[b] = 1;
   // The face reaches down to the base of the neck (the neck01 joint, 7 mm below the crop on the
   // default corpus), so the field fades out over the shoulders: zero from 60 mm below the
   // clavicles' heads (docs/design.md#character-seam).
@@ -152,11 +161,9 @@ BodyField::BodyField(const CharacterRig& rig) {
   for (const char* c : {"clavicle.L", "clavicle.R"})
     if (int b = bone_index(rig, c); b >= 0) fade_end_y_ = std::min(fade_end_y_, rig.joints[rig.bones[b].head].y() - 60);
   slot_.assign(nb, -1);
+  int nf = 0;
   for (int b = 0; b < nb; ++b)
-    if (!is_face_[b] && rig.body[b].y() >= fade_end_y_) {
-      slot_[b] = static_cast<int>(free_.size());
-      free_.push_back(b);
-    }
+    if (!is_face[b] && rig.body[b].y() >= fade_end_y_) slot_[b] = nf++;
   // Fourth order: minimize |L^2 d|^2 over the free vertices, L the uniform Laplacian of the whole
   // body, (L^2^T L^2)_ff d_f = -(L^2^T L^2)_fc d_c. Its rows reach four rings, so the field meets
   // the face with the face's slope and curvature as well as its values (docs/design.md#character-seam:
@@ -176,7 +183,6 @@ BodyField::BodyField(const CharacterRig& rig) {
   L.setFromTriplets(Lt.begin(), Lt.end());
   const Eigen::SparseMatrix<double> L2 = L * L;
   const Eigen::SparseMatrix<double> Q = Eigen::SparseMatrix<double>(L2.transpose()) * L2;
-  const int nf = static_cast<int>(free_.size());
   std::vector<Eigen::Triplet<double>> A, C;
   for (int k = 0; k < Q.outerSize(); ++k)
     for (Eigen::SparseMatrix<double>::InnerIterator it(Q, k); it; ++it) {
@@ -191,10 +197,27 @@ BodyField::BodyField(const CharacterRig& rig) {
   coupling_.resize(nf, nb);
   coupling_.setFromTriplets(C.begin(), C.end());
   solver_ = std::make_shared<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>>(M);
+  aligned_body(rig, rig.mean, &mean_V_, &mean_J_);
+  for (const Vec3& joint : rig.joints) {
+    std::vector<std::pair<double, int>> near;
+    for (int b = 0; b < nb; ++b) near.push_back({(rig.body[b] - joint).squaredNorm(), b});
+    std::partial_sort(near.begin(), near.begin() + 4, near.end());
+    std::array<std::pair<int, double>, 4> w;
+    double total = 0;
+    for (int k = 0; k < 4; ++k) total += w[k].second = 1 / (std::sqrt(near[k].first) + 1e-3);
+    for (int k = 0; k < 4; ++k) w[k] = {near[k].second, w[k].second / total};
+    joint_near_.push_back(w);
+  }
+}
+
+Vec3 BodyField::joint_offset(int joint, const std::vector<Vec3>& d) const {
+  Vec3 o = Vec3::Zero();
+  for (auto [b, w] : joint_near_[joint]) o += w * d[b];
+  return o;
 }
 
 std::vector<Vec3> BodyField::extend(const std::vector<Vec3>& fixed_offset) const {
-  const int nb = static_cast<int>(is_face_.size());
+  const int nb = static_cast<int>(slot_.size());
   Eigen::MatrixX3d fixed = Eigen::MatrixX3d::Zero(nb, 3);
   for (int b = 0; b < nb; ++b)
     if (slot_[b] < 0) fixed.row(b) = fixed_offset[b].transpose();
@@ -226,20 +249,9 @@ CharacterPose character_pose(const Model& model, const BodyField& field, const C
                              const std::array<Vec3, 2>& eye_centre) {
   const CharacterRig& rig = model.character;
   const size_t nv0 = rig.face_body.size();
-  // The body for `labels` and for the mean face's labels, each put into the head frame as the
-  // corpus put its subjects: the rigid motion that best carries the shaped head onto the
-  // template's (macro targets also move and turn the head).
-  auto shaped = [&](const CharacterLabels& l, std::vector<Vec3>* V, std::vector<Vec3>* J) {
-    shaped_body(rig, macro_weights(rig, l), V, J);
-    Eigen::Matrix3d R;
-    Vec3 tr;
-    rigid_align(gather(*V, rig.face_body), gather(rig.body, rig.face_body), &R, &tr);
-    for (Vec3& v : *V) v = R * v + tr;
-    for (Vec3& j : *J) j = R * j + tr;
-  };
-  std::vector<Vec3> V, J, Vl, Jl;
-  shaped(rig.mean, &V, &J);
-  shaped(labels, &Vl, &Jl);
+  const std::vector<Vec3>& V = field.mean_body();
+  std::vector<Vec3> Vl, Jl;
+  aligned_body(rig, labels, &Vl, &Jl);
   // Offsets from the mean face's body: the face's on the face, the labels' body below the fade;
   // between them the field blends the two (docs/design.md#character-seam).
   std::vector<Vec3> offset(V.size(), Vec3::Zero());
@@ -250,28 +262,13 @@ CharacterPose character_pose(const Model& model, const BodyField& field, const C
   pose.V.reserve(t.vertex_count());
   pose.V.insert(pose.V.end(), face.begin(), face.begin() + t.face_vertices);
   for (int b : t.body_vertex) pose.V.push_back(V[b] + pose.body_offset[b]);
-  for (const auto& p : t.centre_of) {
-    Vec3 c = Vec3::Zero();
-    for (int v : p) c += pose.V[v] / static_cast<double>(p.size());
-    pose.V.push_back(c);
-  }
-  // Joints follow the field where they are (the mean of the four nearest rest body vertices'
-  // displacements, by inverse distance); the jaw and the eyes are where the face puts them.
-  for (size_t j = 0; j < J.size(); ++j) {
-    std::vector<std::pair<double, int>> near;
-    for (size_t b = 0; b < rig.body.size(); ++b) near.push_back({(rig.body[b] - rig.joints[j]).squaredNorm(), int(b)});
-    std::partial_sort(near.begin(), near.begin() + 4, near.end());
-    Vec3 d = Vec3::Zero();
-    double total = 0;
-    for (int k = 0; k < 4; ++k) {
-      const double w = 1 / (std::sqrt(near[k].first) + 1e-3);
-      d += w * pose.body_offset[near[k].second];
-      total += w;
-    }
-    J[j] += d / total;
-  }
+  append_centres(t, &pose.V);
+  // Joints follow the field where they are; the jaw and the eyes are where the face puts them.
   pose.bone_head.resize(rig.bones.size());
-  for (size_t b = 0; b < rig.bones.size(); ++b) pose.bone_head[b] = J[rig.bones[b].head];
+  for (size_t b = 0; b < rig.bones.size(); ++b) {
+    const int j = rig.bones[b].head;
+    pose.bone_head[b] = field.mean_joints()[j] + field.joint_offset(j, pose.body_offset);
+  }
   if (int jaw = bone_index(rig, "jaw"); jaw >= 0) pose.bone_head[jaw] = jaw_joint;
   if (int e = bone_index(rig, "eye.L"); e >= 0) pose.bone_head[e] = eye_centre[0];
   if (int e = bone_index(rig, "eye.R"); e >= 0) pose.bone_head[e] = eye_centre[1];
@@ -356,11 +353,7 @@ std::vector<Vec2> character_uv(const Model& model, const CharacterTopology& t) {
     uv.push_back(face_uv ? model.uv[i]
                          : i < static_cast<int>(rig.face_body.size()) ? rig.body_uv[rig.face_body[i]] : Vec2::Zero());
   for (int b : t.body_vertex) uv.push_back(rig.body_uv[b]);
-  for (const auto& p : t.centre_of) {
-    Vec2 c = Vec2::Zero();
-    for (int v : p) c += uv[v] / static_cast<double>(p.size());
-    uv.push_back(c);
-  }
+  append_centres(t, &uv);
   return uv;
 }
 
@@ -381,13 +374,10 @@ Vec3 skin_colour(const CharacterLabels& labels) {
   // Base skin tones (sRGB) of MakeHuman's three ethnic skins, mixed in linear light by the same
   // normalized ethnic weights that mix the macro targets.
   const double tone[3][3] = {{0.36, 0.23, 0.16}, {0.87, 0.71, 0.56}, {0.92, 0.76, 0.67}};
-  double sum = 0;
-  for (double e : labels.ethnic) sum += std::max(0.0, e);
+  const std::array<double, 3> w = ethnic_mix(labels);
   Vec3 c = Vec3::Zero();
-  for (int e = 0; e < 3; ++e) {
-    const double w = sum > 0 ? std::max(0.0, labels.ethnic[e]) / sum : 1.0 / 3;
-    for (int k = 0; k < 3; ++k) c[k] += w * linear(tone[e][k]);
-  }
+  for (int e = 0; e < 3; ++e)
+    for (int k = 0; k < 3; ++k) c[k] += w[e] * linear(tone[e][k]);
   return c;
 }
 

@@ -30,6 +30,18 @@ struct CharacterTopology {
   int vertex_count() const { return face_vertices + static_cast<int>(body_vertex.size() + centre_of.size()); }
 };
 
+// Appends the topology's seam centres to `x` (its first #face_vertices + #body_vertex values):
+// each the mean of its polygon's values, so positions, displacements and texture coordinates
+// alike follow their polygon.
+template <class T>
+void append_centres(const CharacterTopology& t, std::vector<T>* x) {
+  for (const auto& p : t.centre_of) {
+    T c = T::Zero();
+    for (int v : p) c += (*x)[v] / static_cast<double>(p.size());
+    x->push_back(c);
+  }
+}
+
 // The mesh of `model`'s character around the face polygons `face_F` (the model's faces, or a
 // coarser level of them) over the first `face_vertices` face vertices. The model must have a
 // character.
@@ -38,26 +50,36 @@ CharacterTopology character_topology(const Model& model, const std::vector<std::
 // The displacement field of the body from the mean face's body (docs/design.md#character-seam):
 // the face's offsets on the face, the labels' body below the shoulders (60 mm below the
 // clavicles' heads), and between them the field that minimizes |L^2 d|^2 (L the uniform
-// Laplacian over the body's edges), so the neck blends the two smoothly. Factorized once per
-// model; solving is a back substitution.
+// Laplacian over the body's edges), so the neck blends the two smoothly. Made once per model
+// (the factorization, the mean face's body, each joint's nearest body vertices); solving is a
+// back substitution.
 class BodyField {
  public:
   explicit BodyField(const CharacterRig& rig);
   // d (#B): `fixed_offset` (#B, used where the field is fixed: the face and below the fade)
   // extended over the rest.
   std::vector<Vec3> extend(const std::vector<Vec3>& fixed_offset) const;
+  // The body and joints shaped for the model's mean labels, in the head frame: what d is from.
+  const std::vector<Vec3>& mean_body() const { return mean_V_; }
+  const std::vector<Vec3>& mean_joints() const { return mean_J_; }
+  // A joint's share of d: the inverse-distance mean over its four nearest rest body vertices.
+  Vec3 joint_offset(int joint, const std::vector<Vec3>& d) const;
   double neck_base_y() const { return neck_base_y_; }  // rest frame: the neck01 joint's height
   double fade_end_y() const { return fade_end_y_; }    // rest frame: below it the labels' body
-  const std::vector<char>& is_face() const { return is_face_; }
 
  private:
-  std::vector<char> is_face_;             // #B: replaced by a face vertex
-  std::vector<int> free_;                 // body vertices solved for
-  std::vector<int> slot_;                 // #B: index into free_, or -1
-  Eigen::SparseMatrix<double> coupling_;  // #free by #B: -(L^T L) restricted (rows free, columns fixed)
+  std::vector<int> slot_;                 // #B: the index among the free vertices, or -1 (fixed)
+  Eigen::SparseMatrix<double> coupling_;  // #free by #B: -(L^2^T L^2) restricted (rows free, columns fixed)
   std::shared_ptr<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>> solver_;
+  std::vector<Vec3> mean_V_, mean_J_;
+  std::vector<std::array<std::pair<int, double>, 4>> joint_near_;  // #J: body vertex, weight (sum 1)
   double neck_base_y_ = 0, fade_end_y_ = 0;
 };
+
+// The body and joints of hm08 shaped for `labels` and put into the head frame as the corpus put
+// its subjects: by the rigid motion that best carries the shaped head onto the template's (the
+// macro targets also move and turn the head).
+void aligned_body(const CharacterRig& rig, const CharacterLabels& labels, std::vector<Vec3>* V, std::vector<Vec3>* J);
 
 // The labels of the editor's face: the model's mean labels moved by its semantic sliders (age,
 // BMI and gender add; an ethnicity's slider s mixes s of that ethnicity alone into the mean's

@@ -393,17 +393,34 @@ struct FaceLod {
   std::vector<FaceMorph> morphs;
 };
 
-Result<std::vector<FaceLod>> face_lods(const ExportedHead& h) {
-  std::vector<FaceLod> out;
-  const std::vector<std::vector<int>>* F = &h.faces;
-  for (int l = 1; l < h.lods; ++l) {
+// The face's polygons 1 .. lods - 1 Catmull-Clark levels down, each over its first n vertices.
+struct FaceLevel {
+  std::vector<std::vector<int>> F;
+  int n = 0;
+};
+Result<std::vector<FaceLevel>> face_levels(const std::vector<std::vector<int>>& faces, int lods) {
+  std::vector<FaceLevel> out;
+  const std::vector<std::vector<int>>* F = &faces;
+  for (int l = 1; l < lods; ++l) {
     auto coarse = coarser_faces(*F);
     if (!coarse) return fail(coarse.error() + " (level " + std::to_string(l) + ")");
+    FaceLevel level{std::move(*coarse), 0};
+    for (const auto& f : level.F)
+      for (int v : f) level.n = std::max(level.n, v + 1);
+    out.push_back(std::move(level));
+    F = &out.back().F;
+  }
+  return out;
+}
+
+Result<std::vector<FaceLod>> face_lods(const ExportedHead& h) {
+  auto levels = face_levels(h.faces, h.lods);
+  if (!levels) return levels;
+  std::vector<FaceLod> out;
+  for (FaceLevel& level : *levels) {
     FaceLod lod;
-    lod.F = std::move(*coarse);
-    int n = 0;
-    for (const auto& f : lod.F)
-      for (int v : f) n = std::max(n, v + 1);
+    lod.F = std::move(level.F);
+    const int n = level.n;
     auto first = [n](const auto& all) {
       return std::decay_t<decltype(all)>(all.begin(), all.begin() + std::min<size_t>(n, all.size()));
     };
@@ -412,7 +429,6 @@ Result<std::vector<FaceLod>> face_lods(const ExportedHead& h) {
     if (h.jaw_weight.size() == h.face.size()) lod.jaw_weight = first(h.jaw_weight);
     for (const FaceMorph& f : h.morphs) lod.morphs.push_back({f.name, f.unit, first(f.delta)});
     out.push_back(std::move(lod));
-    F = &out.back().F;
   }
   return out;
 }
@@ -498,11 +514,7 @@ template <class T>
 std::vector<T> level_values(const CharacterTopology& fine, const CharacterTopology& level, const std::vector<T>& x) {
   std::vector<T> out(x.begin(), x.begin() + level.face_vertices);
   out.insert(out.end(), x.begin() + fine.face_vertices, x.begin() + fine.face_vertices + fine.body_vertex.size());
-  for (const auto& p : level.centre_of) {
-    T c = T::Zero();
-    for (int v : p) c += out[v] / static_cast<double>(p.size());
-    out.push_back(c);
-  }
+  append_centres(level, &out);
   return out;
 }
 
@@ -761,24 +773,14 @@ Result<ExportedHead> game_asset(const Editor& editor, const Session& session) {
 Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& h, const BodyField* given) {
   const Model& model = editor.model();
   const CharacterRig& rig = model.character;
-  if (rig.empty()) return fail("character: the model carries none (built before format 3: export with --head-only)");
+  if (rig.empty()) return fail("character: the model carries none (built before format 3)");
   if (rig.bones.size() > 255) return fail("character: more than 255 bones");
   ExportedBody b;
   const int nv = static_cast<int>(h.face.size());
   b.topology = character_topology(model, h.faces, nv);
-  // Coarser levels, as the head's: each the polygons one Catmull-Clark level down.
-  const std::vector<std::vector<int>>* F = &h.faces;
-  std::vector<std::vector<std::vector<int>>> levels;
-  for (int l = 1; l < h.lods; ++l) {
-    auto coarse = coarser_faces(*F);
-    if (!coarse) return fail("character: " + coarse.error() + " (level " + std::to_string(l) + ")");
-    levels.push_back(std::move(*coarse));
-    F = &levels.back();
-    int n = 0;
-    for (const auto& f : *F)
-      for (int v : f) n = std::max(n, v + 1);
-    b.lods.push_back(character_topology(model, *F, n));
-  }
+  auto levels = face_levels(h.faces, h.lods);  // coarser levels, as the head's
+  if (!levels) return levels.error_with("character: ");
+  for (const FaceLevel& level : *levels) b.lods.push_back(character_topology(model, level.F, level.n));
   std::optional<BodyField> made;
   if (!given) made.emplace(rig);
   const BodyField& field = given ? *given : *made;
@@ -799,7 +801,7 @@ Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& h, 
   // The morph targets on the body: a slider's the character one unit further (its face from the
   // solver's linearization, its body from the macro targets), an expression's the face alone.
   for (const FaceMorph& f : h.morphs) {
-    FaceMorph out{f.name, f.unit, std::vector<Vec3>(b.V.size(), Vec3::Zero())};
+    FaceMorph out{f.name, f.unit, {}};
     const bool slider = std::any_of(model.semantics.begin(), model.semantics.end(),
                                     [&](const SemanticDirection& d) { return d.name == f.name; });
     if (slider) {
@@ -807,15 +809,11 @@ Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& h, 
       for (int v = 0; v < nv; ++v) face[v] += f.delta[v];
       const CharacterPose moved =
           character_pose(model, field, b.topology, face, character_labels(model, editor, f.name), jaw, eyes);
-      for (size_t v = 0; v < b.V.size(); ++v) out.delta[v] = moved.V[v] - pose.V[v];
+      for (size_t v = 0; v < b.V.size(); ++v) out.delta.push_back(moved.V[v] - pose.V[v]);
     } else {
-      for (int v = 0; v < nv; ++v) out.delta[v] = f.delta[v];
-      const int first = b.topology.face_vertices + static_cast<int>(b.topology.body_vertex.size());
-      for (size_t c = 0; c < b.topology.centre_of.size(); ++c) {
-        Vec3 d = Vec3::Zero();
-        for (int v : b.topology.centre_of[c]) d += out.delta[v] / static_cast<double>(b.topology.centre_of[c].size());
-        out.delta[first + c] = d;
-      }
+      out.delta = f.delta;
+      out.delta.resize(nv + b.topology.body_vertex.size(), Vec3::Zero());
+      append_centres(b.topology, &out.delta);
     }
     b.morphs.push_back(std::move(out));
   }

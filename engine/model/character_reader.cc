@@ -68,6 +68,9 @@ Status check_character(const CharacterRig& r, size_t face_vertices, const std::s
     if ((e.helper[k] != "eye_l" && e.helper[k] != "eye_r") || e.local[k] < 0)
       return fail(where + ": eyes: vertex " + std::to_string(k) + " is not bound to eye_l or eye_r");
   if (!(std::isfinite(r.reference_bmi) && std::isfinite(r.weight_per_bmi))) return fail(where + ": bmi mapping not finite");
+  const CharacterLabels& l = r.mean;
+  for (double x : {l.age, l.gender, l.ethnic[0], l.ethnic[1], l.ethnic[2], l.bmi})
+    if (!std::isfinite(x)) return fail(where + ": the mean face's labels are not finite");
   return Ok{};
 }
 

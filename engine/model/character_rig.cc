@@ -28,15 +28,19 @@ std::array<double, 3> makehuman_body_weight_weights(double w) {
   return {lo, 1 - lo - hi, hi};
 }
 
-std::vector<double> macro_weights(const CharacterRig& rig, const CharacterLabels& l) {
-  const std::array<double, 4> aw = makehuman_age_weights(makehuman_age_parameter(l.age));
-  const double g = std::clamp(l.gender, 0.0, 1.0);
-  const double gw[2] = {1 - g, g};
-  // The ethnic mix as MakeHuman keeps it: non-negative, summing to 1.
+std::array<double, 3> ethnic_mix(const CharacterLabels& l) {
   std::array<double, 3> e{};
   double sum = 0;
   for (int k = 0; k < 3; ++k) sum += e[k] = std::max(0.0, l.ethnic[k]);
   for (int k = 0; k < 3; ++k) e[k] = sum > 0 ? e[k] / sum : 1.0 / 3;
+  return e;
+}
+
+std::vector<double> macro_weights(const CharacterRig& rig, const CharacterLabels& l) {
+  const std::array<double, 4> aw = makehuman_age_weights(makehuman_age_parameter(l.age));
+  const double g = std::clamp(l.gender, 0.0, 1.0);
+  const double gw[2] = {1 - g, g};
+  const std::array<double, 3> e = ethnic_mix(l);
   const double w = std::clamp(0.5 + rig.weight_per_bmi * (l.bmi - rig.reference_bmi), 0.0, 1.0);
   const std::array<double, 3> ww = makehuman_body_weight_weights(w);
   std::vector<double> out;

@@ -87,6 +87,10 @@ std::array<double, 4> makehuman_age_weights(double a);
 // max = max(0, 2w - 1), min = max(0, 1 - 2w), average = 1 - max - min.
 std::array<double, 3> makehuman_body_weight_weights(double w);
 
+// The labels' ethnic weights as MakeHuman keeps them: non-negative, summing to 1 (a third each
+// when none is positive).
+std::array<double, 3> ethnic_mix(const CharacterLabels& labels);
+
 // Each macro target's weight for `labels` (#macro), as MakeHuman mixes them.
 std::vector<double> macro_weights(const CharacterRig& rig, const CharacterLabels& labels);
 

@@ -338,15 +338,6 @@ fs_result fs_editor_expressions(fs_editor* editor, float* offsets, size_t float_
   });
 }
 
-namespace {
-// The character of the editor's face now (no morph targets: an engine blends its own).
-Result<ExportedBody> character_now(fs_editor* editor) {
-  if (editor->editor->in_flight()) return Error{"a solve is in flight (poll it first)"};
-  if (editor->editor->model().character.empty()) return Error{"the model carries no character (built before format 3)"};
-  return exported_body(*editor->editor, exported_head(*editor->editor));
-}
-}  // namespace
-
 fs_result fs_editor_character_size(fs_editor* editor, uint32_t* vertex_count, uint32_t* triangle_count) {
   if (!editor || !vertex_count || !triangle_count)
     return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character_size: null argument");
@@ -369,7 +360,8 @@ fs_result fs_editor_character(fs_editor* editor, float* positions, uint32_t* tri
   std::string* slot = &editor->error;
   return guarded(slot, [&] {
     if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
-    auto body = character_now(editor);
+    // No morph targets: an engine blends its own.
+    auto body = exported_body(*editor->editor, exported_head(*editor->editor));
     if (!body) return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character: " + body.error());
     const std::vector<Triangle> T = triangulate(body->topology.F);
     const size_t nv = body->V.size(), nb = body->bone_head.size();

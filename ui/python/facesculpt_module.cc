@@ -592,11 +592,10 @@ PYBIND11_MODULE(facesculpt, m) {
       .def(
           "character",
           [](const PyEditor& e) {
-            if (e.editor().model().character.empty()) raise("the model carries no character (built before format 3)");
             auto body = exported_body(e.editor(), exported_head(e.editor()));
             if (!body) raise(body.error());
             const std::vector<Triangle> T = triangulate(body->topology.F);
-            const py::ssize_t nv = py::ssize_t(body->V.size()), nb = py::ssize_t(body->bone_head.size());
+            const py::ssize_t nv = py::ssize_t(body->V.size());
             py::array_t<uint32_t> tri({py::ssize_t(T.size()), py::ssize_t(3)});
             py::array_t<uint16_t> joints({nv, py::ssize_t(4)});
             py::array_t<float> weights({nv, py::ssize_t(4)});
@@ -616,7 +615,6 @@ PYBIND11_MODULE(facesculpt, m) {
             d["bones"] = names;
             d["parents"] = vector_array(body->bone_parent);
             d["heads"] = points(body->bone_head);
-            (void)nb;
             return d;
           },
           "The whole character now (docs/design.md#character): {'positions': (C, 3) mm, the face's V first;\n"

@@ -98,7 +98,8 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
   if (!model.character.empty()) {
     // The body's own polygons (after the face's in the character's list) and those of the neck
     // and shoulders: a vertex on the face or above the field's end (60 mm below the clavicles).
-    const CharacterTopology t = character_topology(model, model.faces, int(model.mean_face.size()));
+    m->topology_ = character_topology(model, model.faces, int(model.mean_face.size()));
+    const CharacterTopology& t = m->topology_;
     m->field_ = std::make_unique<BodyField>(model.character);
     m->body_polygons_.assign(t.F.begin() + model.faces.size(), t.F.end());
     auto high = [&](int v) {
@@ -118,32 +119,36 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
     m->eye_refined_ = catmull_clark(int(e.uv.size()), e.F, 3);
     m->eye_rgb_ = sampled_colours(*tex, subdivide_uvs(m->eye_refined_, e.uv));
     if (auto st = upload_indices(ctx, triangulate(m->eye_refined_.F), &m->eyes_); !st) return fail("eyes: " + st.error());
-    for (const HelperMesh& h : model.helpers) {
-      GpuMesh* g = h.name == "teeth_upper" ? &m->teeth_upper_ : h.name == "teeth_lower" ? &m->teeth_lower_ : h.name == "tongue" ? &m->tongue_ : nullptr;
-      if (g)
+    for (const HelperMesh& h : model.helpers)
+      if (GpuMesh* g = m->helper_mesh(h.name))
         if (auto st = upload_indices(ctx, triangulate(h.F), g); !st) return fail(h.name + ": " + st.error());
-    }
   }
   return m;
 }
 
+GpuMesh* SceneMeshes::helper_mesh(const std::string& name) {
+  return name == "teeth_upper" ? &teeth_upper_ : name == "teeth_lower" ? &teeth_lower_ : name == "tongue" ? &tongue_ : nullptr;
+}
+
 Status SceneMeshes::refresh_character(const Editor& editor) {
   if (!field_ || editor.in_gesture()) return Ok{};
+  // Positions only: what the export adds (weights, texture coordinates, morph targets) is not drawn.
+  const Model& model = editor.model();
   const ExportedHead h = exported_head(editor);
-  auto body = exported_body(editor, h, field_.get());
-  if (!body) return body;
+  const CharacterPose pose =
+      character_pose(model, *field_, topology_, h.face, character_labels(model, editor),
+                     h.joint_position[int(Joint::kJaw)], {h.joint_position[int(Joint::kEyeL)], h.joint_position[int(Joint::kEyeR)]});
   // The body buffer holds the whole character (the seam's polygons reach into the face's
   // vertices); the face itself is drawn from its own buffer.
-  std::vector<std::vector<int>> all = editor.model().faces;
+  std::vector<std::vector<int>> all = model.faces;
   all.insert(all.end(), body_polygons_.begin(), body_polygons_.end());
-  if (auto st = write_vertices(&body_, body->V, all); !st) return st;
-  if (auto st = write_vertices(&eyes_, subdivide_positions(eye_refined_, body->eyes), eye_refined_.F, &eye_rgb_); !st)
-    return st;
-  for (const PlacedHelper& x : h.helpers) {
-    GpuMesh* g = x.name == "teeth_upper" ? &teeth_upper_ : x.name == "teeth_lower" ? &teeth_lower_ : x.name == "tongue" ? &tongue_ : nullptr;
-    if (g)
+  if (auto st = write_vertices(&body_, pose.V, all); !st) return st;
+  std::vector<int> eye_joint;
+  const std::vector<Vec3> eyes = eye_proxy_positions(model, h, &eye_joint);
+  if (auto st = write_vertices(&eyes_, subdivide_positions(eye_refined_, eyes), eye_refined_.F, &eye_rgb_); !st) return st;
+  for (const PlacedHelper& x : h.helpers)
+    if (GpuMesh* g = helper_mesh(x.name))
       if (auto st = write_vertices(g, x.V, x.F); !st) return st;
-  }
   return Ok{};
 }
 
@@ -253,8 +258,8 @@ std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool, bool b
     const GpuMesh& b = body ? body_ : neck_;
     d.push_back({body_.vertices.handle(), b.indices.handle(), b.count, {0.86f, 0.70f, 0.62f, skin_alpha}, {0, 0, 0}, 1, xray});
     d.push_back({eyes_.vertices.handle(), eyes_.indices.handle(), eyes_.count, {1, 1, 1, 1}, {0, 0, 0}, 1, false, true});
-    for (auto [g, c] : {std::pair{&teeth_upper_, 0.95f}, {&teeth_lower_, 0.95f}})
-      d.push_back({g->vertices.handle(), g->indices.handle(), g->count, {c, 0.93f, 0.86f, 1}, {0, 0, 0}, 1, false});
+    for (const GpuMesh* g : {&teeth_upper_, &teeth_lower_})
+      d.push_back({g->vertices.handle(), g->indices.handle(), g->count, {0.95f, 0.93f, 0.86f, 1}, {0, 0, 0}, 1, false});
     d.push_back({tongue_.vertices.handle(), tongue_.indices.handle(), tongue_.count, {0.75f, 0.36f, 0.38f, 1}, {0, 0, 0}, 1, false});
   }
   // Picking read the face the focus was found on (a gesture keeps the one it began on: its

@@ -66,6 +66,7 @@ class SceneMeshes : public PickTargets {
   // The character around the face (docs/design.md#character) for the face now: after each op,
   // not during a gesture (the body is set once the face is; face edits leave it nearly still).
   Status refresh_character(const Editor& editor);
+  GpuMesh* helper_mesh(const std::string& name);  // teeth or tongue, or null
 
   VulkanContext* ctx_ = nullptr;
   VulkanSolver* vulkan_ = nullptr;
@@ -77,6 +78,7 @@ class SceneMeshes : public PickTargets {
   // and shoulders alone), the eyeball proxy, teeth and tongue. Empty when the model has none.
   GpuMesh body_, neck_, eyes_, teeth_upper_, teeth_lower_, tongue_;
   std::vector<std::vector<int>> body_polygons_;
+  CharacterTopology topology_;       // the character's mesh at the face's level
   Subdivision eye_refined_;          // the proxy three Catmull-Clark levels finer, for its iris
   std::vector<float> eye_rgb_;       // #refined: the iris texture at each refined vertex, packed
   std::unique_ptr<BodyField> field_;
