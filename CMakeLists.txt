@@ -168,6 +168,7 @@ file(GLOB FACESCULPT_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/compu
 facesculpt_add_shaders(FACESCULPT_SHADER_INCS ${FACESCULPT_SHADERS})
 add_library(facesculpt_vulkan
   engine/vulkan/vulkan_context.cc
+  engine/vulkan/vulkan_dispatch.cc
   engine/vulkan/kernel_set.cc
   engine/vulkan/command_pool.cc
   engine/vulkan/transfer.cc
@@ -290,7 +291,7 @@ if(FACESCULPT_HAVE_VULKAN)
   if(FACESCULPT_VOLK_DIR AND EXISTS ${FACESCULPT_VOLK_DIR}/volk.c)
     set(FACESCULPT_C_VULKAN ON)
     list(APPEND FACESCULPT_C_SOURCES ${FACESCULPT_VOLK_DIR}/volk.c
-      engine/vulkan/vulkan_context.cc engine/vulkan/kernel_set.cc engine/vulkan/command_pool.cc
+      engine/vulkan/vulkan_context.cc engine/vulkan/vulkan_dispatch.cc engine/vulkan/kernel_set.cc engine/vulkan/command_pool.cc
       engine/vulkan/transfer.cc compute/device_layout.cc compute/solve_inputs.cc compute/solver_kernels.cc
       compute/command_program.cc compute/vulkan_solver.cc ${FACESCULPT_SHADER_INCS})
   else()

@@ -55,13 +55,13 @@ Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool
 CommandProgram::~CommandProgram() {
   for (const auto& kind : chunks_)
     for (const Chunk& c : kind)
-      if (c.queries) vkDestroyQueryPool(context_->device(), c.queries, nullptr);
+      if (c.queries) context_->vk().DestroyQueryPool(context_->device(), c.queries, nullptr);
 }
 
 Status CommandProgram::begin(VkCommandBuffer cmd) {
-  if (auto st = begin_commands(cmd); !st) return st;
+  if (auto st = begin_commands(context_->vk(), cmd); !st) return st;
   const VkDescriptorSet set = kernels_->set->set();
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->set->layout(), 0, 1, &set, 0, nullptr);
+  context_->vk().CmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->set->layout(), 0, 1, &set, 0, nullptr);
   return Ok{};
 }
 
@@ -70,13 +70,13 @@ Status CommandProgram::begin(VkCommandBuffer cmd) {
 void CommandProgram::dispatch(VkCommandBuffer c, Kernel kernel, uint32_t push, uint32_t groups, VkDeviceSize indirect,
                               Chunk* timed) {
   ++recording_dispatches_;
-  vkCmdBindPipeline(c, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->pipeline(kernel));
-  vkCmdPushConstants(c, kernels_->set->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, 4, &push);
-  if (indirect) vkCmdDispatchIndirect(c, state_->handle(), indirect);
-  else if (groups) vkCmdDispatch(c, groups, 1, 1);
-  compute_barrier(c);
+  context_->vk().CmdBindPipeline(c, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->pipeline(kernel));
+  context_->vk().CmdPushConstants(c, kernels_->set->layout(), VK_SHADER_STAGE_COMPUTE_BIT, 0, 4, &push);
+  if (indirect) context_->vk().CmdDispatchIndirect(c, state_->handle(), indirect);
+  else if (groups) context_->vk().CmdDispatch(c, groups, 1, 1);
+  compute_barrier(context_->vk(), c);
   if (timed) {
-    vkCmdWriteTimestamp(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, timed->queries,
+    context_->vk().CmdWriteTimestamp(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, timed->queries,
                         static_cast<uint32_t>(timed->timed.size()) + 1);
     timed->timed.push_back(kernel);
   }
@@ -85,15 +85,15 @@ void CommandProgram::dispatch(VkCommandBuffer c, Kernel kernel, uint32_t push, u
 // A fresh query pool with a timestamp before the chunk's first dispatch and one after each.
 Status CommandProgram::start_timing(Chunk* ch) {
   VkDevice d = context_->device();
-  if (ch->queries) vkDestroyQueryPool(d, ch->queries, nullptr);
+  if (ch->queries) context_->vk().DestroyQueryPool(d, ch->queries, nullptr);
   ch->queries = VK_NULL_HANDLE;
   VkQueryPoolCreateInfo qi{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
   qi.queryType = VK_QUERY_TYPE_TIMESTAMP;
   qi.queryCount = ch->dispatches + 1;
-  if (VkResult r = vkCreateQueryPool(d, &qi, nullptr, &ch->queries); r != VK_SUCCESS)
+  if (VkResult r = context_->vk().CreateQueryPool(d, &qi, nullptr, &ch->queries); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateQueryPool", r);
-  vkCmdResetQueryPool(ch->cmd, ch->queries, 0, qi.queryCount);
-  vkCmdWriteTimestamp(ch->cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, ch->queries, 0);
+  context_->vk().CmdResetQueryPool(ch->cmd, ch->queries, 0, qi.queryCount);
+  context_->vk().CmdWriteTimestamp(ch->cmd, VK_PIPELINE_STAGE_TOP_OF_PIPE_BIT, ch->queries, 0);
   return Ok{};
 }
 
@@ -136,8 +136,8 @@ Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps, bool bones
   }
   dispatch(c, kBlend, 0, steps ? 0 : vertex_groups_, steps ? kFinalArgs : 0, ts);
   dispatch(c, kNormals, 0, steps ? 0 : vertex_groups_, steps ? kFinalArgs : 0, ts);
-  host_read_barrier(c);
-  if (auto st = end_commands(c); !st) return st;
+  host_read_barrier(context_->vk(), c);
+  if (auto st = end_commands(context_->vk(), c); !st) return st;
   if (recording_dispatches_ != ch->dispatches)
     return fail("vulkan solver: a chunk recorded " + std::to_string(recording_dispatches_) + " dispatches, not " +
                 std::to_string(ch->dispatches));
@@ -171,8 +171,8 @@ Status CommandProgram::record_stages() {
   for (int s = 0; s < 4; ++s) {
     if (auto st = begin(stages_[s]); !st) return st;
     for (const Step& d : programs[s]) dispatch(stages_[s], d.kernel, d.push, d.groups, 0);
-    host_read_barrier(stages_[s]);
-    if (auto st = end_commands(stages_[s]); !st) return st;
+    host_read_barrier(context_->vk(), stages_[s]);
+    if (auto st = end_commands(context_->vk(), stages_[s]); !st) return st;
   }
   stages_recorded_ = true;
   return Ok{};
@@ -202,26 +202,26 @@ Status CommandProgram::start(int max_steps, bool bones) {
 // the finish blends what there is), ends the solve; else the next chunk goes.
 Result<bool> CommandProgram::advance(bool wait) {
   if (!running_) return true;
-  auto stop = [&](const std::string& why) {  // a failed submission or read ends the solve
+  auto stop = [&](const auto& failed) {  // a failed submission or read ends the solve, its kind kept
     running_ = false;
-    return fail(why);
+    return Error{failed.error(), failed.kind()};
   };
   for (;;) {
     if (wait) {
-      if (auto st = pool_->wait(); !st) return stop(st.error());
+      if (auto st = pool_->wait(); !st) return stop(st);
     } else {
       auto ready = pool_->poll();
-      if (!ready) return stop(ready.error());
+      if (!ready) return stop(ready);
       if (!*ready) return false;
     }
     if (run_.chunks.back() == kFinish) break;
     uint32_t done = 0;
-    if (auto st = transfer_->read(*state_, offsetof(gpu::State, done), &done, 4); !st) return stop(st.error());
+    if (auto st = transfer_->read(*state_, offsetof(gpu::State, done), &done, 4); !st) return stop(st);
     ++run_.done_reads;
     if (done) break;
     const bool more = steps_ < max_steps_;
     if (more) steps_ += kMoreSteps;
-    if (auto st = replay(more ? kMore : kFinish); !st) return stop(st.error());
+    if (auto st = replay(more ? kMore : kFinish); !st) return stop(st);
   }
   running_ = false;
   return true;
@@ -276,7 +276,7 @@ Result<std::vector<KernelTime>> CommandProgram::kernel_times(const Run& run, con
   for (size_t r = 0; r < run.chunks.size(); ++r) {
     const Chunk& c = chunks_[run.bones][run.chunks[r]];
     std::vector<uint64_t> ts(c.timed.size() + 1);
-    if (VkResult res = vkGetQueryPoolResults(context_->device(), c.queries, 0, uint32_t(ts.size()),
+    if (VkResult res = context_->vk().GetQueryPoolResults(context_->device(), c.queries, 0, uint32_t(ts.size()),
                                              ts.size() * 8, ts.data(), 8,
                                              VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT);
         res != VK_SUCCESS)

@@ -62,11 +62,11 @@ const std::vector<uint32_t>* const kSpv[kKernelCount] = {
     &kPreconditionSpv, &kPcgSpv,    &kUpdateSpv,    &kAcceptSpv,    &kBlendSpv,    &kNormalsSpv,
     &kBoneRowsSpv, &kBoneBorderSpv, &kBoneSchurSpv, &kBoneCornerSpv, &kPcgSpv};
 
-uint32_t subgroup_size(VkPhysicalDevice device) {
+uint32_t subgroup_size(const VulkanDispatch& vk, VkPhysicalDevice device) {
   VkPhysicalDeviceSubgroupProperties sg{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
   VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
   p2.pNext = &sg;
-  vkGetPhysicalDeviceProperties2(device, &p2);
+  vk.GetPhysicalDeviceProperties2(device, &p2);
   return sg.subgroupSize;
 }
 
@@ -117,10 +117,10 @@ Result<SolverKernels> create_solver_kernels(VulkanContext* context, const Device
     types.push_back(v.storage ? VK_DESCRIPTOR_TYPE_STORAGE_TEXEL_BUFFER : VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER);
   }
   if (types.size() != gpu::kDescriptorCount) return fail("vulkan solver: a texel view is missing");
-  auto set = KernelSet::create(context->device(), types, 16);
+  auto set = KernelSet::create(&context->vk(), context->device(), types, 16);
   if (!set) return set;
   out.set = std::move(*set);
-  const uint32_t subgroup = subgroup_size(context->physical_device());
+  const uint32_t subgroup = subgroup_size(context->vk(), context->physical_device());
   const VkPhysicalDeviceLimits& lim = context->properties().limits;
   const uint32_t max_group = std::min(lim.maxComputeWorkGroupSize[0], lim.maxComputeWorkGroupInvocations);
   if (L.K > max_group)  // update runs one workgroup of K invocations

@@ -174,7 +174,6 @@ Status VulkanSolver::upload_model() {
 bool VulkanSolver::in_flight() const { return program_->running(); }
 
 Status VulkanSolver::idle() const {
-  if (lost_) return vk_fail("vulkan solver", VK_ERROR_DEVICE_LOST);
   if (program_->running()) return fail("vulkan solver: a solve is in flight (poll or wait for it first)");
   return Ok{};
 }
@@ -356,7 +355,6 @@ Status VulkanSolver::submit(const BoneState& bones, const ConstraintSet& constra
 }
 
 Result<std::optional<SolveReport>> VulkanSolver::poll() {
-  if (lost_) return vk_fail("vulkan solver", VK_ERROR_DEVICE_LOST);
   auto over = program_->advance(false);
   if (!over) return over;
   if (!*over) return std::optional<SolveReport>();
@@ -373,7 +371,6 @@ Result<std::optional<SolveReport>> VulkanSolver::poll_kept(bool block) {
 }
 
 Result<SolveReport> VulkanSolver::wait() {
-  if (lost_) return vk_fail("vulkan solver", VK_ERROR_DEVICE_LOST);
   if (auto over = program_->advance(true); !over) return over;
   return finish();
 }

@@ -151,7 +151,6 @@ class VulkanSolver : public Solver {
   std::unique_ptr<UploadedInputs> uploaded_;  // what the device holds of the per-solve inputs
   std::vector<PatchParams> params_cache_;  // the device's parameters, when known
   bool params_known_ = false;
-  bool lost_ = false;  // set by the test hooks: every call then fails as on a lost device
   SolveTraffic traffic_;
   HostTraffic call_start_;   // the transfer's tally when the solve in flight was submitted
   uint64_t residuals_ = 0;   // of the solve in flight

@@ -32,10 +32,6 @@ class VulkanSolverTesting {
   // E at the current parameters (and coefficients `at`); also blends them into the face buffer.
   Result<double> energy(const BoneState& bones, const ConstraintSet& constraints, const Eigen::VectorXd* at = nullptr);
 
-  // From now on every call of the solver fails as on a lost device (VK_ERROR_DEVICE_LOST,
-  // ErrorKind::kDevice): what a host sees when the driver resets the GPU mid-session.
-  void lose_device() { s_.lost_ = true; }
-
   // The solve's state on the device (after solve_resident: its counters and final mu).
   gpu::State state() const;
   int recordings() const;  // times the solve's command buffers were recorded

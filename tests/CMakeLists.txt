@@ -63,6 +63,14 @@ target_compile_definitions(vulkan_tests PRIVATE TEST_CORPUS_DIR="${TEST_CORPUS}"
 gtest_discover_tests(vulkan_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_corpus TIMEOUT 900)
 endif()
 
+# The Vulkan backend calls no global Vulkan function: all go through its contexts' own tables
+# (docs/design.md#vulkan-dispatch), so its only loader symbol is vkGetInstanceProcAddr.
+if(FACESCULPT_HAVE_VULKAN)
+  add_test(NAME vulkan_calls_through_its_tables
+    COMMAND sh -c "nm -u \"$1\" | grep -E ' vk[A-Z]' | grep -v ' vkGetInstanceProcAddr$' && exit 1 || exit 0" sh
+            $<TARGET_FILE:facesculpt_vulkan>)
+endif()
+
 # A model of the fixture corpus, for the embedding example, the installed package and the studio.
 add_test(NAME make_test_model
   COMMAND facesculpt build --corpus ${TEST_CORPUS} --patches 60 --quiet --force --out ${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm)
@@ -90,6 +98,14 @@ add_test(NAME c_abi_consumer
           -DEXPECT_VULKAN=${FACESCULPT_C_VULKAN} -DSCRATCH=ON
           -P ${CMAKE_SOURCE_DIR}/tests/consumer/run.cmake)
 set_tests_properties(c_abi_consumer PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+# The C ABI on a host's device through the host's own proc-addr, which loses the device on
+# request (tests/vulkan_interposer.h); the host's device comes from the static library.
+if(FACESCULPT_C_VULKAN)
+  add_executable(c_abi_device_tests c_abi_device_test.cc)
+  target_link_libraries(c_abi_device_tests PRIVATE facesculpt_c facesculpt_vulkan facesculpt_core GTest::gtest_main)
+  target_compile_definitions(c_abi_device_tests PRIVATE TEST_MODEL="${CMAKE_CURRENT_BINARY_DIR}/test-model.fsm")
+  gtest_discover_tests(c_abi_device_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_model TIMEOUT 600)
+endif()
 
 # The studio without a display: frames, screenshots, picking (validation layer on).
 if(FACESCULPT_HAVE_STUDIO)

@@ -16,6 +16,7 @@
 #include "solver_fixtures.h"
 #include "vulkan_solver.h"
 #include "vulkan_solver_testing.h"
+#include "vulkan_interposer.h"
 
 namespace facesculpt {
 namespace {
@@ -70,6 +71,16 @@ class VulkanSolverTest : public ::testing::TestWithParam<int> {
         EXPECT_TRUE(r.ok()) << r.error();
       }
     return b;
+  }
+
+  // This test's device adopted through host Id's proc-addr (tests/vulkan_interposer.h).
+  template <int Id>
+  std::unique_ptr<VulkanContext> through_host() {
+    VulkanContext::External e{context_->instance(), context_->physical_device(), context_->device(),
+                              context_->queue_family(), context_->queue(), testing::Interposer<Id>::proc_addr()};
+    auto c = VulkanContext::adopt(e);
+    EXPECT_TRUE(c.ok()) << c.error();
+    return c ? std::move(*c) : nullptr;
   }
 
   void TearDown() override {
@@ -677,67 +688,107 @@ TEST_P(VulkanSolverTest, BonesFollowingTheSkinMatchTheCpuBackend) {
   EXPECT_LT(rms(on_gpu.face(), on_cpu.face()), 0.05);
 }
 
-// The studio's path on the Vulkan backend: a gesture's frames keep the parameters on the
-// device (each frame moves the changed constraint and the settings up, the done flags and the
-// results down, as the buffers themselves counted), the editor's host parameters stay where
-// the gesture began, and its end is the face the whole op gives.
 // A device lost mid-session (mid-gesture too) costs no op: the op that met it runs again on
 // the editor's CPU reference from the state before it, every later one runs there, and the
-// face ends where an editor on the CPU throughout ends.
-TEST_P(VulkanSolverTest, TheEditorGoesOnOnTheCpuWhenTheDeviceIsLost) {
-  Editor on_cpu(*model_, 3), on_gpu(*model_, 3);
-  GaussNewtonSolver cpu;
-  on_cpu.set_solver(&cpu);
-  auto vs = VulkanSolver::create(context_.get(), on_gpu.model(), VulkanSolverOptions{false, GetParam()});
-  ASSERT_TRUE(vs.ok()) << vs.error();
-  on_gpu.set_solver(vs->get());
-  VulkanSolverTesting hooks(vs->get());
+// face ends where an editor on the CPU throughout ends. The loss is a host's answer
+// (Interposer): the Nth vkQueueSubmit, vkWaitForFences or vkGetFenceStatus returns
+// VK_ERROR_DEVICE_LOST, and every later one too.
+TEST_P(VulkanSolverTest, ALostDeviceCostsNoOp) {
+  using Host = testing::Interposer<1>;
   const int nose = model_->landmarks.at("nose_tip");
   ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 6), std::nullopt, 15, 40};
   ops::Drag further = drag;
   further.to = model_->mean_face[nose] + Vec3(0, 2, 9);
   const ops::Semantic age{"age", 10, std::nullopt};
-  auto both = [&](const EditOp& op, Gesture g) {
-    auto a = on_cpu.apply(op, g), b = on_gpu.apply(op, g);
-    ASSERT_TRUE(a.ok()) << a.error();
-    ASSERT_TRUE(b.ok()) << b.error();
-  };
-  both(age, Gesture::kWhole);
-  both(drag, Gesture::kBegin);
-  both(drag, Gesture::kMove);
-  hooks.lose_device();  // mid-gesture: the device held the frames' parameters
-  EXPECT_EQ(on_gpu.solver(), vs->get());
-  both(further, Gesture::kMove);
-  EXPECT_STREQ(on_gpu.solver()->name(), "cpu");
-  EXPECT_NE(on_gpu.backend_note().find("VK_ERROR_DEVICE_LOST"), std::string::npos) << on_gpu.backend_note();
-  both(further, Gesture::kEnd);
-  both(ops::Bake{}, Gesture::kWhole);
-  both(ops::Undo{}, Gesture::kWhole);
-  EXPECT_EQ(on_gpu.log().size(), on_cpu.log().size());
-  EXPECT_LT(rms(on_gpu.face(), on_cpu.face()), 0.05);
-  EXPECT_GT((on_gpu.face()[nose] - model_->mean_face[nose]).norm(), 5.0);  // the drag is there
-
-  // Lost while a submitted move is in flight: the poll gives that move, solved on the CPU.
-  Editor polled(*model_, 3), reference(*model_, 3);
-  reference.set_solver(&cpu);
-  auto vs2 = VulkanSolver::create(context_.get(), polled.model(), VulkanSolverOptions{false, GetParam()});
-  ASSERT_TRUE(vs2.ok()) << vs2.error();
-  polled.set_solver(vs2->get());
-  VulkanSolverTesting hooks2(vs2->get());
-  ASSERT_TRUE(polled.apply(drag, Gesture::kBegin).ok());
-  ASSERT_TRUE(polled.submit(further).ok());
-  hooks2.lose_device();
-  auto polled_move = polled.poll(true);
-  ASSERT_TRUE(polled_move.ok()) << polled_move.error();
-  ASSERT_TRUE(polled_move->has_value());
-  EXPECT_TRUE((*polled_move)->solved);
-  EXPECT_STREQ(polled.solver()->name(), "cpu");
-  ASSERT_TRUE(polled.apply(further, Gesture::kEnd).ok());
-  ASSERT_TRUE(reference.apply(drag, Gesture::kBegin).ok());
-  ASSERT_TRUE(reference.apply(further, Gesture::kEnd).ok());
-  EXPECT_LT(rms(polled.face(), reference.face()), 0.05);
+  for (testing::LostAt at : {testing::LostAt::kSubmit, testing::LostAt::kWait, testing::LostAt::kStatus}) {
+    SCOPED_TRACE("lost at " + std::to_string(int(at)));
+    Host::reset();
+    auto host = through_host<1>();
+    ASSERT_TRUE(host);
+    Editor on_cpu(*model_, 3), on_gpu(*model_, 3);
+    GaussNewtonSolver cpu;
+    on_cpu.set_solver(&cpu);
+    auto vs = VulkanSolver::create(host.get(), on_gpu.model(), VulkanSolverOptions{false, GetParam()});
+    ASSERT_TRUE(vs.ok()) << vs.error();
+    on_gpu.set_solver(vs->get());
+    auto both = [&](const EditOp& op, Gesture g) {
+      auto a = on_cpu.apply(op, g), b = on_gpu.apply(op, g);
+      ASSERT_TRUE(a.ok()) << a.error();
+      ASSERT_TRUE(b.ok()) << b.error();
+    };
+    both(age, Gesture::kWhole);
+    both(drag, Gesture::kBegin);
+    both(drag, Gesture::kMove);
+    EXPECT_EQ(on_gpu.solver(), vs->get());
+    EXPECT_GT(Host::state().submits, 0);  // the solves went through the host's functions
+    Host::arm(at, 1);  // mid-gesture: the device holds the frames' parameters
+    if (at == testing::LostAt::kStatus) {  // a frame loop's move, polled without waiting
+      ASSERT_TRUE(on_gpu.submit(further).ok());
+      std::optional<OpReport> move;
+      while (!move) {
+        auto polled = on_gpu.poll(false);
+        ASSERT_TRUE(polled.ok()) << polled.error();
+        move = *polled;
+      }
+      EXPECT_TRUE(move->solved);
+      ASSERT_TRUE(on_cpu.apply(further, Gesture::kMove).ok());
+    } else {
+      both(further, Gesture::kMove);
+    }
+    EXPECT_TRUE(Host::state().lost);
+    EXPECT_STREQ(on_gpu.solver()->name(), "cpu");
+    EXPECT_NE(on_gpu.backend_note().find("VK_ERROR_DEVICE_LOST"), std::string::npos) << on_gpu.backend_note();
+    both(further, Gesture::kEnd);
+    both(ops::Bake{}, Gesture::kWhole);
+    both(ops::Undo{}, Gesture::kWhole);
+    EXPECT_EQ(on_gpu.log().size(), on_cpu.log().size());
+    EXPECT_LT(rms(on_gpu.face(), on_cpu.face()), 0.05);
+    EXPECT_GT((on_gpu.face()[nose] - model_->mean_face[nose]).norm(), 5.0);  // the drag is there
+  }
 }
 
+// Two hosts in one process, each with its own vkGetInstanceProcAddr (the second's memory
+// discrete: device-local memory the host cannot map): each editor calls its own host's
+// functions only, both edit, and the two faces are the same bit for bit.
+TEST_P(VulkanSolverTest, TwoHostsInOneProcessEachKeepTheirOwnFunctions) {
+  using First = testing::Interposer<1>;
+  using Second = testing::Interposer<2>;
+  First::reset();
+  Second::reset();
+  Second::state().discrete = true;
+  auto first = through_host<1>(), second = through_host<2>();
+  ASSERT_TRUE(first && second);
+  Editor a(*model_, 3), b(*model_, 3);
+  auto sa = VulkanSolver::create(first.get(), a.model(), VulkanSolverOptions{false, GetParam()});
+  auto sb = VulkanSolver::create(second.get(), b.model(), VulkanSolverOptions{false, GetParam()});
+  ASSERT_TRUE(sa.ok() && sb.ok()) << (sa ? sb.error() : sa.error());
+  a.set_solver(sa->get());
+  b.set_solver(sb->get());
+  const int nose = model_->landmarks.at("nose_tip");
+  const ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 1, 6), std::nullopt,
+                       15, 40};
+  for (const EditOp& op : std::vector<EditOp>{ops::Semantic{"age", 8, std::nullopt}, drag}) {
+    const int first_submits = First::state().submits, second_submits = Second::state().submits;
+    ASSERT_TRUE(a.apply(op).ok());
+    EXPECT_GT(First::state().submits, first_submits);
+    EXPECT_EQ(Second::state().submits, second_submits);  // a's solve called a's host only
+    const int after_a = First::state().submits;
+    ASSERT_TRUE(b.apply(op).ok());
+    EXPECT_EQ(First::state().submits, after_a);
+    EXPECT_GT(Second::state().submits, second_submits);
+  }
+  EXPECT_STREQ(a.solver()->name(), b.solver()->name());
+  EXPECT_EQ(a.face(), b.face());
+  EXPECT_GT((a.face()[nose] - model_->mean_face[nose]).norm(), 4.0);
+  auto fa = (*sa)->read_face(), fb = (*sb)->read_face();
+  ASSERT_TRUE(fa.ok() && fb.ok());
+  EXPECT_EQ(*fa, *fb);
+}
+
+// The studio's path on the Vulkan backend: a gesture's frames keep the parameters on the
+// device (each frame moves the changed constraint and the settings up, the done flags and the
+// results down, as the buffers themselves counted), the editor's host parameters stay where
+// the gesture began, and its end is the face the whole op gives.
 TEST_P(VulkanSolverTest, GestureFramesStayOnTheDevice) {
   Editor gesture(*model_, 3), whole(*model_, 3);
   auto on_gesture = VulkanSolver::create(context_.get(), gesture.model(), VulkanSolverOptions{false, GetParam()});

@@ -42,10 +42,10 @@ class CommandPool {
 };
 
 // Resets `cmd` and begins recording it.
-Status begin_commands(VkCommandBuffer cmd, VkCommandBufferUsageFlags flags = 0);
-Status end_commands(VkCommandBuffer cmd);
+Status begin_commands(const VulkanDispatch& vk, VkCommandBuffer cmd, VkCommandBufferUsageFlags flags = 0);
+Status end_commands(const VulkanDispatch& vk, VkCommandBuffer cmd);
 // Shader and transfer writes before it visible to the host once the submission's fence is
 // signalled (for reads through mapped memory).
-void host_read_barrier(VkCommandBuffer cmd);
+void host_read_barrier(const VulkanDispatch& vk, VkCommandBuffer cmd);
 
 }  // namespace facesculpt

@@ -6,9 +6,11 @@
 
 namespace facesculpt {
 
-Result<std::unique_ptr<KernelSet>> KernelSet::create(VkDevice device, const std::vector<VkDescriptorType>& types,
-                                                     uint32_t push_bytes) {
+Result<std::unique_ptr<KernelSet>> KernelSet::create(const VulkanDispatch* vk_table, VkDevice device,
+                                                     const std::vector<VkDescriptorType>& types, uint32_t push_bytes) {
   std::unique_ptr<KernelSet> k(new KernelSet());
+  const VulkanDispatch& vk = *vk_table;
+  k->vk_ = vk_table;
   k->device_ = device;
   k->types_ = types;
   const uint32_t bindings = static_cast<uint32_t>(types.size());
@@ -25,7 +27,7 @@ Result<std::unique_ptr<KernelSet>> KernelSet::create(VkDevice device, const std:
   VkDescriptorSetLayoutCreateInfo lci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   lci.bindingCount = bindings;
   lci.pBindings = b.data();
-  if (VkResult r = vkCreateDescriptorSetLayout(device, &lci, nullptr, &k->set_layout_); r != VK_SUCCESS)
+  if (VkResult r = vk.CreateDescriptorSetLayout(device, &lci, nullptr, &k->set_layout_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateDescriptorSetLayout", r);
   VkPushConstantRange range{VK_SHADER_STAGE_COMPUTE_BIT, 0, push_bytes};
   VkPipelineLayoutCreateInfo pci{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
@@ -33,28 +35,28 @@ Result<std::unique_ptr<KernelSet>> KernelSet::create(VkDevice device, const std:
   pci.pSetLayouts = &k->set_layout_;
   pci.pushConstantRangeCount = push_bytes ? 1 : 0;
   pci.pPushConstantRanges = &range;
-  if (VkResult r = vkCreatePipelineLayout(device, &pci, nullptr, &k->layout_); r != VK_SUCCESS)
+  if (VkResult r = vk.CreatePipelineLayout(device, &pci, nullptr, &k->layout_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreatePipelineLayout", r);
   VkDescriptorPoolCreateInfo dpi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dpi.maxSets = 1;
   dpi.poolSizeCount = static_cast<uint32_t>(sizes.size());
   dpi.pPoolSizes = sizes.data();
-  if (VkResult r = vkCreateDescriptorPool(device, &dpi, nullptr, &k->pool_); r != VK_SUCCESS)
+  if (VkResult r = vk.CreateDescriptorPool(device, &dpi, nullptr, &k->pool_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateDescriptorPool", r);
   VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
   ai.descriptorPool = k->pool_;
   ai.descriptorSetCount = 1;
   ai.pSetLayouts = &k->set_layout_;
-  if (VkResult r = vkAllocateDescriptorSets(device, &ai, &k->set_); r != VK_SUCCESS)
+  if (VkResult r = vk.AllocateDescriptorSets(device, &ai, &k->set_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkAllocateDescriptorSets", r);
   return k;
 }
 
 KernelSet::~KernelSet() {
-  for (VkPipeline p : pipelines_) vkDestroyPipeline(device_, p, nullptr);
-  if (pool_) vkDestroyDescriptorPool(device_, pool_, nullptr);
-  if (layout_) vkDestroyPipelineLayout(device_, layout_, nullptr);
-  if (set_layout_) vkDestroyDescriptorSetLayout(device_, set_layout_, nullptr);
+  for (VkPipeline p : pipelines_) vk_->DestroyPipeline(device_, p, nullptr);
+  if (pool_) vk_->DestroyDescriptorPool(device_, pool_, nullptr);
+  if (layout_) vk_->DestroyPipelineLayout(device_, layout_, nullptr);
+  if (set_layout_) vk_->DestroyDescriptorSetLayout(device_, set_layout_, nullptr);
 }
 
 Result<int> KernelSet::add(const std::string& name, const std::vector<uint32_t>& words,
@@ -63,8 +65,8 @@ Result<int> KernelSet::add(const std::string& name, const std::vector<uint32_t>&
   smi.codeSize = words.size() * 4;
   smi.pCode = words.data();
   VkShaderModule module;
-  if (VkResult r = vkCreateShaderModule(device_, &smi, nullptr, &module); r != VK_SUCCESS)
-    return vk_fail("vulkan: vkCreateShaderModule(" + name + ")", r);
+  if (VkResult r = vk_->CreateShaderModule(device_, &smi, nullptr, &module); r != VK_SUCCESS)
+    return vk_fail("vulkan: vk_->CreateShaderModule(" + name + ")", r);
   std::vector<VkSpecializationMapEntry> entries(spec.size());
   for (uint32_t i = 0; i < spec.size(); ++i) entries[i] = {i, i * 4, 4};
   VkSpecializationInfo si{static_cast<uint32_t>(entries.size()), entries.data(), spec.size() * 4, spec.data()};
@@ -76,9 +78,9 @@ Result<int> KernelSet::add(const std::string& name, const std::vector<uint32_t>&
   ci.stage.pSpecializationInfo = spec.empty() ? nullptr : &si;
   ci.layout = layout_;
   VkPipeline pipeline;
-  VkResult r = vkCreateComputePipelines(device_, VK_NULL_HANDLE, 1, &ci, nullptr, &pipeline);
-  vkDestroyShaderModule(device_, module, nullptr);
-  if (r != VK_SUCCESS) return vk_fail("vulkan: vkCreateComputePipelines(" + name + ")", r);
+  VkResult r = vk_->CreateComputePipelines(device_, VK_NULL_HANDLE, 1, &ci, nullptr, &pipeline);
+  vk_->DestroyShaderModule(device_, module, nullptr);
+  if (r != VK_SUCCESS) return vk_fail("vulkan: vk_->CreateComputePipelines(" + name + ")", r);
   pipelines_.push_back(pipeline);
   names_.push_back(name);
   return static_cast<int>(pipelines_.size()) - 1;
@@ -92,7 +94,7 @@ void KernelSet::bind(uint32_t binding, VkBuffer buffer) {
   w.descriptorCount = 1;
   w.descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
   w.pBufferInfo = &info;
-  vkUpdateDescriptorSets(device_, 1, &w, 0, nullptr);
+  vk_->UpdateDescriptorSets(device_, 1, &w, 0, nullptr);
 }
 
 void KernelSet::bind(uint32_t binding, VkBufferView view) {
@@ -102,15 +104,15 @@ void KernelSet::bind(uint32_t binding, VkBufferView view) {
   w.descriptorCount = 1;
   w.descriptorType = types_[binding];
   w.pTexelBufferView = &view;
-  vkUpdateDescriptorSets(device_, 1, &w, 0, nullptr);
+  vk_->UpdateDescriptorSets(device_, 1, &w, 0, nullptr);
 }
 
-void compute_barrier(VkCommandBuffer cmd) {
+void compute_barrier(const VulkanDispatch& vk, VkCommandBuffer cmd) {
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_INDIRECT_COMMAND_READ_BIT |
                      VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+  vk.CmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
                        VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT |
                            VK_PIPELINE_STAGE_TRANSFER_BIT,
                        0, 1, &mb, 0, nullptr, 0, nullptr);

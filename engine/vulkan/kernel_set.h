@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "result.h"
+#include "vulkan/vulkan_dispatch.h"
 
 namespace facesculpt {
 
@@ -17,7 +18,9 @@ class KernelSet {
  public:
   // Binding i of type types[i] (VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, _UNIFORM_TEXEL_BUFFER or
   // _STORAGE_TEXEL_BUFFER); `push_bytes` of push constants.
-  static Result<std::unique_ptr<KernelSet>> create(VkDevice device, const std::vector<VkDescriptorType>& types,
+  // `vk` (the context's) must outlive the set.
+  static Result<std::unique_ptr<KernelSet>> create(const VulkanDispatch* vk, VkDevice device,
+                                                   const std::vector<VkDescriptorType>& types,
                                                    uint32_t push_bytes);
   ~KernelSet();
   KernelSet(const KernelSet&) = delete;
@@ -39,6 +42,7 @@ class KernelSet {
 
  private:
   KernelSet() = default;
+  const VulkanDispatch* vk_ = nullptr;
   VkDevice device_ = VK_NULL_HANDLE;
   std::vector<VkDescriptorType> types_;
   VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
@@ -50,6 +54,6 @@ class KernelSet {
 };
 
 // Every compute write before it visible to every compute read and indirect-argument read after.
-void compute_barrier(VkCommandBuffer cmd);
+void compute_barrier(const VulkanDispatch& vk, VkCommandBuffer cmd);
 
 }  // namespace facesculpt

@@ -53,10 +53,11 @@ Status Transfer::download(const Buffer& src, VkDeviceSize offset, void* data, Vk
 }
 
 Status Transfer::copy(const Buffer& src, const Buffer& dst, const VkBufferCopy* regions, uint32_t count) {
-  if (auto st = begin_commands(cmd_, VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT); !st) return st;
-  vkCmdCopyBuffer(cmd_, src.handle(), dst.handle(), count, regions);
-  host_read_barrier(cmd_);  // for download's memcpy; harmless before the others
-  if (auto st = end_commands(cmd_); !st) return st;
+  const VulkanDispatch& vk = pool_->context()->vk();
+  if (auto st = begin_commands(vk, cmd_, VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT); !st) return st;
+  vk.CmdCopyBuffer(cmd_, src.handle(), dst.handle(), count, regions);
+  host_read_barrier(vk, cmd_);  // for download's memcpy; harmless before the others
+  if (auto st = end_commands(vk, cmd_); !st) return st;
   return pool_->submit_and_wait(cmd_);
 }
 

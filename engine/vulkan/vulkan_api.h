@@ -1,8 +1,7 @@
-// The Vulkan API as this build reaches it. The static libraries call the loader they link
-// (libvulkan); the shared C library (libfacesculpt.so, docs/embedding.md) is compiled with
-// FACESCULPT_VOLK and reaches every entry point through volk's table, loaded from the host's
-// vkGetInstanceProcAddr (VulkanContext::adopt) or the system loader found at run time
-// (VulkanContext::create), so it links no loader of its own.
+// The Vulkan API's types as this build sees them. Calls go through each context's own table
+// (vulkan_dispatch.h), never through these headers' global functions. The shared C library
+// (libfacesculpt.so, docs/embedding.md) is compiled with FACESCULPT_VOLK and links no loader:
+// volk only finds libvulkan.so.1 for a context the library creates itself.
 #pragma once
 
 #ifdef FACESCULPT_VOLK

@@ -37,6 +37,7 @@ Buffer& Buffer::operator=(Buffer&& o) noexcept {
   if (this != &o) {
     reset();
     std::swap(counters_, o.counters_);
+    std::swap(vk_, o.vk_);
     std::swap(device_, o.device_);
     std::swap(buffer_, o.buffer_);
     std::swap(memory_, o.memory_);
@@ -48,8 +49,8 @@ Buffer& Buffer::operator=(Buffer&& o) noexcept {
 
 void Buffer::reset() {
   if (device_ == VK_NULL_HANDLE) return;
-  if (buffer_) vkDestroyBuffer(device_, buffer_, nullptr);
-  if (memory_) vkFreeMemory(device_, memory_, nullptr);  // unmaps too
+  if (buffer_) vk_->DestroyBuffer(device_, buffer_, nullptr);
+  if (memory_) vk_->FreeMemory(device_, memory_, nullptr);  // unmaps too
   device_ = VK_NULL_HANDLE;
   buffer_ = VK_NULL_HANDLE;
   memory_ = VK_NULL_HANDLE;
@@ -61,6 +62,7 @@ void Buffer::reset() {
 BufferView& BufferView::operator=(BufferView&& o) noexcept {
   if (this != &o) {
     reset();
+    std::swap(vk_, o.vk_);
     std::swap(device_, o.device_);
     std::swap(view_, o.view_);
   }
@@ -68,7 +70,7 @@ BufferView& BufferView::operator=(BufferView&& o) noexcept {
 }
 
 void BufferView::reset() {
-  if (view_) vkDestroyBufferView(device_, view_, nullptr);
+  if (view_) vk_->DestroyBufferView(device_, view_, nullptr);
   device_ = VK_NULL_HANDLE;
   view_ = VK_NULL_HANDLE;
 }
@@ -116,14 +118,14 @@ namespace {
 
 // What the solver's kernels need: Vulkan 1.1 subgroup arithmetic in compute shaders, and the
 // descriptors of their one set.
-std::string unsuitable(VkPhysicalDevice pd) {
+std::string unsuitable(const VulkanDispatch& vk, VkPhysicalDevice pd) {
   VkPhysicalDeviceProperties p;
-  vkGetPhysicalDeviceProperties(pd, &p);
+  vk.GetPhysicalDeviceProperties(pd, &p);
   if (p.apiVersion < VK_API_VERSION_1_1) return "Vulkan 1.1 is required";
   VkPhysicalDeviceSubgroupProperties sg{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};
   VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
   p2.pNext = &sg;
-  vkGetPhysicalDeviceProperties2(pd, &p2);
+  vk.GetPhysicalDeviceProperties2(pd, &p2);
   if (!(sg.supportedStages & VK_SHADER_STAGE_COMPUTE_BIT) ||
       !(sg.supportedOperations & VK_SUBGROUP_FEATURE_ARITHMETIC_BIT) || sg.subgroupSize < 4)
     return "subgroup arithmetic in compute shaders (subgroup size >= 4) is required";
@@ -134,11 +136,11 @@ std::string unsuitable(VkPhysicalDevice pd) {
   return "";
 }
 
-int compute_family(VkPhysicalDevice pd) {
+int compute_family(const VulkanDispatch& vk, VkPhysicalDevice pd) {
   uint32_t n = 0;
-  vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, nullptr);
+  vk.GetPhysicalDeviceQueueFamilyProperties(pd, &n, nullptr);
   std::vector<VkQueueFamilyProperties> f(n);
-  vkGetPhysicalDeviceQueueFamilyProperties(pd, &n, f.data());
+  vk.GetPhysicalDeviceQueueFamilyProperties(pd, &n, f.data());
   // A family with graphics too, so that a renderer can share the queue and the buffers.
   for (uint32_t i = 0; i < n; ++i)
     if ((f[i].queueFlags & VK_QUEUE_COMPUTE_BIT) && (f[i].queueFlags & VK_QUEUE_GRAPHICS_BIT)) return int(i);
@@ -157,11 +159,11 @@ int type_rank(VkPhysicalDeviceType t) {
   }
 }
 
-bool has_layer(const char* name) {
+bool has_layer(const VulkanDispatch& vk, const char* name) {
   uint32_t n = 0;
-  if (vkEnumerateInstanceLayerProperties(&n, nullptr) != VK_SUCCESS) return false;
+  if (vk.EnumerateInstanceLayerProperties(&n, nullptr) != VK_SUCCESS) return false;
   std::vector<VkLayerProperties> layers(n);
-  if (VkResult r = vkEnumerateInstanceLayerProperties(&n, layers.data()); r != VK_SUCCESS && r != VK_INCOMPLETE)
+  if (VkResult r = vk.EnumerateInstanceLayerProperties(&n, layers.data()); r != VK_SUCCESS && r != VK_INCOMPLETE)
     return false;
   layers.resize(n);
   for (const auto& l : layers)
@@ -172,19 +174,20 @@ bool has_layer(const char* name) {
 }  // namespace
 
 Status VulkanContext::init_device_properties() {
-  vkGetPhysicalDeviceProperties(physical_, &properties_);
-  vkGetPhysicalDeviceMemoryProperties(physical_, &memory_);
-  if (std::string why = unsuitable(physical_); !why.empty())
+  vk_.GetPhysicalDeviceProperties(physical_, &properties_);
+  vk_.GetPhysicalDeviceMemoryProperties(physical_, &memory_);
+  if (std::string why = unsuitable(vk_, physical_); !why.empty())
     return fail(std::string("vulkan: device '") + properties_.deviceName + "' is unsuitable: " + why);
   return Ok{};
 }
 
 Status VulkanContext::create_instance(const ContextOptions& options) {
-#ifdef FACESCULPT_VOLK
-  if (VkResult r = volkInitialize(); r != VK_SUCCESS) return vk_fail("vulkan: no Vulkan loader (libvulkan.so.1) found", r);
-#endif
+  auto gipa = options.get_instance_proc_addr ? Result<PFN_vkGetInstanceProcAddr>(options.get_instance_proc_addr)
+                                             : loader_proc_addr();
+  if (!gipa) return gipa;
+  if (auto st = vk_.load_global(*gipa); !st) return st;
   const char* kValidation = "VK_LAYER_KHRONOS_validation";
-  if (options.validation && !has_layer(kValidation))
+  if (options.validation && !has_layer(vk_, kValidation))
     return fail("vulkan: validation requested but VK_LAYER_KHRONOS_validation is not installed (vulkan-validationlayers)");
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "facesculpt";
@@ -215,16 +218,11 @@ Status VulkanContext::create_instance(const ContextOptions& options) {
   ici.ppEnabledLayerNames = layers.data();
   ici.enabledExtensionCount = static_cast<uint32_t>(extensions.size());
   ici.ppEnabledExtensionNames = extensions.data();
-  if (VkResult r = vkCreateInstance(&ici, nullptr, &instance_); r != VK_SUCCESS)
+  if (VkResult r = vk_.CreateInstance(&ici, nullptr, &instance_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateInstance (is a Vulkan driver installed? mesa-vulkan-drivers gives lavapipe)", r);
-#ifdef FACESCULPT_VOLK
-  volkLoadInstance(instance_);
-#endif
+  if (auto st = vk_.load_instance(instance_, options.validation); !st) return st;
   if (!options.validation) return Ok{};
-  auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
-      vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
-  if (!create) return fail("vulkan: vkCreateDebugUtilsMessengerEXT is missing");
-  if (VkResult r = create(instance_, &dbg, nullptr, &messenger_); r != VK_SUCCESS)
+  if (VkResult r = vk_.CreateDebugUtilsMessengerEXT(instance_, &dbg, nullptr, &messenger_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateDebugUtilsMessengerEXT", r);
   return Ok{};
 }
@@ -232,10 +230,10 @@ Status VulkanContext::create_instance(const ContextOptions& options) {
 // The best suitable device matching `want` (see ContextOptions::device), or why none is.
 Status VulkanContext::pick_physical_device(const std::string& want) {
   uint32_t n = 0;
-  if (VkResult r = vkEnumeratePhysicalDevices(instance_, &n, nullptr); r != VK_SUCCESS)
+  if (VkResult r = vk_.EnumeratePhysicalDevices(instance_, &n, nullptr); r != VK_SUCCESS)
     return vk_fail("vulkan: vkEnumeratePhysicalDevices", r);
   std::vector<VkPhysicalDevice> devices(n);
-  if (VkResult r = vkEnumeratePhysicalDevices(instance_, &n, devices.data()); r != VK_SUCCESS && r != VK_INCOMPLETE)
+  if (VkResult r = vk_.EnumeratePhysicalDevices(instance_, &n, devices.data()); r != VK_SUCCESS && r != VK_INCOMPLETE)
     return vk_fail("vulkan: vkEnumeratePhysicalDevices", r);
   if (devices.empty()) return fail("vulkan: no physical device (install mesa-vulkan-drivers for lavapipe)");
   int best = -1, best_rank = -1;
@@ -243,11 +241,11 @@ Status VulkanContext::pick_physical_device(const std::string& want) {
   const bool numeric = !want.empty() && want.find_first_not_of("0123456789") == std::string::npos;
   for (uint32_t i = 0; i < n; ++i) {
     VkPhysicalDeviceProperties p;
-    vkGetPhysicalDeviceProperties(devices[i], &p);
+    vk_.GetPhysicalDeviceProperties(devices[i], &p);
     names += (names.empty() ? "" : ", ") + std::to_string(i) + " '" + p.deviceName + "'";
     if (numeric && std::stoul(want) != i) continue;
     if (!want.empty() && !numeric && std::string(p.deviceName).find(want) == std::string::npos) continue;
-    if (std::string why = unsuitable(devices[i]); !why.empty() || compute_family(devices[i]) < 0) {
+    if (std::string why = unsuitable(vk_, devices[i]); !why.empty() || compute_family(vk_, devices[i]) < 0) {
       rejected += std::string(" '") + p.deviceName + "': " + (why.empty() ? "no compute queue" : why) + ";";
       continue;
     }
@@ -257,7 +255,7 @@ Status VulkanContext::pick_physical_device(const std::string& want) {
     return fail("vulkan: no suitable device" + (want.empty() ? std::string() : " matching '" + want + "'") +
                 " (devices: " + names + ")" + (rejected.empty() ? "" : "; rejected:" + rejected));
   physical_ = devices[best];
-  queue_family_ = static_cast<uint32_t>(compute_family(physical_));
+  queue_family_ = static_cast<uint32_t>(compute_family(vk_, physical_));
   return init_device_properties();
 }
 
@@ -274,9 +272,10 @@ Status VulkanContext::create_device(const ContextOptions& options) {
   for (const std::string& e : options.device_extensions) device_extensions.push_back(e.c_str());
   dci.enabledExtensionCount = static_cast<uint32_t>(device_extensions.size());
   dci.ppEnabledExtensionNames = device_extensions.data();
-  if (VkResult r = vkCreateDevice(physical_, &dci, nullptr, &device_); r != VK_SUCCESS)
+  if (VkResult r = vk_.CreateDevice(physical_, &dci, nullptr, &device_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateDevice", r);
-  vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+  if (auto st = vk_.load_device(device_); !st) return st;
+  vk_.GetDeviceQueue(device_, queue_family_, 0, &queue_);
   return Ok{};
 }
 
@@ -297,10 +296,14 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::adopt(const External& e) {
     return fail("vulkan: adopt needs an instance, a physical device, a device and a queue");
 #ifdef FACESCULPT_VOLK
   if (!e.get_instance_proc_addr) return fail("vulkan: adopt needs the host's vkGetInstanceProcAddr");
-  volkInitializeCustom(e.get_instance_proc_addr);
-  volkLoadInstance(e.instance);  // device functions too, through the loader's trampolines
 #endif
   std::unique_ptr<VulkanContext> c(new VulkanContext());
+  auto gipa = e.get_instance_proc_addr ? Result<PFN_vkGetInstanceProcAddr>(e.get_instance_proc_addr) : loader_proc_addr();
+  if (!gipa) return gipa;
+  VulkanDispatch& vk = c->vk_;
+  if (auto st = vk.load_global(*gipa); !st) return st;
+  if (auto st = vk.load_instance(e.instance, false); !st) return st;
+  if (auto st = vk.load_device(e.device); !st) return st;
   c->owns_ = false;
   c->instance_ = e.instance;
   c->physical_ = e.physical_device;
@@ -308,27 +311,23 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::adopt(const External& e) {
   c->queue_ = e.queue;
   c->queue_family_ = e.queue_family;
   uint32_t n = 0;
-  vkGetPhysicalDeviceQueueFamilyProperties(c->physical_, &n, nullptr);
+  vk.GetPhysicalDeviceQueueFamilyProperties(c->physical_, &n, nullptr);
   std::vector<VkQueueFamilyProperties> f(n);
-  vkGetPhysicalDeviceQueueFamilyProperties(c->physical_, &n, f.data());
+  vk.GetPhysicalDeviceQueueFamilyProperties(c->physical_, &n, f.data());
   if (e.queue_family >= n || !(f[e.queue_family].queueFlags & VK_QUEUE_COMPUTE_BIT))
     return fail("vulkan: adopted queue family " + std::to_string(e.queue_family) + " does not support compute");
-  if (auto st = c->init_device_properties(); !st) return fail(st.error());
+  if (auto st = c->init_device_properties(); !st) return st;
   return c;
 }
 
 VulkanContext::~VulkanContext() {
   if (!owns_) return;
   if (device_) {
-    vkDeviceWaitIdle(device_);
-    vkDestroyDevice(device_, nullptr);
+    vk_.DeviceWaitIdle(device_);
+    vk_.DestroyDevice(device_, nullptr);
   }
-  if (messenger_) {
-    auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
-        vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
-    if (destroy) destroy(instance_, messenger_, nullptr);
-  }
-  if (instance_) vkDestroyInstance(instance_, nullptr);
+  if (messenger_) vk_.DestroyDebugUtilsMessengerEXT(instance_, messenger_, nullptr);
+  if (instance_) vk_.DestroyInstance(instance_, nullptr);
 }
 
 int VulkanContext::find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags want) const {
@@ -346,16 +345,17 @@ Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlag
   Buffer b;
   if (!counters_) counters_ = std::make_unique<Buffer::Counters>();
   b.counters_ = counters_.get();
+  b.vk_ = &vk_;
   b.device_ = device_;
   b.size_ = std::max<VkDeviceSize>(size, 16);  // zero-sized buffers are invalid; empty arrays still bind
   VkBufferCreateInfo bci{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   bci.size = b.size_;
   bci.usage = usage;
   bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-  if (VkResult r = vkCreateBuffer(device_, &bci, nullptr, &b.buffer_); r != VK_SUCCESS)
+  if (VkResult r = vk_.CreateBuffer(device_, &bci, nullptr, &b.buffer_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateBuffer of " + std::to_string(size) + " bytes", r);
   VkMemoryRequirements req;
-  vkGetBufferMemoryRequirements(device_, b.buffer_, &req);
+  vk_.GetBufferMemoryRequirements(device_, b.buffer_, &req);
   const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
   // Preferred properties first, then the acceptable ones.
   std::vector<VkMemoryPropertyFlags> wants;
@@ -374,12 +374,12 @@ Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlag
   VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   mai.allocationSize = req.size;
   mai.memoryTypeIndex = static_cast<uint32_t>(type);
-  if (VkResult r = vkAllocateMemory(device_, &mai, nullptr, &b.memory_); r != VK_SUCCESS)
+  if (VkResult r = vk_.AllocateMemory(device_, &mai, nullptr, &b.memory_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkAllocateMemory of " + std::to_string(req.size) + " bytes", r);
-  if (VkResult r = vkBindBufferMemory(device_, b.buffer_, b.memory_, 0); r != VK_SUCCESS)
+  if (VkResult r = vk_.BindBufferMemory(device_, b.buffer_, b.memory_, 0); r != VK_SUCCESS)
     return vk_fail("vulkan: vkBindBufferMemory", r);
   if (memory_.memoryTypes[type].propertyFlags & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT)
-    if (VkResult r = vkMapMemory(device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_); r != VK_SUCCESS)
+    if (VkResult r = vk_.MapMemory(device_, b.memory_, 0, VK_WHOLE_SIZE, 0, &b.mapped_); r != VK_SUCCESS)
       return vk_fail("vulkan: vkMapMemory", r);
   ++buffers_created_;
   return b;
@@ -406,7 +406,7 @@ Result<BufferView> VulkanContext::create_buffer_view(const Buffer& buffer, VkFor
   const VkDeviceSize bytes = texel_bytes(format);
   if (bytes == 0) return fail("vulkan: a buffer view of an unsupported format (" + std::to_string(format) + ")");
   VkFormatProperties fp;
-  vkGetPhysicalDeviceFormatProperties(physical_, format, &fp);
+  vk_.GetPhysicalDeviceFormatProperties(physical_, format, &fp);
   const VkFormatFeatureFlags need =
       storage ? VK_FORMAT_FEATURE_STORAGE_TEXEL_BUFFER_BIT : VK_FORMAT_FEATURE_UNIFORM_TEXEL_BUFFER_BIT;
   if (!(fp.bufferFeatures & need))
@@ -421,8 +421,9 @@ Result<BufferView> VulkanContext::create_buffer_view(const Buffer& buffer, VkFor
   vi.format = format;
   vi.range = texels * bytes;
   BufferView v;
+  v.vk_ = &vk_;
   v.device_ = device_;
-  if (VkResult r = vkCreateBufferView(device_, &vi, nullptr, &v.view_); r != VK_SUCCESS)
+  if (VkResult r = vk_.CreateBufferView(device_, &vi, nullptr, &v.view_); r != VK_SUCCESS)
     return vk_fail("vulkan: vkCreateBufferView", r);
   return v;
 }

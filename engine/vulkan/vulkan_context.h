@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "result.h"
+#include "vulkan/vulkan_dispatch.h"
 
 namespace facesculpt {
 
@@ -29,6 +30,8 @@ struct ContextOptions {
   std::string device;
   // Extensions a window system needs (glfwGetRequiredInstanceExtensions; VK_KHR_swapchain).
   std::vector<std::string> instance_extensions, device_extensions;
+  // Where the context's Vulkan functions come from (vulkan_dispatch.h); null: the loader's.
+  PFN_vkGetInstanceProcAddr get_instance_proc_addr = nullptr;
 };
 
 // Where a buffer's memory lives. kDevice: device-local (fast for kernels, no host access).
@@ -66,6 +69,7 @@ class Buffer {
   struct Counters;
   Status check_range(const char* what, VkDeviceSize offset, VkDeviceSize bytes) const;
   Counters* counters_ = nullptr;  // the context's
+  const VulkanDispatch* vk_ = nullptr;  // the context's
   VkDevice device_ = VK_NULL_HANDLE;
   VkBuffer buffer_ = VK_NULL_HANDLE;
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
@@ -86,6 +90,7 @@ class BufferView {
 
  private:
   friend class VulkanContext;
+  const VulkanDispatch* vk_ = nullptr;  // the context's
   VkDevice device_ = VK_NULL_HANDLE;
   VkBufferView view_ = VK_NULL_HANDLE;
 };
@@ -104,8 +109,9 @@ class VulkanContext {
     VkDevice device = VK_NULL_HANDLE;
     uint32_t queue_family = 0;
     VkQueue queue = VK_NULL_HANDLE;
-    // The host's loader entry point. Required by the shared C library, which loads every
-    // Vulkan function through it (vulkan_api.h); the static libraries use the loader they link.
+    // The host's loader entry point: the context calls every Vulkan function through what it
+    // gives (vulkan_dispatch.h). Null: the loader this build reaches (loader_proc_addr); the
+    // shared C library requires it.
     PFN_vkGetInstanceProcAddr get_instance_proc_addr = nullptr;
   };
   static Result<std::unique_ptr<VulkanContext>> adopt(const External& external);
@@ -114,6 +120,8 @@ class VulkanContext {
   VulkanContext(const VulkanContext&) = delete;
   VulkanContext& operator=(const VulkanContext&) = delete;
 
+  // This context's Vulkan functions: every call on its objects goes through them.
+  const VulkanDispatch& vk() const { return vk_; }
   VkInstance instance() const { return instance_; }
   VkPhysicalDevice physical_device() const { return physical_; }
   VkDevice device() const { return device_; }
@@ -157,6 +165,7 @@ class VulkanContext {
                                                    VkDebugUtilsMessageTypeFlagsEXT type,
                                                    const VkDebugUtilsMessengerCallbackDataEXT* data, void* user);
 
+  VulkanDispatch vk_;
   bool owns_ = false;
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;

@@ -95,6 +95,11 @@ FS_API fs_result fs_editor_create_vulkan(const fs_model* model, uint64_t seed, c
 FS_API void fs_editor_destroy(fs_editor* editor); /* waits for a solve in flight; NULL is fine */
 FS_API const char* fs_editor_last_error(const fs_editor* editor);
 FS_API const char* fs_editor_backend(const fs_editor* editor); /* "cpu", or "vulkan (DEVICE NAME)" */
+/* 1 once the editor's device failed (lost, out of memory) and it went on on its CPU
+ * reference: the op that met the failure returned FS_OK, solved there from the state before
+ * it; the face, the undo history and the session are intact; fs_editor_backend says "cpu",
+ * fs_editor_face reads the host's face and fs_editor_face_buffer fails from then on. */
+FS_API int fs_editor_device_lost(const fs_editor* editor);
 
 typedef enum fs_gesture {
   FS_GESTURE_WHOLE = 0, /* one op, solved to convergence */

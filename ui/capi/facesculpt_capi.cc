@@ -37,7 +37,26 @@ struct fs_editor {
 #if FACESCULPT_HAVE_VULKAN
   VulkanSolver* vulkan = nullptr;
 #endif
-  std::string backend, error;
+  std::string backend, error;  // backend: the one it was made on
+
+  // The Vulkan solver while the editor still solves on it; null on the cpu and once its device
+  // failed and the editor went on on its CPU reference.
+#if FACESCULPT_HAVE_VULKAN
+  VulkanSolver* on_device() const { return vulkan && editor->solver() == vulkan ? vulkan : nullptr; }
+#endif
+  bool device_lost() const {
+#if FACESCULPT_HAVE_VULKAN
+    return vulkan && !on_device();
+#else
+    return false;
+#endif
+  }
+  // "cpu" or "vulkan (NAME)": where the next op solves.
+  const char* backend_now() const { return device_lost() ? "cpu" : backend.c_str(); }
+  std::string backend_name() const {
+    const std::string b = backend_now();
+    return b.substr(0, b.find(' '));
+  }
 
   ~fs_editor() {
     if (editor && editor->in_flight()) (void)editor->poll(true);
@@ -240,7 +259,9 @@ void fs_editor_destroy(fs_editor* editor) {
 }
 
 const char* fs_editor_last_error(const fs_editor* editor) { return editor ? editor->error.c_str() : ""; }
-const char* fs_editor_backend(const fs_editor* editor) { return editor ? editor->backend.c_str() : ""; }
+const char* fs_editor_backend(const fs_editor* editor) { return editor ? editor->backend_now() : ""; }
+
+int fs_editor_device_lost(const fs_editor* editor) { return editor && editor->device_lost() ? 1 : 0; }
 
 fs_result fs_editor_apply(fs_editor* editor, const char* op_json, fs_gesture gesture, fs_report* report) {
   if (!editor) return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_apply: null editor");
@@ -299,8 +320,8 @@ fs_result fs_editor_face(fs_editor* editor, float* positions, float* normals, si
     if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
     std::vector<Vec3> X, N;
 #if FACESCULPT_HAVE_VULKAN
-    if (editor->vulkan) {  // the face shown: during a gesture, ahead of the editor's own
-      auto f = editor->vulkan->read_face(&N);
+    if (VulkanSolver* vs = editor->on_device()) {  // the face shown: during a gesture, ahead of the editor's own
+      auto f = vs->read_face(&N);
       if (!f) return failed(slot, FS_ERROR_DEVICE, f.error());
       X = std::move(*f);
     }
@@ -398,12 +419,14 @@ fs_result fs_editor_face_buffer(const fs_editor* editor, fs_face_buffer* out) {
   if (!editor || !out) return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_face_buffer: null argument");
   std::string* slot = &const_cast<fs_editor*>(editor)->error;
 #if FACESCULPT_HAVE_VULKAN
-  if (editor->vulkan) {
-    *out = {reinterpret_cast<void*>(editor->vulkan->face_buffer()), uint64_t(editor->vulkan->face_buffer_size()), 32, 0, 16};
+  if (VulkanSolver* vs = editor->on_device()) {
+    *out = {reinterpret_cast<void*>(vs->face_buffer()), uint64_t(vs->face_buffer_size()), 32, 0, 16};
     return FS_OK;
   }
 #endif
-  return failed(slot, FS_ERROR_DEVICE, "fs_editor_face_buffer: the editor is on the cpu (use fs_editor_face)");
+  return failed(slot, FS_ERROR_DEVICE,
+                editor->device_lost() ? "fs_editor_face_buffer: the editor's device failed; it goes on on the cpu (use fs_editor_face)"
+                                      : "fs_editor_face_buffer: the editor is on the cpu (use fs_editor_face)");
 }
 
 fs_result fs_editor_save_session(fs_editor* editor, const char* path) {
@@ -411,7 +434,7 @@ fs_result fs_editor_save_session(fs_editor* editor, const char* path) {
   std::string* slot = &editor->error;
   return guarded(slot, [&] {
     if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
-    const std::string name = editor->backend.substr(0, editor->backend.find(' '));
+    const std::string name = editor->backend_name();
     if (auto st = write_session(path, session_of(*editor->editor, editor->model_id, name)); !st)
       return failed(slot, FS_ERROR_IO, st.error());
     return FS_OK;
@@ -439,7 +462,7 @@ fs_result fs_editor_export(fs_editor* editor, const char* path) {
     const Editor& ed = *editor->editor;
     if (ed.in_flight() || ed.in_gesture())
       return failed(slot, FS_ERROR_BUSY, "fs_editor_export: a gesture is under way (end it first)");
-    const std::string name = editor->backend.substr(0, editor->backend.find(' '));
+    const std::string name = editor->backend_name();
     if (auto st = export_editor(path, ed, session_of(ed, editor->model_id, name)); !st)
       return failed(slot, FS_ERROR_IO, st.error());
     return FS_OK;

@@ -184,6 +184,8 @@ Status SceneMeshes::refresh(const Editor& editor) {
   face_bvh_.reset();
   shapes_.clear();  // an expression preview carries its shapes onto the new face
   preview_weights_.clear();
+  // The device failed and the editor went on on the CPU: the host's face is drawn from now on.
+  if (vulkan_ && editor.solver() != vulkan_) vulkan_ = nullptr;
   if (vulkan_) {
     face_stale_ = true;
     return Ok{};

@@ -143,7 +143,8 @@ struct Frames {
 };
 
 PanelInfo panel_info(const Workspace& ws, const Frames& frames, long f) {
-  return {ws.backend().description, ws.backend().vulkan != nullptr, ws.meshes().previewing(), ws.last_solve(),
+  const std::string backend = ws.device_lost() ? "cpu: " + ws.editor().backend_note() : ws.backend().description;
+  return {backend, ws.backend().vulkan != nullptr && !ws.device_lost(), ws.meshes().previewing(), ws.last_solve(),
           frames.ms.empty() ? 0.0 : frames.ms.back(), ws.message(), f};
 }
 

@@ -56,7 +56,7 @@ Status Workspace::open(const Session& session) {
 }
 
 Status Workspace::save(const std::string& path) const {
-  return write_session(path, session_of(*editor_, model_id_, backend_.name));
+  return write_session(path, session_of(*editor_, model_id_, backend_name()));
 }
 
 void Workspace::edit(const EditRequest& request) {
@@ -80,7 +80,7 @@ void Workspace::perform(const Action& action) {
     const Status st = save(s->path);
     message_ = st ? "saved " + s->path : st.error();
   } else if (auto* x = std::get_if<ExportHead>(&action)) {
-    const Status st = export_editor(x->path, *editor_, session_of(*editor_, model_id_, backend_.name));
+    const Status st = export_editor(x->path, *editor_, session_of(*editor_, model_id_, backend_name()));
     message_ = st ? "exported " + x->path : st.error();
   }
 }

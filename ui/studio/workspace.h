@@ -34,6 +34,10 @@ class Workspace {
   const SceneMeshes& meshes() const { return *meshes_; }
   SceneMeshes& meshes() { return *meshes_; }  // picking brings its copies up to date
   const SolverBackend& backend() const { return backend_; }
+  // The Vulkan backend's device failed and the editor went on on its CPU reference.
+  bool device_lost() const { return backend_.vulkan && editor_->solver() != backend_.vulkan; }
+  // "cpu" or "vulkan": where the next op solves (for sessions and the panel).
+  std::string backend_name() const { return device_lost() ? "cpu" : backend_.name; }
   const OpReport& last_solve() const { return last_; }
   // What the last action did ("saved PATH") or why it failed; empty after a successful edit.
   const std::string& message() const { return message_; }
