@@ -34,6 +34,7 @@ void set_dispatch() {
   st.dispatch_bone_border[0] = assemble && bones ? K : 0u;
   st.dispatch_bone_schur[0] = live && bones ? K : 0u;
   st.dispatch_bone_corner[0] = live && bones ? NB : 0u;
+  st.dispatch_pcg_resume[0] = 0u;  // pcg opens it
   for (uint i = 1; i < 3u; ++i) {
     st.dispatch_bone_rows[i] = 1u;
     st.dispatch_bone_border[i] = 1u;
@@ -46,6 +47,7 @@ void set_dispatch() {
     st.dispatch_vertices[i] = 1u;
     st.dispatch_one[i] = 1u;
     st.dispatch_patch_groups[i] = 1u;
+    st.dispatch_pcg_resume[i] = 1u;
   }
 }
 
@@ -54,7 +56,8 @@ void main() {
   if (pc.mode == kAcceptBegin) {
     if (lid == 0u) {
       st.e_initial = 0.0; st.e_current = 0.0; st.e_trial = 0.0;
-      st.gn_iterations = 0u; st.pcg_iterations = 0u;
+      st.gn_iterations = 0u; st.pcg_iterations = 0u; st.pcg_residual = 0.0; st.pcg_stop = 0u;
+      st.pcg_open = 0u; st.pcg_resumes = 0u;
       st.done = 0u; st.steps = 0u; st.accepted = 0u; st.attempts = 0u;
       st.mu = sp.lm_initial_mu; st.need_assembly = 1u;
       set_dispatch();

@@ -5,7 +5,7 @@
 const uint ACC = NN + N;
 float acc[ACC];
 vec3 Q[N];  // the Jacobian columns of one prediction: P = dx/d(dtheta, dt, dalpha)
-shared float red[16][ACC];  // per subgroup, when the workgroup has several
+shared float red[ACC];  // the workgroup's sum, when it has several subgroups
 
 // Q = [-[y]x, I, R D] at entry e with y = R u (the prediction minus t).
 void jacobian(uint e, vec3 y, mat3 R) {
@@ -58,19 +58,22 @@ void clear_acc() {
 }
 
 // acc summed over the workgroup, in invocation 0 (and every invocation of its subgroup).
+// Whatever the subgroups' size and number (gl_NumSubgroups, not an assumed width): each
+// subgroup in turn adds its sum into one shared array, so its size is ACC whatever the
+// workgroup (a slot per subgroup would be ACC per subgroup: 33 KB at 64 of them).
 void reduce_acc() {
   if (LANES == 1u) return;
   [[unroll]] for (uint i = 0; i < ACC; ++i) acc[i] = subgroupAdd(acc[i]);
-  if (LANES <= SUBGROUP) return;  // one subgroup: done
-  if (subgroupElect())
-    [[unroll]] for (uint i = 0; i < ACC; ++i) red[gl_SubgroupID][i] = acc[i];
-  barrier();
+  if (gl_NumSubgroups == 1u) return;  // one subgroup: done
+  barrier();  // the last call's reader is done with red
+  for (uint g = 0; g < gl_NumSubgroups; ++g) {
+    if (gl_SubgroupID == g && subgroupElect())
+      for (uint i = 0; i < ACC; ++i) red[i] = (g == 0u ? 0.0 : red[i]) + acc[i];
+    memoryBarrierShared();
+    barrier();
+  }
   if (gl_LocalInvocationIndex == 0u)
-    for (uint i = 0; i < ACC; ++i) {
-      float t = 0.0;
-      for (uint g = 0; g < gl_NumSubgroups; ++g) t += red[g][i];
-      acc[i] = t;
-    }
+    for (uint i = 0; i < ACC; ++i) acc[i] = red[i];
 }
 
 // How store_block reads acc's N x N block.

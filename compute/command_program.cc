@@ -1,5 +1,6 @@
 #include "command_program.h"
 
+#include <algorithm>
 #include <cstddef>
 #include <string>
 
@@ -18,9 +19,26 @@ constexpr VkDeviceSize kDiagArgs = offsetof(gpu::State, dispatch_diag),
                        kBoneRowsArgs = offsetof(gpu::State, dispatch_bone_rows),
                        kBoneBorderArgs = offsetof(gpu::State, dispatch_bone_border),
                        kBoneSchurArgs = offsetof(gpu::State, dispatch_bone_schur),
-                       kBoneCornerArgs = offsetof(gpu::State, dispatch_bone_corner);
+                       kBoneCornerArgs = offsetof(gpu::State, dispatch_bone_corner),
+                       kPcgResumeArgs = offsetof(gpu::State, dispatch_pcg_resume);
 
 }  // namespace
+
+// A PCG call ends converged or at its cap; the device flags one that ended otherwise
+// (shader_interface.h, docs/design.md#pcg-stop). A loop the driver cut short is the device's
+// failure (the editor goes on on the CPU); a breakdown is the system's.
+Status pcg_stopped_well(const gpu::State& g) {
+  const std::string figures = " (" + std::to_string(g.pcg_iterations) + " PCG iterations in the solve, the last call's " +
+                              "relative residual " + std::to_string(g.pcg_residual) + ")";
+  if (g.pcg_stop & gpu::kPcgBreakdown)
+    return fail("the solve's PCG met a direction of non-positive curvature: the damped system is not positive "
+                "definite or not finite" + figures);
+  if (g.pcg_stop & gpu::kPcgCutShort)
+    return Error{"vulkan solver: a PCG call ended neither converged nor at its iteration cap: the driver ended its "
+                 "loop" + figures,
+                 ErrorKind::kDevice};
+  return Ok{};
+}
 
 Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool, Transfer* transfer,
                                                                const SolverKernels* kernels, const Buffer* state,
@@ -44,10 +62,10 @@ Result<std::unique_ptr<CommandProgram>> CommandProgram::create(CommandPool* pool
       if (!cmd) return cmd;
       c.cmd = *cmd;
     }
-  for (VkCommandBuffer& s : p->stages_) {
+  for (VkCommandBuffer* s : {&p->stages_[0], &p->stages_[1], &p->stages_[2], &p->stages_[3], &p->calibration_}) {
     auto cmd = pool->allocate();
     if (!cmd) return cmd;
-    s = *cmd;
+    *s = *cmd;
   }
   return p;
 }
@@ -127,8 +145,11 @@ Status CommandProgram::record_chunk(Chunk* ch, bool start, int steps, bool bones
       dispatch(c, kBoneSchur, 0, 0, kBoneSchurArgs, ts);  // after precondition: W = D^-1 B
       dispatch(c, kBoneCorner, 0, 0, kBoneCornerArgs, ts);
     }
-    // Each pcg pipeline also returns at once unless the bones' header is its kind.
-    dispatch(c, bones ? kPcgBones : kPcg, 0, 0, kOneArgs, ts);
+    // Each pcg pipeline also returns at once unless the bones' header is its kind; a resuming
+    // one, unless the call is still open.
+    for (int d = 0; d < pcg_dispatches_[bones]; ++d)
+      dispatch(c, bones ? kPcgBones : kPcg, kernels_->pcg_push(bones, d == 0 ? gpu::kPcgStart : gpu::kPcgResume), 0,
+               d == 0 ? kOneArgs : kPcgResumeArgs, ts);
     dispatch(c, kUpdate, 0, 0, kOneArgs, ts);
     dispatch(c, kPredict, gpu::kSlotTrial, 0, kPatchesArgs, ts);
     dispatch(c, kVertex, gpu::kSlotTrial, 0, kVerticesArgs, ts);
@@ -160,12 +181,16 @@ Status CommandProgram::record_stages() {
     uint32_t push, groups;
   };
   const uint32_t K = patches_, VG = vertex_groups_;
+  std::vector<Step> pcg = {{kPrecondition, 0, patch_groups_}, {kBoneSchur, 0, K}, {kBoneCorner, 0, bones_}};
+  for (bool b : {false, true})
+    for (uint32_t d = 0; d < kernels_->pcg_dispatches(b, kStagePcgIterations); ++d)
+      pcg.push_back({b ? kPcgBones : kPcg, kernels_->pcg_push(b, d == 0 ? gpu::kPcgStart : gpu::kPcgResume), 1});
+  pcg.push_back({kUpdate, 0, 1});
   const std::vector<Step> programs[4] = {
       {{kBegin, gpu::kAcceptBegin, 1}, {kPredict, gpu::kSlotCurrent, K}, {kVertex, gpu::kSlotCurrent, VG},
        {kInitial, gpu::kAcceptInitial, 1}, {kBlend, 0, VG}, {kNormals, 0, VG}},
       {{kPairs, 0, pair_groups_}, {kDiag, 0, K}, {kBoneRows, 0, sample_groups_}, {kBoneBorder, 0, K}},
-      {{kPrecondition, 0, patch_groups_}, {kBoneSchur, 0, K}, {kBoneCorner, 0, bones_}, {kPcg, 0, 1},
-       {kPcgBones, 0, 1}, {kUpdate, 0, 1}},
+      pcg,
       {{kPredict, gpu::kSlotCurrent, K}, {kBlend, 0, VG}, {kNormals, 0, VG}},
   };
   for (int s = 0; s < 4; ++s) {
@@ -185,8 +210,12 @@ Status CommandProgram::replay(int chunk) {
   return pool_->submit(c.cmd);
 }
 
-Status CommandProgram::start(int max_steps, bool bones) {
+Status CommandProgram::start(int max_steps, bool bones, int pcg_dispatches) {
   if (running_) return fail("vulkan solver: a solve is in flight (poll or wait for it first)");
+  if (pcg_dispatches != pcg_dispatches_[bones]) {
+    pcg_dispatches_[bones] = std::max(pcg_dispatches, 1);
+    solve_recorded_[bones] = false;
+  }
   if (!solve_recorded_[bones])
     if (auto st = record_solve(bones); !st) return st;
   run_ = {};
@@ -227,8 +256,8 @@ Result<bool> CommandProgram::advance(bool wait) {
   return true;
 }
 
-Result<CommandProgram::Run> CommandProgram::solve(int max_steps, bool bones) {
-  if (auto st = start(max_steps, bones); !st) return st;
+Result<CommandProgram::Run> CommandProgram::solve(int max_steps, bool bones, int pcg_dispatches) {
+  if (auto st = start(max_steps, bones, pcg_dispatches); !st) return st;
   if (auto r = advance(true); !r) return r;
   return run_;
 }
@@ -240,11 +269,21 @@ Status CommandProgram::run(Stage stage) {
   return pool_->submit_and_wait(stages_[int(stage)]);
 }
 
+Status CommandProgram::run_pcg_calibration(bool bones) {
+  if (running_) return fail("vulkan solver: a solve is in flight (poll or wait for it first)");
+  if (auto st = begin(calibration_); !st) return st;
+  dispatch(calibration_, bones ? kPcgBones : kPcg, gpu::kPcgCalibrate, 1, 0);
+  host_read_barrier(context_->vk(), calibration_);
+  if (auto st = end_commands(context_->vk(), calibration_); !st) return st;
+  return pool_->submit_and_wait(calibration_);
+}
+
 int CommandProgram::dispatches_run(const gpu::State& g, bool bones) {
   // Per step the kernels after the assembly always run; the assembly only for a step that
-  // follows an acceptance (a Gauss-Newton iteration); accept's blend once at the end.
-  const int assembly = assembly_dispatches(bones), rest = step_dispatches(bones) - assembly;
-  return kPreamble + assembly * int(g.gn_iterations) + rest * int(g.steps) + 2;
+  // follows an acceptance (a Gauss-Newton iteration); a PCG's resuming dispatches when its call
+  // was still open; accept's blend once at the end.
+  const int assembly = assembly_dispatches(bones), rest = base_step_dispatches(bones) - assembly;
+  return kPreamble + assembly * int(g.gn_iterations) + rest * int(g.steps) + int(g.pcg_resumes) + 2;
 }
 
 // The timestamps `ts` of `chunk` into `times` (per Kernel, then idle); `*step` is the global

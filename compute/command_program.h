@@ -6,7 +6,9 @@
 //   finish: the blend only                     (when the step cap stopped the device)
 // A step is assemble_pairs, assemble_diag, precondition, pcg, update, predict(trial),
 // vertex(trial), accept; with the bones as unknowns bone_rows and assemble_bones after the
-// assembly, bone_schur and bone_corner after precondition, and pcg_bones for pcg. The two kinds
+// assembly, bone_schur and bone_corner after precondition, and pcg_bones for pcg. A PCG call of
+// more iterations than one dispatch may run (SolverKernels::pcg_slice) is its first dispatch
+// and as many resuming ones as it needs, each returning at once once the call has ended. The two kinds
 // of solve have their own chunks, each recorded when a solve first needs it, so that a solve
 // without bone unknowns neither waits on the bones' empty dispatches (about 50 us each on
 // lavapipe) nor compiles their pipelines (llvmpipe compiles at a pipeline's first dispatch).
@@ -29,14 +31,24 @@
 
 namespace facesculpt {
 
+// Ok when every PCG call of the solve whose state is `g` ended converged or at its cap; else
+// which way one did not: a breakdown (the system's, a solve error) or a loop the driver cut
+// short (the device's: ErrorKind::kDevice).
+Status pcg_stopped_well(const gpu::State& g);
+
 class CommandProgram {
  public:
   static constexpr int kFirstSteps = 4, kMoreSteps = 6;
   static constexpr int kPreamble = 4;        // begin, predict, vertex, initial
-  // Per step, without and with the bones as unknowns; of them the assembly's (assemble_pairs,
-  // assemble_diag, and bone_rows, assemble_bones), which a step runs only after an acceptance.
-  static constexpr int step_dispatches(bool bones) { return bones ? 12 : 8; }
+  // Per step, without and with the bones as unknowns, with one pcg dispatch; of them the
+  // assembly's (assemble_pairs, assemble_diag, and bone_rows, assemble_bones), which a step
+  // runs only after an acceptance.
+  static constexpr int base_step_dispatches(bool bones) { return bones ? 12 : 8; }
   static constexpr int assembly_dispatches(bool bones) { return bones ? 4 : 2; }
+  // A kPcg stage runs calls of at most this many iterations (the tests' PCG).
+  static constexpr uint32_t kStagePcgIterations = 1000;
+  // Per step as recorded: the base and the PCG's resuming dispatches.
+  int step_dispatches(bool bones) const { return base_step_dispatches(bones) + pcg_dispatches_[bones] - 1; }
 
   enum class Stage {
     kEnergy,    // begin, predict, vertex, initial (E at the current parameters), blend, normals
@@ -63,16 +75,20 @@ class CommandProgram {
     int done_reads = 0;  // times the host read the done flag (after each chunk but a finish)
     bool bones = false;  // the bones were unknowns (their kernels ran)
   };
-  Result<Run> solve(int max_steps, bool bones = false);  // start, then advance until it is over
+  Result<Run> solve(int max_steps, bool bones = false, int pcg_dispatches = 1);  // start, then advance until over
   // Submits the first chunk and returns (refused while a solve is in flight). `bones`: the
-  // bones buffer asks for the bones as unknowns (for the counts and times).
-  Status start(int max_steps, bool bones = false);
+  // bones buffer asks for the bones as unknowns (for the counts and times). `pcg_dispatches`:
+  // per step, for the solve's max_pcg (SolverKernels::pcg_dispatches); the chunks are recorded
+  // again when it changes.
+  Status start(int max_steps, bool bones = false, int pcg_dispatches = 1);
   // True once the solve is over; without `wait`, false while the device still works (the
   // next chunk is submitted when one ends). True with no solve in flight.
   Result<bool> advance(bool wait);
   bool running() const { return running_; }
   const Run& last_run() const { return run_; }
   Status run(Stage stage);
+  // One dispatch of the pcg kernel (the joint one with `bones`) in calibration mode, waited for.
+  Status run_pcg_calibration(bool bones);
 
   // Per kernel, the dispatches of `run` that did work and their time; the empty dispatches
   // after the device stopped are summed as "idle" (their cost is real too). Profile only.
@@ -109,7 +125,9 @@ class CommandProgram {
   bool profile_ = false;
   Chunk chunks_[2][3];  // [bones as unknowns][first, more, finish]
   VkCommandBuffer stages_[4] = {};  // per Stage
+  VkCommandBuffer calibration_ = VK_NULL_HANDLE;
   bool solve_recorded_[2] = {false, false}, stages_recorded_ = false;
+  int pcg_dispatches_[2] = {1, 1};  // per step, as the chunks of each kind were recorded
   // The solve in flight (or the last): what ran, the steps submitted so far, the cap.
   Run run_;
   int steps_ = 0, max_steps_ = 0;

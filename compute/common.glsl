@@ -52,8 +52,10 @@ const uint NBP = (NB + 3u) / 4u * 4u;
 const uint BW_BORDER = 4u * (BI_JAC4 + 2u * S * NB), BW_W = BW_BORDER + KN * NBP, BW_HC = BW_W + KN * NBP;
 const uint BW_SCHUR = BW_HC + NB * NB, BW_GC = BW_SCHUR + NB * NB;
 const uint BW_ROWS4 = (BW_GC + NB + 3u) / 4u, ROW4 = N + NB + 1u;
-// The PCG's step in the bones (NB floats) after its six vectors in Cg.
+// The PCG's step in the bones (NB floats) after its six vectors in Cg, then the bones' rows of
+// x, r and p while a call is open between dispatches (pcg.comp).
 const uint CG_BONES = 6u * KNP;
+const uint CG_BONES_OPEN = CG_BONES + NB;
 
 // The settings block (sp) and the state block (st) are declared in shader_interface.h.
 layout(std430, binding = kBindingPatchInfo) readonly buffer PatchInfo { uvec4 patch_info[]; };  // entry offset, count, sample offset, count
@@ -215,7 +217,8 @@ vec2 project(mat4 A, vec3 x, out vec3 row0, out vec3 row1) {
   return q;
 }
 
-shared float red_sum[kMaxSubgroupsPerGroup];
+// A slot per subgroup: at most one per invocation, whatever size the device's subgroups are.
+shared float red_sum[LANES];
 
 // The sum of v over the workgroup, returned to every invocation. Call in uniform control flow.
 float workgroup_sum(float v) {
@@ -223,6 +226,7 @@ float workgroup_sum(float v) {
   const float s = subgroupAdd(v);
   barrier();  // the previous call's readers are done with red_sum
   if (subgroupElect()) red_sum[gl_SubgroupID] = s;
+  memoryBarrierShared();
   barrier();
   float t = 0.0;
   for (uint g = 0; g < gl_NumSubgroups; ++g) t += red_sum[g];

@@ -5,18 +5,17 @@
 // scalar leaves it; update.comp then applies the step. Each invocation owns patches
 // lid, lid + LANES, ... and their N rows (unrolled); p is read across invocations (the
 // product), so the vectors' updates end with a workgroup barrier.
-// Per patch, not per row, because llvmpipe ends every loop of an invocation once all of them
-// together have gone round 65,535 times (LP_MAX_TGSI_LOOP_ITERATIONS, shared by a shader's
-// loops; unrolled loops do not count): with a row per invocation on a CPU device (8 lanes),
-// the product's loop over rows and blocks went round ~3,000 times a CG iteration, so every
-// call stopped after about 22 iterations whatever its tolerance, its last iteration's sums cut
-// short. A patch per invocation goes round ~280 times an iteration on the default model: 234
-// iterations, above max_pcg (200). With the bones as unknowns their loops over the NB bones
-// (bone_dots' sums, four columns a round; the corner product and the preconditioner's two
-// triangular products, a row per invocation) spend the rest: a joint PCG call stops after about
-// 58 iterations on a CPU device (20 with a column a round and invocation 0's substitutions; the
-// joint solves take at most about 12 a call). Unrolling those loops instead lifted it too, but
-// made the joint solves a third slower.
+// Per patch, not per row, and a call over several dispatches where needed, because llvmpipe
+// ends every loop of an invocation once all of them together have gone round 65,535 times
+// (LP_MAX_TGSI_LOOP_ITERATIONS, shared by a shader's loops; unrolled loops do not count), its
+// last iteration's sums cut short (and in a workgroup of several SIMD chunks, what follows the
+// loop not run at all). A patch per invocation goes round about 300 times a CG iteration at
+// 165 patches and 8 lanes (the budget ends a call after 208), the joint kernel's loops over the
+// NB bones about 800 (82). So on a CPU device the host measures where (kPcgCalibrate) and a
+// dispatch runs at most a slice below that (the push value), leaving the call open for the
+// next dispatch, which resumes it (docs/design.md#pcg-stop); a call that ends neither
+// converged nor at max_pcg is flagged in State::pcg_stop (set before the loop, cleared after
+// it) and the host fails the solve.
 // Vectors live in the Cg buffer: x, r, z, p, q, damping (K NP each). Every access to them here
 // goes through its storage texel views, H through its storage view and Minv through its
 // uniform texel view (both written by earlier dispatches): on lavapipe those are gathers,
@@ -24,10 +23,10 @@
 // (shader_interface.h). A row of a block and
 // a patch's segment of p are NP / 4 vec4 fetches.
 // With the bones as unknowns (docs/design.md#bone-inference) the vectors gain NB bone rows,
-// kept in shared memory: the product adds B p_c to the patches' rows and B^T p_p + (H_c + D_c)
+// kept in shared memory (in Cg between a call's dispatches): the product adds B p_c to the patches' rows and B^T p_p + (H_c + D_c)
 // p_c to the bones', and the preconditioner keeps the border, M = [D B; B^T H_c + D_c], solved
 // through its Schur complement S = H_c + D_c - B^T W (W = D^-1 B, bone_schur.comp):
-// z_c = S^-1 (r_c - W^T r_p), z_p = D^-1 r_p - W z_c. S is factored here, once per call
+// z_c = S^-1 (r_c - W^T r_p), z_p = D^-1 r_p - W z_c. S is factored here, once per dispatch
 // (H_c + D_c alone, block-Jacobi, where S is not positive definite). Two pipelines of this
 // kernel, specialized with and without the bones (kSpecBonesOn), so that the one without bones
 // has none of their code (lavapipe runs an if's body masked whatever its condition); a step
@@ -37,6 +36,7 @@
 
 layout(constant_id = kSpecBonesOn) const uint BONES_ON = 0;
 const bool BONES = BONES_ON != 0u;
+layout(push_constant) uniform Push { uint value; } pc;  // the mode and the slice (shader_interface.h)
 
 layout(binding = kTexelMinv) uniform samplerBuffer minv4;       // the shape of H's blocks
 layout(r32f, binding = kImageCg) coherent uniform imageBuffer cg_t;
@@ -68,12 +68,13 @@ shared uint schur;  // 1: lf factors S, 0: H_c + D_c
 uint tri(uint i, uint i2) { return i * (i + 1u) / 2u + i2; }
 float hd_at(uint i, uint i2) { return i >= i2 ? hd[tri(i, i2)] : hd[tri(i2, i)]; }
 
-// lf = L L^T in place; false at a pivot that is not clearly positive.
-bool factor_bones() {
+// lf = L L^T in place; false at a pivot that is not clearly positive (`full`: the whole
+// factorization even so, for calibration's loop rounds).
+bool factor_bones(bool full) {
   for (uint j = 0; j < NB; ++j) {
     float s = lf[tri(j, j)];
     for (uint p = 0; p < j; ++p) s -= lf[tri(j, p)] * lf[tri(j, p)];
-    if (!(s > 1e-6 * hd[tri(j, j)])) return false;
+    if (!(s > 1e-6 * hd[tri(j, j)]) && !full) return false;
     const float ljj = sqrt(s);
     lf[tri(j, j)] = ljj;
     for (uint i = j + 1u; i < NB; ++i) {
@@ -85,9 +86,10 @@ bool factor_bones() {
   return true;
 }
 
-// The bones' setup, from bone_corner.comp's H_c, B^T W and g_c: x_c = 0, r_c = -g_c, the damped
-// corner and its factor. Every invocation calls it (barriers).
-void setup_bones() {
+// The bones' setup, from bone_corner.comp's H_c, B^T W and g_c: the damped corner and its
+// factor (again in each dispatch of a call: shared memory does not outlive one). Every
+// invocation calls it (barriers). `calibrate`: every loop in full, as on a real system.
+void setup_bones(bool calibrate) {
   const uint lid = gl_LocalInvocationIndex;
   const float mu = st.mu;
   for (uint t = lid; t < NB * NB; t += LANES) {
@@ -98,17 +100,13 @@ void setup_bones() {
     hd[tri(i, i2)] = h;
     lf[tri(i, i2)] = h - bone_float(BW_SCHUR + t);
   }
-  for (uint i = lid; i < NB; i += LANES) {
-    bv[BX][i] = 0.0;
-    bv[BR][i] = -bone_float(BW_GC + i);
-  }
   memoryBarrierShared();
   barrier();
   if (lid == 0u) {
-    schur = factor_bones() ? 1u : 0u;
+    schur = factor_bones(calibrate) || calibrate ? 1u : 0u;
     if (schur == 0u) {
       for (uint t = 0; t < NB * (NB + 1u) / 2u; ++t) lf[t] = hd[t];
-      factor_bones();  // H_c + D_c: positive definite (the prior)
+      factor_bones(false);  // H_c + D_c: positive definite (the prior)
     }
   }
   memoryBarrierShared();
@@ -248,37 +246,93 @@ void precondition_patch(uint k, bool first, inout float rz_part, inout float rr_
   if (first) store_segment(segment(PV, k), zk);
 }
 
+// The bones' rows of x, r and p: x_c = 0, r_c = -g_c at a call's start, else where the last
+// dispatch left them (`load`), or stored for the next (`!load`).
+void bone_vectors(bool start, bool load) {
+  const uint lid = gl_LocalInvocationIndex;
+  for (uint i = lid; i < NB; i += LANES) {
+    if (start) {
+      bv[BX][i] = 0.0;
+      bv[BR][i] = -bone_float(BW_GC + i);
+    } else if (load) {
+      bv[BX][i] = cg_load(CG_BONES_OPEN + i);
+      bv[BR][i] = cg_load(CG_BONES_OPEN + NB + i);
+      bv[BP][i] = cg_load(CG_BONES_OPEN + 2u * NB + i);
+    } else {
+      cg_store(CG_BONES_OPEN + i, bv[BX][i]);
+      cg_store(CG_BONES_OPEN + NB + i, bv[BR][i]);
+      cg_store(CG_BONES_OPEN + 2u * NB + i, bv[BP][i]);
+    }
+  }
+  memoryBarrierShared();
+  barrier();
+}
+
+// A call runs over one dispatch or more: the first (kPcgStart) starts it, and at most the
+// push value's slice of iterations later leaves it open (its vectors in Cg, its scalars in State) for the next
+// (kPcgResume), so that no dispatch runs more iterations than llvmpipe's loop budget allows.
+// How it ended goes into State: iterations, relative residual, and pcg_stop when it ended
+// neither converged nor at max_pcg.
 void main() {
   if (st.done != 0u || bones_active() != BONES) return;
+  const uint mode = pc.value & kPcgModeMask, slice = pc.value >> kPcgSliceShift;
+  const bool calibrate = mode == kPcgCalibrate, start = mode != kPcgResume;
+  if (!start && st.pcg_open == 0u) return;  // nothing left open: the call ended
   const uint lid = gl_LocalInvocationIndex;
   const bool bones = BONES;  // a constant: the branches on it are compiled in or out
-  for (uint k = lid; k < K; k += LANES)
-    [[unroll]] for (uint l = 0; l < N; ++l) {
-      cg_store(X + k * NP + l, 0.0);
-      cg_store(R + k * NP + l, -gradient[k * N + l]);
+  if (start) {
+    if (lid == 0u && st.pcg_open != 0u) st.pcg_stop |= kPcgCutShort;  // the last call never ended
+    for (uint k = lid; k < K; k += LANES)
+      [[unroll]] for (uint l = 0; l < N; ++l) {
+        cg_store(X + k * NP + l, 0.0);
+        cg_store(R + k * NP + l, -gradient[k * N + l]);
+      }
+    sync();
+  }
+  if (bones) {
+    setup_bones(calibrate);
+    bone_vectors(start, true);
+  }
+  float rz, rr, rr0, bx;
+  uint it;
+  if (start) {
+    if (bones) precondition_bones();
+    float rz_part = 0.0, rr_part = 0.0;
+    for (uint k = lid; k < K; k += LANES) precondition_patch(k, true, rz_part, rr_part);
+    if (bones) {
+      rz_part += bone_dot(BR, BZ);
+      rr_part += bone_dot(BR, BR);
+      if (lid == 0u)
+        for (uint i = 0; i < NB; ++i) bv[BP][i] = bv[BZ][i];
     }
-  sync();
-  if (bones) {
-    setup_bones();
-    precondition_bones();
+    sync();
+    rz = workgroup_sum(rz_part);
+    rr = workgroup_sum(rr_part);
+    rr0 = rr;
+    // b.x for b = -g, summed as x grows: b.x_k = sum_j alpha_j r_j.z_j (b.p_j = r_j.p_j = r_j.z_j),
+    // a sum of positive terms. It prices the step: E = |r(dx)|^2 falls by
+    // m = -2 g.dx - dx.H dx = b.x + dx.D dx >= b.x when (H + D) dx = b (accept.comp).
+    bx = 0.0;
+    it = 0u;
+  } else {
+    rz = st.pcg_rz;
+    rr = st.pcg_rr;
+    rr0 = st.pcg_rr0;
+    bx = st.pcg_bx;
+    it = st.pcg_call_iterations;
   }
-  float rz_part = 0.0, rr_part = 0.0;
-  for (uint k = lid; k < K; k += LANES) precondition_patch(k, true, rz_part, rr_part);
-  if (bones) {
-    rz_part += bone_dot(BR, BZ);
-    rr_part += bone_dot(BR, BR);
-    if (lid == 0u)
-      for (uint i = 0; i < NB; ++i) bv[BP][i] = bv[BZ][i];
-  }
+  const float stop = sp.pcg_tol * sp.pcg_tol * rr0;
+  const uint first = it, last = slice == 0u ? sp.max_pcg : min(sp.max_pcg, it + slice);
+  bool breakdown = false;
+  // Flagged as cut short until the loop is seen to end: a workgroup of several SIMD chunks that
+  // llvmpipe cuts may not run what follows the loop at all.
+  const uint stop_before = st.pcg_stop;
   sync();
-  float rz = workgroup_sum(rz_part), rr = workgroup_sum(rr_part);
-  const float stop = sp.pcg_tol * sp.pcg_tol * rr;
-  uint it = 0u;
-  // b.x for b = -g, summed as x grows: b.x_k = sum_j alpha_j r_j.z_j (b.p_j = r_j.p_j = r_j.z_j),
-  // a sum of positive terms. It prices the step: E = |r(dx)|^2 falls by
-  // m = -2 g.dx - dx.H dx = b.x + dx.D dx >= b.x when (H + D) dx = b (accept.comp).
-  float bx = 0.0;
-  while (it < sp.max_pcg && rr > stop) {
+  if (lid == 0u) {
+    st.pcg_stop = stop_before | kPcgCutShort;
+    st.dispatch_pcg_resume[0] = 0u;
+  }
+  while (it < last && (rr > stop || calibrate)) {
     // q = (H + D) p, a block row per invocation (and the border's columns): each block's
     // segment of p is fetched once for its N rows, which on lavapipe's gathers is about half
     // the fetches of a row per invocation.
@@ -311,7 +365,10 @@ void main() {
       pq_part += bone_dot(BP, BQ);
     }
     const float pq = workgroup_sum(pq_part);
-    if (!(pq > 0.0)) break;  // uniform: every invocation sums the same values
+    if (!(pq > 0.0) && !calibrate) {  // uniform: every invocation sums the same values
+      breakdown = true;
+      break;
+    }
     const float alpha = rz / pq;  // x += alpha p, r -= alpha q
     bx += alpha * rz;
     for (uint k = lid; k < K; k += LANES) {
@@ -334,8 +391,7 @@ void main() {
       }
     sync();
     if (bones) precondition_bones();
-    rz_part = 0.0;
-    rr_part = 0.0;
+    float rz_part = 0.0, rr_part = 0.0;
     for (uint k = lid; k < K; k += LANES) precondition_patch(k, false, rz_part, rr_part);
     if (bones) {
       rz_part += bone_dot(BR, BZ);
@@ -356,10 +412,28 @@ void main() {
       for (uint i = 0; i < NB; ++i) bv[BP][i] = bv[BZ][i] + beta * bv[BP][i];
     sync();
     ++it;
+    if (calibrate && lid == 0u) st.pcg_call_iterations = it;  // what was done before any cut
   }
+  // Converged, at max_pcg, or broken down (at a residual above float32's rounding: below it a
+  // p.q <= 0 is that rounding, and the call has converged) ends the call; a full slice leaves it
+  // open; anything else is a loop the driver ended.
+  const bool converged = rr <= stop || (breakdown && rr <= 1e-12 * rr0);
+  const bool open = !breakdown && !converged && it == last && it < sp.max_pcg;
+  if (bones && open) bone_vectors(false, false);
   if (lid == 0u) {
-    st.pcg_iterations += it;
+    st.pcg_iterations += it - first;
+    st.pcg_resumes += start ? 0u : 1u;
+    st.pcg_open = open ? 1u : 0u;
+    st.dispatch_pcg_resume[0] = open ? 1u : 0u;
+    st.pcg_call_iterations = it;
+    st.pcg_rz = rz;
+    st.pcg_rr = rr;
+    st.pcg_rr0 = rr0;
+    st.pcg_bx = bx;
     st.model_decrease = bx;
+    st.pcg_residual = rr0 > 0.0 ? sqrt(rr / rr0) : 0.0;
+    const bool ended_well = open || converged || it >= sp.max_pcg;
+    st.pcg_stop = stop_before | (ended_well ? 0u : breakdown || isnan(rr) || isinf(rr) ? kPcgBreakdown : kPcgCutShort);
   }
   if (bones && lid == 0u)  // the bones' step, for update.comp
     for (uint i = 0; i < NB; ++i) cg_store(CG_BONES + i, bv[BX][i]);

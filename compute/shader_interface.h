@@ -33,9 +33,6 @@ FS_CONST(kVertexGroup, 64u);
 // workgroup is wider. A CPU device (lavapipe) uses its subgroup size instead: compute/README.md.
 FS_CONST(kGpuLanes, 64u);
 FS_CONST(kGpuPcgLanes, 256u);
-// The most subgroups a workgroup may hold: the size of the shared array a workgroup reduces
-// through (common.glsl); the host caps lanes at this many subgroups.
-FS_CONST(kMaxSubgroupsPerGroup, 64u);
 
 // Specialization constant ids: the model's sizes and the workgroup shape.
 FS_CONST(kSpecModes, 0u);     // M
@@ -49,6 +46,16 @@ FS_CONST(kSpecEntries, 7u);   // E
 FS_CONST(kSpecBones, 8u);     // NB: the model's bone coefficients (skull + jaw modes)
 FS_CONST(kSpecBonesOn, 9u);   // pcg: 1 for its pipeline with the bones as unknowns
 FS_CONST(kSpecCount, 10u);
+
+// pcg's push value: a mode in the low 2 bits, the most CG iterations the dispatch may run
+// above them (kPcgSliceShift; 0: no limit). kPcgStart starts a call, kPcgResume resumes the one
+// left open, kPcgCalibrate runs iterations until max_pcg whatever the residual, so that the
+// host learns where llvmpipe's loop budget ends the loop (SolverKernels::pcg_slice).
+FS_CONST(kPcgStart, 0u);
+FS_CONST(kPcgResume, 1u);
+FS_CONST(kPcgCalibrate, 2u);
+FS_CONST(kPcgModeMask, 3u);
+FS_CONST(kPcgSliceShift, 2u);
 
 // Push constant of predict.comp and vertex.comp: which parameter slot they read.
 FS_CONST(kSlotCurrent, 0u);
@@ -161,6 +168,13 @@ static_assert(sizeof(SolveSettings) == 128 && offsetof(SolveSettings, lm_initial
 } sp;
 #endif
 
+// How the PCG calls of a solve ended, besides converging or reaching max_pcg (State::pcg_stop,
+// or-ed over the solve's calls): a direction of non-positive or non-finite curvature (p.q <= 0,
+// the system not positive definite), or a loop the driver ended before either (llvmpipe's loop
+// budget, docs/design.md#pcg-stop).
+FS_CONST(kPcgBreakdown, 1u);
+FS_CONST(kPcgCutShort, 2u);
+
 // The solve's state, decided on the device; the host reads the first 32 bytes back (the
 // report) and the done flag between command buffers.
 #ifdef __cplusplus
@@ -169,15 +183,18 @@ struct State {
 layout(std430, binding = kBindingState) coherent buffer State {
 #endif
   float e_initial, e_current;
-  uint gn_iterations, pcg_iterations;
-  uint done, steps, accepted, cur;  // cur: which parameter slot (0/1) holds the current solution
+  uint gn_iterations, pcg_iterations;  // pcg_iterations: summed over the solve's PCG calls
+  float pcg_residual;                  // the last PCG call's relative residual |r| / |r0|
+  uint steps, pcg_stop, cur;           // pcg_stop: kPcgBreakdown | kPcgCutShort; cur: which
+                                       // parameter slot (0/1) holds the current solution
+  uint done, accepted;
   float mu;
   uint attempts, need_assembly;
   float e_trial;
   // The last PCG's step dx as the Gauss-Newton model prices it: -g.dx, at most the model's
   // decrease of E and nearly all of it at small mu (pcg.comp, read by accept.comp).
   float model_decrease;
-  uint pad1, pad2, pad3;
+  uint pad1;
   // Indirect dispatch arguments (x, y, z, unused) of the next step's kernels.
   uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
   uint dispatch_final[4];  // the blend: once done
@@ -185,9 +202,14 @@ layout(std430, binding = kBindingState) coherent buffer State {
   // The bones' kernels, 0 unless the bones are unknowns: per sample, per patch (assembly),
   // per patch (every step), per bone coefficient (every step).
   uint dispatch_bone_rows[4], dispatch_bone_border[4], dispatch_bone_schur[4], dispatch_bone_corner[4];
+  // A PCG call that runs over more than one dispatch (kSpecPcgSlice iterations each): open
+  // between them, with its scalars; pcg_resumes counts the dispatches that resumed one.
+  uint pcg_open, pcg_call_iterations, pcg_resumes;
+  float pcg_rz, pcg_rr, pcg_rr0, pcg_bx, pcg_pad;
+  uint dispatch_pcg_resume[4];  // the resuming pcg dispatch: one workgroup while a call is open, else none
 #ifdef __cplusplus
 };
-static_assert(sizeof(State) == 240 && offsetof(State, dispatch_diag) == 64 && offsetof(State, dispatch_final) == 144);
+static_assert(sizeof(State) == 288 && offsetof(State, dispatch_diag) == 64 && offsetof(State, dispatch_final) == 144);
 #else
 } st;
 #endif

@@ -126,13 +126,24 @@ Result<SolverKernels> create_solver_kernels(VulkanContext* context, const Device
   if (L.K > max_group)  // update runs one workgroup of K invocations
     return fail("vulkan solver: " + std::to_string(L.K) + " patches; this device allows at most " +
                 std::to_string(max_group));
-  // On a CPU device a workgroup of one subgroup (compute/README.md: shaped for lavapipe).
+  // On a CPU device a workgroup of one subgroup (compute/README.md: shaped for lavapipe). A
+  // lanes option the device cannot run is refused, naming its limit; the device's own choice
+  // is capped at that limit.
   const bool cpu_device = context->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+  if (lanes_option < 0 || uint32_t(lanes_option) > max_group)
+    return fail("vulkan solver: lanes " + std::to_string(lanes_option) + " outside 1 to " + std::to_string(max_group) +
+                " (this device's maxComputeWorkGroupSize / maxComputeWorkGroupInvocations; 0: the device's choice)");
   auto lanes_or = [&](uint32_t gpu_lanes) {
-    const uint32_t cap = std::min(max_group, gpu::kMaxSubgroupsPerGroup * std::max(subgroup, 1u));
-    return std::min(cap, lanes_option > 0 ? uint32_t(lanes_option) : cpu_device ? subgroup : gpu_lanes);
+    return std::min(max_group, lanes_option > 0 ? uint32_t(lanes_option) : cpu_device ? subgroup : gpu_lanes);
   };
   const uint32_t lanes = lanes_or(gpu::kGpuLanes), pcg_lanes = lanes_or(gpu::kGpuPcgLanes);
+  // The kernels' shared memory (common.glsl's reduction, a slot per invocation; assembly's
+  // block; pcg's bone vectors and corner triangles) within the device's.
+  const uint32_t tri = gpu::kMaxBones * (gpu::kMaxBones + 1) / 2, acc = L.N * L.N + L.N;
+  const uint32_t shared_bytes = 4 * std::max({pcg_lanes + 6 * gpu::kMaxBones + 3 * tri + 1, lanes + acc, L.K + acc});
+  if (shared_bytes > lim.maxComputeSharedMemorySize)
+    return fail("vulkan solver: the kernels need " + std::to_string(shared_bytes) + " bytes of shared memory; this " +
+                "device has " + std::to_string(lim.maxComputeSharedMemorySize) + " (maxComputeSharedMemorySize)");
   out.lanes = lanes;
   for (int k = 0; k < kKernelCount; ++k) {
     if (k == kInitial || k == kAccept) {  // the pipeline of begin, in another push mode

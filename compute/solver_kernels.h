@@ -4,11 +4,13 @@
 // gpu::kImage*) and a 4-byte push constant.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <memory>
 #include <vector>
 
 #include "device_layout.h"
+#include "shader_interface.h"
 #include "vulkan/kernel_set.h"
 #include "vulkan/vulkan_context.h"
 
@@ -28,6 +30,19 @@ struct SolverKernels {
   std::unique_ptr<KernelSet> set;
   std::array<int, kKernelCount> index{};  // per Kernel: its pipeline in `set`
   uint32_t lanes = 0;  // invocations per workgroup of every kernel but pcg and update
+  // The most CG iterations one dispatch of pcg runs, without and with the bones as unknowns
+  // (a call resumes in further dispatches), 0 for no limit. llvmpipe ends a shader's loops
+  // after 65,535 rounds in all (208 iterations at the paper's 165 patches, 82 with the bones,
+  // at 8 lanes), so on a CPU device the solver measures where (calibrate_pcg) and sets these
+  // below it (docs/design.md#pcg-stop).
+  uint32_t pcg_slice[2] = {0, 0};
+  // pcg dispatches a call of at most `max_pcg` iterations needs.
+  uint32_t pcg_dispatches(bool bones, uint32_t max_pcg) const {
+    const uint32_t s = pcg_slice[bones];
+    return s == 0 || s >= max_pcg ? 1u : (max_pcg + s - 1) / s;
+  }
+  // pcg's push value for `mode` (gpu::kPcgStart, ...) with the kind's slice.
+  uint32_t pcg_push(bool bones, uint32_t mode) const { return mode | pcg_slice[bones] << gpu::kPcgSliceShift; }
   // Workgroups for one invocation per item (assemble_pairs: per patch and pair; precondition:
   // per patch; bone_rows: per sample).
   uint32_t groups(uint32_t items) const { return (items + lanes - 1) / lanes; }

@@ -17,7 +17,7 @@ namespace facesculpt {
 namespace {
 
 // What a solve reads back at its end: the State's first 8 words (energies, counts, done, slot).
-constexpr VkDeviceSize kReportBytes = offsetof(gpu::State, mu);
+constexpr VkDeviceSize kReportBytes = offsetof(gpu::State, done);
 static_assert(kReportBytes == 32);
 // Room for this many constraints (and twice as many terms) before the buffers first grow.
 constexpr uint32_t kInitialConstraints = 1024;
@@ -60,8 +60,40 @@ Result<std::unique_ptr<VulkanSolver>> VulkanSolver::create(VulkanContext* contex
   if (!program) return program;
   s->program_ = std::move(*program);
   if (auto st = s->upload_model(); !st) return st;
+  if (context->properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU)
+    if (auto st = s->calibrate_pcg(); !st) return st;
   if (auto st = s->reset_to_rest(); !st) return st;
   return s;
+}
+
+// Each pcg kernel runs iterations on the model's own structure (the loops' trip counts do not
+// depend on the values: whatever the buffers hold) until max_pcg or until the driver ends its
+// loop, and the slice is set a few iterations below where it ended (the loops run in full
+// whatever the values: the joint kernel's factorization of the corner too, kPcgCalibrate), and
+// 10% below for the joint kernel, whose corner may also be factored twice (the fallback).
+Status VulkanSolver::calibrate_pcg() {
+  constexpr uint32_t kCap = 1u << 16;
+  for (bool bones : {false, true}) {
+    if (bones && !(layout_->NB > 0 && solves_bones())) continue;
+    gpu::SolveSettings settings{};
+    settings.max_pcg = kCap;
+    if (auto st = transfer_->write(buffers_[gpu::kBindingSettings], 0, &settings, sizeof(settings)); !st) return st;
+    const gpu::State zero{};
+    if (auto st = transfer_->write(buffers_[gpu::kBindingState], 0, &zero, sizeof(zero)); !st) return st;
+    const float header[4] = {bones ? 1.f : 0.f, 0, 0, 0};  // bones_active() for the joint kernel only
+    if (auto st = transfer_->upload(buffers_[gpu::kBindingBones], 0, header, sizeof(header)); !st) return st;
+    if (auto st = program_->run_pcg_calibration(bones); !st) return st;
+    uint32_t ran = 0;
+    if (auto st = transfer_->read(buffers_[gpu::kBindingState], offsetof(gpu::State, pcg_call_iterations), &ran, 4); !st)
+      return st;
+    if (ran >= kCap) continue;  // no loop budget
+    const uint32_t slice = bones ? uint32_t(0.9 * ran) : ran;
+    if (slice < 4) return fail("vulkan solver: this device ends the PCG's loop after " + std::to_string(ran) +
+                               " iterations; too few to solve on");
+    kernels_->pcg_slice[bones] = slice - 2;
+  }
+  const float header[4] = {0, 0, 0, 0};
+  return transfer_->upload(buffers_[gpu::kBindingBones], 0, header, sizeof(header));
 }
 
 // A storage buffer (also a copy source and destination, and a texel buffer where a view of it
@@ -128,7 +160,7 @@ Status VulkanSolver::create_buffers() {
       // H's K + 2P blocks, then K spare ones: the diagonal overlap parts (assemble_pairs.comp)
       {kBindingBlocks, (2 * K + 2 * VkDeviceSize(L.P)) * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingGradient, K * N * f, MemoryUse::kDevice, 0},
-      {kBindingCg, (6 * K * L.NP + L.NB) * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping; the bones' step
+      {kBindingCg, (6 * K * L.NP + 4 * VkDeviceSize(L.NB)) * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping; the bones' step, x, r, p
       {kBindingMinv, K * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingPartials, VkDeviceSize(L.partial_count()) * f, MemoryUse::kDevice, 0},
       {kBindingConstraints, VkDeviceSize(kInitialConstraints) * sizeof(Constraint), MemoryUse::kUpload, 0},
@@ -345,8 +377,10 @@ Status VulkanSolver::submit(const BoneState& bones, const ConstraintSet& constra
   call_start_ = transfer_->tally();
   if (auto st = upload_problem(bones, constraints, options); !st) return st;
   // Room for rejected steps: the cap, plus the schedule's rejections in a row.
+  const bool bones_unknown = constraints.bones.count() > 0;
+  const int pcg_dispatches = int(kernels_->pcg_dispatches(bones_unknown, uint32_t(std::max(options.max_pcg_iterations, 1))));
   if (auto st = program_->start(std::max(options.max_iterations, 1) + std::max(options.levenberg.max_rejections, 0),
-                                constraints.bones.count() > 0);
+                                bones_unknown, pcg_dispatches);
       !st)
     return st;
   params_known_ = false;
@@ -396,11 +430,13 @@ Result<SolveReport> VulkanSolver::finish() {
     kernel_times_ = std::move(*times);
   }
   if (!std::isfinite(g.e_initial)) return fail(kNotFiniteAtStart);
+  if (auto st = pcg_stopped_well(g); !st) return st;
   SolveReport rep;
   rep.initial_energy = g.e_initial;
   rep.final_energy = g.e_current;
   rep.gn_iterations = int(g.gn_iterations);
   rep.pcg_iterations = int(g.pcg_iterations);
+  rep.pcg_residual = g.pcg_residual;
   rep.unknowns = int(layout_->K * layout_->N + coefficients.size());
   if (run.bones) rep.bone_coefficients = Eigen::Map<const Eigen::VectorXf>(coefficients.data(), coefficients.size()).cast<double>();
   rep.residuals = int(residuals_);

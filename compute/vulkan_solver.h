@@ -21,7 +21,9 @@ namespace facesculpt {
 struct VulkanSolverOptions {
   bool profile = false;  // a timestamp after every dispatch, for last_kernel_times()
   // Invocations per workgroup: 0 picks the subgroup size on a CPU device (lavapipe: see
-  // compute/README.md) and 64 (256 for the PCG) on a GPU.
+  // compute/README.md) and 64 (256 for the PCG) on a GPU, capped at the device's workgroup
+  // limit; a value above that limit fails create(), naming it. Any subgroup size works: the
+  // kernels reduce over gl_NumSubgroups subgroups, whatever their width.
   int lanes = 0;
 };
 
@@ -121,6 +123,9 @@ class VulkanSolver : public Solver {
   Status create_buffers();
   Status make_buffer(uint32_t binding, VkDeviceSize bytes, MemoryUse use, VkBufferUsageFlags extra = 0);
   Status upload_model();
+  // On a CPU device: where llvmpipe's loop budget ends each pcg kernel's loop, into the
+  // kernels' slices (docs/design.md#pcg-stop).
+  Status calibrate_pcg();
   Status idle() const;  // refuses while a solve is in flight
   Status validate(const BoneState& bones, const ConstraintSet& constraints) const;
   bool holds(const std::vector<PatchParams>& params) const;  // the device has them, as far as known

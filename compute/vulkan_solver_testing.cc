@@ -18,6 +18,8 @@ gpu::State VulkanSolverTesting::state() const {
 
 int VulkanSolverTesting::recordings() const { return s_.program_->recordings(); }
 CommandProgram::Run VulkanSolverTesting::last_run() const { return s_.program_->last_run(); }
+int VulkanSolverTesting::step_dispatches(bool bones) const { return s_.program_->step_dispatches(bones); }
+uint32_t VulkanSolverTesting::pcg_slice(bool bones) const { return s_.kernels_->pcg_slice[bones]; }
 uint64_t VulkanSolverTesting::buffers_created() const { return s_.context_->buffers_created(); }
 uint64_t VulkanSolverTesting::pipelines_created() const { return s_.kernels_->set->pipelines_created(); }
 
@@ -62,6 +64,9 @@ Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const
 }
 
 Result<Eigen::VectorXd> VulkanSolverTesting::pcg(double mu, int iterations, double tolerance, int* used) {
+  if (iterations < 1 || uint32_t(iterations) > CommandProgram::kStagePcgIterations)
+    return fail("vulkan solver testing: a PCG of " + std::to_string(iterations) + " iterations (1 to " +
+                std::to_string(CommandProgram::kStagePcgIterations) + ")");
   gpu::SolveSettings settings{};
   if (auto st = s_.buffers_[gpu::kBindingSettings].read(0, &settings, sizeof(settings)); !st) return st;
   settings.max_pcg = uint32_t(iterations);
@@ -71,9 +76,15 @@ Result<Eigen::VectorXd> VulkanSolverTesting::pcg(double mu, int iterations, doub
   g.done = 0;
   g.mu = float(mu);
   g.pcg_iterations = 0;
+  g.pcg_stop = 0;
+  g.pcg_open = 0;
+  g.pcg_resumes = 0;
+  g.dispatch_pcg_resume[0] = 0;
   if (auto st = s_.buffers_[gpu::kBindingState].write(0, &g, sizeof(g)); !st) return st;
   if (auto st = s_.program_->run(CommandProgram::Stage::kPcg); !st) return st;
-  if (used) *used = int(state().pcg_iterations);
+  const gpu::State after = state();
+  if (used) *used = int(after.pcg_iterations);
+  if (auto st = pcg_stopped_well(after); !st) return st;
   const DeviceLayout& L = *s_.layout_;
   // x is first in Cg, NP floats per patch; the bones' step after the six vectors.
   const bool bones = !s_.uploaded_->bone_inputs.empty() && s_.uploaded_->bone_inputs[0] != 0;

@@ -36,6 +36,8 @@ class VulkanSolverTesting {
   gpu::State state() const;
   int recordings() const;  // times the solve's command buffers were recorded
   CommandProgram::Run last_run() const;  // the chunks the last solve replayed, its done-flag reads
+  int step_dispatches(bool bones) const;  // per Gauss-Newton step, as the last solve of the kind recorded them
+  uint32_t pcg_slice(bool bones) const;   // CG iterations per pcg dispatch (0: no limit)
   uint64_t buffers_created() const;
   uint64_t pipelines_created() const;
 

@@ -193,6 +193,8 @@ TEST_P(VulkanSolverTest, ThePcgRunsTheIterationsItsToleranceAsks) {
   auto ne = hooks.assemble(sc->bones, sc->constraints);
   ASSERT_TRUE(ne.ok()) << ne.error();
   BlockSparseMatrix H = ne->H;
+  std::printf("CG iterations per dispatch: %u, with the bones %u (0: no limit)\n", hooks.pcg_slice(false),
+              hooks.pcg_slice(true));
   for (double tol : {1e-3, 1e-5}) {
     int used = 0;
     auto x = hooks.pcg(1e-4, 200, tol, &used);
@@ -203,6 +205,13 @@ TEST_P(VulkanSolverTest, ThePcgRunsTheIterationsItsToleranceAsks) {
                 (*x - expected).norm() / expected.norm());
     EXPECT_NEAR(used, cpu_used, 2 + 0.05 * cpu_used) << tol;
     EXPECT_LT((*x - expected).norm(), 1e-3 * expected.norm()) << tol;
+  }
+  {
+    int used = 0;
+    auto x = hooks.pcg(0.0, 400, 1e-30, &used);
+    ASSERT_TRUE(x.ok()) << x.error();
+    std::printf("mu 0, cap 400: device %d CG iterations\n", used);
+    EXPECT_GT(used, 206);
   }
   // The same with the bones' coefficients as unknowns (the border, the corner, their Schur
   // complement in the preconditioner), on the CPU's assembly of the same system.
@@ -233,6 +242,18 @@ TEST_P(VulkanSolverTest, ThePcgRunsTheIterationsItsToleranceAsks) {
                 cpu_used, (*x - expected).norm() / expected.norm());
     EXPECT_NEAR(used, cpu_used, 2 + 0.05 * cpu_used) << tol;
     EXPECT_LT((*x - expected).norm(), 1e-2 * expected.norm()) << tol;
+  }
+  // Calls that need more iterations than llvmpipe's loop budget lets one dispatch run (at 8
+  // lanes the joint kernel's ends after 82 at these 165 patches, the other's after 208:
+  // pcg.comp) run to their cap or converge, resumed over dispatches; one the driver cut short
+  // would fail (the device flags it, pcg_stopped_well). Tolerance 1e-30: float32 reaches its
+  // rounding first.
+  for (int cap : {200, 400}) {
+    int used = 0;
+    auto x = hooks.pcg(0.0, cap, 1e-30, &used);
+    ASSERT_TRUE(x.ok()) << x.error();
+    std::printf("bones, mu 0, cap %d: device %d CG iterations\n", cap, used);
+    EXPECT_GT(used, 77) << cap;
   }
 }
 
@@ -636,6 +657,13 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
   std::printf("energy %.6g -> cpu %.6g, vulkan %.6g; |c| %.3f, %.2e apart; CG per GN step cpu %.1f, vulkan %.1f\n",
               energy_at(start, c.bones.c0), e_cpu, e_gpu, moved, apart,
               double(r_cpu->pcg_iterations) / r_cpu->gn_iterations, double(r_gpu->pcg_iterations) / r_gpu->gn_iterations);
+  // Both report where their last PCG call stopped: converged to their tolerance (the device's
+  // floored at 1e-5 in float32) or at the cap.
+  std::printf("last PCG call's relative residual: cpu %.3g, vulkan %.3g\n", r_cpu->pcg_residual, r_gpu->pcg_residual);
+  EXPECT_GT(r_gpu->pcg_residual, 0);
+  EXPECT_LE(r_gpu->pcg_residual, 1e-5);
+  EXPECT_GT(r_cpu->pcg_residual, 0);
+  EXPECT_LE(r_cpu->pcg_residual, 1e-5);
   EXPECT_LT(std::abs(e_gpu - e_cpu), 1e-3 * e_cpu);
   EXPECT_LT(e_gpu, 0.99 * energy_at(start, c.bones.c0));  // it did move
   EXPECT_GT(moved, 0.1);                                  // and the bones with it
@@ -643,7 +671,8 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
   EXPECT_LT(rms(blend(m, p_gpu), blend(m, p_cpu)), 0.05);
 
   // Each kind of solve replays its own command buffers: a step of 12 dispatches with the bones'
-  // kernels, of 8 without them (none of their dispatches, not even empty ones), and a solve
+  // kernels (and the joint PCG's resuming ones on a CPU device: 2 more at 200 iterations), of 8
+  // without them (none of their dispatches, not even empty ones), and a solve
   // without bone unknowns after a joint one, from the rest parameters, still reaches the CPU's
   // energy (at `start`, the CPU's solve of the same constraints from the same place).
   auto recorded = [](const CommandProgram::Run& run, int per_step) {
@@ -655,7 +684,9 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
   };
   const CommandProgram::Run joint = hooks_->last_run();
   EXPECT_TRUE(joint.bones);
-  EXPECT_EQ(joint.dispatches_recorded, recorded(joint, 12));
+  const uint32_t slice = hooks_->pcg_slice(true);  // 0: a call in one dispatch
+  EXPECT_EQ(hooks_->step_dispatches(true), 12 + (slice == 0 || slice >= 200 ? 0 : int((200 + slice - 1) / slice) - 1));
+  EXPECT_EQ(joint.dispatches_recorded, recorded(joint, hooks_->step_dispatches(true)));
   auto p_plain = rest_params(m);
   auto r_plain = solver_->solve(m, sc->bones, sc->constraints, &p_plain, {});
   ASSERT_TRUE(r_plain.ok()) << r_plain.error();
@@ -895,6 +926,38 @@ TEST(VulkanContextTest, AdoptRefusesMissingHandlesAndPicksDevicesByName) {
   auto first = VulkanContext::create(co);
   ASSERT_TRUE(first.ok()) << first.error();
   EXPECT_FALSE((*first)->device_name().empty());
+}
+
+// Lanes the device cannot run are refused at creation, naming its limit; the device's own
+// choice and any width up to the limit are taken (the kernels assume no subgroup size).
+TEST(VulkanContextTest, LanesBeyondTheDevicesWorkgroupLimitAreRefused) {
+  auto m = testing::fixture_model();
+  ASSERT_TRUE(m.ok()) << m.error();
+  ContextOptions co;
+  co.validation = validation_wanted();
+  auto c = VulkanContext::create(co);
+  ASSERT_TRUE(c.ok()) << c.error();
+  const VkPhysicalDeviceLimits& lim = (*c)->properties().limits;
+  const int max_group = int(std::min(lim.maxComputeWorkGroupSize[0], lim.maxComputeWorkGroupInvocations));
+  for (int lanes : {max_group + 1, -1}) {
+    auto s = VulkanSolver::create(c->get(), *m, VulkanSolverOptions{false, lanes});
+    ASSERT_FALSE(s.ok()) << lanes;
+    EXPECT_NE(s.error().find("maxComputeWorkGroupSize"), std::string::npos) << s.error();
+  }
+  // 24 lanes: three subgroups of 8 on lavapipe's default width, six of 4, two of 16 (one half
+  // full): the same solve as the CPU reference's.
+  auto s = VulkanSolver::create(c->get(), *m, VulkanSolverOptions{false, 24});
+  ASSERT_TRUE(s.ok()) << s.error();
+  auto sc = make_scenario(*m, "direct");
+  ASSERT_TRUE(sc.ok()) << sc.error();
+  auto on_gpu = rest_params(*m), on_cpu = on_gpu;
+  auto r = (*s)->solve(*m, sc->bones, sc->constraints, &on_gpu, {});
+  ASSERT_TRUE(r.ok()) << r.error();
+  GaussNewtonSolver cpu;
+  auto rc = cpu.solve(*m, sc->bones, sc->constraints, &on_cpu, {});
+  ASSERT_TRUE(rc.ok()) << rc.error();
+  EXPECT_NEAR(r->final_energy, rc->final_energy, 1e-4 * rc->final_energy);
+  EXPECT_EQ((*c)->validation_messages(), 0) << (*c)->last_validation_message();
 }
 
 TEST(VulkanContextTest, BufferViewsCoverTheirBufferAndRefuseFormatsOutsideTheirSet) {

@@ -89,7 +89,7 @@ class PackedSystem {
 };
 
 template <int N>
-int packed_pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x,
+int packed_pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, double* residual,
                int max_iterations, double tolerance) {
   const PackedSystem<N> M(A, mu);
   const int K = static_cast<int>(A.cols.size()), n = A.n;
@@ -145,16 +145,17 @@ int packed_pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, 
     p = z + (rz_next / rz) * p;          // p = z + beta p
     rz = rz_next;
   }
+  if (residual) *residual = b.norm() > 0 ? r.norm() / b.norm() : 0.0;
   return it;
 }
 
 }  // namespace
 
 int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
-        double tolerance) {
+        double tolerance, double* relative_residual) {
   // 11: six rigid unknowns and the five modes of the paper's models.
-  if (A.n == 11) return packed_pcg<11>(A, mu, b, x, max_iterations, tolerance);
-  return packed_pcg<Eigen::Dynamic>(A, mu, b, x, max_iterations, tolerance);
+  if (A.n == 11) return packed_pcg<11>(A, mu, b, x, relative_residual, max_iterations, tolerance);
+  return packed_pcg<Eigen::Dynamic>(A, mu, b, x, relative_residual, max_iterations, tolerance);
 }
 
 BlockSparseMatrix normal_equations_structure(const Model& model, int n) {
@@ -263,7 +264,7 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
     bool accepted = false;
     for (int attempt = 0; attempt < lm.max_rejections && !accepted; ++attempt) {
       Eigen::VectorXd dx;
-      rep.pcg_iterations += pcg(H, mu, -g, &dx, opt.max_pcg_iterations, opt.pcg_tolerance);
+      rep.pcg_iterations += pcg(H, mu, -g, &dx, opt.max_pcg_iterations, opt.pcg_tolerance, &rep.pcg_residual);
       std::vector<PatchParams> trial = *params;
       AlmProblem::apply_update(dx.head(K * n), n, &trial);
       const Eigen::VectorXd trial_c = bone_c + dx.tail(C);

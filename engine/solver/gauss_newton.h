@@ -32,9 +32,11 @@ void assemble_normal_equations(const AlmProblem& problem, const std::vector<Patc
                                BlockSparseMatrix* H, Eigen::VectorXd* g);
 
 // Preconditioned CG on (A + mu diag(A)) x = b with the inverse damped diagonal blocks (and
-// the corner, with the bones as unknowns) as preconditioner; returns the iterations used.
+// the corner, with the bones as unknowns) as preconditioner; returns the iterations used. It
+// stops at |r| <= tolerance |b| or after max_iterations; *relative_residual (when given) is
+// |r| / |b| where it stopped.
 int pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, Eigen::VectorXd* x, int max_iterations,
-        double tolerance);
+        double tolerance, double* relative_residual = nullptr);
 
 // Rejects a schedule that could not converge: mu <= 0, decrease < 1, increase <= 1, NaN/Inf,
 // max_rejections < 1. Both backends call it.

@@ -122,7 +122,8 @@ struct SolveOptions {
 };
 
 struct SolveReport {
-  int gn_iterations = 0, pcg_iterations = 0;
+  int gn_iterations = 0, pcg_iterations = 0;  // pcg_iterations: summed over the PCG calls
+  double pcg_residual = 0;                     // the last PCG call's |r| / |b| where it stopped
   double initial_energy = 0, final_energy = 0;
   std::vector<double> accepted_energies;  // energy after each accepted step
   int unknowns = 0, residuals = 0;

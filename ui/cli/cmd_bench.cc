@@ -318,6 +318,7 @@ int run_bench(int argc, char** argv) {
                                       {"residuals", rep.residuals},
                                       {"gn_iterations", rep.gn_iterations},
                                       {"pcg_iterations", rep.pcg_iterations},
+                                      {"pcg_residual", rep.pcg_residual},
                                       {"initial_energy", rep.initial_energy},
                                       {"final_energy", rep.final_energy},
                                       {"final_energy_double", e_double},
