@@ -40,8 +40,14 @@ void main() {
     jacobian(e, x - ps.t, ps.R);
     // Both kinds computed, one kept (lavapipe runs both sides of a branch anyway):
     // position: H += l P^T P, g += l P^T (x - p); projection: J = sqrt(l) dp P.
+    // A mirrored projection: of M x (M = diag(-1, 1, 1)), d/dx = d proj / d x' M.
+    const bool mirror = (cs.vertex_kind & kMirrorBit) != 0u;
     vec3 r0, r1;
-    const vec2 d = project(VP, x, r0, r1) - vec2(cs.tx, cs.ty);
+    const vec2 d = project(VP, mirror ? vec3(-x.x, x.y, x.z) : x, r0, r1) - vec2(cs.tx, cs.ty);
+    if (mirror) {
+      r0.x = -r0.x;
+      r1.x = -r1.x;
+    }
     const bool projection = (cs.vertex_kind & kProjectionBit) != 0u;
     const float l = cs.weight * (projection ? wm : wp);
     const mat3 W = projection ? l * (outerProduct(r0, r0) + outerProduct(r1, r1)) : mat3(l);

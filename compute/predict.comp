@@ -52,13 +52,15 @@ void main() {
     const uint local = terms[K + 1u + 2u * q], c = terms[K + 2u + 2u * q];
     const Constraint cs = constraints[c];
     const vec3 x = ps.R * shape_of(info.x + local, ps) + ps.t;
-    // Both kinds computed, one kept: lavapipe would run both branches anyway.
+    // Both kinds computed, one kept: lavapipe would run both branches anyway. A mirrored
+    // projection projects the mirror image (-x, y, z).
+    const vec3 xp = (cs.vertex_kind & kMirrorBit) != 0u ? vec3(-x.x, x.y, x.z) : x;
     vec3 r0, r1;
-    const vec2 dp = project(VP, x, r0, r1) - vec2(cs.tx, cs.ty);
+    const vec2 dp = project(VP, xp, r0, r1) - vec2(cs.tx, cs.ty);
     const vec3 dx = x - vec3(cs.tx, cs.ty, cs.tz);
     const bool projection = (cs.vertex_kind & kProjectionBit) != 0u;
     // At or behind the camera (w <= 0) a projection is infinite energy, as on the CPU.
-    const bool behind = projection && dot(vec4(x, 1.0), vec4(VP[0][3], VP[1][3], VP[2][3], VP[3][3])) <= 0.0;
+    const bool behind = projection && dot(vec4(xp, 1.0), vec4(VP[0][3], VP[1][3], VP[2][3], VP[3][3])) <= 0.0;
     en += behind ? uintBitsToFloat(0x7f800000u) : cs.weight * (projection ? wm * dot(dp, dp) : wp * dot(dx, dx));
   }
   float tik = 0.0;

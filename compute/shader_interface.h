@@ -27,6 +27,9 @@ FS_CONST(kMaxModes, 10u);
 FS_CONST(kMaxBones, 40u);
 // A constraint record's vertex_kind: the vertex, with this bit set for a projection target.
 FS_CONST(kProjectionBit, 0x80000000u);
+// ... and with this bit too for one of the vertex's mirror image (ProjectionTarget::mirrored).
+FS_CONST(kMirrorBit, 0x40000000u);
+FS_CONST(kVertexMask, 0x3fffffffu);
 // Vertices per workgroup of vertex.comp, blend.comp and normals.comp (and energy partials).
 FS_CONST(kVertexGroup, 64u);
 // Invocations per workgroup on a GPU (specialization constant kSpecLanes); the PCG's one
@@ -217,7 +220,7 @@ static_assert(sizeof(State) == 288 && offsetof(State, dispatch_diag) == 64 && of
 // One position or projection constraint (20 bytes, the array stride in std430).
 struct Constraint {
   float tx, ty, tz, weight;  // target (projection: ndc xy) and the constraint's own weight
-  uint vertex_kind;          // vertex | kProjectionBit for a projection target
+  uint vertex_kind;          // vertex | kProjectionBit for a projection target (| kMirrorBit)
 };
 
 #undef FS_CONST

@@ -14,7 +14,7 @@ std::vector<gpu::Constraint> pack_constraints(const ConstraintSet& c) {
                        uint32_t(t.vertex)});
   for (const auto& t : c.projections)
     records.push_back({float(t.target.x()), float(t.target.y()), 0.0f, float(t.weight),
-                       uint32_t(t.vertex) | gpu::kProjectionBit});
+                       uint32_t(t.vertex) | gpu::kProjectionBit | (t.mirrored ? gpu::kMirrorBit : 0u)});
   return records;
 }
 
@@ -24,7 +24,7 @@ std::vector<uint32_t> pack_terms(const DeviceLayout& L, const std::vector<gpu::C
   for (uint32_t i = 0; i < records.size(); ++i) {
     const bool projection = records[i].vertex_kind & gpu::kProjectionBit;
     if ((projection ? w.projection : w.position) <= 0) continue;
-    L.for_each_owner(records[i].vertex_kind & ~gpu::kProjectionBit,
+    L.for_each_owner(records[i].vertex_kind & gpu::kVertexMask,
                      [&](uint32_t k, uint32_t local) { per_patch[k].push_back({local, i}); });
   }
   std::vector<uint32_t> terms(L.K + 1, 0);

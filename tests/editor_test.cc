@@ -446,33 +446,49 @@ TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
   }
 }
 
-// A 2D target is a pixel of one view and the constraints carry one view for all of them, so a
-// mirrored 2D drag has nowhere to go (docs/design.md#symmetry): refused, changing nothing.
-TEST_F(EditorTest, ATwoDDragIsRefusedWhileSymmetryIsOn) {
-  ASSERT_TRUE(editor_->apply(ops::Symmetry{true}).ok());
-  const auto f0 = editor_->face();
-  View view;
-  view.eye = Vec3(150, 40, 650);
-  view.target = model_->mean_face[landmark("nose_tip")];
-  ops::Drag2d d;
-  d.point.vertex = landmark("mouth_corner_l");
-  d.view = view;
-  d.to_px = project_to_pixels(view, f0[*d.point.vertex]) + Eigen::Vector2d(6, -4);
-  for (const Gesture g : {Gesture::kWhole, Gesture::kBegin}) {
-    auto r = editor_->apply(d, g);
-    ASSERT_FALSE(r.ok());
-    EXPECT_EQ(r.error().rfind("drag2d: not mirrored while symmetry is on (", 0), 0u) << r.error();
-    EXPECT_NE(r.error().find("use drag, or turn symmetry off"), std::string::npos) << r.error();
-    EXPECT_FALSE(editor_->in_gesture());
+// A 2D drag with symmetry on drags the mirror vertex too, by the mirror image of the same
+// pixel (its mirror image's projection pulled there, docs/design.md#symmetry): the mirror
+// handle moves as the mirror image of the clicked one, within 20% of the drag, seen from the
+// front and from the side; a gesture of it ends on the whole op's face; off, the mirror stays.
+TEST_F(EditorTest, ATwoDDragWithSymmetryOnMovesTheMirrorHandleAsTheMirrorImage) {
+  const int a = landmark("mouth_corner_l");
+  const int m = model_->mirror[a];
+  ASSERT_NE(a, m);
+  const auto X = model_->mean_face;
+  for (const double side : {0.0, 150.0}) {
+    View view;
+    view.eye = Vec3(side, 40, 650);
+    view.target = X[landmark("nose_tip")];
+    ops::Drag2d d;
+    d.point.vertex = a;
+    d.view = view;
+    d.to_px = project_to_pixels(view, X[a]) + Eigen::Vector2d(8, -5);
+    Editor on(*model_, 3), off(*model_, 3);
+    on.set_solver(&solver_);
+    off.set_solver(&solver_);
+    ASSERT_TRUE(on.apply(ops::Symmetry{true}).ok());
+    ASSERT_TRUE(on.apply(d).ok());
+    ASSERT_TRUE(off.apply(d).ok());
+    const Vec3 da = on.face()[a] - X[a], dm = on.face()[m] - X[m];
+    const Vec3 mirror_da(-da.x(), da.y(), da.z());
+    std::printf("eye x %.0f: clicked handle %.2f mm, mirror %.2f mm, |M da - dm| %.2f mm; symmetry off: mirror %.2f mm\n",
+                side, da.norm(), dm.norm(), (mirror_da - dm).norm(), (off.face()[m] - X[m]).norm());
+    EXPECT_GT(da.norm(), 1.0);
+    EXPECT_LT((mirror_da - dm).norm(), 0.2 * da.norm()) << "eye x " << side;
+    EXPECT_LT((off.face()[m] - X[m]).norm(), 0.2 * da.norm());  // one-sided without symmetry
+    EXPECT_EQ(on.constraints().projections.size(), 2u);
+    // The same as a gesture: begin, move, end at the pixel.
+    Editor gesture(*model_, 3);
+    gesture.set_solver(&solver_);
+    ASSERT_TRUE(gesture.apply(ops::Symmetry{true}).ok());
+    ops::Drag2d half = d;
+    half.to_px = project_to_pixels(view, X[a]) + Eigen::Vector2d(4, -2.5);
+    ASSERT_TRUE(gesture.apply(half, Gesture::kBegin).ok());
+    ASSERT_TRUE(gesture.apply(d, Gesture::kMove).ok());
+    ASSERT_TRUE(gesture.apply(d, Gesture::kEnd).ok());
+    EXPECT_EQ(gesture.face(), on.face());
   }
-  EXPECT_EQ(editor_->face(), f0);
-  EXPECT_EQ(editor_->undo_depth(), 1u);  // the symmetry op's
-  EXPECT_EQ(editor_->log().size(), 1u);
-  EXPECT_TRUE(editor_->constraints().projections.empty());
-  ASSERT_TRUE(editor_->apply(ops::Symmetry{false}).ok());
-  EXPECT_TRUE(editor_->apply(d).ok());
 }
-
 
 // Bones that follow the skin: with bones_follow on, a chin pulled 6 mm forward brings the jaw
 // forward under it (more than the skull), through the jaw's PCA coefficients; off, as by

@@ -279,7 +279,7 @@ struct Stats {
 enum class Expect {
   kOk,       // a sane op: must succeed
   kAbsurd,   // out of every bound: must be refused by the checks
-  kRefused,  // sane, but the editor's state refuses it (protocol, nothing to undo, symmetry)
+  kRefused,  // sane, but the editor's state refuses it (protocol, nothing to undo)
   kEither,   // in bounds but extreme: may succeed or fail, must stay finite and undo exactly
 };
 
@@ -569,7 +569,7 @@ class Sequence {
     if (u < 0.45) {
       ops::Drag2d d = drag2d_op();
       if (chance(0.4)) return begin_gesture(1);
-      return Step{d, Gesture::kWhole, e_->symmetry() ? Expect::kRefused : Expect::kOk};
+      return Step{d};  // mirrored with symmetry on (docs/design.md#symmetry)
     }
     if (u < 0.51) return Step{semantic_op(false)};
     if (u < 0.56) return Step{semantic_op(true)};
@@ -628,11 +628,9 @@ class Sequence {
         frames.push_back(ops::BoneMove{a * end.translate, a * end.rotate_deg});
       }
     }
-    const bool refused = kind == 1 && e_->symmetry();  // docs/design.md#symmetry
     for (size_t f = 1; f < frames.size(); ++f)
       queue_.push_back(Step{frames[f], f + 1 == frames.size() ? Gesture::kEnd : Gesture::kMove, Expect::kOk});
-    if (refused) queue_.clear();
-    return Step{frames[0], Gesture::kBegin, refused ? Expect::kRefused : Expect::kOk};
+    return Step{frames[0], Gesture::kBegin, Expect::kOk};
   }
 
   // ---- applying and checking ----
@@ -1035,7 +1033,7 @@ TEST_F(SoakTest, TheMeanFaceCoversTheBonesAndTheFastWindingNumberIsExact) {
 void print(const char* backend, const Stats& st) {
   const double T = double(g_shared->triangles.size());
   std::printf("soak %s: %ld sequences, %ld ops applied (%ld gesture frames), %ld solved; refused: %ld absurd, "
-              "%ld gesture protocol, %ld by state (nothing to undo/redo, drag2d under symmetry); extreme in-bounds "
+              "%ld gesture protocol, %ld by state (nothing to undo/redo); extreme in-bounds "
               "ops: %ld accepted, %ld refused; failures %ld\n",
               backend, st.sequences, st.applied, st.gesture_frames, st.solved, st.refused_absurd, st.refused_protocol,
               st.refused_state, st.extreme_accepted, st.extreme_refused, st.unexpected);

@@ -12,6 +12,7 @@
 #include "bench/gesture.h"
 #include "bench/scenarios.h"
 #include "editor/editor.h"
+#include "editor/view.h"
 #include "fixture_model.h"
 #include "solver_fixtures.h"
 #include "vulkan_solver.h"
@@ -700,6 +701,26 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
 // Bones that follow the skin are the same on both backends: the drag's own solve and the joint
 // solve of skin and bones after it run on each (docs/design.md#bone-inference), so a chin drag
 // ends with the same inferred coefficients and face to float precision.
+// A symmetric 2D drag (the mirror handle's target a mirrored projection: kMirrorBit) gives
+// the CPU reference's face on the device.
+TEST_P(VulkanSolverTest, ASymmetricTwoDDragMatchesTheCpuBackend) {
+  View view;
+  view.eye = Vec3(150, 40, 650);
+  view.target = model_->mean_face[model_->landmarks.at("nose_tip")];
+  ops::Drag2d d;
+  d.point.vertex = model_->landmarks.at("mouth_corner_l");
+  d.view = view;
+  d.to_px = project_to_pixels(view, model_->mean_face[*d.point.vertex]) + Eigen::Vector2d(8, -5);
+  const auto both = on_both({ops::Symmetry{true}, d});
+  ASSERT_TRUE(both->device);
+  const int a = *d.point.vertex, m = model_->mirror[a];
+  const auto &cpu = both->on_cpu->face(), &gpu = both->on_gpu->face();
+  std::printf("mirror handle moved %.2f mm on the cpu, %.2f on the device; faces %.2e mm rms apart\n",
+              (cpu[m] - model_->mean_face[m]).norm(), (gpu[m] - model_->mean_face[m]).norm(), rms(cpu, gpu));
+  EXPECT_GT((gpu[m] - model_->mean_face[m]).norm(), 1.0);
+  EXPECT_LT(rms(cpu, gpu), 0.01);
+}
+
 TEST_P(VulkanSolverTest, BonesFollowingTheSkinMatchTheCpuBackend) {
   ops::Drag drag;
   drag.point.landmark = "pogonion";

@@ -299,8 +299,10 @@ Status Editor::set_move(const EditOp& op, int vertex) {
       if (state_.symmetry && m != v && t.vertex == m) t.target = mirrored(target);
     }
   } else if (auto* o = std::get_if<ops::Drag2d>(&op)) {
+    const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
     for (ProjectionTarget& t : state_.projections)
-      if (t.vertex == vertex) t.target = pixels_to_ndc(o->view, o->to_px);
+      if (t.vertex == vertex || (state_.symmetry && m != vertex && t.vertex == m && t.mirrored))
+        t.target = pixels_to_ndc(o->view, o->to_px);
   } else if (auto* o = std::get_if<ops::Semantic>(&op)) {
     state_.sliders[o->feature].first = o->value;
     auto m = state_.sliders.find(o->feature + kMirrorSuffix);
@@ -571,14 +573,10 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
   return solve("drag", solve_iterations_);
 }
 
+// With symmetry on, the mirror vertex m gets the same pixel as a mirrored target: its mirror
+// image's projection is pulled there (ProjectionTarget::mirrored), so m moves as the mirror
+// image of the clicked side, in the same view (docs/design.md#symmetry).
 Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vector2d& px, double inner, double outer) {
-  // The mirrored target would be the pixel in the mirrored view, P M with M = diag(-1, 1, 1, 1),
-  // but the constraints carry one view_projection for every projection target, and a 3D target
-  // for the mirror is unknown until the solve: refused rather than one-sided
-  // (docs/design.md#symmetry). Before the mode switch, so nothing is baked.
-  if (state_.symmetry)
-    return fail("drag2d: not mirrored while symmetry is on (a 2D target is a pixel of one view, and the constraints "
-                "hold one view); use drag, or turn symmetry off");
   if (auto st = ensure_mode(EditMode::kDirect); !st) return st;
   const auto X = face();
   const Eigen::Matrix4d vp = view_projection(view);
@@ -587,13 +585,18 @@ Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vecto
     state_.projections.clear();
   }
   state_.view_projection = vp;
-  add_drag_region(vertex, vertex, inner, outer, X);
-  std::erase_if(state_.projections, [&](const ProjectionTarget& t) { return t.vertex == vertex; });
-  std::erase_if(state_.drags, [&](const PositionTarget& t) { return t.vertex == vertex; });
+  const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
+  const bool pair = state_.symmetry && m != vertex;  // a midplane vertex is dragged once
+  add_drag_region(vertex, pair ? m : vertex, inner, outer, X);
   // The residual in NDC is 2 / width of a pixel: weigh it in pixels (about a millimetre at
   // arm's length), as a handle.
   const double half = 0.5 * std::max(view.width, view.height);
-  state_.projections.push_back({vertex, pixels_to_ndc(view, px), options_.handle_weight * half * half});
+  const Eigen::Vector2d q = pixels_to_ndc(view, px);
+  for (int v : pair ? std::vector<int>{vertex, m} : std::vector<int>{vertex}) {
+    std::erase_if(state_.projections, [&](const ProjectionTarget& t) { return t.vertex == v; });
+    std::erase_if(state_.drags, [&](const PositionTarget& t) { return t.vertex == v; });
+    state_.projections.push_back({v, q, options_.handle_weight * half * half, v != vertex});
+  }
   return solve("drag2d", solve_iterations_);
 }
 

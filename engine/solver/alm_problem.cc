@@ -107,6 +107,10 @@ void AlmProblem::evaluate(const Term& term, const PatchParams& pa, const PatchPa
       const ProjectionTarget& c = constraints_.projections[term.index];
       const double s = std::sqrt(w.projection * c.weight);
       Vec3 x = predict(term.a, term.local_a, pa, Ja, ua);
+      if (c.mirrored) {  // proj(M x), M = diag(-1, 1, 1): dx' = M dx
+        x.x() = -x.x();
+        if (Ja) Ja->row(0) *= -1;
+      }
       Eigen::Vector4d h = constraints_.view_projection * x.homogeneous();
       if (!(h.w() > 0)) {
         // At or behind the camera the projection has no meaning: an infinite energy, so no

@@ -23,6 +23,9 @@ struct ProjectionTarget { // E_M: vertex v's projection pulled to q (normalized 
   int vertex = -1;
   Eigen::Vector2d target = Eigen::Vector2d::Zero();
   double weight = 1;
+  // The projection of v's mirror image (-x, y, z) is pulled to q instead: the mirror handle of
+  // a symmetric 2D drag, in the same view (docs/design.md#symmetry).
+  bool mirrored = false;
 };
 
 struct EnergyWeights {    // lambda per term (docs/design.md#weights) and the Tikhonov weight on alpha

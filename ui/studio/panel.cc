@@ -98,13 +98,9 @@ void drag_tool(const Editor& editor, const PanelInfo& info, DragTool* tool, std:
   bool symmetry = editor.symmetry();
   if (ImGui::Checkbox("symmetry", &symmetry)) out->push_back(EditRequest{ops::Symmetry{symmetry}});
   ImGui::SameLine();
-  // A 2D drag is not mirrored (its target is a pixel of one view): off while symmetry is on.
-  if (editor.symmetry()) tool->two_d = false;
-  ImGui::BeginDisabled(editor.symmetry());
   ImGui::Checkbox("2D drag", &tool->two_d);
-  ImGui::EndDisabled();
-  if (editor.symmetry() && ImGui::IsItemHovered(ImGuiHoveredFlags_AllowWhenDisabled))
-    ImGui::SetTooltip("not mirrored: turn symmetry off for a 2D drag");
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("the vertex's projection follows the cursor (with symmetry, its mirror's mirror image too)");
   // The bone PCA sliders above show the inferred coefficients, and the bones are drawn as fitted.
   bool follow = editor.bones_follow();
   if (ImGui::Checkbox("bones follow the skin", &follow)) out->push_back(EditRequest{ops::BonesFollow{follow}});
