@@ -61,6 +61,46 @@ double cosine(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
 }
 
 
+// The mirror map is the base mesh's exact symmetry (MakeHuman's hm08 is mirror-symmetric to
+// the last digit and the face is cropped symmetrically): an involution whose pairs are mirror
+// images in the base positions to 0.01 mm, the midline (x = 0 there) its own mirror, at every
+// subdivision; the mean face's nearest mirror images would pair some vertices otherwise.
+TEST_F(ModelTest, TheMirrorMapIsTheBaseMeshsExactSymmetry) {
+  const CharacterRig& rig = model_->character;
+  ASSERT_FALSE(rig.empty());
+  const std::vector<int>& M = model_->mirror;
+  const size_t nv0 = rig.face_body.size();
+  ASSERT_EQ(M.size(), model_->mean_face.size());
+  int midline = 0, unlike_nearest = 0;
+  for (size_t v = 0; v < M.size(); ++v) {
+    ASSERT_GE(M[v], 0);
+    EXPECT_EQ(M[M[v]], int(v)) << v;
+    if (v >= nv0) continue;
+    const Vec3 b = rig.body[rig.face_body[v]], bm = rig.body[rig.face_body[M[v]]];
+    EXPECT_LT((Vec3(-b.x(), b.y(), b.z()) - bm).norm(), 0.01) << v;
+    EXPECT_EQ(M[v] == int(v), std::abs(b.x()) < 0.01) << v;
+    midline += M[v] == int(v);
+  }
+  // Against the mean face's nearest mirror images (the map of a model without the base mesh).
+  for (size_t v = 0; v < M.size(); ++v) {
+    const Vec3 q(-model_->mean_face[v].x(), model_->mean_face[v].y(), model_->mean_face[v].z());
+    int best = 0;
+    for (size_t u = 0; u < M.size(); ++u)
+      if ((model_->mean_face[u] - q).squaredNorm() < (model_->mean_face[best] - q).squaredNorm()) best = int(u);
+    unlike_nearest += best != M[v];
+  }
+  std::printf("mirror map: %zu vertices, %d on the midline; %d paired otherwise than the mean face's nearest mirror image\n",
+              M.size(), midline, unlike_nearest);
+  EXPECT_GT(midline, 10);
+  BuildOptions o;
+  o.patches = 40;
+  o.subdivide = 1;
+  auto fine = build_model(*corpus_, o);
+  ASSERT_TRUE(fine.ok()) << fine.error();
+  for (size_t v = 0; v < fine->mirror.size(); ++v) ASSERT_EQ(fine->mirror[fine->mirror[v]], int(v)) << v;
+  EXPECT_GT(fine->mirror.size(), 3 * M.size());
+}
+
 TEST_F(ModelTest, PatchesCoverOverlapAndAreAdjacentBothWays) {
   const Model& m = *model_;
   ASSERT_EQ(m.patches.size(), 40u);

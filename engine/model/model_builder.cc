@@ -75,6 +75,46 @@ std::vector<int> mirror_map(const std::vector<Vec3>& V) {
   return m;
 }
 
+// The mirror map of a face cut from MakeHuman's base mesh, which is mirror-symmetric to the last
+// digit (every vertex has a partner at (-x, y, z)) and cropped symmetrically: the face's base
+// positions, subdivided as the face is (Catmull-Clark keeps an exact symmetry), paired by
+// position, a bijection with the midline vertices their own mirror. Empty where the model has
+// no character, or a vertex finds no partner within 0.01 mm (a crop that is not symmetric).
+std::vector<int> exact_mirror_map(const CharacterRig& rig, const Subdivision& sub, size_t coarse_vertices) {
+  if (rig.empty() || rig.face_body.size() != coarse_vertices) return {};
+  std::vector<Vec3> base(coarse_vertices);
+  for (size_t v = 0; v < coarse_vertices; ++v) {
+    const int b = rig.face_body[v];
+    if (b < 0 || size_t(b) >= rig.body.size()) return {};
+    base[v] = rig.body[b];
+  }
+  const std::vector<Vec3> X = subdivide_positions(sub, base);
+  const double cell = 0.5, tolerance = 0.01;
+  auto key = [&](const Vec3& p, int dx, int dy, int dz) {
+    const int64_t x = int64_t(std::floor(p.x() / cell)) + dx, y = int64_t(std::floor(p.y() / cell)) + dy,
+                  z = int64_t(std::floor(p.z() / cell)) + dz;
+    return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791);
+  };
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  for (size_t v = 0; v < X.size(); ++v) grid[key(X[v], 0, 0, 0)].push_back(int(v));
+  std::vector<int> m(X.size(), -1);
+  for (size_t v = 0; v < X.size(); ++v) {
+    const Vec3 q(-X[v].x(), X[v].y(), X[v].z());
+    for (int dx = -1; dx <= 1 && m[v] < 0; ++dx)
+      for (int dy = -1; dy <= 1 && m[v] < 0; ++dy)
+        for (int dz = -1; dz <= 1 && m[v] < 0; ++dz) {
+          auto it = grid.find(key(q, dx, dy, dz));
+          if (it == grid.end()) continue;
+          for (int u : it->second)
+            if ((X[u] - q).norm() < tolerance) m[v] = u;
+        }
+    if (m[v] < 0) return {};
+  }
+  for (size_t v = 0; v < X.size(); ++v)
+    if (m[m[v]] != int(v)) return {};
+  return m;
+}
+
 // Sparse combination of the centred samples X (d x S, Gram G = X^T X) that reproduces y:
 // min 1/2 |y - X w|^2 + lambda |w|_1 by coordinate descent on the Gram form.
 Eigen::VectorXd lasso(const Eigen::MatrixXd& G, const Eigen::VectorXd& Xty, double lambda) {
@@ -195,7 +235,10 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     for (int v = 0; v < nv; ++v) m.mean_face[v] += faces[s][v] / S;
   m.normals = vertex_normals(m.mean_face, m.faces);
   m.landmarks = corpus.landmarks;
-  m.mirror = mirror_map(m.mean_face);
+  // The exact map where the corpus carries MakeHuman's base mesh (its character); else the
+  // mean face's nearest mirror images.
+  m.mirror = exact_mirror_map(corpus.character, sub, size_t(nv0));
+  if (m.mirror.empty()) m.mirror = mirror_map(m.mean_face);
   if (!corpus.face_uv.empty()) m.uv = subdivide_uvs(sub, corpus.face_uv);
   m.helpers = helpers_at_mean(corpus, m.mean_face);
   if (!corpus.character.empty()) {
