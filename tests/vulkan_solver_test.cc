@@ -701,6 +701,56 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
 // Bones that follow the skin are the same on both backends: the drag's own solve and the joint
 // solve of skin and bones after it run on each (docs/design.md#bone-inference), so a chin drag
 // ends with the same inferred coefficients and face to float precision.
+// Where the device's face and the CPU reference's part after an age slider that follows a
+// drag: at the crown, far from every constraint, whose skin is held only by the overlap and
+// the anatomy (a weakly determined direction). The device stops earlier (its relative and PCG
+// tolerances are floored at float32's 1e-5, the CPU's are 1e-6 and 1e-8): the CPU reference
+// stopped by the device's rules lands where the device does, not where the CPU does, at an
+// energy as close: the difference is the stop, not the device's arithmetic.
+TEST_P(VulkanSolverTest, TheCrownPartsByTheStoppingRuleNotByTheDevice) {
+  Editor editor(*model_, 3);
+  GaussNewtonSolver cpu;
+  editor.set_solver(&cpu);
+  const int nose = model_->landmarks.at("nose_tip");
+  ASSERT_TRUE(editor.apply(ops::Drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 6),
+                                     std::nullopt, 15, 40}).ok());
+  const std::vector<PatchParams> start = editor.params();
+  ASSERT_TRUE(editor.apply(ops::Semantic{"age", 12, std::nullopt}).ok());
+  const ConstraintSet c = editor.constraints();
+  const BoneState bones = editor.bones();
+  SolveOptions tight, loose;
+  loose.relative_tolerance = 1e-5;  // the device's floors (solve_inputs.cc)
+  loose.pcg_tolerance = 1e-5;
+  auto p_tight = start, p_loose = start, p_gpu = start;
+  auto r_tight = cpu.solve(*model_, bones, c, &p_tight, tight);
+  auto r_loose = cpu.solve(*model_, bones, c, &p_loose, loose);
+  auto r_gpu = solver_->solve(*model_, bones, c, &p_gpu, tight);
+  ASSERT_TRUE(r_tight.ok() && r_loose.ok() && r_gpu.ok());
+  const auto X_tight = blend(*model_, p_tight), X_loose = blend(*model_, p_loose), X_gpu = blend(*model_, p_gpu);
+  // The crown: the top tenth of the face by height.
+  std::vector<double> ys;
+  for (const Vec3& x : model_->mean_face) ys.push_back(x.y());
+  std::nth_element(ys.begin(), ys.begin() + ys.size() * 9 / 10, ys.end());
+  const double top = ys[ys.size() * 9 / 10];
+  double tight_gpu = 0, loose_gpu = 0, tight_loose = 0;
+  for (size_t v = 0; v < X_tight.size(); ++v) {
+    if (model_->mean_face[v].y() < top) continue;
+    tight_gpu = std::max(tight_gpu, (X_tight[v] - X_gpu[v]).norm());
+    loose_gpu = std::max(loose_gpu, (X_loose[v] - X_gpu[v]).norm());
+    tight_loose = std::max(tight_loose, (X_tight[v] - X_loose[v]).norm());
+  }
+  const AlmProblem problem(*model_, bones, c);
+  const double e_tight = problem.energy(p_tight), e_loose = problem.energy(p_loose), e_gpu = problem.energy(p_gpu);
+  std::printf("crown, largest vertex difference: cpu - device %.3f mm, cpu stopped as the device - device %.3f mm, "
+              "cpu - cpu stopped as the device %.3f mm; energies (double) cpu %.7g, as the device %.7g, device %.7g; "
+              "GN iterations %d, %d, %d\n",
+              tight_gpu, loose_gpu, tight_loose, e_tight, e_loose, e_gpu, r_tight->gn_iterations, r_loose->gn_iterations,
+              r_gpu->gn_iterations);
+  EXPECT_LT(loose_gpu, 0.5 * tight_gpu + 0.05);     // the device lands where the device's rules stop
+  EXPECT_LT(std::abs(e_gpu - e_loose), 1e-4 * e_tight);
+  EXPECT_LT(std::abs(e_gpu - e_tight), 1e-4 * e_tight);
+}
+
 // A symmetric 2D drag (the mirror handle's target a mirrored projection: kMirrorBit) gives
 // the CPU reference's face on the device.
 TEST_P(VulkanSolverTest, ASymmetricTwoDDragMatchesTheCpuBackend) {
