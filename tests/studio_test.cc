@@ -133,14 +133,17 @@ TEST_F(StudioTest, TheCharacterAndTheBonesOnTheFace) {
   auto m = studio("--screenshot " + path("c2.png") + " --project " + std::to_string(menton));
   auto b = studio("--bones-on-face --screenshot " + path("d.png"));
   ASSERT_EQ(b.status, 0) << b.err;
-  auto c = read_png(path("c.png")), d = read_png(path("d.png"));
-  ASSERT_TRUE(c.ok() && d.ok());
+  auto h = studio("--no-body --screenshot " + path("h.png"));
+  ASSERT_EQ(h.status, 0) << h.err;
+  auto c = read_png(path("c.png")), d = read_png(path("d.png")), hidden = read_png(path("h.png"));
+  ASSERT_TRUE(c.ok() && d.ok() && hidden.ok());
   auto np = line(a.out, "pixel")["pixel"], mp = line(m.out, "pixel")["pixel"];
   const int nx = int(np[0].get<double>()), ny = int(np[1].get<double>()), my = int(mp[1].get<double>());
   // Below the chin, down to the bottom of the view: the neck and shoulders.
-  int neck = 0;
-  for (int y = my + 20; y < c->height; ++y) neck += !background(*c, nx, y);
+  int neck = 0, no_neck = 0;
+  for (int y = my + 20; y < c->height; ++y) neck += !background(*c, nx, y), no_neck += !background(*hidden, nx, y);
   EXPECT_GT(neck, (c->height - my - 20) * 9 / 10);
+  EXPECT_LT(no_neck, (c->height - my - 20) / 10);  // --no-body: the body hidden
   // Beside the face, above the chin (the shoulders spread below it): the bones, then with them
   // on the face, nothing.
   int beside_c = 0, beside_d = 0, changed = 0;
@@ -151,8 +154,8 @@ TEST_F(StudioTest, TheCharacterAndTheBonesOnTheFace) {
       const size_t i = (size_t(y) * c->width + x) * 3;
       changed += std::abs(c->rgb[i] - d->rgb[i]) + std::abs(c->rgb[i + 2] - d->rgb[i + 2]) > 20;
     }
-  std::printf("neck %d pixels below the chin; beside the face %d -> %d; forehead pixels changed %d of 3600\n", neck,
-              beside_c, beside_d, changed);
+  std::printf("neck %d pixels below the chin (%d with the body hidden); beside the face %d -> %d; forehead pixels "
+              "changed %d of 3600\n", neck, no_neck, beside_c, beside_d, changed);
   EXPECT_GT(beside_c, 15000);
   EXPECT_LT(beside_d, 500);
   EXPECT_GT(changed, 1000);

@@ -148,8 +148,11 @@ std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int 
   ImGui::Separator();
   drag_tool(editor, info, tool, &out);
   if (!editor.model().character.empty()) {
-    ImGui::Checkbox("whole body", &state->show_body);
-    ImGui::SameLine();
+    ImGui::TextUnformatted("body:");
+    for (const auto& [value, label] : {std::pair{0, "hidden"}, std::pair{1, "neck"}, std::pair{2, "whole"}}) {
+      ImGui::SameLine();
+      ImGui::RadioButton(label, &state->body, value);
+    }
   }
   ImGui::Checkbox("bones on the face", &state->bones_on_face);
   if (ImGui::IsItemHovered()) ImGui::SetTooltip("the skull and jaw see-through on the face; off: beside it, where the jaw drags");

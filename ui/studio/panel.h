@@ -19,7 +19,8 @@ struct PanelState {
   // The expression preview's weights, #E in 0..1 (docs/studio.md: the panel): shown on the
   // face, never applied to it.
   std::vector<double> expression_weights;
-  bool show_body = false;  // the character's whole body (off: the neck and shoulders only)
+  // The character's body around the face: 0 hidden, 1 the neck and shoulders, 2 the whole body.
+  int body = 1;
   bool bones_on_face = false;  // the skull and jaw see-through on the face (off: beside it)
   char session_path[256] = "studio.session";
   char export_path[256] = "studio.glb";

@@ -245,7 +245,7 @@ Status SceneMeshes::preview(const Editor& editor, const std::vector<double>& wei
   return Ok{};
 }
 
-std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool, bool body) const {
+std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool, Body body) const {
   const float beside = float(kBonesBeside);
   std::vector<MeshDraw> d(3);
   const VkBuffer face = previewing_ ? preview_.vertices.handle() : vulkan_ ? vulkan_->face_buffer() : face_.vertices.handle();
@@ -257,8 +257,9 @@ std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool, bool b
   d[1] = {skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {x, 0, 0}, 1, false};
   d[2] = {jaw_.vertices.handle(), jaw_.indices.handle(), jaw_.count, {0.82f, 0.80f, 0.72f, 1}, {x, 0, 0}, 1, false};
   if (body_.vertices.handle()) {
-    const GpuMesh& b = body ? body_ : neck_;
-    d.push_back({body_.vertices.handle(), b.indices.handle(), b.count, {0.86f, 0.70f, 0.62f, skin_alpha}, {0, 0, 0}, 1, xray});
+    const GpuMesh& b = body == Body::kWhole ? body_ : neck_;
+    if (body != Body::kHidden)
+      d.push_back({body_.vertices.handle(), b.indices.handle(), b.count, {0.86f, 0.70f, 0.62f, skin_alpha}, {0, 0, 0}, 1, xray});
     d.push_back({eyes_.vertices.handle(), eyes_.indices.handle(), eyes_.count, {1, 1, 1, 1}, {0, 0, 0}, 1, false, true});
     for (const GpuMesh* g : {&teeth_upper_, &teeth_lower_})
       d.push_back({g->vertices.handle(), g->indices.handle(), g->count, {0.95f, 0.93f, 0.86f, 1}, {0, 0, 0}, 1, false});

@@ -40,9 +40,12 @@ class SceneMeshes : public PickTargets {
   Status preview(const Editor& editor, const std::vector<double>& weights);
   bool previewing() const { return previewing_; }
 
-  // The face, the character around it (`body`: the whole body; otherwise the neck and shoulders
-  // only), the bones, and the region of influence around `focus` (a face vertex, or -1).
-  std::vector<MeshDraw> draws(int focus, const DragTool& tool, bool body = true) const;
+  // How much of the character's body is drawn around the face (its eyes, teeth and tongue are
+  // drawn whatever it is).
+  enum class Body { kHidden, kNeck, kWhole };
+  // The face, the character around it, the bones, and the region of influence around `focus`
+  // (a face vertex, or -1).
+  std::vector<MeshDraw> draws(int focus, const DragTool& tool, Body body = Body::kWhole) const;
   // The skull and jaw inside a see-through skin (true) or beside the face, where the jaw can be
   // dragged (false; jaw_bvh() is null while they are on the face).
   void set_bones_on_face(bool on) { bones_on_face_ = on; }

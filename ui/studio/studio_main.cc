@@ -41,7 +41,8 @@ const Command kStudio = {
      {"backend", "B", "vulkan (falls back to cpu) or cpu", "vulkan"},
      {"validation", "", "enable the Khronos validation layer; any message fails the run", ""},
      {"headless", "", "render offscreen even when a display is present", ""},
-     {"body", "", "start with the character's whole body shown (the panel's 'whole body'; off: the neck and shoulders)", ""},
+     {"body", "", "start with the character's whole body shown (the panel's body: whole; by default: neck, the neck and shoulders)", ""},
+     {"no-body", "", "start with the character's body hidden (the panel's body: hidden; the eyes, teeth and tongue stay)", ""},
      {"bones-on-face", "", "start with the skull and jaw see-through on the face (the panel's 'bones on the face')", ""},
      {"exercise-window", "", "resize, minimize and restore the window during the frames (for tests)", ""}}};
 
@@ -52,7 +53,7 @@ struct Options {
   std::optional<long> project;
   AppOptions app;
   bool exercise = false;
-  bool body = false, bones_on_face = false;
+  bool body = false, no_body = false, bones_on_face = false;
 };
 
 Result<Options> parse_options(const Args& args) {
@@ -79,6 +80,8 @@ Result<Options> parse_options(const Args& args) {
   o.app = {int(*width), int(*height), args.flag("headless"), args.flag("validation")};
   o.exercise = args.flag("exercise-window");
   o.body = args.flag("body");
+  o.no_body = args.flag("no-body");
+  if (o.body && o.no_body) return fail("--body and --no-body: one of them");
   o.bones_on_face = args.flag("bones-on-face");
   return o;
 }
@@ -154,7 +157,7 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
   Frames frames;
   Viewport viewport;
   PanelState panel;
-  panel.show_body = o.body;
+  panel.body = o.body ? 2 : o.no_body ? 0 : 1;
   panel.bones_on_face = o.bones_on_face;
   auto weights = expression_weights(o.expression, ws.editor().model());
   if (!weights) return weights;
@@ -183,7 +186,7 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
     const Scene now = scene();
     // The region of influence is shown where a drag would use it: in the direct mode.
     const int focus = ws.editor().mode() == EditMode::kDirect ? viewport.focus(now) : -1;
-    if (auto st = app.end_frame(ws.meshes().draws(focus, tool, panel.show_body), now.view); !st) return st;
+    if (auto st = app.end_frame(ws.meshes().draws(focus, tool, SceneMeshes::Body(panel.body)), now.view); !st) return st;
     frames.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     const HostTraffic bytes1 = app.context()->host_traffic();
     frames.h2d.push_back(bytes1.h2d_bytes - bytes0.h2d_bytes);
