@@ -552,11 +552,15 @@ PYBIND11_MODULE(facesculpt, m) {
       .def(py::init<const PyModel&, uint64_t, const std::string&, const std::string&, bool, bool>(), py::arg("model"),
            py::arg("seed") = 1, py::arg("backend") = "cpu", py::arg("device") = "", py::arg("validation") = false,
            py::arg("fallback") = true)
-      .def_property_readonly("backend", [](const PyEditor& e) { return e.backend().name; }, "'cpu' or 'vulkan'")
+      .def_property_readonly("backend", [](const PyEditor& e) { return std::string(e.editor().solver()->name()); },
+                             "'cpu' or 'vulkan': where the next op solves ('cpu' once a lost device sent the editor there)")
       .def_property_readonly("backend_description", [](const PyEditor& e) { return e.backend().description; },
                              "'cpu', or 'vulkan (DEVICE NAME)'")
-      .def_property_readonly("fallback_note", [](const PyEditor& e) { return e.backend().fallback_note; },
-                             "why vulkan was asked for and not used; empty otherwise")
+      .def_property_readonly("fallback_note",
+                             [](const PyEditor& e) {
+                               return e.backend().fallback_note.empty() ? e.editor().backend_note() : e.backend().fallback_note;
+                             },
+                             "why vulkan was asked for and not used, or why the editor left its device; empty otherwise")
       .def_property_readonly("validation_messages", &PyEditor::validation_messages,
                              "messages of the Vulkan validation layer so far (0 without it)")
       .def_property_readonly("last_validation_message", &PyEditor::last_validation_message)
