@@ -8,7 +8,8 @@
 // vertex(trial), accept; with the bones as unknowns bone_rows and assemble_bones after the
 // assembly, bone_schur and bone_corner after precondition, and pcg_bones for pcg. A PCG call of
 // more iterations than one dispatch may run (SolverKernels::pcg_slice) is its first dispatch
-// and as many resuming ones as it needs, each returning at once once the call has ended. The two kinds
+// and as many resuming ones as it needs, indirect, dispatching no workgroup once the call has
+// ended (the stages' resuming ones return at once instead). The two kinds
 // of solve have their own chunks, each recorded when a solve first needs it, so that a solve
 // without bone unknowns neither waits on the bones' empty dispatches (about 50 us each on
 // lavapipe) nor compiles their pipelines (llvmpipe compiles at a pipeline's first dispatch).

@@ -52,8 +52,8 @@ const uint NBP = (NB + 3u) / 4u * 4u;
 const uint BW_BORDER = 4u * (BI_JAC4 + 2u * S * NB), BW_W = BW_BORDER + KN * NBP, BW_HC = BW_W + KN * NBP;
 const uint BW_SCHUR = BW_HC + NB * NB, BW_GC = BW_SCHUR + NB * NB;
 const uint BW_ROWS4 = (BW_GC + NB + 3u) / 4u, ROW4 = N + NB + 1u;
-// The PCG's step in the bones (NB floats) after its six vectors in Cg, then the bones' rows of
-// x, r and p while a call is open between dispatches (pcg.comp).
+// The PCG's step in the bones (NB floats: their rows of x) after its six vectors in Cg, then
+// their rows of r and p while a call is open between dispatches (pcg.comp).
 const uint CG_BONES = 6u * KNP;
 const uint CG_BONES_OPEN = CG_BONES + NB;
 

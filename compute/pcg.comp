@@ -247,7 +247,8 @@ void precondition_patch(uint k, bool first, inout float rz_part, inout float rr_
 }
 
 // The bones' rows of x, r and p: x_c = 0, r_c = -g_c at a call's start, else where the last
-// dispatch left them (`load`), or stored for the next (`!load`).
+// dispatch left them (`load`: x_c is the step it wrote at CG_BONES), or r_c and p_c stored for
+// the next (`!load`).
 void bone_vectors(bool start, bool load) {
   const uint lid = gl_LocalInvocationIndex;
   for (uint i = lid; i < NB; i += LANES) {
@@ -255,13 +256,12 @@ void bone_vectors(bool start, bool load) {
       bv[BX][i] = 0.0;
       bv[BR][i] = -bone_float(BW_GC + i);
     } else if (load) {
-      bv[BX][i] = cg_load(CG_BONES_OPEN + i);
-      bv[BR][i] = cg_load(CG_BONES_OPEN + NB + i);
-      bv[BP][i] = cg_load(CG_BONES_OPEN + 2u * NB + i);
+      bv[BX][i] = cg_load(CG_BONES + i);
+      bv[BR][i] = cg_load(CG_BONES_OPEN + i);
+      bv[BP][i] = cg_load(CG_BONES_OPEN + NB + i);
     } else {
-      cg_store(CG_BONES_OPEN + i, bv[BX][i]);
-      cg_store(CG_BONES_OPEN + NB + i, bv[BR][i]);
-      cg_store(CG_BONES_OPEN + 2u * NB + i, bv[BP][i]);
+      cg_store(CG_BONES_OPEN + i, bv[BR][i]);
+      cg_store(CG_BONES_OPEN + NB + i, bv[BP][i]);
     }
   }
   memoryBarrierShared();
@@ -318,7 +318,7 @@ void main() {
     rz = st.pcg_rz;
     rr = st.pcg_rr;
     rr0 = st.pcg_rr0;
-    bx = st.pcg_bx;
+    bx = st.model_decrease;
     it = st.pcg_call_iterations;
   }
   const float stop = sp.pcg_tol * sp.pcg_tol * rr0;
@@ -429,7 +429,6 @@ void main() {
     st.pcg_rz = rz;
     st.pcg_rr = rr;
     st.pcg_rr0 = rr0;
-    st.pcg_bx = bx;
     st.model_decrease = bx;
     st.pcg_residual = rr0 > 0.0 ? sqrt(rr / rr0) : 0.0;
     const bool ended_well = open || converged || it >= sp.max_pcg;

@@ -205,10 +205,11 @@ layout(std430, binding = kBindingState) coherent buffer State {
   // The bones' kernels, 0 unless the bones are unknowns: per sample, per patch (assembly),
   // per patch (every step), per bone coefficient (every step).
   uint dispatch_bone_rows[4], dispatch_bone_border[4], dispatch_bone_schur[4], dispatch_bone_corner[4];
-  // A PCG call that runs over more than one dispatch (kSpecPcgSlice iterations each): open
-  // between them, with its scalars; pcg_resumes counts the dispatches that resumed one.
+  // A PCG call that runs over more than one dispatch (a slice of iterations each, pcg's push
+  // value): open between them, with its scalars (its b.x is model_decrease); pcg_resumes counts
+  // the dispatches that resumed one.
   uint pcg_open, pcg_call_iterations, pcg_resumes;
-  float pcg_rz, pcg_rr, pcg_rr0, pcg_bx, pcg_pad;
+  float pcg_rz, pcg_rr, pcg_rr0, pcg_pad0, pcg_pad1;
   uint dispatch_pcg_resume[4];  // the resuming pcg dispatch: one workgroup while a call is open, else none
 #ifdef __cplusplus
 };

@@ -4,7 +4,6 @@
 // gpu::kImage*) and a 4-byte push constant.
 #pragma once
 
-#include <algorithm>
 #include <array>
 #include <memory>
 #include <vector>

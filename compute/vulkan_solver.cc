@@ -16,7 +16,8 @@
 namespace facesculpt {
 namespace {
 
-// What a solve reads back at its end: the State's first 8 words (energies, counts, done, slot).
+// What a solve reads back at its end: the State's first 8 words (energies, counts, the last
+// PCG's residual, steps, how the PCG calls ended, the slot).
 constexpr VkDeviceSize kReportBytes = offsetof(gpu::State, done);
 static_assert(kReportBytes == 32);
 // Room for this many constraints (and twice as many terms) before the buffers first grow.
@@ -160,7 +161,7 @@ Status VulkanSolver::create_buffers() {
       // H's K + 2P blocks, then K spare ones: the diagonal overlap parts (assemble_pairs.comp)
       {kBindingBlocks, (2 * K + 2 * VkDeviceSize(L.P)) * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingGradient, K * N * f, MemoryUse::kDevice, 0},
-      {kBindingCg, (6 * K * L.NP + 4 * VkDeviceSize(L.NB)) * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping; the bones' step, x, r, p
+      {kBindingCg, (6 * K * L.NP + 3 * VkDeviceSize(L.NB)) * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping; the bones' step (x), r, p
       {kBindingMinv, K * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingPartials, VkDeviceSize(L.partial_count()) * f, MemoryUse::kDevice, 0},
       {kBindingConstraints, VkDeviceSize(kInitialConstraints) * sizeof(Constraint), MemoryUse::kUpload, 0},

@@ -23,7 +23,6 @@ struct InterposerState {
   bool lost = false;    // once lost, every submission, wait and status answers VK_ERROR_DEVICE_LOST
   bool discrete = false;
   int submits = 0, waits = 0, statuses = 0;  // calls seen, whatever they answered
-  int calls = 0;                             // functions the library took from this host
   uint32_t real_types = 1;                   // the driver's memory types
 };
 
@@ -115,7 +114,6 @@ class Interposer {
   static uint32_t real_types() { return state().real_types; }
 
   static PFN_vkVoidFunction wrapped(const char* name) {
-    ++state().calls;
     if (!std::strcmp(name, "vkGetDeviceProcAddr")) return PFN_vkVoidFunction(&get_device_proc_addr);
     if (!std::strcmp(name, "vkQueueSubmit")) return PFN_vkVoidFunction(&queue_submit);
     if (!std::strcmp(name, "vkWaitForFences")) return PFN_vkVoidFunction(&wait_for_fences);

@@ -746,7 +746,7 @@ TEST_P(VulkanSolverTest, TheCrownPartsByTheStoppingRuleNotByTheDevice) {
               "GN iterations %d, %d, %d\n",
               tight_gpu, loose_gpu, tight_loose, e_tight, e_loose, e_gpu, r_tight->gn_iterations, r_loose->gn_iterations,
               r_gpu->gn_iterations);
-  EXPECT_LT(loose_gpu, 0.5 * tight_gpu + 0.05);     // the device lands where the device's rules stop
+  EXPECT_LT(loose_gpu, 0.25 * tight_gpu + 1e-3);  // the device lands where the device's rules stop
   EXPECT_LT(std::abs(e_gpu - e_loose), 1e-4 * e_tight);
   EXPECT_LT(std::abs(e_gpu - e_tight), 1e-4 * e_tight);
 }

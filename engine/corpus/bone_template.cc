@@ -7,6 +7,7 @@
 
 #include "bvh.h"
 #include "corpus/closed_skin.h"
+#include "grid_key.h"
 #include "obj_io.h"
 #include "parallel_for.h"
 
@@ -136,13 +137,7 @@ int push_behind_skin(std::vector<Vec3>* bone, const ClosedSkin& skin, double min
     if (bad.empty()) break;
     // Offenders by grid cell, so each vertex only looks at offenders within reach.
     std::unordered_map<int64_t, std::vector<int>> grid;
-    auto key = [&](const Vec3& p, int dx, int dy, int dz) {
-      int64_t x = static_cast<int64_t>(std::floor(p.x() / kReach)) + dx;
-      int64_t y = static_cast<int64_t>(std::floor(p.y() / kReach)) + dy;
-      int64_t z = static_cast<int64_t>(std::floor(p.z() / kReach)) + dz;
-      return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791);
-    };
-    for (size_t k = 0; k < bad.size(); ++k) grid[key(W[bad[k]], 0, 0, 0)].push_back(static_cast<int>(k));
+    for (size_t k = 0; k < bad.size(); ++k) grid[grid_key(W[bad[k]], kReach)].push_back(static_cast<int>(k));
     const double inv2s2 = 1.0 / (2 * kSigma * kSigma);
     std::vector<Vec3> moved = W;
     for (size_t v = 0; v < W.size(); ++v) {
@@ -151,7 +146,7 @@ int push_behind_skin(std::vector<Vec3>* bone, const ClosedSkin& skin, double min
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy)
           for (int dz = -1; dz <= 1; ++dz) {
-            auto it = grid.find(key(W[v], dx, dy, dz));
+            auto it = grid.find(grid_key(W[v], kReach, dx, dy, dz));
             if (it == grid.end()) continue;
             for (int k : it->second) {
               double d2 = (W[v] - W[bad[k]]).squaredNorm();

@@ -293,16 +293,15 @@ Status Editor::check_continues(const EditOp& op, int vertex) const {
 Status Editor::set_move(const EditOp& op, int vertex) {
   if (auto* o = std::get_if<ops::Drag>(&op)) {
     const Vec3 target = o->to ? *o->to : gesture_origin_ + *o->by;
-    const int v = vertex, m = model_.mirror.empty() ? v : model_.mirror[v];
+    const int m = drag_partner(vertex);
     for (PositionTarget& t : state_.drags) {
-      if (t.vertex == v) t.target = target;
-      if (state_.symmetry && m != v && t.vertex == m) t.target = mirrored(target);
+      if (t.vertex == vertex) t.target = target;
+      if (m != vertex && t.vertex == m) t.target = mirrored(target);
     }
   } else if (auto* o = std::get_if<ops::Drag2d>(&op)) {
-    const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
+    const int m = drag_partner(vertex);
     for (ProjectionTarget& t : state_.projections)
-      if (t.vertex == vertex || (state_.symmetry && m != vertex && t.vertex == m && t.mirrored))
-        t.target = pixels_to_ndc(o->view, o->to_px);
+      if (t.vertex == vertex || (t.vertex == m && t.mirrored)) t.target = pixels_to_ndc(o->view, o->to_px);
   } else if (auto* o = std::get_if<ops::Semantic>(&op)) {
     state_.sliders[o->feature].first = o->value;
     auto m = state_.sliders.find(o->feature + kMirrorSuffix);
@@ -555,15 +554,19 @@ void Editor::add_drag_region(int vertex, int mirror, double inner, double outer,
   state_.holds.insert(state_.holds.end(), holds.begin(), holds.end());
 }
 
+int Editor::drag_partner(int vertex) const {
+  if (!state_.symmetry || model_.mirror.empty()) return vertex;
+  return model_.mirror[vertex];  // a midplane vertex is its own: dragged once
+}
+
 Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, double outer) {
   if (!target.allFinite()) return fail("drag: the target must be finite");
   if (auto st = ensure_mode(EditMode::kDirect); !st) return st;
   const auto X = face();
   std::vector<std::pair<int, Vec3>> edits = {{vertex, target}};
-  const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
-  const bool pair = state_.symmetry && m != vertex;  // a midplane vertex is dragged once
-  if (pair) edits.push_back({m, mirrored(target)});
-  add_drag_region(vertex, pair ? m : vertex, inner, outer, X);
+  const int m = drag_partner(vertex);
+  if (m != vertex) edits.push_back({m, mirrored(target)});
+  add_drag_region(vertex, m, inner, outer, X);
   for (const auto& [v, p] : edits) {
     const int u = v;  // clang 14 cannot capture a structured binding
     std::erase_if(state_.drags, [u](const PositionTarget& t) { return t.vertex == u; });
@@ -585,14 +588,13 @@ Result<OpReport> Editor::drag2d(int vertex, const View& view, const Eigen::Vecto
     state_.projections.clear();
   }
   state_.view_projection = vp;
-  const int m = model_.mirror.empty() ? vertex : model_.mirror[vertex];
-  const bool pair = state_.symmetry && m != vertex;  // a midplane vertex is dragged once
-  add_drag_region(vertex, pair ? m : vertex, inner, outer, X);
+  const int m = drag_partner(vertex);
+  add_drag_region(vertex, m, inner, outer, X);
   // The residual in NDC is 2 / width of a pixel: weigh it in pixels (about a millimetre at
   // arm's length), as a handle.
   const double half = 0.5 * std::max(view.width, view.height);
   const Eigen::Vector2d q = pixels_to_ndc(view, px);
-  for (int v : pair ? std::vector<int>{vertex, m} : std::vector<int>{vertex}) {
+  for (int v : m != vertex ? std::vector<int>{vertex, m} : std::vector<int>{vertex}) {
     std::erase_if(state_.projections, [&](const ProjectionTarget& t) { return t.vertex == v; });
     std::erase_if(state_.drags, [&](const PositionTarget& t) { return t.vertex == v; });
     state_.projections.push_back({v, q, options_.handle_weight * half * half, v != vertex});

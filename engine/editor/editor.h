@@ -197,6 +197,9 @@ class Editor {
   // A drag's region about `vertex`; with `mirror` != vertex the region pair of a symmetric drag
   // (docs/design.md#symmetry), built together.
   void add_drag_region(int vertex, int mirror, double inner, double outer, const std::vector<Vec3>& X);
+  // The vertex a drag of `vertex` also drags: its mirror with symmetry on, unless it is its own
+  // (the midplane); else `vertex` itself.
+  int drag_partner(int vertex) const;
   Result<OpReport> solve(const std::string& op, int max_iterations);
   Status bake_now();
 

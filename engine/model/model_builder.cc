@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "bvh.h"
+#include "grid_key.h"
 #include "parallel_for.h"
 #include "corpus/bone_template.h"
 #include "model/deformation_transfer.h"
@@ -34,13 +35,8 @@ Eigen::VectorXd flatten(const std::vector<Vec3>& P) {
 // alone did, where a face's asymmetry is as large as its vertex spacing: lids and lips).
 std::vector<int> mirror_map(const std::vector<Vec3>& V) {
   const double cell = 4.0;
-  auto key = [&](const Vec3& p, int dx, int dy, int dz) {
-    int64_t x = static_cast<int64_t>(std::floor(p.x() / cell)) + dx, y = static_cast<int64_t>(std::floor(p.y() / cell)) + dy,
-            z = static_cast<int64_t>(std::floor(p.z() / cell)) + dz;
-    return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791);
-  };
   std::unordered_map<int64_t, std::vector<int>> grid;
-  for (size_t v = 0; v < V.size(); ++v) grid[key(V[v], 0, 0, 0)].push_back(static_cast<int>(v));
+  for (size_t v = 0; v < V.size(); ++v) grid[grid_key(V[v], cell)].push_back(static_cast<int>(v));
   const int n = static_cast<int>(V.size());
   std::vector<int> nearest(n, -1);
   std::vector<std::tuple<double, int, int>> pairs;  // distance^2, v, u
@@ -53,7 +49,7 @@ std::vector<int> mirror_map(const std::vector<Vec3>& V) {
       for (int dx = -r; dx <= r; ++dx)
         for (int dy = -r; dy <= r; ++dy)
           for (int dz = -r; dz <= r; ++dz) {
-            auto it = grid.find(key(q, dx, dy, dz));
+            auto it = grid.find(grid_key(q, cell, dx, dy, dz));
             if (it == grid.end()) continue;
             for (int u : it->second) near.emplace_back((V[u] - q).squaredNorm(), u);
           }
@@ -90,20 +86,15 @@ std::vector<int> exact_mirror_map(const CharacterRig& rig, const Subdivision& su
   }
   const std::vector<Vec3> X = subdivide_positions(sub, base);
   const double cell = 0.5, tolerance = 0.01;
-  auto key = [&](const Vec3& p, int dx, int dy, int dz) {
-    const int64_t x = int64_t(std::floor(p.x() / cell)) + dx, y = int64_t(std::floor(p.y() / cell)) + dy,
-                  z = int64_t(std::floor(p.z() / cell)) + dz;
-    return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791);
-  };
   std::unordered_map<int64_t, std::vector<int>> grid;
-  for (size_t v = 0; v < X.size(); ++v) grid[key(X[v], 0, 0, 0)].push_back(int(v));
+  for (size_t v = 0; v < X.size(); ++v) grid[grid_key(X[v], cell)].push_back(int(v));
   std::vector<int> m(X.size(), -1);
   for (size_t v = 0; v < X.size(); ++v) {
     const Vec3 q(-X[v].x(), X[v].y(), X[v].z());
     for (int dx = -1; dx <= 1 && m[v] < 0; ++dx)
       for (int dy = -1; dy <= 1 && m[v] < 0; ++dy)
         for (int dz = -1; dz <= 1 && m[v] < 0; ++dz) {
-          auto it = grid.find(key(q, dx, dy, dz));
+          auto it = grid.find(grid_key(q, cell, dx, dy, dz));
           if (it == grid.end()) continue;
           for (int u : it->second)
             if ((X[u] - q).norm() < tolerance) m[v] = u;

@@ -57,23 +57,18 @@ Result<bool> CommandPool::poll() {
   if (!pending_) return true;
   const VkResult r = context_->vk().GetFenceStatus(context_->device(), fence_);
   if (r == VK_NOT_READY) return false;
-  // A failed status or wait is a lost device (the only error either returns besides memory):
-  // the submission will never finish, so none is pending and the next one may go.
-  if (r != VK_SUCCESS) {
-    pending_ = false;
-    return vk_fail("vulkan: vkGetFenceStatus", r);
-  }
+  // Done, or failed: a failed status or wait is a lost device (the only error either returns
+  // besides memory), whose submission will never finish, so none is pending and the next may go.
   pending_ = false;
+  if (r != VK_SUCCESS) return vk_fail("vulkan: vkGetFenceStatus", r);
   return true;
 }
 
 Status CommandPool::wait() {
   if (!pending_) return Ok{};
-  if (VkResult r = context_->vk().WaitForFences(context_->device(), 1, &fence_, VK_TRUE, UINT64_MAX); r != VK_SUCCESS) {
-    pending_ = false;
-    return vk_fail("vulkan: vkWaitForFences", r);
-  }
-  pending_ = false;
+  const VkResult r = context_->vk().WaitForFences(context_->device(), 1, &fence_, VK_TRUE, UINT64_MAX);
+  pending_ = false;  // as in poll()
+  if (r != VK_SUCCESS) return vk_fail("vulkan: vkWaitForFences", r);
   return Ok{};
 }
 

@@ -66,7 +66,7 @@ Result<int> KernelSet::add(const std::string& name, const std::vector<uint32_t>&
   smi.pCode = words.data();
   VkShaderModule module;
   if (VkResult r = vk_->CreateShaderModule(device_, &smi, nullptr, &module); r != VK_SUCCESS)
-    return vk_fail("vulkan: vk_->CreateShaderModule(" + name + ")", r);
+    return vk_fail("vulkan: vkCreateShaderModule(" + name + ")", r);
   std::vector<VkSpecializationMapEntry> entries(spec.size());
   for (uint32_t i = 0; i < spec.size(); ++i) entries[i] = {i, i * 4, 4};
   VkSpecializationInfo si{static_cast<uint32_t>(entries.size()), entries.data(), spec.size() * 4, spec.data()};
@@ -80,7 +80,7 @@ Result<int> KernelSet::add(const std::string& name, const std::vector<uint32_t>&
   VkPipeline pipeline;
   VkResult r = vk_->CreateComputePipelines(device_, VK_NULL_HANDLE, 1, &ci, nullptr, &pipeline);
   vk_->DestroyShaderModule(device_, module, nullptr);
-  if (r != VK_SUCCESS) return vk_fail("vulkan: vk_->CreateComputePipelines(" + name + ")", r);
+  if (r != VK_SUCCESS) return vk_fail("vulkan: vkCreateComputePipelines(" + name + ")", r);
   pipelines_.push_back(pipeline);
   names_.push_back(name);
   return static_cast<int>(pipelines_.size()) - 1;

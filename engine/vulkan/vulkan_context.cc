@@ -182,10 +182,7 @@ Status VulkanContext::init_device_properties() {
 }
 
 Status VulkanContext::create_instance(const ContextOptions& options) {
-  auto gipa = options.get_instance_proc_addr ? Result<PFN_vkGetInstanceProcAddr>(options.get_instance_proc_addr)
-                                             : loader_proc_addr();
-  if (!gipa) return gipa;
-  if (auto st = vk_.load_global(*gipa); !st) return st;
+  if (auto st = vk_.load_global(options.get_instance_proc_addr); !st) return st;
   const char* kValidation = "VK_LAYER_KHRONOS_validation";
   if (options.validation && !has_layer(vk_, kValidation))
     return fail("vulkan: validation requested but VK_LAYER_KHRONOS_validation is not installed (vulkan-validationlayers)");
@@ -298,10 +295,8 @@ Result<std::unique_ptr<VulkanContext>> VulkanContext::adopt(const External& e) {
   if (!e.get_instance_proc_addr) return fail("vulkan: adopt needs the host's vkGetInstanceProcAddr");
 #endif
   std::unique_ptr<VulkanContext> c(new VulkanContext());
-  auto gipa = e.get_instance_proc_addr ? Result<PFN_vkGetInstanceProcAddr>(e.get_instance_proc_addr) : loader_proc_addr();
-  if (!gipa) return gipa;
   VulkanDispatch& vk = c->vk_;
-  if (auto st = vk.load_global(*gipa); !st) return st;
+  if (auto st = vk.load_global(e.get_instance_proc_addr); !st) return st;
   if (auto st = vk.load_instance(e.instance, false); !st) return st;
   if (auto st = vk.load_device(e.device); !st) return st;
   c->owns_ = false;

@@ -14,11 +14,12 @@ Status load(F* slot, PFN_vkVoidFunction f, const char* name) {
 
 }  // namespace
 
-Status VulkanDispatch::load_global(PFN_vkGetInstanceProcAddr gipa) {
-  if (!gipa) return fail("vulkan: no vkGetInstanceProcAddr");
-  GetInstanceProcAddr = gipa;
+Status VulkanDispatch::load_global(PFN_vkGetInstanceProcAddr given) {
+  auto gipa = given ? Result<PFN_vkGetInstanceProcAddr>(given) : loader_proc_addr();
+  if (!gipa) return gipa;
+  GetInstanceProcAddr = *gipa;
 #define FACESCULPT_VK_LOAD(name) \
-  if (auto st = load(&name, gipa(VK_NULL_HANDLE, "vk" #name), "vk" #name); !st) return st;
+  if (auto st = load(&name, GetInstanceProcAddr(VK_NULL_HANDLE, "vk" #name), "vk" #name); !st) return st;
   FACESCULPT_VK_GLOBAL_FUNCTIONS(FACESCULPT_VK_LOAD)
 #undef FACESCULPT_VK_LOAD
   return Ok{};

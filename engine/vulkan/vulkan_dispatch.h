@@ -45,7 +45,8 @@ struct VulkanDispatch {
   FACESCULPT_VK_DEVICE_FUNCTIONS(FACESCULPT_VK_MEMBER)
 #undef FACESCULPT_VK_MEMBER
 
-  // Each fails naming the first function the proc-addr does not give.
+  // Each fails naming the first function the proc-addr does not give. load_global's null:
+  // the loader's (loader_proc_addr).
   Status load_global(PFN_vkGetInstanceProcAddr get_instance_proc_addr);
   Status load_instance(VkInstance instance, bool debug_utils);
   Status load_device(VkDevice device);

@@ -339,7 +339,7 @@ class PyEditor {
   py::dict constraints() const {
     const ConstraintSet c = editor_->constraints();
     py::dict pos, proj, w, d;
-    std::vector<int> pv, qv;
+    std::vector<int> pv, qv, qm;
     std::vector<double> pw, qw;
     std::vector<Vec3> pt;
     Eigen::MatrixXd qt(c.projections.size(), 2);
@@ -347,6 +347,7 @@ class PyEditor {
     for (size_t i = 0; i < c.projections.size(); ++i) {
       qv.push_back(c.projections[i].vertex);
       qw.push_back(c.projections[i].weight);
+      qm.push_back(c.projections[i].mirrored ? 1 : 0);
       qt.row(i) = c.projections[i].target.transpose();
     }
     pos["vertex"] = vector_array(pv);
@@ -355,6 +356,7 @@ class PyEditor {
     proj["vertex"] = vector_array(qv);
     proj["target"] = matrix(qt);
     proj["weight"] = vector_array(qw);
+    proj["mirrored"] = vector_array(qm);
     w["E_P"] = c.weights.position;
     w["E_M"] = c.weights.projection;
     w["E_O"] = c.weights.overlap;
@@ -636,7 +638,7 @@ PYBIND11_MODULE(facesculpt, m) {
            "{'skull': (S, 3), 'jaw': (J, 3)}: the current bones")
       .def("constraints", &PyEditor::constraints,
            "The current mode's constraints: positions {vertex, target (P, 3), weight}, projections {vertex,\n"
-           "target (Q, 2), weight}, view_projection (4, 4), weights {E_P, E_M, E_O, E_A, E_T}, anatomy_scale.")
+           "target (Q, 2), weight, mirrored (1: the vertex's mirror image is projected)}, view_projection (4, 4), weights {E_P, E_M, E_O, E_A, E_T}, anatomy_scale.")
       .def("log", &PyEditor::log, "Every op applied so far (undo and redo included), as JSON dicts.")
       .def("save_session", &PyEditor::save_session, py::arg("path"))
       .def("open_session", &PyEditor::open_session, py::arg("path"),
