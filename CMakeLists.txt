@@ -64,6 +64,7 @@ add_library(facesculpt_core
   engine/model/pca.cc
   engine/model/deformation_transfer.cc
   engine/model/expression.cc
+  engine/model/mirror.cc
   engine/model/anatomy_sites.cc
   engine/model/model_builder.cc
   engine/model/model_io.cc
@@ -78,6 +79,8 @@ add_library(facesculpt_core
   engine/bench/scenarios.cc
   engine/bench/gesture.cc
   engine/eval/evaluation.cc
+  engine/eval/winding_number.cc
+  engine/eval/edit_sequences.cc
   engine/editor/edit_mode.cc
   engine/editor/view.cc
   engine/editor/region.cc

@@ -44,7 +44,7 @@ add_test(NAME make_test_corpus
   COMMAND facesculpt corpus --subjects 24 --seed 3 --quiet --force --out ${TEST_CORPUS})
 set_tests_properties(make_test_corpus PROPERTIES FIXTURES_SETUP test_corpus TIMEOUT 600)
 add_executable(model_tests model_test.cc subdivision_test.cc solver_test.cc alm_assembly_test.cc bone_fit_test.cc editor_test.cc
-  expression_test.cc
+  expression_test.cc edit_sequences_test.cc
   sculpt_cli_test.cc character_test.cc)
 target_link_libraries(model_tests PRIVATE facesculpt_core facesculpt_features GTest::gtest_main)
 if(FACESCULPT_HAVE_CERES)  # the agreement tests with Ceres are compiled in only then

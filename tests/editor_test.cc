@@ -28,7 +28,24 @@ class EditorTest : public ::testing::Test {
     ASSERT_TRUE(m.ok()) << m.error();
     model_ = new Model(std::move(*m));
   }
-  static void TearDownTestSuite() { delete model_; }
+  static void TearDownTestSuite() {
+    delete model_;
+    delete asymmetric_;
+    asymmetric_ = nullptr;
+  }
+  // The fixture corpus' model built with --asymmetric, made on first use.
+  static const Model& asymmetric() {
+    if (!asymmetric_) {
+      auto c = read_corpus(TEST_CORPUS_DIR);
+      EXPECT_TRUE(c.ok()) << c.error();
+      BuildOptions o;
+      o.symmetric = false;
+      auto m = build_model(*c, o);
+      EXPECT_TRUE(m.ok()) << m.error();
+      asymmetric_ = new Model(std::move(*m));
+    }
+    return *asymmetric_;
+  }
   void SetUp() override {
     editor_ = std::make_unique<Editor>(*model_, 7);
     editor_->set_solver(&solver_);
@@ -63,6 +80,7 @@ class EditorTest : public ::testing::Test {
   }
 
   static Model* model_;
+  static inline Model* asymmetric_ = nullptr;
   GaussNewtonSolver solver_;
   std::unique_ptr<Editor> editor_;
 };
@@ -386,10 +404,10 @@ TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
     // - left click against right click, vertex by vertex: the same edit (they differ only by the
     //   mirror map's error, |X_b - mirrored(X_a)|, in the handles' targets);
     // - each side against a one-sided drag of that side: nothing holds it back;
-    // - left click against right click mirrored (x -> -x, v -> mirror[v]): not bounded, only
-    //   reported. The patch layout is not symmetric (no patch is the mirror of another), so the
-    //   model answers a drag of a and one of b differently: one-sided drags of a and b, mirrored,
-    //   are up to 3.2 mm apart at the inner corners and 1.7 mm at the outer, and so is the pair.
+    // - left click against right click mirrored (x -> -x, v -> mirror[v]): the model's own
+    //   symmetry, which ASymmetricDragOnASymmetricModelIsItsOwnMirrorImage bounds; here the pair
+    //   adds none of its own. (On an asymmetric build one-sided drags of a and b, mirrored, were
+    //   up to 3.2 mm apart at the inner corners and 1.7 mm at the outer, and so was the pair.)
     struct Stat {
       double sum = 0, max = 0;
       int n = 0;
@@ -410,6 +428,7 @@ TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
     const std::string numbers = "over " + std::to_string(clicks.n) + " vertices: clicks " + mm(clicks) +
                                 "; sides against one-sided drags " + mm(sides) + "; mirrored: the pair " +
                                 mm(mirrored_pair) + ", one-sided drags " + mm(mirrored_single);
+    std::printf("%s %s\n", corner, numbers.c_str());
     EXPECT_LE(clicks.mean(), 0.1) << numbers;
     EXPECT_LE(clicks.max, 0.5) << numbers;
     EXPECT_LE(sides.mean(), 0.1) << numbers;
@@ -444,6 +463,55 @@ TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
       ASSERT_TRUE(gesture.apply(drag_op(a, X[a] + f * by, inner, outer), g).ok());
     EXPECT_EQ(gesture.face(), L);
   }
+}
+
+// docs/design.md#symmetry: on a symmetric model (the default build) a symmetric drag gives the
+// mirror image of itself, and clicking either side gives the same face mirrored: the left mouth
+// corner dragged 4 mm outward, its skin within 25 mm of either corner against its mirror image,
+// the aims being 0.05 mm mean and 0.2 mm at worst, and the two clicks within 0.1 mm mirrored.
+// What is left is the bones' template's asymmetry, which the anatomical samples see. An
+// asymmetric build (trained on the subjects alone, its patches laid out without regard to the
+// mirror) gives several times more.
+TEST_F(EditorTest, ASymmetricDragOnASymmetricModelIsItsOwnMirrorImage) {
+  auto M = [](const Vec3& x) { return Vec3(-x.x(), x.y(), x.z()); };
+  struct Figures {
+    double mean = 0, max = 0, clicks = 0;
+  };
+  auto measure = [&](const Model& model) {
+    const std::vector<int>& mirror = model.mirror;
+    const int a = model.landmarks.at("mouth_corner_l"), b = mirror[a];
+    auto sculpt = [&](int v) {
+      Editor e(model, 7);
+      e.set_solver(&solver_);
+      EXPECT_TRUE(e.apply(ops::Symmetry{true}).ok());
+      ops::Drag d = drag_op(v, Vec3::Zero());
+      d.to.reset();
+      d.by = Vec3(model.mean_face[v].x() > 0 ? 4 : -4, 0, 0);  // outward
+      EXPECT_TRUE(e.apply(d).ok());
+      return e.face();
+    };
+    const std::vector<Vec3>& X = model.mean_face;
+    const std::vector<Vec3> L = sculpt(a), R = sculpt(b);
+    Figures f;
+    int n = 0;
+    for (size_t v = 0; v < X.size(); ++v) {
+      f.clicks = std::max(f.clicks, (L[v] - M(R[mirror[v]])).norm());
+      if ((X[v] - X[a]).norm() >= 25 && (X[v] - X[b]).norm() >= 25) continue;
+      const double e = ((L[mirror[v]] - X[mirror[v]]) - M(L[v] - X[v])).norm();
+      f.mean += e, f.max = std::max(f.max, e), ++n;
+    }
+    f.mean /= std::max(n, 1);
+    EXPECT_GT((L[a] - X[a]).norm(), 2.0);
+    return f;
+  };
+  const Figures sym = measure(*model_), asym = measure(asymmetric());
+  std::printf("symmetric drag of the mouth corner, mirrored error within 25 mm: symmetric model mean %.3f max %.3f mm, "
+              "the two clicks %.3f mm apart mirrored; asymmetric build %.3f / %.3f / %.3f mm\n",
+              sym.mean, sym.max, sym.clicks, asym.mean, asym.max, asym.clicks);
+  EXPECT_LE(sym.mean, 0.05);
+  EXPECT_LE(sym.max, 0.2);
+  EXPECT_LE(sym.clicks, 0.1);
+  EXPECT_GT(asym.max, 2 * sym.max);
 }
 
 // A 2D drag with symmetry on drags the mirror vertex too, by the mirror image of the same
@@ -493,51 +561,62 @@ TEST_F(EditorTest, ATwoDDragWithSymmetryOnMovesTheMirrorHandleAsTheMirrorImage) 
 // Bones that follow the skin: with bones_follow on, a chin pulled 6 mm forward brings the jaw
 // forward under it (more than the skull), through the jaw's PCA coefficients; off, as by
 // default, the bones stay. Undo gives the bones back exactly; the log replays to the same face.
+// How far the jaw comes depends on how much of the chin's move the skin's own subspaces take
+// (their anatomical samples' bone points move with them): on this fixture's 24 subjects the
+// symmetric model's jaw front comes 0.11 mm and the asymmetric build's 1.0 mm; on the default
+// corpus (240) 0.48 and 0.61 mm. Checked on both: the mechanism at the asymmetric build's
+// strength, the symmetric model's direction.
 TEST_F(EditorTest, WithBonesFollowingAChinPulledForwardMovesTheJaw) {
-  const int chin = landmark("pogonion");
-  const BoneState rest = editor_->bones();
-  const Vec3 to = model_->mean_face[chin] + Vec3(0, 0, 6);
-  ASSERT_TRUE(drag(chin, to).ok());
-  EXPECT_EQ(editor_->bones().jaw, rest.jaw);  // off by default: the paper's behaviour
-  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
+  for (const Model* model : {&asymmetric(), static_cast<const Model*>(model_)}) {
+    const bool symmetric = !model->patch_mirror.empty();
+    SCOPED_TRACE(symmetric ? "symmetric" : "asymmetric");
+    editor_ = std::make_unique<Editor>(*model, 7);
+    editor_->set_solver(&solver_);
+    const int chin = model->landmarks.at("pogonion");
+    const BoneState rest = editor_->bones();
+    const Vec3 to = model->mean_face[chin] + Vec3(0, 0, 6);
+    ASSERT_TRUE(drag(chin, to).ok());
+    EXPECT_EQ(editor_->bones().jaw, rest.jaw);  // off by default: the paper's behaviour
+    ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
 
-  ASSERT_TRUE(editor_->apply(ops::BonesFollow{true}).ok());
-  EXPECT_TRUE(editor_->bones_follow());
-  auto r = drag(chin, to);
-  ASSERT_TRUE(r.ok()) << r.error();
-  const BoneState& b = editor_->bones();
-  // The jaw's front (its vertices within 15 mm of the chin's nearest jaw vertex) and the skull.
-  auto mean_dz = [](const std::vector<Vec3>& now, const std::vector<Vec3>& was, const std::vector<int>& which) {
-    double dz = 0;
-    for (int i : which) dz += (now[i] - was[i]).z() / which.size();
-    return dz;
-  };
-  int nearest = 0;
-  for (size_t i = 0; i < rest.jaw.size(); ++i)
-    if ((rest.jaw[i] - model_->mean_face[chin]).norm() < (rest.jaw[nearest] - model_->mean_face[chin]).norm()) nearest = int(i);
-  std::vector<int> front, skull(rest.skull.size());
-  for (size_t i = 0; i < rest.jaw.size(); ++i)
-    if ((rest.jaw[i] - rest.jaw[nearest]).norm() < 15) front.push_back(int(i));
-  for (size_t i = 0; i < skull.size(); ++i) skull[i] = int(i);
-  const double jaw_dz = mean_dz(b.jaw, rest.jaw, front), skull_dz = mean_dz(b.skull, rest.skull, skull);
-  double coefficients = 0;
-  for (int k = 0; k < int(model_->jaw.variance.size()); ++k) coefficients += std::abs(editor_->bone_coefficient(1, k));
-  std::printf("chin +6 mm with bones following: the jaw's front %.2f mm forward, the skull %.2f mm; |jaw pc|_1 %.2f; "
-              "%d GN its, %.0f ms\n", jaw_dz, skull_dz, coefficients, r->gn_iterations, r->solve_ms);
-  EXPECT_GT(jaw_dz, 0.5);
-  EXPECT_GT(jaw_dz, 2 * std::abs(skull_dz));
-  EXPECT_GT(editor_->face()[chin].z() - model_->mean_face[chin].z(), 5.0);  // and the chin still lands
+    ASSERT_TRUE(editor_->apply(ops::BonesFollow{true}).ok());
+    EXPECT_TRUE(editor_->bones_follow());
+    auto r = drag(chin, to);
+    ASSERT_TRUE(r.ok()) << r.error();
+    const BoneState& b = editor_->bones();
+    // The jaw's front (its vertices within 15 mm of the chin's nearest jaw vertex) and the skull.
+    auto mean_dz = [](const std::vector<Vec3>& now, const std::vector<Vec3>& was, const std::vector<int>& which) {
+      double dz = 0;
+      for (int i : which) dz += (now[i] - was[i]).z() / which.size();
+      return dz;
+    };
+    int nearest = 0;
+    for (size_t i = 0; i < rest.jaw.size(); ++i)
+      if ((rest.jaw[i] - model->mean_face[chin]).norm() < (rest.jaw[nearest] - model->mean_face[chin]).norm()) nearest = int(i);
+    std::vector<int> front, skull(rest.skull.size());
+    for (size_t i = 0; i < rest.jaw.size(); ++i)
+      if ((rest.jaw[i] - rest.jaw[nearest]).norm() < 15) front.push_back(int(i));
+    for (size_t i = 0; i < skull.size(); ++i) skull[i] = int(i);
+    const double jaw_dz = mean_dz(b.jaw, rest.jaw, front), skull_dz = mean_dz(b.skull, rest.skull, skull);
+    double coefficients = 0;
+    for (int k = 0; k < int(model->jaw.variance.size()); ++k) coefficients += std::abs(editor_->bone_coefficient(1, k));
+    std::printf("chin +6 mm with bones following: the jaw's front %.2f mm forward, the skull %.2f mm; |jaw pc|_1 %.2f; "
+                "%d GN its, %.0f ms\n", jaw_dz, skull_dz, coefficients, r->gn_iterations, r->solve_ms);
+    EXPECT_GT(jaw_dz, symmetric ? 0.05 : 0.5);
+    EXPECT_GT(jaw_dz, 2 * std::abs(skull_dz));
+    EXPECT_GT(editor_->face()[chin].z() - model->mean_face[chin].z(), 5.0);  // and the chin still lands
 
-  const std::vector<Vec3> face = editor_->face();
-  ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
-  EXPECT_EQ(editor_->bones().jaw, rest.jaw);
-  EXPECT_EQ(editor_->bones().skull, rest.skull);
-  Editor replayed(*model_, 7);
-  replayed.set_solver(&solver_);
-  ASSERT_TRUE(editor_->apply(ops::Redo{}).ok());
-  for (const EditOp& op : editor_->log()) ASSERT_TRUE(replayed.apply(op).ok());
-  EXPECT_EQ(replayed.face(), face);
-  EXPECT_EQ(replayed.bones().jaw, editor_->bones().jaw);
+    const std::vector<Vec3> face = editor_->face();
+    ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
+    EXPECT_EQ(editor_->bones().jaw, rest.jaw);
+    EXPECT_EQ(editor_->bones().skull, rest.skull);
+    Editor replayed(*model, 7);
+    replayed.set_solver(&solver_);
+    ASSERT_TRUE(editor_->apply(ops::Redo{}).ok());
+    for (const EditOp& op : editor_->log()) ASSERT_TRUE(replayed.apply(op).ok());
+    EXPECT_EQ(replayed.face(), face);
+    EXPECT_EQ(replayed.bones().jaw, editor_->bones().jaw);
+  }
 }
 
 TEST_F(EditorTest, RandomFacesAreReproducibleAndWithinTheCorpus) {

@@ -6,9 +6,11 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 
 #include <nlohmann/json.hpp>
 
+#include "bvh.h"
 #include "corpus/corpus_builder.h"
 #include "corpus/makehuman_head.h"
 #include "corpus/subject_draw.h"
@@ -101,6 +103,99 @@ TEST_F(ModelTest, TheMirrorMapIsTheBaseMeshsExactSymmetry) {
   EXPECT_GT(fine->mirror.size(), 3 * M.size());
 }
 
+// docs/design.md#symmetry: a symmetric model (the default) is its own mirror image. Trained on
+// each subject and its mirror image, its mean face, its semantic directions' face fields and
+// its expressions are symmetric to rounding; each patch has a partner holding the mirrored
+// vertices with the same weights and the mirrored mean and modes exactly; the anatomical
+// samples come in mirror pairs with the same weights. The bones' template is not symmetric (its
+// triangulation differs side to side), so the bones are symmetric only as surfaces, through the
+// nearest point of the surface to each vertex's mirror image: half as far from their mirror
+// image as an asymmetric build's or less; and a pair's thickness as much as the bone under it.
+TEST_F(ModelTest, ASymmetricModelIsItsOwnMirrorImage) {
+  const Model& m = *model_;
+  const std::vector<int>& mirror = m.mirror;
+  auto M = [](const Vec3& x) { return Vec3(-x.x(), x.y(), x.z()); };
+  auto asymmetry = [&](const std::vector<Vec3>& F) {
+    double most = 0;
+    for (size_t v = 0; v < F.size(); ++v) most = std::max(most, (F[v] - M(F[mirror[v]])).norm());
+    return most;
+  };
+  EXPECT_LT(asymmetry(m.mean_face), 1e-9);
+  for (const SemanticDirection& d : m.semantics) EXPECT_LT(asymmetry(d.face), 1e-9) << d.name;
+  for (const Expression& e : m.expressions)
+    if (mirror_name(e.name).empty()) EXPECT_LT(asymmetry(e.delta), 1e-9) << e.name;
+
+  const int K = int(m.patches.size());
+  ASSERT_EQ(int(m.patch_mirror.size()), K);
+  int pairs = 0, midline = 0;
+  for (int k = 0; k < K; ++k) {
+    const Patch &P = m.patches[k], &Q = m.patches[m.patch_mirror[k]];
+    ASSERT_EQ(m.patch_mirror[m.patch_mirror[k]], k);
+    (m.patch_mirror[k] == k ? midline : pairs) += 1;
+    ASSERT_EQ(P.vertices.size(), Q.vertices.size()) << k;
+    EXPECT_NEAR((Q.centroid - M(P.centroid)).norm(), 0, 1e-9) << k;
+    for (size_t i = 0; i < P.vertices.size(); ++i) {
+      const auto it = std::lower_bound(Q.vertices.begin(), Q.vertices.end(), mirror[P.vertices[i]]);
+      ASSERT_TRUE(it != Q.vertices.end() && *it == mirror[P.vertices[i]]) << "patch " << k << " vertex " << P.vertices[i];
+      const size_t j = it - Q.vertices.begin();
+      EXPECT_NEAR(Q.weight[j], P.weight[i], 1e-12);
+      EXPECT_LT((Vec3(Q.mean.row(j).transpose()) - M(P.mean.row(i).transpose())).norm(), 1e-9);
+      for (int c = 0; c < m.modes; ++c)
+        EXPECT_LT((Vec3(Q.modes.block<3, 1>(3 * j, c)) - M(P.modes.block<3, 1>(3 * i, c))).norm(), 1e-12);
+    }
+  }
+  std::printf("symmetric layout: %d patches in %d mirror pairs and %d on the midline\n", K, pairs / 2, midline);
+  EXPECT_GT(pairs, K / 2);
+  EXPECT_GT(midline, 0);
+
+  // Samples in mirror pairs: (vertex, patch) <-> (mirror vertex, partner patch), with the same
+  // weights; their thickness and bone-to-skin direction as symmetric as the bone under them.
+  std::map<std::pair<int, int>, const AnatomicalSample*> at;
+  for (const AnatomicalSample& a : m.samples) at[{a.vertex, a.patch}] = &a;
+  std::vector<double> thickness;
+  double weight = 0, subspace = 0;
+  for (const AnatomicalSample& a : m.samples) {
+    auto it = at.find({mirror[a.vertex], m.patch_mirror[a.patch]});
+    ASSERT_TRUE(it != at.end()) << "sample at vertex " << a.vertex << " of patch " << a.patch << " has no mirror";
+    const AnatomicalSample& b = *it->second;
+    EXPECT_EQ(a.bone, b.bone);
+    thickness.push_back(std::abs(a.thickness - b.thickness));
+    weight = std::max(weight, std::abs(a.weight - b.weight) / a.weight);
+    subspace = std::max(subspace, (a.d_thickness - b.d_thickness).cwiseAbs().maxCoeff());
+  }
+  std::sort(thickness.begin(), thickness.end());
+  const double median = thickness[thickness.size() / 2], p95 = thickness[thickness.size() * 95 / 100];
+  std::printf("sample pairs: thickness apart by median %.4f, 95th percentile %.4f, at most %.3f mm; weight within %.1e "
+              "(relative); d_thickness within %.4f mm\n", median, p95, thickness.back(), weight, subspace);
+  EXPECT_LT(weight, 1e-12);
+  // The bone under a pair is not: measured median 0.028, 95th percentile 0.45, at most 0.9 mm,
+  // where the mean skull's mirror image is farthest from it (up to 4.8 mm, in its cavities).
+  EXPECT_LT(median, 0.05);
+  EXPECT_LT(p95, 1.0);
+
+  // The bones as surfaces: each mean bone vertex's mirror image against the mean bone.
+  BuildOptions o;
+  o.patches = 40;
+  o.holdout = kHoldout;
+  o.symmetric = false;
+  auto asym = build_model(*corpus_, o);
+  ASSERT_TRUE(asym.ok()) << asym.error();
+  EXPECT_TRUE(asym->patch_mirror.empty());
+  auto bone_asymmetry = [&](const BoneModel& b) {
+    const TriangleBvh bvh(b.mean, b.triangles);
+    double sum = 0;
+    for (const Vec3& v : b.mean) sum += bvh.closest(M(v)).distance;
+    return sum / b.mean.size();
+  };
+  for (auto [sb, ab] : {std::pair{&m.skull, &asym->skull}, std::pair{&m.jaw, &asym->jaw}}) {
+    const double s = bone_asymmetry(*sb), a = bone_asymmetry(*ab);
+    std::printf("%s mean: its mirror image %.4f mm from it on average; asymmetric build %.4f mm\n", sb->name.c_str(), s, a);
+    EXPECT_LT(s, 0.5 * a) << sb->name;
+  }
+  std::printf("asymmetric build: mean face asymmetric by up to %.3f mm\n", asymmetry(asym->mean_face));
+  EXPECT_GT(asymmetry(asym->mean_face), 0.1);
+}
+
 TEST_F(ModelTest, PatchesCoverOverlapAndAreAdjacentBothWays) {
   const Model& m = *model_;
   ASSERT_EQ(m.patches.size(), 40u);
@@ -181,7 +276,7 @@ TEST_F(ModelTest, BonePcaReconstructsHeldOutBonesBetterThanTheMean) {
 }
 
 TEST_F(ModelTest, AnatomicalSamplesLieOverBoneWithPlausibleThickness) {
-  ASSERT_GT(model_->samples.size(), 1000u);
+  ASSERT_GT(model_->samples.size(), 900u);  // 997 (sites on one side, mirrored), 1,0xx before
   // Each sample is the mean face's vertex seen from the mean bone: its point on the bone plus
   // its thickness along its bone-to-skin direction lands on the vertex (the rest face has
   // E_A = 0) along a unit direction. (The builder keeps samples between

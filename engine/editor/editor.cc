@@ -5,11 +5,11 @@
 #include <random>
 
 #include "model/bone_frame.h"
+#include "model/mirror.h"
 
 namespace facesculpt {
 namespace {
 
-Vec3 mirrored(const Vec3& x) { return Vec3(-x.x(), x.y(), x.z()); }  // the head frame's midplane x = 0
 const std::string kMirrorSuffix = "#mirror";  // a slider entry made by symmetry
 
 // The feature a slider entry is for ("age#mirror" -> "age").
@@ -296,7 +296,7 @@ Status Editor::set_move(const EditOp& op, int vertex) {
     const int m = drag_partner(vertex);
     for (PositionTarget& t : state_.drags) {
       if (t.vertex == vertex) t.target = target;
-      if (m != vertex && t.vertex == m) t.target = mirrored(target);
+      if (m != vertex && t.vertex == m) t.target = reflected(target);
     }
   } else if (auto* o = std::get_if<ops::Drag2d>(&op)) {
     const int m = drag_partner(vertex);
@@ -565,7 +565,7 @@ Result<OpReport> Editor::drag(int vertex, const Vec3& target, double inner, doub
   const auto X = face();
   std::vector<std::pair<int, Vec3>> edits = {{vertex, target}};
   const int m = drag_partner(vertex);
-  if (m != vertex) edits.push_back({m, mirrored(target)});
+  if (m != vertex) edits.push_back({m, reflected(target)});
   add_drag_region(vertex, m, inner, outer, X);
   for (const auto& [v, p] : edits) {
     const int u = v;  // clang 14 cannot capture a structured binding
@@ -608,7 +608,7 @@ Result<OpReport> Editor::semantic(const std::string& feature, double value, cons
   state_.sliders.erase(feature + kMirrorSuffix);
   if (state_.symmetry && region && std::abs(region->center.x()) > 1e-6) {
     Region m = *region;  // the mirrored region, as a second entry of the same feature
-    m.center = mirrored(m.center);
+    m.center = reflected(m.center);
     state_.sliders[feature + kMirrorSuffix] = {value, m};
   }
   update_bones();

@@ -254,9 +254,9 @@ Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData
   for (int n : sizes) {
     if (n >= static_cast<int>(model.training_ids.size())) break;
     // The first n training subjects, then the held-out ones: the builder keeps the last H out.
-    // (Every field but the subjects, which are chosen below, and the expressions and the
-    // character, which no measure of it uses, rather than a copy of them all.)
-    CorpusData part{corpus.face_F, corpus.skull_F, corpus.jaw_F, {}, corpus.landmarks, corpus.face_uv, corpus.helpers, {}, {}};
+    // (Every field but the subjects, which are chosen below, and the expressions, which no
+    // measure of it uses, rather than a copy of them all; the character gives the mirror map.)
+    CorpusData part{corpus.face_F, corpus.skull_F, corpus.jaw_F, {}, corpus.landmarks, corpus.face_uv, corpus.helpers, {}, corpus.character};
     std::vector<std::string> ids(model.training_ids.begin(), model.training_ids.begin() + n);
     ids.insert(ids.end(), model.holdout_ids.begin(), model.holdout_ids.end());
     for (const auto& id : ids) {
@@ -269,6 +269,7 @@ Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData
     o.modes = std::min(model.modes, n - 1);
     o.subdivide = model.subdivisions;
     o.seed = model.seed;
+    o.symmetric = !model.patch_mirror.empty();
     o.holdout = static_cast<int>(model.holdout_ids.size());
     if (progress) progress("model from the first " + std::to_string(n) + " training subjects");
     auto m = build_model(part, o);

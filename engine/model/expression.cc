@@ -7,6 +7,8 @@
 #include <set>
 #include <sstream>
 
+#include "model/mirror.h"
+
 namespace facesculpt {
 
 std::string mirror_name(const std::string& n) {
@@ -18,18 +20,25 @@ std::string mirror_name(const std::string& n) {
   return "";
 }
 
-double symmetrize_pairs(std::vector<Expression>* expressions, const std::vector<int>& mirror) {
-  auto reflect = [](const Vec3& d) { return Vec3(-d.x(), d.y(), d.z()); };
+double symmetrize_pairs(std::vector<Expression>* expressions, const std::vector<int>& mirror, bool singles) {
   double most = 0;
   for (Expression& l : *expressions) {
     const std::string other = mirror_name(l.name);
+    if (other.empty() && singles) {
+      const std::vector<Vec3> image = mirrored(l.delta, mirror);
+      for (size_t v = 0; v < l.delta.size(); ++v) {
+        const Vec3 d = 0.5 * (l.delta[v] + image[v]);
+        most = std::max(most, (d - l.delta[v]).norm());
+        l.delta[v] = d;
+      }
+    }
     if (other.empty() || l.name > other) continue;  // each pair once
     for (Expression& r : *expressions) {
       if (r.name != other) continue;
       const size_t nv = l.delta.size();
       std::vector<Vec3> L(nv), R(nv);
-      for (size_t v = 0; v < nv; ++v) L[v] = 0.5 * (l.delta[v] + reflect(r.delta[mirror[v]]));
-      for (size_t v = 0; v < nv; ++v) R[v] = reflect(L[mirror[v]]);
+      for (size_t v = 0; v < nv; ++v) L[v] = 0.5 * (l.delta[v] + reflected(r.delta[mirror[v]]));
+      for (size_t v = 0; v < nv; ++v) R[v] = reflected(L[mirror[v]]);
       for (size_t v = 0; v < nv; ++v) most = std::max({most, (L[v] - l.delta[v]).norm(), (R[v] - r.delta[v]).norm()});
       l.delta = std::move(L);
       r.delta = std::move(R);

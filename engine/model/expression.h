@@ -22,8 +22,10 @@ std::string mirror_name(const std::string& name);
 
 // Makes each mirror pair exact mirror images: L = (L + M R o mirror) / 2, R = M L o mirror, with
 // M the reflection x -> -x and mirror  #V the vertex at each vertex's mirrored position (an
-// involution). Returns the largest change (mm): how far the pair was from mirroring.
-double symmetrize_pairs(std::vector<Expression>* expressions, const std::vector<int>& mirror);
+// involution); with `singles`, also each shape S that is its own mirror image (a symmetric
+// model's): S = (S + M S o mirror) / 2. Returns the largest change (mm): how far the shapes were
+// from mirroring.
+double symmetrize_pairs(std::vector<Expression>* expressions, const std::vector<int>& mirror, bool singles = false);
 
 // The text form (docs/corpus.md#expressions): per expression a line "e NAME", then a line
 // "d VERTEX DX DY DZ" (0-based, mm, 4 decimals) per vertex it moves by 1 um or more along an

@@ -89,6 +89,8 @@ struct Model {
   int subdivisions = 0;
   uint64_t seed = 0;
   std::vector<Patch> patches;               // K
+  std::vector<int> patch_mirror;            // K: the patch that is each one's mirror image (itself
+                                            // on the midline); empty: an asymmetric model
   std::vector<AnatomicalSample> samples;
   BoneModel skull, jaw;
   std::vector<SemanticDirection> semantics;

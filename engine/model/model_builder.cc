@@ -12,6 +12,7 @@
 #include "parallel_for.h"
 #include "corpus/bone_template.h"
 #include "model/deformation_transfer.h"
+#include "model/mirror.h"
 #include "model/patch_layout.h"
 #include "model/pca.h"
 #include "model/anatomy_sites.h"
@@ -27,83 +28,6 @@ Eigen::VectorXd flatten(const std::vector<Vec3>& P) {
   Eigen::VectorXd x(3 * P.size());
   for (size_t i = 0; i < P.size(); ++i) x.segment<3>(3 * i) = P[i];
   return x;
-}
-
-// For each vertex, the vertex at its mirror image (-x, y, z), as an involution
-// (mirror[mirror[v]] == v): candidate pairs within a few cells by a uniform grid, matched
-// greedily from the closest, so that two vertices never claim one partner (nearest-neighbour
-// alone did, where a face's asymmetry is as large as its vertex spacing: lids and lips).
-std::vector<int> mirror_map(const std::vector<Vec3>& V) {
-  const double cell = 4.0;
-  std::unordered_map<int64_t, std::vector<int>> grid;
-  for (size_t v = 0; v < V.size(); ++v) grid[grid_key(V[v], cell)].push_back(static_cast<int>(v));
-  const int n = static_cast<int>(V.size());
-  std::vector<int> nearest(n, -1);
-  std::vector<std::tuple<double, int, int>> pairs;  // distance^2, v, u
-  constexpr size_t kCandidates = 12;  // per vertex, its nearest few
-  std::vector<std::pair<double, int>> near;
-  for (int v = 0; v < n; ++v) {
-    Vec3 q(-V[v].x(), V[v].y(), V[v].z());
-    near.clear();
-    for (int r = 1; near.empty(); ++r)  // widen until something is found
-      for (int dx = -r; dx <= r; ++dx)
-        for (int dy = -r; dy <= r; ++dy)
-          for (int dz = -r; dz <= r; ++dz) {
-            auto it = grid.find(grid_key(q, cell, dx, dy, dz));
-            if (it == grid.end()) continue;
-            for (int u : it->second) near.emplace_back((V[u] - q).squaredNorm(), u);
-          }
-    const size_t k = std::min(kCandidates, near.size());
-    std::partial_sort(near.begin(), near.begin() + k, near.end());
-    nearest[v] = near[0].second;
-    for (size_t i = 0; i < k; ++i) pairs.emplace_back(near[i].first, std::min(v, near[i].second), std::max(v, near[i].second));
-  }
-  // (v, u) and (u, v) measure the same pair: |V_u - M V_v| = |V_v - M V_u|; a pair found from
-  // both ends is listed twice, harmlessly.
-  std::sort(pairs.begin(), pairs.end());
-  std::vector<int> m(n, -1);
-  for (const auto& [d, v, u] : pairs)
-    if (m[v] < 0 && m[u] < 0) m[v] = u, m[u] = v;
-  // A vertex whose partner a closer pair took (the crop and the cavities' removal are not exactly
-  // symmetric, so a few have none) takes its nearest, one way.
-  for (int v = 0; v < n; ++v)
-    if (m[v] < 0) m[v] = nearest[v];
-  return m;
-}
-
-// The mirror map of a face cut from MakeHuman's base mesh, which is mirror-symmetric to the last
-// digit (every vertex has a partner at (-x, y, z)) and cropped symmetrically: the face's base
-// positions, subdivided as the face is (Catmull-Clark keeps an exact symmetry), paired by
-// position, a bijection with the midline vertices their own mirror. Empty where the model has
-// no character, or a vertex finds no partner within 0.01 mm (a crop that is not symmetric).
-std::vector<int> exact_mirror_map(const CharacterRig& rig, const Subdivision& sub, size_t coarse_vertices) {
-  if (rig.empty() || rig.face_body.size() != coarse_vertices) return {};
-  std::vector<Vec3> base(coarse_vertices);
-  for (size_t v = 0; v < coarse_vertices; ++v) {
-    const int b = rig.face_body[v];
-    if (b < 0 || size_t(b) >= rig.body.size()) return {};
-    base[v] = rig.body[b];
-  }
-  const std::vector<Vec3> X = subdivide_positions(sub, base);
-  const double cell = 0.5, tolerance = 0.01;
-  std::unordered_map<int64_t, std::vector<int>> grid;
-  for (size_t v = 0; v < X.size(); ++v) grid[grid_key(X[v], cell)].push_back(int(v));
-  std::vector<int> m(X.size(), -1);
-  for (size_t v = 0; v < X.size(); ++v) {
-    const Vec3 q(-X[v].x(), X[v].y(), X[v].z());
-    for (int dx = -1; dx <= 1 && m[v] < 0; ++dx)
-      for (int dy = -1; dy <= 1 && m[v] < 0; ++dy)
-        for (int dz = -1; dz <= 1 && m[v] < 0; ++dz) {
-          auto it = grid.find(grid_key(q, cell, dx, dy, dz));
-          if (it == grid.end()) continue;
-          for (int u : it->second)
-            if ((X[u] - q).norm() < tolerance) m[v] = u;
-        }
-    if (m[v] < 0) return {};
-  }
-  for (size_t v = 0; v < X.size(); ++v)
-    if (m[m[v]] != int(v)) return {};
-  return m;
 }
 
 // Sparse combination of the centred samples X (d x S, Gram G = X^T X) that reproduces y:
@@ -127,6 +51,46 @@ Eigen::VectorXd lasso(const Eigen::MatrixXd& G, const Eigen::VectorXd& Xty, doub
     if (change < 1e-10) break;
   }
   return w;
+}
+
+// Makes Q the mirror image of P, whose vertices it holds mirrored (mirror  #V, an involution):
+// for Q's vertex i at the mirror of P's vertex j, U_Q,i = M U_P,j, D_Q,i = M D_P,j (rows of each
+// mode), the centroid mirrored, the variances kept. Leaves Q as it was where the vertex sets are
+// not mirror images.
+void mirror_patch(const Patch& P, const std::vector<int>& mirror, Patch* Q) {
+  const size_t n = P.vertices.size();
+  if (Q->vertices.size() != n) return;
+  std::vector<size_t> from(n);  // Q's vertex i is the mirror of P's vertex from[i]
+  for (size_t j = 0; j < n; ++j) {
+    auto it = std::lower_bound(Q->vertices.begin(), Q->vertices.end(), mirror[P.vertices[j]]);
+    if (it == Q->vertices.end() || *it != mirror[P.vertices[j]]) return;
+    from[it - Q->vertices.begin()] = j;
+  }
+  Q->centroid = reflected(P.centroid);
+  Q->mean.resize(n, 3);
+  Q->modes.resize(3 * n, P.modes.cols());
+  const Eigen::Vector3d M(-1, 1, 1);
+  for (size_t i = 0; i < n; ++i) {
+    Q->mean.row(i) = P.mean.row(from[i]).cwiseProduct(M.transpose());
+    Q->modes.middleRows(3 * i, 3) = M.asDiagonal() * P.modes.middleRows(3 * from[i], 3);
+  }
+  Q->variance = P.variance;
+  Q->variance_captured = P.variance_captured;
+}
+
+// The mirror image of mode y (3n) of patch P, whose vertices are their own mirror images as a
+// set (a midline patch): for the vertex i at the mirror of vertex j, (M y)_i = M y_j. Empty
+// where the set is not.
+Eigen::VectorXd mirrored_mode(const Patch& P, const std::vector<int>& mirror, const Eigen::VectorXd& y) {
+  const size_t n = P.vertices.size();
+  Eigen::VectorXd out(3 * n);
+  for (size_t j = 0; j < n; ++j) {
+    auto it = std::lower_bound(P.vertices.begin(), P.vertices.end(), mirror[P.vertices[j]]);
+    if (it == P.vertices.end() || *it != mirror[P.vertices[j]]) return {};
+    const size_t i = it - P.vertices.begin();
+    out.segment<3>(3 * i) = Eigen::Vector3d(-y[3 * j], y[3 * j + 1], y[3 * j + 2]);
+  }
+  return out;
 }
 
 struct PatchData {
@@ -221,15 +185,52 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
   parallel_for(S, opt.threads, [&](int s) { faces[s] = subdivide_positions(sub, corpus.subjects[s].face); });
   const int nv = static_cast<int>(faces[0].size());
   m.faces = sub.F;
+  // The exact map where the corpus carries MakeHuman's base mesh (its character); else the
+  // training faces' mean's nearest mirror images.
+  m.mirror = exact_mirror_map(corpus.character, sub, size_t(nv0));
+  if (m.mirror.empty()) {
+    std::vector<Vec3> mean(nv, Vec3::Zero());
+    for (int s = 0; s < S; ++s)
+      for (int v = 0; v < nv; ++v) mean[v] += faces[s][v] / S;
+    m.mirror = nearest_mirror_map(mean);
+  }
+  // The training set (docs/design.md#symmetry): the subjects, and for a symmetric model each
+  // one's mirror image after them (skin, bones and labels), so that every mean, mode, direction
+  // and anatomical sample the corpus gives is symmetric. N of them; subject[t] has the labels.
+  const int N = opt.symmetric ? 2 * S : S;
+  std::vector<const CorpusSubject*> subject(N);
+  std::vector<std::vector<Vec3>> skulls(N), jaws(N);
+  for (int s = 0; s < S; ++s) {
+    subject[s] = &corpus.subjects[s];
+    skulls[s] = corpus.subjects[s].skull;
+    jaws[s] = corpus.subjects[s].jaw;
+  }
+  if (opt.symmetric) {
+    stage("mirroring the training subjects");
+    faces.resize(N);
+    // The bones' template is not symmetric (its triangulation differs side to side): each bone
+    // vertex's mirror is the nearest point of the corpus' mean bone to its mirror image.
+    auto corpus_mean = [&](auto bone) {
+      std::vector<Vec3> mean((corpus.subjects[0].*bone).size(), Vec3::Zero());
+      for (const CorpusSubject& c : corpus.subjects)
+        for (size_t v = 0; v < mean.size(); ++v) mean[v] += (c.*bone)[v] / double(S_all);
+      return mean;
+    };
+    const std::vector<Triangle> skull_T = triangulate(corpus.skull_F), jaw_T = triangulate(corpus.jaw_F);
+    const auto skull_map = surface_mirror_map(corpus_mean(&CorpusSubject::skull), skull_T);
+    const auto jaw_map = surface_mirror_map(corpus_mean(&CorpusSubject::jaw), jaw_T);
+    parallel_for(S, opt.threads, [&](int s) {
+      subject[S + s] = &corpus.subjects[s];
+      faces[S + s] = mirrored(faces[s], m.mirror);
+      skulls[S + s] = mirrored(skulls[s], skull_map, skull_T);
+      jaws[S + s] = mirrored(jaws[s], jaw_map, jaw_T);
+    });
+  }
   m.mean_face.assign(nv, Vec3::Zero());
-  for (int s = 0; s < S; ++s)
-    for (int v = 0; v < nv; ++v) m.mean_face[v] += faces[s][v] / S;
+  for (int t = 0; t < N; ++t)
+    for (int v = 0; v < nv; ++v) m.mean_face[v] += faces[t][v] / N;
   m.normals = vertex_normals(m.mean_face, m.faces);
   m.landmarks = corpus.landmarks;
-  // The exact map where the corpus carries MakeHuman's base mesh (its character); else the
-  // mean face's nearest mirror images.
-  m.mirror = exact_mirror_map(corpus.character, sub, size_t(nv0));
-  if (m.mirror.empty()) m.mirror = mirror_map(m.mean_face);
   if (!corpus.face_uv.empty()) m.uv = subdivide_uvs(sub, corpus.face_uv);
   m.helpers = helpers_at_mean(corpus, m.mean_face);
   if (!corpus.character.empty()) {
@@ -238,7 +239,8 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
   }
   if (!corpus.expressions.empty()) {
     // From the corpus' mean head onto the training subjects' (they differ by the held-out
-    // subjects), then refined like the positions (Catmull-Clark is linear in them).
+    // subjects, and by their mirror images), then refined like the positions (Catmull-Clark is
+    // linear in them).
     stage("carrying the expressions onto the mean face");
     std::vector<Vec3> all(nv0, Vec3::Zero()), train(nv0, Vec3::Zero());
     for (int s = 0; s < S_all; ++s)
@@ -246,15 +248,25 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         all[v] += corpus.subjects[s].face[v] / S_all;
         if (s < S) train[v] += corpus.subjects[s].face[v] / S;
       }
+    // Subdivision keeps the corpus vertices first, and the mirror maps them among themselves.
+    const bool coarse_pairs = std::all_of(m.mirror.begin(), m.mirror.begin() + nv0, [&](int u) { return u < nv0; });
+    if (opt.symmetric && coarse_pairs) {
+      const std::vector<Vec3> image = mirrored(train, std::vector<int>(m.mirror.begin(), m.mirror.begin() + nv0));
+      for (int v = 0; v < nv0; ++v) train[v] = 0.5 * (train[v] + image[v]);
+    }
     auto carried = carry_expressions(all, train, corpus.face_F, corpus.expressions);
     if (!carried) return carried;
     for (Expression& e : *carried) m.expressions.push_back({e.name, subdivide_positions(sub, e.delta)});
-    // A rig's left and right shapes are mirror images (the scans' were 1-3 mm apart).
-    symmetrize_pairs(&m.expressions, m.mirror);
+    // A rig's left and right shapes are mirror images (the scans' were 1-3 mm apart); a
+    // symmetric model's other shapes are their own.
+    symmetrize_pairs(&m.expressions, m.mirror, opt.symmetric);
   }
 
   stage("laying out " + std::to_string(opt.patches) + " patches");
-  PatchLayout L = layout_patches(m.mean_face, m.faces, opt.patches, opt.band, opt.seed);
+  const std::vector<int> no_mirror;
+  PatchLayout L = layout_patches(m.mean_face, m.faces, opt.patches, opt.band, opt.seed, opt.symmetric ? m.mirror : no_mirror);
+  const bool symmetric = !L.partner.empty();
+  m.patch_mirror = L.partner;
   const int K = opt.patches;
   m.patches.resize(K);
   std::vector<PatchData> pdata(K);
@@ -267,20 +279,20 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     P.neighbours = L.neighbours[k];
     const size_t n = P.vertices.size();
     // Generalized Procrustes: align every subject's patch to the running mean, twice.
-    std::vector<std::vector<Vec3>> shape(S, std::vector<Vec3>(n));
-    for (int s = 0; s < S; ++s)
+    std::vector<std::vector<Vec3>> shape(N, std::vector<Vec3>(n));
+    for (int s = 0; s < N; ++s)
       for (size_t i = 0; i < n; ++i) shape[s][i] = faces[s][P.vertices[i]];
     std::vector<Vec3> ref(n);
     for (size_t i = 0; i < n; ++i) ref[i] = m.mean_face[P.vertices[i]];
     for (int round = 0; round < 2; ++round) {
       std::vector<Vec3> next(n, Vec3::Zero());
-      for (int s = 0; s < S; ++s) {
+      for (int s = 0; s < N; ++s) {
         Eigen::Matrix3d R;
         Vec3 t;
         rigid_align(shape[s], ref, &R, &t);
         for (size_t i = 0; i < n; ++i) {
           shape[s][i] = R * shape[s][i] + t;
-          next[i] += shape[s][i] / S;
+          next[i] += shape[s][i] / N;
         }
       }
       ref = next;
@@ -297,8 +309,8 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       for (auto& sh : shape)
         for (Vec3& x : sh) x = R * x + t;
     }
-    Eigen::MatrixXd X(3 * n, S);
-    for (int s = 0; s < S; ++s) X.col(s) = flatten(shape[s]);
+    Eigen::MatrixXd X(3 * n, N);
+    for (int s = 0; s < N; ++s) X.col(s) = flatten(shape[s]);
     const Eigen::VectorXd center = flatten(mean_patch);
     Pca p = pca(X, opt.modes, &center);
     P.centroid = Vec3::Zero();
@@ -314,15 +326,17 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     pdata[k].gram = pdata[k].centred.transpose() * pdata[k].centred;
   });
 
+  if (symmetric) {
+    // A partner's subspace is its patch's mirror image, exactly: PCA of the mirrored data gives
+    // it only up to each mode's sign and the order of nearly equal variances.
+    for (int k = 0; k < K; ++k)
+      if (L.partner[k] > k) mirror_patch(m.patches[k], m.mirror, &m.patches[L.partner[k]]);
+  }
+
   stage("bone PCA");
   {
-    std::vector<std::vector<Vec3>> sk(S), jw(S);
-    for (int s = 0; s < S; ++s) {
-      sk[s] = corpus.subjects[s].skull;
-      jw[s] = corpus.subjects[s].jaw;
-    }
-    m.skull = bone_model("skull", sk, triangulate(corpus.skull_F), opt.max_bone_modes);
-    m.jaw = bone_model("jaw", jw, triangulate(corpus.jaw_F), opt.max_bone_modes);
+    m.skull = bone_model("skull", skulls, triangulate(corpus.skull_F), opt.max_bone_modes);
+    m.jaw = bone_model("jaw", jaws, triangulate(corpus.jaw_F), opt.max_bone_modes);
     // The jaw turns about its condyles: the mean of its top 2% of vertices.
     std::vector<double> ys;
     for (const Vec3& v : m.jaw.mean) ys.push_back(v.y());
@@ -365,14 +379,39 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       covered[v] = c.distance >= 0.5 && c.distance <= opt.max_sample_thickness_mm &&
                    (m.mean_face[v] - c.point).dot(m.normals[v]) > 0;
     });
+    const std::vector<int>& mirror = m.mirror;
+    if (symmetric) {
+      const std::vector<char> one_side = covered;
+      for (int v = 0; v < nv; ++v) covered[v] = one_side[v] && one_side[mirror[v]];
+    }
     std::vector<Site> sites;
     // One site per sample_stride corpus vertices of that skin (of the first nv0 after
-    // subdivision, so the count does not grow with --subdivide), spread evenly over it.
-    std::vector<int> candidates;
+    // subdivision, so the count does not grow with --subdivide), spread evenly over it; a
+    // symmetric model's spread over the left side and the midline, and mirrored.
+    std::vector<int> candidates, half;
     for (int v = 0; v < nv0; ++v)
-      if (covered[v]) candidates.push_back(v);
+      if (covered[v]) {
+        candidates.push_back(v);
+        if (mirror[v] == v || m.mean_face[v].x() > 0) half.push_back(v);
+      }
     const size_t stride = static_cast<size_t>(std::max(1, opt.sample_stride));
-    const std::vector<int> chosen = farthest_point_sites(m.mean_face, candidates, (candidates.size() + stride - 1) / stride);
+    const size_t count = (candidates.size() + stride - 1) / stride;
+    std::vector<int> chosen;
+    if (symmetric) {
+      // h on the half give 2 h - (those on the midline) in all: h again with the midline's count.
+      size_t h = (count + 1) / 2;
+      for (int round = 0; round < 2; ++round) {
+        chosen = farthest_point_sites(m.mean_face, half, h);
+        const size_t on_midline = std::count_if(chosen.begin(), chosen.end(), [&](int v) { return mirror[v] == v; });
+        h = (count + on_midline + 1) / 2;
+      }
+      const size_t left = chosen.size();
+      for (size_t i = 0; i < left; ++i)
+        if (mirror[chosen[i]] != chosen[i]) chosen.push_back(mirror[chosen[i]]);
+      std::sort(chosen.begin(), chosen.end());
+    } else {
+      chosen = farthest_point_sites(m.mean_face, candidates, count);
+    }
     for (int v : chosen) {
       const ClosestPoint& c = closest[v];
       const Triangle& t = BT[c.triangle];
@@ -384,11 +423,11 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     // Per subject: bone point (same triangle and weights on the subject's bone), direction and
     // thickness, each centred on its corpus mean (the subspace combines the deviations).
     const size_t ns = sites.size();
-    std::vector<Eigen::MatrixXd> bpt(ns, Eigen::MatrixXd(3, S)), bnr(ns, Eigen::MatrixXd(3, S));
-    std::vector<Eigen::VectorXd> thk(ns, Eigen::VectorXd(S));
-    for (int s = 0; s < S; ++s) {
-      std::vector<Vec3> SBV = corpus.subjects[s].skull;
-      SBV.insert(SBV.end(), corpus.subjects[s].jaw.begin(), corpus.subjects[s].jaw.end());
+    std::vector<Eigen::MatrixXd> bpt(ns, Eigen::MatrixXd(3, N)), bnr(ns, Eigen::MatrixXd(3, N));
+    std::vector<Eigen::VectorXd> thk(ns, Eigen::VectorXd(N));
+    for (int s = 0; s < N; ++s) {
+      std::vector<Vec3> SBV = skulls[s];
+      SBV.insert(SBV.end(), jaws[s].begin(), jaws[s].end());
       for (size_t i = 0; i < ns; ++i) {
         const Triangle& t = BT[sites[i].tri];
         Vec3 b = sites[i].bary[0] * SBV[t.a] + sites[i].bary[1] * SBV[t.b] + sites[i].bary[2] * SBV[t.c];
@@ -406,7 +445,15 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     // Each site's weight is the skin it stands for (its geodesic cell on the covered skin),
     // shared by the patches that see it: the term's stiffness per unit area, whatever the
     // stride, the subdivision or the overlap (docs/design.md#anatomy-weight).
-    const std::vector<double> area = site_areas(m.mean_face, triangulate(m.faces), covered, chosen);  // sites[i].v == chosen[i]
+    std::vector<double> area = site_areas(m.mean_face, triangulate(m.faces), covered, chosen);  // sites[i].v == chosen[i]
+    if (symmetric) {
+      // A site and its mirror stand for the same skin (the cells' Dijkstra breaks its ties one way).
+      std::vector<int> site_at(nv, -1);
+      for (size_t i = 0; i < ns; ++i) site_at[chosen[i]] = int(i);
+      const std::vector<double> one_side = area;
+      for (size_t i = 0; i < ns; ++i)
+        if (site_at[mirror[chosen[i]]] >= 0) area[i] = 0.5 * (one_side[i] + one_side[site_at[mirror[chosen[i]]]]);
+    }
     for (size_t i = 0; i < ns; ++i) {
       const Site& site = sites[i];
       for (auto [k, local] : owners[site.v]) {
@@ -432,22 +479,49 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     for (size_t j = 0; j < m.samples.size(); ++j) samples_of[m.samples[j].patch].push_back(static_cast<int>(j));
     std::vector<int> site_of_vertex(nv, -1);
     for (size_t i = 0; i < ns; ++i) site_of_vertex[sites[i].v] = static_cast<int>(i);
+    // W[k]  N by M: each of patch k's modes as weights over the training subjects. In a
+    // symmetric model subject t's mirror image is subject (t + S) mod N, and a partner's weights
+    // are its patch's so swapped: the lasso's coordinate descent, whose order is the subjects',
+    // does not find that itself where a subject and its mirror image are nearly alike.
+    auto swapped = [&](const Eigen::VectorXd& w) {
+      Eigen::VectorXd out(N);
+      for (int t = 0; t < N; ++t) out[(t + S) % N] = w[t];
+      return out;
+    };
+    std::vector<Eigen::MatrixXd> W(K);
     parallel_for(K, opt.threads, [&](int k) {
+      if (symmetric && L.partner[k] < k) return;
       const Patch& P = m.patches[k];
+      W[k] = Eigen::MatrixXd::Zero(N, opt.modes);
       for (int mode = 0; mode < opt.modes; ++mode) {
         Eigen::VectorXd y = P.modes.col(mode);
         if (y.squaredNorm() == 0) continue;
         Eigen::VectorXd Xty = pdata[k].centred.transpose() * y;
         Eigen::VectorXd w = lasso(pdata[k].gram, Xty, 0.02 * Xty.cwiseAbs().maxCoeff());
-        for (int j : samples_of[k]) {
-          AnatomicalSample& a = m.samples[j];
-          const int i = site_of_vertex[a.vertex];
-          a.d_thickness[mode] = thk[i].dot(w);
-          a.d_point.col(mode) = bpt[i] * w;
-          a.d_normal.col(mode) = bnr[i] * w;
+        if (symmetric && L.partner[k] == k) {
+          // A midline patch's mode is its own mirror image, or its negative (p = +-1): so are
+          // its weights.
+          const Eigen::VectorXd My = mirrored_mode(P, m.mirror, y);
+          const double p = My.size() ? y.dot(My) / y.squaredNorm() : 0;
+          if (std::abs(p) > 0.99) w = 0.5 * (w + (p > 0 ? 1 : -1) * swapped(w));
         }
+        W[k].col(mode) = w;
       }
     });
+    if (symmetric)
+      for (int k = 0; k < K; ++k)
+        if (L.partner[k] < k) {
+          W[k].resize(N, opt.modes);
+          for (int mode = 0; mode < opt.modes; ++mode) W[k].col(mode) = swapped(W[L.partner[k]].col(mode));
+        }
+    for (int k = 0; k < K; ++k)
+      for (int j : samples_of[k]) {
+        AnatomicalSample& a = m.samples[j];
+        const int i = site_of_vertex[a.vertex];
+        a.d_thickness = W[k].transpose() * thk[i];
+        a.d_point = bpt[i] * W[k];
+        a.d_normal = bnr[i] * W[k];
+      }
   }
 
   stage("semantic differentials");
@@ -463,15 +537,15 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         const size_t n = get(0).size();
         std::vector<Vec3> out(n, Vec3::Zero());
         double xm = 0;
-        for (int s = 0; s < S; ++s) xm += x(corpus.subjects[s]) / S;
+        for (int s = 0; s < N; ++s) xm += x(*subject[s]) / N;
         if (regression) {
           // Least-squares slope per unit: sum (x - xm)(p - pm) / sum (x - xm)^2.
           std::vector<Vec3> pm(n, Vec3::Zero());
-          for (int s = 0; s < S; ++s)
-            for (size_t v = 0; v < n; ++v) pm[v] += get(s)[v] / S;
+          for (int s = 0; s < N; ++s)
+            for (size_t v = 0; v < n; ++v) pm[v] += get(s)[v] / N;
           double sxx = 0;
-          for (int s = 0; s < S; ++s) {
-            double dx = x(corpus.subjects[s]) - xm;
+          for (int s = 0; s < N; ++s) {
+            double dx = x(*subject[s]) - xm;
             sxx += dx * dx;
             for (size_t v = 0; v < n; ++v) out[v] += dx * (get(s)[v] - pm[v]);
           }
@@ -481,8 +555,8 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
           // both present), the global mean for an ethnicity.
           std::vector<Vec3> in(n, Vec3::Zero()), ref(n, Vec3::Zero());
           int nin = 0, nref = 0;
-          for (int s = 0; s < S; ++s) {
-            bool member = x(corpus.subjects[s]) > 0.5;
+          for (int s = 0; s < N; ++s) {
+            bool member = x(*subject[s]) > 0.5;
             if (member) ++nin;
             if (name == "gender" ? !member : true) ++nref;
             for (size_t v = 0; v < n; ++v) {
@@ -495,8 +569,8 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         return out;
       };
       d.face = field([&](int s) -> const std::vector<Vec3>& { return faces[s]; });
-      d.skull = field([&](int s) -> const std::vector<Vec3>& { return corpus.subjects[s].skull; });
-      d.jaw = field([&](int s) -> const std::vector<Vec3>& { return corpus.subjects[s].jaw; });
+      d.skull = field([&](int s) -> const std::vector<Vec3>& { return skulls[s]; });
+      d.jaw = field([&](int s) -> const std::vector<Vec3>& { return jaws[s]; });
       m.semantics.push_back(std::move(d));
     };
     double amin = 1e300, amax = -1e300, bmin = 1e300, bmax = -1e300;

@@ -17,6 +17,9 @@ struct BuildOptions {
   int subdivide = 0;
   int holdout = 0;        // the last `holdout` subjects stay out of the model
   uint64_t seed = 1;
+  // Trains on each subject and its mirror image, on a mirror-symmetric patch layout with mirrored
+  // subspaces, so that symmetric edits give mirror-image faces (docs/design.md#symmetry).
+  bool symmetric = true;
   double band = 0.5;      // patch overlap width, relative to the mean core radius
   int max_bone_modes = 20;
   double max_sample_thickness_mm = 20;  // anatomical samples only where skin lies this close over bone

@@ -412,6 +412,8 @@ std::vector<std::pair<std::string, std::string>> sections(const Model& m) {
       for (const AnatomicalSample& a : m.samples) weight.push_back(a.weight);
       w.doubles(weight);
     });
+  // A symmetric model's patch partners. Older and asymmetric models have none.
+  if (!m.patch_mirror.empty()) add("PMIR", [&](Writer& w) { w.ints(m.patch_mirror); });
   // Sparse: each shape as the vertices it moves (most leave most of the head alone).
   if (!m.expressions.empty())
     add("EXPR", [&](Writer& w) {
@@ -596,6 +598,8 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
     } else if (tag == "AWGT") {
       sample_weight = r.doubles();
       have_sample_weight = true;
+    } else if (tag == "PMIR") {
+      m.patch_mirror = r.ints();
     } else if (tag == "EXPR") {
       uint64_t n = r.u64();
       const size_t nv = m.mean_face.size();  // MESH comes first
@@ -638,6 +642,18 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
     for (int v : f)
       if (v < 0 || v >= nv) return fail(where + ": face index out of range");
   if (!m.uv.empty() && static_cast<int>(m.uv.size()) != nv) return fail(where + ": texture coordinate count differs from the face's");
+  if (!m.mirror.empty()) {
+    if (static_cast<int>(m.mirror.size()) != nv) return fail(where + ": section MESH: the mirror map has not one entry per vertex");
+    for (int u : m.mirror)
+      if (u < 0 || u >= nv) return fail(where + ": section MESH: mirror vertex " + std::to_string(u) + " out of range");
+  }
+  if (!m.patch_mirror.empty()) {
+    const int K = static_cast<int>(m.patches.size());
+    if (static_cast<int>(m.patch_mirror.size()) != K) return fail(where + ": section PMIR has not one partner per patch");
+    for (int k = 0; k < K; ++k)
+      if (m.patch_mirror[k] < 0 || m.patch_mirror[k] >= K || m.patch_mirror[m.patch_mirror[k]] != k)
+        return fail(where + ": section PMIR: patch " + std::to_string(k) + "'s partner is not a patch whose partner it is");
+  }
   if (auto st = check_helpers(m, where); !st) return st;
   if (!m.character.empty()) {
     // The character binds the corpus' (unsubdivided) face vertices, the first of the face.

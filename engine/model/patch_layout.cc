@@ -65,23 +65,45 @@ void dijkstra(const Graph& g, const std::vector<int>& sources, const std::vector
 }  // namespace
 
 PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F, int K, double band,
-                           uint64_t seed) {
+                           uint64_t seed, const std::vector<int>& mirror) {
   const int n = static_cast<int>(V.size());
   const double inf = std::numeric_limits<double>::infinity();
+  const bool symmetric = mirror.size() == V.size();
   Graph g = edge_graph(V, F);
   PatchLayout L;
   // Farthest-point seeds: each new seed is the vertex geodesically farthest from all seeds so
-  // far (ties to the lower index, so the layout depends only on the mesh and `seed`).
+  // far (ties to the lower index, so the layout depends only on the mesh and `seed`). A
+  // symmetric layout adds each seed's mirror with it, and fills a last odd place on the midline.
   std::vector<double> dist(n, inf);
   std::vector<int> label(n, -1);
+  auto farthest = [&](bool midline_only) {
+    int best = -1;
+    for (int v = 0; v < n; ++v) {
+      if (midline_only && mirror[v] != v) continue;
+      const double d = std::isinf(dist[v]) ? -1 : dist[v];
+      if (best < 0 || d > (std::isinf(dist[best]) ? -1 : dist[best])) best = v;
+    }
+    return best;
+  };
   int s = static_cast<int>(seed % static_cast<uint64_t>(n));
-  for (int k = 0; k < K; ++k) {
+  while (static_cast<int>(L.seeds.size()) < K) {
+    const int k = static_cast<int>(L.seeds.size());
+    if (symmetric && mirror[s] != s && k + 2 > K) {
+      const int m = farthest(true);
+      if (m >= 0) s = m;  // else: no midline vertex, the last seed stands alone
+    }
     L.seeds.push_back(s);
+    L.partner.push_back(k);
     dijkstra(g, {s}, {k}, &dist, &label, inf);
-    s = static_cast<int>(std::max_element(dist.begin(), dist.end(), [](double a, double b) {
-                           return (std::isinf(a) ? -1 : a) < (std::isinf(b) ? -1 : b);
-                         }) - dist.begin());
+    if (symmetric && mirror[s] != s && k + 2 <= K) {
+      L.seeds.push_back(mirror[s]);
+      L.partner.back() = k + 1;
+      L.partner.push_back(k);
+      dijkstra(g, {mirror[s]}, {k + 1}, &dist, &label, inf);
+    }
+    s = farthest(false);
   }
+  if (!symmetric) L.partner.clear();
   L.core = label;
   // Vertices the seeds never reached (separate pieces) join the nearest seed in space.
   for (int v = 0; v < n; ++v)
@@ -116,6 +138,25 @@ PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::ve
       if (w > 1e-6) raw[v].push_back({k, w});
       d[v] = inf;
     }
+  }
+  if (symmetric) {
+    // w(v, k) = (w(v, k) + w(mirror v, partner k)) / 2: each patch the mirror image of its
+    // partner, whatever ties the geodesics broke one way on one side and the other on the other.
+    std::vector<std::vector<std::pair<int, double>>> sym(n);
+    for (int v = 0; v < n; ++v) {
+      std::vector<std::pair<int, double>>& out = sym[v];
+      for (auto [k, w] : raw[v]) out.push_back({k, 0.5 * w});
+      for (auto [k, w] : raw[mirror[v]]) out.push_back({L.partner[k], 0.5 * w});
+      std::sort(out.begin(), out.end());
+      size_t j = 0;
+      for (size_t i = 0; i < out.size(); ++i)
+        if (j > 0 && out[j - 1].first == out[i].first)
+          out[j - 1].second += out[i].second;
+        else
+          out[j++] = out[i];
+      out.resize(j);
+    }
+    raw = std::move(sym);
   }
   for (int v = 0; v < n; ++v) {
     double sum = 0;

@@ -19,7 +19,7 @@ const Command kBuild = {
     "Builds the anatomical local model from a corpus directory (the stand-in from\n"
     "`facesculpt corpus`, or scans in the same format): patches, per-patch PCA, anatomical\n"
     "samples and their sparse subspace, bone PCA, semantic directions. See docs/model.md.",
-    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S]",
+    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S] [--asymmetric]",
     {{"corpus", "DIR", "corpus directory", ""},
      {"out", "MODEL", "model file to write (refused if it exists, unless --force)", ""},
      {"patches", "K", "number of patches", "165"},
@@ -28,6 +28,7 @@ const Command kBuild = {
      {"sample-stride", "N", "one anatomical sample site per N corpus vertices over bone, spread evenly (each weighs the skin it stands for)", "8"},
      {"holdout", "H", "keep the last H subjects out of the model (for facesculpt eval)", "0"},
      {"seed", "S", "seed of the patch layout", "1"},
+     {"asymmetric", "", "train on the subjects alone, not also their mirror images, on a layout that is not mirror-symmetric", ""},
      {"threads", "N", "worker threads", "2"},
      {"force", "", "replace MODEL if it exists", ""},
      {"quiet", "", "no progress on stderr", ""}}};
@@ -59,6 +60,7 @@ int run_build(int argc, char** argv) {
   auto seed = args->get_int("seed", 0, std::numeric_limits<long>::max());
   if (!seed) return std::fprintf(stderr, "%s\n", seed.error().c_str()), 2;
   opt.seed = static_cast<uint64_t>(*seed);
+  opt.symmetric = !args->flag("asymmetric");
   const std::filesystem::path out = args->get("out");
   std::error_code ec;
   if (std::filesystem::exists(out, ec) && !args->flag("force"))
@@ -82,9 +84,10 @@ int run_build(int argc, char** argv) {
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   std::printf("build: %s: %zu vertices, %zu patches x %d modes, %zu anatomical samples, %zu training + %zu held-out "
-              "subjects; %.1f s, peak memory %.0f MiB\n",
+              "subjects%s; %.1f s, peak memory %.0f MiB\n",
               out.string().c_str(), model->mean_face.size(), model->patches.size(), model->modes,
-              model->samples.size(), model->training_ids.size(), model->holdout_ids.size(), elapsed(),
+              model->samples.size(), model->training_ids.size(), model->holdout_ids.size(),
+              model->patch_mirror.empty() ? "" : " and their mirror images", elapsed(),
               ru.ru_maxrss / 1024.0);
   return 0;
 }

@@ -1,12 +1,14 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "args.h"
 #include "commands.h"
+#include "eval/edit_sequences.h"
 #include "eval/evaluation.h"
 #include "model/model_io.h"
 
@@ -18,15 +20,53 @@ const Command kEval = {
     "On the model's held-out subjects (build --holdout), how well faces it has never seen are\n"
     "reproduced from targets on every vertex (dense), at the landmarks, and at 50 random vertices,\n"
     "beside a global PCA model, Laplacian editing of the mean face, and the ALM without E_A.\n"
-    "RMS over all face vertices, in mm. See docs/quality.md.",
-    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--bone-rounds N] [--edits] [--json]",
+    "RMS over all face vertices, in mm. With --sequences, also (or, without --corpus, only)\n"
+    "seeded random sequences of ordinary edits, and the folds and bones through the skin they\n"
+    "leave. See docs/quality.md.",
+    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--bone-rounds N] [--edits] [--sequences N [--ops K] [--seed S]] [--json]",
     {{"model", "MODEL", "model file (built with --holdout H)", ""},
      {"corpus", "DIR", "the corpus the model was built from", ""},
      {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all", ""},
      {"bone-rounds", "N", "joint solves of skin and bones for alm_inferred_bones, each linearizing the bones again (the editor's 1; at most 50)", "1"},
      {"edits", "", "also edit plausibility: drags from held-out faces, their distance from the face space", ""},
+     {"sequences", "N", "N seeded random sequences of ordinary edits (drags, sliders, bone modes, jaw moves, symmetry) on the CPU reference", ""},
+     {"ops", "K", "ops per sequence", "12"},
+     {"seed", "S", "sequence i draws from seed S + i", "1"},
      {"json", "", "one JSON object per line", ""},
      {"quiet", "", "no progress on stderr", ""}}};
+
+// The sequences' table (or JSON lines), then a summary line; 1 where an op failed.
+int print_sequences(const Model& model, const EditSequenceOptions& options, bool quiet, bool json) {
+  auto say = [&](const std::string& s) {
+    if (!quiet) std::fprintf(stderr, "eval: %s\n", s.c_str());
+  };
+  auto figures = edit_sequences(model, options, nullptr, say);
+  if (!figures) return std::fprintf(stderr, "facesculpt eval: %s\n", figures.error().c_str()), 1;
+  int folded = 0, most = 0, failed = 0;
+  double least = 1;
+  if (!json)
+    std::printf("%-8s %4s %7s %-36s %9s %10s %s\n", "seed", "ops", "turned", "most turned at", "worst cos", "under skin", "least at");
+  for (const EditSequenceFigure& f : *figures) {
+    folded += f.most_turned > 0;
+    most = std::max(most, f.most_turned);
+    least = std::min(least, f.under_skin);
+    failed += !f.error.empty();
+    if (json) {
+      nlohmann::ordered_json j{{"seed", f.seed}, {"ops", f.ops}, {"most_turned", f.most_turned}, {"turned_at", f.turned_at},
+                               {"worst_cos", f.worst_cos}, {"under_skin", f.under_skin}, {"under_skin_at", f.under_skin_at}};
+      if (!f.error.empty()) j["error"] = f.error;
+      std::printf("%s\n", j.dump().c_str());
+    } else {
+      std::printf("%-8llu %4d %7d %-36s %9.3f %9.2f%% %s%s%s\n", (unsigned long long)f.seed, f.ops, f.most_turned,
+                  f.turned_at.empty() ? "-" : f.turned_at.c_str(), f.worst_cos, 100 * f.under_skin, f.under_skin_at.c_str(),
+                  f.error.empty() ? "" : "  error: ", f.error.c_str());
+    }
+  }
+  if (!json)
+    std::printf("sequences: %d of %zu left triangles turned over (at most %d after one op); bones under the skin at least %.2f%%\n",
+                folded, figures->size(), most, 100 * least);
+  return failed ? 1 : 0;
+}
 
 }  // namespace
 
@@ -34,13 +74,26 @@ int run_eval(int argc, char** argv) {
   auto args = Args::parse(kEval, argc, argv, 2);
   if (!args) return std::fprintf(stderr, "%s\n", args.error().c_str()), 2;
   if (args->help()) return std::printf("%s", help_text(kEval).c_str()), 0;
-  if (!args->has("model") || !args->has("corpus"))
-    return std::fprintf(stderr, "facesculpt eval: --model MODEL and --corpus DIR are required\n"), 2;
+  if (!args->has("model") || (!args->has("corpus") && !args->has("sequences")))
+    return std::fprintf(stderr, "facesculpt eval: --model MODEL and --corpus DIR (or --sequences N) are required\n"), 2;
+  EditSequenceOptions seq;
+  if (args->has("sequences")) {
+    auto n = args->get_int("sequences", 1, 100000);
+    if (!n) return std::fprintf(stderr, "%s\n", n.error().c_str()), 2;
+    auto k = args->get_int("ops", 1, 100000);
+    if (!k) return std::fprintf(stderr, "%s\n", k.error().c_str()), 2;
+    auto s = args->get_int("seed", 0, std::numeric_limits<long>::max());
+    if (!s) return std::fprintf(stderr, "%s\n", s.error().c_str()), 2;
+    seq.sequences = int(*n);
+    seq.ops = int(*k);
+    seq.seed = uint64_t(*s);
+  }
   auto model = load_model(args->get("model"));
   if (!model) return std::fprintf(stderr, "facesculpt eval: %s\n", model.error().c_str()), 1;
+  const bool quiet = args->flag("quiet");
+  if (!args->has("corpus")) return print_sequences(*model, seq, quiet, args->flag("json"));
   auto corpus = read_corpus(args->get("corpus"));
   if (!corpus) return std::fprintf(stderr, "facesculpt eval: %s\n", corpus.error().c_str()), 1;
-  const bool quiet = args->flag("quiet");
   std::vector<int> sizes;
   if (args->has("train-sizes")) {
     std::stringstream list(args->get("train-sizes"));
@@ -93,7 +146,7 @@ int run_eval(int argc, char** argv) {
       std::printf(r.reach >= 0 ? " %6.2f\n" : "\n", r.reach);
     }
   }
-  return 0;
+  return args->has("sequences") ? print_sequences(*model, seq, quiet, args->flag("json")) : 0;
 }
 
 }  // namespace facesculpt::cli

@@ -1,0 +1,147 @@
+#include "eval/edit_sequences.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <random>
+
+#include "editor/editor.h"
+#include "eval/winding_number.h"
+#include "parallel_for.h"
+#include "solver/gauss_newton.h"
+
+namespace facesculpt {
+namespace {
+
+// The ops of one sequence, drawn as EditSequenceFigure says.
+class OrdinaryEdits {
+ public:
+  OrdinaryEdits(const Model& model, uint64_t seed) : model_(model), rng_(seed) {
+    for (const auto& [name, v] : model.landmarks) landmarks_.push_back(name);
+  }
+  EditOp next(std::string* kind) {
+    switch (std::uniform_int_distribution<int>(0, 4)(rng_)) {
+      case 0: {
+        *kind = "drag";
+        ops::Drag d;
+        d.point.landmark = landmarks_[std::uniform_int_distribution<size_t>(0, landmarks_.size() - 1)(rng_)];
+        Vec3 u(normal(), normal(), normal());
+        d.by = uniform(2, 10) * u.normalized();
+        return d;
+      }
+      case 1: {
+        *kind = "semantic";
+        const SemanticDirection& s = model_.semantics[std::uniform_int_distribution<size_t>(0, model_.semantics.size() - 1)(rng_)];
+        return ops::Semantic{s.name, uniform(-0.25, 0.25) * (s.hi - s.lo), std::nullopt};
+      }
+      case 2: {
+        *kind = "bone";
+        const int bone = std::uniform_int_distribution<int>(0, 1)(rng_);
+        const int modes = int((bone == 0 ? model_.skull : model_.jaw).variance.size());
+        return ops::Bone{bone, std::uniform_int_distribution<int>(0, std::max(0, std::min(3, modes) - 1))(rng_), uniform(-2, 2)};
+      }
+      case 3: {
+        *kind = "jaw";
+        Vec3 u(normal(), normal(), normal());
+        return ops::BoneMove{uniform(0, 3) * u.normalized(), Vec3(uniform(0, 10), 0, 0)};
+      }
+      default:
+        *kind = "symmetry";
+        symmetry_ = !symmetry_;
+        return ops::Symmetry{symmetry_};
+    }
+  }
+
+ private:
+  double uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng_); }
+  double normal() { return std::normal_distribution<double>()(rng_); }
+  const Model& model_;
+  std::mt19937_64 rng_;
+  std::vector<std::string> landmarks_;
+  bool symmetry_ = false;
+};
+
+}  // namespace
+
+Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const EditSequenceOptions& options,
+                                                       Solver* solver,
+                                                       const std::function<void(const std::string&)>& progress) {
+  if (options.sequences < 1 || options.ops < 1) return fail("edit sequences: at least one sequence of one op");
+  if (model.landmarks.empty() || model.semantics.empty()) return fail("edit sequences: the model has no landmarks or no semantic directions");
+  GaussNewtonSolver cpu;
+  if (!solver) solver = &cpu;
+  const std::vector<Triangle> T = triangulate(model.faces);
+  std::vector<Vec3> mean_normal(T.size());
+  const std::vector<Vec3>& X0 = model.mean_face;
+  for (size_t t = 0; t < T.size(); ++t) mean_normal[t] = (X0[T[t].b] - X0[T[t].a]).cross(X0[T[t].c] - X0[T[t].a]).normalized();
+  // The bone vertices under the skin at rest: where the face is open (the neck, the skull's back
+  // beyond the crop) they are outside from the start and are not counted.
+  const BoneState rest = rest_bones(model);
+  WindingNumber winding(X0, T);
+  std::vector<int> under[2];
+  for (int bone = 0; bone < 2; ++bone) {
+    const std::vector<Vec3>& V = bone == 0 ? rest.skull : rest.jaw;
+    for (size_t v = 0; v < V.size(); ++v)
+      if (winding.fast(V[v]) > 0.5) under[bone].push_back(int(v));
+  }
+  const size_t under_total = under[0].size() + under[1].size();
+
+  std::vector<EditSequenceFigure> out;
+  for (int i = 0; i < options.sequences; ++i) {
+    EditSequenceFigure f;
+    f.seed = options.seed + uint64_t(i);
+    if (progress) progress("edit sequence " + std::to_string(i + 1) + " of " + std::to_string(options.sequences));
+    Editor editor(model, f.seed);
+    editor.set_solver(solver);
+    OrdinaryEdits edits(model, f.seed);
+    for (int k = 0; k < options.ops; ++k) {
+      std::string kind;
+      const EditOp op = edits.next(&kind);
+      if (auto r = editor.apply(op); !r) {
+        f.error = std::to_string(k) + " " + kind + ": " + r.error();
+        break;
+      }
+      ++f.ops;
+      const std::vector<Vec3>& X = editor.face();
+      const std::string at = std::to_string(k) + " " + kind;
+      // Each turned triangle votes for the landmark nearest it on the mean face.
+      int turned = 0;
+      std::map<std::string, int> votes;
+      for (size_t t = 0; t < T.size(); ++t) {
+        const Vec3 n = (X[T[t].b] - X[T[t].a]).cross(X[T[t].c] - X[T[t].a]);
+        const double c = n.norm() > 1e-12 ? n.dot(mean_normal[t]) / n.norm() : -1;
+        f.worst_cos = std::min(f.worst_cos, c);
+        if (c > 0) continue;
+        ++turned;
+        const Vec3 centre = (X0[T[t].a] + X0[T[t].b] + X0[T[t].c]) / 3;
+        const std::string* nearest = nullptr;
+        double best = 1e300;
+        for (const auto& [name, v] : model.landmarks)
+          if ((X0[v] - centre).norm() < best) best = (X0[v] - centre).norm(), nearest = &name;
+        ++votes[*nearest];
+      }
+      if (turned > f.most_turned) {
+        f.most_turned = turned;
+        f.turned_at = at + " near";
+        std::vector<std::pair<int, std::string>> ranked;
+        for (const auto& [name, n] : votes) ranked.push_back({-n, name});
+        std::sort(ranked.begin(), ranked.end());
+        for (size_t r = 0; r < std::min<size_t>(2, ranked.size()); ++r) f.turned_at += " " + ranked[r].second;
+      }
+      winding.set_face(X);
+      const BoneState& B = editor.bones();
+      std::vector<char> in(under_total, 0);
+      parallel_for(int(under_total), 2, [&](int j) {
+        const int bone = j < int(under[0].size()) ? 0 : 1;
+        const int v = under[bone][bone == 0 ? j : j - under[0].size()];
+        in[j] = winding.fast((bone == 0 ? B.skull : B.jaw)[v]) > 0.5;
+      });
+      const double share = double(std::count(in.begin(), in.end(), 1)) / std::max<size_t>(1, under_total);
+      if (share < f.under_skin) f.under_skin = share, f.under_skin_at = at;
+    }
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+}  // namespace facesculpt

@@ -1,0 +1,74 @@
+// Seeded random sequences of ordinary edits and what they leave (docs/quality.md#sequences), on
+// the model suite's model; and the generalized winding number that says what is under the skin.
+#include <gtest/gtest.h>
+
+#include "editor/editor.h"
+#include "eval/edit_sequences.h"
+#include "eval/winding_number.h"
+#include "model_fixture.h"
+#include "solver/solver.h"
+
+namespace facesculpt {
+namespace {
+
+// The clustered sum is the exact one to within a few hundredths at the bones' vertices (which
+// lie from a millimetre under the skin to deep inside), near 1 deep inside and near 0 far away.
+TEST_F(ModelTest, TheFastWindingNumberIsTheExactOneAtTheBones) {
+  const std::vector<Triangle> T = triangulate(model_->faces);
+  const WindingNumber w(model_->mean_face, T);
+  const BoneState rest = rest_bones(*model_);
+  double most = 0;
+  int inside = 0, checked = 0;
+  for (const std::vector<Vec3>* bone : {&rest.skull, &rest.jaw})
+    for (size_t v = 0; v < bone->size(); v += 7, ++checked) {
+      const double exact = w.exact((*bone)[v]);
+      most = std::max(most, std::abs(w.fast((*bone)[v]) - exact));
+      inside += exact > 0.5;
+    }
+  Vec3 lo, hi;
+  bounds(model_->mean_face, &lo, &hi);
+  std::printf("winding number: %zu clusters; fast within %.4f of exact at %d bone vertices, %d inside\n", w.clusters(),
+              most, checked, inside);
+  EXPECT_LT(most, 0.05);
+  EXPECT_GT(inside, checked / 2);
+  EXPECT_NEAR(w.exact(0.5 * (lo + hi)), 1.0, 0.2);
+  EXPECT_NEAR(w.exact(hi + 10 * (hi - lo)), 0.0, 0.01);
+}
+
+// Sequences replay exactly from their seed, every op applies, and the figures say where folds
+// are. Of these 4 on this model (24 subjects, 40 patches, symmetric) one turns 7 triangles
+// over, after a jaw move, at a lid's and a mouth corner: hm08's lips meet there in sliver
+// triangles (edges of 0.07-0.18 mm joining the upper lip's vertex to the lower lip's), which any
+// relative move of the lips larger than that turns over (docs/design.md#folds); the bones stay
+// under the skin (98.4% at the least).
+TEST_F(ModelTest, EditSequencesReplayFromTheirSeedAndSayWhereFoldsAre) {
+  EditSequenceOptions o;
+  o.sequences = 4;
+  o.ops = 10;
+  o.seed = 5;
+  auto a = edit_sequences(*model_, o);
+  ASSERT_TRUE(a.ok()) << a.error();
+  auto b = edit_sequences(*model_, o);
+  ASSERT_TRUE(b.ok()) << b.error();
+  ASSERT_EQ(a->size(), 4u);
+  for (size_t i = 0; i < a->size(); ++i) {
+    const EditSequenceFigure &f = (*a)[i], &g = (*b)[i];
+    std::printf("seed %llu: %d ops, most turned %d (%s), worst cos %.3f, under the skin %.2f%% (%s)\n",
+                (unsigned long long)f.seed, f.ops, f.most_turned, f.turned_at.c_str(), f.worst_cos, 100 * f.under_skin,
+                f.under_skin_at.c_str());
+    EXPECT_EQ(f.seed, o.seed + i);
+    EXPECT_TRUE(f.error.empty()) << f.error;
+    EXPECT_EQ(f.ops, o.ops);
+    EXPECT_EQ(f.most_turned, g.most_turned);
+    EXPECT_EQ(f.turned_at, g.turned_at);
+    EXPECT_EQ(f.under_skin, g.under_skin);
+    EXPECT_GE(f.worst_cos, -1.0);
+    EXPECT_LE(f.worst_cos, 1.0);
+    EXPECT_EQ(f.most_turned > 0, f.worst_cos <= 0);
+    EXPECT_GT(f.under_skin, 0.9);
+  }
+  EXPECT_EQ(edit_sequences(*model_, EditSequenceOptions{0, 1, 1}).ok(), false);
+}
+
+}  // namespace
+}  // namespace facesculpt
