@@ -19,7 +19,7 @@ const Command kBuild = {
     "Builds the anatomical local model from a corpus directory (the stand-in from\n"
     "`facesculpt corpus`, or scans in the same format): patches, per-patch PCA, anatomical\n"
     "samples and their sparse subspace, bone PCA, semantic directions. See docs/model.md.",
-    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S] [--asymmetric]",
+    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S] [--band B] [--asymmetric]",
     {{"corpus", "DIR", "corpus directory", ""},
      {"out", "MODEL", "model file to write (refused if it exists, unless --force)", ""},
      {"patches", "K", "number of patches", "165"},
@@ -28,6 +28,7 @@ const Command kBuild = {
      {"sample-stride", "N", "one anatomical sample site per N corpus vertices over bone, spread evenly (each weighs the skin it stands for)", "8"},
      {"holdout", "H", "keep the last H subjects out of the model (for facesculpt eval)", "0"},
      {"seed", "S", "seed of the patch layout", "1"},
+     {"band", "B", "patch overlap width, relative to the mean patch radius (0.05-3)", "0.5"},
      {"asymmetric", "", "train on the subjects alone, not also their mirror images, on a layout that is not mirror-symmetric", ""},
      {"threads", "N", "worker threads", "2"},
      {"force", "", "replace MODEL if it exists", ""},
@@ -61,6 +62,9 @@ int run_build(int argc, char** argv) {
   if (!seed) return std::fprintf(stderr, "%s\n", seed.error().c_str()), 2;
   opt.seed = static_cast<uint64_t>(*seed);
   opt.symmetric = !args->flag("asymmetric");
+  auto band = args->get_double("band", 0.05, 3.0);
+  if (!band) return std::fprintf(stderr, "%s\n", band.error().c_str()), 2;
+  opt.band = *band;
   const std::filesystem::path out = args->get("out");
   std::error_code ec;
   if (std::filesystem::exists(out, ec) && !args->flag("force"))
