@@ -37,7 +37,7 @@ TEST_F(ModelTest, TheFastWindingNumberIsTheExactOneAtTheBones) {
 
 // Sequences replay exactly from their seed, every op applies, and the figures say where folds
 // are. Of these 4 on this model (24 subjects, 40 patches, symmetric) one turns 7 triangles
-// over, after a jaw move, at a lid's and a mouth corner: hm08's lips meet there in sliver
+// over (8 fold back onto the face), after a jaw move, at a lid's and a mouth corner: hm08's lips meet there in sliver
 // triangles (edges of 0.07-0.18 mm joining the upper lip's vertex to the lower lip's), which any
 // relative move of the lips larger than that turns over (docs/design.md#folds); the bones stay
 // under the skin (98.4% at the least).
@@ -53,15 +53,17 @@ TEST_F(ModelTest, EditSequencesReplayFromTheirSeedAndSayWhereFoldsAre) {
   ASSERT_EQ(a->size(), 4u);
   for (size_t i = 0; i < a->size(); ++i) {
     const EditSequenceFigure &f = (*a)[i], &g = (*b)[i];
-    std::printf("seed %llu: %d ops, most turned %d (%s), worst cos %.3f, under the skin %.2f%% (%s)\n",
-                (unsigned long long)f.seed, f.ops, f.most_turned, f.turned_at.c_str(), f.worst_cos, 100 * f.under_skin,
-                f.under_skin_at.c_str());
+    std::printf("seed %llu: %d ops, most turned %d (%s), worst cos %.3f, folded back %d (%s), under the skin %.2f%% (%s)\n",
+                (unsigned long long)f.seed, f.ops, f.most_turned, f.turned_at.c_str(), f.worst_cos, f.most_folded,
+                f.folded_at.c_str(), 100 * f.under_skin, f.under_skin_at.c_str());
     EXPECT_EQ(f.seed, o.seed + i);
     EXPECT_TRUE(f.error.empty()) << f.error;
     EXPECT_EQ(f.ops, o.ops);
     EXPECT_EQ(f.most_turned, g.most_turned);
     EXPECT_EQ(f.turned_at, g.turned_at);
     EXPECT_EQ(f.under_skin, g.under_skin);
+    EXPECT_EQ(f.most_folded, g.most_folded);
+    EXPECT_EQ(f.folded_at.empty(), f.most_folded == 0);
     EXPECT_GE(f.worst_cos, -1.0);
     EXPECT_LE(f.worst_cos, 1.0);
     EXPECT_EQ(f.most_turned > 0, f.worst_cos <= 0);

@@ -85,6 +85,30 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
       if (winding.fast(V[v]) > 0.5) under[bone].push_back(int(v));
   }
   const size_t under_total = under[0].size() + under[1].size();
+  // Each triangle's edge neighbours, and whether it is folded back on the mean face already.
+  std::vector<std::vector<int>> neighbours(T.size());
+  {
+    std::map<std::pair<int, int>, std::vector<int>> by_edge;
+    for (size_t t = 0; t < T.size(); ++t)
+      for (auto [a, b] : {std::pair{T[t].a, T[t].b}, std::pair{T[t].b, T[t].c}, std::pair{T[t].c, T[t].a}})
+        by_edge[{std::min(a, b), std::max(a, b)}].push_back(int(t));
+    for (const auto& [edge, ts] : by_edge)
+      for (int t : ts)
+        for (int u : ts)
+          if (u != t) neighbours[t].push_back(u);
+  }
+  auto folded_back = [&](const std::vector<Vec3>& X, std::vector<char>* out) {
+    std::vector<Vec3> n(T.size());
+    for (size_t t = 0; t < T.size(); ++t) n[t] = (X[T[t].b] - X[T[t].a]).cross(X[T[t].c] - X[T[t].a]);
+    out->assign(T.size(), 0);
+    for (size_t t = 0; t < T.size(); ++t) {
+      Vec3 around = Vec3::Zero();  // area-weighted: the unnormalized normals summed
+      for (int u : neighbours[t]) around += n[u];
+      (*out)[t] = !neighbours[t].empty() && n[t].dot(around) <= 0;
+    }
+  };
+  std::vector<char> folded_at_rest, folded;
+  folded_back(X0, &folded_at_rest);
 
   std::vector<EditSequenceFigure> out;
   for (int i = 0; i < options.sequences; ++i) {
@@ -127,6 +151,27 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
         for (const auto& [name, n] : votes) ranked.push_back({-n, name});
         std::sort(ranked.begin(), ranked.end());
         for (size_t r = 0; r < std::min<size_t>(2, ranked.size()); ++r) f.turned_at += " " + ranked[r].second;
+      }
+      folded_back(X, &folded);
+      int newly = 0;
+      std::map<std::string, int> fold_votes;
+      for (size_t t = 0; t < T.size(); ++t) {
+        if (!folded[t] || folded_at_rest[t]) continue;
+        ++newly;
+        const Vec3 centre = (X0[T[t].a] + X0[T[t].b] + X0[T[t].c]) / 3;
+        const std::string* nearest = nullptr;
+        double best = 1e300;
+        for (const auto& [name, v] : model.landmarks)
+          if ((X0[v] - centre).norm() < best) best = (X0[v] - centre).norm(), nearest = &name;
+        ++fold_votes[*nearest];
+      }
+      if (newly > f.most_folded) {
+        f.most_folded = newly;
+        f.folded_at = at + " near";
+        std::vector<std::pair<int, std::string>> ranked;
+        for (const auto& [name, n] : fold_votes) ranked.push_back({-n, name});
+        std::sort(ranked.begin(), ranked.end());
+        for (size_t r = 0; r < std::min<size_t>(2, ranked.size()); ++r) f.folded_at += " " + ranked[r].second;
       }
       winding.set_face(X);
       const BoneState& B = editor.bones();

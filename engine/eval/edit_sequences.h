@@ -35,6 +35,11 @@ struct EditSequenceFigure {
   int most_turned = 0;         // face triangles turned over (cos <= 0 against the mean face), most after one op
   std::string turned_at;       // that op ("3 drag") and the landmarks nearest most of its turned triangles
   double worst_cos = 1;        // the least cosine of any triangle's normal against the mean face's
+  // Triangles folded back onto their own face: the normal against the mean of its edge
+  // neighbours' normals on the same face (cos <= 0), where on the mean face it was not; most
+  // after one op, and where (a crease wall can turn against the mean face without folding).
+  int most_folded = 0;
+  std::string folded_at;
   double under_skin = 1;       // the least share, after any op, of the bone vertices under the skin at rest still under it
   std::string under_skin_at;   // that op
 };

@@ -42,29 +42,35 @@ int print_sequences(const Model& model, const EditSequenceOptions& options, bool
   };
   auto figures = edit_sequences(model, options, nullptr, say);
   if (!figures) return std::fprintf(stderr, "facesculpt eval: %s\n", figures.error().c_str()), 1;
-  int folded = 0, most = 0, failed = 0;
+  int folded = 0, most = 0, failed = 0, back = 0, most_back = 0;
   double least = 1;
   if (!json)
-    std::printf("%-8s %4s %7s %-36s %9s %10s %s\n", "seed", "ops", "turned", "most turned at", "worst cos", "under skin", "least at");
+    std::printf("%-6s %4s %7s %-44s %9s %7s %-44s %10s %s\n", "seed", "ops", "turned", "most turned at", "worst cos", "folded",
+                "most folded at", "under skin", "least at");
   for (const EditSequenceFigure& f : *figures) {
     folded += f.most_turned > 0;
     most = std::max(most, f.most_turned);
+    back += f.most_folded > 0;
+    most_back = std::max(most_back, f.most_folded);
     least = std::min(least, f.under_skin);
     failed += !f.error.empty();
     if (json) {
       nlohmann::ordered_json j{{"seed", f.seed}, {"ops", f.ops}, {"most_turned", f.most_turned}, {"turned_at", f.turned_at},
-                               {"worst_cos", f.worst_cos}, {"under_skin", f.under_skin}, {"under_skin_at", f.under_skin_at}};
+                               {"worst_cos", f.worst_cos}, {"most_folded", f.most_folded}, {"folded_at", f.folded_at},
+                               {"under_skin", f.under_skin}, {"under_skin_at", f.under_skin_at}};
       if (!f.error.empty()) j["error"] = f.error;
       std::printf("%s\n", j.dump().c_str());
     } else {
-      std::printf("%-8llu %4d %7d %-36s %9.3f %9.2f%% %s%s%s\n", (unsigned long long)f.seed, f.ops, f.most_turned,
-                  f.turned_at.empty() ? "-" : f.turned_at.c_str(), f.worst_cos, 100 * f.under_skin, f.under_skin_at.c_str(),
+      std::printf("%-6llu %4d %7d %-44s %9.3f %7d %-44s %9.2f%% %s%s%s\n", (unsigned long long)f.seed, f.ops, f.most_turned,
+                  f.turned_at.empty() ? "-" : f.turned_at.c_str(), f.worst_cos, f.most_folded,
+                  f.folded_at.empty() ? "-" : f.folded_at.c_str(), 100 * f.under_skin, f.under_skin_at.c_str(),
                   f.error.empty() ? "" : "  error: ", f.error.c_str());
     }
   }
   if (!json)
-    std::printf("sequences: %d of %zu left triangles turned over (at most %d after one op); bones under the skin at least %.2f%%\n",
-                folded, figures->size(), most, 100 * least);
+    std::printf("sequences: %d of %zu left triangles turned over against the mean face (at most %d after one op), %d folded "
+                "back onto the face (at most %d); bones under the skin at least %.2f%%\n",
+                folded, figures->size(), most, back, most_back, 100 * least);
   return failed ? 1 : 0;
 }
 
