@@ -37,10 +37,9 @@ TEST_F(ModelTest, TheFastWindingNumberIsTheExactOneAtTheBones) {
 
 // Sequences replay exactly from their seed, every op applies, and the figures say where folds
 // are. Of these 4 on this model (24 subjects, 40 patches, symmetric) one turns 7 triangles
-// over (8 fold back onto the face), after a jaw move, at a lid's and a mouth corner: hm08's lips meet there in sliver
-// triangles (edges of 0.07-0.18 mm joining the upper lip's vertex to the lower lip's), which any
-// relative move of the lips larger than that turns over (docs/design.md#folds); the bones stay
-// under the skin (98.4% at the least).
+// over (8 fold back onto the face), after a jaw move, at a lid's and a mouth corner, where the
+// corpus' own faces fold too (docs/design.md#folds); the bones stay under the skin (98.4% at
+// the least).
 TEST_F(ModelTest, EditSequencesReplayFromTheirSeedAndSayWhereFoldsAre) {
   EditSequenceOptions o;
   o.sequences = 4;
