@@ -73,6 +73,7 @@ add_library(facesculpt_core
   engine/corpus/makehuman_body.cc
   engine/solver/solver.cc
   engine/solver/alm_assembly.cc
+  engine/solver/overlap_moments.cc
   engine/solver/bone_fit.cc
   engine/solver/alm_problem.cc
   engine/solver/gauss_newton.cc

@@ -8,6 +8,7 @@
 #include "solver/alm_assembly.h"
 #include "solver/alm_problem.h"
 #include "solver/bone_fit.h"
+#include "solver/overlap_moments.h"
 #include "solver_fixtures.h"
 
 namespace facesculpt {
@@ -72,6 +73,43 @@ TEST_F(AlmAssemblyTest, MatchesTheResidualBlocks) {
   EXPECT_EQ(max_block_difference(H1, H3, &scale), 0.0);
   EXPECT_EQ((g1 - g3).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ(three.energy(params), one.energy(params));
+}
+
+// The overlap's blocks from moments (docs/design.md#overlap-moments) are the per-vertex sums'
+// to rounding, block by block, at perturbed parameters (rotated patches, modes away from 0),
+// with the same g; and a solve from them ends where the per-vertex one does.
+TEST_F(AlmAssemblyTest, TheOverlapFromMomentsIsThePerVertexSum) {
+  const Model& m = *model_;
+  const auto params = testing::jittered_params(m, 41, 0.05, 0.8);
+  ConstraintSet c = testing::released_constraints(m, 42);
+  const BoneState bones = rest_bones(m);
+  const OverlapTopology topo = overlap_topology(m);
+  const OverlapMoments moments = overlap_moments(m, topo, 2);
+  EXPECT_EQ(moments.n.size(), m.patches.size() + topo.pairs.size());
+  AlmWorkspace w1, w2;
+  AlmAssembly per_vertex(m, bones, c, topo, &w1, 2), from_moments(m, bones, c, topo, &w2, 2, &moments);
+  BlockSparseMatrix H1 = normal_equations_structure(m, 6 + m.modes), H2 = H1;
+  Eigen::VectorXd g1, g2;
+  per_vertex.normal_equations(params, &H1, &g1);
+  from_moments.normal_equations(params, &H2, &g2);
+  double scale = 0;
+  const double dH = max_block_difference(H1, H2, &scale);
+  const double dg = (g1 - g2).cwiseAbs().maxCoeff(), g_scale = g1.cwiseAbs().maxCoeff();
+  std::printf("moments against per vertex: H within %.3g (of %.3g), g within %.3g (of %.3g)\n", dH, scale, dg, g_scale);
+  EXPECT_LT(dH, 1e-10 * scale);
+  EXPECT_LT(dg, 1e-10 * g_scale);
+  EXPECT_GT(scale, 0);
+
+  std::vector<PatchParams> a = params, b = params;
+  GaussNewtonSolver moments_solver, vertex_solver(OverlapAssembly::kPerVertex);
+  SolveOptions o;
+  o.threads = 2;
+  auto ra = moments_solver.solve(m, bones, c, &a, o);
+  auto rb = vertex_solver.solve(m, bones, c, &b, o);
+  ASSERT_TRUE(ra.ok() && rb.ok());
+  std::printf("solves: energy %.9g from moments, %.9g per vertex; %d and %d GN its\n", ra->final_energy, rb->final_energy,
+              ra->gn_iterations, rb->gn_iterations);
+  EXPECT_NEAR(ra->final_energy, rb->final_energy, 1e-6 * rb->final_energy);
 }
 
 // The bones as unknowns: g_c is half the energy's derivative in c (central differences, with

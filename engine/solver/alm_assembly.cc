@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "parallel_for.h"
+#include "solver/overlap_moments.h"
 
 namespace facesculpt {
 namespace {
@@ -90,9 +91,11 @@ OverlapTopology overlap_topology(const Model& model) {
 }
 
 AlmAssembly::AlmAssembly(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
-                         const OverlapTopology& topology, AlmWorkspace* workspace, int threads)
+                         const OverlapTopology& topology, AlmWorkspace* workspace, int threads,
+                         const OverlapMoments* moments)
     : model_(model),
       topo_(topology),
+      moments_(moments),
       others_(model, bones, constraints, AlmProblem::Overlap::kLeftOut),
       patch_terms_(model.patches.size()),
       w_overlap_(constraints.weights.overlap),
@@ -224,6 +227,27 @@ void AlmAssembly::normal_equations(const std::vector<PatchParams>& P, BlockSpars
       }
     }
     if (!(w > 0)) return;
+    if (moments_) {
+      // H from the moments; g_a += w c J_a^T (x_a - xbar) per vertex, with
+      // J^T r = (p x r, r, B^T r) for J = [-[p]x, I, B].
+      add_overlap_block(*moments_, a, P[a], P[a], w, &Haa);
+      const int e0 = topo_.entry_offset[a], e1 = topo_.entry_offset[a + 1], na = e1 - e0;
+      for (int e = e0; e < e1; ++e) {
+        const int c = topo_.entry_owners[e];
+        if (c < 2) continue;
+        const Vec3 r = (w * c) * (x_.col(e) - xbar_.col(topo_.entry_vertex[e]));
+        ga.head<3>() += Vec3(p_.col(e)).cross(r);
+        ga.segment<3>(3) += r;
+        for (int m = 0; m < M_; ++m) ga[6 + m] += B_.col(e0 * M_ + (e - e0) + m * na).dot(r);
+      }
+      for (int p = topo_.patch_pairs[a]; p < topo_.patch_pairs[a + 1]; ++p) {
+        const int b = topo_.pairs[p][1];
+        Eigen::MatrixXd& Hab = H->at(a, b);
+        add_overlap_block(*moments_, K + p, P[a], P[b], -w, &Hab);
+        H->at(b, a) = Hab.transpose();
+      }
+      return;
+    }
     // The overlap rows of patch a's shared vertices, kChunk vertices at a time, scaled so
     // that A^T A and A^T y are its diagonal block and gradient:
     //   rows sqrt(w (c - 1)) J_a,  y = sqrt(w) c / sqrt(c - 1) (x_a - xbar).

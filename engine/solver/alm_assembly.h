@@ -56,12 +56,17 @@ struct AlmWorkspace {
   Eigen::MatrixXd xbar;  // 3 x #V: mean of a vertex's predictions
 };
 
+struct OverlapMoments;
+
 class AlmAssembly {
  public:
-  // `topology` must be overlap_topology(model); it and `workspace` outlive the assembly;
-  // threads >= 1.
+  // `topology` must be overlap_topology(model); it, `workspace` and `moments` outlive the
+  // assembly; threads >= 1. With `moments` (overlap_moments(model, topology)) the overlap's
+  // blocks of H come from them (add_overlap_block), else per vertex as above; g's overlap part
+  // is per vertex either way.
   AlmAssembly(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
-              const OverlapTopology& topology, AlmWorkspace* workspace, int threads);
+              const OverlapTopology& topology, AlmWorkspace* workspace, int threads,
+              const OverlapMoments* moments = nullptr);
 
   int residual_count() const;  // as AlmProblem's with the overlap as pairs
   double energy(const std::vector<PatchParams>& params);
@@ -83,6 +88,7 @@ class AlmAssembly {
 
   const Model& model_;
   const OverlapTopology& topo_;
+  const OverlapMoments* moments_;
   AlmProblem others_;                       // every term but the overlap
   std::vector<std::vector<int>> patch_terms_;  // per patch: its terms in others_.terms()
   double w_overlap_ = 0;

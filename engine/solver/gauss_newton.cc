@@ -1,5 +1,7 @@
 #include "solver/gauss_newton.h"
 
+#include "solver/overlap_moments.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -220,10 +222,31 @@ struct GaussNewtonSolver::Layout {
   OverlapTopology topology;
   BlockSparseMatrix H;
   AlmWorkspace workspace;
+  OverlapMoments moments;
+  const Model* moments_of = nullptr;  // the model the moments are of; null: none yet
+  std::vector<double> digest;         // and a digest of its patches' means and modes then
 };
 
-GaussNewtonSolver::GaussNewtonSolver() = default;
+namespace {
+
+// Per patch: sum and squared norm of its mean, sum of its modes (a model rebuilt at the same
+// address, or changed in place without model_changed, shows in them).
+std::vector<double> patch_digest(const Model& model) {
+  std::vector<double> d;
+  d.reserve(3 * model.patches.size());
+  for (const Patch& p : model.patches) d.insert(d.end(), {p.mean.sum(), p.mean.squaredNorm(), p.modes.sum()});
+  return d;
+}
+
+}  // namespace
+
+GaussNewtonSolver::GaussNewtonSolver(OverlapAssembly overlap) : overlap_(overlap) {}
 GaussNewtonSolver::~GaussNewtonSolver() = default;
+
+Status GaussNewtonSolver::model_changed(const Model&) {
+  if (layout_) layout_->moments_of = nullptr;
+  return Ok{};
+}
 
 Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
                                               std::vector<PatchParams>* params, const SolveOptions& opt) {
@@ -238,7 +261,17 @@ Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState
     layout_->H = normal_equations_structure(model, n);
   }
   BlockSparseMatrix& H = layout_->H;
-  AlmAssembly problem(model, bones, c, layout_->topology, &layout_->workspace, solve_threads(opt));
+  const OverlapMoments* moments = nullptr;
+  if (overlap_ == OverlapAssembly::kMoments) {
+    std::vector<double> digest = patch_digest(model);
+    if (layout_->moments_of != &model || layout_->digest != digest) {
+      layout_->moments = overlap_moments(model, layout_->topology, solve_threads(opt));
+      layout_->moments_of = &model;
+      layout_->digest = std::move(digest);
+    }
+    moments = &layout_->moments;
+  }
+  AlmAssembly problem(model, bones, c, layout_->topology, &layout_->workspace, solve_threads(opt), moments);
   // With the bones as unknowns, x = (the patches' updates, c) and H has its border and corner.
   const int C = c.bones.count();
   Eigen::VectorXd bone_c = c.bones.c0;

@@ -45,20 +45,28 @@ Status validate_levenberg(const LevenbergOptions& levenberg);
 // The threads a solve runs on: options.threads, or the machine's cores for 0.
 int solve_threads(const SolveOptions& options);
 
+// How the CPU reference sums the overlap's blocks of H: from the moments, as the Vulkan kernels
+// do (the default), or over the vertices, for validation (docs/design.md#overlap-moments).
+enum class OverlapAssembly { kMoments, kPerVertex };
+
 class GaussNewtonSolver : public Solver {
  public:
-  GaussNewtonSolver();
+  explicit GaussNewtonSolver(OverlapAssembly overlap = OverlapAssembly::kMoments);
   ~GaussNewtonSolver() override;
   const char* name() const override { return "cpu"; }
   bool solves_bones() const override { return true; }
-  // Energy and normal equations through AlmAssembly; the overlap topology and the structure
-  // of H are kept between solves on one patch layout (a gesture's frames build neither).
+  // Energy and normal equations through AlmAssembly; the overlap topology, the structure of H
+  // and the overlap's moments are kept between solves on one patch layout (a gesture's frames
+  // build none of them). The moments are of the model last solved; one whose patch means
+  // change in place (a bake) must be passed to model_changed, as to any backend.
   Result<SolveReport> solve(const Model& model, const BoneState& bones, const ConstraintSet& constraints,
                             std::vector<PatchParams>* params, const SolveOptions& options) override;
+  Status model_changed(const Model& model) override;
 
  private:
   struct Layout;
   std::unique_ptr<Layout> layout_;
+  OverlapAssembly overlap_;
 };
 
 }  // namespace facesculpt

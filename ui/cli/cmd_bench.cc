@@ -38,7 +38,7 @@ const Command kBench = {
     "per-frame iterations) and then released; per frame its time and the bytes moved. Every\n"
     "backend's result is also evaluated in double by the CPU reference (dE/E cpu: its energy\n"
     "against the cpu backend's), so that no backend wins by stopping early. See docs/performance.md.",
-    "--model MODEL[,MODEL...] [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,bones,gesture] [--runs N] [--frames N] [--threads N] [--scaling] [--json]",
+    "--model MODEL[,MODEL...] [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,bones,gesture] [--runs N] [--frames N] [--threads N] [--overlap moments|per-vertex] [--scaling] [--json]",
     {{"model", "MODEL", "model file, or several comma-separated", ""},
      {"backend", "LIST",
       "comma-separated backends: cpu (the reference), vulkan, ceres (sparse normal Cholesky), ceres-cgnr, "
@@ -56,6 +56,7 @@ const Command kBench = {
      {"energy-tolerance", "T", "fail (exit 1) when a backend's converged energy differs from the cpu reference's by more than T, relatively (the cpu backend in --backend)", "1e-5"},
      {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
      {"threads", "N", "CPU threads of the cpu and ceres backends (0: the machine's cores)", "0"},
+     {"overlap", "HOW", "how the cpu backend sums the overlap's blocks of H: moments (as the Vulkan kernels do) or per-vertex (for validation)", "moments"},
      {"scaling", "", "with several --model files (e.g. built with --subdivide 0, 1, 2 from one corpus): time per vertex, largest over smallest", ""},
      {"json", "", "one JSON object per line per backend and scenario", ""}}};
 
@@ -216,8 +217,12 @@ int run_bench(int argc, char** argv) {
     context = std::move(*ctx);
   }
 #endif
-  auto make_solver = [](const std::string& b) -> std::unique_ptr<Solver> {
-    if (b == "cpu") return std::make_unique<GaussNewtonSolver>();
+  const std::string overlap = args->get("overlap");
+  if (overlap != "moments" && overlap != "per-vertex")
+    return std::fprintf(stderr, "facesculpt bench: --overlap must be moments or per-vertex (got '%s')\n", overlap.c_str()), 2;
+  const OverlapAssembly cpu_overlap = overlap == "moments" ? OverlapAssembly::kMoments : OverlapAssembly::kPerVertex;
+  auto make_solver = [cpu_overlap](const std::string& b) -> std::unique_ptr<Solver> {
+    if (b == "cpu") return std::make_unique<GaussNewtonSolver>(cpu_overlap);
 #if FACESCULPT_HAVE_CERES
     if (b == "ceres") return std::make_unique<CeresAlmSolver>("sparse_normal_cholesky");
     if (b == "ceres-cgnr") return std::make_unique<CeresAlmSolver>("cgnr");
