@@ -230,16 +230,28 @@ void AlmAssembly::normal_equations(const std::vector<PatchParams>& P, BlockSpars
     if (moments_) {
       // H from the moments; g_a += w c J_a^T (x_a - xbar) per vertex, with
       // J^T r = (p x r, r, B^T r) for J = [-[p]x, I, B].
+      // Mode m's columns of the patch's B are one contiguous 3 n vector, so the modes' part is
+      // one product: g_modes = [B_0 .. B_M-1]^T vec(r).
       add_overlap_block(*moments_, a, P[a], P[a], w, &Haa);
       const int e0 = topo_.entry_offset[a], e1 = topo_.entry_offset[a + 1], na = e1 - e0;
+      Eigen::Matrix<double, 3, Eigen::Dynamic> rs(3, na);
+      Vec3 rot = Vec3::Zero(), trans = Vec3::Zero();
       for (int e = e0; e < e1; ++e) {
         const int c = topo_.entry_owners[e];
-        if (c < 2) continue;
+        if (c < 2) {
+          rs.col(e - e0).setZero();
+          continue;
+        }
         const Vec3 r = (w * c) * (x_.col(e) - xbar_.col(topo_.entry_vertex[e]));
-        ga.head<3>() += Vec3(p_.col(e)).cross(r);
-        ga.segment<3>(3) += r;
-        for (int m = 0; m < M_; ++m) ga[6 + m] += B_.col(e0 * M_ + (e - e0) + m * na).dot(r);
+        rs.col(e - e0) = r;
+        rot += Vec3(p_.col(e)).cross(r);
+        trans += r;
       }
+      ga.head<3>() += rot;
+      ga.segment<3>(3) += trans;
+      ga.tail(M_).noalias() +=
+          Eigen::Map<const Eigen::MatrixXd>(B_.data() + 3 * size_t(e0) * M_, 3 * na, M_).transpose() *
+          Eigen::Map<const Eigen::VectorXd>(rs.data(), 3 * na);
       for (int p = topo_.patch_pairs[a]; p < topo_.patch_pairs[a + 1]; ++p) {
         const int b = topo_.pairs[p][1];
         Eigen::MatrixXd& Hab = H->at(a, b);
