@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <thread>
 
 #include "editor/editor.h"
 #include "eval/winding_number.h"
@@ -70,6 +71,7 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
   if (model.landmarks.empty() || model.semantics.empty()) return fail("edit sequences: the model has no landmarks or no semantic directions");
   GaussNewtonSolver cpu;
   if (!solver) solver = &cpu;
+  const int threads = options.threads > 0 ? options.threads : std::max(1, int(std::thread::hardware_concurrency()));
   const std::vector<Triangle> T = triangulate(model.faces);
   std::vector<Vec3> mean_normal(T.size());
   const std::vector<Vec3>& X0 = model.mean_face;
@@ -109,6 +111,32 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
   };
   std::vector<char> folded_at_rest, folded;
   folded_back(X0, &folded_at_rest);
+  // Where a triangle is: the landmark nearest its centre on the mean face.
+  std::vector<std::string> landmark_names;
+  for (const auto& [name, v] : model.landmarks) landmark_names.push_back(name);
+  std::vector<int> near_landmark(T.size(), 0);
+  for (size_t t = 0; t < T.size(); ++t) {
+    const Vec3 centre = (X0[T[t].a] + X0[T[t].b] + X0[T[t].c]) / 3;
+    double best = 1e300;
+    int l = 0;
+    for (const auto& [name, v] : model.landmarks) {
+      if ((X0[v] - centre).norm() < best) best = (X0[v] - centre).norm(), near_landmark[t] = l;
+      ++l;
+    }
+  }
+  // "K KIND near A B": op k and the two landmarks nearest most of the triangles flagged.
+  auto where = [&](const std::string& at, const std::vector<char>& flagged) {
+    std::vector<int> votes(landmark_names.size(), 0);
+    for (size_t t = 0; t < T.size(); ++t) votes[near_landmark[t]] += flagged[t];
+    std::vector<std::pair<int, int>> ranked;  // -votes, landmark
+    for (size_t l = 0; l < votes.size(); ++l)
+      if (votes[l] > 0) ranked.push_back({-votes[l], int(l)});
+    std::sort(ranked.begin(), ranked.end());
+    std::string out = at + " near";
+    for (size_t r = 0; r < std::min<size_t>(2, ranked.size()); ++r) out += " " + landmark_names[ranked[r].second];
+    return out;
+  };
+  std::vector<char> turned_now(T.size());
 
   std::vector<EditSequenceFigure> out;
   for (int i = 0; i < options.sequences; ++i) {
@@ -128,55 +156,26 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
       ++f.ops;
       const std::vector<Vec3>& X = editor.face();
       const std::string at = std::to_string(k) + " " + kind;
-      // Each turned triangle votes for the landmark nearest it on the mean face.
       int turned = 0;
-      std::map<std::string, int> votes;
       for (size_t t = 0; t < T.size(); ++t) {
         const Vec3 n = (X[T[t].b] - X[T[t].a]).cross(X[T[t].c] - X[T[t].a]);
         const double c = n.norm() > 1e-12 ? n.dot(mean_normal[t]) / n.norm() : -1;
         f.worst_cos = std::min(f.worst_cos, c);
-        if (c > 0) continue;
-        ++turned;
-        const Vec3 centre = (X0[T[t].a] + X0[T[t].b] + X0[T[t].c]) / 3;
-        const std::string* nearest = nullptr;
-        double best = 1e300;
-        for (const auto& [name, v] : model.landmarks)
-          if ((X0[v] - centre).norm() < best) best = (X0[v] - centre).norm(), nearest = &name;
-        ++votes[*nearest];
+        turned_now[t] = c <= 0;
+        turned += c <= 0;
       }
-      if (turned > f.most_turned) {
-        f.most_turned = turned;
-        f.turned_at = at + " near";
-        std::vector<std::pair<int, std::string>> ranked;
-        for (const auto& [name, n] : votes) ranked.push_back({-n, name});
-        std::sort(ranked.begin(), ranked.end());
-        for (size_t r = 0; r < std::min<size_t>(2, ranked.size()); ++r) f.turned_at += " " + ranked[r].second;
-      }
+      if (turned > f.most_turned) f.most_turned = turned, f.turned_at = where(at, turned_now);
       folded_back(X, &folded);
       int newly = 0;
-      std::map<std::string, int> fold_votes;
       for (size_t t = 0; t < T.size(); ++t) {
-        if (!folded[t] || folded_at_rest[t]) continue;
-        ++newly;
-        const Vec3 centre = (X0[T[t].a] + X0[T[t].b] + X0[T[t].c]) / 3;
-        const std::string* nearest = nullptr;
-        double best = 1e300;
-        for (const auto& [name, v] : model.landmarks)
-          if ((X0[v] - centre).norm() < best) best = (X0[v] - centre).norm(), nearest = &name;
-        ++fold_votes[*nearest];
+        folded[t] = folded[t] && !folded_at_rest[t];
+        newly += folded[t];
       }
-      if (newly > f.most_folded) {
-        f.most_folded = newly;
-        f.folded_at = at + " near";
-        std::vector<std::pair<int, std::string>> ranked;
-        for (const auto& [name, n] : fold_votes) ranked.push_back({-n, name});
-        std::sort(ranked.begin(), ranked.end());
-        for (size_t r = 0; r < std::min<size_t>(2, ranked.size()); ++r) f.folded_at += " " + ranked[r].second;
-      }
+      if (newly > f.most_folded) f.most_folded = newly, f.folded_at = where(at, folded);
       winding.set_face(X);
       const BoneState& B = editor.bones();
       std::vector<char> in(under_total, 0);
-      parallel_for(int(under_total), 2, [&](int j) {
+      parallel_for(int(under_total), threads, [&](int j) {
         const int bone = j < int(under[0].size()) ? 0 : 1;
         const int v = under[bone][bone == 0 ? j : j - under[0].size()];
         in[j] = winding.fast((bone == 0 ? B.skull : B.jaw)[v]) > 0.5;

@@ -19,6 +19,7 @@ struct EditSequenceOptions {
   int sequences = 16;
   int ops = 12;        // per sequence
   uint64_t seed = 1;   // sequence i draws its ops from seed + i, and its editor's holds too
+  int threads = 0;     // for the under-the-skin check (0: the machine's cores)
 };
 
 // One sequence. Ordinary edits, drawn evenly from five kinds:

@@ -4,11 +4,8 @@
 #include <atomic>
 #include <cmath>
 #include <thread>
-#include <tuple>
-#include <unordered_map>
 
 #include "bvh.h"
-#include "grid_key.h"
 #include "parallel_for.h"
 #include "corpus/bone_template.h"
 #include "model/deformation_transfer.h"
@@ -53,43 +50,45 @@ Eigen::VectorXd lasso(const Eigen::MatrixXd& G, const Eigen::VectorXd& Xty, doub
   return w;
 }
 
-// Makes Q the mirror image of P, whose vertices it holds mirrored (mirror  #V, an involution):
-// for Q's vertex i at the mirror of P's vertex j, U_Q,i = M U_P,j, D_Q,i = M D_P,j (rows of each
-// mode), the centroid mirrored, the variances kept. Leaves Q as it was where the vertex sets are
-// not mirror images.
+// For each vertex j of patch P, the index in Q's vertex list of the mirror of P's vertex j
+// (mirror  #V, an involution); empty where Q does not hold all of them.
+std::vector<size_t> mirror_locals(const Patch& P, const Patch& Q, const std::vector<int>& mirror) {
+  std::vector<size_t> to(P.vertices.size());
+  for (size_t j = 0; j < P.vertices.size(); ++j) {
+    auto it = std::lower_bound(Q.vertices.begin(), Q.vertices.end(), mirror[P.vertices[j]]);
+    if (it == Q.vertices.end() || *it != mirror[P.vertices[j]]) return {};
+    to[j] = size_t(it - Q.vertices.begin());
+  }
+  return to;
+}
+
+// Makes Q the mirror image of P, whose vertices it holds mirrored: for Q's vertex to[j] at the
+// mirror of P's vertex j, U_Q = M U_P,j and D_Q = M D_P,j (rows of each mode), the centroid
+// mirrored, the variances kept. Leaves Q as it was where the vertex sets are not mirror images.
 void mirror_patch(const Patch& P, const std::vector<int>& mirror, Patch* Q) {
   const size_t n = P.vertices.size();
   if (Q->vertices.size() != n) return;
-  std::vector<size_t> from(n);  // Q's vertex i is the mirror of P's vertex from[i]
-  for (size_t j = 0; j < n; ++j) {
-    auto it = std::lower_bound(Q->vertices.begin(), Q->vertices.end(), mirror[P.vertices[j]]);
-    if (it == Q->vertices.end() || *it != mirror[P.vertices[j]]) return;
-    from[it - Q->vertices.begin()] = j;
-  }
+  const std::vector<size_t> to = mirror_locals(P, *Q, mirror);
+  if (to.empty()) return;
   Q->centroid = reflected(P.centroid);
   Q->mean.resize(n, 3);
   Q->modes.resize(3 * n, P.modes.cols());
   const Eigen::Vector3d M(-1, 1, 1);
-  for (size_t i = 0; i < n; ++i) {
-    Q->mean.row(i) = P.mean.row(from[i]).cwiseProduct(M.transpose());
-    Q->modes.middleRows(3 * i, 3) = M.asDiagonal() * P.modes.middleRows(3 * from[i], 3);
+  for (size_t j = 0; j < n; ++j) {
+    Q->mean.row(to[j]) = P.mean.row(j).cwiseProduct(M.transpose());
+    Q->modes.middleRows(3 * to[j], 3) = M.asDiagonal() * P.modes.middleRows(3 * j, 3);
   }
   Q->variance = P.variance;
   Q->variance_captured = P.variance_captured;
 }
 
 // The mirror image of mode y (3n) of patch P, whose vertices are their own mirror images as a
-// set (a midline patch): for the vertex i at the mirror of vertex j, (M y)_i = M y_j. Empty
-// where the set is not.
+// set (a midline patch): (M y) at the mirror of vertex j is M y_j. Empty where the set is not.
 Eigen::VectorXd mirrored_mode(const Patch& P, const std::vector<int>& mirror, const Eigen::VectorXd& y) {
-  const size_t n = P.vertices.size();
-  Eigen::VectorXd out(3 * n);
-  for (size_t j = 0; j < n; ++j) {
-    auto it = std::lower_bound(P.vertices.begin(), P.vertices.end(), mirror[P.vertices[j]]);
-    if (it == P.vertices.end() || *it != mirror[P.vertices[j]]) return {};
-    const size_t i = it - P.vertices.begin();
-    out.segment<3>(3 * i) = Eigen::Vector3d(-y[3 * j], y[3 * j + 1], y[3 * j + 2]);
-  }
+  const std::vector<size_t> to = mirror_locals(P, P, mirror);
+  if (to.empty()) return {};
+  Eigen::VectorXd out(y.size());
+  for (size_t j = 0; j < to.size(); ++j) out.segment<3>(3 * to[j]) = Eigen::Vector3d(-y[3 * j], y[3 * j + 1], y[3 * j + 2]);
   return out;
 }
 

@@ -93,7 +93,7 @@ PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::ve
       if (m >= 0) s = m;  // else: no midline vertex, the last seed stands alone
     }
     L.seeds.push_back(s);
-    L.partner.push_back(k);
+    if (symmetric) L.partner.push_back(k);
     dijkstra(g, {s}, {k}, &dist, &label, inf);
     if (symmetric && mirror[s] != s && k + 2 <= K) {
       L.seeds.push_back(mirror[s]);
@@ -103,7 +103,6 @@ PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::ve
     }
     s = farthest(false);
   }
-  if (!symmetric) L.partner.clear();
   L.core = label;
   // Vertices the seeds never reached (separate pieces) join the nearest seed in space.
   for (int v = 0; v < n; ++v)
