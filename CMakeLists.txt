@@ -43,10 +43,12 @@ add_library(facesculpt_core
   engine/atomic_output.cc
   engine/bvh.cc
   engine/mesh.cc
+  engine/mesh_folds.cc
   engine/obj_io.cc
   engine/target_io.cc
   engine/software_render.cc
   engine/corpus/makehuman_head.cc
+  engine/corpus/fold_relaxation.cc
   engine/corpus/subject_draw.cc
   engine/corpus/bone_template.cc
   engine/corpus/skin_landmarks.cc

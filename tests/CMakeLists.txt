@@ -13,6 +13,7 @@ add_executable(unit_tests
   atomic_output_test.cc
   deformation_transfer_test.cc
   anatomy_sites_test.cc
+  fold_relaxation_test.cc
 )
 target_link_libraries(unit_tests PRIVATE facesculpt_core GTest::gtest_main)
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60)

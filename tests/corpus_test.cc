@@ -142,6 +142,23 @@ TEST_F(CorpusTest, AllBoneLiesInsideTheSkinForEverySubject) {
   for (const auto& s : sanity_->subjects) EXPECT_EQ(s.bone_vertices_inside, s.bone_vertices) << s.id;
 }
 
+// MakeHuman's targets and the thickness offsets fold the crease walls at the eye and mouth
+// corners (before the relaxation, 231 of the default corpus' 240 subjects had triangles turned
+// against its mean, up to 344); a model of folded faces reproduces the folds.
+TEST_F(CorpusTest, NoSubjectsSkinFoldsOrTurnsAgainstTheMean) {
+  int relaxed = 0;
+  for (const auto& s : sanity_->subjects) {
+    EXPECT_EQ(s.triangles_turned, 0) << s.id;
+    EXPECT_EQ(s.triangles_folded, 0) << s.id;
+    EXPECT_EQ(s.relaxed.bad_after, 0) << s.id;
+    relaxed += s.relaxed.vertices_moved > 0;
+  }
+  // The relaxation changes the subjects only where they folded: a few millimetres at most.
+  EXPECT_GT(relaxed, 0);
+  EXPECT_LT(sanity_->largest_relaxation_mm, 10.0);
+  EXPECT_LT(sanity_->median_relaxation_mm, 2.0);
+}
+
 TEST_F(CorpusTest, LandmarkThicknessIsNearPublishedMeans) {
   for (const auto& [name, pub] : sanity_->published) {
     double mean = 0;

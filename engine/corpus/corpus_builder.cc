@@ -22,6 +22,8 @@ namespace facesculpt {
 namespace {
 
 constexpr double kSubjectClearanceMm = 1.0;
+// Smoothing sweeps of the thickness directions: about 5 mm of the mesh at the mouth and eyes.
+constexpr int kThicknessDirectionSweeps = 10;
 
 
 // A bone vertex follows the skin over it: its displacement is the Gaussian-weighted mean of the
@@ -60,6 +62,39 @@ SkinToBoneWarp make_warp(const std::vector<Vec3>& bone, const std::vector<Vec3>&
 // The template's helpers moved onto the mean head: each by the similarity that best carries its
 // anchors (the skin vertices nearest to it) from the template skin to the mean, so that the eyes
 // stay behind the mean's eyelids and the teeth behind its lips.
+// The direction in which each skin vertex moves when its soft tissue thickens or thins: away
+// from the nearest bone point, smoothed over the skin. The skin's own normal turns by 180
+// degrees across the mouth slit and the lids' margins, so offsets along it drive the two lips
+// (or lids) through each other; the bone-to-skin direction is the tissue's own, and the smoothing
+// takes out its jumps where the nearest bone point changes (skull to jaw).
+//   V  #V mean skin positions, F its faces
+// Returns #V unit directions.
+std::vector<Vec3> thickness_directions(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F,
+                                       const TriangleBvh& bone) {
+  const std::vector<Vec3> normal = vertex_normals(V, F);
+  std::vector<Vec3> u(V.size());
+  for (size_t v = 0; v < V.size(); ++v) {
+    const Vec3 away = V[v] - bone.closest(V[v]).point;
+    u[v] = away.norm() > 1e-9 ? Vec3(away.normalized()) : normal[v];
+  }
+  std::vector<std::vector<int>> adjacent(V.size());
+  for (const auto& f : F)
+    for (size_t k = 0; k < f.size(); ++k) {
+      adjacent[f[k]].push_back(f[(k + 1) % f.size()]);
+      adjacent[f[(k + 1) % f.size()]].push_back(f[k]);
+    }
+  for (int sweep = 0; sweep < kThicknessDirectionSweeps; ++sweep) {
+    std::vector<Vec3> next(u.size());
+    for (size_t v = 0; v < u.size(); ++v) {
+      Vec3 sum = u[v];
+      for (int w : adjacent[v]) sum += u[w];
+      next[v] = sum.norm() > 1e-9 ? Vec3(sum.normalized()) : u[v];
+    }
+    u = std::move(next);
+  }
+  return u;
+}
+
 std::vector<HelperMesh> helpers_on(const MakeHumanHead& head, const std::vector<Vec3>& mean) {
   std::vector<HelperMesh> out = head.helpers;
   const int nv = static_cast<int>(head.skin.V.size());
@@ -260,7 +295,7 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     std::vector<Triangle> BT;
     bone_soup(bones->skull, bones->jaw, &BV, &BT);
     TriangleBvh bone_bvh(BV, BT);
-    const std::vector<Vec3> N = vertex_normals(mean.V, mean.F);
+    const std::vector<Vec3> N = thickness_directions(mean.V, mean.F, bone_bvh);
     const auto& TH = opt.config.at("soft_tissue_thickness");
     const double cap = TH.at("cap_mm").get<double>();
     const double max_compression = TH.value("max_compression", 0.5);
@@ -281,6 +316,8 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
     c.skull.resize(S);
     c.jaw.resize(S);
     c.pushed.assign(S, 0);
+    c.relaxed.assign(S, {});
+    const std::vector<Triangle> face_T = triangulate(head->skin.F);
     done = 0;
     parallel_for(S, opt.threads, [&](int s) {
       // Soft-tissue targets may not squeeze the tissue below (1 - max_compression) of its
@@ -293,6 +330,9 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
         if (t0_mm[v] < 1.5 * cap) c.face[s][v] += N[v] * (std::clamp(outward, lo, hi) - outward);
         c.face[s][v] += N[v] * (t_eff[v] * f);
       }
+      // Last, the folds the targets and the thickness offsets left are relaxed out against
+      // the mean of the composed skins (fold_relaxation.h): the skin is final from here on.
+      c.relaxed[s] = relax_folds(face_T, mean.V, &c.face[s]);
       std::vector<Vec3> delta(nv);
       for (size_t v = 0; v < nv; ++v) delta[v] = bone_driven[s][v] - mean_bd[v];
       std::vector<Vec3> B(BV.size());

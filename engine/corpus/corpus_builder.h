@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "corpus/bone_template.h"
+#include "corpus/fold_relaxation.h"
 #include "corpus/ict_correspondence.h"
 #include "model/character_rig.h"
 #include "corpus/skin_landmarks.h"
@@ -45,7 +46,8 @@ struct Corpus {
   std::vector<SubjectDraw> draws;                  // #S labels and target weights
   std::vector<std::vector<Vec3>> face, skull, jaw; // #S x #V
   std::vector<int> pushed;                         // #S bone vertices pushed behind the skin
-  std::vector<Vec3> thickness_basis;               // #V: skin offset per unit thickness factor (N t_eff)
+  std::vector<FoldRelaxation> relaxed;             // #S the folds relaxed out of each skin
+  std::vector<Vec3> thickness_basis;               // #V: skin offset per unit thickness factor (thickness direction times t_eff)
   std::vector<Landmark> landmarks;                 // on the face topology
   std::vector<std::string> target_names;           // #targets, for draws[s].weights
   std::vector<Vec2> face_uv;                       // #V texture coordinates of the template

@@ -1,11 +1,13 @@
 #include "corpus/corpus_report.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <mutex>
 #include <thread>
 
 #include "bvh.h"
+#include "mesh_folds.h"
 #include "parallel_for.h"
 #include "corpus/closed_skin.h"
 
@@ -17,11 +19,25 @@ CorpusSanity measure_corpus(const Corpus& c, const std::map<std::string, double>
   out.published = published;
   const int S = static_cast<int>(c.draws.size());
   out.subjects.resize(S);
+  const size_t nv = c.face.empty() ? 0 : c.face[0].size();
+  std::vector<Vec3> mean(nv, Vec3::Zero());
+  for (int s = 0; s < S; ++s)
+    for (size_t v = 0; v < nv; ++v) mean[v] += c.face[s][v] / S;
+  const std::vector<Triangle> T = triangulate(c.face_F);
+  const std::vector<std::vector<int>> neighbours = triangle_neighbours(T);
+  const std::vector<char> folded_on_mean = folded_triangles(T, neighbours, mean);
   std::atomic<int> done{0};
   std::mutex m;
   parallel_for(S, threads, [&](int s) {
     SubjectSanity& r = out.subjects[s];
     r.id = c.draws[s].labels.id;
+    if (!c.relaxed.empty()) r.relaxed = c.relaxed[s];
+    const std::vector<char> turned = turned_triangles(T, c.face[s], mean);
+    const std::vector<char> folded = folded_triangles(T, neighbours, c.face[s]);
+    for (size_t t = 0; t < T.size(); ++t) {
+      r.triangles_turned += turned[t];
+      r.triangles_folded += folded[t] && !folded_on_mean[t];
+    }
     r.bone_vertices_pushed = c.pushed.empty() ? 0 : c.pushed[s];
     std::vector<Vec3> B = c.skull[s];
     B.insert(B.end(), c.jaw[s].begin(), c.jaw[s].end());
@@ -67,6 +83,19 @@ CorpusSanity measure_corpus(const Corpus& c, const std::map<std::string, double>
     syy += (bmi[s] - mb) * (bmi[s] - mb);
   }
   out.thickness_bmi_correlation = sxx > 0 && syy > 0 ? sxy / std::sqrt(sxx * syy) : 0;
+
+  std::vector<double> moves;
+  for (const auto& r : out.subjects) {
+    if (r.relaxed.vertices_moved > 0) moves.push_back(r.relaxed.largest_move_mm);
+    out.subjects_turned += r.triangles_turned > 0;
+    out.most_turned = std::max(out.most_turned, r.triangles_turned);
+    out.subjects_folded += r.triangles_folded > 0;
+    out.most_folded = std::max(out.most_folded, r.triangles_folded);
+  }
+  std::sort(moves.begin(), moves.end());
+  out.subjects_relaxed = int(moves.size());
+  out.median_relaxation_mm = moves.empty() ? 0 : moves[moves.size() / 2];
+  out.largest_relaxation_mm = moves.empty() ? 0 : moves.back();
   return out;
 }
 
@@ -93,6 +122,13 @@ nlohmann::ordered_json sanity_json(const CorpusSanity& s) {
                   {"bone_inside_skin_min_fraction", s.min_inside_fraction},
                   {"subjects_with_all_bone_inside", s.subjects_all_inside},
                   {"thickness_bmi_correlation", s.thickness_bmi_correlation},
+                  {"subjects_fold_relaxed", s.subjects_relaxed},
+                  {"fold_relaxation_median_largest_move_mm", s.median_relaxation_mm},
+                  {"fold_relaxation_largest_move_mm", s.largest_relaxation_mm},
+                  {"subjects_with_triangles_turned_against_mean", s.subjects_turned},
+                  {"most_triangles_turned_against_mean", s.most_turned},
+                  {"subjects_with_triangles_folded_back", s.subjects_folded},
+                  {"most_triangles_folded_back", s.most_folded},
                   {"thickness_source", "Stephan & Simpson 2008, pooled adult means (see docs/corpus.md)"},
                   {"landmark_thickness", lm}};
   nlohmann::ordered_json subs = nlohmann::ordered_json::array();
@@ -103,6 +139,11 @@ nlohmann::ordered_json sanity_json(const CorpusSanity& s) {
                     {"bone_vertices", r.bone_vertices},
                     {"bone_vertices_inside_skin", r.bone_vertices_inside},
                     {"bone_vertices_pushed", r.bone_vertices_pushed},
+                    {"fold_relaxation", {{"bad_triangles", r.relaxed.bad_before},
+                                         {"vertices_moved", r.relaxed.vertices_moved},
+                                         {"largest_move_mm", r.relaxed.largest_move_mm}}},
+                    {"triangles_turned_against_mean", r.triangles_turned},
+                    {"triangles_folded_back", r.triangles_folded},
                     {"inside_fraction", r.bone_vertices ? double(r.bone_vertices_inside) / r.bone_vertices : 0},
                     {"thickness_mm", t}});
   }

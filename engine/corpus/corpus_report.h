@@ -1,5 +1,6 @@
 // Anatomical sanity of a corpus, measured: are the bones inside the skin, how thick is the
-// soft tissue at the landmarks (beside published means), and does it grow with BMI?
+// soft tissue at the landmarks (beside published means), does it grow with BMI, and does any
+// skin fold?
 #pragma once
 
 #include <map>
@@ -18,6 +19,9 @@ struct SubjectSanity {
   int bone_vertices_pushed = 0;            // moved by the generator's collision push
   int bone_vertices_inside = 0;            // inside the skin, openings zipped shut (ClosedSkin)
   std::map<std::string, double> thickness; // landmark -> mm (skin landmark to nearest bone)
+  FoldRelaxation relaxed;                  // what the generator's fold relaxation did
+  int triangles_turned = 0;                // against the corpus' mean (mesh_folds.h)
+  int triangles_folded = 0;                // folded back, and not on the corpus' mean
 };
 
 struct CorpusSanity {
@@ -26,6 +30,10 @@ struct CorpusSanity {
   double min_inside_fraction = 0;
   int subjects_all_inside = 0;
   double thickness_bmi_correlation = 0;          // Pearson, mean relative thickness vs BMI
+  int subjects_relaxed = 0;                      // subjects the fold relaxation changed
+  double median_relaxation_mm = 0, largest_relaxation_mm = 0;  // over those, largest vertex move
+  int subjects_turned = 0, most_turned = 0;      // subjects with triangles turned, most in one
+  int subjects_folded = 0, most_folded = 0;      // the same for triangles folded back
 };
 
 CorpusSanity measure_corpus(const Corpus& corpus, const std::map<std::string, double>& published,

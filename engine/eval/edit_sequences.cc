@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <random>
 #include <thread>
 
 #include "editor/editor.h"
 #include "eval/winding_number.h"
+#include "mesh_folds.h"
 #include "parallel_for.h"
 #include "solver/gauss_newton.h"
 
@@ -87,30 +87,9 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
       if (winding.fast(V[v]) > 0.5) under[bone].push_back(int(v));
   }
   const size_t under_total = under[0].size() + under[1].size();
-  // Each triangle's edge neighbours, and whether it is folded back on the mean face already.
-  std::vector<std::vector<int>> neighbours(T.size());
-  {
-    std::map<std::pair<int, int>, std::vector<int>> by_edge;
-    for (size_t t = 0; t < T.size(); ++t)
-      for (auto [a, b] : {std::pair{T[t].a, T[t].b}, std::pair{T[t].b, T[t].c}, std::pair{T[t].c, T[t].a}})
-        by_edge[{std::min(a, b), std::max(a, b)}].push_back(int(t));
-    for (const auto& [edge, ts] : by_edge)
-      for (int t : ts)
-        for (int u : ts)
-          if (u != t) neighbours[t].push_back(u);
-  }
-  auto folded_back = [&](const std::vector<Vec3>& X, std::vector<char>* out) {
-    std::vector<Vec3> n(T.size());
-    for (size_t t = 0; t < T.size(); ++t) n[t] = (X[T[t].b] - X[T[t].a]).cross(X[T[t].c] - X[T[t].a]);
-    out->assign(T.size(), 0);
-    for (size_t t = 0; t < T.size(); ++t) {
-      Vec3 around = Vec3::Zero();  // area-weighted: the unnormalized normals summed
-      for (int u : neighbours[t]) around += n[u];
-      (*out)[t] = !neighbours[t].empty() && n[t].dot(around) <= 0;
-    }
-  };
-  std::vector<char> folded_at_rest, folded;
-  folded_back(X0, &folded_at_rest);
+  // Triangles folded back on the mean face already are not counted.
+  const std::vector<std::vector<int>> neighbours = triangle_neighbours(T);
+  const std::vector<char> folded_at_rest = folded_triangles(T, neighbours, X0);
   // Where a triangle is: the landmark nearest its centre on the mean face.
   std::vector<std::string> landmark_names;
   for (const auto& [name, v] : model.landmarks) landmark_names.push_back(name);
@@ -165,7 +144,7 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
         turned += c <= 0;
       }
       if (turned > f.most_turned) f.most_turned = turned, f.turned_at = where(at, turned_now);
-      folded_back(X, &folded);
+      std::vector<char> folded = folded_triangles(T, neighbours, X);
       int newly = 0;
       for (size_t t = 0; t < T.size(); ++t) {
         folded[t] = folded[t] && !folded_at_rest[t];

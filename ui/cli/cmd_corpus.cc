@@ -107,6 +107,10 @@ int run_corpus(int argc, char** argv) {
     std::printf("    %-24s %8.1f %8.1f %6.1f %6.1f\n", name.c_str(), t["published_mm"].get<double>(),
                 t["mean_mm"].get<double>(), t["min_mm"].get<double>(), t["max_mm"].get<double>());
   std::printf("  correlation of thickness with BMI: %.3f\n", sanity.thickness_bmi_correlation);
+  std::printf("  folds relaxed out of %d of %d subjects (largest move median %.2f mm, max %.2f); left: "
+              "%d subjects with triangles turned against the mean (at most %d), %d folded back (at most %d)\n",
+              sanity.subjects_relaxed, opt.subjects, sanity.median_relaxation_mm, sanity.largest_relaxation_mm,
+              sanity.subjects_turned, sanity.most_turned, sanity.subjects_folded, sanity.most_folded);
   if (c.has_ict)
     std::printf("  ICT face: fit %.2f mm RMS, %.2f mm max over %d face vertices; %zu expressions; identity spread %g\n",
                 c.ict.fit_rms_mm, c.ict.fit_max_mm, c.ict.fit_vertices, c.expressions.size(), c.ict_identity_sd);
