@@ -6,6 +6,8 @@
 #include "eval/edit_sequences.h"
 #include "eval/winding_number.h"
 #include "model_fixture.h"
+#include "rigid_align.h"
+#include "solver/gauss_newton.h"
 #include "solver/solver.h"
 
 namespace facesculpt {
@@ -69,6 +71,36 @@ TEST_F(ModelTest, EditSequencesReplayFromTheirSeedAndSayWhereFoldsAre) {
     EXPECT_GT(f.under_skin, 0.9);
   }
   EXPECT_EQ(edit_sequences(*model_, EditSequenceOptions{0, 1, 1}).ok(), false);
+}
+
+// The ordinary bounds hold on the face's state, not on each op: however the ops and the
+// bakes between them fall, the jaw stays opened within 10 degrees of its rest pose. Drawn per
+// op, three openings with a drag between them opened it by their sum. (Its place is not
+// checked: the global sliders move the bones too, by the corpus' bone differentials.)
+TEST_F(ModelTest, OrdinaryEditsKeepTheJawWithinItsOrdinaryPose) {
+  const BoneState rest = rest_bones(*model_);
+  GaussNewtonSolver cpu;
+  double most_open = 0;
+  int jaw_ops = 0;
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    Editor editor(*model_, seed);
+    editor.set_solver(&cpu);
+    OrdinaryEdits edits(*model_, seed);
+    for (int k = 0; k < 16; ++k) {
+      std::string kind;
+      const EditOp op = edits.next(editor, &kind);
+      ASSERT_TRUE(editor.apply(op).ok()) << seed << " " << k << " " << kind;
+      if (kind != "jaw") continue;
+      ++jaw_ops;
+      Eigen::Matrix3d R;
+      Vec3 t;
+      rigid_align(rest.jaw, editor.bones().jaw, &R, &t);  // jaw ~ R rest + t
+      most_open = std::max(most_open, Eigen::AngleAxisd(R).angle() * 180 / M_PI);
+    }
+  }
+  std::printf("%d jaw ops: the jaw opened at most %.2f degrees from rest\n", jaw_ops, most_open);
+  EXPECT_GT(jaw_ops, 6);
+  EXPECT_LE(most_open, 10.5);  // the bone modes and sliders the sequences set turn it a little too
 }
 
 }  // namespace

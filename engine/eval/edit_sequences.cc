@@ -2,67 +2,75 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
+#include <cstdio>
 #include <thread>
 
-#include "editor/editor.h"
 #include "eval/winding_number.h"
 #include "mesh_folds.h"
 #include "parallel_for.h"
 #include "solver/gauss_newton.h"
 
 namespace facesculpt {
-namespace {
 
-// The ops of one sequence, drawn as EditSequenceFigure says.
-class OrdinaryEdits {
- public:
-  OrdinaryEdits(const Model& model, uint64_t seed) : model_(model), rng_(seed) {
-    for (const auto& [name, v] : model.landmarks) landmarks_.push_back(name);
-  }
-  EditOp next(std::string* kind) {
-    switch (std::uniform_int_distribution<int>(0, 4)(rng_)) {
-      case 0: {
-        *kind = "drag";
-        ops::Drag d;
-        d.point.landmark = landmarks_[std::uniform_int_distribution<size_t>(0, landmarks_.size() - 1)(rng_)];
-        Vec3 u(normal(), normal(), normal());
-        d.by = uniform(2, 10) * u.normalized();
-        return d;
-      }
-      case 1: {
-        *kind = "semantic";
-        const SemanticDirection& s = model_.semantics[std::uniform_int_distribution<size_t>(0, model_.semantics.size() - 1)(rng_)];
-        return ops::Semantic{s.name, uniform(-0.25, 0.25) * (s.hi - s.lo), std::nullopt};
-      }
-      case 2: {
-        *kind = "bone";
-        const int bone = std::uniform_int_distribution<int>(0, 1)(rng_);
-        const int modes = int((bone == 0 ? model_.skull : model_.jaw).variance.size());
-        return ops::Bone{bone, std::uniform_int_distribution<int>(0, std::max(0, std::min(3, modes) - 1))(rng_), uniform(-2, 2)};
-      }
-      case 3: {
-        *kind = "jaw";
-        Vec3 u(normal(), normal(), normal());
-        return ops::BoneMove{uniform(0, 3) * u.normalized(), Vec3(uniform(0, 10), 0, 0)};
-      }
-      default:
-        *kind = "symmetry";
-        symmetry_ = !symmetry_;
-        return ops::Symmetry{symmetry_};
+OrdinaryEdits::OrdinaryEdits(const Model& model, uint64_t seed) : model_(model), rng_(seed) {
+  for (const auto& [name, v] : model.landmarks) landmarks_.push_back(name);
+}
+
+EditOp OrdinaryEdits::next(const Editor& editor, std::string* kind) {
+  switch (std::uniform_int_distribution<int>(0, 4)(rng_)) {
+    case 0: {
+      *kind = "drag";
+      bake_if_leaving(editor, EditMode::kDirect);
+      ops::Drag d;
+      d.point.landmark = landmarks_[std::uniform_int_distribution<size_t>(0, landmarks_.size() - 1)(rng_)];
+      Vec3 u(normal(), normal(), normal());
+      d.by = uniform(2, 10) * u.normalized();
+      return d;
     }
+    case 1: {
+      *kind = "semantic";
+      bake_if_leaving(editor, EditMode::kSemantic);
+      const SemanticDirection& s = model_.semantics[std::uniform_int_distribution<size_t>(0, model_.semantics.size() - 1)(rng_)];
+      const double total = uniform(-0.25, 0.25) * (s.hi - s.lo);
+      return ops::Semantic{s.name, total - baked_sliders_[s.name], std::nullopt};
+    }
+    case 2: {
+      *kind = "bone";
+      bake_if_leaving(editor, EditMode::kAnatomical);
+      const int bone = std::uniform_int_distribution<int>(0, 1)(rng_);
+      const int modes = int((bone == 0 ? model_.skull : model_.jaw).variance.size());
+      const int pc = std::uniform_int_distribution<int>(0, std::max(0, std::min(kBoneModes, modes) - 1))(rng_);
+      const double total = uniform(-2, 2);
+      return ops::Bone{bone, pc, total - baked_pc_[bone][pc]};
+    }
+    case 3: {
+      *kind = "jaw";
+      bake_if_leaving(editor, EditMode::kAnatomical);
+      Vec3 u(normal(), normal(), normal());
+      const Vec3 translate = uniform(0, 3) * u.normalized();
+      const double open = uniform(0, 10);
+      // The baked pose composes exactly: rotations about the condyles' axis add, and so do the
+      // translations (the pivot moves with the jaw).
+      return ops::BoneMove{translate - baked_translate_, Vec3(open - baked_open_, 0, 0)};
+    }
+    default:
+      *kind = "symmetry";
+      symmetry_ = !symmetry_;
+      return ops::Symmetry{symmetry_};
   }
+}
 
- private:
-  double uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng_); }
-  double normal() { return std::normal_distribution<double>()(rng_); }
-  const Model& model_;
-  std::mt19937_64 rng_;
-  std::vector<std::string> landmarks_;
-  bool symmetry_ = false;
-};
+void OrdinaryEdits::bake_if_leaving(const Editor& editor, EditMode mode) {
+  if (editor.mode() == mode) return;
+  for (const SemanticDirection& s : model_.semantics) baked_sliders_[s.name] += editor.slider(s.name);
+  for (int bone = 0; bone < 2; ++bone)
+    for (int pc = 0; pc < kBoneModes; ++pc) baked_pc_[bone][pc] += editor.bone_coefficient(bone, pc);
+  baked_translate_ += editor.jaw_translate();
+  baked_open_ += editor.jaw_rotate_deg().x();
+}
 
-}  // namespace
+double OrdinaryEdits::uniform(double lo, double hi) { return std::uniform_real_distribution<double>(lo, hi)(rng_); }
+double OrdinaryEdits::normal() { return std::normal_distribution<double>()(rng_); }
 
 Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const EditSequenceOptions& options,
                                                        Solver* solver,
@@ -127,7 +135,7 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
     OrdinaryEdits edits(model, f.seed);
     for (int k = 0; k < options.ops; ++k) {
       std::string kind;
-      const EditOp op = edits.next(&kind);
+      const EditOp op = edits.next(editor, &kind);
       if (auto r = editor.apply(op); !r) {
         f.error = std::to_string(k) + " " + kind + ": " + r.error();
         break;
@@ -161,6 +169,9 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
       });
       const double share = double(std::count(in.begin(), in.end(), 1)) / std::max<size_t>(1, under_total);
       if (share < f.under_skin) f.under_skin = share, f.under_skin_at = at;
+      char counts[96];
+      std::snprintf(counts, sizeof counts, ": turned %d, folded %d, under the skin %.2f%%", turned, newly, 100 * share);
+      f.steps.push_back(at + " " + edit_op_to_json(op).dump() + counts);
     }
     out.push_back(std::move(f));
   }

@@ -6,9 +6,12 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <random>
 #include <string>
 #include <vector>
 
+#include "editor/editor.h"
 #include "model/model.h"
 #include "result.h"
 #include "solver/solver.h"
@@ -43,6 +46,37 @@ struct EditSequenceFigure {
   std::string folded_at;
   double under_skin = 1;       // the least share, after any op, of the bone vertices under the skin at rest still under it
   std::string under_skin_at;   // that op
+  // Per op, in order: the op as a session's JSON and what it left ("turned 3, folded 1, under
+  // the skin 99.81%"), for `eval --sequences N --trace`.
+  std::vector<std::string> steps;
+};
+
+// The ops of one sequence, drawn as EditSequenceFigure says, for the editor they are applied
+// to in order. Sliders, bone modes and the jaw's pose are relative to the editor's baked state,
+// and every change of mode bakes, so values drawn per op would add up over a sequence (three
+// jaw openings with drags between them open it by up to 30 degrees). The ordinary bounds are
+// on the face's state: the generator keeps the totals since the mean face (what earlier bakes
+// took in) and draws each op's total within the bounds, handing the editor the difference.
+class OrdinaryEdits {
+ public:
+  OrdinaryEdits(const Model& model, uint64_t seed);
+  // The next op for `editor`; *kind is "drag", "semantic", "bone", "jaw" or "symmetry".
+  EditOp next(const Editor& editor, std::string* kind);
+
+ private:
+  static constexpr int kBoneModes = 3;  // the bone modes drawn: each bone's first three
+  // An op of `mode` bakes what the editor's current mode holds: it joins the totals.
+  void bake_if_leaving(const Editor& editor, EditMode mode);
+  double uniform(double lo, double hi);
+  double normal();
+  const Model& model_;
+  std::mt19937_64 rng_;
+  std::vector<std::string> landmarks_;
+  bool symmetry_ = false;
+  std::map<std::string, double> baked_sliders_;
+  double baked_pc_[2][kBoneModes] = {};
+  Vec3 baked_translate_ = Vec3::Zero();
+  double baked_open_ = 0;
 };
 
 // `solver`: the backend the editor solves on (the CPU reference where null). `progress` may be

@@ -23,7 +23,7 @@ const Command kEval = {
     "RMS over all face vertices, in mm. With --sequences, also (or, without --corpus, only)\n"
     "seeded random sequences of ordinary edits, and the folds and bones through the skin they\n"
     "leave. See docs/quality.md.",
-    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--bone-rounds N] [--edits] [--sequences N [--ops K] [--seed S]] [--json]",
+    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--bone-rounds N] [--edits] [--sequences N [--ops K] [--seed S] [--trace]] [--json]",
     {{"model", "MODEL", "model file (built with --holdout H)", ""},
      {"corpus", "DIR", "the corpus the model was built from", ""},
      {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all", ""},
@@ -32,11 +32,12 @@ const Command kEval = {
      {"sequences", "N", "N seeded random sequences of ordinary edits (drags, sliders, bone modes, jaw moves, symmetry) on the CPU reference", ""},
      {"ops", "K", "ops per sequence", "12"},
      {"seed", "S", "sequence i draws from seed S + i", "1"},
+     {"trace", "", "with --sequences, every op of every sequence and what it left", ""},
      {"json", "", "one JSON object per line", ""},
      {"quiet", "", "no progress on stderr", ""}}};
 
 // The sequences' table (or JSON lines), then a summary line; 1 where an op failed.
-int print_sequences(const Model& model, const EditSequenceOptions& options, bool quiet, bool json) {
+int print_sequences(const Model& model, const EditSequenceOptions& options, bool quiet, bool json, bool trace) {
   auto say = [&](const std::string& s) {
     if (!quiet) std::fprintf(stderr, "eval: %s\n", s.c_str());
   };
@@ -58,6 +59,7 @@ int print_sequences(const Model& model, const EditSequenceOptions& options, bool
       nlohmann::ordered_json j{{"seed", f.seed}, {"ops", f.ops}, {"most_turned", f.most_turned}, {"turned_at", f.turned_at},
                                {"worst_cos", f.worst_cos}, {"most_folded", f.most_folded}, {"folded_at", f.folded_at},
                                {"under_skin", f.under_skin}, {"under_skin_at", f.under_skin_at}};
+      if (trace) j["steps"] = f.steps;
       if (!f.error.empty()) j["error"] = f.error;
       std::printf("%s\n", j.dump().c_str());
     } else {
@@ -65,6 +67,8 @@ int print_sequences(const Model& model, const EditSequenceOptions& options, bool
                   f.turned_at.empty() ? "-" : f.turned_at.c_str(), f.worst_cos, f.most_folded,
                   f.folded_at.empty() ? "-" : f.folded_at.c_str(), 100 * f.under_skin, f.under_skin_at.c_str(),
                   f.error.empty() ? "" : "  error: ", f.error.c_str());
+      if (trace)
+        for (const std::string& step : f.steps) std::printf("    %s\n", step.c_str());
     }
   }
   if (!json)
@@ -97,7 +101,7 @@ int run_eval(int argc, char** argv) {
   auto model = load_model(args->get("model"));
   if (!model) return std::fprintf(stderr, "facesculpt eval: %s\n", model.error().c_str()), 1;
   const bool quiet = args->flag("quiet");
-  if (!args->has("corpus")) return print_sequences(*model, seq, quiet, args->flag("json"));
+  if (!args->has("corpus")) return print_sequences(*model, seq, quiet, args->flag("json"), args->flag("trace"));
   auto corpus = read_corpus(args->get("corpus"));
   if (!corpus) return std::fprintf(stderr, "facesculpt eval: %s\n", corpus.error().c_str()), 1;
   std::vector<int> sizes;
@@ -152,7 +156,7 @@ int run_eval(int argc, char** argv) {
       std::printf(r.reach >= 0 ? " %6.2f\n" : "\n", r.reach);
     }
   }
-  return args->has("sequences") ? print_sequences(*model, seq, quiet, args->flag("json")) : 0;
+  return args->has("sequences") ? print_sequences(*model, seq, quiet, args->flag("json"), args->flag("trace")) : 0;
 }
 
 }  // namespace facesculpt::cli
