@@ -471,7 +471,7 @@ TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
 // mirror image of itself, and clicking either side gives the same face mirrored: the left mouth
 // corner dragged 4 mm outward, its skin within 25 mm of either corner against its mirror image,
 // the aims being 0.05 mm mean and 0.2 mm at worst, and the two clicks within 0.1 mm mirrored.
-// What is left is the bones' template's asymmetry, which the anatomical samples see. An
+// What is left is the samples' rest directions, which the asymmetric bones' template sets. An
 // asymmetric build (trained on the subjects alone, its patches laid out without regard to the
 // mirror) gives several times more.
 TEST_F(EditorTest, ASymmetricDragOnASymmetricModelIsItsOwnMirrorImage) {
@@ -512,10 +512,7 @@ TEST_F(EditorTest, ASymmetricDragOnASymmetricModelIsItsOwnMirrorImage) {
               sym.mean, sym.max, sym.clicks, asym.mean, asym.max, asym.clicks);
   EXPECT_LE(sym.mean, 0.05);
   EXPECT_LE(sym.max, 0.2);
-  // The aim is 0.1 mm; the default model gives 0.043 (docs/design.md#symmetry), the suite's
-  // 24-subject one 0.110 (0.065 before the fold-free corpus): the bones' asymmetry weighs more
-  // on a small corpus.
-  EXPECT_LE(sym.clicks, 0.12);
+  EXPECT_LE(sym.clicks, 0.1);
   EXPECT_GT(asym.max, 2 * sym.max);
 }
 

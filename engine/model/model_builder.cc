@@ -441,6 +441,34 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       bpt[i].colwise() -= Eigen::Vector3d(bpt[i].rowwise().mean());
       bnr[i].colwise() -= Eigen::Vector3d(bnr[i].rowwise().mean());
     }
+    if (symmetric) {
+      // Site i on subject t and its mirror site i' on t's mirror image (t + S) mod N see the
+      // same anatomy mirrored, but the bones' template is not symmetric and a mirrored
+      // subject's bones come through the nearest surface point, so the two deviations differ a
+      // little; each pair takes their mean, (d_i,t + M d_i',(t+S)) / 2 (a midline site is its
+      // own i'). Otherwise the anatomy's subspace tilts a symmetric drag: on the suite's model
+      // its clicks came out 0.110 mm apart mirrored, none with these deviations zeroed.
+      std::vector<int> site_at(nv, -1);
+      for (size_t i = 0; i < ns; ++i) site_at[sites[i].v] = int(i);
+      const Eigen::Vector3d M(-1, 1, 1);
+      for (size_t i = 0; i < ns; ++i) {
+        const int j = site_at[mirror[sites[i].v]];
+        if (j < int(i)) continue;  // each pair once, from its lower site; none where unpaired
+        Eigen::VectorXd ti(N), tj(N);
+        Eigen::MatrixXd pi(3, N), pj(3, N), ni(3, N), nj(3, N);
+        for (int t = 0; t < N; ++t) {
+          const int u = (t + S) % N;
+          ti[t] = 0.5 * (thk[i][t] + thk[j][u]);
+          tj[u] = ti[t];
+          pi.col(t) = 0.5 * (bpt[i].col(t) + M.cwiseProduct(bpt[j].col(u)));
+          pj.col(u) = M.cwiseProduct(pi.col(t));
+          ni.col(t) = 0.5 * (bnr[i].col(t) + M.cwiseProduct(bnr[j].col(u)));
+          nj.col(u) = M.cwiseProduct(ni.col(t));
+        }
+        thk[i] = ti, bpt[i] = pi, bnr[i] = ni;
+        thk[j] = tj, bpt[j] = pj, bnr[j] = nj;
+      }
+    }
     // Each site's weight is the skin it stands for (its geodesic cell on the covered skin),
     // shared by the patches that see it: the term's stiffness per unit area, whatever the
     // stride, the subdivision or the overlap (docs/design.md#anatomy-weight).
