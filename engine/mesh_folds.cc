@@ -5,13 +5,6 @@
 #include <utility>
 
 namespace facesculpt {
-namespace {
-
-Vec3 area_normal(const std::vector<Vec3>& X, const Triangle& t) {
-  return (X[t.b] - X[t.a]).cross(X[t.c] - X[t.a]);
-}
-
-}  // namespace
 
 std::vector<std::vector<int>> triangle_neighbours(const std::vector<Triangle>& T) {
   std::map<std::pair<int, int>, std::vector<int>> by_edge;

@@ -9,6 +9,11 @@
 
 namespace facesculpt {
 
+// n_t = (x_b - x_a) x (x_c - x_a): triangle t's normal times twice its area.
+inline Vec3 area_normal(const std::vector<Vec3>& X, const Triangle& t) {
+  return (X[t.b] - X[t.a]).cross(X[t.c] - X[t.a]);
+}
+
 // Each triangle's edge neighbours (the other triangles that share one of its edges).
 //   T  #T triangles
 // Returns #T lists of triangle indices.

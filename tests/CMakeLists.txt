@@ -14,6 +14,7 @@ add_executable(unit_tests
   deformation_transfer_test.cc
   anatomy_sites_test.cc
   fold_relaxation_test.cc
+  mesh_folds_test.cc
 )
 target_link_libraries(unit_tests PRIVATE facesculpt_core GTest::gtest_main)
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60)

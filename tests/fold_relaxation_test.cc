@@ -8,30 +8,7 @@
 namespace facesculpt {
 namespace {
 
-using testing::grid;
-
-// A 10 x 10 mm grid whose middle vertex is pushed across its neighbours: the triangles around
-// it turn over, as a crease wall does when two targets move its sides past each other.
-struct FoldedGrid {
-  Mesh base = grid(10);
-  std::vector<Triangle> T = triangulate(base.F);
-  std::vector<Vec3> X = base.V;
-  FoldedGrid() {
-    for (Vec3& p : X) p.z() = 0.02 * p.x() * p.y();  // a gentle shape change everywhere
-    X[5 * 11 + 5] += Vec3(1.6, 0, 0);                 // past its right neighbour (1 mm away)
-  }
-};
-
-TEST(MeshFoldsTest, APushedVertexTurnsAndFoldsTheTrianglesAroundIt) {
-  FoldedGrid g;
-  const auto turned = turned_triangles(g.T, g.X, g.base.V);
-  const auto folded = folded_triangles(g.T, triangle_neighbours(g.T), g.X);
-  int nt = 0, nf = 0;
-  for (size_t t = 0; t < g.T.size(); ++t) nt += turned[t], nf += folded[t];
-  EXPECT_GT(nt, 0);
-  EXPECT_GT(nf, 0);
-  for (char f : folded_triangles(g.T, triangle_neighbours(g.T), g.base.V)) EXPECT_EQ(f, 0);
-}
+using testing::FoldedGrid;
 
 TEST(FoldRelaxationTest, TakesTheFoldOutAndLeavesTheRestOfTheShape) {
   FoldedGrid g;

@@ -19,4 +19,16 @@ inline Mesh grid(int n, double step = 1.0) {
   return m;
 }
 
+// A 10 x 10 mm grid whose middle vertex is pushed across its neighbours: the triangles around
+// it turn over, as a crease wall does when two targets move its sides past each other.
+struct FoldedGrid {
+  Mesh base = grid(10);
+  std::vector<Triangle> T = triangulate(base.F);
+  std::vector<Vec3> X = base.V;
+  FoldedGrid() {
+    for (Vec3& p : X) p.z() = 0.02 * p.x() * p.y();  // a gentle shape change everywhere
+    X[5 * 11 + 5] += Vec3(1.6, 0, 0);                 // past its right neighbour (1 mm away)
+  }
+};
+
 }  // namespace facesculpt::testing

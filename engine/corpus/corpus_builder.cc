@@ -59,9 +59,6 @@ SkinToBoneWarp make_warp(const std::vector<Vec3>& bone, const std::vector<Vec3>&
   return w;
 }
 
-// The template's helpers moved onto the mean head: each by the similarity that best carries its
-// anchors (the skin vertices nearest to it) from the template skin to the mean, so that the eyes
-// stay behind the mean's eyelids and the teeth behind its lips.
 // The direction in which each skin vertex moves when its soft tissue thickens or thins: away
 // from the nearest bone point, smoothed over the skin. The skin's own normal turns by 180
 // degrees across the mouth slit and the lids' margins, so offsets along it drive the two lips
@@ -95,6 +92,9 @@ std::vector<Vec3> thickness_directions(const std::vector<Vec3>& V, const std::ve
   return u;
 }
 
+// The template's helpers moved onto the mean head: each by the similarity that best carries its
+// anchors (the skin vertices nearest to it) from the template skin to the mean, so that the eyes
+// stay behind the mean's eyelids and the teeth behind its lips.
 std::vector<HelperMesh> helpers_on(const MakeHumanHead& head, const std::vector<Vec3>& mean) {
   std::vector<HelperMesh> out = head.helpers;
   const int nv = static_cast<int>(head.skin.V.size());

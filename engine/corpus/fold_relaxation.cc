@@ -8,10 +8,6 @@
 namespace facesculpt {
 namespace {
 
-Vec3 area_normal(const std::vector<Vec3>& X, const Triangle& t) {
-  return (X[t.b] - X[t.a]).cross(X[t.c] - X[t.a]);
-}
-
 // What "bad" means for one triangle of a shape X of the reference's topology.
 class FoldTest {
  public:

@@ -39,7 +39,7 @@ struct FoldRelaxation {
 //   repeated until no triangle is bad; then per connected region of moved vertices
 //   X = X_drawn + t (X_relaxed - X_drawn) with the least t in {1/64, ..., 1} that keeps it so.
 //   T     #T triangles of both shapes
-//   base  #V template positions (fold-free)
+//   base  #V reference positions, fold-free (the corpus passes its composed skins' mean)
 //   X     #V subject positions, relaxed in place
 FoldRelaxation relax_folds(const std::vector<Triangle>& T, const std::vector<Vec3>& base, std::vector<Vec3>* X,
                            const FoldRelaxationOptions& options = {});

@@ -145,7 +145,7 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
       const std::string at = std::to_string(k) + " " + kind;
       int turned = 0;
       for (size_t t = 0; t < T.size(); ++t) {
-        const Vec3 n = (X[T[t].b] - X[T[t].a]).cross(X[T[t].c] - X[T[t].a]);
+        const Vec3 n = area_normal(X, T[t]);
         const double c = n.norm() > 1e-12 ? n.dot(mean_normal[t]) / n.norm() : -1;
         f.worst_cos = std::min(f.worst_cos, c);
         turned_now[t] = c <= 0;

@@ -422,6 +422,8 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     // Per subject: bone point (same triangle and weights on the subject's bone), direction and
     // thickness, each centred on its corpus mean (the subspace combines the deviations).
     const size_t ns = sites.size();
+    std::vector<int> site_of_vertex(nv, -1);  // -1 where no site; sites[i].v == chosen[i]
+    for (size_t i = 0; i < ns; ++i) site_of_vertex[sites[i].v] = static_cast<int>(i);
     std::vector<Eigen::MatrixXd> bpt(ns, Eigen::MatrixXd(3, N)), bnr(ns, Eigen::MatrixXd(3, N));
     std::vector<Eigen::VectorXd> thk(ns, Eigen::VectorXd(N));
     for (int s = 0; s < N; ++s) {
@@ -448,11 +450,9 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       // little; each pair takes their mean, (d_i,t + M d_i',(t+S)) / 2 (a midline site is its
       // own i'). Otherwise the anatomy's subspace tilts a symmetric drag: on the suite's model
       // its clicks came out 0.110 mm apart mirrored, none with these deviations zeroed.
-      std::vector<int> site_at(nv, -1);
-      for (size_t i = 0; i < ns; ++i) site_at[sites[i].v] = int(i);
       const Eigen::Vector3d M(-1, 1, 1);
       for (size_t i = 0; i < ns; ++i) {
-        const int j = site_at[mirror[sites[i].v]];
+        const int j = site_of_vertex[mirror[sites[i].v]];
         if (j < int(i)) continue;  // each pair once, from its lower site; none where unpaired
         Eigen::VectorXd ti(N), tj(N);
         Eigen::MatrixXd pi(3, N), pj(3, N), ni(3, N), nj(3, N);
@@ -475,11 +475,9 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     std::vector<double> area = site_areas(m.mean_face, triangulate(m.faces), covered, chosen);  // sites[i].v == chosen[i]
     if (symmetric) {
       // A site and its mirror stand for the same skin (the cells' Dijkstra breaks its ties one way).
-      std::vector<int> site_at(nv, -1);
-      for (size_t i = 0; i < ns; ++i) site_at[chosen[i]] = int(i);
       const std::vector<double> one_side = area;
       for (size_t i = 0; i < ns; ++i)
-        if (site_at[mirror[chosen[i]]] >= 0) area[i] = 0.5 * (one_side[i] + one_side[site_at[mirror[chosen[i]]]]);
+        if (site_of_vertex[mirror[chosen[i]]] >= 0) area[i] = 0.5 * (one_side[i] + one_side[site_of_vertex[mirror[chosen[i]]]]);
     }
     for (size_t i = 0; i < ns; ++i) {
       const Site& site = sites[i];
@@ -504,8 +502,6 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     // Each patch mode as a sparse combination of subjects; samples take the same weights.
     std::vector<std::vector<int>> samples_of(K);
     for (size_t j = 0; j < m.samples.size(); ++j) samples_of[m.samples[j].patch].push_back(static_cast<int>(j));
-    std::vector<int> site_of_vertex(nv, -1);
-    for (size_t i = 0; i < ns; ++i) site_of_vertex[sites[i].v] = static_cast<int>(i);
     // W[k]  N by M: each of patch k's modes as weights over the training subjects. In a
     // symmetric model subject t's mirror image is subject (t + S) mod N, and a partner's weights
     // are its patch's so swapped: the lasso's coordinate descent, whose order is the subjects',
