@@ -15,6 +15,7 @@ add_executable(unit_tests
   anatomy_sites_test.cc
   fold_relaxation_test.cc
   mesh_folds_test.cc
+  patch_layout_test.cc
 )
 target_link_libraries(unit_tests PRIVATE facesculpt_core GTest::gtest_main)
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60)

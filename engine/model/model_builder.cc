@@ -262,8 +262,19 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
   }
 
   stage("laying out " + std::to_string(opt.patches) + " patches");
-  const std::vector<int> no_mirror;
-  PatchLayout L = layout_patches(m.mean_face, m.faces, opt.patches, opt.band, opt.seed, opt.symmetric ? m.mirror : no_mirror);
+  LayoutOptions layout;
+  layout.patches = opt.patches;
+  layout.band = opt.band;
+  layout.seed = opt.seed;
+  if (opt.symmetric) layout.mirror = m.mirror;
+  for (const char* corner : {"mouth_corner_l", "mouth_corner_r"}) {
+    auto it = m.landmarks.find(corner);
+    if (it == m.landmarks.end() || opt.mouth_corner_radius <= 0) continue;
+    layout.regions.push_back({m.mean_face[it->second], opt.mouth_corner_radius, opt.mouth_corner_band});
+  }
+  // A symmetric layout needs mirrored regions: the right corner's is the left's mirror image.
+  if (opt.symmetric && layout.regions.size() == 2) layout.regions[1].centre = reflected(layout.regions[0].centre);
+  PatchLayout L = layout_patches(m.mean_face, m.faces, layout);
   const bool symmetric = !L.partner.empty();
   m.patch_mirror = L.partner;
   const int K = opt.patches;

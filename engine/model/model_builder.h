@@ -21,6 +21,10 @@ struct BuildOptions {
   // subspaces, so that symmetric edits give mirror-image faces (docs/design.md#symmetry).
   bool symmetric = true;
   double band = 0.5;      // patch overlap width, relative to the mean core radius
+  // The band of the patches whose core's centroid lies within `mouth_corner_radius` (mm) of a
+  // mouth corner, where the lips meet in sliver triangles (docs/design.md#folds).
+  double mouth_corner_band = 1.0;
+  double mouth_corner_radius = 15;
   int max_bone_modes = 20;
   double max_sample_thickness_mm = 20;  // anatomical samples only where skin lies this close over bone
   int sample_stride = 8;                 // one site per n such corpus vertices (docs/design.md#anatomy-weight)

@@ -64,9 +64,11 @@ void dijkstra(const Graph& g, const std::vector<int>& sources, const std::vector
 
 }  // namespace
 
-PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F, int K, double band,
-                           uint64_t seed, const std::vector<int>& mirror) {
+PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::vector<int>>& F,
+                           const LayoutOptions& options) {
   const int n = static_cast<int>(V.size());
+  const int K = options.patches;
+  const std::vector<int>& mirror = options.mirror;
   const double inf = std::numeric_limits<double>::infinity();
   const bool symmetric = mirror.size() == V.size();
   Graph g = edge_graph(V, F);
@@ -85,7 +87,7 @@ PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::ve
     }
     return best;
   };
-  int s = static_cast<int>(seed % static_cast<uint64_t>(n));
+  int s = static_cast<int>(options.seed % static_cast<uint64_t>(n));
   while (static_cast<int>(L.seeds.size()) < K) {
     const int k = static_cast<int>(L.seeds.size());
     if (symmetric && mirror[s] != s && k + 2 > K) {
@@ -120,8 +122,19 @@ PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::ve
     for (int v : cores[k]) r = std::max(r, dist[v]);
     mean_radius += r / K;
   }
-  // At least 1.5 typical edges, so every patch reaches past its core into its neighbours.
-  const double width = std::max(band * mean_radius, 1.5);
+  // Each patch's band: the layout's, or the first wider region's that holds its core's centroid;
+  // at least 1.5 typical edges, so every patch reaches past its core into its neighbours.
+  auto band_width = [&](const std::vector<int>& core) {
+    Vec3 c = Vec3::Zero();
+    for (int v : core) c += V[v] / static_cast<double>(core.size());
+    double band = options.band;
+    for (const BandRegion& r : options.regions)
+      if ((c - r.centre).norm() <= r.radius) {
+        band = r.band;
+        break;
+      }
+    return std::max(band * mean_radius, 1.5);
+  };
   L.vertices.resize(K);
   L.weight.resize(K);
   std::vector<std::vector<std::pair<int, double>>> raw(n);  // vertex -> (patch, raw weight)
@@ -129,6 +142,7 @@ PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::ve
   for (int k = 0; k < K; ++k) {
     // Grow the core by `width` (geodesic); weight 1 in the core, falling smoothly to 0 at the
     // band's edge: w = (1 - t^2)^2, t = distance / width.
+    const double width = band_width(cores[k]);
     dijkstra(g, cores[k], std::vector<int>(cores[k].size(), k), &d, nullptr, width);
     for (int v = 0; v < n; ++v) {
       if (std::isinf(d[v])) continue;

@@ -19,7 +19,7 @@ const Command kBuild = {
     "Builds the anatomical local model from a corpus directory (the stand-in from\n"
     "`facesculpt corpus`, or scans in the same format): patches, per-patch PCA, anatomical\n"
     "samples and their sparse subspace, bone PCA, semantic directions. See docs/model.md.",
-    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S] [--band B] [--asymmetric]",
+    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S] [--band B] [--mouth-corner-band B] [--mouth-corner-radius R] [--asymmetric]",
     {{"corpus", "DIR", "corpus directory", ""},
      {"out", "MODEL", "model file to write (refused if it exists, unless --force)", ""},
      {"patches", "K", "number of patches", "165"},
@@ -29,6 +29,8 @@ const Command kBuild = {
      {"holdout", "H", "keep the last H subjects out of the model (for facesculpt eval)", "0"},
      {"seed", "S", "seed of the patch layout", "1"},
      {"band", "B", "patch overlap width, relative to the mean patch radius (0.05-3)", "0.5"},
+     {"mouth-corner-band", "B", "the overlap width of the patches at the mouth corners, where the lips meet (0.05-3)", "1.0"},
+     {"mouth-corner-radius", "R", "those patches: their core's centre within R mm of a mouth corner (0: none)", "15"},
      {"asymmetric", "", "train on the subjects alone, not also their mirror images, on a layout that is not mirror-symmetric", ""},
      {"threads", "N", "worker threads", "2"},
      {"force", "", "replace MODEL if it exists", ""},
@@ -65,6 +67,12 @@ int run_build(int argc, char** argv) {
   auto band = args->get_double("band", 0.05, 3.0);
   if (!band) return std::fprintf(stderr, "%s\n", band.error().c_str()), 2;
   opt.band = *band;
+  auto corner_band = args->get_double("mouth-corner-band", 0.05, 3.0);
+  if (!corner_band) return std::fprintf(stderr, "%s\n", corner_band.error().c_str()), 2;
+  opt.mouth_corner_band = *corner_band;
+  auto corner_radius = args->get_double("mouth-corner-radius", 0.0, 100.0);
+  if (!corner_radius) return std::fprintf(stderr, "%s\n", corner_radius.error().c_str()), 2;
+  opt.mouth_corner_radius = *corner_radius;
   const std::filesystem::path out = args->get("out");
   std::error_code ec;
   if (std::filesystem::exists(out, ec) && !args->flag("force"))
