@@ -37,6 +37,67 @@ TEST_F(ModelTest, TheFastWindingNumberIsTheExactOneAtTheBones) {
   EXPECT_NEAR(w.exact(hi + 10 * (hi - lo)), 0.0, 0.01);
 }
 
+// A skull mode set to 2 standard deviations either way from the mean face, on a model built
+// with fixed bone points (no B alpha: docs/design.md#energy), carries the skin with it: at every
+// anatomical sample the skin moves along the bone-to-skin direction as its bone point does, and
+// the bone stays under the skin. The default build (B alpha on top of the bone the mode has set)
+// lets the skin lag its bone here by as much as the bone moves (4.9-6.4 mm RMS at pc 0, against
+// 1.0-1.3) and takes 1.9% of the bones through; its figures are printed beside.
+TEST_F(ModelTest, ASkullModeCarriesTheSkinWithIt) {
+  BuildOptions o;
+  o.patches = 40;
+  o.modes = 5;
+  o.holdout = kHoldout;
+  o.bone_point_subspace = false;
+  auto fixed = build_model(*corpus_, o);
+  ASSERT_TRUE(fixed.ok()) << fixed.error();
+  for (const Model* model : {static_cast<const Model*>(&*fixed), static_cast<const Model*>(model_)}) {
+    const Model& m = *model;
+    const bool checked = model == &*fixed;
+    double offsets = 0;
+    for (const AnatomicalSample& a : m.samples) offsets += a.d_point.squaredNorm();
+    ASSERT_EQ(offsets == 0, checked);
+    const std::vector<Triangle> T = triangulate(m.faces);
+    const WindingNumber w0(m.mean_face, T);
+    const BoneState rest = rest_bones(m);
+    std::vector<Vec3> b0, n0;
+    samples_on_bones(m, rest, &b0, &n0);
+    GaussNewtonSolver cpu;
+    for (int pc = 0; pc < std::min<int>(3, int(m.skull.variance.size())); ++pc)
+      for (double value : {-2.0, 2.0}) {
+        Editor editor(m, 1);
+        editor.set_solver(&cpu);
+        ASSERT_TRUE(editor.apply(ops::Bone{0, pc, value}).ok());
+        const std::vector<Vec3> X = editor.face();
+        const BoneState& B = editor.bones();
+        std::vector<Vec3> b, n;
+        samples_on_bones(m, B, &b, &n);
+        double bone_moved = 0, lag = 0;  // sums of squares over the samples
+        for (size_t j = 0; j < m.samples.size(); ++j) {
+          const int v = m.samples[j].vertex;
+          const double db = (b[j] - b0[j]).dot(n0[j]), dx = (X[v] - m.mean_face[v]).dot(n0[j]);
+          bone_moved += db * db;
+          lag += (dx - db) * (dx - db);
+        }
+        const WindingNumber w(X, T);
+        int under = 0, still = 0;
+        for (int bone = 0; bone < 2; ++bone) {
+          const std::vector<Vec3>& R = bone == 0 ? rest.skull : rest.jaw;
+          const std::vector<Vec3>& P = bone == 0 ? B.skull : B.jaw;
+          for (size_t v = 0; v < R.size(); ++v)
+            if (w0.fast(R[v]) > 0.5) ++under, still += w.fast(P[v]) > 0.5;
+        }
+        const double rms_bone = std::sqrt(bone_moved / m.samples.size()), rms_lag = std::sqrt(lag / m.samples.size());
+        std::printf("%s: skull pc %d at %+.0f SD: bone points moved %.2f mm RMS along the normal, the skin %.2f mm RMS apart "
+                    "from them; %.2f%% of the bones still under the skin\n",
+                    checked ? "fixed bone points" : "default", pc, value, rms_bone, rms_lag, 100.0 * still / under);
+        if (!checked) continue;
+        EXPECT_LT(rms_lag, 0.5 * rms_bone) << "pc " << pc << " at " << value;
+        EXPECT_GE(still, 0.995 * under) << "pc " << pc << " at " << value;
+      }
+  }
+}
+
 // Sequences replay exactly from their seed, every op applies, and the figures say where folds
 // are. Of these 4 on this model (24 subjects, 40 patches, symmetric) one turns 7 triangles
 // over (8 fold back onto the face), after a jaw move, at a lid's and a mouth corner, where the

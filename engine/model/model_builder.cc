@@ -553,7 +553,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         AnatomicalSample& a = m.samples[j];
         const int i = site_of_vertex[a.vertex];
         a.d_thickness = W[k].transpose() * thk[i];
-        a.d_point = bpt[i] * W[k];
+        if (opt.bone_point_subspace) a.d_point = bpt[i] * W[k];
         a.d_normal = bnr[i] * W[k];
       }
   }
