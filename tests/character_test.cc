@@ -143,9 +143,9 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
     std::printf("%s: mean |Laplacian of the displacement| at the seam %.4f mm (%d vertices), inside the face %.4f mm\n",
                 name, seam, ns, inside);
     EXPECT_GT(ns, 50);
-    // The drag's seam is flat; under an age edit the seam is within 6% of the face's own mean
-    // on the fixture model (1.4% on its asymmetric build; a harmonic field gave 3.5x, a
-    // biharmonic one 1.12x; docs/design.md#character-seam).
+    // The drag's seam is flat; under an age edit the seam is within 7% of the face's own mean
+    // on the fixture model (1.4% on its asymmetric build before the mouth corners' band; a
+    // harmonic field gave 3.5x, a biharmonic one 1.12x; docs/design.md#character-seam).
     EXPECT_LE(seam, 1.1 * inside) << name;
   }
   const BodyField field(model_->character);

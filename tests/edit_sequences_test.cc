@@ -99,9 +99,9 @@ TEST_F(ModelTest, ASkullModeCarriesTheSkinWithIt) {
 }
 
 // Sequences replay exactly from their seed, every op applies, and the figures say where folds
-// are. Of these 4 on this model (24 subjects, 40 patches, symmetric) one turns 7 triangles
-// over (8 fold back onto the face), after a jaw move, at a lid's and a mouth corner, where the
-// corpus' own faces fold too (docs/design.md#folds); the bones stay under the skin (98.4% at
+// are. These 4 on this model (24 subjects, 40 patches, symmetric, the mouth corners' wider band)
+// turn no triangle over and fold none back (before that band one turned 7 after a jaw move, at
+// a lid's and a mouth corner: docs/design.md#folds); the bones stay under the skin (98.4% at
 // the least).
 TEST_F(ModelTest, EditSequencesReplayFromTheirSeedAndSayWhereFoldsAre) {
   EditSequenceOptions o;

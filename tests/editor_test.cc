@@ -565,9 +565,9 @@ TEST_F(EditorTest, ATwoDDragWithSymmetryOnMovesTheMirrorHandleAsTheMirrorImage) 
 // default, the bones stay. Undo gives the bones back exactly; the log replays to the same face.
 // How far the jaw comes depends on how much of the chin's move the skin's own subspaces take
 // (their anatomical samples' bone points move with them): on this fixture's 24 subjects the
-// symmetric model's jaw front comes 0.11 mm and the asymmetric build's 1.0 mm; on the default
-// corpus (240) 0.48 and 0.61 mm. Checked on both: the mechanism at the asymmetric build's
-// strength, the symmetric model's direction.
+// symmetric model's jaw front comes 0.16 mm and the asymmetric build's 0.64 mm; on the default
+// corpus (240) 0.48 and 0.61 mm before the mouth corners' wider band. Checked on both: the
+// mechanism at the asymmetric build's strength, the symmetric model's direction.
 TEST_F(EditorTest, WithBonesFollowingAChinPulledForwardMovesTheJaw) {
   for (const Model* model : {&asymmetric(), static_cast<const Model*>(model_)}) {
     const bool symmetric = !model->patch_mirror.empty();

@@ -371,8 +371,8 @@ TEST_F(ModelTest, TheAnatomicalSubspaceCarriesTheTrainingSubjectsThicknesses) {
   const double p0 = std::sqrt(point_mean / n), p1 = std::sqrt(point_sub / n);
   std::printf("training subjects' thickness: %.3f mm RMS from the mean's, %.3f from the subspace's; bone point "
               "%.3f and %.3f mm\n", t0, t1, p0, p1);
-  EXPECT_LT(t1, 0.75 * t0);  // measured 0.63 (1.78 -> 1.12 mm)
-  EXPECT_LT(p1, 0.6 * p0);   // measured 0.44 (5.5 -> 2.4 mm)
+  EXPECT_LT(t1, 0.75 * t0);  // measured 0.49 (1.81 -> 0.89 mm)
+  EXPECT_LT(p1, 0.6 * p0);   // measured 0.38 (7.87 -> 2.99 mm)
 }
 
 // Each vertex with one near its mirror image, and almost all both ways (mirror[mirror[v]] == v:
