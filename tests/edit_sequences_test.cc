@@ -37,23 +37,20 @@ TEST_F(ModelTest, TheFastWindingNumberIsTheExactOneAtTheBones) {
   EXPECT_NEAR(w.exact(hi + 10 * (hi - lo)), 0.0, 0.01);
 }
 
-// A skull mode set to 2 standard deviations either way from the mean face, on a model built
-// with fixed bone points (no B alpha: docs/design.md#energy), carries the skin with it: at every
+// A skull mode set to 2 standard deviations either way from the mean face carries the skin
+// with it (the model's bone points are the bone's: no B alpha, docs/design.md#energy): at every
 // anatomical sample the skin moves along the bone-to-skin direction as its bone point does, and
-// the bone stays under the skin. The default build (B alpha on top of the bone the mode has set)
-// lets the skin lag its bone here by as much as the bone moves (4.9-6.4 mm RMS at pc 0, against
-// 1.0-1.3) and takes 1.9% of the bones through; its figures are printed beside.
+// the bone stays under the skin. A build with the bone-point subspace (B alpha on top of the
+// bone the mode has set) lets the skin lag its bone here by as much as the bone moves (4.9-6.4
+// mm RMS at pc 0, against 1.0-1.3) and takes 1.9% of the bones through; its figures are printed
+// beside, and it must differ (so the measure can tell).
 TEST_F(ModelTest, ASkullModeCarriesTheSkinWithIt) {
-  BuildOptions o;
-  o.patches = 40;
-  o.modes = 5;
-  o.holdout = kHoldout;
-  o.bone_point_subspace = false;
-  auto fixed = build_model(*corpus_, o);
-  ASSERT_TRUE(fixed.ok()) << fixed.error();
-  for (const Model* model : {static_cast<const Model*>(&*fixed), static_cast<const Model*>(model_)}) {
+  const Model& subspace = bone_point_subspace_model();
+  ASSERT_FALSE(subspace.samples.empty());
+  double worst_subspace = 1;  // the least share under the skin with the subspace
+  for (const Model* model : {static_cast<const Model*>(model_), &subspace}) {
     const Model& m = *model;
-    const bool checked = model == &*fixed;
+    const bool checked = model == model_;
     double offsets = 0;
     for (const AnatomicalSample& a : m.samples) offsets += a.d_point.squaredNorm();
     ASSERT_EQ(offsets == 0, checked);
@@ -90,19 +87,23 @@ TEST_F(ModelTest, ASkullModeCarriesTheSkinWithIt) {
         const double rms_bone = std::sqrt(bone_moved / m.samples.size()), rms_lag = std::sqrt(lag / m.samples.size());
         std::printf("%s: skull pc %d at %+.0f SD: bone points moved %.2f mm RMS along the normal, the skin %.2f mm RMS apart "
                     "from them; %.2f%% of the bones still under the skin\n",
-                    checked ? "fixed bone points" : "default", pc, value, rms_bone, rms_lag, 100.0 * still / under);
-        if (!checked) continue;
+                    checked ? "the model" : "bone-point subspace", pc, value, rms_bone, rms_lag, 100.0 * still / under);
+        if (!checked) {
+          worst_subspace = std::min(worst_subspace, double(still) / under);
+          continue;
+        }
         EXPECT_LT(rms_lag, 0.5 * rms_bone) << "pc " << pc << " at " << value;
         EXPECT_GE(still, 0.995 * under) << "pc " << pc << " at " << value;
       }
   }
+  EXPECT_LT(worst_subspace, 0.995);
 }
 
 // Sequences replay exactly from their seed, every op applies, and the figures say where folds
 // are. These 4 on this model (24 subjects, 40 patches, symmetric, the mouth corners' wider band)
 // turn no triangle over and fold none back (before that band one turned 7 after a jaw move, at
-// a lid's and a mouth corner: docs/design.md#folds); the bones stay under the skin (98.4% at
-// the least).
+// a lid's and a mouth corner: docs/design.md#folds); the bones stay under the skin (99.97% at
+// the least, held to their thickness over the bones; 98.4% with the bone-point subspace).
 TEST_F(ModelTest, EditSequencesReplayFromTheirSeedAndSayWhereFoldsAre) {
   EditSequenceOptions o;
   o.sequences = 4;
@@ -129,7 +130,7 @@ TEST_F(ModelTest, EditSequencesReplayFromTheirSeedAndSayWhereFoldsAre) {
     EXPECT_GE(f.worst_cos, -1.0);
     EXPECT_LE(f.worst_cos, 1.0);
     EXPECT_EQ(f.most_turned > 0, f.worst_cos <= 0);
-    EXPECT_GT(f.under_skin, 0.9);
+    EXPECT_GE(f.under_skin, 0.99);  // the aim for ordinary edits
   }
   EXPECT_EQ(edit_sequences(*model_, EditSequenceOptions{0, 1, 1}).ok(), false);
 }

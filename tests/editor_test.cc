@@ -563,11 +563,11 @@ TEST_F(EditorTest, ATwoDDragWithSymmetryOnMovesTheMirrorHandleAsTheMirrorImage) 
 // Bones that follow the skin: with bones_follow on, a chin pulled 6 mm forward brings the jaw
 // forward under it (more than the skull), through the jaw's PCA coefficients; off, as by
 // default, the bones stay. Undo gives the bones back exactly; the log replays to the same face.
-// How far the jaw comes depends on how much of the chin's move the skin's own subspaces take
-// (their anatomical samples' bone points move with them): on this fixture's 24 subjects the
-// symmetric model's jaw front comes 0.16 mm and the asymmetric build's 0.64 mm; on the default
-// corpus (240) 0.48 and 0.61 mm before the mouth corners' wider band. Checked on both: the
-// mechanism at the asymmetric build's strength, the symmetric model's direction.
+// How far the jaw comes depends on how much of the chin's move the skin's own subspaces take:
+// on this fixture's 24 subjects the symmetric model's jaw front comes 0.29 mm and the asymmetric
+// build's 0.40 mm (0.16 and 0.64 with the bone-point subspace, whose samples' bone points moved
+// with the skin); on the default corpus (240) 0.48 and 0.61 mm with that subspace, before the
+// mouth corners' wider band. Checked on both.
 TEST_F(EditorTest, WithBonesFollowingAChinPulledForwardMovesTheJaw) {
   for (const Model* model : {&asymmetric(), static_cast<const Model*>(model_)}) {
     const bool symmetric = !model->patch_mirror.empty();
@@ -604,7 +604,7 @@ TEST_F(EditorTest, WithBonesFollowingAChinPulledForwardMovesTheJaw) {
     for (int k = 0; k < int(model->jaw.variance.size()); ++k) coefficients += std::abs(editor_->bone_coefficient(1, k));
     std::printf("chin +6 mm with bones following: the jaw's front %.2f mm forward, the skull %.2f mm; |jaw pc|_1 %.2f; "
                 "%d GN its, %.0f ms\n", jaw_dz, skull_dz, coefficients, r->gn_iterations, r->solve_ms);
-    EXPECT_GT(jaw_dz, symmetric ? 0.05 : 0.5);
+    EXPECT_GT(jaw_dz, 0.2);  // measured 0.29 (symmetric) and 0.40 mm
     EXPECT_GT(jaw_dz, 2 * std::abs(skull_dz));
     EXPECT_GT(editor_->face()[chin].z() - model->mean_face[chin].z(), 5.0);  // and the chin still lands
 

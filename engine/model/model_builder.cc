@@ -435,7 +435,9 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     const size_t ns = sites.size();
     std::vector<int> site_of_vertex(nv, -1);  // -1 where no site; sites[i].v == chosen[i]
     for (size_t i = 0; i < ns; ++i) site_of_vertex[sites[i].v] = static_cast<int>(i);
-    std::vector<Eigen::MatrixXd> bpt(ns, Eigen::MatrixXd(3, N)), bnr(ns, Eigen::MatrixXd(3, N));
+    // bpt only where the subspace moves the bone point (BuildOptions::bone_point_subspace).
+    const bool points = opt.bone_point_subspace;
+    std::vector<Eigen::MatrixXd> bpt(points ? ns : 0, Eigen::MatrixXd(3, N)), bnr(ns, Eigen::MatrixXd(3, N));
     std::vector<Eigen::VectorXd> thk(ns, Eigen::VectorXd(N));
     for (int s = 0; s < N; ++s) {
       std::vector<Vec3> SBV = skulls[s];
@@ -444,14 +446,14 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         const Triangle& t = BT[sites[i].tri];
         Vec3 b = sites[i].bary[0] * SBV[t.a] + sites[i].bary[1] * SBV[t.b] + sites[i].bary[2] * SBV[t.c];
         Vec3 n = frame_direction(SBV[t.a], SBV[t.b], SBV[t.c], sites[i].normal, sites[i].frame);
-        bpt[i].col(s) = b;
+        if (points) bpt[i].col(s) = b;
         bnr[i].col(s) = n;
         thk[i][s] = (faces[s][sites[i].v] - b).dot(n);
       }
     }
     for (size_t i = 0; i < ns; ++i) {
       thk[i].array() -= thk[i].mean();
-      bpt[i].colwise() -= Eigen::Vector3d(bpt[i].rowwise().mean());
+      if (points) bpt[i].colwise() -= Eigen::Vector3d(bpt[i].rowwise().mean());
       bnr[i].colwise() -= Eigen::Vector3d(bnr[i].rowwise().mean());
     }
     if (symmetric) {
@@ -471,13 +473,16 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
           const int u = (t + S) % N;
           ti[t] = 0.5 * (thk[i][t] + thk[j][u]);
           tj[u] = ti[t];
-          pi.col(t) = 0.5 * (bpt[i].col(t) + M.cwiseProduct(bpt[j].col(u)));
-          pj.col(u) = M.cwiseProduct(pi.col(t));
+          if (points) {
+            pi.col(t) = 0.5 * (bpt[i].col(t) + M.cwiseProduct(bpt[j].col(u)));
+            pj.col(u) = M.cwiseProduct(pi.col(t));
+          }
           ni.col(t) = 0.5 * (bnr[i].col(t) + M.cwiseProduct(bnr[j].col(u)));
           nj.col(u) = M.cwiseProduct(ni.col(t));
         }
-        thk[i] = ti, bpt[i] = pi, bnr[i] = ni;
-        thk[j] = tj, bpt[j] = pj, bnr[j] = nj;
+        thk[i] = ti, bnr[i] = ni;
+        thk[j] = tj, bnr[j] = nj;
+        if (points) bpt[i] = pi, bpt[j] = pj;
       }
     }
     // Each site's weight is the skin it stands for (its geodesic cell on the covered skin),
@@ -553,7 +558,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         AnatomicalSample& a = m.samples[j];
         const int i = site_of_vertex[a.vertex];
         a.d_thickness = W[k].transpose() * thk[i];
-        if (opt.bone_point_subspace) a.d_point = bpt[i] * W[k];
+        if (points) a.d_point = bpt[i] * W[k];
         a.d_normal = bnr[i] * W[k];
       }
   }

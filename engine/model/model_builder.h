@@ -28,9 +28,11 @@ struct BuildOptions {
   int max_bone_modes = 20;
   // Whether the anatomical subspace moves each sample's bone point too (B_j alpha): the bone
   // change that comes with a skin change in the corpus, added to a bone whose own shape the bone
-  // modes and the bone fit already set. Off, the skin keeps its thickness over the bone the user
-  // sees; not yet the default for what it costs elsewhere (docs/design.md#energy).
-  bool bone_point_subspace = true;
+  // modes and the bone fit already set, so that the skin can leave the bone the user sees (a
+  // skull mode then takes bone through the skin). Off by default: the skin keeps its thickness
+  // over the bone; faces away from the mean bones come from the bones following the skin
+  // (docs/design.md#energy).
+  bool bone_point_subspace = false;
   double max_sample_thickness_mm = 20;  // anatomical samples only where skin lies this close over bone
   int sample_stride = 8;                 // one site per n such corpus vertices (docs/design.md#anatomy-weight)
   int threads = 2;

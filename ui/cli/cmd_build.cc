@@ -19,7 +19,7 @@ const Command kBuild = {
     "Builds the anatomical local model from a corpus directory (the stand-in from\n"
     "`facesculpt corpus`, or scans in the same format): patches, per-patch PCA, anatomical\n"
     "samples and their sparse subspace, bone PCA, semantic directions. See docs/model.md.",
-    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S] [--band B] [--mouth-corner-band B] [--mouth-corner-radius R] [--fixed-bone-points] [--asymmetric]",
+    "--corpus DIR --out MODEL [--patches K] [--modes M] [--subdivide L] [--sample-stride N] [--holdout H] [--seed S] [--band B] [--mouth-corner-band B] [--mouth-corner-radius R] [--bone-point-subspace] [--asymmetric]",
     {{"corpus", "DIR", "corpus directory", ""},
      {"out", "MODEL", "model file to write (refused if it exists, unless --force)", ""},
      {"patches", "K", "number of patches", "165"},
@@ -31,7 +31,7 @@ const Command kBuild = {
      {"band", "B", "patch overlap width, relative to the mean patch radius (0.05-3)", "0.5"},
      {"mouth-corner-band", "B", "the overlap width of the patches at the mouth corners, where the lips meet (0.05-3)", "1.0"},
      {"mouth-corner-radius", "R", "those patches: their core's centre within R mm of a mouth corner (0: none)", "15"},
-     {"fixed-bone-points", "", "the anatomical subspace leaves the samples' bone points to the bone (the skin keeps its thickness over the bone the user set)", ""},
+     {"bone-point-subspace", "", "the anatomical subspace also moves the samples' bone points (the skin may then leave the bone the user set)", ""},
      {"asymmetric", "", "train on the subjects alone, not also their mirror images, on a layout that is not mirror-symmetric", ""},
      {"threads", "N", "worker threads", "2"},
      {"force", "", "replace MODEL if it exists", ""},
@@ -65,7 +65,7 @@ int run_build(int argc, char** argv) {
   if (!seed) return std::fprintf(stderr, "%s\n", seed.error().c_str()), 2;
   opt.seed = static_cast<uint64_t>(*seed);
   opt.symmetric = !args->flag("asymmetric");
-  opt.bone_point_subspace = !args->flag("fixed-bone-points");
+  opt.bone_point_subspace = args->flag("bone-point-subspace");
   auto band = args->get_double("band", 0.05, 3.0);
   if (!band) return std::fprintf(stderr, "%s\n", band.error().c_str()), 2;
   opt.band = *band;
