@@ -83,6 +83,7 @@ add_library(facesculpt_core
   engine/bench/gesture.cc
   engine/eval/evaluation.cc
   engine/eval/winding_number.cc
+  engine/eval/under_skin.cc
   engine/eval/edit_sequences.cc
   engine/editor/edit_mode.cc
   engine/editor/view.cc

@@ -4,6 +4,7 @@
 
 #include "editor/editor.h"
 #include "eval/edit_sequences.h"
+#include "eval/under_skin.h"
 #include "eval/winding_number.h"
 #include "model_fixture.h"
 #include "rigid_align.h"
@@ -55,8 +56,9 @@ TEST_F(ModelTest, ASkullModeCarriesTheSkinWithIt) {
     for (const AnatomicalSample& a : m.samples) offsets += a.d_point.squaredNorm();
     ASSERT_EQ(offsets == 0, checked);
     const std::vector<Triangle> T = triangulate(m.faces);
-    const WindingNumber w0(m.mean_face, T);
+    WindingNumber w(m.mean_face, T);
     const BoneState rest = rest_bones(m);
+    const UnderSkin under = under_skin(w, rest);
     std::vector<Vec3> b0, n0;
     samples_on_bones(m, rest, &b0, &n0);
     GaussNewtonSolver cpu;
@@ -76,24 +78,18 @@ TEST_F(ModelTest, ASkullModeCarriesTheSkinWithIt) {
           bone_moved += db * db;
           lag += (dx - db) * (dx - db);
         }
-        const WindingNumber w(X, T);
-        int under = 0, still = 0;
-        for (int bone = 0; bone < 2; ++bone) {
-          const std::vector<Vec3>& R = bone == 0 ? rest.skull : rest.jaw;
-          const std::vector<Vec3>& P = bone == 0 ? B.skull : B.jaw;
-          for (size_t v = 0; v < R.size(); ++v)
-            if (w0.fast(R[v]) > 0.5) ++under, still += w.fast(P[v]) > 0.5;
-        }
+        w.set_face(X);
+        const double still = share_under_skin(w, under, B);
         const double rms_bone = std::sqrt(bone_moved / m.samples.size()), rms_lag = std::sqrt(lag / m.samples.size());
         std::printf("%s: skull pc %d at %+.0f SD: bone points moved %.2f mm RMS along the normal, the skin %.2f mm RMS apart "
                     "from them; %.2f%% of the bones still under the skin\n",
-                    checked ? "the model" : "bone-point subspace", pc, value, rms_bone, rms_lag, 100.0 * still / under);
+                    checked ? "the model" : "bone-point subspace", pc, value, rms_bone, rms_lag, 100.0 * still);
         if (!checked) {
-          worst_subspace = std::min(worst_subspace, double(still) / under);
+          worst_subspace = std::min(worst_subspace, still);
           continue;
         }
         EXPECT_LT(rms_lag, 0.5 * rms_bone) << "pc " << pc << " at " << value;
-        EXPECT_GE(still, 0.995 * under) << "pc " << pc << " at " << value;
+        EXPECT_GE(still, 0.995) << "pc " << pc << " at " << value;
       }
   }
   EXPECT_LT(worst_subspace, 0.995);

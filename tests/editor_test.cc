@@ -621,6 +621,27 @@ TEST_F(EditorTest, WithBonesFollowingAChinPulledForwardMovesTheJaw) {
   }
 }
 
+// With the bones following, an op's energy is the joint one (the skin's E plus the terms of the
+// bones' fit: E_A at full weight inside the drags' regions, the prior on the coefficients), and
+// it falls from the op's start like any solve's: after a chin pulled 10 mm forward has moved the
+// jaw's coefficients, a 0.5 mm nudge of the nose starts from those terms too. (Reported against
+// the skin's E alone at the start, the nudge "raised" the energy from 6,858 to 40,738 on this
+// model, and the random-edit soak failed on such ops.)
+TEST_F(EditorTest, WithBonesFollowingAnOpsEnergyFallsFromItsStart) {
+  ASSERT_TRUE(editor_->apply(ops::BonesFollow{true}).ok());
+  const int chin = model_->landmarks.at("pogonion"), nose = model_->landmarks.at("nose_tip");
+  auto pulled = drag(chin, model_->mean_face[chin] + Vec3(0, 0, 10));
+  ASSERT_TRUE(pulled.ok()) << pulled.error();
+  double coefficients = 0;
+  for (int k = 0; k < int(model_->jaw.variance.size()); ++k) coefficients += std::abs(editor_->bone_coefficient(1, k));
+  EXPECT_GT(coefficients, 0.1);
+  auto nudged = drag(nose, editor_->face()[nose] + Vec3(0, 0, 0.5));
+  ASSERT_TRUE(nudged.ok()) << nudged.error();
+  std::printf("with bones following (|jaw pc|_1 %.2f): the chin's E %.1f -> %.1f, the nose nudge's %.1f -> %.1f\n",
+              coefficients, pulled->energy_before, pulled->energy_after, nudged->energy_before, nudged->energy_after);
+  for (const OpReport* r : {&*pulled, &*nudged}) EXPECT_LE(r->energy_after, r->energy_before * (1 + 1e-6));
+}
+
 TEST_F(EditorTest, RandomFacesAreReproducibleAndWithinTheCorpus) {
   const auto mean = editor_->face();
   ASSERT_TRUE(editor_->apply(ops::Random{11, 1.0}).ok());

@@ -476,6 +476,7 @@ Status Editor::follow_with_bones(const ConstraintSet& c, const SolveOptions& opt
   BoneFitOptions fo;
   fo.anatomy = c.weights.anatomy;  // at full weight where a drag released E_A: the skin moved there
   Solver* solver = solver_->solves_bones() ? solver_ : &cpu_;
+  bool first = true;
   auto solve = [&](const BoneState& bones, const ConstraintSet& with) -> Result<SolveReport> {
     state_.bones = bones;
     const auto t0 = std::chrono::steady_clock::now();
@@ -484,6 +485,14 @@ Status Editor::follow_with_bones(const ConstraintSet& c, const SolveOptions& opt
     if (!rep) return rep;
     auto again = checked_report(r->op, *rep, ms);
     if (!again) return again;
+    // The op's energy is then the joint one: the skin's E plus the terms the bones' fit adds
+    // (E_A at full weight where a drag released it, the prior on the coefficients). The op's
+    // start is reported as the skin solve's start plus those terms where the first round
+    // began (its start less the skin solve's end: the same parameters and bones), so that
+    // energy_after <= energy_before holds for the op as for each of its solves:
+    // E_joint(end) <= E_skin(skin end) + extra(skin end) <= E_skin(start) + extra(skin end).
+    if (first) r->energy_before += again->energy_before - r->energy_after;
+    first = false;
     r->solve_ms += ms;
     r->gn_iterations += again->gn_iterations;
     r->pcg_iterations += again->pcg_iterations;

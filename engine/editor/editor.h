@@ -55,6 +55,8 @@ struct OpReport {
   bool solved = false;
   double solve_ms = 0;
   int gn_iterations = 0, pcg_iterations = 0;
+  // E at the op's start and end (energy_after <= energy_before); with the bones following the
+  // skin, the joint energy of the skin and the bones' fit (Editor::follow_with_bones).
   double energy_before = 0, energy_after = 0;
   uint64_t h2d_bytes = 0, d2h_bytes = 0;  // what its solve moved to and from a device (0 on the CPU)
 };

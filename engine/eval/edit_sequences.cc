@@ -5,9 +5,9 @@
 #include <cstdio>
 #include <thread>
 
+#include "eval/under_skin.h"
 #include "eval/winding_number.h"
 #include "mesh_folds.h"
-#include "parallel_for.h"
 #include "solver/gauss_newton.h"
 
 namespace facesculpt {
@@ -84,17 +84,9 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
   std::vector<Vec3> mean_normal(T.size());
   const std::vector<Vec3>& X0 = model.mean_face;
   for (size_t t = 0; t < T.size(); ++t) mean_normal[t] = (X0[T[t].b] - X0[T[t].a]).cross(X0[T[t].c] - X0[T[t].a]).normalized();
-  // The bone vertices under the skin at rest: where the face is open (the neck, the skull's back
-  // beyond the crop) they are outside from the start and are not counted.
-  const BoneState rest = rest_bones(model);
+  // The bone vertices under the skin at rest (those outside from the start are not counted).
   WindingNumber winding(X0, T);
-  std::vector<int> under[2];
-  for (int bone = 0; bone < 2; ++bone) {
-    const std::vector<Vec3>& V = bone == 0 ? rest.skull : rest.jaw;
-    for (size_t v = 0; v < V.size(); ++v)
-      if (winding.fast(V[v]) > 0.5) under[bone].push_back(int(v));
-  }
-  const size_t under_total = under[0].size() + under[1].size();
+  const UnderSkin under = under_skin(winding, rest_bones(model));
   // Triangles folded back on the mean face already are not counted.
   const std::vector<std::vector<int>> neighbours = triangle_neighbours(T);
   const std::vector<char> folded_at_rest = folded_triangles(T, neighbours, X0);
@@ -160,14 +152,7 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
       }
       if (newly > f.most_folded) f.most_folded = newly, f.folded_at = where(at, folded);
       winding.set_face(X);
-      const BoneState& B = editor.bones();
-      std::vector<char> in(under_total, 0);
-      parallel_for(int(under_total), threads, [&](int j) {
-        const int bone = j < int(under[0].size()) ? 0 : 1;
-        const int v = under[bone][bone == 0 ? j : j - under[0].size()];
-        in[j] = winding.fast((bone == 0 ? B.skull : B.jaw)[v]) > 0.5;
-      });
-      const double share = double(std::count(in.begin(), in.end(), 1)) / std::max<size_t>(1, under_total);
+      const double share = share_under_skin(winding, under, editor.bones(), threads);
       if (share < f.under_skin) f.under_skin = share, f.under_skin_at = at;
       char counts[96];
       std::snprintf(counts, sizeof counts, ": turned %d, folded %d, under the skin %.2f%%", turned, newly, 100 * share);
