@@ -760,25 +760,23 @@ class Sequence {
   }
 
  public:
-  // The bounds (docs/reliability.md#random-edit-soak has the measured figures they sit below).
-  // The bounds: what the stand-in model does, measured by the long run (835 CPU sequences and
-  // 30 Vulkan ones, docs/reliability.md#random-edit-soak), with a margin. They are not zero:
-  // - triangles turn over after about 1 op in 2, in the folds at the corners of the eyes and
-  //   the mouth (triangles of 0.1-3 mm^2 against a median of 5.3), 1.0e-3 of all triangle
-  //   checks on the CPU and 2.0e-3 on Vulkan; the most in one op 243 triangles (3.3%), the most
-  //   area 5.1% of the face's (a skull mode at 3 standard deviations after a random face folds
-  //   the coarse triangles over the crown and the temples);
-  // - the bones leave the skin: a jaw opened by 10 degrees and lowered 4 mm puts 83% of the
-  //   jaw's probes outside (the skin follows 80% of the jaw's move: the corpus' faces are all
-  //   closed-mouthed, so no patch mode opens a mouth), a gender slider of -0.6 puts 195 skull
-  //   vertices under the brow 11 mm outside (the semantic solve misses its targets by up to
-  //   15 mm there), and drags push the skin through the bone where they release E_A
-  //   (docs/design.md#region); at the sequences' ends at worst 88% of the skull's inside
-  //   vertices and 80% of the jaw's were still inside.
-  static constexpr double kTurnedShare = 0.05;      // of the triangles, after one op
-  static constexpr double kTurnedArea = 0.10;       // of the face's area, after one op
-  static constexpr double kProbesInside = 0.10;     // of the probes, after one op (measured 0.17)
-  static constexpr double kAllInside[2] = {0.80, 0.70};  // skull, jaw at a sequence's end (0.88, 0.80)
+  // The bounds (docs/reliability.md#random-edit-soak has the measured figures they sit below):
+  // what the stand-in model does, measured by the long run (1,000 CPU sequences and 20 Vulkan
+  // ones, 2026-12-25, the bone points left to the bone), with a margin. They are not zero:
+  // - triangles turn over after about 1 op in 7, in the folds at the corners of the eyes and
+  //   the mouth, 1.7e-4 of all triangle checks on the CPU and 5.7e-4 on Vulkan; the most in
+  //   one op 103 triangles (1.4%, a random face at 1.37 of the corpus' spread), the most area
+  //   0.4% of the face's (a drag of an outer eye corner);
+  // - the bones leave the skin: drags push the skin through the bone where they release E_A
+  //   (docs/design.md#region; a chin's menton dragged 11.7 mm up left 39% of the jaw's probes
+  //   inside after the op), a jaw opened by 10 degrees and lowered 4 mm takes the jaw's probes
+  //   out (the corpus' faces are all closed-mouthed, so no patch mode opens a mouth); at the
+  //   sequences' ends at worst 97.4% of the skull's inside vertices and 83.5% of the jaw's
+  //   were still inside (88% and 80% with the bone-point subspace).
+  static constexpr double kTurnedShare = 0.03;      // of the triangles, after one op (measured 0.014)
+  static constexpr double kTurnedArea = 0.02;       // of the face's area, after one op (measured 0.004)
+  static constexpr double kProbesInside = 0.30;     // of the probes, after one op (measured 0.39)
+  static constexpr double kAllInside[2] = {0.95, 0.75};  // skull, jaw at a sequence's end (0.974, 0.835)
   static constexpr double kDeviceHostMm = 1e-3;
 
  private:
@@ -878,7 +876,7 @@ class SoakTest : public ::testing::Test {
     }
   }
   static constexpr size_t kNearProbes = 96, kOtherProbes = 32;
-  static constexpr double kTurnedOverall = 4e-3;  // of all triangle checks in a run (measured 1.0e-3 cpu, 2.0e-3 vulkan)
+  static constexpr double kTurnedOverall = 2e-3;  // of all triangle checks in a run (measured 1.7e-4 cpu, 5.7e-4 vulkan)
   // The fixture's face closes over the whole head but the neck: every bone vertex is inside.
   static constexpr double kMinSkullCovered = 0.99, kMinJawCovered = 0.99;
   static void TearDownTestSuite() {
