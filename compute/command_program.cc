@@ -28,15 +28,20 @@ constexpr VkDeviceSize kDiagArgs = offsetof(gpu::State, dispatch_diag),
 // (shader_interface.h, docs/design.md#pcg-stop). A loop the driver cut short is the device's
 // failure (the editor goes on on the CPU); a breakdown is the system's.
 Status pcg_stopped_well(const gpu::State& g) {
-  const std::string figures = " (" + std::to_string(g.pcg_iterations) + " PCG iterations in the solve, the last call's " +
-                              "relative residual " + std::to_string(g.pcg_residual) + ")";
+  const std::string figures = " (" + std::to_string(g.pcg_iterations) +
+                              " PCG iterations in the solve, the last call's " + "relative residual " +
+                              std::to_string(g.pcg_residual) + ")";
   if (g.pcg_stop & gpu::kPcgBreakdown)
-    return fail("the solve's PCG met a direction of non-positive curvature: the damped system is not positive "
-                "definite or not finite" + figures);
+    return fail(
+        "the solve's PCG met a direction of non-positive curvature: the damped system is not positive "
+        "definite or not finite" +
+        figures);
   if (g.pcg_stop & gpu::kPcgCutShort)
-    return Error{"vulkan solver: a PCG call ended neither converged nor at its iteration cap: the driver ended its "
-                 "loop" + figures,
-                 ErrorKind::kDevice};
+    return Error{
+        "vulkan solver: a PCG call ended neither converged nor at its iteration cap: the driver ended its "
+        "loop" +
+            figures,
+        ErrorKind::kDevice};
   return Ok{};
 }
 
@@ -79,7 +84,8 @@ CommandProgram::~CommandProgram() {
 Status CommandProgram::begin(VkCommandBuffer cmd) {
   if (auto st = begin_commands(context_->vk(), cmd); !st) return st;
   const VkDescriptorSet set = kernels_->set->set();
-  context_->vk().CmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->set->layout(), 0, 1, &set, 0, nullptr);
+  context_->vk().CmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, kernels_->set->layout(), 0, 1, &set, 0,
+                                       nullptr);
   return Ok{};
 }
 
@@ -95,7 +101,7 @@ void CommandProgram::dispatch(VkCommandBuffer c, Kernel kernel, uint32_t push, u
   compute_barrier(context_->vk(), c);
   if (timed) {
     context_->vk().CmdWriteTimestamp(c, VK_PIPELINE_STAGE_BOTTOM_OF_PIPE_BIT, timed->queries,
-                        static_cast<uint32_t>(timed->timed.size()) + 1);
+                                     static_cast<uint32_t>(timed->timed.size()) + 1);
     timed->timed.push_back(kernel);
   }
 }
@@ -187,8 +193,12 @@ Status CommandProgram::record_stages() {
       pcg.push_back({b ? kPcgBones : kPcg, kernels_->pcg_push(b, d == 0 ? gpu::kPcgStart : gpu::kPcgResume), 1});
   pcg.push_back({kUpdate, 0, 1});
   const std::vector<Step> programs[4] = {
-      {{kBegin, gpu::kAcceptBegin, 1}, {kPredict, gpu::kSlotCurrent, K}, {kVertex, gpu::kSlotCurrent, VG},
-       {kInitial, gpu::kAcceptInitial, 1}, {kBlend, 0, VG}, {kNormals, 0, VG}},
+      {{kBegin, gpu::kAcceptBegin, 1},
+       {kPredict, gpu::kSlotCurrent, K},
+       {kVertex, gpu::kSlotCurrent, VG},
+       {kInitial, gpu::kAcceptInitial, 1},
+       {kBlend, 0, VG},
+       {kNormals, 0, VG}},
       {{kPairs, 0, pair_groups_}, {kDiag, 0, K}, {kBoneRows, 0, sample_groups_}, {kBoneBorder, 0, K}},
       pcg,
       {{kPredict, gpu::kSlotCurrent, K}, {kBlend, 0, VG}, {kNormals, 0, VG}},
@@ -315,9 +325,9 @@ Result<std::vector<KernelTime>> CommandProgram::kernel_times(const Run& run, con
   for (size_t r = 0; r < run.chunks.size(); ++r) {
     const Chunk& c = chunks_[run.bones][run.chunks[r]];
     std::vector<uint64_t> ts(c.timed.size() + 1);
-    if (VkResult res = context_->vk().GetQueryPoolResults(context_->device(), c.queries, 0, uint32_t(ts.size()),
-                                             ts.size() * 8, ts.data(), 8,
-                                             VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT);
+    if (VkResult res =
+            context_->vk().GetQueryPoolResults(context_->device(), c.queries, 0, uint32_t(ts.size()), ts.size() * 8,
+                                               ts.data(), 8, VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT);
         res != VK_SUCCESS)
       return vk_fail("vulkan: vkGetQueryPoolResults", res);
     // A chunk replayed twice holds only its last replay's timestamps; each replay is counted with them.

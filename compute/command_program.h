@@ -17,8 +17,8 @@
 // State buffer: once the device is done they are 0, the remaining steps cost an empty
 // dispatch each, and the chunk's blend (sized the other way round) runs. After each chunk the
 // host reads the 4-byte done flag (through the Transfer, which counts it). A solve can be
-// waited for (solve) or driven from a frame loop (start, then advance without waiting). The stages (energy, assemble, pcg, show) are the same
-// kernels one at a time, for the tests and for show().
+// waited for (solve) or driven from a frame loop (start, then advance without waiting). The stages (energy, assemble,
+// pcg, show) are the same kernels one at a time, for the tests and for show().
 #pragma once
 
 #include <memory>
@@ -40,7 +40,7 @@ Status pcg_stopped_well(const gpu::State& g);
 class CommandProgram {
  public:
   static constexpr int kFirstSteps = 4, kMoreSteps = 6;
-  static constexpr int kPreamble = 4;        // begin, predict, vertex, initial
+  static constexpr int kPreamble = 4;  // begin, predict, vertex, initial
   // Per step, without and with the bones as unknowns, with one pcg dispatch; of them the
   // assembly's (assemble_pairs, assemble_diag, and bone_rows, assemble_bones), which a step
   // runs only after an acceptance.
@@ -124,7 +124,7 @@ class CommandProgram {
   const Buffer* state_ = nullptr;
   uint32_t patches_ = 0, pair_groups_ = 0, patch_groups_ = 0, vertex_groups_ = 0, sample_groups_ = 0, bones_ = 0;
   bool profile_ = false;
-  Chunk chunks_[2][3];  // [bones as unknowns][first, more, finish]
+  Chunk chunks_[2][3];              // [bones as unknowns][first, more, finish]
   VkCommandBuffer stages_[4] = {};  // per Stage
   VkCommandBuffer calibration_ = VK_NULL_HANDLE;
   bool solve_recorded_[2] = {false, false}, stages_recorded_ = false;

@@ -1,7 +1,6 @@
 #include "device_layout.h"
 
 #include <Eigen/Core>
-
 #include <algorithm>
 #include <string>
 #include <utility>
@@ -191,8 +190,9 @@ uint32_t DeviceLayout::bone_jacobian_offset() const { return (4 + 2 * NB + NB * 
 uint32_t DeviceLayout::bone_input_floats() const { return bone_jacobian_offset() + 8 * S * NB; }
 uint32_t DeviceLayout::bone_row_stride() const { return (NB + 3) / 4 * 4; }
 uint32_t DeviceLayout::bone_floats() const {
-  const uint32_t end_gc = bone_input_floats() + 2 * K * N * bone_row_stride() + 2 * NB * NB + NB;  // border, W, H_c, B^T W, g_c
-  return (end_gc + 3) / 4 * 4 + 4 * S * (N + NB + 1);                               // the samples' rows
+  const uint32_t end_gc =
+      bone_input_floats() + 2 * K * N * bone_row_stride() + 2 * NB * NB + NB;  // border, W, H_c, B^T W, g_c
+  return (end_gc + 3) / 4 * 4 + 4 * S * (N + NB + 1);                          // the samples' rows
 }
 
 Result<DeviceLayout> make_device_layout(const Model& model) {

@@ -22,29 +22,29 @@ struct DeviceLayout {
   uint32_t SD = 0;  // 1 + 7 M floats per sample
   uint32_t NB = 0;  // bone coefficients: the skull's modes, then the jaw's
 
-  std::vector<uint32_t> patch_info;     // K x 4: first entry, entry count, first sample, sample count
-  std::vector<float> entry_mean;        // E x 4: U (xyz, relative to the centroid), blend weight
-  std::vector<float> entry_modes;       // E x M x 4: D's column m at the entry (xyz, w 0)
-  std::vector<uint32_t> entry_info;     // E x 2: face vertex, patch
-  std::vector<uint32_t> owner_offset;   // V + 1: vertex v's entries are owner_entry[o0, o1)
-  std::vector<uint32_t> owner_entry;    // E, ascending patch per vertex
-  std::vector<uint32_t> pair_info;      // P x 4: a, b, first shared, shared count
-  std::vector<uint32_t> pair_shared;    // x 2: the shared vertex's entry in a, in b
+  std::vector<uint32_t> patch_info;    // K x 4: first entry, entry count, first sample, sample count
+  std::vector<float> entry_mean;       // E x 4: U (xyz, relative to the centroid), blend weight
+  std::vector<float> entry_modes;      // E x M x 4: D's column m at the entry (xyz, w 0)
+  std::vector<uint32_t> entry_info;    // E x 2: face vertex, patch
+  std::vector<uint32_t> owner_offset;  // V + 1: vertex v's entries are owner_entry[o0, o1)
+  std::vector<uint32_t> owner_entry;   // E, ascending patch per vertex
+  std::vector<uint32_t> pair_info;     // P x 4: a, b, first shared, shared count
+  std::vector<uint32_t> pair_shared;   // x 2: the shared vertex's entry in a, in b
   // H's block rows (CSR): row k's blocks are block_col[2 block_row[k] ...), (column patch,
   // block index) by column. Block k < K is H_kk; K + 2p is H_ab of pair p, K + 2p + 1 H_ba.
-  std::vector<uint32_t> block_row;      // K + 1
-  std::vector<uint32_t> block_col;      // (K + 2P) x 2
-  std::vector<uint32_t> sample_info;    // S x 4: entry, patch, 0, 0
-  std::vector<float> sample_data;       // S x SD: thickness, d_thickness (M), d_point (3M), d_normal (3M)
-  std::vector<float> inv_variance;      // K x M: 1 / variance (1 where the variance is 0)
-  std::vector<uint32_t> triangles;      // T x 4: a, b, c, 0
+  std::vector<uint32_t> block_row;          // K + 1
+  std::vector<uint32_t> block_col;          // (K + 2P) x 2
+  std::vector<uint32_t> sample_info;        // S x 4: entry, patch, 0, 0
+  std::vector<float> sample_data;           // S x SD: thickness, d_thickness (M), d_point (3M), d_normal (3M)
+  std::vector<float> inv_variance;          // K x M: 1 / variance (1 where the variance is 0)
+  std::vector<uint32_t> triangles;          // T x 4: a, b, c, 0
   std::vector<uint32_t> vertex_tri_offset;  // V + 1
-  std::vector<uint32_t> vertex_tri;     // 3T: the triangles around each vertex
+  std::vector<uint32_t> vertex_tri;         // 3T: the triangles around each vertex
   // The overlap term's moments (overlap_moments): (K + P) x MS(), patch k's at k (its own
   // vertices, each weighing its owners - 1), pair p's at K + p (the vertices a and b share).
   std::vector<float> overlap_moments;
-  std::vector<int> sample_order;        // S: device sample j is model sample sample_order[j]
-  uint64_t overlap_rows = 0;            // E_O residual rows: 3 per pair of patches sharing a vertex
+  std::vector<int> sample_order;  // S: device sample j is model sample sample_order[j]
+  uint64_t overlap_rows = 0;      // E_O residual rows: 3 per pair of patches sharing a vertex
 
   // Vertex v's owners as (patch, local index), in owner_entry's order.
   template <class F>
@@ -55,9 +55,9 @@ struct DeviceLayout {
     }
   }
   uint32_t owner_count(uint32_t v) const { return owner_offset[v + 1] - owner_offset[v]; }
-  uint32_t moment_size() const;     // MS = 4 (3 L^2 + 2 L + 1) floats per moment record, L = M + 1
-  uint32_t vertex_groups() const;   // workgroups of the per-vertex kernels
-  uint32_t partial_count() const;   // energy partial sums: one per patch, one per vertex group
+  uint32_t moment_size() const;    // MS = 4 (3 L^2 + 2 L + 1) floats per moment record, L = M + 1
+  uint32_t vertex_groups() const;  // workgroups of the per-vertex kernels
+  uint32_t partial_count() const;  // energy partial sums: one per patch, one per vertex group
   // The bones buffer (common.glsl's BI_* and BW_*): the floats the host writes per solve with
   // the bones as unknowns (header, c0, g_a, H_a, then per sample and coefficient the vec4s
   // Pb and Pn from float bone_jacobian_offset()), and the whole buffer with what the kernels

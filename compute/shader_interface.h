@@ -120,30 +120,30 @@ FS_CONST(kBindingCount, 32u);
 // (docs/performance.md has what each change bought). A kernel reads through a
 // uniform view only what no invocation of its own dispatch writes; the PCG reads and writes its
 // vectors through the storage view and nothing else.
-FS_CONST(kTexelBlocks, 32u);        // uniform, RGBA32F: blocks (H)
-FS_CONST(kTexelMinv, 33u);          // uniform, RGBA32F: minv
-FS_CONST(kImageCg, 34u);            // storage, R32F: cg
-FS_CONST(kTexelEntryMean, 35u);     // uniform, RGBA32F
-FS_CONST(kTexelEntryModes, 36u);    // uniform, RGBA32F
-FS_CONST(kTexelEntryInfo, 37u);     // uniform, RG32UI
-FS_CONST(kTexelOwnerOffset, 38u);   // uniform, R32UI
-FS_CONST(kTexelOwnerEntry, 39u);    // uniform, R32UI
-FS_CONST(kTexelPairShared, 40u);    // uniform, RG32UI
-FS_CONST(kTexelBlockRow, 41u);      // uniform, R32UI
-FS_CONST(kTexelBlockCol, 42u);      // uniform, RG32UI
-FS_CONST(kTexelSampleInfo, 43u);    // uniform, RGBA32UI
-FS_CONST(kTexelSampleData, 44u);    // uniform, R32F
-FS_CONST(kTexelSampleTarget, 45u);  // uniform, RGBA32F
-FS_CONST(kTexelXs, 46u);            // uniform, R32F: xs, read (by all but predict)
-FS_CONST(kImageXs, 47u);            // storage, R32F: xs, written (by predict)
-FS_CONST(kTexelVertexMean, 48u);    // uniform, RGBA32F: vertex_mean, read (by all but vertex)
-FS_CONST(kTexelMoments, 49u);       // uniform, RGBA32F: the overlap moments
-FS_CONST(kImageCg4, 50u);           // storage, RGBA32F: cg, read as vec4s (by the PCG)
-FS_CONST(kTexelParams, 51u);        // uniform, R32F: params, read (by assemble_pairs)
-FS_CONST(kImageBlocks, 52u);        // storage, RGBA32F: blocks, written (by the assembly) and read by the PCG
-FS_CONST(kTexelPairInfo, 53u);      // uniform, RGBA32UI
-FS_CONST(kTexelBones, 54u);         // uniform, R32F: bones, read
-FS_CONST(kTexelBones4, 55u);        // uniform, RGBA32F: bones, read as vec4s
+FS_CONST(kTexelBlocks, 32u);           // uniform, RGBA32F: blocks (H)
+FS_CONST(kTexelMinv, 33u);             // uniform, RGBA32F: minv
+FS_CONST(kImageCg, 34u);               // storage, R32F: cg
+FS_CONST(kTexelEntryMean, 35u);        // uniform, RGBA32F
+FS_CONST(kTexelEntryModes, 36u);       // uniform, RGBA32F
+FS_CONST(kTexelEntryInfo, 37u);        // uniform, RG32UI
+FS_CONST(kTexelOwnerOffset, 38u);      // uniform, R32UI
+FS_CONST(kTexelOwnerEntry, 39u);       // uniform, R32UI
+FS_CONST(kTexelPairShared, 40u);       // uniform, RG32UI
+FS_CONST(kTexelBlockRow, 41u);         // uniform, R32UI
+FS_CONST(kTexelBlockCol, 42u);         // uniform, RG32UI
+FS_CONST(kTexelSampleInfo, 43u);       // uniform, RGBA32UI
+FS_CONST(kTexelSampleData, 44u);       // uniform, R32F
+FS_CONST(kTexelSampleTarget, 45u);     // uniform, RGBA32F
+FS_CONST(kTexelXs, 46u);               // uniform, R32F: xs, read (by all but predict)
+FS_CONST(kImageXs, 47u);               // storage, R32F: xs, written (by predict)
+FS_CONST(kTexelVertexMean, 48u);       // uniform, RGBA32F: vertex_mean, read (by all but vertex)
+FS_CONST(kTexelMoments, 49u);          // uniform, RGBA32F: the overlap moments
+FS_CONST(kImageCg4, 50u);              // storage, RGBA32F: cg, read as vec4s (by the PCG)
+FS_CONST(kTexelParams, 51u);           // uniform, R32F: params, read (by assemble_pairs)
+FS_CONST(kImageBlocks, 52u);           // storage, RGBA32F: blocks, written (by the assembly) and read by the PCG
+FS_CONST(kTexelPairInfo, 53u);         // uniform, RGBA32UI
+FS_CONST(kTexelBones, 54u);            // uniform, R32F: bones, read
+FS_CONST(kTexelBones4, 55u);           // uniform, RGBA32F: bones, read as vec4s
 FS_CONST(kTexelVertexTriOffset, 56u);  // uniform, R32UI (by normals)
 FS_CONST(kTexelVertexTri, 57u);        // uniform, R32UI (by normals)
 FS_CONST(kTexelTriangles, 58u);        // uniform, RGBA32UI (by normals)
@@ -168,7 +168,8 @@ layout(std430, binding = kBindingSettings) readonly buffer SolveSettings {
 };
 static_assert(sizeof(SolveSettings) == 128 && offsetof(SolveSettings, lm_initial_mu) == 112);
 #else
-} sp;
+}
+sp;
 #endif
 
 // How the PCG calls of a solve ended, besides converging or reaching max_pcg (State::pcg_stop,
@@ -200,7 +201,7 @@ layout(std430, binding = kBindingState) coherent buffer State {
   uint pad1;
   // Indirect dispatch arguments (x, y, z, unused) of the next step's kernels.
   uint dispatch_diag[4], dispatch_pairs[4], dispatch_patches[4], dispatch_vertices[4], dispatch_one[4];
-  uint dispatch_final[4];  // the blend: once done
+  uint dispatch_final[4];         // the blend: once done
   uint dispatch_patch_groups[4];  // precondition: one invocation per patch, workgroups of its lanes
   // The bones' kernels, 0 unless the bones are unknowns: per sample, per patch (assembly),
   // per patch (every step), per bone coefficient (every step).
@@ -215,7 +216,8 @@ layout(std430, binding = kBindingState) coherent buffer State {
 };
 static_assert(sizeof(State) == 288 && offsetof(State, dispatch_diag) == 64 && offsetof(State, dispatch_final) == 144);
 #else
-} st;
+}
+st;
 #endif
 
 // One position or projection constraint (20 bytes, the array stride in std430).

@@ -10,8 +10,8 @@ std::vector<gpu::Constraint> pack_constraints(const ConstraintSet& c) {
   std::vector<gpu::Constraint> records;
   records.reserve(c.positions.size() + c.projections.size());
   for (const auto& t : c.positions)
-    records.push_back({float(t.target.x()), float(t.target.y()), float(t.target.z()), float(t.weight),
-                       uint32_t(t.vertex)});
+    records.push_back(
+        {float(t.target.x()), float(t.target.y()), float(t.target.z()), float(t.weight), uint32_t(t.vertex)});
   for (const auto& t : c.projections)
     records.push_back({float(t.target.x()), float(t.target.y()), 0.0f, float(t.weight),
                        uint32_t(t.vertex) | gpu::kProjectionBit | (t.mirrored ? gpu::kMirrorBit : 0u)});
@@ -24,8 +24,9 @@ std::vector<uint32_t> pack_terms(const DeviceLayout& L, const std::vector<gpu::C
   for (uint32_t i = 0; i < records.size(); ++i) {
     const bool projection = records[i].vertex_kind & gpu::kProjectionBit;
     if ((projection ? w.projection : w.position) <= 0) continue;
-    L.for_each_owner(records[i].vertex_kind & gpu::kVertexMask,
-                     [&](uint32_t k, uint32_t local) { per_patch[k].push_back({local, i}); });
+    L.for_each_owner(records[i].vertex_kind & gpu::kVertexMask, [&](uint32_t k, uint32_t local) {
+      per_patch[k].push_back({local, i});
+    });
   }
   std::vector<uint32_t> terms(L.K + 1, 0);
   for (uint32_t k = 0; k < L.K; ++k) terms[k + 1] = terms[k] + uint32_t(per_patch[k].size());
@@ -42,7 +43,8 @@ std::vector<BoneTarget> pack_bone_targets(const DeviceLayout& L, const Model& mo
     const AnatomicalSample& a = model.samples[i];
     const Vec3 &p = points[i], &n = directions[i];
     const double scale = (c.anatomy_scale.empty() ? 1.0 : c.anatomy_scale[i]) * a.weight;
-    targets[j] = {{float(p.x()), float(p.y()), float(p.z()), float(scale)}, {float(n.x()), float(n.y()), float(n.z()), 0}};
+    targets[j] = {{float(p.x()), float(p.y()), float(p.z()), float(scale)},
+                  {float(n.x()), float(n.y()), float(n.z()), 0}};
   }
   return targets;
 }

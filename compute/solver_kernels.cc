@@ -53,14 +53,14 @@ const std::vector<uint32_t> kBoneCornerSpv = {
 #include "bone_corner.comp.inc"
 };
 
-const char* const kNames[kKernelCount] = {"begin",        "predict",        "vertex",     "initial",    "assemble_diag",
-                                          "assemble_pairs", "precondition", "pcg",        "update",     "accept",
-                                          "blend",        "normals",        "bone_rows",  "assemble_bones", "bone_schur",
-                                          "bone_corner",  "pcg_bones"};
+const char* const kNames[kKernelCount] = {
+    "begin",      "predict",     "vertex",   "initial", "assemble_diag", "assemble_pairs", "precondition",
+    "pcg",        "update",      "accept",   "blend",   "normals",       "bone_rows",      "assemble_bones",
+    "bone_schur", "bone_corner", "pcg_bones"};
 const std::vector<uint32_t>* const kSpv[kKernelCount] = {
-    &kAcceptSpv,   &kPredictSpv,    &kVertexSpv,    &kAcceptSpv,    &kDiagSpv,     &kPairsSpv,
-    &kPreconditionSpv, &kPcgSpv,    &kUpdateSpv,    &kAcceptSpv,    &kBlendSpv,    &kNormalsSpv,
-    &kBoneRowsSpv, &kBoneBorderSpv, &kBoneSchurSpv, &kBoneCornerSpv, &kPcgSpv};
+    &kAcceptSpv,       &kPredictSpv,    &kVertexSpv,    &kAcceptSpv,     &kDiagSpv,  &kPairsSpv,
+    &kPreconditionSpv, &kPcgSpv,        &kUpdateSpv,    &kAcceptSpv,     &kBlendSpv, &kNormalsSpv,
+    &kBoneRowsSpv,     &kBoneBorderSpv, &kBoneSchurSpv, &kBoneCornerSpv, &kPcgSpv};
 
 uint32_t subgroup_size(const VulkanDispatch& vk, VkPhysicalDevice device) {
   VkPhysicalDeviceSubgroupProperties sg{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES};

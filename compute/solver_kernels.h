@@ -19,8 +19,23 @@ namespace facesculpt {
 // bone_rows, assemble_bones, bone_schur, bone_corner and pcg_bones (pcg.comp specialized with
 // the bones) do work only with the bones as unknowns, pcg only without.
 enum Kernel {
-  kBegin, kPredict, kVertex, kInitial, kDiag, kPairs, kPrecondition, kPcg, kUpdate, kAccept, kBlend, kNormals,
-  kBoneRows, kBoneBorder, kBoneSchur, kBoneCorner, kPcgBones,
+  kBegin,
+  kPredict,
+  kVertex,
+  kInitial,
+  kDiag,
+  kPairs,
+  kPrecondition,
+  kPcg,
+  kUpdate,
+  kAccept,
+  kBlend,
+  kNormals,
+  kBoneRows,
+  kBoneBorder,
+  kBoneSchur,
+  kBoneCorner,
+  kPcgBones,
   kKernelCount
 };
 const char* kernel_name(Kernel kernel);  // "predict", "assemble_diag", ...
@@ -28,7 +43,7 @@ const char* kernel_name(Kernel kernel);  // "predict", "assemble_diag", ...
 struct SolverKernels {
   std::unique_ptr<KernelSet> set;
   std::array<int, kKernelCount> index{};  // per Kernel: its pipeline in `set`
-  uint32_t lanes = 0;  // invocations per workgroup of every kernel but pcg and update
+  uint32_t lanes = 0;                     // invocations per workgroup of every kernel but pcg and update
   // The most CG iterations one dispatch of pcg runs, without and with the bones as unknowns
   // (a call resumes in further dispatches), 0 for no limit. llvmpipe ends a shader's loops
   // after 65,535 rounds in all (208 iterations at the paper's 165 patches, 82 with the bones,

@@ -85,12 +85,14 @@ Status VulkanSolver::calibrate_pcg() {
     if (auto st = transfer_->upload(buffers_[gpu::kBindingBones], 0, header, sizeof(header)); !st) return st;
     if (auto st = program_->run_pcg_calibration(bones); !st) return st;
     uint32_t ran = 0;
-    if (auto st = transfer_->read(buffers_[gpu::kBindingState], offsetof(gpu::State, pcg_call_iterations), &ran, 4); !st)
+    if (auto st = transfer_->read(buffers_[gpu::kBindingState], offsetof(gpu::State, pcg_call_iterations), &ran, 4);
+        !st)
       return st;
     if (ran >= kCap) continue;  // no loop budget
     const uint32_t slice = bones ? uint32_t(0.9 * ran) : ran;
-    if (slice < 4) return fail("vulkan solver: this device ends the PCG's loop after " + std::to_string(ran) +
-                               " iterations; too few to solve on");
+    if (slice < 4)
+      return fail("vulkan solver: this device ends the PCG's loop after " + std::to_string(ran) +
+                  " iterations; too few to solve on");
     kernels_->pcg_slice[bones] = slice - 2;
   }
   const float header[4] = {0, 0, 0, 0};
@@ -104,7 +106,8 @@ Status VulkanSolver::make_buffer(uint32_t binding, VkDeviceSize bytes, MemoryUse
     if (v.buffer == binding)
       extra |= v.storage ? VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT : VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT;
   auto buf = context_->create_buffer(
-      bytes, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | extra,
+      bytes,
+      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT | extra,
       use);
   if (!buf) return buf;
   buffers_[binding] = std::move(*buf);
@@ -124,14 +127,22 @@ struct StaticArray {
 std::vector<StaticArray> static_arrays(const DeviceLayout& L) {
   auto of = [](uint32_t b, const auto& v) { return StaticArray{b, v.data(), v.size() * sizeof(v[0])}; };
   using namespace gpu;
-  return {of(kBindingPatchInfo, L.patch_info),       of(kBindingEntryMean, L.entry_mean),
-          of(kBindingEntryModes, L.entry_modes),     of(kBindingEntryInfo, L.entry_info),
-          of(kBindingOwnerOffset, L.owner_offset),   of(kBindingOwnerEntry, L.owner_entry),
-          of(kBindingPairInfo, L.pair_info),         of(kBindingPairShared, L.pair_shared),
-          of(kBindingBlockRow, L.block_row),         of(kBindingBlockCol, L.block_col),
-          of(kBindingSampleInfo, L.sample_info),     of(kBindingSampleData, L.sample_data),
-          of(kBindingInvVariance, L.inv_variance),   of(kBindingTriangles, L.triangles),
-          of(kBindingVertexTriOffset, L.vertex_tri_offset), of(kBindingVertexTri, L.vertex_tri),
+  return {of(kBindingPatchInfo, L.patch_info),
+          of(kBindingEntryMean, L.entry_mean),
+          of(kBindingEntryModes, L.entry_modes),
+          of(kBindingEntryInfo, L.entry_info),
+          of(kBindingOwnerOffset, L.owner_offset),
+          of(kBindingOwnerEntry, L.owner_entry),
+          of(kBindingPairInfo, L.pair_info),
+          of(kBindingPairShared, L.pair_shared),
+          of(kBindingBlockRow, L.block_row),
+          of(kBindingBlockCol, L.block_col),
+          of(kBindingSampleInfo, L.sample_info),
+          of(kBindingSampleData, L.sample_data),
+          of(kBindingInvVariance, L.inv_variance),
+          of(kBindingTriangles, L.triangles),
+          of(kBindingVertexTriOffset, L.vertex_tri_offset),
+          of(kBindingVertexTri, L.vertex_tri),
           of(kBindingMoments, L.overlap_moments)};
 }
 
@@ -161,7 +172,8 @@ Status VulkanSolver::create_buffers() {
       // H's K + 2P blocks, then K spare ones: the diagonal overlap parts (assemble_pairs.comp)
       {kBindingBlocks, (2 * K + 2 * VkDeviceSize(L.P)) * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingGradient, K * N * f, MemoryUse::kDevice, 0},
-      {kBindingCg, (6 * K * L.NP + 3 * VkDeviceSize(L.NB)) * f, MemoryUse::kDevice, 0},  // x, r, z, p, q, damping; the bones' step (x), r, p
+      {kBindingCg, (6 * K * L.NP + 3 * VkDeviceSize(L.NB)) * f, MemoryUse::kDevice,
+       0},  // x, r, z, p, q, damping; the bones' step (x), r, p
       {kBindingMinv, K * N * L.NP * f, MemoryUse::kDevice, 0},
       {kBindingPartials, VkDeviceSize(L.partial_count()) * f, MemoryUse::kDevice, 0},
       {kBindingConstraints, VkDeviceSize(kInitialConstraints) * sizeof(Constraint), MemoryUse::kUpload, 0},
@@ -290,7 +302,8 @@ Status VulkanSolver::upload_constraints(const ConstraintSet& c) {
   const uint32_t C = uint32_t(records.size());
   if (C > up.constraint_capacity) {
     const uint32_t cap = std::max<uint32_t>(up.constraint_capacity * 2, C);
-    if (auto st = make_buffer(gpu::kBindingConstraints, VkDeviceSize(cap) * sizeof(gpu::Constraint), MemoryUse::kUpload);
+    if (auto st =
+            make_buffer(gpu::kBindingConstraints, VkDeviceSize(cap) * sizeof(gpu::Constraint), MemoryUse::kUpload);
         !st)
       return st;
     up.constraint_capacity = cap;
@@ -366,8 +379,9 @@ bool VulkanSolver::solves_bones() const { return layout_->NB <= gpu::kMaxBones; 
 // validate_constraints, and bone unknowns only where the kernels take them.
 Status VulkanSolver::validate(const BoneState& bones, const ConstraintSet& constraints) const {
   if (constraints.bones.count() > 0 && !solves_bones())
-    return fail("vulkan: the model has " + std::to_string(layout_->NB) + " bone coefficients; the kernels take at most " +
-                std::to_string(gpu::kMaxBones) + " as unknowns (the cpu backend takes any number)");
+    return fail("vulkan: the model has " + std::to_string(layout_->NB) +
+                " bone coefficients; the kernels take at most " + std::to_string(gpu::kMaxBones) +
+                " as unknowns (the cpu backend takes any number)");
   return validate_constraints(*model_, bones, constraints);
 }
 
@@ -379,7 +393,8 @@ Status VulkanSolver::submit(const BoneState& bones, const ConstraintSet& constra
   if (auto st = upload_problem(bones, constraints, options); !st) return st;
   // Room for rejected steps: the cap, plus the schedule's rejections in a row.
   const bool bones_unknown = constraints.bones.count() > 0;
-  const int pcg_dispatches = int(kernels_->pcg_dispatches(bones_unknown, uint32_t(std::max(options.max_pcg_iterations, 1))));
+  const int pcg_dispatches =
+      int(kernels_->pcg_dispatches(bones_unknown, uint32_t(std::max(options.max_pcg_iterations, 1))));
   if (auto st = program_->start(std::max(options.max_iterations, 1) + std::max(options.levenberg.max_rejections, 0),
                                 bones_unknown, pcg_dispatches);
       !st)
@@ -418,7 +433,8 @@ Result<SolveReport> VulkanSolver::finish() {
   std::vector<float> coefficients(run.bones ? layout_->NB : 0);
   if (run.bones) {  // the bones' coefficients the solve ended at, from the current slot
     const VkDeviceSize offset = (2 * VkDeviceSize(layout_->K) * layout_->PS + g.cur * layout_->NB) * 4;
-    if (auto st = transfer_->download(buffers_[gpu::kBindingParams], offset, coefficients.data(), coefficients.size() * 4);
+    if (auto st =
+            transfer_->download(buffers_[gpu::kBindingParams], offset, coefficients.data(), coefficients.size() * 4);
         !st)
       return st;
   }
@@ -439,7 +455,8 @@ Result<SolveReport> VulkanSolver::finish() {
   rep.pcg_iterations = int(g.pcg_iterations);
   rep.pcg_residual = g.pcg_residual;
   rep.unknowns = int(layout_->K * layout_->N + coefficients.size());
-  if (run.bones) rep.bone_coefficients = Eigen::Map<const Eigen::VectorXf>(coefficients.data(), coefficients.size()).cast<double>();
+  if (run.bones)
+    rep.bone_coefficients = Eigen::Map<const Eigen::VectorXf>(coefficients.data(), coefficients.size()).cast<double>();
   rep.residuals = int(residuals_);
   rep.h2d_bytes = traffic_.h2d_bytes;
   rep.d2h_bytes = traffic_.d2h_bytes;
@@ -478,7 +495,8 @@ Result<SolveReport> VulkanSolver::solve(const Model& model, const BoneState& bon
 bool VulkanSolver::holds(const std::vector<PatchParams>& params) const {
   bool same = params_known_ && params_cache_.size() == params.size();
   for (size_t k = 0; same && k < params.size(); ++k)
-    same = params_cache_[k].R == params[k].R && params_cache_[k].t == params[k].t && params_cache_[k].alpha == params[k].alpha;
+    same = params_cache_[k].R == params[k].R && params_cache_[k].t == params[k].t &&
+           params_cache_[k].alpha == params[k].alpha;
   return same;
 }
 
@@ -493,7 +511,8 @@ Status VulkanSolver::keep(const std::vector<PatchParams>& params) {
 
 // For the test hooks: the problem uploaded, then the start of a solve (energy, predictions,
 // vertex means) and the blend at the current parameters.
-Status VulkanSolver::stage(const BoneState& bones, const ConstraintSet& constraints, const Eigen::VectorXd* coefficients) {
+Status VulkanSolver::stage(const BoneState& bones, const ConstraintSet& constraints,
+                           const Eigen::VectorXd* coefficients) {
   if (auto st = idle(); !st) return st;
   if (auto st = validate(bones, constraints); !st) return st;
   if (auto st = upload_problem(bones, constraints, SolveOptions(), coefficients); !st) return st;

@@ -4,8 +4,8 @@
 // buffers that stay on the device. Command buffers recorded once run a whole solve; the
 // device decides when to stop (indirect dispatches shrink to zero); the host reads a 4-byte
 // done flag after each chunk of steps and 32 bytes of results at the end, and every byte it
-// moves is counted where it moves (Buffer::write / read, HostTraffic). Float32 on the device; the CPU reference (engine/solver/gauss_newton)
-// is double. Installed; the test hooks are in vulkan_solver_testing.h (not installed).
+// moves is counted where it moves (Buffer::write / read, HostTraffic). Float32 on the device; the CPU reference
+// (engine/solver/gauss_newton) is double. Installed; the test hooks are in vulkan_solver_testing.h (not installed).
 #pragma once
 
 #include <memory>
@@ -150,15 +150,15 @@ class VulkanSolver : public Solver {
   std::unique_ptr<CommandPool> commands_;
   std::unique_ptr<Transfer> transfer_;
   std::unique_ptr<CommandProgram> program_;
-  std::vector<Buffer> buffers_;            // per binding (gpu::kBinding*)
-  std::vector<BufferView> views_;          // per texel view (texel_views()), after the buffers they view
-  Buffer rest_params_;                     // K x PS floats, the source of reset_to_rest
+  std::vector<Buffer> buffers_;               // per binding (gpu::kBinding*)
+  std::vector<BufferView> views_;             // per texel view (texel_views()), after the buffers they view
+  Buffer rest_params_;                        // K x PS floats, the source of reset_to_rest
   std::unique_ptr<UploadedInputs> uploaded_;  // what the device holds of the per-solve inputs
-  std::vector<PatchParams> params_cache_;  // the device's parameters, when known
+  std::vector<PatchParams> params_cache_;     // the device's parameters, when known
   bool params_known_ = false;
   SolveTraffic traffic_;
-  HostTraffic call_start_;   // the transfer's tally when the solve in flight was submitted
-  uint64_t residuals_ = 0;   // of the solve in flight
+  HostTraffic call_start_;  // the transfer's tally when the solve in flight was submitted
+  uint64_t residuals_ = 0;  // of the solve in flight
   std::vector<KernelTime> kernel_times_;
 };
 

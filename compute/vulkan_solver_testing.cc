@@ -49,7 +49,8 @@ Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const
       ne.H.cols[k].push_back(int(L.block_col[2 * b]));
       const float* B = blocks->data() + size_t(L.block_col[2 * b + 1]) * BS;  // rows NP apart
       using Rows = Eigen::Matrix<float, -1, -1, Eigen::RowMajor>;
-      ne.H.blocks[k].push_back(Eigen::Map<const Rows, 0, Eigen::OuterStride<>>(B, N, N, Eigen::OuterStride<>(NP)).cast<double>());
+      ne.H.blocks[k].push_back(
+          Eigen::Map<const Rows, 0, Eigen::OuterStride<>>(B, N, N, Eigen::OuterStride<>(NP)).cast<double>());
     }
   ne.g = Eigen::Map<Eigen::VectorXf>(g->data(), g->size()).cast<double>();
   if (constraints.bones.count() > 0) {  // the border, after the bones buffer's inputs
@@ -57,8 +58,9 @@ Result<VulkanSolverTesting::NormalEquations> VulkanSolverTesting::assemble(const
     auto b = download(gpu::kBindingBones, offset + rows * stride);
     if (!b) return b;
     using Rows = Eigen::Matrix<float, -1, -1, Eigen::RowMajor>;
-    ne.border = Eigen::Map<const Rows, 0, Eigen::OuterStride<>>(b->data() + offset, rows, L.NB,
-                                                                Eigen::OuterStride<>(stride)).cast<double>();
+    ne.border =
+        Eigen::Map<const Rows, 0, Eigen::OuterStride<>>(b->data() + offset, rows, L.NB, Eigen::OuterStride<>(stride))
+            .cast<double>();
   }
   return ne;
 }

@@ -17,8 +17,8 @@ class VulkanSolverTesting {
   explicit VulkanSolverTesting(VulkanSolver* solver) : s_(*solver) {}
 
   struct NormalEquations {
-    BlockSparseMatrix H;  // diagonal and neighbour blocks, both triangles
-    Eigen::VectorXd g;    // K N (the patches' rows)
+    BlockSparseMatrix H;     // diagonal and neighbour blocks, both triangles
+    Eigen::VectorXd g;       // K N (the patches' rows)
     Eigen::MatrixXd border;  // K N x NB with the bones as unknowns, else empty
   };
   // H = J^T J and g = J^T r at the device's current parameters (and the bones' coefficients
@@ -34,8 +34,8 @@ class VulkanSolverTesting {
 
   // The solve's state on the device (after solve_resident: its counters and final mu).
   gpu::State state() const;
-  int recordings() const;  // times the solve's command buffers were recorded
-  CommandProgram::Run last_run() const;  // the chunks the last solve replayed, its done-flag reads
+  int recordings() const;                 // times the solve's command buffers were recorded
+  CommandProgram::Run last_run() const;   // the chunks the last solve replayed, its done-flag reads
   int step_dispatches(bool bones) const;  // per Gauss-Newton step, as the last solve of the kind recorded them
   uint32_t pcg_slice(bool bones) const;   // CG iterations per pcg dispatch (0: no limit)
   uint64_t buffers_created() const;

@@ -107,16 +107,13 @@ Result<StagedDirectory> StagedDirectory::create(const stdfs::path& final_dir, bo
   std::random_device rd;
   stdfs::path staging = parent / (prefix + std::to_string(::getpid()) + "-" + std::to_string(rd() % 1000000));
   if (!stdfs::create_directory(staging, ec) || ec)
-    return fail("cannot write " + final_dir.string() + ": cannot create a directory in " +
-                parent.string() + (ec ? " (" + ec.message() + ")" : ""));
+    return fail("cannot write " + final_dir.string() + ": cannot create a directory in " + parent.string() +
+                (ec ? " (" + ec.message() + ")" : ""));
   return StagedDirectory(target, staging, replace);
 }
 
 StagedDirectory::StagedDirectory(StagedDirectory&& o) noexcept
-    : final_(std::move(o.final_)),
-      staging_(std::move(o.staging_)),
-      replace_(o.replace_),
-      committed_(o.committed_) {
+    : final_(std::move(o.final_)), staging_(std::move(o.staging_)), replace_(o.replace_), committed_(o.committed_) {
   o.committed_ = true;  // the moved-from object owns nothing
 }
 

@@ -48,10 +48,16 @@ double ray_triangle(const Vec3& o, const Vec3& d, const Vec3& a, const Vec3& b, 
 Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, Vec3* bary) {
   Vec3 ab = b - a, ac = c - a, ap = p - a;
   double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) { *bary = {1, 0, 0}; return a; }
+  if (d1 <= 0 && d2 <= 0) {
+    *bary = {1, 0, 0};
+    return a;
+  }
   Vec3 bp = p - b;
   double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) { *bary = {0, 1, 0}; return b; }
+  if (d3 >= 0 && d4 <= d3) {
+    *bary = {0, 1, 0};
+    return b;
+  }
   double vc = d1 * d4 - d3 * d2;
   if (vc <= 0 && d1 >= 0 && d3 <= 0) {
     double v = d1 / (d1 - d3);
@@ -60,7 +66,10 @@ Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3
   }
   Vec3 cp = p - c;
   double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) { *bary = {0, 0, 1}; return c; }
+  if (d6 >= 0 && d5 <= d6) {
+    *bary = {0, 0, 1};
+    return c;
+  }
   double vb = d5 * d2 - d1 * d6;
   if (vb <= 0 && d2 >= 0 && d6 <= 0) {
     double w = d2 / (d2 - d6);
@@ -171,8 +180,7 @@ ClosestPoint TriangleBvh::closest(const Vec3& p) const {
     }
     // Visit the nearer child first so the bound tightens early.
     int a = n.left, b = n.right;
-    if (box_distance2(p, nodes_[a].lo, nodes_[a].hi) > box_distance2(p, nodes_[b].lo, nodes_[b].hi))
-      std::swap(a, b);
+    if (box_distance2(p, nodes_[a].lo, nodes_[a].hi) > box_distance2(p, nodes_[b].lo, nodes_[b].hi)) std::swap(a, b);
     stack[sp++] = b;
     stack[sp++] = a;
   }
@@ -219,7 +227,10 @@ double TriangleBvh::first_hit(const Vec3& o, const Vec3& d, double t_min, int* t
     int tri = -1;
     double t_max() const { return best; }
     void operator()(int id, double t) {
-      if (t > t_min && t < best) { best = t; tri = id; }
+      if (t > t_min && t < best) {
+        best = t;
+        tri = id;
+      }
     }
   } f{t_min};
   walk_ray(o, d, f);

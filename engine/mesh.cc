@@ -146,7 +146,8 @@ std::vector<std::vector<int>> opening_loops(const std::vector<Vec3>& V, const st
     return y;
   };
   if (loops.empty()) return loops;
-  loops.erase(std::min_element(loops.begin(), loops.end(), [&](const auto& a, const auto& b) { return mean_y(a) < mean_y(b); }));
+  loops.erase(std::min_element(loops.begin(), loops.end(),
+                               [&](const auto& a, const auto& b) { return mean_y(a) < mean_y(b); }));
   return loops;
 }
 

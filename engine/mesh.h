@@ -12,8 +12,8 @@ namespace facesculpt {
 using Vec3 = Eigen::Vector3d;
 
 struct Mesh {
-  std::vector<Vec3> V;               // #V vertex positions
-  std::vector<std::vector<int>> F;   // #F polygons, 0-based vertex indices, counter-clockwise
+  std::vector<Vec3> V;              // #V vertex positions
+  std::vector<std::vector<int>> F;  // #F polygons, 0-based vertex indices, counter-clockwise
 };
 
 struct Triangle {

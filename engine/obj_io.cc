@@ -68,8 +68,8 @@ Result<Mesh> read_obj(const std::filesystem::path& path, const ObjReadOptions& o
     for (long idx : raw_faces[i]) {
       long v = idx > 0 ? idx - 1 : n + idx;
       if (v < 0 || v >= n)
-        return fail(path.string() + ":" + std::to_string(face_lines[i]) + ": face index " +
-                    std::to_string(idx) + " out of range (" + std::to_string(n) + " vertices)");
+        return fail(path.string() + ":" + std::to_string(face_lines[i]) + ": face index " + std::to_string(idx) +
+                    " out of range (" + std::to_string(n) + " vertices)");
       f.push_back(static_cast<int>(v));
     }
     m.F.push_back(std::move(f));

@@ -30,13 +30,13 @@ struct Ok {};
 template <class T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}              // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}                                 // NOLINT: implicit by design
   Result(Error error) : error_(std::move(error.message)), kind_(error.kind) {}  // NOLINT
   // A failed Result of another type (a Status, say) passes its error up without re-wrapping:
   // `if (!st) return st;` in a function returning Result<T>. Converting a success is a bug.
   template <class U>
-    requires(!std::is_same_v<U, T>)
-  Result(const Result<U>& other) : error_(other.error()), kind_(other.kind()) {  // NOLINT
+  requires(!std::is_same_v<U, T>) Result(const Result<U>& other)
+      : error_(other.error()), kind_(other.kind()) {  // NOLINT
     if (other.ok()) die("a successful Result converted to another type");
   }
 

@@ -17,14 +17,14 @@ struct Image {
 };
 
 struct RenderItem {
-  const std::vector<Vec3>* V = nullptr;    // #V positions
+  const std::vector<Vec3>* V = nullptr;  // #V positions
   const std::vector<std::vector<int>>* F = nullptr;
-  Vec3 color{0.8, 0.8, 0.8};               // linear RGB in [0, 1]
+  Vec3 color{0.8, 0.8, 0.8};  // linear RGB in [0, 1]
 };
 
 struct RenderView {
-  double yaw_deg = 0;      // turn about +Y; 0 looks at the face from +Z
-  double pitch_deg = 0;    // turn about the view's X
+  double yaw_deg = 0;    // turn about +Y; 0 looks at the face from +Z
+  double pitch_deg = 0;  // turn about the view's X
   Vec3 background{1, 1, 1};
 };
 

@@ -50,9 +50,8 @@ Result<Target> read_target(const std::filesystem::path& path, int vertex_count) 
     }
     if (idx < 0 || idx >= vertex_count) {
       ok = false;
-      error = path.string() + ":" + std::to_string(lineno) + ": vertex index " +
-              std::to_string(idx) + " out of range (base mesh has " +
-              std::to_string(vertex_count) + ")";
+      error = path.string() + ":" + std::to_string(lineno) + ": vertex index " + std::to_string(idx) +
+              " out of range (base mesh has " + std::to_string(vertex_count) + ")";
       break;
     }
     t.push_back({idx, d});

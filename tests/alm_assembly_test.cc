@@ -1,11 +1,12 @@
 // The per-vertex assembly of the CPU reference against AlmProblem's residual blocks: the same
 // energy, H and g at perturbed parameters with every kind of term, on any thread count; with the
 // bones as unknowns, H's border and corner and g's bone part against numeric derivatives.
+#include "solver/alm_assembly.h"
+
 #include <gtest/gtest.h>
 
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
-#include "solver/alm_assembly.h"
 #include "solver/alm_problem.h"
 #include "solver/bone_fit.h"
 #include "solver/overlap_moments.h"
@@ -107,8 +108,8 @@ TEST_F(AlmAssemblyTest, TheOverlapFromMomentsIsThePerVertexSum) {
   auto ra = moments_solver.solve(m, bones, c, &a, o);
   auto rb = vertex_solver.solve(m, bones, c, &b, o);
   ASSERT_TRUE(ra.ok() && rb.ok());
-  std::printf("solves: energy %.9g from moments, %.9g per vertex; %d and %d GN its\n", ra->final_energy, rb->final_energy,
-              ra->gn_iterations, rb->gn_iterations);
+  std::printf("solves: energy %.9g from moments, %.9g per vertex; %d and %d GN its\n", ra->final_energy,
+              rb->final_energy, ra->gn_iterations, rb->gn_iterations);
   EXPECT_NEAR(ra->final_energy, rb->final_energy, 1e-6 * rb->final_energy);
 }
 
@@ -160,7 +161,8 @@ TEST_F(AlmAssemblyTest, TheBonesBorderAndCornerAreTheEnergysDerivatives) {
     worst_corner = std::max(worst_corner, (H.corner.col(k) - dg).cwiseAbs().maxCoeff());
   }
   const double g_scale = g.tail(C).cwiseAbs().maxCoeff(), corner_scale = H.corner.cwiseAbs().maxCoeff();
-  std::printf("bones: g_c %.3g off (of %.3g), corner %.3g off (of %.3g)\n", worst_g, g_scale, worst_corner, corner_scale);
+  std::printf("bones: g_c %.3g off (of %.3g), corner %.3g off (of %.3g)\n", worst_g, g_scale, worst_corner,
+              corner_scale);
   EXPECT_LT(worst_g, 1e-6 * g_scale);
   EXPECT_LT(worst_corner, 1e-6 * corner_scale);
   EXPECT_LT((H.corner - H.corner.transpose()).cwiseAbs().maxCoeff(), 1e-12 * corner_scale);

@@ -31,7 +31,8 @@ TEST(AnatomySitesTest, FarthestPointSitesSpreadEvenlyWhateverTheVertexOrder) {
   // than 5 mm.
   double closest_pair = 1e9, farthest_point = 0;
   for (size_t i = 0; i < sites.size(); ++i)
-    for (size_t j = i + 1; j < sites.size(); ++j) closest_pair = std::min(closest_pair, (m.V[sites[i]] - m.V[sites[j]]).norm());
+    for (size_t j = i + 1; j < sites.size(); ++j)
+      closest_pair = std::min(closest_pair, (m.V[sites[i]] - m.V[sites[j]]).norm());
   for (const Vec3& p : m.V) {
     double d = 1e9;
     for (int s : sites) d = std::min(d, (p - m.V[s]).norm());

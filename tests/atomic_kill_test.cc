@@ -12,9 +12,8 @@
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
-#include <unistd.h>
-
 #include <tiny_gltf.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cstring>
@@ -187,12 +186,11 @@ class AtomicKillTest : public ::testing::Test {
     }
     auto spin = [](double seconds) {  // finer than a sleep: the window of a session is ~0.1 ms
       const auto t0 = std::chrono::steady_clock::now();
-      while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds) {
-      }
+      while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < seconds) {}
     };
     bool broken = false;  // a torn file: the rest of this kind's kills would only repeat it
     bool piled = false;   // temporaries left: reported once, the kills go on to count them
-    int on_disk = 2;  // the last version written
+    int on_disk = 2;      // the last version written
     std::mt19937_64 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
     for (int kill = 0; kill < kills && !broken; ++kill) {
@@ -223,8 +221,7 @@ class AtomicKillTest : public ::testing::Test {
         const auto t0 = std::chrono::steady_clock::now();
         struct stat sb;
         while (::stat(tmp.c_str(), &sb) != 0 &&
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 5 * cycle + 1) {
-        }
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 5 * cycle + 1) {}
         spin(window * u(rng));
       } else {
         std::this_thread::sleep_for(std::chrono::duration<double>(2 * cycle * u(rng)));
@@ -283,10 +280,11 @@ class AtomicKillTest : public ::testing::Test {
     EXPECT_TRUE(st.ok()) << st.error();
     EXPECT_EQ(testing::slurp_file(k.path), k.versions[0]);
     EXPECT_TRUE(temporaries(k.path).empty()) << temporaries(k.path).size() << " temporaries left after the last write";
-    std::printf("kill %s (%zu bytes): %d kills (%d with the temporary open), %d left a complete file that loads; "
-                "%ld writes completed; at most %d temporaries at once; one write %.1f ms (%.2f ms of it the bytes)\n",
-                k.name.c_str(), k.versions[0].size(), f.kills, f.mid_write, f.survived, f.writes, f.most_temporaries,
-                1e3 * cycle, 1e3 * window);
+    std::printf(
+        "kill %s (%zu bytes): %d kills (%d with the temporary open), %d left a complete file that loads; "
+        "%ld writes completed; at most %d temporaries at once; one write %.1f ms (%.2f ms of it the bytes)\n",
+        k.name.c_str(), k.versions[0].size(), f.kills, f.mid_write, f.survived, f.writes, f.most_temporaries,
+        1e3 * cycle, 1e3 * window);
     return f;
   }
 
@@ -304,7 +302,8 @@ TEST_F(AtomicKillTest, SessionsModelsAndGlbsSurviveKilledWriters) {
   const char* env = std::getenv("FACESCULPT_KILLS");
   const int n = env && *env ? std::max(1, std::atoi(env)) : 0;
   const auto t0 = std::chrono::steady_clock::now();
-  for (auto [kind, seed, kills] : {std::tuple{&session, 1, n ? n : 30}, std::tuple{&model, 2, n ? n : 20}, std::tuple{&glb, 3, n ? n : 30}}) {
+  for (auto [kind, seed, kills] :
+       {std::tuple{&session, 1, n ? n : 30}, std::tuple{&model, 2, n ? n : 20}, std::tuple{&glb, 3, n ? n : 30}}) {
     SCOPED_TRACE(kind->name);
     const KindFigures f = kill_writers(*kind, kills, seed);
     EXPECT_EQ(f.survived, kills);

@@ -1,7 +1,6 @@
 #include "atomic_output.h"
 
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -66,7 +65,8 @@ TEST(AtomicOutputTest, LeftoversOfDeadWritersAreRemoved) {
   ASSERT_GT(child, 0);
   ASSERT_EQ(::waitpid(child, nullptr, 0), child);  // a pid whose process is gone
   const std::string dead = std::to_string(child), live = std::to_string(::getppid());
-  const auto stale_dir = root / (".corpus.staging-" + dead + "-17"), live_dir = root / (".corpus.staging-" + live + "-18");
+  const auto stale_dir = root / (".corpus.staging-" + dead + "-17"),
+             live_dir = root / (".corpus.staging-" + live + "-18");
   std::filesystem::create_directories(stale_dir / "subjects");
   std::filesystem::create_directories(live_dir);
   std::ofstream(stale_dir / "subjects" / "a.obj") << "v 0 0 0\n";

@@ -35,7 +35,8 @@ class BoneFitTest : public ModelTest {
 
 TEST_F(BoneFitTest, ASkinOverKnownBonesGivesTheirCoefficientsBack) {
   const Model& m = *model_;
-  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()), jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
+  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()),
+                  jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
   skull[0] = 1.5;
   jaw[0] = -1.0;
   const BonePose pose = rest_pose(m);
@@ -96,7 +97,8 @@ TEST_F(BoneFitTest, TheParamsOfAFaceBlendBackToIt) {
 TEST_F(BoneFitTest, TheBonesUnknownsFollowThePosedBonesToFirstOrder) {
   const Model& m = *model_;
   const BonePose pose = rest_pose(m);
-  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()), jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
+  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()),
+                  jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
   skull[1] = 0.8;
   jaw[0] = -0.6;
   const BoneUnknowns u = bone_unknowns(m, pose, skull, jaw, {});
@@ -148,7 +150,8 @@ TEST_F(BoneFitTest, TheSamplesDirectionsTurnContinuouslyWithTheBones) {
   const BoneState mean = posed(Eigen::VectorXd::Zero(ks + kj));
   std::vector<size_t> order(m.samples.size());
   for (size_t j = 0; j < order.size(); ++j) order[j] = j;
-  std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return std::abs(cosine(x, mean)) < std::abs(cosine(y, mean)); });
+  std::sort(order.begin(), order.end(),
+            [&](size_t x, size_t y) { return std::abs(cosine(x, mean)) < std::abs(cosine(y, mean)); });
   int crossed = 0;
   double worst = 0;
   for (size_t q = 0; q < 5; ++q) {
@@ -198,13 +201,15 @@ TEST_F(BoneFitTest, OneJointSolveReachesTheMinimumInTheBones) {
   auto params = fixed;
   BoneFitOptions fo;
   fo.anatomy = c.weights.anatomy;
-  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()), jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
+  Eigen::VectorXd skull = Eigen::VectorXd::Zero(m.skull.variance.size()),
+                  jaw = Eigen::VectorXd::Zero(m.jaw.variance.size());
   std::vector<double> energies;
-  auto st = solve_with_bones(m, rest_pose(m), c, fo, kJointRounds, &skull, &jaw, [&](const BoneState& b, const ConstraintSet& joint) {
-    auto r = solver.solve(m, b, joint, &params, {});
-    if (r) energies.push_back(r->final_energy);
-    return r;
-  });
+  auto st = solve_with_bones(m, rest_pose(m), c, fo, kJointRounds, &skull, &jaw,
+                             [&](const BoneState& b, const ConstraintSet& joint) {
+                               auto r = solver.solve(m, b, joint, &params, {});
+                               if (r) energies.push_back(r->final_energy);
+                               return r;
+                             });
   ASSERT_TRUE(st.ok()) << st.error();
   ASSERT_EQ(energies.size(), size_t(kJointRounds));
   // Below the fixed bones' minimum: the prior costs less than the bones save.
@@ -215,10 +220,11 @@ TEST_F(BoneFitTest, OneJointSolveReachesTheMinimumInTheBones) {
   c_joint << skull, jaw;
   c_fit << again->skull_pc, again->jaw_pc;
   const BoneState& b = *st;
-  std::printf("joint: E %.1f (bones fixed %.1f); |c| %.3f, a fit to its skin moves c by %.4f; skull %.2f -> %.2f mm, "
-              "jaw %.2f -> %.2f mm from its own\n",
-              energies.back(), plain->final_energy, c_joint.norm(), (c_fit - c_joint).norm(), rms(m.skull.mean, s.skull),
-              rms(b.skull, s.skull), rms(m.jaw.mean, s.jaw), rms(b.jaw, s.jaw));
+  std::printf(
+      "joint: E %.1f (bones fixed %.1f); |c| %.3f, a fit to its skin moves c by %.4f; skull %.2f -> %.2f mm, "
+      "jaw %.2f -> %.2f mm from its own\n",
+      energies.back(), plain->final_energy, c_joint.norm(), (c_fit - c_joint).norm(), rms(m.skull.mean, s.skull),
+      rms(b.skull, s.skull), rms(m.jaw.mean, s.jaw), rms(b.jaw, s.jaw));
   EXPECT_GT(c_joint.norm(), 0.3);
   EXPECT_LT((c_fit - c_joint).norm(), 0.05 * c_joint.norm());
   EXPECT_LT(rms(b.skull, s.skull) + rms(b.jaw, s.jaw), rms(m.skull.mean, s.skull) + rms(m.jaw.mean, s.jaw));

@@ -82,8 +82,7 @@ TEST(BvhTest, ARefittedTreeAnswersAsATreeBuiltOnTheMovedVertices) {
   const Eigen::Matrix3d R = Eigen::AngleAxisd(0.3, Vec3(0.2, 1, 0.1).normalized()).toRotationMatrix();
   std::vector<Vec3> W(V.size());
   for (size_t i = 0; i < V.size(); ++i)
-    W[i] = R * Vec3(1.2, 0.85, 1.1).asDiagonal() * V[i] + Vec3(3, -2, 5) +
-           Vec3(0, 0.5 * std::sin(V[i].x() / 6), 0);
+    W[i] = R * Vec3(1.2, 0.85, 1.1).asDiagonal() * V[i] + Vec3(3, -2, 5) + Vec3(0, 0.5 * std::sin(V[i].x() / 6), 0);
   TriangleBvh refitted(V, T);
   refitted.refit(W);
   const TriangleBvh rebuilt(W, T);

@@ -18,9 +18,12 @@ namespace {
 using Host = testing::Interposer<1>;
 
 const char* const kAge = "{\"op\": \"semantic\", \"feature\": \"age\", \"value\": 10}";
-const char* const kBegin = "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 0, 3], \"inner\": 15, \"outer\": 40}";
-const char* const kMove = "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 2, 7], \"inner\": 15, \"outer\": 40}";
-const char* const kEnd = "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 2, 9], \"inner\": 15, \"outer\": 40}";
+const char* const kBegin =
+    "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 0, 3], \"inner\": 15, \"outer\": 40}";
+const char* const kMove =
+    "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 2, 7], \"inner\": 15, \"outer\": 40}";
+const char* const kEnd =
+    "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 2, 9], \"inner\": 15, \"outer\": 40}";
 
 std::vector<float> face_of(fs_editor* e, uint32_t V) {
   std::vector<float> x(3 * V);
@@ -45,9 +48,9 @@ TEST(CAbiDeviceTest, ALostDeviceCostsTheHostNoOp) {
   for (testing::LostAt at : {testing::LostAt::kSubmit, testing::LostAt::kWait, testing::LostAt::kStatus}) {
     SCOPED_TRACE("lost at " + std::to_string(int(at)));
     Host::reset();
-    const fs_vulkan_device device{(*ctx)->instance(), (*ctx)->physical_device(), (*ctx)->device(),
-                                  (*ctx)->queue_family(), (*ctx)->queue(),
-                                  reinterpret_cast<fs_get_instance_proc_addr>(Host::proc_addr())};
+    const fs_vulkan_device device{(*ctx)->instance(), (*ctx)->physical_device(),
+                                  (*ctx)->device(),   (*ctx)->queue_family(),
+                                  (*ctx)->queue(),    reinterpret_cast<fs_get_instance_proc_addr>(Host::proc_addr())};
     fs_editor *gpu = nullptr, *cpu = nullptr;
     ASSERT_EQ(fs_editor_create_vulkan(model, 3, &device, &gpu), FS_OK) << fs_last_error();
     ASSERT_EQ(fs_editor_create_cpu(model, 3, &cpu), FS_OK) << fs_last_error();
@@ -63,8 +66,7 @@ TEST(CAbiDeviceTest, ALostDeviceCostsTheHostNoOp) {
     if (at == testing::LostAt::kStatus) {
       ASSERT_EQ(fs_editor_submit(gpu, kMove), FS_OK) << fs_editor_last_error(gpu);
       fs_result r;
-      while ((r = fs_editor_poll(gpu, 0, &report)) == FS_NOT_READY) {
-      }
+      while ((r = fs_editor_poll(gpu, 0, &report)) == FS_NOT_READY) {}
       EXPECT_EQ(r, FS_OK) << fs_editor_last_error(gpu);
     } else {
       EXPECT_EQ(fs_editor_apply(gpu, kMove, FS_GESTURE_MOVE, &report), FS_OK) << fs_editor_last_error(gpu);
@@ -83,7 +85,8 @@ TEST(CAbiDeviceTest, ALostDeviceCostsTheHostNoOp) {
     EXPECT_LT(rms(on_gpu, on_cpu), 0.05);
     fs_face_buffer fb{};
     EXPECT_EQ(fs_editor_face_buffer(gpu, &fb), FS_ERROR_DEVICE);
-    EXPECT_NE(std::string(fs_editor_last_error(gpu)).find("device failed"), std::string::npos) << fs_editor_last_error(gpu);
+    EXPECT_NE(std::string(fs_editor_last_error(gpu)).find("device failed"), std::string::npos)
+        << fs_editor_last_error(gpu);
     fs_editor_destroy(gpu);
     fs_editor_destroy(cpu);
   }

@@ -2,8 +2,9 @@
 // MakeHuman's body exactly, a seam with no step, the body below the neck left alone by face
 // edits, MakeHuman's skeleton with weights that bend an arm and open the jaw, the eyes with their
 // iris texture, and the validator's and assimp's verdicts.
-#include <gtest/gtest.h>
+#include "editor/character.h"
 
+#include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
 #include <Eigen/Geometry>
@@ -12,9 +13,8 @@
 #include <set>
 
 #include "cli_run.h"
-#include "gltf_read.h"
-#include "editor/character.h"
 #include "editor/face_export.h"
+#include "gltf_read.h"
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "model/model_io.h"
@@ -52,8 +52,10 @@ class CharacterTest : public ::testing::Test {
     std::ofstream(*dir_ / "none.json") << R"({"version": 1, "ops": []})";
     std::ofstream(*dir_ / "age.json") << R"({"version": 1, "ops": [
         {"op": "mode", "mode": "semantic"}, {"op": "semantic", "feature": "age", "value": 15}]})";
-    for (auto [script, out, extra] : {std::tuple{"drag.json", "drag.glb", ""}, {"drag.json", "drag_head.glb", " --head-only"},
-                                      {"none.json", "none.glb", ""}, {"age.json", "age.glb", ""}}) {
+    for (auto [script, out, extra] : {std::tuple{"drag.json", "drag.glb", ""},
+                                      {"drag.json", "drag_head.glb", " --head-only"},
+                                      {"none.json", "none.glb", ""},
+                                      {"age.json", "age.glb", ""}}) {
       const CliRun r = sculpt("--script " + path(script) + " --out " + path(out) + extra);
       ASSERT_EQ(r.status, 0) << r.err;
     }
@@ -128,7 +130,9 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
     return (D[v] - s / double(nbr[v].size())).norm();
   };
   // Seam: face vertices with a neighbour outside the face.
-  auto at_seam = [&](int v) { return v < nv && std::any_of(nbr[v].begin(), nbr[v].end(), [&](int n) { return n >= nv; }); };
+  auto at_seam = [&](int v) {
+    return v < nv && std::any_of(nbr[v].begin(), nbr[v].end(), [&](int n) { return n >= nv; });
+  };
   for (auto [name, V] : {std::pair{"drag", &V1}, {"age", &V2}}) {
     std::vector<Vec3> D(V0.size());
     for (size_t v = 0; v < V0.size(); ++v) D[v] = (*V)[v] - V0[v];
@@ -143,15 +147,17 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
         continue;
       }
       if (v < nv) inside += l, ++ni;
-      if (std::any_of(nbr[v].begin(), nbr[v].end(), at_seam)) (v < nv ? ring_in : ring_out) += l, ++(v < nv ? nri : nro);
+      if (std::any_of(nbr[v].begin(), nbr[v].end(), at_seam))
+        (v < nv ? ring_in : ring_out) += l, ++(v < nv ? nri : nro);
     }
     seam /= std::max(ns, 1);
     inside /= std::max(ni, 1);
     ring_in /= std::max(nri, 1);
     ring_out /= std::max(nro, 1);
-    std::printf("%s: mean |Laplacian of the displacement| at the seam %.4f mm (%d vertices), inside the face %.4f mm; "
-                "beside the seam the face %.4f mm (%d), the body %.4f mm (%d)\n",
-                name, seam, ns, inside, ring_in, nri, ring_out, nro);
+    std::printf(
+        "%s: mean |Laplacian of the displacement| at the seam %.4f mm (%d vertices), inside the face %.4f mm; "
+        "beside the seam the face %.4f mm (%d), the body %.4f mm (%d)\n",
+        name, seam, ns, inside, ring_in, nri, ring_out, nro);
     EXPECT_GT(ns, 50);
     // A step at the seam is a seam rougher than the face beside it. The drag's seam is flat;
     // under an age edit the seam is 1.12x the face's ring next to it and 1.10x the body's (on
@@ -182,11 +188,13 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
     if (r.y() < field.fade_end_y() && r.y() > field.fade_end_y() - 40) bound = std::max(bound, m);
   }
   for (int v = 0; v < nv; ++v)
-    if (std::any_of(nbr[v].begin(), nbr[v].end(), [&](int n) { return n >= nv; })) bound = std::max(bound, (V2[v] - V0[v]).norm());
+    if (std::any_of(nbr[v].begin(), nbr[v].end(), [&](int n) { return n >= nv; }))
+      bound = std::max(bound, (V2[v] - V0[v]).norm());
   std::printf("age +15: the band moves at most %.2f mm, its ends %.2f mm\n", band, bound);
   EXPECT_LE(band, bound * 1.05);
-  std::printf("below the neck (%d vertices): a nose drag moves them at most %.2e mm (%.1e below the fade), age +15 %.1f mm\n",
-              below, drag_below, drag_shoulders, age_below);
+  std::printf(
+      "below the neck (%d vertices): a nose drag moves them at most %.2e mm (%.1e below the fade), age +15 %.1f mm\n",
+      below, drag_below, drag_shoulders, age_below);
   EXPECT_GT(below, 5000);
   EXPECT_LE(drag_below, 0.1);
   EXPECT_EQ(drag_shoulders, 0.0);
@@ -228,16 +236,17 @@ TEST_F(CharacterTest, NoCrackAtTheSeamOnASubdividedFace) {
   for (const auto& f : *coarse)
     for (int v : f) n1 = std::max(n1, v + 1);
   const CharacterTopology t1 = character_topology(*m, *coarse, n1);
-  std::printf("open edges: body %d; character at 0, 1, 2 subdivisions %d, %d, %d (%zu, %zu seam polygons split)\n", body_open,
-              open_edges(t0.F), open_edges(t1.F), open_edges(t2.F), t1.centre_of.size(), t2.centre_of.size());
+  std::printf("open edges: body %d; character at 0, 1, 2 subdivisions %d, %d, %d (%zu, %zu seam polygons split)\n",
+              body_open, open_edges(t0.F), open_edges(t1.F), open_edges(t2.F), t1.centre_of.size(),
+              t2.centre_of.size());
   EXPECT_EQ(open_edges(t1.F), body_open);
   EXPECT_EQ(open_edges(t2.F), body_open);
   EXPECT_GT(t2.centre_of.size(), 100u);
   // Its character with two levels of detail: the body's coarser level is an MSFT_lod node, and
   // the validator accepts the whole.
   ASSERT_TRUE(save_model(*m, *dir_ / "m2.fsm").ok());
-  const CliRun r = facesculpt("sculpt --model " + path("m2.fsm") + " --backend cpu --quiet --script " + path("drag.json") +
-                                  " --lods 3 --out " + path("lod.glb"),
+  const CliRun r = facesculpt("sculpt --model " + path("m2.fsm") + " --backend cpu --quiet --script " +
+                                  path("drag.json") + " --lods 3 --out " + path("lod.glb"),
                               *dir_);
   ASSERT_EQ(r.status, 0) << r.err;
   const tinygltf::Model g = load_glb("lod.glb");
@@ -262,7 +271,8 @@ TEST_F(CharacterTest, TheSkeletonBendsTheArmAndOpensTheJaw) {
   auto world = [&](int n) {
     Vec3 p = Vec3::Zero();
     for (int x = n; x >= 0; x = parent[x])
-      if (g.nodes[x].translation.size() == 3) p += Vec3(g.nodes[x].translation[0], g.nodes[x].translation[1], g.nodes[x].translation[2]);
+      if (g.nodes[x].translation.size() == 3)
+        p += Vec3(g.nodes[x].translation[0], g.nodes[x].translation[1], g.nodes[x].translation[2]);
     return p;
   };
   std::map<std::string, int> joint_of;  // bone name -> index in JOINTS_0
@@ -380,7 +390,8 @@ TEST_F(CharacterTest, AssimpReadsTheCharacter) {
     const size_t at = info.find(label);
     return at == std::string::npos ? -1 : std::atoi(info.c_str() + at + label.size());
   };
-  std::printf("assimp: %d meshes, %d bones, body %d vertices\n", count("\nMeshes:"), count("\nBones:"), count("(body): ["));
+  std::printf("assimp: %d meshes, %d bones, body %d vertices\n", count("\nMeshes:"), count("\nBones:"),
+              count("(body): ["));
   const tinygltf::Model g = load_glb("drag.glb");
   int bones = 0;
   for (const auto& m : g.meshes) {
@@ -392,7 +403,7 @@ TEST_F(CharacterTest, AssimpReadsTheCharacter) {
         if (W[v][k] > 0) used.insert(int(J[v][k]));
     bones += int(used.size());
   }
-  EXPECT_EQ(count("\nMeshes:"), 5);  // body, eyes, teeth (2), tongue
+  EXPECT_EQ(count("\nMeshes:"), 5);     // body, eyes, teeth (2), tongue
   EXPECT_GE(count("\nBones:"), bones);  // assimp also lists some joints that only zero weights name
   EXPECT_LE(count("\nBones:"), 163 * 5);
   EXPECT_GT(bones, 100);
@@ -415,8 +426,8 @@ TEST_F(CharacterTest, TheModelFileCarriesTheCharacterAndOldModelsExportTheHead) 
   Model old = *model_;
   old.character = CharacterRig{};
   ASSERT_TRUE(save_model(old, *dir_ / "old.fsm").ok());
-  const CliRun r = facesculpt("sculpt --model " + path("old.fsm") + " --backend cpu --quiet --script " + path("drag.json") +
-                                  " --out " + path("old.glb"),
+  const CliRun r = facesculpt("sculpt --model " + path("old.fsm") + " --backend cpu --quiet --script " +
+                                  path("drag.json") + " --out " + path("old.glb"),
                               *dir_);
   ASSERT_EQ(r.status, 0) << r.err;
   const tinygltf::Model g = load_glb("old.glb");

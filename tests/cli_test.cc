@@ -6,12 +6,11 @@
 #include <array>
 #include <cstdio>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
-
-#include "obj_io.h"
 #include "cli_run.h"
+#include "obj_io.h"
 #include "test_data.h"
 
 namespace facesculpt {
@@ -42,7 +41,8 @@ TEST_F(CliTest, HelpDescribesEveryOption) {
   EXPECT_NE(top.out.find("corpus"), std::string::npos);
   CliRun help = facesculpt("corpus --help", dir_);
   EXPECT_EQ(help.status, 0);
-  for (const char* opt : {"--out", "--data", "--subjects", "--seed", "--ict-identity", "--quiet", "--force", "--threads", "--config"})
+  for (const char* opt :
+       {"--out", "--data", "--subjects", "--seed", "--ict-identity", "--quiet", "--force", "--threads", "--config"})
     EXPECT_NE(help.out.find(opt), std::string::npos) << opt;
   CliRun render = facesculpt("render --help", dir_);
   EXPECT_EQ(render.status, 0);
@@ -218,8 +218,9 @@ TEST(BenchCliTest, GestureReportsPerFrameFiguresPerBackend) {
 #else
   const std::string backends = "cpu";
 #endif
-  CliRun r = facesculpt(std::string("bench --model ") + TEST_MODEL + " --backend " + backends + " --scenario gesture --frames 4 --json",
-                        dir);
+  CliRun r = facesculpt(
+      std::string("bench --model ") + TEST_MODEL + " --backend " + backends + " --scenario gesture --frames 4 --json",
+      dir);
   stdfs::remove_all(dir);
   ASSERT_EQ(r.status, 0) << r.err;
   std::istringstream lines(r.out);
@@ -272,7 +273,8 @@ TEST(BenchCliTest, ScalingAndEqualAnswersAreReported) {
     EXPECT_EQ(j["device"], "CPU (2 threads)") << l;
     EXPECT_EQ(j["energy_vs_cpu"].get<double>(), 0.0) << l;
     EXPECT_NEAR(j["final_energy_double"].get<double>(), j["final_energy"].get<double>(),
-                1e-9 * j["final_energy"].get<double>()) << l;
+                1e-9 * j["final_energy"].get<double>())
+        << l;
     EXPECT_GT(j["ms_per_gn_iteration"].get<double>(), 0) << l;
   }
   EXPECT_EQ(rows, 2);
@@ -288,7 +290,8 @@ TEST(BenchCliTest, ScalingAndEqualAnswersAreReported) {
 // it.
 TEST(BenchCliTest, EveryBackendIsHeldToTheCpuReferencesEnergy) {
   const stdfs::path dir = testing::fresh_temp_dir("bench-energy");
-  const std::string common = std::string("bench --model ") + TEST_MODEL + " --backend vulkan,cpu --scenario direct --runs 1";
+  const std::string common =
+      std::string("bench --model ") + TEST_MODEL + " --backend vulkan,cpu --scenario direct --runs 1";
   CliRun r = facesculpt(common + " --json", dir);
   CliRun strict = facesculpt(common + " --energy-tolerance 1e-12", dir);
   stdfs::remove_all(dir);

@@ -21,11 +21,11 @@ Mesh open_box() {
   // corners x = 1 and x = 3.
   int l = v(0, 1, 2), r = v(4, 1, 2);
   int cl = v(1, 1, 2), cr = v(3, 1, 2), up = v(2, 1.05, 2), lo = v(2, 0.95, 2);
-  m.F = {{a, d, c, b},                       // back (z = 0), facing -Z
-         {d, h, g, c},                       // top (y = 2)
-         {a, b, f, e},                       // bottom (y = 0): kept closed
-         {b, c, g, r, f},                    // right (x = 4)
-         {a, e, l, h, d},                    // left (x = 0)
+  m.F = {{a, d, c, b},     // back (z = 0), facing -Z
+         {d, h, g, c},     // top (y = 2)
+         {a, b, f, e},     // bottom (y = 0): kept closed
+         {b, c, g, r, f},  // right (x = 4)
+         {a, e, l, h, d},  // left (x = 0)
          // front, upper half (y >= 1) and lower half (y <= 1), split by the slit cl-up-cr / cl-lo-cr
          {l, cl, up, cr, r, g, h},
          {e, f, r, cr, lo, cl, l}};

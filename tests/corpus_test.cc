@@ -1,6 +1,4 @@
 // The stand-in corpus, built in memory: anatomy, labels, variation and determinism, with numbers.
-#include "corpus/corpus_builder.h"
-
 #include <gtest/gtest.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -10,6 +8,7 @@
 #include <fstream>
 #include <map>
 
+#include "corpus/corpus_builder.h"
 #include "corpus/corpus_report.h"
 #include "corpus/ict_face.h"
 #include "test_data.h"
@@ -80,9 +79,9 @@ TEST_F(CorpusTest, EverySubjectHasEveryPartInOneTopology) {
   EXPECT_GT(hi.x() - lo.x(), 140);
   EXPECT_LT(hi.x() - lo.x(), 220);
   // Registered landmarks cover what the model needs.
-  for (const char* name : {"nose_tip", "nasion", "glabella", "pogonion", "menton", "subnasale", "mouth_corner_l",
-                           "mouth_corner_r", "eye_outer_l", "eye_inner_r", "zygion_l", "gonion_r", "upper_lip",
-                           "lower_lip"})
+  for (const char* name :
+       {"nose_tip", "nasion", "glabella", "pogonion", "menton", "subnasale", "mouth_corner_l", "mouth_corner_r",
+        "eye_outer_l", "eye_inner_r", "zygion_l", "gonion_r", "upper_lip", "lower_lip"})
     EXPECT_GE(landmark_vertex(c.landmarks, name), 0) << name;
   // Left is +X: the left eye's outer corner lies at positive x.
   EXPECT_GT(c.face[0][landmark_vertex(c.landmarks, "eye_outer_l")].x(), 20);
@@ -192,7 +191,7 @@ TEST_F(CorpusTest, SubjectsDifferInSkinAndBone) {
 TEST_F(CorpusTest, TheIctFaceIsRegisteredOntoTheSkinWithinAMillimetre) {
   ASSERT_TRUE(corpus_->has_ict);
   const IctCorrespondence& c = corpus_->ict;
-  EXPECT_GT(c.fit_vertices, 2000);         // most of the face: not fitted by dropping it
+  EXPECT_GT(c.fit_vertices, 2000);  // most of the face: not fitted by dropping it
   EXPECT_LT(c.fit_rms_mm, 0.6);
   EXPECT_LT(c.fit_max_mm, 6.0);
   EXPECT_LT(c.landmark_rms_mm, 1.0);
@@ -224,7 +223,8 @@ TEST_F(CorpusTest, TheExpressionsAreTheIctShapesOnTheMeanHead) {
   ASSERT_EQ(corpus_->expression_vs_mapped_rms_mm.size(), 53u);
   // Deformation transfer keeps each shape within a millimetre RMS of the ICT offsets read
   // through the correspondence (it changes them where the two faces' geometry differs).
-  for (size_t e = 0; e < 53; ++e) EXPECT_LT(corpus_->expression_vs_mapped_rms_mm[e], 1.0) << corpus_->expressions[e].name;
+  for (size_t e = 0; e < 53; ++e)
+    EXPECT_LT(corpus_->expression_vs_mapped_rms_mm[e], 1.0) << corpus_->expressions[e].name;
 }
 
 // --ict-identity adds measured variation to each subject and leaves the labels, the targets'

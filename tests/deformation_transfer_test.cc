@@ -3,7 +3,6 @@
 #include "model/deformation_transfer.h"
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
@@ -32,7 +31,8 @@ TEST(DeformationTransferTest, AUniformGradientIsReproducedExactly) {
   G << 1.5, 0, 0, 0, 1, 0, 0.2, 0, 1;
   const auto d = dt->displacement(std::vector<Eigen::Matrix3d>(T.size(), G));
   double worst = 0;
-  for (size_t v = 0; v < m.V.size(); ++v) worst = std::max(worst, (d[v] - Vec3(0.5 * m.V[v].x(), 0, 0.2 * m.V[v].x())).norm());
+  for (size_t v = 0; v < m.V.size(); ++v)
+    worst = std::max(worst, (d[v] - Vec3(0.5 * m.V[v].x(), 0, 0.2 * m.V[v].x())).norm());
   EXPECT_LT(worst, 1e-9);
   // The gradients of that displacement are G again (in the plane; the normal turns with it).
   std::vector<Vec3> moved(m.V.size());
@@ -69,7 +69,9 @@ TEST(NonrigidIcpTest, APlaneBendsOntoABump) {
   const Mesh source = grid(20, 10.0);
   Mesh target = grid(60, 5.0);
   for (Vec3& p : target.V) p -= Vec3(50, 50, 0);
-  auto bump = [](const Vec3& p) { return 20.0 * std::exp(-((p.x() - 100) * (p.x() - 100) + (p.y() - 100) * (p.y() - 100)) / 2500.0); };
+  auto bump = [](const Vec3& p) {
+    return 20.0 * std::exp(-((p.x() - 100) * (p.x() - 100) + (p.y() - 100) * (p.y() - 100)) / 2500.0);
+  };
   for (Vec3& p : target.V) p.z() = bump(p);
   std::vector<LandmarkPair> landmarks = {{220, Vec3(100, 100, 20)}};  // the centre vertex onto the top
   ASSERT_EQ(source.V[220], Vec3(100, 100, 0));
@@ -88,7 +90,8 @@ TEST(NonrigidIcpTest, APlaneBendsOntoABump) {
   };
   double worst0 = 0, worst = 0;
   const double before = rms_distance(source.V, &worst0), after = rms_distance(fit->V, &worst);
-  std::printf("plane onto bump: %.3f mm RMS (%.3f before), %.3f mm max; top at %.2f mm\n", after, before, worst, fit->V[220].z());
+  std::printf("plane onto bump: %.3f mm RMS (%.3f before), %.3f mm max; top at %.2f mm\n", after, before, worst,
+              fit->V[220].z());
   EXPECT_LT(after, 0.1 * before);  // measured 0.43 against 5.7 mm: what the last stage's stiffness leaves
   EXPECT_LT(worst, 2.0);
   EXPECT_NEAR(fit->V[220].z(), 20.0, 1.0);
@@ -103,9 +106,7 @@ TEST(ExpressionTextTest, RoundTripsAndNamesTheBadLine) {
   std::filesystem::create_directories(dir);
   std::vector<Expression> e = {{"jawOpen", {Vec3(0, -1.25, 0.5), Vec3::Zero(), Vec3(0.0004, 0, 0)}},
                                {"eyeBlink_L", {Vec3::Zero(), Vec3(0, -3, 0), Vec3::Zero()}}};
-  {
-    std::ofstream(dir / "e.txt") << expressions_text(e, "test");
-  }
+  { std::ofstream(dir / "e.txt") << expressions_text(e, "test"); }
   auto back = read_expressions(dir / "e.txt", 3);
   ASSERT_TRUE(back.ok()) << back.error();
   ASSERT_EQ(back->size(), 2u);
@@ -113,12 +114,12 @@ TEST(ExpressionTextTest, RoundTripsAndNamesTheBadLine) {
   EXPECT_EQ((*back)[0].delta[0], Vec3(0, -1.25, 0.5));
   EXPECT_EQ((*back)[0].delta[2], Vec3::Zero());  // under 1 um: left out
   EXPECT_EQ((*back)[1].delta[1], Vec3(0, -3, 0));
-  for (const auto& [text, needle] : std::vector<std::pair<std::string, std::string>>{
-           {"e a\nd 3 0 0 0\n", "e.txt:2: vertex 3 out of range"},
-           {"d 0 0 0 0\n", "e.txt:1: an offset before"},
-           {"e a\nd 0 nan 0 0\n", "e.txt:2: expected"},
-           {"e a\ne a\n", "e.txt:2: expression a appears twice"},
-           {"e a\nx\n", "e.txt:2: expected"}}) {
+  for (const auto& [text, needle] :
+       std::vector<std::pair<std::string, std::string>>{{"e a\nd 3 0 0 0\n", "e.txt:2: vertex 3 out of range"},
+                                                        {"d 0 0 0 0\n", "e.txt:1: an offset before"},
+                                                        {"e a\nd 0 nan 0 0\n", "e.txt:2: expected"},
+                                                        {"e a\ne a\n", "e.txt:2: expression a appears twice"},
+                                                        {"e a\nx\n", "e.txt:2: expected"}}) {
     std::ofstream(dir / "e.txt") << text;
     auto r = read_expressions(dir / "e.txt", 3);
     ASSERT_FALSE(r.ok()) << text;

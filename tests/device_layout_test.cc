@@ -1,11 +1,12 @@
 // The device layout (compute/device_layout) against the model it packs, on the CPU alone: the
 // sizes and offsets the kernels index with, and the invariants they rely on (every block of H
 // has one owner, shared entries name the same vertex, samples grouped by patch).
+#include "device_layout.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
 
-#include "device_layout.h"
 #include "fixture_model.h"
 #include "mesh.h"
 #include "solve_inputs.h"
@@ -72,9 +73,7 @@ TEST_F(DeviceLayoutTest, EntriesAndOwnersIndexThePatches) {
   for (uint32_t k = 0; k < L.K; ++k) {
     const Patch& p = m.patches[k];
     ASSERT_EQ(L.patch_info[4 * k + 1], p.vertices.size());
-    if (k + 1 < L.K) {
-      EXPECT_EQ(L.patch_info[4 * (k + 1)], L.patch_info[4 * k] + p.vertices.size());
-    }
+    if (k + 1 < L.K) { EXPECT_EQ(L.patch_info[4 * (k + 1)], L.patch_info[4 * k] + p.vertices.size()); }
     for (size_t i = 0; i < p.vertices.size(); ++i) {
       const uint32_t e = L.patch_info[4 * k] + uint32_t(i);
       EXPECT_EQ(L.entry_info[2 * e], uint32_t(p.vertices[i]));
@@ -93,9 +92,7 @@ TEST_F(DeviceLayoutTest, EntriesAndOwnersIndexThePatches) {
       w += m.patches[k].weight[local];
     });
     const uint64_t c = L.owner_count(v);
-    if (c) {
-      EXPECT_NEAR(w, 1.0, 1e-6) << "vertex " << v;
-    }
+    if (c) { EXPECT_NEAR(w, 1.0, 1e-6) << "vertex " << v; }
     rows += c > 1 ? 3 * c * (c - 1) / 2 : 0;
   }
   EXPECT_EQ(L.overlap_rows, rows);
@@ -191,7 +188,8 @@ TEST_F(DeviceLayoutTest, OverlapMomentsReproduceTheSumsOverTheVertices) {
       for (int c = 0; c < 3; ++c) x[c] += alpha[m] * L.entry_modes[(size_t(e) * L.M + m) * 4 + c];
     return x;
   };
-  auto check = [&](uint32_t record, const std::vector<std::pair<uint32_t, uint32_t>>& pairs, const std::vector<double>& s) {
+  auto check = [&](uint32_t record, const std::vector<std::pair<uint32_t, uint32_t>>& pairs,
+                   const std::vector<double>& s) {
     Eigen::Matrix3d want = Eigen::Matrix3d::Zero(), got = Eigen::Matrix3d::Zero();
     Eigen::Vector3d want_a = Eigen::Vector3d::Zero(), got_a = Eigen::Vector3d::Zero();
     double want_n = 0;

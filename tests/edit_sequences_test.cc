@@ -1,9 +1,10 @@
 // Seeded random sequences of ordinary edits and what they leave (docs/quality.md#sequences), on
 // the model suite's model; and the generalized winding number that says what is under the skin.
+#include "eval/edit_sequences.h"
+
 #include <gtest/gtest.h>
 
 #include "editor/editor.h"
-#include "eval/edit_sequences.h"
 #include "eval/under_skin.h"
 #include "eval/winding_number.h"
 #include "model_fixture.h"
@@ -81,9 +82,10 @@ TEST_F(ModelTest, ASkullModeCarriesTheSkinWithIt) {
         w.set_face(X);
         const double still = share_under_skin(w, under, B);
         const double rms_bone = std::sqrt(bone_moved / m.samples.size()), rms_lag = std::sqrt(lag / m.samples.size());
-        std::printf("%s: skull pc %d at %+.0f SD: bone points moved %.2f mm RMS along the normal, the skin %.2f mm RMS apart "
-                    "from them; %.2f%% of the bones still under the skin\n",
-                    checked ? "the model" : "bone-point subspace", pc, value, rms_bone, rms_lag, 100.0 * still);
+        std::printf(
+            "%s: skull pc %d at %+.0f SD: bone points moved %.2f mm RMS along the normal, the skin %.2f mm RMS apart "
+            "from them; %.2f%% of the bones still under the skin\n",
+            checked ? "the model" : "bone-point subspace", pc, value, rms_bone, rms_lag, 100.0 * still);
         if (!checked) {
           worst_subspace = std::min(worst_subspace, still);
           continue;
@@ -112,9 +114,10 @@ TEST_F(ModelTest, EditSequencesReplayFromTheirSeedAndSayWhereFoldsAre) {
   ASSERT_EQ(a->size(), 4u);
   for (size_t i = 0; i < a->size(); ++i) {
     const EditSequenceFigure &f = (*a)[i], &g = (*b)[i];
-    std::printf("seed %llu: %d ops, most turned %d (%s), worst cos %.3f, folded back %d (%s), under the skin %.2f%% (%s)\n",
-                (unsigned long long)f.seed, f.ops, f.most_turned, f.turned_at.c_str(), f.worst_cos, f.most_folded,
-                f.folded_at.c_str(), 100 * f.under_skin, f.under_skin_at.c_str());
+    std::printf(
+        "seed %llu: %d ops, most turned %d (%s), worst cos %.3f, folded back %d (%s), under the skin %.2f%% (%s)\n",
+        (unsigned long long)f.seed, f.ops, f.most_turned, f.turned_at.c_str(), f.worst_cos, f.most_folded,
+        f.folded_at.c_str(), 100 * f.under_skin, f.under_skin_at.c_str());
     EXPECT_EQ(f.seed, o.seed + i);
     EXPECT_TRUE(f.error.empty()) << f.error;
     EXPECT_EQ(f.ops, o.ops);

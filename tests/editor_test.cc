@@ -1,5 +1,7 @@
 // The sculpting core (docs/design.md#edit-ops) on a model of the fixture corpus with the CPU reference solver:
 // every property asserted with numbers.
+#include "editor/editor.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,7 +10,6 @@
 #include <limits>
 #include <set>
 
-#include "editor/editor.h"
 #include "editor/session.h"
 #include "model/bone_frame.h"
 #include "model/corpus_reader.h"
@@ -60,7 +61,8 @@ class EditorTest : public ::testing::Test {
     d.outer = outer;
     return d;
   }
-  static ops::Semantic semantic_op(const std::string& feature, double value, std::optional<ops::SemanticRegion> r = {}) {
+  static ops::Semantic semantic_op(const std::string& feature, double value,
+                                   std::optional<ops::SemanticRegion> r = {}) {
     return ops::Semantic{feature, value, r};
   }
   Result<OpReport> drag(int v, const Vec3& to, double inner = 15, double outer = 40, Gesture g = Gesture::kWhole) {
@@ -152,7 +154,7 @@ TEST_F(EditorTest, ADragGestureIsOneUndoStepAndEndsOnItsTarget) {
   EXPECT_EQ(*std::get<ops::Drag>(editor_->log()[0]).to, target);
   EXPECT_FALSE(drag(v, target, 15, 40, Gesture::kMove).ok());  // the gesture has ended
   ASSERT_TRUE(drag(v, before[v] + Vec3(0, 0, 2), 15, 40, Gesture::kBegin).ok());
-  EXPECT_FALSE(drag(v + 1, target, 15, 40, Gesture::kMove).ok());  // another vertex: not this gesture
+  EXPECT_FALSE(drag(v + 1, target, 15, 40, Gesture::kMove).ok());   // another vertex: not this gesture
   EXPECT_FALSE(editor_->apply(ops::Bake{}, Gesture::kBegin).ok());  // not a gesture
   ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
   ASSERT_TRUE(editor_->apply(ops::Undo{}).ok());
@@ -333,7 +335,8 @@ TEST_F(EditorTest, SymmetricDragMovesTheMirroredSideByTheMirroredAmount) {
   ASSERT_TRUE(drag(l, before[l] + d, 10, 30).ok());
   const auto after = editor_->face();
   const Vec3 dl = after[l] - before[l], dr = after[r] - before[r];
-  EXPECT_LT((dr - Vec3(-dl.x(), dl.y(), dl.z())).norm(), 0.5) << "left " << dl.transpose() << " right " << dr.transpose();
+  EXPECT_LT((dr - Vec3(-dl.x(), dl.y(), dl.z())).norm(), 0.5)
+      << "left " << dl.transpose() << " right " << dr.transpose();
   EXPECT_GT(dl.norm(), 1.0);
 }
 
@@ -426,7 +429,9 @@ TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
       mirrored_pair.add(((L[v] - X[v]) - M(R[m] - X[m])).norm());
       mirrored_single.add(((A[v] - X[v]) - M(B[m] - X[m])).norm());
     }
-    auto mm = [](const Stat& s) { return "mean " + std::to_string(s.mean()) + " max " + std::to_string(s.max) + " mm"; };
+    auto mm = [](const Stat& s) {
+      return "mean " + std::to_string(s.mean()) + " max " + std::to_string(s.max) + " mm";
+    };
     const std::string numbers = "over " + std::to_string(clicks.n) + " vertices: clicks " + mm(clicks) +
                                 "; sides against one-sided drags " + mm(sides) + "; mirrored: the pair " +
                                 mm(mirrored_pair) + ", one-sided drags " + mm(mirrored_single);
@@ -446,7 +451,8 @@ TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
     // handle.)
     for (const auto* F : {&L, &R}) {
       const double hand_a = ((*F)[a] - X[a]).norm(), hand_b = ((*F)[b] - X[b]).norm();
-      EXPECT_NEAR(hand_a, hand_b, 0.05 * std::max(hand_a, hand_b)) << "handles " << hand_a << " and " << hand_b << " mm";
+      EXPECT_NEAR(hand_a, hand_b, 0.05 * std::max(hand_a, hand_b))
+          << "handles " << hand_a << " and " << hand_b << " mm";
       for (const int c : {a, b}) {
         const auto& one = c == a ? A : B;
         double moved = 0, alone = 0;
@@ -461,7 +467,8 @@ TEST_F(EditorTest, ASymmetricDragIsOneRegionPairWhicheverSideIsClicked) {
     Editor gesture(*model_, 7);
     gesture.set_solver(&solver_);
     ASSERT_TRUE(gesture.apply(ops::Symmetry{true}).ok());
-    for (const auto& [f, g] : {std::pair{0.5, Gesture::kBegin}, std::pair{0.75, Gesture::kMove}, std::pair{1.0, Gesture::kEnd}})
+    for (const auto& [f, g] :
+         {std::pair{0.5, Gesture::kBegin}, std::pair{0.75, Gesture::kMove}, std::pair{1.0, Gesture::kEnd}})
       ASSERT_TRUE(gesture.apply(drag_op(a, X[a] + f * by, inner, outer), g).ok());
     EXPECT_EQ(gesture.face(), L);
   }
@@ -507,9 +514,10 @@ TEST_F(EditorTest, ASymmetricDragOnASymmetricModelIsItsOwnMirrorImage) {
     return f;
   };
   const Figures sym = measure(*model_), asym = measure(asymmetric());
-  std::printf("symmetric drag of the mouth corner, mirrored error within 25 mm: symmetric model mean %.3f max %.3f mm, "
-              "the two clicks %.3f mm apart mirrored; asymmetric build %.3f / %.3f / %.3f mm\n",
-              sym.mean, sym.max, sym.clicks, asym.mean, asym.max, asym.clicks);
+  std::printf(
+      "symmetric drag of the mouth corner, mirrored error within 25 mm: symmetric model mean %.3f max %.3f mm, "
+      "the two clicks %.3f mm apart mirrored; asymmetric build %.3f / %.3f / %.3f mm\n",
+      sym.mean, sym.max, sym.clicks, asym.mean, asym.max, asym.clicks);
   EXPECT_LE(sym.mean, 0.05);
   EXPECT_LE(sym.max, 0.2);
   EXPECT_LE(sym.clicks, 0.1);
@@ -541,8 +549,9 @@ TEST_F(EditorTest, ATwoDDragWithSymmetryOnMovesTheMirrorHandleAsTheMirrorImage) 
     ASSERT_TRUE(off.apply(d).ok());
     const Vec3 da = on.face()[a] - X[a], dm = on.face()[m] - X[m];
     const Vec3 mirror_da(-da.x(), da.y(), da.z());
-    std::printf("eye x %.0f: clicked handle %.2f mm, mirror %.2f mm, |M da - dm| %.2f mm; symmetry off: mirror %.2f mm\n",
-                side, da.norm(), dm.norm(), (mirror_da - dm).norm(), (off.face()[m] - X[m]).norm());
+    std::printf(
+        "eye x %.0f: clicked handle %.2f mm, mirror %.2f mm, |M da - dm| %.2f mm; symmetry off: mirror %.2f mm\n", side,
+        da.norm(), dm.norm(), (mirror_da - dm).norm(), (off.face()[m] - X[m]).norm());
     EXPECT_GT(da.norm(), 1.0);
     EXPECT_LT((mirror_da - dm).norm(), 0.2 * da.norm()) << "eye x " << side;
     EXPECT_LT((off.face()[m] - X[m]).norm(), 0.2 * da.norm());  // one-sided without symmetry
@@ -594,7 +603,8 @@ TEST_F(EditorTest, WithBonesFollowingAChinPulledForwardMovesTheJaw) {
     };
     int nearest = 0;
     for (size_t i = 0; i < rest.jaw.size(); ++i)
-      if ((rest.jaw[i] - model->mean_face[chin]).norm() < (rest.jaw[nearest] - model->mean_face[chin]).norm()) nearest = int(i);
+      if ((rest.jaw[i] - model->mean_face[chin]).norm() < (rest.jaw[nearest] - model->mean_face[chin]).norm())
+        nearest = int(i);
     std::vector<int> front, skull(rest.skull.size());
     for (size_t i = 0; i < rest.jaw.size(); ++i)
       if ((rest.jaw[i] - rest.jaw[nearest]).norm() < 15) front.push_back(int(i));
@@ -602,8 +612,10 @@ TEST_F(EditorTest, WithBonesFollowingAChinPulledForwardMovesTheJaw) {
     const double jaw_dz = mean_dz(b.jaw, rest.jaw, front), skull_dz = mean_dz(b.skull, rest.skull, skull);
     double coefficients = 0;
     for (int k = 0; k < int(model->jaw.variance.size()); ++k) coefficients += std::abs(editor_->bone_coefficient(1, k));
-    std::printf("chin +6 mm with bones following: the jaw's front %.2f mm forward, the skull %.2f mm; |jaw pc|_1 %.2f; "
-                "%d GN its, %.0f ms\n", jaw_dz, skull_dz, coefficients, r->gn_iterations, r->solve_ms);
+    std::printf(
+        "chin +6 mm with bones following: the jaw's front %.2f mm forward, the skull %.2f mm; |jaw pc|_1 %.2f; "
+        "%d GN its, %.0f ms\n",
+        jaw_dz, skull_dz, coefficients, r->gn_iterations, r->solve_ms);
     EXPECT_GT(jaw_dz, 0.2);  // measured 0.29 (symmetric) and 0.40 mm
     EXPECT_GT(jaw_dz, 2 * std::abs(skull_dz));
     EXPECT_GT(editor_->face()[chin].z() - model->mean_face[chin].z(), 5.0);  // and the chin still lands
@@ -674,7 +686,7 @@ TEST_F(EditorTest, BadEditsAreRefusedAndChangeNothing) {
   auto far = drag(0, Vec3(1e308, 1e308, 1e308));
   ASSERT_FALSE(far.ok());
   EXPECT_NE(far.error().find("from the head"), std::string::npos) << far.error();
-  EXPECT_FALSE(drag(0, Vec3(0, 0, 2000)).ok());  // 2 m: more than 3 head sizes
+  EXPECT_FALSE(drag(0, Vec3(0, 0, 2000)).ok());                                  // 2 m: more than 3 head sizes
   EXPECT_TRUE(validate_edit_op(drag_op(0, Vec3(0, 0, 300)), *model_, "").ok());  // 30 cm out: allowed
   EXPECT_FALSE(editor_->apply(semantic_op("age", 1e6)).ok());
   EXPECT_FALSE(editor_->apply(ops::Bone{0, 0, 1e3}).ok());
@@ -760,10 +772,18 @@ TEST_F(EditorTest, EveryOpRoundTripsThroughJson) {
   d2.point.near = Vec3(1, 2, 3);
   d2.view = view;
   d2.to_px = {420.5, 455};
-  const std::vector<EditOp> all = {ops::Mode{EditMode::kAnatomical}, drag_op(5, Vec3(1, 2, 3), 12, 30), by, d2,
+  const std::vector<EditOp> all = {ops::Mode{EditMode::kAnatomical},
+                                   drag_op(5, Vec3(1, 2, 3), 12, 30),
+                                   by,
+                                   d2,
                                    semantic_op("bmi", 6.1, ops::SemanticRegion{{{}, "pogonion", {}}, 15, 35}),
-                                   ops::Bone{1, 2, -0.75}, ops::BoneMove{Vec3(0, 0, 3), Vec3(4, 0, 0)}, ops::Bake{},
-                                   ops::Symmetry{true}, ops::Undo{}, ops::Redo{}, ops::Random{12, 0.5},
+                                   ops::Bone{1, 2, -0.75},
+                                   ops::BoneMove{Vec3(0, 0, 3), Vec3(4, 0, 0)},
+                                   ops::Bake{},
+                                   ops::Symmetry{true},
+                                   ops::Undo{},
+                                   ops::Redo{},
+                                   ops::Random{12, 0.5},
                                    ops::BonesFollow{true}};
   std::set<size_t> kinds;
   for (const EditOp& op : all) kinds.insert(op.index());
@@ -776,7 +796,8 @@ TEST_F(EditorTest, EveryOpRoundTripsThroughJson) {
     EXPECT_EQ(edit_op_to_json(*back).dump(), j.dump());
   }
   // Checked against the model: the same one-line errors as a script's.
-  auto bad = read_edit_op(nlohmann::json::parse(R"({"op": "drag", "vertex": 999999, "to": [0, 0, 0]})"), *model_, "op 4");
+  auto bad =
+      read_edit_op(nlohmann::json::parse(R"({"op": "drag", "vertex": 999999, "to": [0, 0, 0]})"), *model_, "op 4");
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.error().rfind("op 4 (drag): vertex 999999 out of range", 0), 0u) << bad.error();
   auto nan = edit_op_from_json(nlohmann::json::parse(R"({"op": "semantic", "feature": "age", "value": "x"})"), "op 1");

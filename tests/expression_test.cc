@@ -34,7 +34,9 @@ std::vector<Vec3> plus(const std::vector<Vec3>& V, const std::vector<Vec3>& d, d
 double eye_gap(const Model& m, const std::vector<Vec3>& V, int side) {
   const char* sfx = side == 0 ? "_l" : "_r";
   const TriangleBvh bvh(V, triangulate(m.faces));
-  return eye_aperture(bvh, V[m.landmarks.at(std::string("eye_inner") + sfx)], V[m.landmarks.at(std::string("eye_outer") + sfx)]).gap_mm;
+  return eye_aperture(bvh, V[m.landmarks.at(std::string("eye_inner") + sfx)],
+                      V[m.landmarks.at(std::string("eye_outer") + sfx)])
+      .gap_mm;
 }
 
 // The smallest height of the upper lip's rim over the lower lip's at the same x, over the
@@ -42,14 +44,16 @@ double eye_gap(const Model& m, const std::vector<Vec3>& V, int side) {
 void lip_heights(const Model& m, const std::vector<Vec3>& V, double* least, double* middle) {
   const int inner[2] = {m.landmarks.at("eye_inner_l"), m.landmarks.at("eye_inner_r")};
   const int outer[2] = {m.landmarks.at("eye_outer_l"), m.landmarks.at("eye_outer_r")};
-  auto o = find_face_openings({V, m.faces}, inner, outer, m.landmarks.at("mouth_corner_l"), m.landmarks.at("mouth_corner_r"));
+  auto o = find_face_openings({V, m.faces}, inner, outer, m.landmarks.at("mouth_corner_l"),
+                              m.landmarks.at("mouth_corner_r"));
   ASSERT_TRUE(o.ok()) << o.error();
   const double half = 0.5 * std::abs(V[m.landmarks.at("mouth_corner_l")].x() - V[m.landmarks.at("mouth_corner_r")].x());
   auto lower_y = [&](double x) {
     double best_y = 0, best = 1e9;
     for (size_t k = 0; k + 1 < o->lower_lip.size(); ++k) {
       const Vec3 &p = V[o->lower_lip[k]], &q = V[o->lower_lip[k + 1]];
-      if ((p.x() - x) * (q.x() - x) <= 0 && std::abs(q.x() - p.x()) > 1e-9) return p.y() + (q.y() - p.y()) * (x - p.x()) / (q.x() - p.x());
+      if ((p.x() - x) * (q.x() - x) <= 0 && std::abs(q.x() - p.x()) > 1e-9)
+        return p.y() + (q.y() - p.y()) * (x - p.x()) / (q.x() - p.x());
       double d = std::min(std::abs(p.x() - x), std::abs(q.x() - x));
       if (d < best) best = d, best_y = std::abs(p.x() - x) < std::abs(q.x() - x) ? p.y() : q.y();
     }
@@ -70,7 +74,8 @@ class ExpressionTest : public ModelTest {};
 
 TEST_F(ExpressionTest, TheModelCarriesTheFiftyThreeArkitShapes) {
   ASSERT_EQ(model_->expressions.size(), 53u);
-  for (const char* name : {"jawOpen", "eyeBlink_L", "eyeBlink_R", "mouthSmile_L", "mouthFunnel", "browInnerUp_R", "noseSneer_L"})
+  for (const char* name :
+       {"jawOpen", "eyeBlink_L", "eyeBlink_R", "mouthSmile_L", "mouthFunnel", "browInnerUp_R", "noseSneer_L"})
     EXPECT_NE(find(*model_, name), nullptr) << name;
   // Each moves the face by millimetres somewhere (none is empty).
   for (const Expression& e : model_->expressions) {
@@ -150,7 +155,8 @@ TEST_F(ExpressionTest, ExpressionsCarryOntoASculptedFace) {
   auto same = expression_morphs(*model_, model_->mean_face);
   ASSERT_TRUE(same.ok()) << same.error();
   ASSERT_EQ(same->size(), model_->expressions.size());
-  for (size_t e = 0; e < same->size(); ++e) EXPECT_LT(rms((*same)[e].delta, model_->expressions[e].delta), 0.01) << (*same)[e].name;
+  for (size_t e = 0; e < same->size(); ++e)
+    EXPECT_LT(rms((*same)[e].delta, model_->expressions[e].delta), 0.01) << (*same)[e].name;
 
   const std::vector<Vec3>& face = corpus_->subjects.back().face;
   ASSERT_GT(rms(face, model_->mean_face), 2.0);

@@ -3,9 +3,8 @@
 #pragma once
 
 #include <gtest/gtest.h>
-#include <tiny_gltf.h>
-
 #include <sys/wait.h>
+#include <tiny_gltf.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -79,8 +78,8 @@ struct Verdict {
   bool clean() const { return status == 0 && said.find(": 0 errors, 0 warnings") != std::string::npos; }
 };
 inline Verdict validate_gltf(const std::filesystem::path& file, const std::filesystem::path& report) {
-  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + file.string() + " > " +
-                          report.string() + " 2>&1";
+  const std::string cmd = "node " + std::string(FACESCULPT_SOURCE_DIR) + "/tools/gltf_validate.js " + file.string() +
+                          " > " + report.string() + " 2>&1";
   const int st = std::system(cmd.c_str());
   std::ifstream in(report);
   return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, std::string((std::istreambuf_iterator<char>(in)), {})};

@@ -18,10 +18,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "cli_run.h"
 #include "test_data.h"
@@ -131,15 +130,17 @@ TEST_F(ImportCheckTest, BlenderAndGodotImportTheCharacter) {
     godot_bones += s["bone_count"].get<size_t>();
     for (const auto& n : s["bones"]) godot_names.insert(n);
   }
-  std::printf("skeleton: %zu joints in %zu skin(s); Blender %zu bones in %zu armature(s), Godot %zu bones in %zu skeleton(s)\n",
-              joints.size(), g.value("skins", json::array()).size(), blender_bones, b["armatures"].size(), godot_bones,
-              d["skeletons"].size());
+  std::printf(
+      "skeleton: %zu joints in %zu skin(s); Blender %zu bones in %zu armature(s), Godot %zu bones in %zu skeleton(s)\n",
+      joints.size(), g.value("skins", json::array()).size(), blender_bones, b["armatures"].size(), godot_bones,
+      d["skeletons"].size());
   // The suite's model has a character (sculpt exports it whole by default): MakeHuman's skeleton.
   if (!std::getenv("FACESCULPT_IMPORT_CHECK_GLB")) EXPECT_EQ(joints.size(), 163u);
   EXPECT_EQ(blender_bones, joints.size());
   EXPECT_EQ(godot_bones, joints.size());
   EXPECT_EQ(godot_names.size(), godot_bones) << "Godot's renaming made two bones one name";
-  for (const std::string& n : joint_names) EXPECT_TRUE(blender_names.count(n)) << "joint " << n << " not a bone in Blender";
+  for (const std::string& n : joint_names)
+    EXPECT_TRUE(blender_names.count(n)) << "joint " << n << " not a bone in Blender";
 
   // Per mesh of the scene: Blender's object(s) of it and Godot's MeshInstance(s) of it.
   auto target_names = [&](int m) {
@@ -170,11 +171,12 @@ TEST_F(ImportCheckTest, BlenderAndGodotImportTheCharacter) {
     const json& bm = in_blender[0];
     size_t godot_shapes = 0;
     for (const json& x : in_godot) godot_shapes = std::max(godot_shapes, x["blend_shapes"].size());
-    std::printf("%-12s Blender: %6d vertices, %2zu shape keys, %d UV layer(s), %2d vertex groups, armature %s; "
-                "Godot: %2zu blend shapes, skin %s\n",
-                name.c_str(), bm["vertices"].get<int>(), bm["shape_keys"].size(), bm["uv_layers"].get<int>(),
-                bm["vertex_groups"].get<int>(), bm["armature"].is_null() ? "none" : bm["armature"].get<std::string>().c_str(),
-                godot_shapes, in_godot[0]["skin"].get<bool>() ? "bound" : "none");
+    std::printf(
+        "%-12s Blender: %6d vertices, %2zu shape keys, %d UV layer(s), %2d vertex groups, armature %s; "
+        "Godot: %2zu blend shapes, skin %s\n",
+        name.c_str(), bm["vertices"].get<int>(), bm["shape_keys"].size(), bm["uv_layers"].get<int>(),
+        bm["vertex_groups"].get<int>(), bm["armature"].is_null() ? "none" : bm["armature"].get<std::string>().c_str(),
+        godot_shapes, in_godot[0]["skin"].get<bool>() ? "bound" : "none");
     const json& prims = mesh["primitives"];
     if (prims.size() == 1)  // (primitives that share attributes would merge)
       EXPECT_EQ(bm["vertices"], g["accessors"][prims[0]["attributes"]["POSITION"].get<int>()]["count"]) << name;
@@ -184,16 +186,19 @@ TEST_F(ImportCheckTest, BlenderAndGodotImportTheCharacter) {
     for (const std::string& t : targets) {
       for (const json& x : in_blender) {
         const auto keys = x["shape_keys"].get<std::vector<std::string>>();
-        EXPECT_NE(std::find(keys.begin(), keys.end(), t), keys.end()) << name << ": morph target " << t << " no shape key in Blender";
+        EXPECT_NE(std::find(keys.begin(), keys.end(), t), keys.end())
+            << name << ": morph target " << t << " no shape key in Blender";
       }
       for (const json& x : in_godot) {
         const auto shapes = x["blend_shapes"].get<std::vector<std::string>>();
-        EXPECT_NE(std::find(shapes.begin(), shapes.end(), t), shapes.end()) << name << ": morph target " << t << " no blend shape in Godot";
+        EXPECT_NE(std::find(shapes.begin(), shapes.end(), t), shapes.end())
+            << name << ": morph target " << t << " no blend shape in Godot";
       }
     }
     if (skin >= 0) {
       const size_t skin_joints = g["skins"][skin]["joints"].size();
-      for (const json& x : in_blender) EXPECT_FALSE(x["armature"].is_null()) << name << ": skinned, but no armature in Blender";
+      for (const json& x : in_blender)
+        EXPECT_FALSE(x["armature"].is_null()) << name << ": skinned, but no armature in Blender";
       for (const json& x : in_godot) {
         EXPECT_TRUE(x["skin"].get<bool>()) << name << ": skinned, but no Skin in Godot";
         EXPECT_FALSE(x["skeleton"].is_null()) << name << ": skinned, but no Skeleton in Godot";
@@ -204,14 +209,16 @@ TEST_F(ImportCheckTest, BlenderAndGodotImportTheCharacter) {
   ASSERT_FALSE(body.empty()) << "no mesh in the scene";
   std::printf("body mesh: %s\n", body.c_str());
   for (const auto& [o, x] : b["meshes"].items())
-    if (x["mesh"] == body) EXPECT_GE(x["uv_layers"].get<int>(), 1) << "the body mesh " << body << " has no UVs in Blender";
+    if (x["mesh"] == body)
+      EXPECT_GE(x["uv_layers"].get<int>(), 1) << "the body mesh " << body << " has no UVs in Blender";
 
   // Image textures: each image a material of the GLB samples is an image texture in Blender.
   std::set<int> used_images;
   for (const json& m : g.value("materials", json::array())) {
     const json pbr = m.value("pbrMetallicRoughness", json::object());
     for (const auto& [slot, v] : pbr.items())
-      if (v.is_object() && v.contains("index")) used_images.insert(g["textures"][v["index"].get<int>()].value("source", -1));
+      if (v.is_object() && v.contains("index"))
+        used_images.insert(g["textures"][v["index"].get<int>()].value("source", -1));
   }
   used_images.erase(-1);
   std::set<std::string> blender_images;

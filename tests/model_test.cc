@@ -2,33 +2,30 @@
 #include <gtest/gtest.h>
 #include <zlib.h>
 
-#include <cstring>
-
 #include <cmath>
+#include <cstring>
 #include <fstream>
+#include <functional>
 #include <map>
-
 #include <nlohmann/json.hpp>
 
 #include "bvh.h"
 #include "corpus/corpus_builder.h"
 #include "corpus/makehuman_head.h"
 #include "corpus/subject_draw.h"
-#include <functional>
 #include "eval/evaluation.h"
+#include "model/bone_frame.h"
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "model/model_io.h"
-#include "model/bone_frame.h"
 #include "model/pca.h"
+#include "model_fixture.h"
 #include "solver/gauss_newton.h"
 #include "solver/solver.h"
-#include "model_fixture.h"
 #include "test_data.h"
 
 namespace facesculpt {
 namespace {
-
 
 // Removes from a displacement field d (on points P) its best infinitesimal rigid motion
 // t + w x (p - c): the corpus aligns every head, so placement is not part of any direction.
@@ -62,7 +59,6 @@ double cosine(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   return ab / std::sqrt(aa * bb);
 }
 
-
 // The mirror map is the base mesh's exact symmetry (MakeHuman's hm08 is mirror-symmetric to
 // the last digit and the face is cropped symmetrically): an involution whose pairs are mirror
 // images in the base positions to 0.01 mm, the midline (x = 0 there) its own mirror, at every
@@ -91,8 +87,9 @@ TEST_F(ModelTest, TheMirrorMapIsTheBaseMeshsExactSymmetry) {
       if ((model_->mean_face[u] - q).squaredNorm() < (model_->mean_face[best] - q).squaredNorm()) best = int(u);
     unlike_nearest += best != M[v];
   }
-  std::printf("mirror map: %zu vertices, %d on the midline; %d paired otherwise than the mean face's nearest mirror image\n",
-              M.size(), midline, unlike_nearest);
+  std::printf(
+      "mirror map: %zu vertices, %d on the midline; %d paired otherwise than the mean face's nearest mirror image\n",
+      M.size(), midline, unlike_nearest);
   EXPECT_GT(midline, 10);
   BuildOptions o;
   o.patches = 40;
@@ -136,7 +133,8 @@ TEST_F(ModelTest, ASymmetricModelIsItsOwnMirrorImage) {
     EXPECT_NEAR((Q.centroid - M(P.centroid)).norm(), 0, 1e-9) << k;
     for (size_t i = 0; i < P.vertices.size(); ++i) {
       const auto it = std::lower_bound(Q.vertices.begin(), Q.vertices.end(), mirror[P.vertices[i]]);
-      ASSERT_TRUE(it != Q.vertices.end() && *it == mirror[P.vertices[i]]) << "patch " << k << " vertex " << P.vertices[i];
+      ASSERT_TRUE(it != Q.vertices.end() && *it == mirror[P.vertices[i]])
+          << "patch " << k << " vertex " << P.vertices[i];
       const size_t j = it - Q.vertices.begin();
       EXPECT_NEAR(Q.weight[j], P.weight[i], 1e-12);
       EXPECT_LT((Vec3(Q.mean.row(j).transpose()) - M(P.mean.row(i).transpose())).norm(), 1e-9);
@@ -165,8 +163,10 @@ TEST_F(ModelTest, ASymmetricModelIsItsOwnMirrorImage) {
   }
   std::sort(thickness.begin(), thickness.end());
   const double median = thickness[thickness.size() / 2], p95 = thickness[thickness.size() * 95 / 100];
-  std::printf("sample pairs: thickness apart by median %.4f, 95th percentile %.4f, at most %.3f mm; weight within %.1e "
-              "(relative); d_thickness within %.4f mm\n", median, p95, thickness.back(), weight, subspace);
+  std::printf(
+      "sample pairs: thickness apart by median %.4f, 95th percentile %.4f, at most %.3f mm; weight within %.1e "
+      "(relative); d_thickness within %.4f mm\n",
+      median, p95, thickness.back(), weight, subspace);
   EXPECT_LT(weight, 1e-12);
   // The bone under a pair is not: measured median 0.028, 95th percentile 0.45, at most 0.9 mm,
   // where the mean skull's mirror image is farthest from it (up to 4.8 mm, in its cavities).
@@ -189,7 +189,8 @@ TEST_F(ModelTest, ASymmetricModelIsItsOwnMirrorImage) {
   };
   for (auto [sb, ab] : {std::pair{&m.skull, &asym->skull}, std::pair{&m.jaw, &asym->jaw}}) {
     const double s = bone_asymmetry(*sb), a = bone_asymmetry(*ab);
-    std::printf("%s mean: its mirror image %.4f mm from it on average; asymmetric build %.4f mm\n", sb->name.c_str(), s, a);
+    std::printf("%s mean: its mirror image %.4f mm from it on average; asymmetric build %.4f mm\n", sb->name.c_str(), s,
+                a);
     EXPECT_LT(s, 0.5 * a) << sb->name;
   }
   std::printf("asymmetric build: mean face asymmetric by up to %.3f mm\n", asymmetry(asym->mean_face));
@@ -251,7 +252,8 @@ TEST_F(ModelTest, TrainingFacesAreReconstructedFromTheirPatchProjections) {
   EXPECT_LT(worst, 1.2);
   // And the mean face alone is far worse, so the bases carry the shape.
   double mean_err = 0;
-  for (size_t s = 0; s < model_->training_ids.size(); ++s) mean_err += rms(model_->mean_face, corpus_->subjects[s].face);
+  for (size_t s = 0; s < model_->training_ids.size(); ++s)
+    mean_err += rms(model_->mean_face, corpus_->subjects[s].face);
   EXPECT_GT(mean_err / model_->training_ids.size(), 4 * worst);
 }
 
@@ -319,7 +321,8 @@ TEST_F(ModelTest, TheAnatomyIsAsStiffAtEverySamplingStep) {
     ConstraintSet c;
     c.positions.push_back({tip, m.mean_face[tip] + Vec3(0, 0, 10), 1.0});
     for (size_t v = 0; v < m.mean_face.size(); v += 20)
-      if ((m.mean_face[v] - m.mean_face[tip]).norm() > 40) c.positions.push_back({static_cast<int>(v), m.mean_face[v], 1.0});
+      if ((m.mean_face[v] - m.mean_face[tip]).norm() > 40)
+        c.positions.push_back({static_cast<int>(v), m.mean_face[v], 1.0});
     c.weights = {0, 30, 0.8, 500, 1e-3};
     auto params = rest_params(m);
     GaussNewtonSolver solver;
@@ -333,8 +336,9 @@ TEST_F(ModelTest, TheAnatomyIsAsStiffAtEverySamplingStep) {
   };
   const double sparse_follow = follow(*model_), dense_follow = follow(*dense);
   const double sparse_uniform = follow(uniform(*model_)), dense_uniform = follow(uniform(*dense));
-  std::printf("nose tip follows a 10 mm drag: every 8th vertex %.3f mm, every 4th %.3f; uniform weights %.3f and %.3f\n",
-              sparse_follow, dense_follow, sparse_uniform, dense_uniform);
+  std::printf(
+      "nose tip follows a 10 mm drag: every 8th vertex %.3f mm, every 4th %.3f; uniform weights %.3f and %.3f\n",
+      sparse_follow, dense_follow, sparse_uniform, dense_uniform);
   // Measured 0.88 against 0.45 with uniform weights: twice the samples still hold a little more
   // (where one stride leaves a patch's direction unsampled the other may not), but E_A no longer
   // stiffens with the sample count. With the bone-point subspace the ratio was within 0.1: the
@@ -378,13 +382,13 @@ TEST_F(ModelTest, TheAnatomicalSubspaceCarriesTheTrainingSubjectsThicknesses) {
     const double t0 = std::sqrt(thick_mean / n), t1 = std::sqrt(thick_sub / n);
     const double p0 = std::sqrt(point_mean / n), p1 = std::sqrt(point_sub / n);
     const bool points = model != model_;
-    std::printf("%s: training subjects' thickness %.3f mm RMS from the mean's, %.3f from the subspace's; bone point "
-                "%.3f and %.3f mm\n", points ? "bone-point subspace" : "the model", t0, t1, p0, p1);
-    EXPECT_LT(t1, 0.75 * t0);  // measured 0.49 (1.81 -> 0.89 mm) with the bone-point subspace
-    if (points)
-      EXPECT_LT(p1, 0.6 * p0);  // measured 0.38 (7.87 -> 2.99 mm)
-    else
-      EXPECT_EQ(p1, p0);
+    std::printf(
+        "%s: training subjects' thickness %.3f mm RMS from the mean's, %.3f from the subspace's; bone point "
+        "%.3f and %.3f mm\n",
+        points ? "bone-point subspace" : "the model", t0, t1, p0, p1);
+    EXPECT_LT(t1, 0.75 * t0);             // measured 0.49 (1.81 -> 0.89 mm) with the bone-point subspace
+    if (points) EXPECT_LT(p1, 0.6 * p0);  // measured 0.38 (7.87 -> 2.99 mm)
+    else EXPECT_EQ(p1, p0);
   }
 }
 
@@ -618,7 +622,8 @@ TEST(SemanticTruthTest, RecoveredDirectionsPointWhereTheGeneratorMoved) {
   for (const auto& l : corpus->landmarks) data.landmarks[l.name] = l.vertex;
   for (size_t s = 0; s < corpus->draws.size(); ++s) {
     const auto& l = corpus->draws[s].labels;
-    data.subjects.push_back({l.id, l.age, l.male, l.dominant, l.bmi, corpus->face[s], corpus->skull[s], corpus->jaw[s]});
+    data.subjects.push_back(
+        {l.id, l.age, l.male, l.dominant, l.bmi, corpus->face[s], corpus->skull[s], corpus->jaw[s]});
   }
   BuildOptions o;
   o.patches = 40;
@@ -686,10 +691,10 @@ TEST(ModelCliTest, BuildThenInfoJson) {
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   std::ifstream in(dir / "info.json");
   auto j = nlohmann::json::parse(in);
-  for (const char* key : {"format_version", "vertices", "faces", "patches", "modes", "patch_variance_captured",
-                          "vertices_per_patch", "overlap_vertices", "anatomical_samples", "skull_vertices",
-                          "jaw_vertices", "bone_modes", "semantic_features", "landmarks", "holdout_ids",
-                          "corpus_subjects"})
+  for (const char* key :
+       {"format_version", "vertices", "faces", "patches", "modes", "patch_variance_captured", "vertices_per_patch",
+        "overlap_vertices", "anatomical_samples", "skull_vertices", "jaw_vertices", "bone_modes", "semantic_features",
+        "landmarks", "holdout_ids", "corpus_subjects"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["patches"], 30);
   EXPECT_GT(j["anatomical_sample_weight"]["min"].get<double>(), 0);
@@ -758,8 +763,8 @@ TEST_F(ModelTest, EvalReproducesHeldOutFacesBetterWithMoreTargets) {
     // (measured 0.58 of it) but reaches the face only with its own bones, inferred (0.28).
     EXPECT_LT(e[m]["dense"], (std::string(m) == "alm" ? 0.75 : 0.5) * mean_only) << m;
   }
-  EXPECT_LT(e["laplacian"]["dense"], 0.05);        // free-form editing hits dense targets exactly
-  EXPECT_LT(e["alm_no_anatomy"]["dense"], 1.5);    // the ALM's patches can express unseen faces
+  EXPECT_LT(e["laplacian"]["dense"], 0.05);            // free-form editing hits dense targets exactly
+  EXPECT_LT(e["alm_no_anatomy"]["dense"], 1.5);        // the ALM's patches can express unseen faces
   EXPECT_LT(e["global_pca"]["landmarks"], mean_only);  // a prior fills in from a few points
   // Bones inferred with the skin: closer to the subject's own than the mean bones, from the ALM's
   // dense fill-in and more so from the skin itself; and the dense fill-in closer for them.
@@ -777,7 +782,8 @@ TEST_F(ModelTest, EvalReproducesHeldOutFacesBetterWithMoreTargets) {
 // bones twice as often moves the bones inferred from the dense fill-in by a small part of what
 // inferring them moved them (from the mean bones).
 TEST_F(ModelTest, TheEditorsJointRoundsHaveConvergedTheInferredBones) {
-  auto once = evaluate_model(*model_, *corpus_, {}, kJointRounds), twice = evaluate_model(*model_, *corpus_, {}, 2 * kJointRounds);
+  auto once = evaluate_model(*model_, *corpus_, {}, kJointRounds),
+       twice = evaluate_model(*model_, *corpus_, {}, 2 * kJointRounds);
   ASSERT_TRUE(once.ok()) << once.error();
   ASSERT_TRUE(twice.ok()) << twice.error();
   std::map<std::string, double> e1, e2;
@@ -807,7 +813,8 @@ TEST_F(ModelTest, TheLearningCurveFallsWithMoreTrainingSubjects) {
   EXPECT_EQ(e[8].size(), e[int(model_->training_ids.size())].size());
   // The ALM over the mean bones is held by them (4.67 and 4.68 mm: EvalReproducesHeldOutFaces...);
   // with the bones inferred it learns from more faces.
-  for (const char* key : {"global_pca/dense", "global_pca/landmarks", "alm_no_anatomy/dense", "alm_inferred_bones/dense"}) {
+  for (const char* key :
+       {"global_pca/dense", "global_pca/landmarks", "alm_no_anatomy/dense", "alm_inferred_bones/dense"}) {
     std::printf("%-22s 8 subjects %.3f mm, %zu subjects %.3f mm\n", key, e[8][key], model_->training_ids.size(),
                 e[int(model_->training_ids.size())][key]);
     EXPECT_GT(e[8][key], e[int(model_->training_ids.size())][key]) << key;
@@ -832,7 +839,7 @@ TEST_F(ModelTest, EditsFromHeldOutFacesAreMeasuredForPlausibilityAndReach) {
   }
   EXPECT_GT(reach["laplacian"], 0.9);  // free-form editing puts the handle where it is dragged
   EXPECT_GT(reach["alm"], 0.5);
-  EXPECT_LT(off["global_pca"], 1e-6);  // the PCA's span lies in the space of faces by construction
+  EXPECT_LT(off["global_pca"], 1e-6);             // the PCA's span lies in the space of faces by construction
   EXPECT_LT(off["alm"], 0.5 * off["laplacian"]);  // the aim; measured 0.014 against 0.27 mm
 }
 

@@ -1,21 +1,20 @@
 // facesculpt sculpt as a user runs it: the Fig. 8 script, glTF and OBJ that read back as the
 // face, sessions that continue exactly, and bad input that writes nothing.
 #include <gtest/gtest.h>
-
 #include <tiny_gltf.h>
 
 #include <nlohmann/json.hpp>
 
 #include "cli_run.h"
-#include "gltf_read.h"
 #include "editor/editor.h"
 #include "editor/face_export.h"
 #include "editor/session.h"
-#include "solver/gauss_newton.h"
+#include "gltf_read.h"
 #include "model/corpus_reader.h"
 #include "model/model_builder.h"
 #include "model/model_io.h"
 #include "obj_io.h"
+#include "solver/gauss_newton.h"
 #include "test_data.h"
 
 namespace facesculpt {
@@ -107,7 +106,8 @@ TEST_F(SculptCliTest, ExportedGltfAndGlbPassTheKhronosValidator) {
     const int st = std::system(cmd.c_str());
     const int rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
     if (rc == 2 || rc == 127)
-      FAIL() << "the glTF validator is not installed (tools/setup installs it): " << testing::slurp_file(path("validator.txt"));
+      FAIL() << "the glTF validator is not installed (tools/setup installs it): "
+             << testing::slurp_file(path("validator.txt"));
     EXPECT_EQ(rc, 0) << testing::slurp_file(path("validator.txt"));
     EXPECT_NE(testing::slurp_file(path("validator.txt")).find(": 0 errors"), std::string::npos);
   }
@@ -174,7 +174,8 @@ TEST_F(SculptCliTest, GlbIsAGameAssetWithUvsHelpersSkinAndMorphTargets) {
   ASSERT_TRUE(names.IsArray());
   ASSERT_EQ(size_t(names.ArrayLen()), S + E);
   for (size_t k = 0; k < S + E; ++k) {
-    EXPECT_EQ(names.Get(int(k)).Get<std::string>(), k < S ? model_->semantics[k].name : model_->expressions[k - S].name);
+    EXPECT_EQ(names.Get(int(k)).Get<std::string>(),
+              k < S ? model_->semantics[k].name : model_->expressions[k - S].name);
     const tinygltf::Accessor& a = g.accessors[prim.targets[k].at("POSITION")];
     EXPECT_EQ(a.minValues.size(), 3u);
     EXPECT_EQ(a.maxValues.size(), 3u);
@@ -187,7 +188,8 @@ TEST_F(SculptCliTest, GlbIsAGameAssetWithUvsHelpersSkinAndMorphTargets) {
     for (const Vec3& d : vec3s(g, m.primitives[0].targets[0].at("POSITION"))) most = std::max(most, d.norm());
     EXPECT_GT(most, 5.0) << n;
   }
-  for (const char* n : {"skull", "teeth_upper", "eye_l"}) EXPECT_TRUE(mesh_named(g, n)->primitives[0].targets.empty()) << n;
+  for (const char* n : {"skull", "teeth_upper", "eye_l"})
+    EXPECT_TRUE(mesh_named(g, n)->primitives[0].targets.empty()) << n;
 
   const Verdict v = validate_gltf(path("game.glb"), path("validator.txt"));
   std::printf("%s", v.said.c_str());
@@ -221,8 +223,8 @@ TEST_F(SculptCliTest, MorphTargetAtOneGivesTheSlidersUnitStep) {
       moved += delta[v].squaredNorm();
     }
     const double rms = std::sqrt(se / delta.size()), size = std::sqrt(moved / delta.size());
-    std::printf("morph %-9s at 1: %.2e mm RMS from the slider's face (the target moves %.3f mm RMS)\n",
-                feature.c_str(), rms, size);
+    std::printf("morph %-9s at 1: %.2e mm RMS from the slider's face (the target moves %.3f mm RMS)\n", feature.c_str(),
+                rms, size);
     EXPECT_LT(rms, 0.5) << feature;
     EXPECT_GT(size, 1e-4) << feature;  // and the target does move the face
   }
@@ -298,7 +300,8 @@ TEST_F(SculptCliTest, BlenderImportsShapeKeysAndTheArmature) {
   EXPECT_EQ(face["uv_layers"], 1);
   EXPECT_EQ(face["vertex_groups"], nlohmann::json({"eye_l", "eye_r", "head", "jaw"}));
   EXPECT_EQ(j["armatures"].size(), 1u);
-  for (const auto& [name, bones] : j["armatures"].items()) EXPECT_EQ(bones, nlohmann::json({"eye_l", "eye_r", "head", "jaw"}));
+  for (const auto& [name, bones] : j["armatures"].items())
+    EXPECT_EQ(bones, nlohmann::json({"eye_l", "eye_r", "head", "jaw"}));
   const tinygltf::Model g = load_glb("b.glb");
   const tinygltf::Primitive& p = mesh_named(g, "face")->primitives[0];
   ASSERT_EQ(face["shape_keys"].size(), model_->semantics.size() + model_->expressions.size() + 1);  // and the basis
@@ -345,7 +348,7 @@ TEST_F(SculptCliTest, HelpersFollowTheSkinAndTheJaw) {
     if (a.joint == Joint::kJaw) {
       EXPECT_GT(moved, 3.0) << a.name;
       EXPECT_LT(centroid_of(b.V).y(), centroid_of(a.V).y()) << a.name;  // down, with the chin
-      for (size_t v = 0; v < a.V.size(); ++v)  // a turn about the pivot keeps distances to it
+      for (size_t v = 0; v < a.V.size(); ++v)                           // a turn about the pivot keeps distances to it
         EXPECT_NEAR((b.V[v] - pivot).norm(), (a.V[v] - pivot).norm(), 1e-6) << a.name;
     } else {
       EXPECT_LT(moved, 1.0) << a.name;
@@ -447,7 +450,8 @@ TEST_F(SculptCliTest, LevelsOfDetailAreTheNestedSubdivisionLevels) {
     const std::vector<Vec3> d0 = vec3s(g, p0.targets[k].at("POSITION")), d1 = vec3s(g, p1.targets[k].at("POSITION"));
     for (size_t v = 0; v < d1.size(); ++v) ASSERT_EQ(d1[v], d0[v]) << "target " << k << " vertex " << v;
   }
-  std::printf("levels of detail: %zu and %zu vertices, %zu morph targets each\n", V0.size(), V1.size(), p1.targets.size());
+  std::printf("levels of detail: %zu and %zu vertices, %zu morph targets each\n", V0.size(), V1.size(),
+              p1.targets.size());
 
   r = sculpt1("--lods 3 --out " + path("lod3.glb"));
   EXPECT_EQ(r.status, 2);
@@ -467,7 +471,9 @@ TEST_F(SculptCliTest, TheGlbsCharacterCodeReopensForEditing) {
   write("c_a.json", R"({"version": 1, "ops": [)" + a + "]}");
   write("c_b.json", R"({"version": 1, "ops": [)" + b + "]}");
   write("c_ab.json", R"({"version": 1, "ops": [)" + a + ", " + b + "]}");
-  ASSERT_EQ(sculpt("--script " + path("c_a.json") + " --out " + path("c_a.glb") + " --save " + path("c_a.session")).status, 0);
+  ASSERT_EQ(
+      sculpt("--script " + path("c_a.json") + " --out " + path("c_a.glb") + " --save " + path("c_a.session")).status,
+      0);
   const tinygltf::Model g = load_glb("c_a.glb");
   ASSERT_TRUE(g.asset.extras.Has("facesculpt"));
   const tinygltf::Value& code = g.asset.extras.Get("facesculpt");
@@ -495,10 +501,9 @@ TEST_F(SculptCliTest, TheGlbsCharacterCodeReopensForEditing) {
   const size_t at = other.find(model_identity(path("m.fsm")));
   ASSERT_NE(at, std::string::npos);
   other.replace(at, 16, "0123456789abcdef");
-  const std::vector<std::pair<std::string, std::string>> bad = {
-      {glb.substr(0, glb.size() / 2), "the GLB header says"},
-      {glb.substr(0, 14), "shorter than its headers"},
-      {other, "was made with another model"}};
+  const std::vector<std::pair<std::string, std::string>> bad = {{glb.substr(0, glb.size() / 2), "the GLB header says"},
+                                                                {glb.substr(0, 14), "shorter than its headers"},
+                                                                {other, "was made with another model"}};
   for (const auto& [bytes, message] : bad) {
     std::ofstream(path("c_bad.glb"), std::ios::binary) << bytes;
     auto r = sculpt("--open " + path("c_bad.glb") + " --out " + path("c_bad.obj"));
@@ -519,15 +524,21 @@ TEST_F(SculptCliTest, BadInputNamesTheOpAndWritesNothing) {
       {R"({"version": 1, "ops": [{"op": "bake"}, {"op": "twist"}]})", "op 1: unknown op 'twist'"},
       {R"({"version": 1, "ops": [{"op": "drag", "landmark": "nose_tip", "by": [0, 0, 1], "speed": 2}]})",
        "op 0 (drag): unknown field 'speed'"},
-      {R"({"version": 1, "ops": [{"op": "drag", "landmark": "third_eye", "by": [0, 0, 1]}]})", "unknown landmark 'third_eye'"},
-      {R"({"version": 1, "ops": [{"op": "drag", "vertex": 99999999, "to": [0, 0, 1]}]})", "vertex 99999999 out of range"},
-      {R"({"version": 1, "ops": [{"op": "semantic", "feature": "age", "value": "NaN"}]})", "\"value\" must be a finite number"},
-      {R"({"version": 1, "ops": [{"op": "bone", "bone": "jaw", "pc": 99, "value": 1}]})", "op 0 (bone): pc 99 out of range"},
+      {R"({"version": 1, "ops": [{"op": "drag", "landmark": "third_eye", "by": [0, 0, 1]}]})",
+       "unknown landmark 'third_eye'"},
+      {R"({"version": 1, "ops": [{"op": "drag", "vertex": 99999999, "to": [0, 0, 1]}]})",
+       "vertex 99999999 out of range"},
+      {R"({"version": 1, "ops": [{"op": "semantic", "feature": "age", "value": "NaN"}]})",
+       "\"value\" must be a finite number"},
+      {R"({"version": 1, "ops": [{"op": "bone", "bone": "jaw", "pc": 99, "value": 1}]})",
+       "op 0 (bone): pc 99 out of range"},
       // Finite but absurd: refused against the model, not "solved" with the face unchanged.
       {R"({"version": 1, "ops": [{"op": "drag", "vertex": 0, "to": [1e308, 1e308, 1e308]}]})",
        "op 0 (drag): the target is"},
-      {R"({"version": 1, "ops": [{"op": "semantic", "feature": "age", "value": 1e9}]})", "op 0 (semantic): \"value\" out of range"},
-      {R"({"version": 1, "ops": [{"op": "bone", "bone": "skull", "pc": 0, "value": 40}]})", "op 0 (bone): \"value\" (standard deviations) out of range"},
+      {R"({"version": 1, "ops": [{"op": "semantic", "feature": "age", "value": 1e9}]})",
+       "op 0 (semantic): \"value\" out of range"},
+      {R"({"version": 1, "ops": [{"op": "bone", "bone": "skull", "pc": 0, "value": 40}]})",
+       "op 0 (bone): \"value\" (standard deviations) out of range"},
       {R"({"version": 2, "ops": []})", "needs {\"version\": 1"}};
   for (const auto& [text, message] : cases) {
     write("bad.json", text);

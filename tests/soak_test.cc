@@ -22,7 +22,8 @@
 // the line that runs that sequence alone (FACESCULPT_SOAK_TRACE=1 prints every op and figure):
 //   FACESCULPT_SOAK_SEED=S FACESCULPT_SOAK_SEQUENCES=1 FACESCULPT_SOAK_VULKAN_SEQUENCES=0 build/tests/soak_tests
 // The suite's short run: 30 CPU sequences of 25 ops, 3 on Vulkan. The long run:
-//   FACESCULPT_SOAK_SEQUENCES=1000 FACESCULPT_SOAK_MINUTES=15 FACESCULPT_SOAK_VULKAN_SEQUENCES=30 build/tests/soak_tests
+//   FACESCULPT_SOAK_SEQUENCES=1000 FACESCULPT_SOAK_MINUTES=15 FACESCULPT_SOAK_VULKAN_SEQUENCES=30
+//   build/tests/soak_tests
 // (FACESCULPT_SOAK_OPS: ops per sequence; FACESCULPT_SOAK_MINUTES: no new sequence after that
 // long, and it says so; FACESCULPT_SOAK_REPLAY_EVERY: replay every Nth sequence's log, 0 never.)
 #include <gtest/gtest.h>
@@ -64,8 +65,8 @@ long env_long(const char* name, long fallback) {
 struct TriangleFigure {
   double worst_cos = 1;
   int worst_triangle = -1;
-  int turned = 0;      // cos <= 0 (a triangle with no area left counts as turned)
-  double area = 0;     // theirs on the mean face, mm^2
+  int turned = 0;   // cos <= 0 (a triangle with no area left counts as turned)
+  double area = 0;  // theirs on the mean face, mm^2
 };
 
 TriangleFigure triangle_figure(const std::vector<Vec3>& X, const std::vector<Triangle>& T,
@@ -117,16 +118,16 @@ struct Shared {
   std::vector<Vec3> mean_normal;  // unit, per triangle, on the mean face
   std::vector<Vec3> start_face;   // a fresh editor's face (the blend of the rest parameters)
   std::unique_ptr<WindingNumber> winding;
-  std::array<std::vector<int>, 2> inside;  // per bone (skull, jaw): vertices with w > 1/2 on the mean
-  std::array<std::vector<int>, 2> probes;  // of those, the ones checked after every op
+  std::array<std::vector<int>, 2> inside;    // per bone (skull, jaw): vertices with w > 1/2 on the mean
+  std::array<std::vector<int>, 2> probes;    // of those, the ones checked after every op
   std::array<std::vector<double>, 2> depth;  // per bone vertex: its distance to the mean face's skin (mm)
-  std::vector<double> mean_area;          // per triangle, on the mean face (mm^2)
+  std::vector<double> mean_area;             // per triangle, on the mean face (mm^2)
   double face_area = 0;
   std::array<size_t, 2> bone_vertices = {0, 0};
-  double fast_error = 0;                   // max |fast - exact| measured on the mean face
+  double fast_error = 0;                            // max |fast - exact| measured on the mean face
   std::vector<std::pair<int, int>> probes_checked;  // (bone, vertex) where it was measured
   Vec3 centre = Vec3::Zero();
-  double reach = 0;                        // the editor's bound: 3 head sizes from the centre
+  double reach = 0;  // the editor's bound: 3 head sizes from the centre
   std::vector<std::string> landmarks;
 };
 
@@ -143,23 +144,24 @@ struct Stats {
   std::string worst_cos_at;
   double worst_probe_inside = 1;
   std::string worst_probe_at;
-  int most_turned = 0;                 // in one op
-  double most_turned_area = 0;         // in one op, as a share of the face's area
+  int most_turned = 0;          // in one op
+  double most_turned_area = 0;  // in one op, as a share of the face's area
   std::string most_area_at;
   std::string most_turned_at;
-  std::vector<char> ever_turned;       // per triangle
-  double deepest_out = 0;              // the mean-face depth of the deepest probe that left the skin (mm)
+  std::vector<char> ever_turned;  // per triangle
+  double deepest_out = 0;         // the mean-face depth of the deepest probe that left the skin (mm)
   std::string deepest_out_at;
-  long probes_out = 0;                 // probe checks outside, all ops
-  std::map<std::string, std::array<int, 2>> newly;  // per op name and bone: probes newly outside, most in one op and all
+  long probes_out = 0;  // probe checks outside, all ops
+  std::map<std::string, std::array<int, 2>>
+      newly;  // per op name and bone: probes newly outside, most in one op and all
   std::array<double, 2> worst_end_inside = {1, 1};
   std::string worst_end_at;
   long undo_backs = 0, replays = 0;
   double bake_worst = 0;  // a bake's or mode switch's move of the face, mm
   double undo_back_worst = 0;
-  double device_host_worst = 0;  // Vulkan: the device's face against the editor's, mm
+  double device_host_worst = 0;           // Vulkan: the device's face against the editor's, mm
   double seconds = 0, apply_seconds = 0;  // all, and in Editor::apply
-  std::map<std::string, long> refusals;  // by op name and kind
+  std::map<std::string, long> refusals;   // by op name and kind
 };
 
 // One op to apply and what must come of it.
@@ -178,10 +180,14 @@ struct Step {
 
 const char* gesture_name(Gesture g) {
   switch (g) {
-    case Gesture::kWhole: return "whole";
-    case Gesture::kBegin: return "begin";
-    case Gesture::kMove: return "move";
-    case Gesture::kEnd: return "end";
+    case Gesture::kWhole:
+      return "whole";
+    case Gesture::kBegin:
+      return "begin";
+    case Gesture::kMove:
+      return "move";
+    case Gesture::kEnd:
+      return "end";
   }
   return "?";
 }
@@ -192,7 +198,12 @@ const char* gesture_name(Gesture g) {
 class Sequence {
  public:
   Sequence(const Shared& s, Stats* stats, Editor* editor, uint64_t seed, Solver* device_solver, const char* backend)
-      : s_(s), m_(*s.model), stats_(stats), e_(editor), seed_(seed), rng_(seed * 0x9E3779B97F4A7C15ull + 17),
+      : s_(s),
+        m_(*s.model),
+        stats_(stats),
+        e_(editor),
+        seed_(seed),
+        rng_(seed * 0x9E3779B97F4A7C15ull + 17),
         backend_(backend) {
 #if FACESCULPT_HAVE_VULKAN
     device_ = dynamic_cast<VulkanSolver*>(device_solver);
@@ -295,9 +306,11 @@ class Sequence {
   }
   ops::Drag2d drag2d_op() {
     ops::Drag2d d;
-    d.point.vertex = chance(0.5) ? m_.landmarks.at(s_.landmarks[uniform<size_t>(0, s_.landmarks.size() - 1)]) : random_vertex();
+    d.point.vertex =
+        chance(0.5) ? m_.landmarks.at(s_.landmarks[uniform<size_t>(0, s_.landmarks.size() - 1)]) : random_vertex();
     d.view = view();
-    d.to_px = project_to_pixels(d.view, e_->face()[*d.point.vertex]) + Eigen::Vector2d(uniform(-15.0, 15.0), uniform(-15.0, 15.0));
+    d.to_px = project_to_pixels(d.view, e_->face()[*d.point.vertex]) +
+              Eigen::Vector2d(uniform(-15.0, 15.0), uniform(-15.0, 15.0));
     radii(&d.inner, &d.outer);
     return d;
   }
@@ -339,40 +352,106 @@ class Sequence {
     ops::Bone b = bone_op();
     ops::BoneMove j = bone_move_op();
     switch (uniform(0, 33)) {
-      case 0: d.point.vertex = -1; return d;
-      case 1: d.point.vertex = vertex_count() + uniform(0, 1000); return d;
-      case 2: d.point.vertex = std::numeric_limits<int>::min(); return d;
-      case 3: d.to->y() = nan; return d;
-      case 4: d.to->x() = -inf; return d;
-      case 5: d.to = out; return d;
-      case 6: d.to.reset(), d.by = s_.reach * uniform(1.02, 1e6) * direction(); return d;
-      case 7: d.inner = 30, d.outer = uniform(0.0, 30.0); return d;
-      case 8: d.outer = s_.reach * uniform(1.02, 100.0); return d;
-      case 9: d.inner = chance(0.5) ? nan : -1.0; return d;
-      case 10: d.point.vertex.reset(), d.point.landmark = "nose_tipp"; return d;
-      case 11: d.point.vertex.reset(), d.point.near = Vec3(0, nan, 0); return d;
-      case 12: if (chance(0.5)) d.by = Vec3(0, 0, 1); else d.to.reset(); return d;  // both or neither
-      case 13: d2.to_px.x() = nan; return d2;
-      case 14: d2.to_px = Eigen::Vector2d(uniform(2.6, 1e6) * d2.view.width, 10); return d2;
-      case 15: d2.view.width = uniform(-5, 0); return d2;
-      case 16: d2.view.fov_deg = chance(0.5) ? 180.0 : nan; return d2;
-      case 17: d2.view.eye = d2.view.target; return d2;
-      case 18: d2.view.eye = out; return d2;
-      case 19: d2.view.up = d2.view.target - d2.view.eye; return d2;
-      case 20: sem.feature = "wisdom"; return sem;
-      case 21: sem.value = chance(0.5) ? nan : inf; return sem;
-      case 22: sem.value = (chance(0.5) ? 1 : -1) * uniform(3.05, 1e6) * (f->hi - f->lo); return sem;
-      case 23: sem.region = ops::SemanticRegion{point(false), 10, s_.reach * 1.5}; return sem;
-      case 24: sem.region = ops::SemanticRegion{PointRef{vertex_count(), {}, {}}, 10, 30}; return sem;
-      case 25: b.bone = chance(0.5) ? 2 : -1; return b;
-      case 26: b.pc = chance(0.5) ? -1 : int((b.bone == 0 ? m_.skull : m_.jaw).variance.size()); return b;
-      case 27: b.value = chance(0.3) ? nan : (chance(0.5) ? 1 : -1) * uniform(5.05, 1e4); return b;
-      case 28: j.translate = s_.reach * uniform(1.02, 1e3) * direction(); return j;
-      case 29: j.translate.z() = nan; return j;
-      case 30: j.rotate_deg[uniform(0, 2)] = (chance(0.5) ? 1 : -1) * uniform(180.5, 1e5); return j;
-      case 31: return ops::Random{rng_(), chance(0.5) ? uniform(5.05, 1e4) : -1.0};
-      case 32: return ops::Random{rng_(), chance(0.5) ? nan : inf};
-      default: return ops::Mode{static_cast<EditMode>(uniform(3, 1000))};  // no such mode
+      case 0:
+        d.point.vertex = -1;
+        return d;
+      case 1:
+        d.point.vertex = vertex_count() + uniform(0, 1000);
+        return d;
+      case 2:
+        d.point.vertex = std::numeric_limits<int>::min();
+        return d;
+      case 3:
+        d.to->y() = nan;
+        return d;
+      case 4:
+        d.to->x() = -inf;
+        return d;
+      case 5:
+        d.to = out;
+        return d;
+      case 6:
+        d.to.reset(), d.by = s_.reach * uniform(1.02, 1e6) * direction();
+        return d;
+      case 7:
+        d.inner = 30, d.outer = uniform(0.0, 30.0);
+        return d;
+      case 8:
+        d.outer = s_.reach * uniform(1.02, 100.0);
+        return d;
+      case 9:
+        d.inner = chance(0.5) ? nan : -1.0;
+        return d;
+      case 10:
+        d.point.vertex.reset(), d.point.landmark = "nose_tipp";
+        return d;
+      case 11:
+        d.point.vertex.reset(), d.point.near = Vec3(0, nan, 0);
+        return d;
+      case 12:
+        if (chance(0.5)) d.by = Vec3(0, 0, 1);
+        else d.to.reset();
+        return d;  // both or neither
+      case 13:
+        d2.to_px.x() = nan;
+        return d2;
+      case 14:
+        d2.to_px = Eigen::Vector2d(uniform(2.6, 1e6) * d2.view.width, 10);
+        return d2;
+      case 15:
+        d2.view.width = uniform(-5, 0);
+        return d2;
+      case 16:
+        d2.view.fov_deg = chance(0.5) ? 180.0 : nan;
+        return d2;
+      case 17:
+        d2.view.eye = d2.view.target;
+        return d2;
+      case 18:
+        d2.view.eye = out;
+        return d2;
+      case 19:
+        d2.view.up = d2.view.target - d2.view.eye;
+        return d2;
+      case 20:
+        sem.feature = "wisdom";
+        return sem;
+      case 21:
+        sem.value = chance(0.5) ? nan : inf;
+        return sem;
+      case 22:
+        sem.value = (chance(0.5) ? 1 : -1) * uniform(3.05, 1e6) * (f->hi - f->lo);
+        return sem;
+      case 23:
+        sem.region = ops::SemanticRegion{point(false), 10, s_.reach * 1.5};
+        return sem;
+      case 24:
+        sem.region = ops::SemanticRegion{PointRef{vertex_count(), {}, {}}, 10, 30};
+        return sem;
+      case 25:
+        b.bone = chance(0.5) ? 2 : -1;
+        return b;
+      case 26:
+        b.pc = chance(0.5) ? -1 : int((b.bone == 0 ? m_.skull : m_.jaw).variance.size());
+        return b;
+      case 27:
+        b.value = chance(0.3) ? nan : (chance(0.5) ? 1 : -1) * uniform(5.05, 1e4);
+        return b;
+      case 28:
+        j.translate = s_.reach * uniform(1.02, 1e3) * direction();
+        return j;
+      case 29:
+        j.translate.z() = nan;
+        return j;
+      case 30:
+        j.rotate_deg[uniform(0, 2)] = (chance(0.5) ? 1 : -1) * uniform(180.5, 1e5);
+        return j;
+      case 31:
+        return ops::Random{rng_(), chance(0.5) ? uniform(5.05, 1e4) : -1.0};
+      case 32:
+        return ops::Random{rng_(), chance(0.5) ? nan : inf};
+      default:
+        return ops::Mode{static_cast<EditMode>(uniform(3, 1000))};  // no such mode
     }
   }
 
@@ -381,15 +460,25 @@ class Sequence {
     ops::Drag d;
     d.point.vertex = random_vertex();
     switch (uniform(0, 5)) {
-      case 0: d.to = s_.centre + s_.reach * 0.97 * direction(); return d;
-      case 1: d.to.reset(), d.by = s_.reach * 0.97 * direction(), d.outer = s_.reach * 0.97; return d;
+      case 0:
+        d.to = s_.centre + s_.reach * 0.97 * direction();
+        return d;
+      case 1:
+        d.to.reset(), d.by = s_.reach * 0.97 * direction(), d.outer = s_.reach * 0.97;
+        return d;
       case 2: {
         const SemanticDirection& f = feature();
         return ops::Semantic{f.name, (chance(0.5) ? 2.95 : -2.95) * (f.hi - f.lo), std::nullopt};
       }
-      case 3: { ops::Bone b = bone_op(); b.value = chance(0.5) ? 4.95 : -4.95; return b; }
-      case 4: return ops::BoneMove{Vec3(0, 0, 0), Vec3(uniform(-179.0, 179.0), uniform(-179.0, 179.0), 0)};
-      default: return ops::Random{rng_(), 4.9};
+      case 3: {
+        ops::Bone b = bone_op();
+        b.value = chance(0.5) ? 4.95 : -4.95;
+        return b;
+      }
+      case 4:
+        return ops::BoneMove{Vec3(0, 0, 0), Vec3(uniform(-179.0, 179.0), uniform(-179.0, 179.0), 0)};
+      default:
+        return ops::Random{rng_(), 4.9};
     }
   }
 
@@ -404,7 +493,7 @@ class Sequence {
     if (gesture && !queue_.empty()) {
       const double u = uniform(0.0, 1.0);
       if (u < 0.05) return Step{ops::Undo{}, Gesture::kWhole, Expect::kOk};  // cancels it
-      if (u < 0.09) {  // the same gesture's move, absurd
+      if (u < 0.09) {                                                        // the same gesture's move, absurd
         Step s = queue_.front();
         if (auto* d = std::get_if<ops::Drag>(&s.op)) {
           if (d->to) d->to = Vec3(std::numeric_limits<double>::quiet_NaN(), 0, 0);
@@ -507,7 +596,8 @@ class Sequence {
       }
     } else if (kind == 3) {
       ops::Bone end = bone_op();
-      for (int f = 0; f <= moves + 1; ++f) frames.push_back(ops::Bone{end.bone, end.pc, double(f + 1) / (moves + 2) * end.value});
+      for (int f = 0; f <= moves + 1; ++f)
+        frames.push_back(ops::Bone{end.bone, end.pc, double(f + 1) / (moves + 2) * end.value});
     } else {
       ops::BoneMove end = bone_move_op();
       for (int f = 0; f <= moves + 1; ++f) {
@@ -531,8 +621,8 @@ class Sequence {
   }
   bool failure(const std::string& what) {
     ++stats_->unexpected;
-    ADD_FAILURE() << backend_ << " sequence seed " << seed_ << ", op " << index_ << " " << (last_ ? describe(*last_) : "")
-                  << ": " << what << "\n  replay: FACESCULPT_SOAK_SEED=" << seed_
+    ADD_FAILURE() << backend_ << " sequence seed " << seed_ << ", op " << index_ << " "
+                  << (last_ ? describe(*last_) : "") << ": " << what << "\n  replay: FACESCULPT_SOAK_SEED=" << seed_
                   << " FACESCULPT_SOAK_SEQUENCES=" << (device_ ? 0 : 1)
                   << " FACESCULPT_SOAK_VULKAN_SEQUENCES=" << (device_ ? 1 : 0) << " soak_tests";
     return false;
@@ -551,8 +641,11 @@ class Sequence {
     EditMode mode = EditMode::kDirect;
   };
   Snapshot snapshot() {
-    Snapshot s{e_->face(), {}, e_->params(), e_->bones(), e_->undo_depth(), e_->redo_depth(), e_->log().size(),
-               e_->in_gesture(), e_->symmetry(), e_->mode()};
+    Snapshot s{e_->face(),       {},
+               e_->params(),     e_->bones(),
+               e_->undo_depth(), e_->redo_depth(),
+               e_->log().size(), e_->in_gesture(),
+               e_->symmetry(),   e_->mode()};
 #if FACESCULPT_HAVE_VULKAN
     if (device_) {
       auto f = device_->read_face();
@@ -579,13 +672,20 @@ class Sequence {
     const std::string name = edit_op_name(step.op);
     if (!r.ok()) {
       switch (step.expect) {
-        case Expect::kOk: return failure("a sane op was refused: " + r.error());
-        case Expect::kAbsurd: ++stats_->refused_absurd, ++stats_->refusals[name + " absurd"]; break;
+        case Expect::kOk:
+          return failure("a sane op was refused: " + r.error());
+        case Expect::kAbsurd:
+          ++stats_->refused_absurd, ++stats_->refusals[name + " absurd"];
+          break;
         case Expect::kRefused:
-          if (step.gesture != Gesture::kWhole || before.gesture) ++stats_->refused_protocol, ++stats_->refusals[name + " protocol"];
+          if (step.gesture != Gesture::kWhole || before.gesture)
+            ++stats_->refused_protocol, ++stats_->refusals[name + " protocol"];
           else ++stats_->refused_state, ++stats_->refusals[name + " state"];
           break;
-        case Expect::kEither: ++stats_->extreme_refused, ++stats_->refusals[name + " extreme"]; undo_next_ = false; break;
+        case Expect::kEither:
+          ++stats_->extreme_refused, ++stats_->refusals[name + " extreme"];
+          undo_next_ = false;
+          break;
       }
       return unchanged(before, r.error());
     }
@@ -635,8 +735,11 @@ class Sequence {
       if (from.empty()) return failure("the test's history is empty where the editor's is not");
       const bool cancel = undo && b.gesture;
       if (now != from.back().face)
-        return failure(std::string(cancel ? "cancelling the gesture" : undo ? "undo" : "redo") + " gave a face " +
-                       std::to_string(max_distance(now, from.back().face)) + " mm from the one it left");
+        return failure(std::string(cancel ? "cancelling the gesture"
+                                   : undo ? "undo"
+                                          : "redo") +
+                       " gave a face " + std::to_string(max_distance(now, from.back().face)) +
+                       " mm from the one it left");
       const bool was_extreme = from.back().extreme;
       from.pop_back();
       if (cancel) redo_past_ = std::move(redo_at_begin_);
@@ -656,7 +759,8 @@ class Sequence {
     if (std::holds_alternative<ops::Bake>(step.op) || std::holds_alternative<ops::Mode>(step.op)) {
       const double d = max_distance(now, b.face);
       stats_->bake_worst = std::max(stats_->bake_worst, d);
-      if (d > 1e-4 || !bones_same) return failure("the bake moved the face " + std::to_string(d) + " mm" + (bones_same ? "" : " and the bones"));
+      if (d > 1e-4 || !bones_same)
+        return failure("the bake moved the face " + std::to_string(d) + " mm" + (bones_same ? "" : " and the bones"));
     }
     if ((std::holds_alternative<ops::Symmetry>(step.op) || std::holds_alternative<ops::BonesFollow>(step.op)) &&
         (now != b.face || !bones_same || !same_params(e_->params(), b.params)))
@@ -675,7 +779,8 @@ class Sequence {
     if (a.log != b.log) what += " log";
     if (a.gesture != b.gesture) what += " gesture";
     if (a.symmetry != b.symmetry || a.mode != b.mode) what += " mode/symmetry";
-    if (a.device_face != b.device_face) what += " device face (" + std::to_string(max_distance(a.device_face, b.device_face)) + " mm)";
+    if (a.device_face != b.device_face)
+      what += " device face (" + std::to_string(max_distance(a.device_face, b.device_face)) + " mm)";
     if (what.empty()) return true;
     return failure("refused (" + error + ") but changed:" + what);
   }
@@ -696,7 +801,8 @@ class Sequence {
         std::string best;
         double d = 1e300;
         for (const auto& [name, v] : m_.landmarks)
-          if ((m_.mean_face[v] - m_.mean_face[q.a]).norm() < d) d = (m_.mean_face[v] - m_.mean_face[q.a]).norm(), best = name;
+          if ((m_.mean_face[v] - m_.mean_face[q.a]).norm() < d)
+            d = (m_.mean_face[v] - m_.mean_face[q.a]).norm(), best = name;
         near[best].first++, near[best].second += s_.mean_area[k];
       }
       for (const auto& [name, n] : near) std::printf(" %s %d (%.1f mm^2)", name.c_str(), n.first, n.second);
@@ -721,10 +827,12 @@ class Sequence {
         in += inside;
         const long key = bone * 100000 + v;
         if (!inside && !out_now_.count(key)) ++newly;
-        if (!inside) out_now_.insert(key); else out_now_.erase(key);
+        if (!inside) out_now_.insert(key);
+        else out_now_.erase(key);
         if (!inside) {
           ++stats_->probes_out;
-          if (s_.depth[bone][v] > stats_->deepest_out) stats_->deepest_out = s_.depth[bone][v], stats_->deepest_out_at = where();
+          if (s_.depth[bone][v] > stats_->deepest_out)
+            stats_->deepest_out = s_.depth[bone][v], stats_->deepest_out_at = where();
         }
       }
       const double share = double(in) / std::max<size_t>(1, s_.probes[bone].size());
@@ -735,8 +843,8 @@ class Sequence {
       nb[1] += newly;
       if (newly > 0 && trace_) std::printf("    %d newly out\n", newly);
       if (share < kProbesInside)
-        return failure(std::string(bone == 0 ? "skull" : "jaw") + ": " + std::to_string(s_.probes[bone].size() - in) + " of " +
-                       std::to_string(s_.probes[bone].size()) + " probe vertices left the skin");
+        return failure(std::string(bone == 0 ? "skull" : "jaw") + ": " + std::to_string(s_.probes[bone].size() - in) +
+                       " of " + std::to_string(s_.probes[bone].size()) + " probe vertices left the skin");
     }
     return true;
   }
@@ -751,10 +859,12 @@ class Sequence {
       for (int v : s_.inside[bone]) in += winding_.fast(V[v]) > 0.5;
       const double share = double(in) / std::max<size_t>(1, s_.inside[bone].size());
       if (share < stats_->worst_end_inside[bone])
-        stats_->worst_end_inside[bone] = share, stats_->worst_end_at = std::string(backend_) + " seed " + std::to_string(seed_);
+        stats_->worst_end_inside[bone] = share,
+        stats_->worst_end_at = std::string(backend_) + " seed " + std::to_string(seed_);
       if (share < kAllInside[bone])
-        return failure(std::string(bone == 0 ? "skull" : "jaw") + ": at the end " + std::to_string(s_.inside[bone].size() - in) +
-                       " of " + std::to_string(s_.inside[bone].size()) + " vertices inside on the mean face are outside");
+        return failure(std::string(bone == 0 ? "skull" : "jaw") + ": at the end " +
+                       std::to_string(s_.inside[bone].size() - in) + " of " + std::to_string(s_.inside[bone].size()) +
+                       " vertices inside on the mean face are outside");
     }
     return true;
   }
@@ -773,9 +883,9 @@ class Sequence {
   //   out (the corpus' faces are all closed-mouthed, so no patch mode opens a mouth); at the
   //   sequences' ends at worst 97.4% of the skull's inside vertices and 83.5% of the jaw's
   //   were still inside (88% and 80% with the bone-point subspace).
-  static constexpr double kTurnedShare = 0.03;      // of the triangles, after one op (measured 0.014)
-  static constexpr double kTurnedArea = 0.02;       // of the face's area, after one op (measured 0.004)
-  static constexpr double kProbesInside = 0.30;     // of the probes, after one op (measured 0.39)
+  static constexpr double kTurnedShare = 0.03;           // of the triangles, after one op (measured 0.014)
+  static constexpr double kTurnedArea = 0.02;            // of the face's area, after one op (measured 0.004)
+  static constexpr double kProbesInside = 0.30;          // of the probes, after one op (measured 0.39)
   static constexpr double kAllInside[2] = {0.95, 0.75};  // skull, jaw at a sequence's end (0.974, 0.835)
   static constexpr double kDeviceHostMm = 1e-3;
 
@@ -864,7 +974,8 @@ class SoakTest : public ::testing::Test {
       for (size_t i = 0; i < depth.size(); i += std::max<size_t>(1, depth.size() / 100))
         s.probes_checked.push_back({bone, depth[i].second});
       for (int v : s.probes[bone]) s.probes_checked.push_back({bone, v});
-      for (size_t i = 0; i < 40; ++i) s.probes_checked.push_back({bone, std::uniform_int_distribution<int>(0, int(V.size()) - 1)(rng)});
+      for (size_t i = 0; i < 40; ++i)
+        s.probes_checked.push_back({bone, std::uniform_int_distribution<int>(0, int(V.size()) - 1)(rng)});
     }
     for (int bone = 0; bone < 2; ++bone)
       std::printf("soak: %s probes %zu, depth %.2f .. %.2f mm\n", bone ? "jaw" : "skull", s.probes[bone].size(),
@@ -876,7 +987,8 @@ class SoakTest : public ::testing::Test {
     }
   }
   static constexpr size_t kNearProbes = 96, kOtherProbes = 32;
-  static constexpr double kTurnedOverall = 2e-3;  // of all triangle checks in a run (measured 1.7e-4 cpu, 5.7e-4 vulkan)
+  static constexpr double kTurnedOverall =
+      2e-3;  // of all triangle checks in a run (measured 1.7e-4 cpu, 5.7e-4 vulkan)
   // The fixture's face closes over the whole head but the neck: every bone vertex is inside.
   static constexpr double kMinSkullCovered = 0.99, kMinJawCovered = 0.99;
   static void TearDownTestSuite() {
@@ -892,7 +1004,8 @@ Shared* SoakTest::shared_ = nullptr;
 // The mean face covers the bones it should, and the fast winding number is the exact one.
 TEST_F(SoakTest, TheMeanFaceCoversTheBonesAndTheFastWindingNumberIsExact) {
   const Shared& s = *shared_;
-  const double skull = double(s.inside[0].size()) / s.bone_vertices[0], jaw = double(s.inside[1].size()) / s.bone_vertices[1];
+  const double skull = double(s.inside[0].size()) / s.bone_vertices[0],
+               jaw = double(s.inside[1].size()) / s.bone_vertices[1];
   {
     const auto t0 = std::chrono::steady_clock::now();
     double sum = 0;
@@ -901,12 +1014,17 @@ TEST_F(SoakTest, TheMeanFaceCoversTheBonesAndTheFastWindingNumberIsExact) {
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("soak: fast winding %.1f us per point (%g)\n", 1e6 * sec / s.inside[0].size(), sum);
   }
-  std::printf("soak: mean face: %zu triangles, %.0f mm^2 (median triangle %.2f mm^2)\n", s.triangles.size(), s.face_area,
-              [&] { auto a = s.mean_area; std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end()); return a[a.size() / 2]; }());
-  std::printf("soak: mean face: %zu of %zu skull vertices inside (%.3f), %zu of %zu jaw (%.3f); %zu clusters; "
-              "fast against exact at %zu points: max %.2e\n",
-              s.inside[0].size(), s.bone_vertices[0], skull, s.inside[1].size(), s.bone_vertices[1], jaw,
-              s.winding->clusters(), s.probes_checked.size(), s.fast_error);
+  std::printf("soak: mean face: %zu triangles, %.0f mm^2 (median triangle %.2f mm^2)\n", s.triangles.size(),
+              s.face_area, [&] {
+                auto a = s.mean_area;
+                std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+                return a[a.size() / 2];
+              }());
+  std::printf(
+      "soak: mean face: %zu of %zu skull vertices inside (%.3f), %zu of %zu jaw (%.3f); %zu clusters; "
+      "fast against exact at %zu points: max %.2e\n",
+      s.inside[0].size(), s.bone_vertices[0], skull, s.inside[1].size(), s.bone_vertices[1], jaw, s.winding->clusters(),
+      s.probes_checked.size(), s.fast_error);
   EXPECT_LT(s.fast_error, 2e-2);
   EXPECT_GT(skull, kMinSkullCovered);
   EXPECT_GT(jaw, kMinJawCovered);
@@ -917,35 +1035,39 @@ TEST_F(SoakTest, TheMeanFaceCoversTheBonesAndTheFastWindingNumberIsExact) {
 
 void print(const char* backend, const Stats& st) {
   const double T = double(g_shared->triangles.size());
-  std::printf("soak %s: %ld sequences, %ld ops applied (%ld gesture frames), %ld solved; refused: %ld absurd, "
-              "%ld gesture protocol, %ld by state (nothing to undo/redo); extreme in-bounds "
-              "ops: %ld accepted, %ld refused; failures %ld\n",
-              backend, st.sequences, st.applied, st.gesture_frames, st.solved, st.refused_absurd, st.refused_protocol,
-              st.refused_state, st.extreme_accepted, st.extreme_refused, st.unexpected);
+  std::printf(
+      "soak %s: %ld sequences, %ld ops applied (%ld gesture frames), %ld solved; refused: %ld absurd, "
+      "%ld gesture protocol, %ld by state (nothing to undo/redo); extreme in-bounds "
+      "ops: %ld accepted, %ld refused; failures %ld\n",
+      backend, st.sequences, st.applied, st.gesture_frames, st.solved, st.refused_absurd, st.refused_protocol,
+      st.refused_state, st.extreme_accepted, st.extreme_refused, st.unexpected);
   double ever = 0;
   long n_ever = 0;
   for (size_t k = 0; k < st.ever_turned.size(); ++k)
     if (st.ever_turned[k]) ever += shared_area(k), ++n_ever;
-  std::printf("soak %s: triangles after %ld ops: worst cos against the mean face %.4f (%s); %ld ops turned one or "
-              "more (cos <= 0), %.2e of all triangle checks; the most in one op %d (%.2e of the triangles; %s), "
-              "the most area %.2e of the face's (%s); %ld triangles ever turned, %.2e of the face's area\n",
-              backend, st.shape_checked, st.worst_cos, st.worst_cos_at.c_str(), st.ops_with_turned,
-              st.turned_total / std::max(1.0, T * st.shape_checked), st.most_turned, st.most_turned / T,
-              st.most_turned_at.c_str(), st.most_turned_area, st.most_area_at.c_str(), n_ever, ever);
-  std::printf("soak %s: bones: worst share of the probes inside after an op %.4f (%s); %ld probe checks outside, "
-              "the deepest on the mean face that left %.2f mm (%s); at the sequences' ends, worst share of the "
-              "mean face's inside vertices still inside: skull %.4f, jaw %.4f (%s)\n",
-              backend, st.worst_probe_inside, st.worst_probe_at.c_str(), st.probes_out, st.deepest_out,
-              st.deepest_out_at.c_str(), st.worst_end_inside[0], st.worst_end_inside[1], st.worst_end_at.c_str());
+  std::printf(
+      "soak %s: triangles after %ld ops: worst cos against the mean face %.4f (%s); %ld ops turned one or "
+      "more (cos <= 0), %.2e of all triangle checks; the most in one op %d (%.2e of the triangles; %s), "
+      "the most area %.2e of the face's (%s); %ld triangles ever turned, %.2e of the face's area\n",
+      backend, st.shape_checked, st.worst_cos, st.worst_cos_at.c_str(), st.ops_with_turned,
+      st.turned_total / std::max(1.0, T * st.shape_checked), st.most_turned, st.most_turned / T,
+      st.most_turned_at.c_str(), st.most_turned_area, st.most_area_at.c_str(), n_ever, ever);
+  std::printf(
+      "soak %s: bones: worst share of the probes inside after an op %.4f (%s); %ld probe checks outside, "
+      "the deepest on the mean face that left %.2f mm (%s); at the sequences' ends, worst share of the "
+      "mean face's inside vertices still inside: skull %.4f, jaw %.4f (%s)\n",
+      backend, st.worst_probe_inside, st.worst_probe_at.c_str(), st.probes_out, st.deepest_out,
+      st.deepest_out_at.c_str(), st.worst_end_inside[0], st.worst_end_inside[1], st.worst_end_at.c_str());
   std::printf("soak %s: probes newly outside after one op (most in one op / all):", backend);
   for (const auto& [k, b] : st.newly)
     if (b[1] > 0) std::printf(" %s %d/%d;", k.c_str(), b[0], b[1]);
   std::printf("\n");
-  std::printf("soak %s: %ld undos back to the start (worst %.3g mm from the mean face), %ld logs replayed; bakes "
-              "moved the face up to %.3g mm; device against editor face: worst %.3g mm; %.1f s (%.1f s in apply), "
-              "%.1f ms per op\n",
-              backend, st.undo_backs, st.undo_back_worst, st.replays, st.bake_worst, st.device_host_worst, st.seconds,
-              st.apply_seconds, 1e3 * st.seconds / std::max<long>(1, st.applied));
+  std::printf(
+      "soak %s: %ld undos back to the start (worst %.3g mm from the mean face), %ld logs replayed; bakes "
+      "moved the face up to %.3g mm; device against editor face: worst %.3g mm; %.1f s (%.1f s in apply), "
+      "%.1f ms per op\n",
+      backend, st.undo_backs, st.undo_back_worst, st.replays, st.bake_worst, st.device_host_worst, st.seconds,
+      st.apply_seconds, 1e3 * st.seconds / std::max<long>(1, st.applied));
   std::printf("soak %s: refusals:", backend);
   for (const auto& [k, n] : st.refusals) std::printf(" %s %ld;", k.c_str(), n);
   std::printf("\n");
@@ -1122,9 +1244,10 @@ TEST_F(SoakTest, ARefusedMoveLeavesTheDevicesFaceWhereTheGestureIs) {
   View view;
   view.target = model_->mean_face[nose];
   ops::Drag2d moved_view{PointRef{nose, {}, {}}, view, Eigen::Vector2d(400, 400), 15, 40};
-  for (const auto& [op, g] : {std::pair{EditOp(ops::Bone{0, 0, 1.0}), Gesture::kMove}, std::pair{EditOp(other), Gesture::kMove},
-                              std::pair{EditOp(ops::Semantic{"age", 5, std::nullopt}), Gesture::kEnd},
-                              std::pair{EditOp(moved_view), Gesture::kMove}}) {
+  for (const auto& [op, g] :
+       {std::pair{EditOp(ops::Bone{0, 0, 1.0}), Gesture::kMove}, std::pair{EditOp(other), Gesture::kMove},
+        std::pair{EditOp(ops::Semantic{"age", 5, std::nullopt}), Gesture::kEnd},
+        std::pair{EditOp(moved_view), Gesture::kMove}}) {
     auto r = editor.apply(op, g);
     ASSERT_FALSE(r.ok()) << edit_op_to_json(op).dump();
     EXPECT_NE(r.error().find("no gesture"), std::string::npos) << r.error();

@@ -1,8 +1,8 @@
 // The backend choice shared by the CLI and the studio, on the paths that need no device: the
 // CPU reference, a name not known, and vulkan without a context (or without Vulkan in the build).
-#include <gtest/gtest.h>
-
 #include "solver_backend.h"
+
+#include <gtest/gtest.h>
 
 namespace facesculpt {
 namespace {

@@ -10,8 +10,8 @@
 #if FACESCULPT_HAVE_CERES
 #include "solver/ceres/ceres_solver.h"
 #endif
-#include "solver/gauss_newton.h"
 #include "bench/scenarios.h"
+#include "solver/gauss_newton.h"
 #include "solver_fixtures.h"
 
 namespace facesculpt {
@@ -185,7 +185,7 @@ TEST_F(SolverTest, ADampedStepIsNotTakenForConvergence) {
   auto p_default = rest_params(m), p_damped = rest_params(m);
   auto r_default = solver.solve(m, bones, c, &p_default, {});
   SolveOptions heavy;
-  heavy.levenberg.initial_mu = 1e6;   // the first steps are a millionth of the Gauss-Newton step
+  heavy.levenberg.initial_mu = 1e6;  // the first steps are a millionth of the Gauss-Newton step
   heavy.levenberg.decrease = 100;
   auto r_damped = solver.solve(m, bones, c, &p_damped, heavy);
   ASSERT_TRUE(r_default.ok() && r_damped.ok());
@@ -224,7 +224,8 @@ TEST_F(SolverTest, WarmStartConvergesInFewerIterations) {
   // The whole face turned by 30 degrees, then by 31: from the first result the second solve is
   // a small correction; from rest it is the whole turn again.
   auto turned = [&](double degrees) {
-    const Eigen::Matrix3d R = Eigen::AngleAxisd(degrees * M_PI / 180, Vec3(0.3, 1, 0.1).normalized()).toRotationMatrix();
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(degrees * M_PI / 180, Vec3(0.3, 1, 0.1).normalized()).toRotationMatrix();
     ConstraintSet c;
     for (size_t v = 0; v < model_->mean_face.size(); ++v)
       c.positions.push_back({static_cast<int>(v), R * model_->mean_face[v], 1.0});

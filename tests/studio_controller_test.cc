@@ -249,8 +249,11 @@ TEST_F(ViewportTest, ClicksKeysAndViewGestures) {
   ASSERT_EQ(sym.size(), 1u);
   EXPECT_TRUE(std::get<ops::Symmetry>(sym[0].op).on);
   EXPECT_TRUE(editor_->symmetry());
-  EXPECT_FALSE(std::get<ops::Symmetry>(std::get<EditRequest>(viewport_.handle(InputEvent::key_down(Key::kS, false, false),
-                                                                               scene(), &camera_, &tool_)[0]).op).on);
+  EXPECT_FALSE(
+      std::get<ops::Symmetry>(std::get<EditRequest>(viewport_.handle(InputEvent::key_down(Key::kS, false, false),
+                                                                     scene(), &camera_, &tool_)[0])
+                                  .op)
+          .on);
   auto quit = [&](Key k, bool ctrl) {
     auto a = viewport_.handle(InputEvent::key_down(k, ctrl, false), scene(), &camera_, &tool_);
     return a.size() == 1 && std::holds_alternative<Quit>(a[0]);
@@ -261,7 +264,8 @@ TEST_F(ViewportTest, ClicksKeysAndViewGestures) {
 }
 
 TEST(ReachesView, ThePanelKeepsWhatItWants) {
-  const auto press = InputEvent::press(Button::kLeft, Px(10, 10)), release = InputEvent::release(Button::kLeft, Px(10, 10));
+  const auto press = InputEvent::press(Button::kLeft, Px(10, 10)),
+             release = InputEvent::release(Button::kLeft, Px(10, 10));
   const auto key = InputEvent::key_down(Key::kS, false, false);
   EXPECT_FALSE(reaches_view(press, true, false));
   EXPECT_TRUE(reaches_view(press, false, true));

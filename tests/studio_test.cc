@@ -39,7 +39,8 @@ class StudioTest : public ::testing::Test {
     const std::string cmd = "env -u DISPLAY " + std::string(FACESCULPT_STUDIO_BINARY) + " --model " + TEST_MODEL +
                             " --validation " + args + " >" + path("out.txt") + " 2>" + path("err.txt");
     const int st = std::system(cmd.c_str());
-    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, testing::slurp_file(path("out.txt")), testing::slurp_file(path("err.txt"))};
+    return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, testing::slurp_file(path("out.txt")),
+            testing::slurp_file(path("err.txt"))};
   }
   static nlohmann::json line(const std::string& out, const std::string& key) {
     std::istringstream in(out);
@@ -82,7 +83,8 @@ TEST_F(StudioTest, ScreenshotShowsFaceBonesAndPanelAndFollowsAnEdit) {
   const int nose = model_->landmarks.at("nose_tip");
   auto before = studio("--screenshot " + path("a.png") + " --project " + std::to_string(nose));
   ASSERT_EQ(before.status, 0) << before.err;
-  std::ofstream(path("edit.json")) << R"({"version": 1, "ops": [{"op": "drag", "landmark": "nose_tip", "by": [14, 0, 0], "inner": 20, "outer": 50}]})";
+  std::ofstream(path("edit.json"))
+      << R"({"version": 1, "ops": [{"op": "drag", "landmark": "nose_tip", "by": [14, 0, 0], "inner": 20, "outer": 50}]})";
   auto after = studio("--script " + path("edit.json") + " --screenshot " + path("b.png"));
   ASSERT_EQ(after.status, 0) << after.err;
   auto a = read_png(path("a.png")), b = read_png(path("b.png"));
@@ -148,14 +150,17 @@ TEST_F(StudioTest, TheCharacterAndTheBonesOnTheFace) {
   // on the face, nothing.
   int beside_c = 0, beside_d = 0, changed = 0;
   for (int y = 0; y < my; ++y)
-    for (int x = nx + 200; x < std::min(c->width, nx + 450); ++x) beside_c += !background(*c, x, y), beside_d += !background(*d, x, y);
+    for (int x = nx + 200; x < std::min(c->width, nx + 450); ++x)
+      beside_c += !background(*c, x, y), beside_d += !background(*d, x, y);
   for (int y = ny - 120; y < ny - 60; ++y)
     for (int x = nx - 30; x < nx + 30; ++x) {
       const size_t i = (size_t(y) * c->width + x) * 3;
       changed += std::abs(c->rgb[i] - d->rgb[i]) + std::abs(c->rgb[i + 2] - d->rgb[i + 2]) > 20;
     }
-  std::printf("neck %d pixels below the chin (%d with the body hidden); beside the face %d -> %d; forehead pixels "
-              "changed %d of 3600\n", neck, no_neck, beside_c, beside_d, changed);
+  std::printf(
+      "neck %d pixels below the chin (%d with the body hidden); beside the face %d -> %d; forehead pixels "
+      "changed %d of 3600\n",
+      neck, no_neck, beside_c, beside_d, changed);
   EXPECT_GT(beside_c, 15000);
   EXPECT_LT(beside_d, 500);
   EXPECT_GT(changed, 1000);
@@ -202,8 +207,8 @@ TEST_F(StudioTest, ExpressionPreviewShowsOnTheFaceAndLeavesTheSession) {
   auto plain = studio("--backend cpu --screenshot " + path("neutral.png") + " --save " + path("neutral.session") +
                       " --project " + std::to_string(chin));
   ASSERT_EQ(plain.status, 0) << plain.err;
-  auto open = studio("--backend cpu --expression jawOpen=1,eyeBlink_L=0.5 --screenshot " + path("open.png") + " --save " +
-                     path("open.session") + " --project " + std::to_string(brow));
+  auto open = studio("--backend cpu --expression jawOpen=1,eyeBlink_L=0.5 --screenshot " + path("open.png") +
+                     " --save " + path("open.session") + " --project " + std::to_string(brow));
   ASSERT_EQ(open.status, 0) << open.err;
   EXPECT_EQ(testing::slurp_file(path("open.session")), testing::slurp_file(path("neutral.session")));
   auto a = read_png(path("neutral.png")), b = read_png(path("open.png"));
@@ -231,7 +236,8 @@ TEST_F(StudioTest, ExpressionPreviewShowsOnTheFaceAndLeavesTheSession) {
 // the way out, or null (with the reason in `why`).
 nlohmann::json drive_window(const std::string& dir, double x, double y, const std::string& keys, std::string* why) {
   const std::string script = dir + "/drive.sh", session = dir + "/driven.session";
-  std::ofstream(script) << "set -u\n"
+  std::ofstream(script)
+      << "set -u\n"
       << "\"$1\" --model \"$2\" --backend cpu --validation --save \"$3\" >\"$4/studio.out\" 2>\"$4/studio.err\" &\n"
       << "pid=$!\n"
       << "wid=$(timeout 30 xdotool search --sync --onlyvisible --name 'facesculpt studio' | head -n 1)\n"
@@ -246,11 +252,12 @@ nlohmann::json drive_window(const std::string& dir, double x, double y, const st
       << "wait $pid\n";
   std::filesystem::remove(session);
   const std::string cmd = "timeout 90 xvfb-run -a -s '-screen 0 1280x800x24' bash " + script + " " +
-                          FACESCULPT_STUDIO_BINARY + " " + TEST_MODEL + " " + session + " " + dir + " 2>" + dir + "/drive.err";
+                          FACESCULPT_STUDIO_BINARY + " " + TEST_MODEL + " " + session + " " + dir + " 2>" + dir +
+                          "/drive.err";
   const int st = std::system(cmd.c_str());
   if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
-    *why = "exit " + std::to_string(WIFEXITED(st) ? WEXITSTATUS(st) : -1) + ": " + testing::slurp_file(dir + "/drive.err") +
-           testing::slurp_file(dir + "/studio.err");
+    *why = "exit " + std::to_string(WIFEXITED(st) ? WEXITSTATUS(st) : -1) + ": " +
+           testing::slurp_file(dir + "/drive.err") + testing::slurp_file(dir + "/studio.err");
     return nullptr;
   }
   auto j = nlohmann::json::parse(testing::slurp_file(session), nullptr, false);
@@ -311,10 +318,10 @@ TEST_F(StudioTest, PickingAProjectedVertexReturnsIt) {
     auto back = studio("--project " + std::to_string(picked));
     const nlohmann::json q = line(back.out, "pixel")["pixel"];
     EXPECT_LT(std::hypot(q[0].template get<double>() - px[0].template get<double>(),
-                         q[1].template get<double>() - px[1].template get<double>()), 4.0) << name << ": picked " << picked;
-    if (std::string(name) == "nose_tip") {
-      EXPECT_LT((model_->mean_face[picked] - model_->mean_face[v]).norm(), 2.0);
-    }
+                         q[1].template get<double>() - px[1].template get<double>()),
+              4.0)
+        << name << ": picked " << picked;
+    if (std::string(name) == "nose_tip") { EXPECT_LT((model_->mean_face[picked] - model_->mean_face[v]).norm(), 2.0); }
   }
 }
 

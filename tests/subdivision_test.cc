@@ -62,7 +62,7 @@ TEST(SubdivisionTest, CoarserFacesGiveBackTheLevelBelow) {
   auto mid = coarser_faces(two.F);
   ASSERT_TRUE(mid.ok()) << mid.error();
   EXPECT_EQ(*mid, one.F);
-  EXPECT_FALSE(coarser_faces(F).ok());  // a triangle: not quads
+  EXPECT_FALSE(coarser_faces(F).ok());                             // a triangle: not quads
   EXPECT_FALSE(coarser_faces({{0, 1, 2, 3}, {4, 5, 1, 0}}).ok());  // corners above a face point
 }
 

@@ -27,7 +27,7 @@ struct FoldedGrid {
   std::vector<Vec3> X = base.V;
   FoldedGrid() {
     for (Vec3& p : X) p.z() = 0.02 * p.x() * p.y();  // a gentle shape change everywhere
-    X[5 * 11 + 5] += Vec3(1.6, 0, 0);                 // past its right neighbour (1 mm away)
+    X[5 * 11 + 5] += Vec3(1.6, 0, 0);                // past its right neighbour (1 mm away)
   }
 };
 

@@ -19,8 +19,8 @@ enum class LostAt { kNone, kSubmit, kWait, kStatus };
 
 struct InterposerState {
   LostAt at = LostAt::kNone;
-  int countdown = 0;    // calls of `at` left before the loss
-  bool lost = false;    // once lost, every submission, wait and status answers VK_ERROR_DEVICE_LOST
+  int countdown = 0;  // calls of `at` left before the loss
+  bool lost = false;  // once lost, every submission, wait and status answers VK_ERROR_DEVICE_LOST
   bool discrete = false;
   int submits = 0, waits = 0, statuses = 0;  // calls seen, whatever they answered
   uint32_t real_types = 1;                   // the driver's memory types

@@ -1,23 +1,24 @@
 // The Vulkan backend on lavapipe with the Khronos validation layer on (any message fails the
 // test): each kernel against the CPU reference on the same data, whole solves against the CPU
 // solve, replayed command buffers, the bytes each solve moves, and bad input.
+#include "vulkan_solver.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 
-#include "solver/alm_assembly.h"
-#include "solver/alm_problem.h"
-#include "solver/bone_fit.h"
-#include "solver/gauss_newton.h"
 #include "bench/gesture.h"
 #include "bench/scenarios.h"
 #include "editor/editor.h"
 #include "editor/view.h"
 #include "fixture_model.h"
+#include "solver/alm_assembly.h"
+#include "solver/alm_problem.h"
+#include "solver/bone_fit.h"
+#include "solver/gauss_newton.h"
 #include "solver_fixtures.h"
-#include "vulkan_solver.h"
-#include "vulkan_solver_testing.h"
 #include "vulkan_interposer.h"
+#include "vulkan_solver_testing.h"
 
 namespace facesculpt {
 namespace {
@@ -77,8 +78,9 @@ class VulkanSolverTest : public ::testing::TestWithParam<int> {
   // This test's device adopted through host Id's proc-addr (tests/vulkan_interposer.h).
   template <int Id>
   std::unique_ptr<VulkanContext> through_host() {
-    VulkanContext::External e{context_->instance(), context_->physical_device(), context_->device(),
-                              context_->queue_family(), context_->queue(), testing::Interposer<Id>::proc_addr()};
+    VulkanContext::External e{context_->instance(), context_->physical_device(),
+                              context_->device(),   context_->queue_family(),
+                              context_->queue(),    testing::Interposer<Id>::proc_addr()};
     auto c = VulkanContext::adopt(e);
     EXPECT_TRUE(c.ok()) << c.error();
     return c ? std::move(*c) : nullptr;
@@ -239,8 +241,8 @@ TEST_P(VulkanSolverTest, ThePcgRunsTheIterationsItsToleranceAsks) {
     ASSERT_TRUE(x.ok()) << x.error();
     Eigen::VectorXd expected;
     const int cpu_used = pcg(Hb, 1e-8, -gb, &expected, 2000, tol);
-    std::printf("bones, tolerance %g: device %d CG iterations, cpu %d; relative difference %.3g\n", tol, used,
-                cpu_used, (*x - expected).norm() / expected.norm());
+    std::printf("bones, tolerance %g: device %d CG iterations, cpu %d; relative difference %.3g\n", tol, used, cpu_used,
+                (*x - expected).norm() / expected.norm());
     // float32's recurred residual leaves the true one sooner with the bones: on the symmetric
     // fixture model 22 against 19 at 1e-6 and 50 against 45 at 1e-9 (the asymmetric one's were
     // within 2 + 5%).
@@ -400,8 +402,9 @@ TEST_P(VulkanSolverTest, RepeatedSolvesReplayAndMoveOnlyWhatChanged) {
   EXPECT_EQ(whole->h2d_bytes, moved.h2d_bytes);
   EXPECT_EQ(whole->d2h_bytes, moved.d2h_bytes);
   const uint64_t param_bytes = uint64_t(model_->patches.size()) * (12 + model_->modes) * 4;
-  EXPECT_EQ(whole->d2h_bytes, 32u + 4u * hooks_->last_run().done_reads + 4u + param_bytes);  // + the slot, the parameters
-  EXPECT_GE(whole->h2d_bytes, 2 * param_bytes);  // the rest parameters went up (both slots)
+  EXPECT_EQ(whole->d2h_bytes,
+            32u + 4u * hooks_->last_run().done_reads + 4u + param_bytes);  // + the slot, the parameters
+  EXPECT_GE(whole->h2d_bytes, 2 * param_bytes);                            // the rest parameters went up (both slots)
 }
 
 TEST_P(VulkanSolverTest, HonoursTheIterationCapAndBlendsWhatItHas) {
@@ -529,13 +532,14 @@ TEST_P(VulkanSolverTest, EditorEditsAcrossABakeMatchTheCpuBackend) {
   ops::Drag drag;
   drag.point.landmark = "nose_tip";
   drag.by = Vec3(0, 2, 5);
-  const auto both = on_both({drag, ops::Bake{}, ops::Semantic{"age", 12, std::nullopt},
-                             ops::BoneMove{Vec3(0, 0, 3), Vec3::Zero()}});
+  const auto both =
+      on_both({drag, ops::Bake{}, ops::Semantic{"age", 12, std::nullopt}, ops::BoneMove{Vec3(0, 0, 3), Vec3::Zero()}});
   ASSERT_TRUE(both->device);
   const Editor &on_cpu = *both->on_cpu, &on_gpu = *both->on_gpu;
   EXPECT_LT(rms(on_gpu.face(), on_cpu.face()), 0.05);
   double moved = 0;
-  for (size_t i = 0; i < model_->mean_face.size(); ++i) moved = std::max(moved, (on_gpu.face()[i] - model_->mean_face[i]).norm());
+  for (size_t i = 0; i < model_->mean_face.size(); ++i)
+    moved = std::max(moved, (on_gpu.face()[i] - model_->mean_face[i]).norm());
   EXPECT_GT(moved, 2.0);
 }
 
@@ -552,7 +556,8 @@ TEST_P(VulkanSolverTest, FloatRoundingOfTheEnergyDoesNotKeepTheSolveGoing) {
     ASSERT_TRUE(sc.ok()) << sc.error();
     const Vec3 away(0, 1700, 0);
     for (auto& t : sc->constraints.positions) t.target += away;
-    for (auto* b : {&sc->bones.skull, &sc->bones.jaw}) for (Vec3& v : *b) v += away;
+    for (auto* b : {&sc->bones.skull, &sc->bones.jaw})
+      for (Vec3& v : *b) v += away;
     SolveOptions tight;
     tight.relative_tolerance = 1e-12;
     GaussNewtonSolver cpu;
@@ -563,8 +568,8 @@ TEST_P(VulkanSolverTest, FloatRoundingOfTheEnergyDoesNotKeepTheSolveGoing) {
     const double e_min = problem.energy(p);
     auto r = solver_->solve(*model_, sc->bones, sc->constraints, &p, SolveOptions{});
     ASSERT_TRUE(r.ok()) << r.error();
-    std::printf("%s from the minimum: %d GN, %d CG; energy %.9g -> %.9g\n", name, r->gn_iterations,
-                r->pcg_iterations, e_min, problem.energy(p));
+    std::printf("%s from the minimum: %d GN, %d CG; energy %.9g -> %.9g\n", name, r->gn_iterations, r->pcg_iterations,
+                e_min, problem.energy(p));
     EXPECT_LE(r->gn_iterations, 2) << name;
     EXPECT_LT(problem.energy(p) - e_min, 1e-5 * e_min) << name;
   }
@@ -622,10 +627,10 @@ TEST_P(VulkanSolverTest, TheBonesBorderEnergyAndPcgMatchTheCpuReference) {
 
 // The skin and the bones in one solve on the device (docs/design.md#bone-inference): from the
 // skin over a jaw moved 5 mm forward (the anatomical scenario's solve), the mean bones, half of
-// the samples released to 0.3, the bones' coefficients as unknowns. The device starts at the CPU's energy (the prior and the
-// released samples' anchors included) and ends at it (both results in the CPU's double energy
-// at their own coefficients), at the same coefficients and face, and its preconditioner keeps
-// the border (CG iterations per Gauss-Newton step as few as the CPU's, within 2x).
+// the samples released to 0.3, the bones' coefficients as unknowns. The device starts at the CPU's energy (the prior
+// and the released samples' anchors included) and ends at it (both results in the CPU's double energy at their own
+// coefficients), at the same coefficients and face, and its preconditioner keeps the border (CG iterations per
+// Gauss-Newton step as few as the CPU's, within 2x).
 TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
   const Model& m = *model_;
   auto sc = make_scenario(m, "anatomical");
@@ -657,10 +662,12 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
     return problem.energy(p);
   };
   const double e_cpu = energy_at(p_cpu, r_cpu->bone_coefficients), e_gpu = energy_at(p_gpu, r_gpu->bone_coefficients);
-  const double moved = r_cpu->bone_coefficients.norm(), apart = (r_gpu->bone_coefficients - r_cpu->bone_coefficients).norm();
+  const double moved = r_cpu->bone_coefficients.norm(),
+               apart = (r_gpu->bone_coefficients - r_cpu->bone_coefficients).norm();
   std::printf("energy %.6g -> cpu %.6g, vulkan %.6g; |c| %.3f, %.2e apart; CG per GN step cpu %.1f, vulkan %.1f\n",
               energy_at(start, c.bones.c0), e_cpu, e_gpu, moved, apart,
-              double(r_cpu->pcg_iterations) / r_cpu->gn_iterations, double(r_gpu->pcg_iterations) / r_gpu->gn_iterations);
+              double(r_cpu->pcg_iterations) / r_cpu->gn_iterations,
+              double(r_gpu->pcg_iterations) / r_gpu->gn_iterations);
   // Both report where their last PCG call stopped: converged to their tolerance (the device's
   // floored at 1e-5 in float32) or at the cap.
   std::printf("last PCG call's relative residual: cpu %.3g, vulkan %.3g\n", r_cpu->pcg_residual, r_gpu->pcg_residual);
@@ -682,8 +689,9 @@ TEST_P(VulkanSolverTest, TheJointSolveOfSkinAndBonesMatchesTheCpuReference) {
   auto recorded = [](const CommandProgram::Run& run, int per_step) {
     int n = 0;
     for (int chunk : run.chunks)
-      n += chunk == 0 ? CommandProgram::kPreamble + CommandProgram::kFirstSteps * per_step + 2
-           : chunk == 1 ? CommandProgram::kMoreSteps * per_step + 2 : 2;
+      n += chunk == 0   ? CommandProgram::kPreamble + CommandProgram::kFirstSteps * per_step + 2
+           : chunk == 1 ? CommandProgram::kMoreSteps * per_step + 2
+                        : 2;
     return n;
   };
   const CommandProgram::Run joint = hooks_->last_run();
@@ -715,8 +723,10 @@ TEST_P(VulkanSolverTest, TheCrownPartsByTheStoppingRuleNotByTheDevice) {
   GaussNewtonSolver cpu;
   editor.set_solver(&cpu);
   const int nose = model_->landmarks.at("nose_tip");
-  ASSERT_TRUE(editor.apply(ops::Drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 6),
-                                     std::nullopt, 15, 40}).ok());
+  ASSERT_TRUE(editor
+                  .apply(ops::Drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 6),
+                                   std::nullopt, 15, 40})
+                  .ok());
   const std::vector<PatchParams> start = editor.params();
   ASSERT_TRUE(editor.apply(ops::Semantic{"age", 12, std::nullopt}).ok());
   const ConstraintSet c = editor.constraints();
@@ -744,11 +754,12 @@ TEST_P(VulkanSolverTest, TheCrownPartsByTheStoppingRuleNotByTheDevice) {
   }
   const AlmProblem problem(*model_, bones, c);
   const double e_tight = problem.energy(p_tight), e_loose = problem.energy(p_loose), e_gpu = problem.energy(p_gpu);
-  std::printf("crown, largest vertex difference: cpu - device %.3f mm, cpu stopped as the device - device %.3f mm, "
-              "cpu - cpu stopped as the device %.3f mm; energies (double) cpu %.7g, as the device %.7g, device %.7g; "
-              "GN iterations %d, %d, %d\n",
-              tight_gpu, loose_gpu, tight_loose, e_tight, e_loose, e_gpu, r_tight->gn_iterations, r_loose->gn_iterations,
-              r_gpu->gn_iterations);
+  std::printf(
+      "crown, largest vertex difference: cpu - device %.3f mm, cpu stopped as the device - device %.3f mm, "
+      "cpu - cpu stopped as the device %.3f mm; energies (double) cpu %.7g, as the device %.7g, device %.7g; "
+      "GN iterations %d, %d, %d\n",
+      tight_gpu, loose_gpu, tight_loose, e_tight, e_loose, e_gpu, r_tight->gn_iterations, r_loose->gn_iterations,
+      r_gpu->gn_iterations);
   // On the fold-free corpus the crown is better determined: the backends part by 0.08 mm there
   // (1.03 mm on the folded one, where the device landed where the device's rules stop). Either
   // they agree within 0.1 mm, or the device lands where its stopping rules do.
@@ -804,7 +815,8 @@ TEST_P(VulkanSolverTest, BonesFollowingTheSkinMatchTheCpuBackend) {
 TEST_P(VulkanSolverTest, ALostDeviceCostsNoOp) {
   using Host = testing::Interposer<1>;
   const int nose = model_->landmarks.at("nose_tip");
-  ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 6), std::nullopt, 15, 40};
+  ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 6), std::nullopt, 15,
+                 40};
   ops::Drag further = drag;
   further.to = model_->mean_face[nose] + Vec3(0, 2, 9);
   const ops::Semantic age{"age", 10, std::nullopt};
@@ -828,8 +840,8 @@ TEST_P(VulkanSolverTest, ALostDeviceCostsNoOp) {
     both(drag, Gesture::kBegin);
     both(drag, Gesture::kMove);
     EXPECT_EQ(on_gpu.solver(), vs->get());
-    EXPECT_GT(Host::state().submits, 0);  // the solves went through the host's functions
-    Host::arm(at, 1);  // mid-gesture: the device holds the frames' parameters
+    EXPECT_GT(Host::state().submits, 0);   // the solves went through the host's functions
+    Host::arm(at, 1);                      // mid-gesture: the device holds the frames' parameters
     if (at == testing::LostAt::kStatus) {  // a frame loop's move, polled without waiting
       ASSERT_TRUE(on_gpu.submit(further).ok());
       std::optional<OpReport> move;
@@ -873,8 +885,8 @@ TEST_P(VulkanSolverTest, TwoHostsInOneProcessEachKeepTheirOwnFunctions) {
   a.set_solver(sa->get());
   b.set_solver(sb->get());
   const int nose = model_->landmarks.at("nose_tip");
-  const ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 1, 6), std::nullopt,
-                       15, 40};
+  const ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 1, 6),
+                       std::nullopt, 15, 40};
   for (const EditOp& op : std::vector<EditOp>{ops::Semantic{"age", 8, std::nullopt}, drag}) {
     const int first_submits = First::state().submits, second_submits = Second::state().submits;
     ASSERT_TRUE(a.apply(op).ok());
@@ -911,7 +923,8 @@ TEST_P(VulkanSolverTest, GestureFramesStayOnTheDevice) {
   const std::vector<PatchParams> rest = gesture.params();
   const int nose = model_->landmarks.at("nose_tip");
   // Mid-gesture: the device's face moves, the editor's parameters do not.
-  ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 10), std::nullopt, 15, 40};
+  ops::Drag drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, 10), std::nullopt, 15,
+                 40};
   ASSERT_TRUE(gesture.apply(drag, Gesture::kBegin).ok());
   ASSERT_TRUE(gesture.apply(drag, Gesture::kMove).ok());
   auto live = (*on_gesture)->read_face();
@@ -937,7 +950,8 @@ TEST_P(VulkanSolverTest, GestureFramesStayOnTheDevice) {
   EXPECT_LE(run->end.d2h_bytes, params_bytes + 256);
   ASSERT_TRUE(whole.apply(drag).ok());
   double worst = 0;
-  for (size_t v = 0; v < model_->mean_face.size(); ++v) worst = std::max(worst, (gesture.face()[v] - whole.face()[v]).norm());
+  for (size_t v = 0; v < model_->mean_face.size(); ++v)
+    worst = std::max(worst, (gesture.face()[v] - whole.face()[v]).norm());
   EXPECT_LT(worst, 1e-5) << "the gesture's end is the logged op, replayed";
   EXPECT_GT((gesture.face()[nose] - model_->mean_face[nose]).norm(), 5.0);
   EXPECT_NE(gesture.params()[0].t, rest[0].t);  // and the host has the result now
@@ -954,7 +968,8 @@ TEST_P(VulkanSolverTest, EditorMovesCanBeSubmittedAndPolled) {
   blocking.set_solver(on_blocking->get());
   const int nose = model_->landmarks.at("nose_tip");
   auto drag = [&](double mm) {
-    return ops::Drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, mm), std::nullopt, 15, 40};
+    return ops::Drag{PointRef{nose, std::nullopt, std::nullopt}, model_->mean_face[nose] + Vec3(0, 0, mm), std::nullopt,
+                     15, 40};
   };
   EXPECT_FALSE(polled.submit(drag(8)).ok()) << "no gesture under way";
   for (Editor* e : {&polled, &blocking}) ASSERT_TRUE(e->apply(drag(4), Gesture::kBegin).ok());
@@ -989,8 +1004,9 @@ TEST_P(VulkanSolverTest, EditorMovesCanBeSubmittedAndPolled) {
   EXPECT_NE(no.error().find("keeps the parameters"), std::string::npos) << no.error();
 }
 
-INSTANTIATE_TEST_SUITE_P(Lanes, VulkanSolverTest, ::testing::Values(0, 64),
-                         [](const auto& info) { return info.param == 0 ? std::string("Device") : std::string("Gpu64"); });
+INSTANTIATE_TEST_SUITE_P(Lanes, VulkanSolverTest, ::testing::Values(0, 64), [](const auto& info) {
+  return info.param == 0 ? std::string("Device") : std::string("Gpu64");
+});
 
 TEST(VulkanContextTest, AdoptRefusesMissingHandlesAndPicksDevicesByName) {
   EXPECT_FALSE(VulkanContext::adopt({}).ok());
@@ -1043,8 +1059,8 @@ TEST(VulkanContextTest, BufferViewsCoverTheirBufferAndRefuseFormatsOutsideTheirS
   auto c = VulkanContext::create(co);
   ASSERT_TRUE(c.ok()) << c.error();
   VulkanContext& ctx = **c;
-  auto buf = ctx.create_buffer(64 * 16, VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT,
-                               MemoryUse::kDevice);
+  auto buf = ctx.create_buffer(
+      64 * 16, VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT | VK_BUFFER_USAGE_STORAGE_TEXEL_BUFFER_BIT, MemoryUse::kDevice);
   ASSERT_TRUE(buf.ok()) << buf.error();
   for (VkFormat f : {VK_FORMAT_R32_SFLOAT, VK_FORMAT_R32G32_UINT, VK_FORMAT_R32G32B32A32_SFLOAT}) {
     auto view = ctx.create_buffer_view(*buf, f, f == VK_FORMAT_R32_SFLOAT);

@@ -14,8 +14,9 @@ Result<GestureRun> run_gesture(Editor* editor, const std::string& name, int fram
   if (name == "drag" && nose == model.landmarks.end()) return fail("gesture drag: the model has no nose_tip landmark");
   const Vec3 start = name == "drag" ? editor->face()[nose->second] : Vec3::Zero();
   auto op_at = [&](double f) -> EditOp {  // the gesture's op a fraction f of the way
-    if (name == "drag") return ops::Drag{PointRef{nose->second, std::nullopt, std::nullopt}, start + Vec3(0, 0, 10 * f),
-                                         std::nullopt, 15, 40};
+    if (name == "drag")
+      return ops::Drag{PointRef{nose->second, std::nullopt, std::nullopt}, start + Vec3(0, 0, 10 * f), std::nullopt, 15,
+                       40};
     return ops::Semantic{"age", 20 * f, std::nullopt};
   };
   if (name != "drag" && name != "age") return fail("unknown gesture '" + name + "' (drag, age)");

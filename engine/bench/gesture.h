@@ -27,7 +27,7 @@ struct GestureRun {
   std::string name;
   std::vector<GestureFrame> frames;  // frames[0] the begin, then the moves
   GestureFrame end;                  // the release's solve
-  double miss_mm = 0;  // "drag": the dragged point from its final target after the release
+  double miss_mm = 0;                // "drag": the dragged point from its final target after the release
   // "drag": the same at the last frame before the release (how far the frames kept up), on the
   // face `live` gave (the backend's: a device's face buffer), when given.
   double frame_miss_mm = -1;

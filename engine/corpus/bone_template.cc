@@ -18,9 +18,9 @@ namespace {
 // rotation (determinant +1), so winding and handedness are kept.
 Vec3 artisynth_to_makehuman(const Vec3& p) { return {p.x(), p.z(), -p.y()}; }
 
-constexpr double kClearanceMm = 2.0;     // registration keeps bone this far behind the skin
-constexpr double kClearanceWeight = 0.15; // per probe vertex, against 1 per landmark (mm)
-constexpr double kPushMm = 1.5;          // final smooth push keeps at least this much
+constexpr double kClearanceMm = 2.0;       // registration keeps bone this far behind the skin
+constexpr double kClearanceWeight = 0.15;  // per probe vertex, against 1 per landmark (mm)
+constexpr double kPushMm = 1.5;            // final smooth push keeps at least this much
 
 Mesh append(const Mesh& a, const Mesh& b) {
   Mesh m = a;
@@ -227,10 +227,9 @@ Result<BoneTemplate> load_artisynth_bones(const std::filesystem::path& data_dir)
   return b;
 }
 
-Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
-                                        std::vector<Landmark>* landmarks,
-                                        const std::map<std::string, double>& published,
-                                        double rbf_sigma_mm, int threads) {
+Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin, std::vector<Landmark>* landmarks,
+                                        const std::map<std::string, double>& published, double rbf_sigma_mm,
+                                        int threads) {
   std::vector<Vec3> V0;
   std::vector<Triangle> T;
   bone_soup(bones->skull, bones->jaw, &V0, &T);
@@ -275,8 +274,7 @@ Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
     int best = -1;
     for (size_t v = 0; v < skin.V.size(); ++v) {
       if ((skin.V[v].x() > 0) != (side == 0)) continue;
-      if (best < 0 || (skin.V[v] - b).squaredNorm() < (skin.V[best] - b).squaredNorm())
-        best = static_cast<int>(v);
+      if (best < 0 || (skin.V[v] - b).squaredNorm() < (skin.V[best] - b).squaredNorm()) best = static_cast<int>(v);
     }
     return best;
   };

@@ -17,11 +17,11 @@
 namespace facesculpt {
 
 struct BoneTemplate {
-  Mesh skull;               // cranium, maxilla, then the frontal completion; mm, MakeHuman frame
-  Mesh jaw;                 // mandible with lower teeth
-  int cranium_vertices = 0; // skull.V[0, cranium_vertices) are the ArtiSynth cranium
-  int maxilla_vertices = 0; // the next maxilla_vertices are the ArtiSynth maxilla
-  int frontal_vertices = 0; // the rest: frontal and nasal bone taken from the odedstein skull
+  Mesh skull;                        // cranium, maxilla, then the frontal completion; mm, MakeHuman frame
+  Mesh jaw;                          // mandible with lower teeth
+  int cranium_vertices = 0;          // skull.V[0, cranium_vertices) are the ArtiSynth cranium
+  int maxilla_vertices = 0;          // the next maxilla_vertices are the ArtiSynth maxilla
+  int frontal_vertices = 0;          // the rest: frontal and nasal bone taken from the odedstein skull
   double completion_icp_rms_mm = 0;  // fit of the odedstein skull to the ArtiSynth bones
 };
 
@@ -35,19 +35,19 @@ Result<BoneTemplate> load_artisynth_bones(const std::filesystem::path& data_dir)
 struct LandmarkFit {
   std::string name;
   double published_mm = 0;
-  double rigid_mm = 0;      // after the symmetric similarity + axis-scale fit
-  double smooth_mm = 0;     // after the smooth RBF correction
-  double final_mm = 0;      // after the push that keeps all bone behind the skin
+  double rigid_mm = 0;   // after the symmetric similarity + axis-scale fit
+  double smooth_mm = 0;  // after the smooth RBF correction
+  double final_mm = 0;   // after the push that keeps all bone behind the skin
 };
 
 struct BoneRegistration {
   double pitch_deg = 0;
   Vec3 translation = Vec3::Zero();
   Vec3 scale = Vec3::Ones();
-  double jaw_pitch_deg = 0;          // jaw about its condyles, after the whole-set transform
+  double jaw_pitch_deg = 0;  // jaw about its condyles, after the whole-set transform
   Vec3 jaw_translation = Vec3::Zero();
   std::vector<LandmarkFit> fits;
-  int pushed_vertices = 0;   // bone vertices moved inward to keep 3 mm behind the mean skin
+  int pushed_vertices = 0;  // bone vertices moved inward to keep 3 mm behind the mean skin
 };
 
 // Registers `bones` to `skin` in place: a symmetric transform (pitch about X, translation in
@@ -56,10 +56,9 @@ struct BoneRegistration {
 // takes out what remains. Adds the bone-defined skin landmarks gonion_l/r and zygion_l/r to
 // `landmarks`. `published` maps landmark names to thickness in mm. The fit's numeric
 // derivatives run on `threads` threads; the result does not depend on how many.
-Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin,
-                                        std::vector<Landmark>* landmarks,
-                                        const std::map<std::string, double>& published,
-                                        double rbf_sigma_mm, int threads = 1);
+Result<BoneRegistration> register_bones(BoneTemplate* bones, const Mesh& skin, std::vector<Landmark>* landmarks,
+                                        const std::map<std::string, double>& published, double rbf_sigma_mm,
+                                        int threads = 1);
 
 // Soft-tissue depth at skin point s with outward normal n: the distance to the nearest bone
 // point, negative when that point lies in front of the skin (bone showing through).

@@ -11,11 +11,11 @@
 
 #include "atomic_output.h"
 #include "bvh.h"
-#include "parallel_for.h"
 #include "corpus/closed_skin.h"
 #include "corpus/makehuman_body.h"
 #include "corpus/makehuman_head.h"
 #include "obj_io.h"
+#include "parallel_for.h"
 #include "rigid_align.h"
 
 namespace facesculpt {
@@ -25,15 +25,14 @@ constexpr double kSubjectClearanceMm = 1.0;
 // Smoothing sweeps of the thickness directions: about 5 mm of the mesh at the mouth and eyes.
 constexpr int kThicknessDirectionSweeps = 10;
 
-
 // A bone vertex follows the skin over it: its displacement is the Gaussian-weighted mean of the
 // displacements of the skin vertices whose distance is within a few sigma of the nearest one.
 // Near the surface that is the skin right above (so thin tissue keeps its thickness under
 // scaling); deep bone averages over a wide patch (smooth, no jumps).
 struct SkinToBoneWarp {
-  std::vector<int> start;     // #B + 1 offsets into skin/weight
+  std::vector<int> start;  // #B + 1 offsets into skin/weight
   std::vector<int> skin;
-  std::vector<double> weight; // sums to 1 per bone vertex
+  std::vector<double> weight;  // sums to 1 per bone vertex
 };
 
 SkinToBoneWarp make_warp(const std::vector<Vec3>& bone, const std::vector<Vec3>& skin, double sigma) {
@@ -123,8 +122,8 @@ Result<nlohmann::json> load_corpus_config(const std::filesystem::path& path) {
   if (!in) return fail(path.string() + ": cannot open corpus configuration");
   nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return fail(path.string() + ": not valid JSON");
-  for (const char* key : {"detail_groups", "detail_sigma", "labels", "bmi_targets",
-                          "soft_tissue_thickness", "published_thickness_mm", "bone_warp_sigma_mm"})
+  for (const char* key : {"detail_groups", "detail_sigma", "labels", "bmi_targets", "soft_tissue_thickness",
+                          "published_thickness_mm", "bone_warp_sigma_mm"})
     if (!j.contains(key)) return fail(path.string() + ": missing key '" + key + "'");
   return j;
 }
@@ -346,20 +345,18 @@ Result<Corpus> build_corpus(const CorpusOptions& opt) {
       // skin. The count is reported per subject (report.json, bone_vertices_pushed).
       const ClosedSkin closed(c.face[s], c.face_F);
       std::vector<Vec3> skull(B.begin(), B.begin() + nskull), jaw(B.begin() + nskull, B.end());
-      c.pushed[s] = push_behind_skin(&skull, closed, kSubjectClearanceMm) +
-                    push_behind_skin(&jaw, closed, kSubjectClearanceMm);
+      c.pushed[s] =
+          push_behind_skin(&skull, closed, kSubjectClearanceMm) + push_behind_skin(&jaw, closed, kSubjectClearanceMm);
       c.skull[s] = std::move(skull);
       c.jaw[s] = std::move(jaw);
       report("warping bones", ++done, S);
     });
     return c;
-  } catch (const nlohmann::json::exception& e) {
-    return fail(std::string("corpus configuration: ") + e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { return fail(std::string("corpus configuration: ") + e.what()); }
 }
 
-Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::filesystem::path& out,
-                    bool replace, const Progress& progress) {
+Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::filesystem::path& out, bool replace,
+                    const Progress& progress) {
   auto staged = StagedDirectory::create(out, replace);
   if (!staged) return fail(staged.error());
   const auto& dir = staged->path();
@@ -378,8 +375,8 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   for (const auto& d : c.draws) {
     const auto& l = d.labels;
     std::snprintf(buf, sizeof buf, "%s,%.2f,%s,%s,%.2f,%.4f,%.4f,%.4f,%.4f,%.5f\n", l.id.c_str(), l.age,
-                  l.male ? "male" : "female", ethnicity_name(l.dominant), l.bmi, l.ethnic[0], l.ethnic[1],
-                  l.ethnic[2], l.gender, d.thickness_factor);
+                  l.male ? "male" : "female", ethnicity_name(l.dominant), l.bmi, l.ethnic[0], l.ethnic[1], l.ethnic[2],
+                  l.gender, d.thickness_factor);
     csv << buf;
   }
   if (auto st = put(dir / "subjects.csv", csv.str()); !st) return st;
@@ -426,10 +423,17 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   }
   for (const HelperMesh& h : c.helpers) {
     const std::string mesh = "helpers/" + h.name + ".obj", uv = "helpers/" + h.name + "_uv.txt";
-    if (auto st = put(dir / mesh, obj_text({h.V, h.F}, "facesculpt stand-in corpus, " + h.name + " at the mean head, mm")); !st)
+    if (auto st =
+            put(dir / mesh, obj_text({h.V, h.F}, "facesculpt stand-in corpus, " + h.name + " at the mean head, mm"));
+        !st)
       return st;
     if (auto st = put(dir / uv, uv_text(h.uv)); !st) return st;
-    helpers.push_back({{"name", h.name}, {"mesh", mesh}, {"uv", uv}, {"follows", h.bone == kFollowsJaw ? "jaw" : h.bone == kFollowsSkull ? "skull" : "skin"}});
+    helpers.push_back({{"name", h.name},
+                       {"mesh", mesh},
+                       {"uv", uv},
+                       {"follows", h.bone == kFollowsJaw     ? "jaw"
+                                   : h.bone == kFollowsSkull ? "skull"
+                                                             : "skin"}});
   }
 
   if (c.has_ict) {
@@ -439,8 +443,10 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   if (!c.character.empty())
     if (auto st = write_character(dir, c.character); !st) return st;
   if (!c.expressions.empty())
-    if (auto st = put(dir / "expressions.txt",
-                      expressions_text(c.expressions, "facesculpt stand-in corpus: the ICT expressions at weight 1 on the mean head, mm"));
+    if (auto st =
+            put(dir / "expressions.txt",
+                expressions_text(c.expressions,
+                                 "facesculpt stand-in corpus: the ICT expressions at weight 1 on the mean head, mm"));
         !st)
       return st;
 
@@ -459,8 +465,8 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   j["parts"]["skull"]["pieces"] = {{"artisynth_cranium", c.cranium_vertices},
                                    {"artisynth_maxilla_without_teeth", c.maxilla_vertices},
                                    {"odedstein_frontal_completion", c.frontal_vertices}};
-  uint64_t combined = topology_hash(nf, c.face_F) ^ (topology_hash(ns, c.skull_F) * 31) ^
-                      (topology_hash(nj, c.jaw_F) * 1009);
+  uint64_t combined =
+      topology_hash(nf, c.face_F) ^ (topology_hash(ns, c.skull_F) * 31) ^ (topology_hash(nj, c.jaw_F) * 1009);
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(combined));
   j["topology_hash"] = buf;
   nlohmann::ordered_json lm = nlohmann::ordered_json::object();
@@ -471,8 +477,9 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   if (!c.expressions.empty()) j["expressions"] = "expressions.txt";
   if (!c.character.empty()) j["character"] = "character/rig.json";
   j["labels"] = {{"file", "subjects.csv"},
-                 {"columns", {"id", "age", "gender", "ethnicity", "bmi", "african", "asian", "caucasian",
-                              "gender_value", "thickness_factor"}}};
+                 {"columns",
+                  {"id", "age", "gender", "ethnicity", "bmi", "african", "asian", "caucasian", "gender_value",
+                   "thickness_factor"}}};
   j["generator"] = {
       {"kind", "stand-in (MakeHuman hm08 head + ArtiSynth bones)"},
       {"seed", c.seed},
@@ -480,8 +487,8 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
       {"mouth_interior_vertices_removed", c.removed_interior},
       {"bone_registration",
        {{"pitch_deg", c.registration.pitch_deg},
-        {"translation_mm", {c.registration.translation.x(), c.registration.translation.y(),
-                            c.registration.translation.z()}},
+        {"translation_mm",
+         {c.registration.translation.x(), c.registration.translation.y(), c.registration.translation.z()}},
         {"scale", {c.registration.scale.x(), c.registration.scale.y(), c.registration.scale.z()}},
         {"jaw_pitch_deg", c.registration.jaw_pitch_deg},
         {"jaw_translation_mm", {0.0, c.registration.jaw_translation.y(), c.registration.jaw_translation.z()}},
@@ -489,8 +496,10 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
         {"template_vertices_pushed_behind_skin", c.registration.pushed_vertices}}}};
   nlohmann::ordered_json fits = nlohmann::ordered_json::object();
   for (const auto& f : c.registration.fits)
-    fits[f.name] = {{"target_mm", f.published_mm}, {"after_rigid_mm", f.rigid_mm},
-                    {"after_smooth_mm", f.smooth_mm}, {"final_mm", f.final_mm}};
+    fits[f.name] = {{"target_mm", f.published_mm},
+                    {"after_rigid_mm", f.rigid_mm},
+                    {"after_smooth_mm", f.smooth_mm},
+                    {"final_mm", f.final_mm}};
   j["generator"]["bone_registration"]["template_landmark_depths"] = fits;
   if (c.has_ict) {
     nlohmann::ordered_json vs = nlohmann::ordered_json::object();
@@ -508,17 +517,17 @@ Status write_corpus(const Corpus& c, const nlohmann::json& report, const std::fi
   // The sources' notices travel with what is made from them (ArtiSynth's licence asks for it).
   std::error_code ec;
   std::filesystem::create_directory(dir / "licenses", ec);
-  const std::pair<const char*, const char*> notices[] = {
-      {"makehuman/LICENSE.ASSETS.md", "makehuman-CC0.md"},
-      {"bones/artisynth/LICENSE", "artisynth-LICENSE.txt"},
-      {"bones/odedstein/README.md", "odedstein-skull-CC-BY-3.0.md"},
-      {"ict/LICENSE", "ict-facekit-MIT.txt"}};
+  const std::pair<const char*, const char*> notices[] = {{"makehuman/LICENSE.ASSETS.md", "makehuman-CC0.md"},
+                                                         {"bones/artisynth/LICENSE", "artisynth-LICENSE.txt"},
+                                                         {"bones/odedstein/README.md", "odedstein-skull-CC-BY-3.0.md"},
+                                                         {"ict/LICENSE", "ict-facekit-MIT.txt"}};
   for (const auto& [from, to] : notices) {
     if (!c.has_ict && std::string(to).rfind("ict", 0) == 0) continue;
     std::filesystem::copy_file(c.data_dir / from, dir / "licenses" / to, ec);
     if (ec) return fail("cannot copy the licence notice " + (c.data_dir / from).string() + ": " + ec.message());
   }
-  j["licenses"] = {"licenses/makehuman-CC0.md", "licenses/artisynth-LICENSE.txt", "licenses/odedstein-skull-CC-BY-3.0.md"};
+  j["licenses"] = {"licenses/makehuman-CC0.md", "licenses/artisynth-LICENSE.txt",
+                   "licenses/odedstein-skull-CC-BY-3.0.md"};
   if (c.has_ict) j["licenses"].push_back("licenses/ict-facekit-MIT.txt");
   std::string corpus_json = j.dump(2) + "\n";
   if (auto st = put(dir / "corpus.json", corpus_json); !st) return st;

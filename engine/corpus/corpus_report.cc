@@ -7,9 +7,9 @@
 #include <thread>
 
 #include "bvh.h"
+#include "corpus/closed_skin.h"
 #include "mesh_folds.h"
 #include "parallel_for.h"
-#include "corpus/closed_skin.h"
 
 namespace facesculpt {
 
@@ -115,7 +115,10 @@ nlohmann::ordered_json sanity_json(const CorpusSanity& s) {
       ++n;
     }
     if (n == 0) continue;
-    lm[name] = {{"published_mm", pub}, {"mean_mm", mean / n}, {"min_mm", lo}, {"max_mm", hi},
+    lm[name] = {{"published_mm", pub},
+                {"mean_mm", mean / n},
+                {"min_mm", lo},
+                {"max_mm", hi},
                 {"mean_over_published", mean / n / pub}};
   }
   j["summary"] = {{"subjects", S},
@@ -139,9 +142,10 @@ nlohmann::ordered_json sanity_json(const CorpusSanity& s) {
                     {"bone_vertices", r.bone_vertices},
                     {"bone_vertices_inside_skin", r.bone_vertices_inside},
                     {"bone_vertices_pushed", r.bone_vertices_pushed},
-                    {"fold_relaxation", {{"bad_triangles", r.relaxed.bad_before},
-                                         {"vertices_moved", r.relaxed.vertices_moved},
-                                         {"largest_move_mm", r.relaxed.largest_move_mm}}},
+                    {"fold_relaxation",
+                     {{"bad_triangles", r.relaxed.bad_before},
+                      {"vertices_moved", r.relaxed.vertices_moved},
+                      {"largest_move_mm", r.relaxed.largest_move_mm}}},
                     {"triangles_turned_against_mean", r.triangles_turned},
                     {"triangles_folded_back", r.triangles_folded},
                     {"inside_fraction", r.bone_vertices ? double(r.bone_vertices_inside) / r.bone_vertices : 0},

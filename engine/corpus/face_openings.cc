@@ -44,8 +44,11 @@ Result<FaceOpenings> find_face_openings(const Mesh& face, const int eye_inner[2]
   FaceOpenings out;
   auto arcs = [&](int a, int b, const char* what, std::vector<int>* upper, std::vector<int>* lower) -> Status {
     const auto* la = loop_of(a);
-    if (!la) return fail(std::string("face openings: the ") + what + " corner vertex " + std::to_string(a) + " is on no boundary");
-    if (la != loop_of(b)) return fail(std::string("face openings: the ") + what + " corners are on different boundaries");
+    if (!la)
+      return fail(std::string("face openings: the ") + what + " corner vertex " + std::to_string(a) +
+                  " is on no boundary");
+    if (la != loop_of(b))
+      return fail(std::string("face openings: the ") + what + " corners are on different boundaries");
     std::vector<int> one, other;
     split_loop(*la, a, b, &one, &other);
     if (mean_y(face.V, one) < mean_y(face.V, other)) std::swap(one, other);
@@ -54,7 +57,9 @@ Result<FaceOpenings> find_face_openings(const Mesh& face, const int eye_inner[2]
     return Ok{};
   };
   for (int s = 0; s < 2; ++s)
-    if (auto st = arcs(eye_inner[s], eye_outer[s], s == 0 ? "left eye" : "right eye", &out.upper_lid[s], &out.lower_lid[s]); !st)
+    if (auto st =
+            arcs(eye_inner[s], eye_outer[s], s == 0 ? "left eye" : "right eye", &out.upper_lid[s], &out.lower_lid[s]);
+        !st)
       return st;
   if (auto st = arcs(mouth_corner_r, mouth_corner_l, "mouth", &out.upper_lip, &out.lower_lip); !st) return st;
   return out;

@@ -29,9 +29,9 @@ int arc_middle(const std::vector<Vec3>& V, const std::vector<int>& arc);
 // An eye's opening seen from the front (-Z rays, columns 0.5 mm apart between the corners, rows
 // 0.1 mm apart): a ray is open where it meets no skin within `depth_mm` behind the corners.
 struct EyeAperture {
-  double gap_mm = 0;                    // the tallest open run of any column (0: closed)
-  Vec3 upper_margin = Vec3::Zero();     // at the middle column: the skin just above its open run
-  Vec3 lower_margin = Vec3::Zero();     // and just below it (both the corners' midpoint when closed)
+  double gap_mm = 0;                 // the tallest open run of any column (0: closed)
+  Vec3 upper_margin = Vec3::Zero();  // at the middle column: the skin just above its open run
+  Vec3 lower_margin = Vec3::Zero();  // and just below it (both the corners' midpoint when closed)
 };
 EyeAperture eye_aperture(const TriangleBvh& skin, const Vec3& inner, const Vec3& outer, double depth_mm = 10);
 

@@ -12,7 +12,10 @@ namespace {
 class FoldTest {
  public:
   FoldTest(const std::vector<Triangle>& T, const std::vector<Vec3>& base, const FoldRelaxationOptions& options)
-      : T_(T), base_(base), min_cos_(options.min_cos), neighbours_(triangle_neighbours(T)),
+      : T_(T),
+        base_(base),
+        min_cos_(options.min_cos),
+        neighbours_(triangle_neighbours(T)),
         folded_on_base_(folded_triangles(T, neighbours_, base)) {}
 
   const std::vector<std::vector<int>>& neighbours() const { return neighbours_; }

@@ -21,14 +21,14 @@ struct FoldRelaxationOptions {
   // relaxation itself: at 0 a default corpus still had 100 of 240 subjects with triangles
   // turned against its final mean, at 0.3 none.
   double min_cos = 0.3;
-  int rings = 2;          // vertex rings around the bad triangles that are smoothed
-  int sweeps = 4;         // smoothing sweeps per round
-  int max_rounds = 200;   // the region grows by a ring every 10 rounds that leave a bad triangle
+  int rings = 2;         // vertex rings around the bad triangles that are smoothed
+  int sweeps = 4;        // smoothing sweeps per round
+  int max_rounds = 200;  // the region grows by a ring every 10 rounds that leave a bad triangle
 };
 
 struct FoldRelaxation {
-  int bad_before = 0;     // bad triangles on the subject as drawn
-  int bad_after = 0;      // left after the relaxation (0 unless max_rounds ran out)
+  int bad_before = 0;  // bad triangles on the subject as drawn
+  int bad_after = 0;   // left after the relaxation (0 unless max_rounds ran out)
   int rounds = 0;
   int vertices_moved = 0;
   double largest_move_mm = 0;

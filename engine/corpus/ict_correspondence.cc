@@ -18,10 +18,9 @@ struct NamedPair {
   int a, b;
 };
 constexpr NamedPair kPairs[] = {
-    {"nasion", 27, 27},        {"nose_tip", 30, 30},        {"subnasale", 33, 33},
-    {"eye_outer_r", 36, 36},   {"eye_inner_r", 39, 39},     {"eye_inner_l", 42, 42},
-    {"eye_outer_l", 45, 45},   {"mouth_corner_r", 48, 48},  {"upper_lip", 51, 51},
-    {"mouth_corner_l", 54, 54}, {"lower_lip", 57, 57},
+    {"nasion", 27, 27},      {"nose_tip", 30, 30},       {"subnasale", 33, 33},   {"eye_outer_r", 36, 36},
+    {"eye_inner_r", 39, 39}, {"eye_inner_l", 42, 42},    {"eye_outer_l", 45, 45}, {"mouth_corner_r", 48, 48},
+    {"upper_lip", 51, 51},   {"mouth_corner_l", 54, 54}, {"lower_lip", 57, 57},
 };
 
 }  // namespace
@@ -165,7 +164,8 @@ Image correspondence_picture(const IctCorrespondence& c, const std::vector<std::
     for (double yaw : {0.0, 90.0}) {
       RenderView view;
       view.yaw_deg = yaw;
-      tiles.push_back(render_meshes({{skin, &skin_faces, skin_tone}, {&c.ict_aligned, &c.ict_faces, blue}}, 320, 400, view));
+      tiles.push_back(
+          render_meshes({{skin, &skin_faces, skin_tone}, {&c.ict_aligned, &c.ict_faces, blue}}, 320, 400, view));
     }
   return tile_images(tiles, 4, Vec3(1, 1, 1));
 }
@@ -206,7 +206,8 @@ Result<std::vector<std::vector<Vec3>>> transfer_expressions(const IctFace& ict, 
                                                             const std::vector<Vec3>& skin,
                                                             std::vector<std::vector<Vec3>>* direct) {
   const size_t nv = skin.size(), E = ict.expressions.size();
-  if (nv != c.skin_to_ict.triangle.size()) return fail("expression transfer: the skin is not the correspondence's topology");
+  if (nv != c.skin_to_ict.triangle.size())
+    return fail("expression transfer: the skin is not the correspondence's topology");
   // The rims of the eye and mouth openings are pulled toward the correspondence's reading, so
   // that lids and lips that meet on the ICT face meet here too (gradients alone keep each lid's
   // shape but not where it ends against the other: 2.5 mm open after a blink without the pull).

@@ -28,18 +28,18 @@ struct IctCorrespondence {
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
   Vec3 translation = Vec3::Zero();
   std::vector<Triangle> ict_triangles, skin_triangles;
-  std::vector<Vec3> skin;            // #V the skin it was made on
-  std::vector<Vec3> fitted;          // #V skin vertices deformed onto the ICT skin (skin frame)
-  std::vector<Vec3> ict_aligned;     // #ICT vertices: the ICT skin in the skin's frame
+  std::vector<Vec3> skin;                    // #V the skin it was made on
+  std::vector<Vec3> fitted;                  // #V skin vertices deformed onto the ICT skin (skin frame)
+  std::vector<Vec3> ict_aligned;             // #ICT vertices: the ICT skin in the skin's frame
   std::vector<std::vector<int>> ict_faces;   // its polygons
-  SurfaceMap skin_to_ict;            // #V skin: into ict_triangles (-1 off the ICT face part)
-  SurfaceMap ict_to_skin;            // #face ICT vertices: into skin_triangles
+  SurfaceMap skin_to_ict;                    // #V skin: into ict_triangles (-1 off the ICT face part)
+  SurfaceMap ict_to_skin;                    // #face ICT vertices: into skin_triangles
   std::vector<int> ict_under_skin_triangle;  // #skin_triangles: the ICT triangle at its centroid (-1: none)
   // Fit, over the skin vertices mapped onto the ICT face part: distance of the deformed skin
   // from the ICT surface (RMS and max, mm), and the landmarks' RMS distance after the fit.
   double fit_rms_mm = 0, fit_max_mm = 0, landmark_rms_mm = 0;
   int fit_vertices = 0;
-  double similarity_rms_mm = 0;      // the landmarks' RMS distance after the similarity alone
+  double similarity_rms_mm = 0;  // the landmarks' RMS distance after the similarity alone
 };
 
 // skin  the MakeHuman-topology skin (mm, +Y up, +Z forward) with its landmarks

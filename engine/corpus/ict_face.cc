@@ -28,8 +28,7 @@ Result<std::vector<std::vector<Vec3>>> read_deltas(const std::filesystem::path& 
       return fail(path.string() + ": ends inside mode " + std::to_string(k) + " (expected " + std::to_string(modes) +
                   " modes of " + std::to_string(vertices) + " vertices)");
     }
-    for (int v = 0; v < keep; ++v)
-      out[k][v] = Vec3(row[3 * v], row[3 * v + 1], row[3 * v + 2]) * mm_per_unit;
+    for (int v = 0; v < keep; ++v) out[k][v] = Vec3(row[3 * v], row[3 * v + 1], row[3 * v + 2]) * mm_per_unit;
   }
   char extra;
   const bool trailing = gzread(f, &extra, 1) > 0;
@@ -59,13 +58,14 @@ Result<IctFace> load_ict_face(const std::filesystem::path& dir, bool identity) {
     for (const auto& v : J.at("landmarks_68").at("vertices")) ict.landmarks68.push_back(v.get<int>());
     if (ict.landmarks68.size() != 68) return fail(json_path.string() + ": landmarks_68 has not 68 vertices");
     for (int v : ict.landmarks68)
-      if (v < 0 || v >= face_end) return fail(json_path.string() + ": landmark vertex " + std::to_string(v) + " is not on the face");
+      if (v < 0 || v >= face_end)
+        return fail(json_path.string() + ": landmark vertex " + std::to_string(v) + " is not on the face");
 
     auto obj = read_obj(dir / "neutral.obj");
     if (!obj) return obj;
     if (static_cast<int>(obj->V.size()) != total)
-      return fail((dir / "neutral.obj").string() + ": " + std::to_string(obj->V.size()) + " vertices, model.json says " +
-                  std::to_string(total));
+      return fail((dir / "neutral.obj").string() + ": " + std::to_string(obj->V.size()) +
+                  " vertices, model.json says " + std::to_string(total));
     ict.skin.V.assign(obj->V.begin(), obj->V.begin() + keep);
     for (Vec3& p : ict.skin.V) p *= kCmToMm;
     for (const auto& f : obj->F) {
@@ -89,9 +89,7 @@ Result<IctFace> load_ict_face(const std::filesystem::path& dir, bool identity) {
       ict.identity = std::move(*id);
     }
     return ict;
-  } catch (const nlohmann::json::exception& e) {
-    return fail(json_path.string() + ": " + e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { return fail(json_path.string() + ": " + e.what()); }
 }
 
 }  // namespace facesculpt

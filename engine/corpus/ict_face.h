@@ -14,12 +14,12 @@
 namespace facesculpt {
 
 struct IctFace {
-  Mesh skin;                         // #V positions (mm) and the polygons of the face and head parts
-  int face_vertices = 0;             // vertices [0, face_vertices) are the face part
-  std::vector<int> landmarks68;      // 68 vertex indices, iBUG / Multi-PIE layout
-  std::vector<std::string> expression_names;     // #E ARKit names
-  std::vector<std::vector<Vec3>> expressions;    // #E x #V offsets from the neutral at weight 1 (mm)
-  std::vector<std::vector<Vec3>> identity;       // #K x #V modes (mm); empty unless asked for
+  Mesh skin;                                   // #V positions (mm) and the polygons of the face and head parts
+  int face_vertices = 0;                       // vertices [0, face_vertices) are the face part
+  std::vector<int> landmarks68;                // 68 vertex indices, iBUG / Multi-PIE layout
+  std::vector<std::string> expression_names;   // #E ARKit names
+  std::vector<std::vector<Vec3>> expressions;  // #E x #V offsets from the neutral at weight 1 (mm)
+  std::vector<std::vector<Vec3>> identity;     // #K x #V modes (mm); empty unless asked for
 };
 
 // Reads DIR/{model.json, neutral.obj, expression_deltas.i16.gz} and, with `identity`,

@@ -62,7 +62,8 @@ Status add_skeleton(const std::filesystem::path& path, const std::vector<Vec3>& 
     const size_t before = placed.size();
     for (const auto& [name, b] : bones) {
       if (placed.count(name)) continue;
-      const std::string parent = b.value("parent", nlohmann::json()).is_string() ? b.at("parent").get<std::string>() : "";
+      const std::string parent =
+          b.value("parent", nlohmann::json()).is_string() ? b.at("parent").get<std::string>() : "";
       if (!parent.empty() && !placed.count(parent)) {
         if (!bones.count(parent)) return fail(where + "bone " + name + ": unknown parent " + parent);
         continue;
@@ -136,9 +137,11 @@ Status add_macro_targets(const std::filesystem::path& dir, int base_count, int b
   for (int g = 0; g < 2; ++g)
     for (int a = 0; a < 4; ++a) {
       for (int e = 0; e < 3; ++e)
-        if (auto st = add(std::string(ethnicity_name(e)) + "-" + kGender[g] + "-" + kAge[a], e, g, a, 1); !st) return st;
+        if (auto st = add(std::string(ethnicity_name(e)) + "-" + kGender[g] + "-" + kAge[a], e, g, a, 1); !st)
+          return st;
       for (int w = 0; w < 3; ++w)
-        if (auto st = add(std::string("universal-") + kGender[g] + "-" + kAge[a] + "-averagemuscle-" + kWeight[w], -1, g, a, w);
+        if (auto st = add(std::string("universal-") + kGender[g] + "-" + kAge[a] + "-averagemuscle-" + kWeight[w], -1,
+                          g, a, w);
             !st)
           return st;
     }
@@ -201,7 +204,9 @@ Status add_eyes(const std::filesystem::path& dir, const MakeHumanHead& head, Cha
       corners.push_back(std::move(f));
     }
   }
-  if (nv != static_cast<int>(bound.size())) return fail(clo.string() + ": binds " + std::to_string(bound.size()) + " vertices, " + obj.string() + " has " + std::to_string(nv));
+  if (nv != static_cast<int>(bound.size()))
+    return fail(clo.string() + ": binds " + std::to_string(bound.size()) + " vertices, " + obj.string() + " has " +
+                std::to_string(nv));
   EyeProxy& eyes = rig->eyes;
   eyes.uv.assign(nv, Vec2::Zero());
   std::vector<int> uv_of(nv, -1);
@@ -292,13 +297,15 @@ Status write_character(const std::filesystem::path& dir, const CharacterRig& rig
   j["body_uv"] = "body_uv.txt";
   j["face_body_index"] = rig.face_body;
   nlohmann::ordered_json joints = nlohmann::ordered_json::array();
-  for (size_t k = 0; k < rig.joints.size(); ++k) joints.push_back({{"name", rig.joint_names[k]}, {"position", vec(rig.joints[k])}});
+  for (size_t k = 0; k < rig.joints.size(); ++k)
+    joints.push_back({{"name", rig.joint_names[k]}, {"position", vec(rig.joints[k])}});
   j["joints"] = joints;
   nlohmann::ordered_json bones = nlohmann::ordered_json::array();
   for (size_t b = 0; b < rig.bones.size(); ++b) {
     const SkeletonBone& s = rig.bones[b];
     nlohmann::ordered_json w = nlohmann::ordered_json::array();
-    for (size_t k = 0; k < rig.weights[b].vertex.size(); ++k) w.push_back({rig.weights[b].vertex[k], rig.weights[b].weight[k]});
+    for (size_t k = 0; k < rig.weights[b].vertex.size(); ++k)
+      w.push_back({rig.weights[b].vertex[k], rig.weights[b].weight[k]});
     bones.push_back({{"name", s.name}, {"parent", s.parent}, {"head", s.head}, {"tail", s.tail}, {"weights", w}});
   }
   j["bones"] = bones;
@@ -306,12 +313,18 @@ Status write_character(const std::filesystem::path& dir, const CharacterRig& rig
   for (const MacroTarget& m : rig.macro) {
     nlohmann::ordered_json jd = nlohmann::ordered_json::array();
     for (const Vec3& d : m.joint_delta) jd.push_back(vec(d));
-    macro.push_back({{"name", m.name}, {"ethnicity", m.ethnicity}, {"gender", m.gender}, {"age", m.age},
-                     {"body_weight", m.body_weight}, {"file", "macro/" + m.name + ".target"}, {"joint_delta", jd}});
+    macro.push_back({{"name", m.name},
+                     {"ethnicity", m.ethnicity},
+                     {"gender", m.gender},
+                     {"age", m.age},
+                     {"body_weight", m.body_weight},
+                     {"file", "macro/" + m.name + ".target"},
+                     {"joint_delta", jd}});
     std::string text;
     char buf[128];
     for (size_t k = 0; k < m.vertex.size(); ++k) {
-      std::snprintf(buf, sizeof buf, "%d %.5f %.5f %.5f\n", m.vertex[k], m.delta[k].x(), m.delta[k].y(), m.delta[k].z());
+      std::snprintf(buf, sizeof buf, "%d %.5f %.5f %.5f\n", m.vertex[k], m.delta[k].x(), m.delta[k].y(),
+                    m.delta[k].z());
       text += buf;
     }
     if (auto st = write_file_atomic(out / "macro" / (m.name + ".target"), text); !st) return st;
@@ -329,7 +342,9 @@ Status write_character(const std::filesystem::path& dir, const CharacterRig& rig
     body_uv += buf;
   }
   if (auto st = write_file_atomic(out / "body_uv.txt", body_uv); !st) return st;
-  if (auto st = write_file_atomic(out / "body.obj", obj_text({rig.body, rig.body_faces}, "hm08 body at rest, mm, head frame")); !st)
+  if (auto st = write_file_atomic(out / "body.obj",
+                                  obj_text({rig.body, rig.body_faces}, "hm08 body at rest, mm, head frame"));
+      !st)
     return st;
   if (auto st = write_file_atomic(out / "eyes.png", rig.eyes.texture_png); !st) return st;
   return write_file_atomic(out / "rig.json", j.dump() + "\n");

@@ -32,8 +32,8 @@ std::vector<Vec3> sphere_directions(int n) {
 using Corners = std::vector<std::pair<int, int>>;
 
 struct TexturedGroups {
-  std::vector<Vec2> vt;                            // #VT
-  std::map<std::string, std::vector<Corners>> F;   // the groups asked for: their polygons
+  std::vector<Vec2> vt;                           // #VT
+  std::map<std::string, std::vector<Corners>> F;  // the groups asked for: their polygons
 };
 
 // base.obj's `vt` lines and the `v/vt` corners of the faces in `groups` (read_obj keeps
@@ -65,7 +65,8 @@ Result<TexturedGroups> read_textured_groups(const std::filesystem::path& path, c
         long v = 0, t = 0;
         const char* end = tok.data() + tok.size();
         auto [q, ec] = std::from_chars(tok.data(), end, v);
-        if (ec != std::errc() || q == end || *q != '/') return fail(where + "face corner '" + tok + "' has no texture coordinate");
+        if (ec != std::errc() || q == end || *q != '/')
+          return fail(where + "face corner '" + tok + "' has no texture coordinate");
         auto [q2, ec2] = std::from_chars(q + 1, end, t);
         if (ec2 != std::errc() || (q2 != end && *q2 != '/') || v < 1 || v > vertex_count || t < 1)
           return fail(where + "malformed face corner '" + tok + "'");
@@ -178,8 +179,7 @@ Result<MakeHumanHead> crop_makehuman_head(const std::filesystem::path& data_dir)
     char* end = nullptr;
     long v = std::strtol(line.c_str(), &end, 10);
     if (end == line.c_str() || *end != '\0' || v < 0 || v >= static_cast<long>(base->V.size()))
-      return fail(list_path.string() + ":" + std::to_string(lineno) + ": bad vertex index '" +
-                  line + "'");
+      return fail(list_path.string() + ":" + std::to_string(lineno) + ": bad vertex index '" + line + "'");
     head_list.push_back(static_cast<int>(v));
   }
   if (head_list.size() < 100) return fail(list_path.string() + ": too few head vertices");
@@ -213,8 +213,8 @@ Result<MakeHumanHead> crop_makehuman_head(const std::filesystem::path& data_dir)
       }
     hidden[v] = !seen;
   }
-  // Only large hidden regions are cavities (the eye sockets behind the lids, the mouth); small pockets (eye corners, nostril and ear folds)
-  // are skin and stay.
+  // Only large hidden regions are cavities (the eye sockets behind the lids, the mouth); small pockets (eye corners,
+  // nostril and ear folds) are skin and stay.
   std::vector<int> parent(base->V.size());
   for (size_t v = 0; v < parent.size(); ++v) parent[v] = static_cast<int>(v);
   auto find = [&](int x) {
@@ -263,8 +263,7 @@ Result<MorphTarget> load_crop_target(const std::filesystem::path& data_dir, cons
   auto dir = data_dir / "makehuman/targets";
   auto path = dir / (name + ".target");
   if (!std::filesystem::exists(path)) path = dir / (name + ".target.gz");
-  if (!std::filesystem::exists(path))
-    return fail((dir / (name + ".target")).string() + ": target file missing");
+  if (!std::filesystem::exists(path)) return fail((dir / (name + ".target")).string() + ": target file missing");
   auto t = read_target(path, head.base_vertex_count);
   if (!t) return fail(t.error());
   MorphTarget m;

@@ -16,11 +16,11 @@ namespace facesculpt {
 inline constexpr double kDecimetreToMm = 100.0;
 
 struct MakeHumanHead {
-  Mesh skin;                     // the crop: #V positions (mm, +Y up, +Z forward), quads
-  std::vector<int> base_index;   // #V: crop vertex -> hm08 vertex index
-  std::vector<int> crop_index;   // #base vertices: hm08 vertex -> crop vertex, or -1
-  int base_vertex_count = 0;     // vertices in base.obj
-  int removed_interior = 0;      // hidden vertices dropped (mouth cavity and the like)
+  Mesh skin;                    // the crop: #V positions (mm, +Y up, +Z forward), quads
+  std::vector<int> base_index;  // #V: crop vertex -> hm08 vertex index
+  std::vector<int> crop_index;  // #base vertices: hm08 vertex -> crop vertex, or -1
+  int base_vertex_count = 0;    // vertices in base.obj
+  int removed_interior = 0;     // hidden vertices dropped (mouth cavity and the like)
   // #V texture coordinates from base.obj's `vt`. Where a vertex has several (a UV seam), the
   // one most of its body faces use, the lowest vt index among equals (docs/corpus.md#uv).
   std::vector<Vec2> uv;
@@ -54,9 +54,9 @@ inline constexpr HelperGroup kHelperGroups[] = {{"helper-l-eye", "eye_l", kFollo
 Result<MakeHumanHead> crop_makehuman_head(const std::filesystem::path& data_dir);
 
 struct MorphTarget {
-  std::string name;          // path under makehuman/targets without extension
-  std::vector<Vec3> delta;   // #V offsets on the crop, mm
-  bool touches_crop = false; // false when every offset lies outside the crop
+  std::string name;           // path under makehuman/targets without extension
+  std::vector<Vec3> delta;    // #V offsets on the crop, mm
+  bool touches_crop = false;  // false when every offset lies outside the crop
 };
 
 // Loads makehuman/targets/<name>.target (or .target.gz) restricted to the crop.

@@ -18,8 +18,7 @@ std::vector<int> outer_profile(const Mesh& m) {
   std::vector<int> outer;
   for (int v : mid) {
     bool hidden = false;
-    for (int u : mid)
-      hidden = hidden || (std::abs(m.V[u].y() - m.V[v].y()) < 2.0 && m.V[u].z() > m.V[v].z() + 3.0);
+    for (int u : mid) hidden = hidden || (std::abs(m.V[u].y() - m.V[v].y()) < 2.0 && m.V[u].z() > m.V[v].z() + 3.0);
     if (!hidden) outer.push_back(v);
   }
   std::sort(outer.begin(), outer.end(), [&](int a, int b) { return m.V[a].y() > m.V[b].y(); });
@@ -28,16 +27,14 @@ std::vector<int> outer_profile(const Mesh& m) {
 
 // Walks down the profile from position `from` and returns the position of the first local
 // extremum of z (a minimum if `minimum`), confirmed once z has turned back by `tol` mm.
-int walk_to_extremum(const Mesh& m, const std::vector<int>& prof, int from, bool minimum,
-                     double tol = 0.6) {
+int walk_to_extremum(const Mesh& m, const std::vector<int>& prof, int from, bool minimum, double tol = 0.6) {
   int best = from;
   auto better = [&](int a, int b) {
     return minimum ? m.V[prof[a]].z() < m.V[prof[b]].z() : m.V[prof[a]].z() > m.V[prof[b]].z();
   };
   for (int k = from + 1; k < static_cast<int>(prof.size()); ++k) {
     if (better(k, best)) best = k;
-    double turn = minimum ? m.V[prof[k]].z() - m.V[prof[best]].z()
-                          : m.V[prof[best]].z() - m.V[prof[k]].z();
+    double turn = minimum ? m.V[prof[k]].z() - m.V[prof[best]].z() : m.V[prof[best]].z() - m.V[prof[k]].z();
     if (turn > tol) break;
   }
   return best;
@@ -103,10 +100,19 @@ Result<std::vector<Landmark>> find_skin_landmarks(const Mesh& m) {
   int philtrum = closest_in_y(0.5 * (y(sn) + y(ls)));
 
   std::vector<Landmark> L = {
-      {"vertex", prof[0]},          {"glabella", prof[glabella]}, {"nasion", prof[nasion]},   {"rhinion", prof[rhinion]},
-      {"nose_tip", prof[prn]},      {"subnasale", prof[sn]},    {"mid_philtrum", prof[philtrum]},
-      {"upper_lip", prof[ls]},      {"stomion", prof[sto]},     {"lower_lip", prof[li]},
-      {"sublabiale", prof[sl]},     {"pogonion", prof[pog]},    {"menton", prof[me]},
+      {"vertex", prof[0]},
+      {"glabella", prof[glabella]},
+      {"nasion", prof[nasion]},
+      {"rhinion", prof[rhinion]},
+      {"nose_tip", prof[prn]},
+      {"subnasale", prof[sn]},
+      {"mid_philtrum", prof[philtrum]},
+      {"upper_lip", prof[ls]},
+      {"stomion", prof[sto]},
+      {"lower_lip", prof[li]},
+      {"sublabiale", prof[sl]},
+      {"pogonion", prof[pog]},
+      {"menton", prof[me]},
   };
 
   // Openings: the two eyes beside the nasion, the mouth between the lips.
@@ -122,8 +128,7 @@ Result<std::vector<Landmark>> find_skin_landmarks(const Mesh& m) {
       int side = q.x() > 0 ? 0 : 1;
       if (eye[side] < 0 || loops[i].size() > loops[eye[side]].size()) eye[side] = static_cast<int>(i);
     }
-    if (std::abs(q.x()) < 5 && q.y() < y(ls) && q.y() > y(li) &&
-        (mouth < 0 || loops[i].size() > loops[mouth].size()))
+    if (std::abs(q.x()) < 5 && q.y() < y(ls) && q.y() > y(li) && (mouth < 0 || loops[i].size() > loops[mouth].size()))
       mouth = static_cast<int>(i);
   }
   if (eye[0] < 0 || eye[1] < 0) return fail("landmarks: the eye openings were not found");
@@ -149,8 +154,7 @@ Result<std::vector<Landmark>> find_skin_landmarks(const Mesh& m) {
     int zyg = front_most_near(m, N, m.V[outer].x(), c.y() - 0.7 * width, 5);
     int corner = -1;
     for (int v : loops[mouth])
-      if ((m.V[v].x() > 0) == (s == 0) && (corner < 0 || std::abs(m.V[v].x()) > std::abs(m.V[corner].x())))
-        corner = v;
+      if ((m.V[v].x() > 0) == (s == 0) && (corner < 0 || std::abs(m.V[v].x()) > std::abs(m.V[corner].x()))) corner = v;
     if (supra < 0 || infra < 0 || zyg < 0 || corner < 0)
       return fail(std::string("landmarks: the orbit or mouth corner on side ") + sfx[s] + " was not found");
     L.push_back({std::string("eye_inner") + sfx[s], inner});

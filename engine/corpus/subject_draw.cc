@@ -1,12 +1,11 @@
 #include "corpus/subject_draw.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
-
-#include <Eigen/Geometry>
 
 namespace facesculpt {
 namespace {
@@ -98,8 +97,7 @@ Result<TargetCatalog> load_catalog(const std::filesystem::path& data_dir, const 
   for (int e = 0; e < 3; ++e)
     for (int g = 0; g < 2; ++g)
       for (int a = 0; a < 4; ++a) {
-        auto id = add(std::string("macrodetails/") + ethnicity_name(e) + "-" + genders[g] + "-" +
-                          ages[a], true);
+        auto id = add(std::string("macrodetails/") + ethnicity_name(e) + "-" + genders[g] + "-" + ages[a], true);
         if (!id) return fail(id.error());
         cat.macro[e][g][a] = *id;
       }
@@ -108,8 +106,8 @@ Result<TargetCatalog> load_catalog(const std::filesystem::path& data_dir, const 
   for (int g = 0; g < 2; ++g)
     for (int a = 0; a < 4; ++a)
       for (int w = 0; w < 3; ++w) {
-        std::string name = std::string("macrodetails/universal-") + genders[g] + "-" + ages[a] +
-                           "-averagemuscle-" + weights[w];
+        std::string name =
+            std::string("macrodetails/universal-") + genders[g] + "-" + ages[a] + "-averagemuscle-" + weights[w];
         auto t = load_crop_target(data_dir, name, head);
         if (!t) return fail(t.error());
         MorphTarget sim, rest;
@@ -132,8 +130,7 @@ Result<TargetCatalog> load_catalog(const std::filesystem::path& data_dir, const 
   const auto& skip = config.at("skip_modifiers");
   const auto& bone = config.at("bone_driven_modifiers");
   std::map<std::string, const nlohmann::json*> bmi_mods;
-  for (const auto& b : config.at("bmi_targets").at("targets"))
-    bmi_mods[b.at("modifier").get<std::string>()] = &b;
+  for (const auto& b : config.at("bmi_targets").at("targets")) bmi_mods[b.at("modifier").get<std::string>()] = &b;
   for (const auto& g : mods) {
     if (!g.contains("group") || !g.contains("modifiers")) continue;
     std::string group = g["group"].get<std::string>();
@@ -164,8 +161,7 @@ Result<TargetCatalog> load_catalog(const std::filesystem::path& data_dir, const 
       }
       if (is_bmi) {
         const auto& b = *bmi_mods[name];
-        cat.bmi_gain.push_back({static_cast<int>(cat.bmi_sliders.size()),
-                                b.at("above_per_unit").get<double>(),
+        cat.bmi_gain.push_back({static_cast<int>(cat.bmi_sliders.size()), b.at("above_per_unit").get<double>(),
                                 b.at("below_per_unit").get<double>()});
         cat.bmi_sliders.push_back(s);
       } else {
@@ -207,10 +203,8 @@ void add_macro_weights(const TargetCatalog& cat, const SubjectLabels& s, std::ve
     for (int a = 0; a < 4; ++a) {
       for (int e = 0; e < 3; ++e) W[cat.macro[e][g][a]] += s.ethnic[e] * gw[g] * aw[a];
       for (int k = 0; k < 3; ++k)
-        for (int part : cat.universal[g][a][k])
-          W[part] += gw[g] * aw[a] * ww[k];
+        for (int part : cat.universal[g][a][k]) W[part] += gw[g] * aw[a] * ww[k];
     }
-
 }
 
 void add_bmi_weights(const TargetCatalog& cat, const SubjectLabels& s, std::vector<double>* weights) {
@@ -224,7 +218,6 @@ void add_bmi_weights(const TargetCatalog& cat, const SubjectLabels& s, std::vect
     if (v >= 0) W[sl.hi] += v;
     else if (sl.lo >= 0) W[sl.lo] += -v;
   }
-
 }
 
 SubjectDraw draw_subject(const TargetCatalog& cat, uint64_t seed, int index) {
@@ -284,8 +277,7 @@ SubjectDraw draw_subject(const TargetCatalog& cat, uint64_t seed, int index) {
 
   const auto& T = cat.config.at("soft_tissue_thickness");
   d.thickness_factor = T.at("per_bmi_unit").get<double>() * (s.bmi - 25) +
-                       T.at("male").get<double>() * (s.gender - 0.5) +
-                       T.at("per_year").get<double>() * (s.age - 50);
+                       T.at("male").get<double>() * (s.gender - 0.5) + T.at("per_year").get<double>() * (s.age - 50);
   return d;
 }
 

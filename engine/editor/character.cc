@@ -78,7 +78,8 @@ std::pair<std::array<int, 4>, std::array<float, 4>> strongest_four(const Influen
   std::vector<std::pair<double, int>> s;
   for (auto [b, w] : in)
     if (w > 0) s.push_back({w, b});
-  std::sort(s.begin(), s.end(), [](auto& x, auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
+  std::sort(s.begin(), s.end(),
+            [](auto& x, auto& y) { return x.first != y.first ? x.first > y.first : x.second < y.second; });
   std::array<int, 4> j{0, 0, 0, 0};
   std::array<float, 4> w{0, 0, 0, 0};
   if (s.empty()) {
@@ -280,7 +281,8 @@ CharacterSkin character_skin(const Model& model, const CharacterTopology& t, con
   const int nv0 = static_cast<int>(rig.face_body.size());
   std::vector<Influences> body(rig.body.size());
   for (size_t b = 0; b < rig.bones.size(); ++b)
-    for (size_t k = 0; k < rig.weights[b].vertex.size(); ++k) body[rig.weights[b].vertex[k]][b] += rig.weights[b].weight[k];
+    for (size_t k = 0; k < rig.weights[b].vertex.size(); ++k)
+      body[rig.weights[b].vertex[k]][b] += rig.weights[b].weight[k];
   const std::vector<char> in_head = head_subtree(rig);
   const int jaw = bone_index(rig, "jaw"), head = bone_index(rig, "head");
   // A face vertex's weights: MakeHuman's outside the head; its head part h split by the model's
@@ -303,7 +305,8 @@ CharacterSkin character_skin(const Model& model, const CharacterTopology& t, con
   std::vector<int> coarse(t.face_vertices);
   constexpr double kCell = 8.0;
   auto cell = [&](const Vec3& p) {
-    return std::array<long, 3>{long(std::floor(p.x() / kCell)), long(std::floor(p.y() / kCell)), long(std::floor(p.z() / kCell))};
+    return std::array<long, 3>{long(std::floor(p.x() / kCell)), long(std::floor(p.y() / kCell)),
+                               long(std::floor(p.z() / kCell))};
   };
   std::map<std::array<long, 3>, std::vector<int>> grid;
   for (int c = 0; c < nv0; ++c) grid[cell(model.mean_face[c])].push_back(c);
@@ -350,8 +353,9 @@ std::vector<Vec2> character_uv(const Model& model, const CharacterTopology& t) {
   uv.reserve(t.vertex_count());
   const bool face_uv = model.uv.size() == model.mean_face.size();
   for (int i = 0; i < t.face_vertices; ++i)
-    uv.push_back(face_uv ? model.uv[i]
-                         : i < static_cast<int>(rig.face_body.size()) ? rig.body_uv[rig.face_body[i]] : Vec2::Zero());
+    uv.push_back(face_uv                                      ? model.uv[i]
+                 : i < static_cast<int>(rig.face_body.size()) ? rig.body_uv[rig.face_body[i]]
+                                                              : Vec2::Zero());
   for (int b : t.body_vertex) uv.push_back(rig.body_uv[b]);
   append_centres(t, &uv);
   return uv;

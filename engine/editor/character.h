@@ -23,10 +23,10 @@ struct ExportedHead;
 // the centres of the body polygons at the seam that the face's finer boundary splits (each the
 // mean of its polygon's vertices, so that the mesh has no T-junction and no crack).
 struct CharacterTopology {
-  int face_vertices = 0;                  // n: the face level's vertices (the first of the face)
-  std::vector<int> body_vertex;           // #R body vertices after the face's, ascending
+  int face_vertices = 0;                    // n: the face level's vertices (the first of the face)
+  std::vector<int> body_vertex;             // #R body vertices after the face's, ascending
   std::vector<std::vector<int>> centre_of;  // #S polygons (character indices) of the seam centres
-  std::vector<std::vector<int>> F;        // the mesh's polygons over n + #R + #S vertices
+  std::vector<std::vector<int>> F;          // the mesh's polygons over n + #R + #S vertices
   int vertex_count() const { return face_vertices + static_cast<int>(body_vertex.size() + centre_of.size()); }
 };
 
@@ -45,7 +45,8 @@ void append_centres(const CharacterTopology& t, std::vector<T>* x) {
 // The mesh of `model`'s character around the face polygons `face_F` (the model's faces, or a
 // coarser level of them) over the first `face_vertices` face vertices. The model must have a
 // character.
-CharacterTopology character_topology(const Model& model, const std::vector<std::vector<int>>& face_F, int face_vertices);
+CharacterTopology character_topology(const Model& model, const std::vector<std::vector<int>>& face_F,
+                                     int face_vertices);
 
 // The displacement field of the body from the mean face's body (docs/design.md#character-seam):
 // the face's offsets on the face, the labels' body below the shoulders (60 mm below the
@@ -88,9 +89,9 @@ CharacterLabels character_labels(const Model& model, const Editor& editor, const
 
 // The body and skeleton of the character for a face: positions in the head frame (mm).
 struct CharacterPose {
-  std::vector<Vec3> V;                    // #C positions of the topology's vertices
-  std::vector<Vec3> bone_head;            // #bones: where each bone's head sits
-  std::vector<Vec3> body_offset;          // #B the field d from the mean face's body (docs/design.md#character-seam)
+  std::vector<Vec3> V;            // #C positions of the topology's vertices
+  std::vector<Vec3> bone_head;    // #bones: where each bone's head sits
+  std::vector<Vec3> body_offset;  // #B the field d from the mean face's body (docs/design.md#character-seam)
 };
 
 // `face` (#V, the model's face topology), placed into the body shaped for `labels`; the jaw bone at
@@ -106,7 +107,8 @@ struct CharacterSkin {
   std::vector<std::array<int, 4>> joint;  // #C bone indices
   std::vector<std::array<float, 4>> weight;
 };
-CharacterSkin character_skin(const Model& model, const CharacterTopology& topology, const std::vector<double>& jaw_weight);
+CharacterSkin character_skin(const Model& model, const CharacterTopology& topology,
+                             const std::vector<double>& jaw_weight);
 
 // Texture coordinates of the topology's vertices: the model's on the face, the body's elsewhere.
 std::vector<Vec2> character_uv(const Model& model, const CharacterTopology& topology);

@@ -11,7 +11,7 @@ namespace facesculpt {
 
 enum class EditMode { kDirect, kSemantic, kAnatomical };
 
-const char* mode_name(EditMode mode);               // "direct", "semantic", "anatomical"
+const char* mode_name(EditMode mode);  // "direct", "semantic", "anatomical"
 Result<EditMode> parse_mode(const std::string& name);
 
 // lambda_M, lambda_P, lambda_O, lambda_A per mode: direct 10/30/0.8/500, semantic 0/20/2.2/1000,

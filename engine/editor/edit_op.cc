@@ -1,8 +1,8 @@
 #include "editor/edit_op.h"
 
 #include <climits>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <set>
 
@@ -39,7 +39,8 @@ class Reader {
 
   Status known_fields(const json& o, const std::set<std::string>& allowed, const char* what) const {
     for (auto it = o.begin(); it != o.end(); ++it)
-      if (it.key() != "op" && !allowed.count(it.key())) return error(std::string("unknown ") + what + " '" + it.key() + "'");
+      if (it.key() != "op" && !allowed.count(it.key()))
+        return error(std::string("unknown ") + what + " '" + it.key() + "'");
     return Ok{};
   }
   Result<double> number(const json& o, const std::string& k, double def, bool required) const {
@@ -56,7 +57,8 @@ class Reader {
     if (!a.is_array() || a.size() != 3) return error("\"" + k + "\" must be [x, y, z]");
     Vec3 v;
     for (int c = 0; c < 3; ++c) {
-      if (!a[c].is_number() || !std::isfinite(a[c].get<double>())) return error("\"" + k + "\" has NaN, Inf or a non-number");
+      if (!a[c].is_number() || !std::isfinite(a[c].get<double>()))
+        return error("\"" + k + "\" has NaN, Inf or a non-number");
       v[c] = a[c];
     }
     return v;
@@ -108,7 +110,8 @@ class Reader {
     auto fov = number(jv, "fov_deg", v.fov_deg, false);
     auto w = number(jv, "width", v.width, false), h = number(jv, "height", v.height, false);
     if (!fov || !w || !h) return !fov ? fov : !w ? w : h;
-    if (*fov <= 0 || *fov >= 180 || *w < 1 || *h < 1) return error("view needs 0 < fov_deg < 180 and width, height >= 1");
+    if (*fov <= 0 || *fov >= 180 || *w < 1 || *h < 1)
+      return error("view needs 0 < fov_deg < 180 and width, height >= 1");
     if (*w > 1e6 || *h > 1e6) return error("view width and height must be at most 1e6 pixels");
     v.fov_deg = *fov;
     v.width = int(*w);
@@ -140,7 +143,8 @@ Result<EditOp> read_drag2d(const json& j, const Reader& in) {
   auto p = in.point(j);
   if (!p) return p;
   d.point = *p;
-  if (!j.contains("view") || !j["view"].is_object()) return in.error("needs \"view\": {eye, target, up, fov_deg, width, height}");
+  if (!j.contains("view") || !j["view"].is_object())
+    return in.error("needs \"view\": {eye, target, up, fov_deg, width, height}");
   auto v = in.view(j["view"]);
   if (!v) return v;
   d.view = *v;
@@ -254,7 +258,8 @@ Status check_point(const PointRef& p, const Model& model, const Reader& in) {
 }
 
 Status check_radii(double inner, double outer, const Reader& in) {
-  if (!std::isfinite(inner) || !std::isfinite(outer) || inner < 0 || outer <= inner) return in.error("needs 0 <= inner < outer");
+  if (!std::isfinite(inner) || !std::isfinite(outer) || inner < 0 || outer <= inner)
+    return in.error("needs 0 <= inner < outer");
   return Ok{};
 }
 
@@ -301,18 +306,30 @@ Status check_magnitude(double value, double limit, const char* what, const Reade
 
 const char* edit_op_name(const EditOp& op) {
   switch (op.index()) {
-    case 0: return "mode";
-    case 1: return "drag";
-    case 2: return "drag2d";
-    case 3: return "semantic";
-    case 4: return "bone";
-    case 5: return "bone_move";
-    case 6: return "bake";
-    case 7: return "symmetry";
-    case 8: return "undo";
-    case 9: return "redo";
-    case 10: return "random";
-    case 11: return "bones_follow";
+    case 0:
+      return "mode";
+    case 1:
+      return "drag";
+    case 2:
+      return "drag2d";
+    case 3:
+      return "semantic";
+    case 4:
+      return "bone";
+    case 5:
+      return "bone_move";
+    case 6:
+      return "bake";
+    case 7:
+      return "symmetry";
+    case 8:
+      return "undo";
+    case 9:
+      return "redo";
+    case 10:
+      return "random";
+    case 11:
+      return "bones_follow";
   }
   return "?";
 }
@@ -339,8 +356,9 @@ json edit_op_to_json(const EditOp& op) {
   }
   if (auto* o = std::get_if<ops::Drag2d>(&op)) {
     point_json(o->point, &j);
-    j["view"] = {{"eye", vec_json(o->view.eye)}, {"target", vec_json(o->view.target)}, {"up", vec_json(o->view.up)},
-                 {"fov_deg", o->view.fov_deg}, {"width", o->view.width}, {"height", o->view.height}};
+    j["view"] = {{"eye", vec_json(o->view.eye)}, {"target", vec_json(o->view.target)},
+                 {"up", vec_json(o->view.up)},   {"fov_deg", o->view.fov_deg},
+                 {"width", o->view.width},       {"height", o->view.height}};
     j["to_px"] = {o->to_px.x(), o->to_px.y()};
     j["inner"] = o->inner;
     j["outer"] = o->outer;
@@ -354,7 +372,8 @@ json edit_op_to_json(const EditOp& op) {
       j["region"] = r;
     }
   }
-  if (auto* o = std::get_if<ops::Bone>(&op)) j.update({{"bone", o->bone == 0 ? "skull" : "jaw"}, {"pc", o->pc}, {"value", o->value}});
+  if (auto* o = std::get_if<ops::Bone>(&op))
+    j.update({{"bone", o->bone == 0 ? "skull" : "jaw"}, {"pc", o->pc}, {"value", o->value}});
   if (auto* o = std::get_if<ops::BoneMove>(&op))
     j.update({{"bone", "jaw"}, {"translate", vec_json(o->translate)}, {"rotate_deg", vec_json(o->rotate_deg)}});
   if (auto* o = std::get_if<ops::Symmetry>(&op)) j["on"] = o->on;
@@ -377,8 +396,8 @@ Status check_drag(const ops::Drag& o, const Model& model, const Bounds& b, const
 Status check_drag2d(const ops::Drag2d& o, const Model& model, const Bounds& b, const Reader& in) {
   if (auto st = check_point(o.point, model, in); !st) return st;
   const View& v = o.view;
-  if (!o.to_px.allFinite() || v.width < 1 || v.height < 1 || !(v.fov_deg > 0 && v.fov_deg < 180) || !v.eye.allFinite() ||
-      !v.target.allFinite() || !v.up.allFinite() || (v.eye - v.target).norm() == 0 ||
+  if (!o.to_px.allFinite() || v.width < 1 || v.height < 1 || !(v.fov_deg > 0 && v.fov_deg < 180) ||
+      !v.eye.allFinite() || !v.target.allFinite() || !v.up.allFinite() || (v.eye - v.target).norm() == 0 ||
       (v.target - v.eye).cross(v.up).norm() == 0)
     return in.error("the view or the pixel is invalid");
   // A pixel more than a view's size outside the view is not something a user pointed at.

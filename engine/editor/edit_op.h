@@ -8,11 +8,10 @@
 #pragma once
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <variant>
-
-#include <nlohmann/json.hpp>
 
 #include "editor/edit_mode.h"
 #include "editor/view.h"
@@ -31,15 +30,15 @@ struct PointRef {
 
 namespace ops {
 
-struct Mode {         // bake, then switch mode
+struct Mode {  // bake, then switch mode
   EditMode mode = EditMode::kDirect;
 };
-struct Drag {         // the point to `to`, or by `by` from where it is when the op begins
+struct Drag {  // the point to `to`, or by `by` from where it is when the op begins
   PointRef point;
   std::optional<Vec3> to, by;
   double inner = 15, outer = 40;  // mm
 };
-struct Drag2d {       // the point's projection in `view` to pixel `to_px`
+struct Drag2d {  // the point's projection in `view` to pixel `to_px`
   PointRef point;
   View view;
   Eigen::Vector2d to_px = Eigen::Vector2d::Zero();
@@ -49,17 +48,17 @@ struct SemanticRegion {
   PointRef center;
   double inner = 15, outer = 40;
 };
-struct Semantic {     // a slider relative to the baked face (years, kg/m^2, fractions)
+struct Semantic {  // a slider relative to the baked face (years, kg/m^2, fractions)
   std::string feature;
   double value = 0;
   std::optional<SemanticRegion> region;  // none: global, the bones follow
 };
-struct Bone {         // a bone PCA coefficient in standard deviations
-  int bone = 0;       // 0 skull, 1 jaw
+struct Bone {    // a bone PCA coefficient in standard deviations
+  int bone = 0;  // 0 skull, 1 jaw
   int pc = 0;
   double value = 0;
 };
-struct BoneMove {     // the jaw's pose relative to the baked one: rotation about the condyles, then translation
+struct BoneMove {  // the jaw's pose relative to the baked one: rotation about the condyles, then translation
   Vec3 translate = Vec3::Zero(), rotate_deg = Vec3::Zero();
 };
 struct Bake {};
@@ -68,7 +67,7 @@ struct Symmetry {
 };
 struct Undo {};
 struct Redo {};
-struct Random {       // a random plausible face: the semantic sliders drawn from the corpus' ranges
+struct Random {  // a random plausible face: the semantic sliders drawn from the corpus' ranges
   uint64_t seed = 1;
   double scale = 1;
 };

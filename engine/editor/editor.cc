@@ -131,8 +131,9 @@ bool Editor::falls_back(const R& r) {
 Status Editor::on_cpu_if_device_failed(Status st) { return falls_back(st) ? Status(Ok{}) : st; }
 
 Editor::MoveState Editor::move_state() const {
-  return {state_.drags, state_.projections, state_.sliders, state_.skull_pc, state_.jaw_pc, state_.jaw_translate,
-          state_.jaw_rotate, state_.bones, kept_ ? std::vector<PatchParams>() : state_.params};
+  return {state_.drags,      state_.projections, state_.sliders,
+          state_.skull_pc,   state_.jaw_pc,      state_.jaw_translate,
+          state_.jaw_rotate, state_.bones,       kept_ ? std::vector<PatchParams>() : state_.params};
 }
 
 // A failed frame: what the move set goes back; the kept parameters go back to where the
@@ -200,8 +201,8 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
   const uint64_t draws = draws_;
   const std::string gesture_before = gesture_;
   const Vec3 origin_before = gesture_origin_;
-  solve_iterations_ = gesture == Gesture::kBegin || gesture == Gesture::kMove ? options_.gesture_iterations
-                                                                               : options_.iterations;
+  solve_iterations_ =
+      gesture == Gesture::kBegin || gesture == Gesture::kMove ? options_.gesture_iterations : options_.iterations;
   gesture_phase_ = gesture;
   Result<OpReport> r = continues ? continue_gesture(op, vertex, solve_iterations_) : dispatch(op, vertex);
   gesture_phase_ = Gesture::kWhole;
@@ -234,10 +235,12 @@ Result<OpReport> Editor::apply(const EditOp& op, Gesture gesture) {
 }
 
 int Editor::point_of(const EditOp& op) const {
-  return std::visit([&](const auto& o) -> int {
-    if constexpr (requires { o.point; }) return resolve(o.point);
-    return -1;
-  }, op);
+  return std::visit(
+      [&](const auto& o) -> int {
+        if constexpr (requires { o.point; }) return resolve(o.point);
+        return -1;
+      },
+      op);
 }
 
 int Editor::resolve(const PointRef& p) const {
@@ -285,7 +288,8 @@ Status Editor::check_continues(const EditOp& op, int vertex) const {
                 (gesture_.empty() ? "" : " (the gesture under way is " + gesture_ + ")"));
   if (auto* o = std::get_if<ops::Drag2d>(&op); o && !view_projection(o->view).isApprox(state_.view_projection))
     return fail("drag2d: the view changed during the gesture");
-  if (!same_region(op, gesture_op_)) return fail(name + ": the region changed during the gesture (keep its radii and region)");
+  if (!same_region(op, gesture_op_))
+    return fail(name + ": the region changed during the gesture (keep its radii and region)");
   return Ok{};
 }
 
@@ -322,7 +326,8 @@ Status Editor::submit(const EditOp& op) {
   const std::string name = edit_op_name(op);
   if (pending_) return fail(name + ": a solve is in flight (poll it first)");
   if (!solver_ || !solver_->keeps_params() || !kept_ || gesture_.empty())
-    return fail(name + ": submit is for the moves of a gesture begun on a backend that keeps the parameters (apply it)");
+    return fail(name +
+                ": submit is for the moves of a gesture begun on a backend that keeps the parameters (apply it)");
   if (auto st = validate_edit_op(op, model_, ""); !st) return st;
   const int vertex = point_of(op);
   if (auto st = check_continues(op, vertex); !st) return st;  // before anything is set (see apply)
@@ -458,7 +463,8 @@ Result<OpReport> Editor::solve(const std::string& op, int max_iterations) {
   SolveOptions opt;
   opt.max_iterations = max_iterations;
   if (frame) opt.pcg_tolerance = options_.gesture_pcg_tolerance;
-  auto rep = kept ? solver_->solve_kept(state_.bones, c, opt) : solver_->solve(model_, state_.bones, c, &state_.params, opt);
+  auto rep =
+      kept ? solver_->solve_kept(state_.bones, c, opt) : solver_->solve(model_, state_.bones, c, &state_.params, opt);
   r.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   kept_ = kept;
   if (!rep) return rep.error_with(op + ": ");
@@ -512,7 +518,8 @@ Status Editor::follow_with_bones(const ConstraintSet& c, const SolveOptions& opt
 // that overflowed show in the energy, which the device computes from them.)
 Result<OpReport> Editor::checked_report(const std::string& op, const SolveReport& rep, double ms) const {
   bool finite = std::isfinite(rep.initial_energy) && std::isfinite(rep.final_energy);
-  for (const PatchParams& q : state_.params) finite = finite && q.R.allFinite() && q.t.allFinite() && q.alpha.allFinite();
+  for (const PatchParams& q : state_.params)
+    finite = finite && q.R.allFinite() && q.t.allFinite() && q.alpha.allFinite();
   if (!finite) return fail(op + ": the solve diverged (the energy or the parameters are not finite)");
   if (rep.final_energy > rep.initial_energy * (1 + 1e-6) + 1e-12)
     return fail(op + ": the solve raised the energy (" + std::to_string(rep.initial_energy) + " -> " +

@@ -32,8 +32,8 @@ struct EditorOptions {
   // decides how the rest follows (at weight 1, E_O and the patches' PCA spans hold a 10 mm nose
   // drag to 4.4 mm).
   double handle_weight = 100;
-  int iterations = 30;          // Gauss-Newton iterations of a whole op or a gesture's end
-  int gesture_iterations = 2;   // per frame while a gesture moves (warm-started)
+  int iterations = 30;         // Gauss-Newton iterations of a whole op or a gesture's end
+  int gesture_iterations = 2;  // per frame while a gesture moves (warm-started)
   // The PCG's relative residual per Gauss-Newton step of those frames: inexact steps, since
   // the next frame goes on from them and the end solves to SolveOptions' 1e-8. Measured by
   // `facesculpt bench --scenario gesture` (docs/performance.md#gestures): at 1e-2 a default-scale
@@ -44,10 +44,10 @@ struct EditorOptions {
 // How an op arrives. A gesture (a drag or a slider the user is moving) begins, moves any number
 // of times and ends: one undo step and one log entry (the op given at the end), solved with
 // few iterations (warm-started) until it ends; the end solves as the logged op will when a
-// session replays it, from where the gesture began, so the replay is exact. Only drag, drag2d, semantic, bone and bone_move ops can be
-// gestures; a move or end must continue the gesture begun (same vertex, feature or mode). While
-// a gesture is under way, undo cancels it (back to where it began; nothing logged) and any other
-// op is refused until it ends.
+// session replays it, from where the gesture began, so the replay is exact. Only drag, drag2d, semantic, bone and
+// bone_move ops can be gestures; a move or end must continue the gesture begun (same vertex, feature or mode). While a
+// gesture is under way, undo cancels it (back to where it began; nothing logged) and any other op is refused until it
+// ends.
 enum class Gesture { kWhole, kBegin, kMove, kEnd };
 
 struct OpReport {
@@ -208,24 +208,24 @@ class Editor {
   Model model_;
   EditorOptions options_;
   Solver* solver_ = nullptr;
-  GaussNewtonSolver cpu_;      // where the editor goes on when solver_'s device fails
+  GaussNewtonSolver cpu_;  // where the editor goes on when solver_'s device fails
   std::string backend_note_;
   void use_cpu(const std::string& why);
   Status on_cpu_if_device_failed(Status st);
   template <class R>
   bool falls_back(const R& r);
   uint64_t seed_;
-  uint64_t draws_ = 0;  // random draws so far: each region's holds differ, reproducibly
+  uint64_t draws_ = 0;         // random draws so far: each region's holds differ, reproducibly
   int solve_iterations_ = 30;  // of the op being applied: fewer while a gesture moves
   // The gesture under way ("drag:V", "drag2d:V", "semantic:FEATURE", "bone:B:PC", "bone_move");
   // empty outside one. A drag's `by` is relative to where its point was when it began.
   std::string gesture_;
   Vec3 gesture_origin_ = Vec3::Zero();
-  EditOp gesture_op_ = ops::Bake{};  // the op that began it: its region, which its moves keep
-  std::vector<State> gesture_redo_;  // the redo history when the gesture began
+  EditOp gesture_op_ = ops::Bake{};          // the op that began it: its region, which its moves keep
+  std::vector<State> gesture_redo_;          // the redo history when the gesture began
   uint64_t gesture_draws_ = 0;               // draws_ when it began
   std::vector<PatchParams> gesture_params_;  // the parameters its first solve started from
-  bool kept_ = false;  // the last solve left its result with the backend only (a gesture frame)
+  bool kept_ = false;                        // the last solve left its result with the backend only (a gesture frame)
   Gesture gesture_phase_ = Gesture::kWhole;  // of the op being applied
   State state_, initial_;
   std::vector<State> undo_, redo_;

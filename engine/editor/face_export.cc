@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <optional>
+#include <sstream>
 #include <tuple>
 
 #include "atomic_output.h"
@@ -20,12 +20,12 @@ namespace {
 // A mesh of the export: its vertices, triangles, texture coordinates and skin weights.
 struct Part {
   std::string name;
-  std::string material;                      // a key of material_of
+  std::string material;  // a key of material_of
   const std::vector<Vec3>* V;
   std::vector<Triangle> T;
-  const std::vector<Vec2>* uv = nullptr;     // #V, or null
-  const std::vector<double>* jaw_weight = nullptr;  // #V on the jaw (the rest on `joint`), or null
-  Joint joint = Joint::kHead;                // the whole part's joint when jaw_weight is null
+  const std::vector<Vec2>* uv = nullptr;                    // #V, or null
+  const std::vector<double>* jaw_weight = nullptr;          // #V on the jaw (the rest on `joint`), or null
+  Joint joint = Joint::kHead;                               // the whole part's joint when jaw_weight is null
   const std::vector<std::vector<int>>* polygons = nullptr;  // the OBJ's faces (null: T)
   // The character's parts name their joints by bone index: per vertex (`skin`) or the whole part's
   // (`bone`, when >= 0); both unset: the head's joints above.
@@ -40,11 +40,14 @@ std::vector<Part> parts_of(const ExportedHead& h) {
   face.jaw_weight = h.jaw_weight.size() == h.face.size() ? &h.jaw_weight : nullptr;
   face.polygons = &h.faces;
   p.push_back(std::move(face));
-  if (h.skull) p.push_back({"skull", "bone", &h.bones.skull, h.skull->triangles, nullptr, nullptr, Joint::kHead, nullptr});
+  if (h.skull)
+    p.push_back({"skull", "bone", &h.bones.skull, h.skull->triangles, nullptr, nullptr, Joint::kHead, nullptr});
   if (h.jaw) p.push_back({"jaw", "bone", &h.bones.jaw, h.jaw->triangles, nullptr, nullptr, Joint::kJaw, nullptr});
   for (const PlacedHelper& x : h.helpers) {
-    Part q{x.name, x.name.rfind("eye", 0) == 0 ? "eye" : x.name == "tongue" ? "tongue" : "teeth", &x.V,
-           triangulate(x.F), nullptr, nullptr, Joint::kHead, nullptr};
+    Part q{x.name,       x.name.rfind("eye", 0) == 0 ? "eye" : x.name == "tongue" ? "tongue" : "teeth",
+           &x.V,         triangulate(x.F),
+           nullptr,      nullptr,
+           Joint::kHead, nullptr};
     q.uv = x.uv.size() == x.V.size() ? &x.uv : nullptr;
     q.joint = x.joint;
     q.polygons = &x.F;
@@ -157,7 +160,7 @@ int add_uv_accessor(tinygltf::Model* m, const std::vector<Vec2>& uv) {
   f.reserve(uv.size() * 2);
   for (const Vec2& t : uv) f.insert(f.end(), {float(t.x()), float(1.0 - t.y())});
   return push_accessor(m, view_accessor(m, f.data(), f.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER,
-                                       TINYGLTF_COMPONENT_TYPE_FLOAT, uv.size(), TINYGLTF_TYPE_VEC2));
+                                        TINYGLTF_COMPONENT_TYPE_FLOAT, uv.size(), TINYGLTF_TYPE_VEC2));
 }
 
 // JOINTS_0 and WEIGHTS_0 of a part: a face vertex on the jaw and head by its jaw weight, any
@@ -251,7 +254,7 @@ int add_indices(tinygltf::Model* m, const std::vector<Triangle>& T) {
   std::vector<uint32_t> idx;
   for (const Triangle& t : T) idx.insert(idx.end(), {uint32_t(t.a), uint32_t(t.b), uint32_t(t.c)});
   return push_accessor(m, view_accessor(m, idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
-                                       TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, idx.size(), TINYGLTF_TYPE_SCALAR));
+                                        TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, idx.size(), TINYGLTF_TYPE_SCALAR));
 }
 
 // Metallic-roughness materials, untextured (the texture coordinates are MakeHuman's layout, for
@@ -555,9 +558,18 @@ Status export_character_gltf(const std::filesystem::path& path, const ExportedHe
   }
   for (size_t l = 0; l < b.lods.size(); ++l) {
     std::vector<FaceMorph> morphs;
-    for (const FaceMorph& f : b.morphs) morphs.push_back({f.name, f.unit, level_values(b.topology, b.lods[l], f.delta)});
-    Part q{"body_lod" + std::to_string(l + 1), "skin", &lod_V[l], triangulate(b.lods[l].F), &lod_uv[l], nullptr,
-           Joint::kHead, nullptr, &lod_skin[l], -1};
+    for (const FaceMorph& f : b.morphs)
+      morphs.push_back({f.name, f.unit, level_values(b.topology, b.lods[l], f.delta)});
+    Part q{"body_lod" + std::to_string(l + 1),
+           "skin",
+           &lod_V[l],
+           triangulate(b.lods[l].F),
+           &lod_uv[l],
+           nullptr,
+           Joint::kHead,
+           nullptr,
+           &lod_skin[l],
+           -1};
     ids.push_back(tinygltf::Value(add_part(&m, q, true, morphs)));
   }
   if (!ids.empty()) {
@@ -582,7 +594,8 @@ Status export_character_gltf(const std::filesystem::path& path, const ExportedHe
     std::vector<FaceMorph> jaw_open;
     if (p.joint == Joint::kJaw && !h.jaw_open.isIdentity()) {
       FaceMorph f{"jawOpen", "weight", std::vector<Vec3>(p.V->size())};
-      for (size_t v = 0; v < p.V->size(); ++v) f.delta[v] = h.jaw_open * ((*p.V)[v] - jaw_joint) + jaw_joint - (*p.V)[v];
+      for (size_t v = 0; v < p.V->size(); ++v)
+        f.delta[v] = h.jaw_open * ((*p.V)[v] - jaw_joint) + jaw_joint - (*p.V)[v];
       jaw_open.push_back(std::move(f));
     }
     scene.nodes.push_back(add_part(&m, q, true, jaw_open));
@@ -615,7 +628,8 @@ Status export_gltf(const std::filesystem::path& path, const ExportedHead& h, boo
     tinygltf::Value::Array ids;
     for (size_t l = 0; l < lods->size(); ++l) {
       const FaceLod& x = (*lods)[l];
-      Part q{"face_lod" + std::to_string(l + 1), "skin", &x.V, triangulate(x.F), nullptr, nullptr, Joint::kHead, nullptr};
+      Part q{
+          "face_lod" + std::to_string(l + 1), "skin", &x.V, triangulate(x.F), nullptr, nullptr, Joint::kHead, nullptr};
       q.uv = x.uv.empty() ? nullptr : &x.uv;
       q.jaw_weight = x.jaw_weight.empty() ? nullptr : &x.jaw_weight;
       ids.push_back(tinygltf::Value(add_part(&m, q, skinned, x.morphs)));
@@ -787,7 +801,8 @@ Result<ExportedBody> exported_body(const Editor& editor, const ExportedHead& h, 
   const Vec3 jaw = h.joint_position[static_cast<int>(Joint::kJaw)];
   const std::array<Vec3, 2> eyes = {h.joint_position[static_cast<int>(Joint::kEyeL)],
                                     h.joint_position[static_cast<int>(Joint::kEyeR)]};
-  const CharacterPose pose = character_pose(model, field, b.topology, h.face, character_labels(model, editor), jaw, eyes);
+  const CharacterPose pose =
+      character_pose(model, field, b.topology, h.face, character_labels(model, editor), jaw, eyes);
   b.V = pose.V;
   b.bone_head = pose.bone_head;
   b.uv = character_uv(model, b.topology);

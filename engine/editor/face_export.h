@@ -29,69 +29,69 @@ inline constexpr const char* kJointNames[kJointCount] = {"head", "jaw", "eye_l",
 // A helper (eye, teeth, tongue) where the sculpted face puts it, and the joint that moves it.
 struct PlacedHelper {
   std::string name;
-  std::vector<Vec3> V;                 // #H positions, head frame
-  std::vector<std::vector<int>> F;     // polygons over V
-  std::vector<Vec2> uv;                // #H, or empty
+  std::vector<Vec3> V;              // #H positions, head frame
+  std::vector<std::vector<int>> F;  // polygons over V
+  std::vector<Vec2> uv;             // #H, or empty
   Joint joint = Joint::kHead;
 };
 
 // A morph target of the face: per unit of a semantic feature, the change of every vertex.
 struct FaceMorph {
-  std::string name;                    // the feature: age, bmi, gender, ...
-  std::string unit;                    // its unit ("year", "kg/m^2", "fraction")
-  std::vector<Vec3> delta;             // #V displacements (mm) at weight 1
+  std::string name;         // the feature: age, bmi, gender, ...
+  std::string unit;         // its unit ("year", "kg/m^2", "fraction")
+  std::vector<Vec3> delta;  // #V displacements (mm) at weight 1
 };
 
 // The whole character of a game asset (docs/design.md#character): one skinned body mesh with
 // the face set into it, MakeHuman's default skeleton, the eyeball proxy with its iris texture.
 struct ExportedBody {
-  CharacterTopology topology;             // the finest level
-  std::vector<CharacterTopology> lods;    // coarser levels of the face part (MSFT_lod), finest first
-  std::vector<Vec3> V;                    // #C positions (the face's #V first, as ExportedHead::face)
-  std::vector<Vec2> uv;                   // #C
-  CharacterSkin skin;                     // #C
-  std::vector<FaceMorph> morphs;          // #C displacements each: sliders (whole body), expressions (face)
-  std::vector<std::string> bone_names;    // the skeleton, parents first
+  CharacterTopology topology;           // the finest level
+  std::vector<CharacterTopology> lods;  // coarser levels of the face part (MSFT_lod), finest first
+  std::vector<Vec3> V;                  // #C positions (the face's #V first, as ExportedHead::face)
+  std::vector<Vec2> uv;                 // #C
+  CharacterSkin skin;                   // #C
+  std::vector<FaceMorph> morphs;        // #C displacements each: sliders (whole body), expressions (face)
+  std::vector<std::string> bone_names;  // the skeleton, parents first
   std::vector<int> bone_parent;
-  std::vector<Vec3> bone_head;            // bind positions (head frame, mm)
+  std::vector<Vec3> bone_head;  // bind positions (head frame, mm)
   int head_bone = 0, jaw_bone = 0, eye_bone[2] = {0, 0};
-  std::vector<Vec3> eyes;                 // #P the eyeball proxy's positions
+  std::vector<Vec3> eyes;  // #P the eyeball proxy's positions
   std::vector<std::vector<int>> eye_F;
-  std::vector<Vec2> eye_uv;               // #P
-  std::vector<int> eye_joint;             // #P bone of each
-  std::string eye_png;                    // iris texture (PNG bytes)
-  Vec3 skin_colour = Vec3(0.6, 0.4, 0.3); // linear RGB
+  std::vector<Vec2> eye_uv;                // #P
+  std::vector<int> eye_joint;              // #P bone of each
+  std::string eye_png;                     // iris texture (PNG bytes)
+  Vec3 skin_colour = Vec3(0.6, 0.4, 0.3);  // linear RGB
 };
 
 struct ExportedHead {
-  std::vector<Vec3> face;                 // #V
-  std::vector<std::vector<int>> faces;    // the model's polygons
-  BoneState bones;                        // current skull and jaw vertices
-  const BoneModel* skull = nullptr;       // their triangles
+  std::vector<Vec3> face;               // #V
+  std::vector<std::vector<int>> faces;  // the model's polygons
+  BoneState bones;                      // current skull and jaw vertices
+  const BoneModel* skull = nullptr;     // their triangles
   const BoneModel* jaw = nullptr;
-  std::vector<Vec2> uv;                   // #V texture coordinates (model's), or empty
-  std::vector<PlacedHelper> helpers;      // eyes, teeth, tongue (the model's; may be empty)
+  std::vector<Vec2> uv;               // #V texture coordinates (model's), or empty
+  std::vector<PlacedHelper> helpers;  // eyes, teeth, tongue (the model's; may be empty)
   // The skin (empty: none written). Joint positions are their bind pose, head frame.
-  std::vector<double> jaw_weight;         // #V: the face vertex's weight on the jaw (the rest on the head)
+  std::vector<double> jaw_weight;  // #V: the face vertex's weight on the jaw (the rest on the head)
   Vec3 joint_position[kJointCount] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
-  std::vector<FaceMorph> morphs;          // on the face (empty: none); see slider_morphs
+  std::vector<FaceMorph> morphs;  // on the face (empty: none); see slider_morphs
   // The jaw's turn about its joint at jawOpen = 1 (identity: none): the jaw, lower teeth and
   // tongue carry it as their own jawOpen morph target (docs/design.md#expressions).
   Eigen::Matrix3d jaw_open = Eigen::Matrix3d::Identity();
-  nlohmann::json character;               // the character code for asset.extras (null: none)
+  nlohmann::json character;  // the character code for asset.extras (null: none)
   // Levels of detail of the face in a glTF: 1 + how many coarser Catmull-Clark levels, at most
   // 1 + the model's subdivisions (docs/design.md#export).
   int lods = 1;
   // The whole character (empty V: the head alone, as a model without a character exports).
   ExportedBody body;
-  bool with_bones = true;                 // the skull and jaw as meshes (a character: only on request)
+  bool with_bones = true;  // the skull and jaw as meshes (a character: only on request)
 };
 
 // What an export writes besides the face: levels of detail, the head alone or the character.
 struct ExportOptions {
   int lods = 1;
-  bool head_only = false;                 // today's head, even when the model has a character
-  bool with_bones = false;                // the character's skull and jaw meshes (hidden by default)
+  bool head_only = false;   // today's head, even when the model has a character
+  bool with_bones = false;  // the character's skull and jaw meshes (hidden by default)
 };
 
 // What an editor shows now: its face and bones with the model's polygons and bone triangles,

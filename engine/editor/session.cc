@@ -24,9 +24,7 @@ std::string hex(uint64_t h) {
 Result<json> parse_json(std::istream& in, const std::string& where) {
   try {
     return json::parse(in);
-  } catch (const json::exception& e) {
-    return fail(where + ": not JSON: " + e.what());
-  }
+  } catch (const json::exception& e) { return fail(where + ": not JSON: " + e.what()); }
 }
 
 Result<json> read_json(const std::string& path, const std::string& where) {
@@ -174,8 +172,8 @@ Result<Session> read_session(const std::string& path, const Model& model, const 
 json session_to_json(const Session& s) {
   json ops = json::array();
   for (const EditOp& op : s.ops) ops.push_back(edit_op_to_json(op));
-  return {{"format", "facesculpt-session"}, {"version", 1}, {"model", s.model}, {"seed", s.seed},
-          {"backend", s.backend}, {"face", s.face}, {"ops", ops}};
+  return {{"format", "facesculpt-session"}, {"version", 1},   {"model", s.model}, {"seed", s.seed},
+          {"backend", s.backend},           {"face", s.face}, {"ops", ops}};
 }
 
 Status write_session(const std::string& path, const Session& s) {
@@ -185,15 +183,16 @@ Status write_session(const std::string& path, const Session& s) {
 json character_code(const Session& session, const Editor& editor) {
   json sliders = json::object();
   for (const SemanticDirection& d : editor.model().semantics) sliders[d.name] = editor.slider(d.name);
-  return {{"format", "facesculpt-character"}, {"version", 1}, {"session", session_to_json(session)},
-          {"sliders", sliders}};
+  return {
+      {"format", "facesculpt-character"}, {"version", 1}, {"session", session_to_json(session)}, {"sliders", sliders}};
 }
 
 Result<std::vector<EditOp>> read_script(const std::string& path, const Model& model) {
   const std::string where = "script " + path;
   auto s = read_json(path, where);
   if (!s) return s;
-  if (!s->is_object() || !s->contains("version") || (*s)["version"] != 1 || !s->contains("ops") || !(*s)["ops"].is_array())
+  if (!s->is_object() || !s->contains("version") || (*s)["version"] != 1 || !s->contains("ops") ||
+      !(*s)["ops"].is_array())
     return fail(where + ": needs {\"version\": 1, \"ops\": [...]}");
   for (auto it = s->begin(); it != s->end(); ++it)
     if (it.key() != "version" && it.key() != "ops") return fail(where + ": unknown field '" + it.key() + "'");
@@ -225,7 +224,8 @@ Status open_session(Editor* editor, const Session& session, std::vector<OpReport
   if (st) st = replay(editor, session.ops, reports);
   if (st) return st;
   if (auto back = editor->reset(seed); !back) return fail(st.error() + "; and restoring: " + back.error());
-  if (auto back = replay(editor, previous, reports); !back) return fail(st.error() + "; and restoring: " + back.error());
+  if (auto back = replay(editor, previous, reports); !back)
+    return fail(st.error() + "; and restoring: " + back.error());
   return st;
 }
 

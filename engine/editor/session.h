@@ -13,13 +13,13 @@
 namespace facesculpt {
 
 std::string model_identity(const std::string& model_path);  // FNV-1a 64 of the file's bytes, hex
-std::string face_hash(const std::vector<Vec3>& face);        // FNV-1a 64 of the coordinates' bytes, hex
+std::string face_hash(const std::vector<Vec3>& face);       // FNV-1a 64 of the coordinates' bytes, hex
 
 struct Session {
-  std::string model;     // model_identity of the model file it was made with
-  uint64_t seed = 1;     // the Editor's seed (its random holds)
-  std::string backend;   // the solver that made it, informative ("cpu", "vulkan")
-  std::string face;      // face_hash when saved: tells whether a replay reproduced it bit for bit
+  std::string model;    // model_identity of the model file it was made with
+  uint64_t seed = 1;    // the Editor's seed (its random holds)
+  std::string backend;  // the solver that made it, informative ("cpu", "vulkan")
+  std::string face;     // face_hash when saved: tells whether a replay reproduced it bit for bit
   std::vector<EditOp> ops;
 };
 
@@ -47,7 +47,8 @@ Result<std::vector<EditOp>> read_script(const std::string& path, const Model& mo
 // Applies op number `index` of a script or session, a whole gesture; an error reads
 // "op INDEX (NAME): ...".
 Result<OpReport> apply_numbered(Editor* editor, const EditOp& op, size_t index);
-// Applies `ops` in order, each a whole gesture; stops at the first that fails (as apply_numbered). Reports per op, when asked.
+// Applies `ops` in order, each a whole gesture; stops at the first that fails (as apply_numbered). Reports per op, when
+// asked.
 Status replay(Editor* editor, const std::vector<EditOp>& ops, std::vector<OpReport>* reports = nullptr);
 
 // Back to the mean face with the session's seed, then its ops. A session that fails to replay

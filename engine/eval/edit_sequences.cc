@@ -30,7 +30,8 @@ EditOp OrdinaryEdits::next(const Editor& editor, std::string* kind) {
     case 1: {
       *kind = "semantic";
       bake_if_leaving(editor, EditMode::kSemantic);
-      const SemanticDirection& s = model_.semantics[std::uniform_int_distribution<size_t>(0, model_.semantics.size() - 1)(rng_)];
+      const SemanticDirection& s =
+          model_.semantics[std::uniform_int_distribution<size_t>(0, model_.semantics.size() - 1)(rng_)];
       const double total = uniform(-0.25, 0.25) * (s.hi - s.lo);
       return ops::Semantic{s.name, total - baked_sliders_[s.name], std::nullopt};
     }
@@ -76,14 +77,16 @@ Result<std::vector<EditSequenceFigure>> edit_sequences(const Model& model, const
                                                        Solver* solver,
                                                        const std::function<void(const std::string&)>& progress) {
   if (options.sequences < 1 || options.ops < 1) return fail("edit sequences: at least one sequence of one op");
-  if (model.landmarks.empty() || model.semantics.empty()) return fail("edit sequences: the model has no landmarks or no semantic directions");
+  if (model.landmarks.empty() || model.semantics.empty())
+    return fail("edit sequences: the model has no landmarks or no semantic directions");
   GaussNewtonSolver cpu;
   if (!solver) solver = &cpu;
   const int threads = options.threads > 0 ? options.threads : std::max(1, int(std::thread::hardware_concurrency()));
   const std::vector<Triangle> T = triangulate(model.faces);
   std::vector<Vec3> mean_normal(T.size());
   const std::vector<Vec3>& X0 = model.mean_face;
-  for (size_t t = 0; t < T.size(); ++t) mean_normal[t] = (X0[T[t].b] - X0[T[t].a]).cross(X0[T[t].c] - X0[T[t].a]).normalized();
+  for (size_t t = 0; t < T.size(); ++t)
+    mean_normal[t] = (X0[T[t].b] - X0[T[t].a]).cross(X0[T[t].c] - X0[T[t].a]).normalized();
   // The bone vertices under the skin at rest (those outside from the start are not counted).
   WindingNumber winding(X0, T);
   const UnderSkin under = under_skin(winding, rest_bones(model));

@@ -20,9 +20,9 @@ namespace facesculpt {
 
 struct EditSequenceOptions {
   int sequences = 16;
-  int ops = 12;        // per sequence
-  uint64_t seed = 1;   // sequence i draws its ops from seed + i, and its editor's holds too
-  int threads = 0;     // for the under-the-skin check (0: the machine's cores)
+  int ops = 12;       // per sequence
+  uint64_t seed = 1;  // sequence i draws its ops from seed + i, and its editor's holds too
+  int threads = 0;    // for the under-the-skin check (0: the machine's cores)
 };
 
 // One sequence. Ordinary edits, drawn evenly from five kinds:
@@ -34,18 +34,18 @@ struct EditSequenceOptions {
 // - symmetry switched (the drags after it mirrored).
 struct EditSequenceFigure {
   uint64_t seed = 0;
-  int ops = 0;                 // applied (all of them, unless one failed: error says why)
+  int ops = 0;  // applied (all of them, unless one failed: error says why)
   std::string error;
-  int most_turned = 0;         // face triangles turned over (cos <= 0 against the mean face), most after one op
-  std::string turned_at;       // that op ("3 drag") and the landmarks nearest most of its turned triangles
-  double worst_cos = 1;        // the least cosine of any triangle's normal against the mean face's
+  int most_turned = 0;    // face triangles turned over (cos <= 0 against the mean face), most after one op
+  std::string turned_at;  // that op ("3 drag") and the landmarks nearest most of its turned triangles
+  double worst_cos = 1;   // the least cosine of any triangle's normal against the mean face's
   // Triangles folded back onto their own face: the normal against the mean of its edge
   // neighbours' normals on the same face (cos <= 0), where on the mean face it was not; most
   // after one op, and where (a crease wall can turn against the mean face without folding).
   int most_folded = 0;
   std::string folded_at;
-  double under_skin = 1;       // the least share, after any op, of the bone vertices under the skin at rest still under it
-  std::string under_skin_at;   // that op
+  double under_skin = 1;  // the least share, after any op, of the bone vertices under the skin at rest still under it
+  std::string under_skin_at;  // that op
   // Per op, in order: the op as a session's JSON and what it left ("turned 3, folded 1, under
   // the skin 99.81%"), for `eval --sequences N --trace`.
   std::vector<std::string> steps;

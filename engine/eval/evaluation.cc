@@ -5,14 +5,14 @@
 #include <random>
 #include <set>
 
+#include "editor/edit_mode.h"
+#include "editor/editor.h"
+#include "editor/region.h"
 #include "model/model_builder.h"
 #include "model/pca.h"
 #include "model/subdivision.h"
 #include "solver/bone_fit.h"
 #include "solver/gauss_newton.h"
-#include "editor/edit_mode.h"
-#include "editor/editor.h"
-#include "editor/region.h"
 
 namespace facesculpt {
 namespace {
@@ -109,18 +109,20 @@ struct EvalFaces {
 };
 
 Result<EvalFaces> eval_faces(const Model& model, const CorpusData& corpus) {
-  if (model.holdout_ids.empty())
-    return fail("eval: the model has no held-out subjects (build it with --holdout H)");
+  if (model.holdout_ids.empty()) return fail("eval: the model has no held-out subjects (build it with --holdout H)");
   std::map<std::string, const CorpusSubject*> by_id;
   for (const auto& s : corpus.subjects) by_id[s.id] = &s;
-  const Subdivision sub = catmull_clark(static_cast<int>(corpus.subjects[0].face.size()), corpus.face_F, model.subdivisions);
+  const Subdivision sub =
+      catmull_clark(static_cast<int>(corpus.subjects[0].face.size()), corpus.face_F, model.subdivisions);
   EvalFaces out;
   for (const auto* ids : {&model.training_ids, &model.holdout_ids})
     for (const auto& id : *ids) {
       auto it = by_id.find(id);
-      if (it == by_id.end()) return fail("eval: subject " + id + " is not in this corpus (was the model built from it?)");
+      if (it == by_id.end())
+        return fail("eval: subject " + id + " is not in this corpus (was the model built from it?)");
       auto f = subdivide_positions(sub, it->second->face);
-      if (f.size() != model.mean_face.size()) return fail("eval: the corpus's face topology does not match the model's");
+      if (f.size() != model.mean_face.size())
+        return fail("eval: the corpus's face topology does not match the model's");
       (ids == &model.training_ids ? out.training : out.held).push_back(std::move(f));
       if (ids == &model.holdout_ids) out.held_bones.push_back({it->second->skull, it->second->jaw});
     }
@@ -142,8 +144,7 @@ Status check_bone_rounds(int rounds) {
 }  // namespace
 
 Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData& corpus,
-                                            const std::function<void(const std::string&)>& progress,
-                                            int bone_rounds) {
+                                            const std::function<void(const std::string&)>& progress, int bone_rounds) {
   if (auto st = check_bone_rounds(bone_rounds); !st) return st;
   auto faces = eval_faces(model, corpus);
   if (!faces) return faces;
@@ -164,7 +165,8 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
   std::mt19937_64 rng(7);
   std::vector<int> shuffled = all;
   std::shuffle(shuffled.begin(), shuffled.end(), rng);
-  tasks.push_back({"random50", std::vector<int>(shuffled.begin(), shuffled.begin() + std::min<size_t>(50, all.size()))});
+  tasks.push_back(
+      {"random50", std::vector<int>(shuffled.begin(), shuffled.begin() + std::min<size_t>(50, all.size()))});
 
   const std::vector<std::string> methods = {"alm", "alm_inferred_bones", "alm_no_anatomy", "global_pca", "laplacian"};
   std::vector<EvalRow> rows;
@@ -224,8 +226,8 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
     for (const bool skull : {true, false}) {
       const std::string bone = skull ? "skull" : "jaw";
       auto of = [skull](const BoneState& b) -> const std::vector<Vec3>& { return skull ? b.skull : b.jaw; };
-      EvalRow mean{"mean_bones", bone + "_from_" + task, static_cast<int>(held.size()), 0, 0,
-                   static_cast<int>(training.size())};
+      EvalRow mean{
+          "mean_bones", bone + "_from_" + task, static_cast<int>(held.size()), 0, 0, static_cast<int>(training.size())};
       EvalRow fit{"inferred_bones", mean.task, mean.subjects, 0, 0, mean.train_size};
       EvalRow skin{"inferred_bones", bone + "_from_skin", mean.subjects, 0, 0, mean.train_size};
       for (size_t h = 0; h < held.size(); ++h) {
@@ -242,8 +244,7 @@ Result<std::vector<EvalRow>> evaluate_model(const Model& model, const CorpusData
 }
 
 Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData& corpus, const std::vector<int>& sizes,
-                                            const std::function<void(const std::string&)>& progress,
-                                            int bone_rounds) {
+                                            const std::function<void(const std::string&)>& progress, int bone_rounds) {
   if (auto st = check_bone_rounds(bone_rounds); !st) return st;  // before the first model is built
   std::map<std::string, const CorpusSubject*> by_id;
   for (const auto& s : corpus.subjects) by_id[s.id] = &s;
@@ -256,12 +257,15 @@ Result<std::vector<EvalRow>> learning_curve(const Model& model, const CorpusData
     // The first n training subjects, then the held-out ones: the builder keeps the last H out.
     // (Every field but the subjects, which are chosen below, and the expressions, which no
     // measure of it uses, rather than a copy of them all; the character gives the mirror map.)
-    CorpusData part{corpus.face_F, corpus.skull_F, corpus.jaw_F, {}, corpus.landmarks, corpus.face_uv, corpus.helpers, {}, corpus.character};
+    CorpusData part{corpus.face_F,    corpus.skull_F, corpus.jaw_F,   {},
+                    corpus.landmarks, corpus.face_uv, corpus.helpers, {},
+                    corpus.character};
     std::vector<std::string> ids(model.training_ids.begin(), model.training_ids.begin() + n);
     ids.insert(ids.end(), model.holdout_ids.begin(), model.holdout_ids.end());
     for (const auto& id : ids) {
       auto it = by_id.find(id);
-      if (it == by_id.end()) return fail("eval: subject " + id + " is not in this corpus (was the model built from it?)");
+      if (it == by_id.end())
+        return fail("eval: subject " + id + " is not in this corpus (was the model built from it?)");
       part.subjects.push_back(*it->second);
     }
     BuildOptions o;
@@ -325,8 +329,9 @@ Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusD
   std::vector<BoneState> start_bones;
   for (const auto& f : faces->held) {
     start_params.push_back(params_of_face(model, f));
-    auto fit = fit_bones(model, start_params.back(), rest_pose(model), Eigen::VectorXd::Zero(model.skull.variance.size()),
-                         Eigen::VectorXd::Zero(model.jaw.variance.size()), {});
+    auto fit =
+        fit_bones(model, start_params.back(), rest_pose(model), Eigen::VectorXd::Zero(model.skull.variance.size()),
+                  Eigen::VectorXd::Zero(model.jaw.variance.size()), {});
     if (!fit) return fit;
     start_bones.push_back(posed_bones(model, rest_pose(model), fit->skull_pc, fit->jaw_pc));
   }
@@ -343,11 +348,13 @@ Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusD
         // The method's face for the drag by `by`: the editor's drag on the held-out face (the
         // handle, the falloff holds, 5% held beyond).
         auto edited = [&](const Vec3& by) -> Result<std::vector<Vec3>> {
-          const auto targets = drag_targets(start, v, start[v] + by, drag.inner, drag.outer, editor.hold_fraction, 1 + h);
+          const auto targets =
+              drag_targets(start, v, start[v] + by, drag.inner, drag.outer, editor.hold_fraction, 1 + h);
           std::vector<int> verts;
           std::vector<Vec3> where;
           std::vector<double> weight;  // the handle's, as the editor gives it; the holds' 1
-          for (const PositionTarget& t : targets) verts.push_back(t.vertex), where.push_back(t.target), weight.push_back(1);
+          for (const PositionTarget& t : targets)
+            verts.push_back(t.vertex), where.push_back(t.target), weight.push_back(1);
           weight[0] = editor.handle_weight;
           if (std::string(method) == "global_pca") return gpca.fit(verts, where, weight);
           if (std::string(method) == "laplacian") return LaplacianEditor(start, model.faces).fit(verts, where);
@@ -359,7 +366,8 @@ Result<std::vector<EvalRow>> edit_plausibility(const Model& model, const CorpusD
           c.positions[0].weight = editor.handle_weight;
           c.weights = mode_weights(EditMode::kDirect);
           const Region region{start[v], drag.inner, drag.outer};
-          for (const AnatomicalSample& a : model.samples) c.anatomy_scale.push_back(1 - region_weight(region, start[a.vertex]));
+          for (const AnatomicalSample& a : model.samples)
+            c.anatomy_scale.push_back(1 - region_weight(region, start[a.vertex]));
           auto rep = solver.solve(model, start_bones[h], c, &params, {});
           if (!rep) return rep;
           return blend(model, params);

@@ -19,7 +19,7 @@ struct EvalRow {
   std::string task;    // dense, landmarks, random50; for bones: skull_from_TASK, jaw_from_TASK
   int subjects = 0;
   double rms_mm_mean = 0, rms_mm_max = 0;  // RMS over all face (or bone) vertices, per subject
-  int train_size = 0;  // training subjects of the model (and of the baselines)
+  int train_size = 0;                      // training subjects of the model (and of the baselines)
   // Edit rows: how far the dragged point went along the drag, as a fraction of it, mean over
   // subjects (< 0: not an edit row).
   double reach = -1;

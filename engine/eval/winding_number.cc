@@ -57,10 +57,8 @@ void WindingNumber::set_face(const std::vector<Vec3>& X) {
       c.centre += n.norm() * (A + B + C) / 3;
       total += n.norm();
     }
-    if (total > 0)
-      c.centre /= total;
-    else
-      c.centre = X_[T_[c.triangles[0]].a];
+    if (total > 0) c.centre /= total;
+    else c.centre = X_[T_[c.triangles[0]].a];
     c.radius = 0;
     for (int t : c.triangles)
       for (int v : {T_[t].a, T_[t].b, T_[t].c}) c.radius = std::max(c.radius, (X_[v] - c.centre).norm());

@@ -36,8 +36,8 @@ inline Vec3 sample_outward(const AnatomicalSample& a, const BoneModel& bone) {
 }
 
 // The sample's triangle frame on bone V (#B, the bone in its current shape and pose).
-inline void sample_frame(const AnatomicalSample& a, const BoneModel& bone, const std::vector<Vec3>& V, Vec3* e1, Vec3* e2,
-                         Vec3* n) {
+inline void sample_frame(const AnatomicalSample& a, const BoneModel& bone, const std::vector<Vec3>& V, Vec3* e1,
+                         Vec3* e2, Vec3* n) {
   const Triangle& t = bone.triangles[a.triangle];
   triangle_frame(V[t.a], V[t.b], V[t.c], sample_outward(a, bone), e1, e2, n);
 }

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "model/corpus_reader.h"
@@ -25,7 +24,8 @@ Status check_character(const CharacterRig& r, size_t face_vertices, const std::s
   const int nb = static_cast<int>(r.body.size()), nj = static_cast<int>(r.joints.size());
   const int nbone = static_cast<int>(r.bones.size());
   auto in = [](int i, int n) { return i >= 0 && i < n; };
-  if (r.body_uv.size() != r.body.size()) return fail(where + ": body texture coordinates differ in count from its vertices");
+  if (r.body_uv.size() != r.body.size())
+    return fail(where + ": body texture coordinates differ in count from its vertices");
   if (r.face_body.size() != face_vertices)
     return fail(where + ": face_body_index has " + std::to_string(r.face_body.size()) + " entries for " +
                 std::to_string(face_vertices) + " face vertices");
@@ -67,7 +67,8 @@ Status check_character(const CharacterRig& r, size_t face_vertices, const std::s
   for (size_t k = 0; k < e.helper.size(); ++k)
     if ((e.helper[k] != "eye_l" && e.helper[k] != "eye_r") || e.local[k] < 0)
       return fail(where + ": eyes: vertex " + std::to_string(k) + " is not bound to eye_l or eye_r");
-  if (!(std::isfinite(r.reference_bmi) && std::isfinite(r.weight_per_bmi))) return fail(where + ": bmi mapping not finite");
+  if (!(std::isfinite(r.reference_bmi) && std::isfinite(r.weight_per_bmi)))
+    return fail(where + ": bmi mapping not finite");
   const CharacterLabels& l = r.mean;
   for (double x : {l.age, l.gender, l.ethnic[0], l.ethnic[1], l.ethnic[2], l.bmi})
     if (!std::isfinite(x)) return fail(where + ": the mean face's labels are not finite");
@@ -136,9 +137,7 @@ Result<CharacterRig> read_character(const std::filesystem::path& path, size_t fa
     std::ifstream p(png, std::ios::binary);
     if (!p) return fail(png.string() + ": cannot open");
     r.eyes.texture_png.assign(std::istreambuf_iterator<char>(p), {});
-  } catch (const nlohmann::json::exception& e) {
-    return fail(path.string() + ": " + e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { return fail(path.string() + ": " + e.what()); }
   if (auto st = check_character(r, face_vertices, path.string()); !st) return st;
   return r;
 }

@@ -18,61 +18,61 @@ namespace facesculpt {
 // (docs/design.md#character-body): ethnic x gender x age for an ethnic target; gender x age x
 // body weight for a universal one (average muscle).
 struct MacroTarget {
-  std::string name;                // e.g. "african-female-young"
-  int ethnicity = -1;              // 0 african, 1 asian, 2 caucasian; -1: universal
-  int gender = 0;                  // 0 female, 1 male
-  int age = 0;                     // 0 baby, 1 child, 2 young, 3 old
-  int body_weight = 1;             // universal only: 0 min, 1 average, 2 max
-  std::vector<int> vertex;         // body vertices it moves, ascending
-  std::vector<Vec3> delta;         // #vertex offsets (mm)
-  std::vector<Vec3> joint_delta;   // #J offsets of the skeleton's joints (mm)
+  std::string name;               // e.g. "african-female-young"
+  int ethnicity = -1;             // 0 african, 1 asian, 2 caucasian; -1: universal
+  int gender = 0;                 // 0 female, 1 male
+  int age = 0;                    // 0 baby, 1 child, 2 young, 3 old
+  int body_weight = 1;            // universal only: 0 min, 1 average, 2 max
+  std::vector<int> vertex;        // body vertices it moves, ascending
+  std::vector<Vec3> delta;        // #vertex offsets (mm)
+  std::vector<Vec3> joint_delta;  // #J offsets of the skeleton's joints (mm)
 };
 
 // A bone of the skeleton: its head and tail are joints; parents come before their children.
 struct SkeletonBone {
   std::string name;
-  int parent = -1;                 // index into CharacterRig::bones, -1 for the root
-  int head = -1, tail = -1;        // indices into CharacterRig::joints
+  int parent = -1;           // index into CharacterRig::bones, -1 for the root
+  int head = -1, tail = -1;  // indices into CharacterRig::joints
 };
 
 // A bone's skin weights over the body (MakeHuman's default_weights.mhw, body vertices only).
 struct BoneWeights {
-  std::vector<int> vertex;         // ascending
-  std::vector<double> weight;      // #vertex, in (0, 1]
+  std::vector<int> vertex;     // ascending
+  std::vector<double> weight;  // #vertex, in (0, 1]
 };
 
 // The eyeball proxy (MakeHuman's low-poly eyes): each vertex is a vertex of one of the model's
 // eye helpers, so that it sits where the sculpted face puts the eyes.
 struct EyeProxy {
-  std::vector<std::vector<int>> F; // polygons over the proxy's vertices
-  std::vector<Vec2> uv;            // #P texture coordinates (bottom-up, as OBJ)
-  std::vector<std::string> helper; // #P: which helper (eye_l or eye_r) the vertex is of
-  std::vector<int> local;          // #P: its index among that helper's vertices
-  std::string texture_png;         // the iris texture, PNG bytes
+  std::vector<std::vector<int>> F;  // polygons over the proxy's vertices
+  std::vector<Vec2> uv;             // #P texture coordinates (bottom-up, as OBJ)
+  std::vector<std::string> helper;  // #P: which helper (eye_l or eye_r) the vertex is of
+  std::vector<int> local;           // #P: its index among that helper's vertices
+  std::string texture_png;          // the iris texture, PNG bytes
 };
 
 // The labels of a face: what MakeHuman's macro sliders take.
 struct CharacterLabels {
-  double age = 25;                            // years
-  double gender = 0.5;                        // male fraction, 0..1
+  double age = 25;                                       // years
+  double gender = 0.5;                                   // male fraction, 0..1
   std::array<double, 3> ethnic{1. / 3, 1. / 3, 1. / 3};  // african, asian, caucasian (sum 1)
-  double bmi = 22;                            // kg/m^2
+  double bmi = 22;                                       // kg/m^2
 };
 
 struct CharacterRig {
-  std::vector<Vec3> body;                     // #B rest positions of hm08's body (mm, head frame)
-  std::vector<std::vector<int>> body_faces;   // polygons over the body
-  std::vector<Vec2> body_uv;                  // #B texture coordinates (MakeHuman's layout)
-  std::vector<int> face_body;                 // #V0: the corpus face vertex's body vertex
-  std::vector<std::string> joint_names;       // #J
-  std::vector<Vec3> joints;                   // #J rest positions (mm)
-  std::vector<SkeletonBone> bones;            // MakeHuman's default skeleton, parents first
-  std::vector<BoneWeights> weights;           // #bones
+  std::vector<Vec3> body;                    // #B rest positions of hm08's body (mm, head frame)
+  std::vector<std::vector<int>> body_faces;  // polygons over the body
+  std::vector<Vec2> body_uv;                 // #B texture coordinates (MakeHuman's layout)
+  std::vector<int> face_body;                // #V0: the corpus face vertex's body vertex
+  std::vector<std::string> joint_names;      // #J
+  std::vector<Vec3> joints;                  // #J rest positions (mm)
+  std::vector<SkeletonBone> bones;           // MakeHuman's default skeleton, parents first
+  std::vector<BoneWeights> weights;          // #bones
   std::vector<MacroTarget> macro;
   // MakeHuman's body-weight parameter from BMI, as the corpus drew it:
   // w = clamp(0.5 + weight_per_bmi (bmi - reference_bmi), 0, 1).
   double reference_bmi = 22, weight_per_bmi = 0;
-  CharacterLabels mean;                       // the labels of the model's mean face
+  CharacterLabels mean;  // the labels of the model's mean face
   EyeProxy eyes;
 
   bool empty() const { return body.empty(); }

@@ -4,9 +4,8 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "model/character_reader.h"
 #include "obj_io.h"
@@ -67,9 +66,7 @@ Status read_template_extras(const std::filesystem::path& dir, const nlohmann::js
       }
       c->helpers.push_back(std::move(m));
     }
-  } catch (const nlohmann::json::exception& e) {
-    return fail(meta_path.string() + ": " + e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { return fail(meta_path.string() + ": " + e.what()); }
   return Ok{};
 }
 
@@ -91,8 +88,8 @@ Result<std::vector<Vec2>> read_uvs(const std::filesystem::path& path, size_t exp
     uv.push_back(t);
   }
   if (uv.size() != expected)
-    return fail(path.string() + ": " + std::to_string(uv.size()) + " texture coordinates for " + std::to_string(expected) +
-                " vertices");
+    return fail(path.string() + ": " + std::to_string(uv.size()) + " texture coordinates for " +
+                std::to_string(expected) + " vertices");
   return uv;
 }
 
@@ -108,9 +105,7 @@ Result<CorpusData> read_corpus(const std::filesystem::path& dir, const std::func
   try {
     if (meta.value("units", "") != "mm") return fail(meta_path.string() + ": units must be \"mm\"");
     for (const auto& [name, v] : meta.at("landmarks").items()) c.landmarks[name] = v.get<int>();
-  } catch (const nlohmann::json::exception& e) {
-    return fail(meta_path.string() + ": " + e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { return fail(meta_path.string() + ": " + e.what()); }
 
   const auto csv_path = dir / "subjects.csv";
   std::ifstream csv(csv_path);
@@ -172,10 +167,11 @@ Result<CorpusData> read_corpus(const std::filesystem::path& dir, const std::func
                         static_cast<unsigned long long>(topology_hash(static_cast<int>(m->V.size()), m->F)));
           if (info.at("topology_hash").get<std::string>() != h)
             return fail(path.string() + ": topology hash differs from corpus.json");
-        } catch (const nlohmann::json::exception& e) {
-          return fail(meta_path.string() + ": " + e.what());
-        }
-      } else if (m->F != *F[p] || m->V.size() != (p == 0 ? c.subjects[0].face : p == 1 ? c.subjects[0].skull : c.subjects[0].jaw).size()) {
+        } catch (const nlohmann::json::exception& e) { return fail(meta_path.string() + ": " + e.what()); }
+      } else if (m->F != *F[p] || m->V.size() != (p == 0   ? c.subjects[0].face
+                                                  : p == 1 ? c.subjects[0].skull
+                                                           : c.subjects[0].jaw)
+                                                     .size()) {
         return fail(path.string() + ": topology differs from subject " + c.subjects[0].id);
       }
       *V[p] = std::move(m->V);

@@ -60,7 +60,7 @@ Result<DeformationTransfer> DeformationTransfer::make(const std::vector<Vec3>& V
     const Eigen::Matrix2d EtE = E.transpose() * E;
     const double area = 0.5 * E.col(0).cross(E.col(1)).norm();
     d.metric_[t] = (area > 1e-12 && std::abs(EtE.determinant()) > 1e-18) ? Eigen::Matrix2d(area * EtE.inverse())
-                                                                          : Eigen::Matrix2d::Zero();
+                                                                         : Eigen::Matrix2d::Zero();
     const Eigen::Matrix3d K = D * d.metric_[t] * D.transpose();
     const int c[3] = {T[t].a, T[t].b, T[t].c};
     for (int i = 0; i < 3; ++i)

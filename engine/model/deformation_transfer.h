@@ -38,9 +38,9 @@ class DeformationTransfer {
  private:
   std::vector<Vec3> V_;
   std::vector<Triangle> T_;
-  std::vector<int> free_index_;                 // #V: index among the free vertices, or -1
-  std::vector<Eigen::Matrix2d> metric_;         // #T area_t * M_t
-  std::vector<double> anchor_weight_;           // #V or empty
+  std::vector<int> free_index_;          // #V: index among the free vertices, or -1
+  std::vector<Eigen::Matrix2d> metric_;  // #T area_t * M_t
+  std::vector<double> anchor_weight_;    // #V or empty
   std::shared_ptr<Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>> solver_;
 };
 

@@ -12,7 +12,9 @@
 namespace facesculpt {
 
 std::string mirror_name(const std::string& n) {
-  auto ends = [&](const std::string& s) { return n.size() > s.size() && n.compare(n.size() - s.size(), s.size(), s) == 0; };
+  auto ends = [&](const std::string& s) {
+    return n.size() > s.size() && n.compare(n.size() - s.size(), s.size(), s) == 0;
+  };
   if (ends("_L")) return n.substr(0, n.size() - 2) + "_R";
   if (ends("_R")) return n.substr(0, n.size() - 2) + "_L";
   if (ends("Left")) return n.substr(0, n.size() - 4) + "Right";
@@ -87,7 +89,8 @@ Result<std::vector<Expression>> read_expressions(const std::filesystem::path& pa
         return fail(where + "expected \"d VERTEX DX DY DZ\" with finite offsets");
       if (out.empty()) return fail(where + "an offset before the first \"e NAME\"");
       if (v < 0 || static_cast<size_t>(v) >= vertex_count)
-        return fail(where + "vertex " + std::to_string(v) + " out of range (the face has " + std::to_string(vertex_count) + ")");
+        return fail(where + "vertex " + std::to_string(v) + " out of range (the face has " +
+                    std::to_string(vertex_count) + ")");
       out.back().delta[v] = Vec3(x, y, z);
     } else {
       return fail(where + "expected \"e NAME\" or \"d VERTEX DX DY DZ\"");

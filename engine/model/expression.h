@@ -12,8 +12,8 @@
 namespace facesculpt {
 
 struct Expression {
-  std::string name;              // ARKit name: jawOpen, eyeBlink_L, ... (_L the subject's left)
-  std::vector<Vec3> delta;       // #V offsets at weight 1 (mm)
+  std::string name;         // ARKit name: jawOpen, eyeBlink_L, ... (_L the subject's left)
+  std::vector<Vec3> delta;  // #V offsets at weight 1 (mm)
 };
 
 // The name of an expression's mirror image: X_L <-> X_R, mouthLeft <-> mouthRight,

@@ -16,12 +16,12 @@ namespace facesculpt {
 using Vec2 = Eigen::Vector2d;
 
 struct HelperMesh {
-  std::string name;                  // eye_l, eye_r, teeth_upper, teeth_lower, tongue
-  std::vector<Vec3> V;               // #H rest positions (mm, head frame, at the mean face)
-  std::vector<std::vector<int>> F;   // polygons over V
-  std::vector<Vec2> uv;              // #H texture coordinates (MakeHuman's layout), or empty
-  int bone = 0;                      // what carries it: kFollowsSkin, kFollowsJaw or kFollowsSkull
-  std::vector<int> anchors;          // face vertices of the skin fit, ascending (set by the model)
+  std::string name;                 // eye_l, eye_r, teeth_upper, teeth_lower, tongue
+  std::vector<Vec3> V;              // #H rest positions (mm, head frame, at the mean face)
+  std::vector<std::vector<int>> F;  // polygons over V
+  std::vector<Vec2> uv;             // #H texture coordinates (MakeHuman's layout), or empty
+  int bone = 0;                     // what carries it: kFollowsSkin, kFollowsJaw or kFollowsSkull
+  std::vector<int> anchors;         // face vertices of the skin fit, ascending (set by the model)
 };
 
 // What carries a helper (HelperMesh::bone): the eyes the lids about them; the lower teeth and

@@ -18,7 +18,7 @@ std::vector<int> nearest_mirror_map(const std::vector<Vec3>& V) {
   const int n = static_cast<int>(V.size());
   std::vector<int> nearest(n, -1);
   std::vector<std::tuple<double, int, int>> pairs;  // distance^2, v, u
-  constexpr size_t kCandidates = 12;  // per vertex, its nearest few
+  constexpr size_t kCandidates = 12;                // per vertex, its nearest few
   std::vector<std::pair<double, int>> near;
   for (int v = 0; v < n; ++v) {
     const Vec3 q = reflected(V[v]);
@@ -34,7 +34,8 @@ std::vector<int> nearest_mirror_map(const std::vector<Vec3>& V) {
     const size_t k = std::min(kCandidates, near.size());
     std::partial_sort(near.begin(), near.begin() + k, near.end());
     nearest[v] = near[0].second;
-    for (size_t i = 0; i < k; ++i) pairs.emplace_back(near[i].first, std::min(v, near[i].second), std::max(v, near[i].second));
+    for (size_t i = 0; i < k; ++i)
+      pairs.emplace_back(near[i].first, std::min(v, near[i].second), std::max(v, near[i].second));
   }
   // (v, u) and (u, v) measure the same pair: |V_u - M V_v| = |V_v - M V_u|; a pair found from
   // both ends is listed twice, harmlessly.

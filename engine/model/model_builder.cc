@@ -6,20 +6,19 @@
 #include <thread>
 
 #include "bvh.h"
-#include "parallel_for.h"
 #include "corpus/bone_template.h"
+#include "model/anatomy_sites.h"
+#include "model/bone_frame.h"
 #include "model/deformation_transfer.h"
 #include "model/mirror.h"
 #include "model/patch_layout.h"
 #include "model/pca.h"
-#include "model/anatomy_sites.h"
 #include "model/subdivision.h"
+#include "parallel_for.h"
 #include "rigid_align.h"
-#include "model/bone_frame.h"
 
 namespace facesculpt {
 namespace {
-
 
 Eigen::VectorXd flatten(const std::vector<Vec3>& P) {
   Eigen::VectorXd x(3 * P.size());
@@ -88,7 +87,8 @@ Eigen::VectorXd mirrored_mode(const Patch& P, const std::vector<int>& mirror, co
   const std::vector<size_t> to = mirror_locals(P, P, mirror);
   if (to.empty()) return {};
   Eigen::VectorXd out(y.size());
-  for (size_t j = 0; j < to.size(); ++j) out.segment<3>(3 * to[j]) = Eigen::Vector3d(-y[3 * j], y[3 * j + 1], y[3 * j + 2]);
+  for (size_t j = 0; j < to.size(); ++j)
+    out.segment<3>(3 * to[j]) = Eigen::Vector3d(-y[3 * j], y[3 * j + 1], y[3 * j + 2]);
   return out;
 }
 
@@ -166,8 +166,8 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
   if (opt.subdivide < 0 || opt.subdivide > 3) return fail("--subdivide must be between 0 and 3");
   const int nv0 = static_cast<int>(corpus.subjects[0].face.size());
   if (opt.patches < 1 || opt.patches > nv0 / 8)
-    return fail("--patches must be between 1 and " + std::to_string(nv0 / 8) + " for a face of " +
-                std::to_string(nv0) + " vertices");
+    return fail("--patches must be between 1 and " + std::to_string(nv0 / 8) + " for a face of " + std::to_string(nv0) +
+                " vertices");
   auto stage = [&](const std::string& s) {
     if (opt.progress) opt.progress(s);
   };
@@ -488,12 +488,14 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     // Each site's weight is the skin it stands for (its geodesic cell on the covered skin),
     // shared by the patches that see it: the term's stiffness per unit area, whatever the
     // stride, the subdivision or the overlap (docs/design.md#anatomy-weight).
-    std::vector<double> area = site_areas(m.mean_face, triangulate(m.faces), covered, chosen);  // sites[i].v == chosen[i]
+    std::vector<double> area =
+        site_areas(m.mean_face, triangulate(m.faces), covered, chosen);  // sites[i].v == chosen[i]
     if (symmetric) {
       // A site and its mirror stand for the same skin (the cells' Dijkstra breaks its ties one way).
       const std::vector<double> one_side = area;
       for (size_t i = 0; i < ns; ++i)
-        if (site_of_vertex[mirror[chosen[i]]] >= 0) area[i] = 0.5 * (one_side[i] + one_side[site_of_vertex[mirror[chosen[i]]]]);
+        if (site_of_vertex[mirror[chosen[i]]] >= 0)
+          area[i] = 0.5 * (one_side[i] + one_side[site_of_vertex[mirror[chosen[i]]]]);
     }
     for (size_t i = 0; i < ns; ++i) {
       const Site& site = sites[i];
@@ -619,13 +621,16 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       bmin = std::min(bmin, corpus.subjects[s].bmi);
       bmax = std::max(bmax, corpus.subjects[s].bmi);
     }
-    direction("age", "year", amin, amax, [](const CorpusSubject& c) { return c.age; }, true);
-    direction("bmi", "kg/m^2", bmin, bmax, [](const CorpusSubject& c) { return c.bmi; }, true);
-    direction("gender", "fraction", 0, 1, [](const CorpusSubject& c) { return c.male ? 1.0 : 0.0; }, false);
+    direction(
+        "age", "year", amin, amax, [](const CorpusSubject& c) { return c.age; }, true);
+    direction(
+        "bmi", "kg/m^2", bmin, bmax, [](const CorpusSubject& c) { return c.bmi; }, true);
+    direction(
+        "gender", "fraction", 0, 1, [](const CorpusSubject& c) { return c.male ? 1.0 : 0.0; }, false);
     const char* eth[3] = {"african", "asian", "caucasian"};
     for (int e = 0; e < 3; ++e)
-      direction(eth[e], "fraction", 0, 1, [e](const CorpusSubject& c) { return c.ethnicity == e ? 1.0 : 0.0; },
-                false);
+      direction(
+          eth[e], "fraction", 0, 1, [e](const CorpusSubject& c) { return c.ethnicity == e ? 1.0 : 0.0; }, false);
   }
   return m;
 }

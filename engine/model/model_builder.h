@@ -15,12 +15,12 @@ struct BuildOptions {
   int patches = 165;
   int modes = 5;
   int subdivide = 0;
-  int holdout = 0;        // the last `holdout` subjects stay out of the model
+  int holdout = 0;  // the last `holdout` subjects stay out of the model
   uint64_t seed = 1;
   // Trains on each subject and its mirror image, on a mirror-symmetric patch layout with mirrored
   // subspaces, so that symmetric edits give mirror-image faces (docs/design.md#symmetry).
   bool symmetric = true;
-  double band = 0.5;      // patch overlap width, relative to the mean core radius
+  double band = 0.5;  // patch overlap width, relative to the mean core radius
   // The band of the patches whose core's centroid lies within `mouth_corner_radius` (mm) of a
   // mouth corner, where the lips meet in sliver triangles (docs/design.md#folds).
   double mouth_corner_band = 1.0;
@@ -34,7 +34,7 @@ struct BuildOptions {
   // (docs/design.md#energy).
   bool bone_point_subspace = false;
   double max_sample_thickness_mm = 20;  // anatomical samples only where skin lies this close over bone
-  int sample_stride = 8;                 // one site per n such corpus vertices (docs/design.md#anatomy-weight)
+  int sample_stride = 8;                // one site per n such corpus vertices (docs/design.md#anatomy-weight)
   int threads = 2;
   std::function<void(const std::string& stage)> progress;  // may be empty
 };

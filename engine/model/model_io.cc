@@ -91,10 +91,26 @@ class Reader {
   Reader(const char* p, size_t n) : p_(p), end_(p + n) {}
   bool ok() const { return ok_; }
   bool done() const { return p_ == end_; }
-  uint32_t u32() { uint32_t v = 0; raw(&v, 4); return v; }
-  uint64_t u64() { uint64_t v = 0; raw(&v, 8); return v; }
-  int32_t i32() { int32_t v = 0; raw(&v, 4); return v; }
-  double f64() { double v = 0; raw(&v, 8); return v; }
+  uint32_t u32() {
+    uint32_t v = 0;
+    raw(&v, 4);
+    return v;
+  }
+  uint64_t u64() {
+    uint64_t v = 0;
+    raw(&v, 8);
+    return v;
+  }
+  int32_t i32() {
+    int32_t v = 0;
+    raw(&v, 4);
+    return v;
+  }
+  double f64() {
+    double v = 0;
+    raw(&v, 8);
+    return v;
+  }
   std::string str() {
     uint32_t n = u32();
     if (!need(n)) return {};
@@ -136,8 +152,14 @@ class Reader {
     uint64_t r = u64(), c = u64();
     // Each dimension bounded on its own too: 0 x 2^40 passes the product's checks, and the
     // fill loop below would then turn over the empty columns for hours (found by fuzz_model).
-    if (r > kMaxDimension || c > kMaxDimension) { ok_ = false; return {}; }
-    if (c != 0 && r > (1ull << 40) / c) { ok_ = false; return {}; }
+    if (r > kMaxDimension || c > kMaxDimension) {
+      ok_ = false;
+      return {};
+    }
+    if (c != 0 && r > (1ull << 40) / c) {
+      ok_ = false;
+      return {};
+    }
     if (!need_items(r * c, 8)) return {};
     if (r == 0 || c == 0) return Eigen::MatrixXd(Eigen::Index(r), Eigen::Index(c));
     Eigen::MatrixXd M(r, c);
@@ -172,7 +194,11 @@ class Reader {
     for (uint64_t i = 0; i < n && ok_; ++i) v.push_back(str());
     return v;
   }
-  float f32() { float v = 0; raw(&v, 4); return v; }
+  float f32() {
+    float v = 0;
+    raw(&v, 4);
+    return v;
+  }
   std::vector<std::vector<int>> polygons() {
     uint64_t n = u64();
     if (!need_items(n, 8)) return {};
@@ -438,7 +464,8 @@ Status check_helpers(const Model& m, const std::string& where) {
   const int nv = static_cast<int>(m.mean_face.size());
   for (const HelperMesh& h : m.helpers) {
     const int nh = static_cast<int>(h.V.size());
-    if (h.bone != kFollowsSkin && h.bone != kFollowsJaw && h.bone != kFollowsSkull) return fail(where + ": helper " + h.name + " has bone " + std::to_string(h.bone));
+    if (h.bone != kFollowsSkin && h.bone != kFollowsJaw && h.bone != kFollowsSkull)
+      return fail(where + ": helper " + h.name + " has bone " + std::to_string(h.bone));
     if (!h.uv.empty() && static_cast<int>(h.uv.size()) != nh)
       return fail(where + ": helper " + h.name + ": texture coordinate count differs from its vertices'");
     for (const auto& f : h.F)
@@ -446,7 +473,8 @@ Status check_helpers(const Model& m, const std::string& where) {
         if (v < 0 || v >= nh) return fail(where + ": helper " + h.name + ": face index out of range");
     for (int v : h.anchors)
       if (v < 0 || v >= nv) return fail(where + ": helper " + h.name + ": anchor vertex out of range");
-    if (h.bone == kFollowsSkin && h.anchors.size() < 3) return fail(where + ": helper " + h.name + " has fewer than 3 anchors");
+    if (h.bone == kFollowsSkin && h.anchors.size() < 3)
+      return fail(where + ": helper " + h.name + " has fewer than 3 anchors");
   }
   return Ok{};
 }
@@ -493,7 +521,8 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
     pos += size;
   }
   if (pos + 4 != bytes.size())
-    return fail(where + (pos + 4 > bytes.size() ? ": truncated model file (no checksum)" : ": trailing bytes after the checksum"));
+    return fail(where + (pos + 4 > bytes.size() ? ": truncated model file (no checksum)"
+                                                : ": trailing bytes after the checksum"));
   uint32_t stored;
   std::memcpy(&stored, bytes.data() + pos, 4);
   uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), static_cast<uInt>(pos));
@@ -611,7 +640,8 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
         if (!r.ok() || index.size() != value.size()) return fail(where + ": section EXPR is malformed");
         e.delta.assign(nv, Vec3::Zero());
         for (size_t k = 0; k < index.size(); ++k) {
-          if (index[k] < 0 || static_cast<size_t>(index[k]) >= nv) return fail(where + ": expression " + e.name + ": vertex out of range");
+          if (index[k] < 0 || static_cast<size_t>(index[k]) >= nv)
+            return fail(where + ": expression " + e.name + ": vertex out of range");
           e.delta[index[k]] = value[k];
         }
         m.expressions.push_back(std::move(e));
@@ -631,8 +661,8 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
       // A weight is an area in units of kAnatomyUnitArea: positive, and no sample outweighs a
       // whole head's skin.
       if (!(sample_weight[j] > 0 && sample_weight[j] < 1e6))
-        return fail(where + ": anatomical sample " + std::to_string(j) + " has weight " + std::to_string(sample_weight[j]) +
-                    " (section AWGT; must be in (0, 1e6))");
+        return fail(where + ": anatomical sample " + std::to_string(j) + " has weight " +
+                    std::to_string(sample_weight[j]) + " (section AWGT; must be in (0, 1e6))");
       m.samples[j].weight = sample_weight[j];
     }
   }
@@ -641,18 +671,22 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
   for (const auto& f : m.faces)
     for (int v : f)
       if (v < 0 || v >= nv) return fail(where + ": face index out of range");
-  if (!m.uv.empty() && static_cast<int>(m.uv.size()) != nv) return fail(where + ": texture coordinate count differs from the face's");
+  if (!m.uv.empty() && static_cast<int>(m.uv.size()) != nv)
+    return fail(where + ": texture coordinate count differs from the face's");
   if (!m.mirror.empty()) {
-    if (static_cast<int>(m.mirror.size()) != nv) return fail(where + ": section MESH: the mirror map has not one entry per vertex");
+    if (static_cast<int>(m.mirror.size()) != nv)
+      return fail(where + ": section MESH: the mirror map has not one entry per vertex");
     for (int u : m.mirror)
       if (u < 0 || u >= nv) return fail(where + ": section MESH: mirror vertex " + std::to_string(u) + " out of range");
   }
   if (!m.patch_mirror.empty()) {
     const int K = static_cast<int>(m.patches.size());
-    if (static_cast<int>(m.patch_mirror.size()) != K) return fail(where + ": section PMIR has not one partner per patch");
+    if (static_cast<int>(m.patch_mirror.size()) != K)
+      return fail(where + ": section PMIR has not one partner per patch");
     for (int k = 0; k < K; ++k)
       if (m.patch_mirror[k] < 0 || m.patch_mirror[k] >= K || m.patch_mirror[m.patch_mirror[k]] != k)
-        return fail(where + ": section PMIR: patch " + std::to_string(k) + "'s partner is not a patch whose partner it is");
+        return fail(where + ": section PMIR: patch " + std::to_string(k) +
+                    "'s partner is not a patch whose partner it is");
   }
   if (auto st = check_helpers(m, where); !st) return st;
   if (!m.character.empty()) {
@@ -668,7 +702,8 @@ Result<Model> model_from_bytes(const std::string& bytes, const std::string& wher
     }
   }
   for (const Expression& e : m.expressions)
-    if (static_cast<int>(e.delta.size()) != nv) return fail(where + ": expression " + e.name + " has not one offset per vertex");
+    if (static_cast<int>(e.delta.size()) != nv)
+      return fail(where + ": expression " + e.name + " has not one offset per vertex");
   for (const Patch& p : m.patches) {
     if (p.weight.size() != p.vertices.size() || p.mean.rows() != static_cast<Eigen::Index>(p.vertices.size()) ||
         p.modes.rows() != 3 * p.mean.rows())

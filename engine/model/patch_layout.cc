@@ -163,10 +163,8 @@ PatchLayout layout_patches(const std::vector<Vec3>& V, const std::vector<std::ve
       std::sort(out.begin(), out.end());
       size_t j = 0;
       for (size_t i = 0; i < out.size(); ++i)
-        if (j > 0 && out[j - 1].first == out[i].first)
-          out[j - 1].second += out[i].second;
-        else
-          out[j++] = out[i];
+        if (j > 0 && out[j - 1].first == out[i].first) out[j - 1].second += out[i].second;
+        else out[j++] = out[i];
       out.resize(j);
     }
     raw = std::move(sym);

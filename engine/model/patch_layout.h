@@ -10,14 +10,14 @@
 namespace facesculpt {
 
 struct PatchLayout {
-  std::vector<int> seeds;                   // #K seed vertices
-  std::vector<int> core;                    // #V: the patch whose core holds each vertex
-  std::vector<std::vector<int>> vertices;   // #K lists of vertices (core + band), ascending
-  std::vector<std::vector<double>> weight;  // #K lists: blending weight of the patch at each of its
-                                            // vertices; the weights of a vertex sum to 1
-  std::vector<std::vector<int>> neighbours; // #K ascending lists of patches sharing a vertex
-  std::vector<int> partner;                 // #K: the patch that is each one's mirror image (itself
-                                            // on the midline); empty for an asymmetric layout
+  std::vector<int> seeds;                    // #K seed vertices
+  std::vector<int> core;                     // #V: the patch whose core holds each vertex
+  std::vector<std::vector<int>> vertices;    // #K lists of vertices (core + band), ascending
+  std::vector<std::vector<double>> weight;   // #K lists: blending weight of the patch at each of its
+                                             // vertices; the weights of a vertex sum to 1
+  std::vector<std::vector<int>> neighbours;  // #K ascending lists of patches sharing a vertex
+  std::vector<int> partner;                  // #K: the patch that is each one's mirror image (itself
+                                             // on the midline); empty for an asymmetric layout
 };
 
 // A region where patches overlap more: the patches whose core's centroid lies within `radius`

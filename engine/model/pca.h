@@ -7,10 +7,10 @@
 namespace facesculpt {
 
 struct Pca {
-  Eigen::VectorXd mean;      // d
-  Eigen::MatrixXd modes;     // d x m, orthonormal columns
-  Eigen::VectorXd variance;  // m, per mode (sample variance, divided by S - 1)
-  double total_variance = 0; // sum over all modes
+  Eigen::VectorXd mean;       // d
+  Eigen::MatrixXd modes;      // d x m, orthonormal columns
+  Eigen::VectorXd variance;   // m, per mode (sample variance, divided by S - 1)
+  double total_variance = 0;  // sum over all modes
 };
 
 // X  d x S samples as columns; keeps at most `max_modes` modes (fewer if the data has fewer).

@@ -145,7 +145,9 @@ std::vector<Eigen::Matrix<double, D, 1>> apply_stencil(const Subdivision& s,
 
 }  // namespace
 
-std::vector<Vec3> subdivide_positions(const Subdivision& s, const std::vector<Vec3>& V) { return apply_stencil<3>(s, V); }
+std::vector<Vec3> subdivide_positions(const Subdivision& s, const std::vector<Vec3>& V) {
+  return apply_stencil<3>(s, V);
+}
 
 std::vector<Vec2> subdivide_uvs(const Subdivision& s, const std::vector<Vec2>& uv) { return apply_stencil<2>(s, uv); }
 

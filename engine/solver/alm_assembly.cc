@@ -59,7 +59,8 @@ OverlapTopology overlap_topology(const Model& model) {
   std::vector<int>& entry_patch = T.entry_patch;
   for (int k = 0; k < K; ++k)
     for (int e = T.entry_offset[k]; e < T.entry_offset[k + 1]; ++e) entry_patch[e] = k;
-  for (int e = 0; e < E; ++e) T.entry_owners[e] = T.owner_offset[T.entry_vertex[e] + 1] - T.owner_offset[T.entry_vertex[e]];
+  for (int e = 0; e < E; ++e)
+    T.entry_owners[e] = T.owner_offset[T.entry_vertex[e] + 1] - T.owner_offset[T.entry_vertex[e]];
   // Every owner pair of every vertex, grouped by patch pair (a, b), vertices in order within one.
   struct Shared {
     int a, b, ea, eb;
@@ -71,9 +72,8 @@ OverlapTopology overlap_topology(const Model& model) {
         const int ea = T.owner_entry[i], eb = T.owner_entry[j];
         all.push_back({entry_patch[ea], entry_patch[eb], ea, eb});
       }
-  std::stable_sort(all.begin(), all.end(), [](const Shared& x, const Shared& y) {
-    return x.a != y.a ? x.a < y.a : x.b < y.b;
-  });
+  std::stable_sort(all.begin(), all.end(),
+                   [](const Shared& x, const Shared& y) { return x.a != y.a ? x.a < y.a : x.b < y.b; });
   T.patch_pairs.assign(K + 1, 0);
   T.pair_offset.push_back(0);
   for (size_t s = 0; s < all.size(); ++s) {
@@ -132,7 +132,8 @@ void AlmAssembly::predict(const std::vector<PatchParams>& P, bool jacobians) {
     auto ru = p_.middleCols(e0, n);
     ru.noalias() = q.R * U;
     x_.middleCols(e0, n) = ru.colwise() + q.t;
-    if (jacobians) B_.middleCols(e0 * M_, n * M_).noalias() = q.R * Eigen::Map<const Matrix3X>(patch.modes.data(), 3, n * M_);
+    if (jacobians)
+      B_.middleCols(e0 * M_, n * M_).noalias() = q.R * Eigen::Map<const Matrix3X>(patch.modes.data(), 3, n * M_);
   });
   const int V = int(xbar_.cols()), chunks = (V + kVertexChunk - 1) / kVertexChunk;
   parallel_for(chunks, threads_, [&](int c) {

@@ -26,20 +26,20 @@ namespace facesculpt {
 struct OverlapTopology {
   // Entry e is vertex entry_vertex[e] as seen from one patch; patch k's entries are
   // [entry_offset[k], entry_offset[k + 1]), in the order of its vertex list.
-  std::vector<int> entry_offset;               // K + 1
-  std::vector<int> entry_vertex;               // E
-  std::vector<int> entry_patch;                // E
-  std::vector<int> entry_owners;               // E: c_v of the entry's vertex
+  std::vector<int> entry_offset;  // K + 1
+  std::vector<int> entry_vertex;  // E
+  std::vector<int> entry_patch;   // E
+  std::vector<int> entry_owners;  // E: c_v of the entry's vertex
   // Vertex v's entries: owner_entry[owner_offset[v] .. owner_offset[v + 1]).
-  std::vector<int> owner_offset;               // #V + 1
-  std::vector<int> owner_entry;                // E
+  std::vector<int> owner_offset;  // #V + 1
+  std::vector<int> owner_entry;   // E
   // Patch pairs a < b that share vertices, ordered by a then b; pair p's shared vertices are
   // shared[pair_offset[p] .. pair_offset[p + 1]) as (entry in a, entry in b).
-  std::vector<std::array<int, 2>> pairs;       // P
-  std::vector<int> pair_offset;                // P + 1
-  std::vector<std::array<int, 2>> shared;      // sum over vertices of c_v (c_v - 1) / 2
-  std::vector<int> patch_pairs;                // K + 1: patch a's pairs (as a) [patch_pairs[a], patch_pairs[a + 1])
-  uint64_t fingerprint = 0;                    // of the patches' vertex lists (overlap_fingerprint)
+  std::vector<std::array<int, 2>> pairs;   // P
+  std::vector<int> pair_offset;            // P + 1
+  std::vector<std::array<int, 2>> shared;  // sum over vertices of c_v (c_v - 1) / 2
+  std::vector<int> patch_pairs;            // K + 1: patch a's pairs (as a) [patch_pairs[a], patch_pairs[a + 1])
+  uint64_t fingerprint = 0;                // of the patches' vertex lists (overlap_fingerprint)
 };
 
 // A hash of the model's patch layout: equal for models whose OverlapTopology is the same.
@@ -89,11 +89,11 @@ class AlmAssembly {
   const Model& model_;
   const OverlapTopology& topo_;
   const OverlapMoments* moments_;
-  AlmProblem others_;                       // every term but the overlap
+  AlmProblem others_;                          // every term but the overlap
   std::vector<std::vector<int>> patch_terms_;  // per patch: its terms in others_.terms()
   double w_overlap_ = 0;
   int threads_ = 1, n_ = 0, M_ = 0;
-  Eigen::MatrixXd &x_, &p_, &B_, &xbar_;    // the workspace's
+  Eigen::MatrixXd &x_, &p_, &B_, &xbar_;  // the workspace's
 };
 
 }  // namespace facesculpt

@@ -55,7 +55,8 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
     for (size_t v = 0; v < V; ++v)
       for (int i = owner_offset_[v]; i < owner_offset_[v + 1]; ++i)
         for (int j = i + 1; j < owner_offset_[v + 1]; ++j)
-          terms_.push_back({Term::kOverlap, owners_[i].first, owners_[i].second, owners_[j].first, owners_[j].second, -1});
+          terms_.push_back(
+              {Term::kOverlap, owners_[i].first, owners_[i].second, owners_[j].first, owners_[j].second, -1});
   if (w.anatomy > 0)
     for (size_t j = 0; j < model.samples.size(); ++j)
       if (constraints.anatomy_scale.empty() || constraints.anatomy_scale[j] > 0)
@@ -69,9 +70,12 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
 
 int AlmProblem::term_rows(const Term& t) const {
   switch (t.kind) {
-    case Term::kProjection: return 2;
-    case Term::kTikhonov: return model_.modes;
-    default: return 3;
+    case Term::kProjection:
+      return 2;
+    case Term::kTikhonov:
+      return model_.modes;
+    default:
+      return 3;
   }
 }
 
@@ -179,7 +183,8 @@ void AlmProblem::for_each_residual(const std::vector<PatchParams>& P, const Visi
 double AlmProblem::energy(const std::vector<PatchParams>& params) const {
   double e = bone_energy();
   for_each_residual(
-      params, [&](const Eigen::VectorXd& r, int, const Eigen::MatrixXd&, int, const Eigen::MatrixXd&) { e += r.squaredNorm(); },
+      params,
+      [&](const Eigen::VectorXd& r, int, const Eigen::MatrixXd&, int, const Eigen::MatrixXd&) { e += r.squaredNorm(); },
       false);
   return e;
 }
@@ -281,14 +286,14 @@ Eigen::MatrixXd AlmProblem::dense_jacobian(const std::vector<PatchParams>& param
   const int n = block_size();
   std::vector<Eigen::MatrixXd> rows;
   int total = 0;
-  for_each_residual(params, [&](const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b,
-                                const Eigen::MatrixXd& Jb) {
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(r.size(), patches() * n);
-    J.middleCols(a * n, n) = Ja;
-    if (b >= 0) J.middleCols(b * n, n) += Jb;
-    total += static_cast<int>(r.size());
-    rows.push_back(std::move(J));
-  });
+  for_each_residual(params,
+                    [&](const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b, const Eigen::MatrixXd& Jb) {
+                      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(r.size(), patches() * n);
+                      J.middleCols(a * n, n) = Ja;
+                      if (b >= 0) J.middleCols(b * n, n) += Jb;
+                      total += static_cast<int>(r.size());
+                      rows.push_back(std::move(J));
+                    });
   Eigen::MatrixXd J(total, patches() * n);
   int at = 0;
   for (const auto& R : rows) {

@@ -50,8 +50,8 @@ class AlmProblem {
                 Eigen::MatrixXd* Jb, Vec3* ua = nullptr, Vec3* ub = nullptr) const;
 
   // Every residual block: r (k), Ja (k x block), Jb (k x block) (Jb empty unless b >= 0).
-  using Visit = std::function<void(const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b,
-                                   const Eigen::MatrixXd& Jb)>;
+  using Visit =
+      std::function<void(const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b, const Eigen::MatrixXd& Jb)>;
   void for_each_residual(const std::vector<PatchParams>& params, const Visit& visit, bool jacobians = true) const;
 
   // Every term's energy, with the bones' terms (bone_energy) when they are unknowns.
@@ -83,13 +83,13 @@ class AlmProblem {
   const Model& model_;
   const ConstraintSet& constraints_;
   // Vertex v's owners (patch, local index): owners_[owner_offset_[v] .. owner_offset_[v + 1]).
-  std::vector<int> owner_offset_;                          // #V + 1
+  std::vector<int> owner_offset_;  // #V + 1
   std::vector<std::pair<int, int>> owners_;
-  std::vector<Vec3> bone_point_, bone_normal_;            // per anatomical sample, current bone
-  std::vector<Vec3> bone_point0_, bone_normal0_;          // the same at c0 (bones as unknowns)
-  Eigen::VectorXd bone_c_;                                // C: the current coefficients
-  ReleasedAnchors anchors_;                               // the released samples' bone side
-  std::vector<double> tikhonov_;                          // per patch and mode: sqrt weight
+  std::vector<Vec3> bone_point_, bone_normal_;    // per anatomical sample, current bone
+  std::vector<Vec3> bone_point0_, bone_normal0_;  // the same at c0 (bones as unknowns)
+  Eigen::VectorXd bone_c_;                        // C: the current coefficients
+  ReleasedAnchors anchors_;                       // the released samples' bone side
+  std::vector<double> tikhonov_;                  // per patch and mode: sqrt weight
   std::vector<Term> terms_;
   int residual_count_ = 0;
 };

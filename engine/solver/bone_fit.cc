@@ -60,9 +60,9 @@ class BoneResiduals {
   const std::vector<PatchParams>& params_;
   const BonePose& pose_;
   const double s_, prior_;
-  std::vector<Vec3> x_;                  // per sample: its patch's prediction of its vertex
+  std::vector<Vec3> x_;  // per sample: its patch's prediction of its vertex
   std::vector<int> used_skull_, used_jaw_;
-  BoneState bones_;                      // posed at the used vertices only
+  BoneState bones_;  // posed at the used vertices only
 };
 
 }  // namespace
@@ -78,7 +78,8 @@ BonePose rest_pose(const Model& model) {
 BoneState posed_bones(const Model& model, const BonePose& pose, const Eigen::VectorXd& skull_pc,
                       const Eigen::VectorXd& jaw_pc) {
   BoneState b{std::vector<Vec3>(pose.skull_base.size()), std::vector<Vec3>(pose.jaw_base.size())};
-  for (size_t v = 0; v < b.skull.size(); ++v) b.skull[v] = posed_vertex(model.skull, pose.skull_base, int(v), skull_pc, nullptr);
+  for (size_t v = 0; v < b.skull.size(); ++v)
+    b.skull[v] = posed_vertex(model.skull, pose.skull_base, int(v), skull_pc, nullptr);
   for (size_t v = 0; v < b.jaw.size(); ++v) b.jaw[v] = posed_vertex(model.jaw, pose.jaw_base, int(v), jaw_pc, &pose);
   return b;
 }
@@ -168,10 +169,10 @@ BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen
   return u;
 }
 
-Result<BoneState> solve_with_bones(const Model& model, const BonePose& pose, const ConstraintSet& constraints,
-                                   const BoneFitOptions& options, int rounds, Eigen::VectorXd* skull_pc,
-                                   Eigen::VectorXd* jaw_pc,
-                                   const std::function<Result<SolveReport>(const BoneState&, const ConstraintSet&)>& solve) {
+Result<BoneState> solve_with_bones(
+    const Model& model, const BonePose& pose, const ConstraintSet& constraints, const BoneFitOptions& options,
+    int rounds, Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
+    const std::function<Result<SolveReport>(const BoneState&, const ConstraintSet&)>& solve) {
   ConstraintSet joint = constraints;
   for (int round = 0; round < rounds; ++round) {
     joint.bones = bone_unknowns(model, pose, *skull_pc, *jaw_pc, options);

@@ -31,11 +31,11 @@ struct BoneFitOptions {
   // The prior: |c|^2 costs as much as one unit-weight sample's E_A at this residual (mm) per
   // unit, so a coefficient moves only where many samples agree on it.
   double prior_mm = 2.0;
-  int iterations = 5;    // Gauss-Newton steps (each accepted only if it lowers the energy)
+  int iterations = 5;  // Gauss-Newton steps (each accepted only if it lowers the energy)
 };
 
 struct BoneFit {
-  Eigen::VectorXd skull_pc, jaw_pc;           // Ks, Kj: standard deviations
+  Eigen::VectorXd skull_pc, jaw_pc;            // Ks, Kj: standard deviations
   double energy_before = 0, energy_after = 0;  // E_A + prior, at the start and the end
   int iterations = 0;
 };
@@ -47,7 +47,8 @@ struct BoneFit {
 // direction on the bone posed from c. Gauss-Newton from the given coefficients, its Jacobian
 // by central differences (the directions turn with the bone's triangles).
 Result<BoneFit> fit_bones(const Model& model, const std::vector<PatchParams>& params, const BonePose& pose,
-                          const Eigen::VectorXd& skull_pc, const Eigen::VectorXd& jaw_pc, const BoneFitOptions& options);
+                          const Eigen::VectorXd& skull_pc, const Eigen::VectorXd& jaw_pc,
+                          const BoneFitOptions& options);
 
 // The bones as unknowns of the skin's solve (ConstraintSet::bones), linearized about the
 // bones posed from (skull_pc, jaw_pc): per sample the Jacobians of its bone point and
@@ -63,10 +64,10 @@ BoneUnknowns bone_unknowns(const Model& model, const BonePose& pose, const Eigen
 // A round after the first only re-linearizes the directions: on the default model's eval a
 // second one moved the inferred bones and fill-ins by at most 0.011 mm (docs/quality.md#bones).
 inline constexpr int kJointRounds = 1;
-Result<BoneState> solve_with_bones(const Model& model, const BonePose& pose, const ConstraintSet& constraints,
-                                   const BoneFitOptions& options, int rounds, Eigen::VectorXd* skull_pc,
-                                   Eigen::VectorXd* jaw_pc,
-                                   const std::function<Result<SolveReport>(const BoneState&, const ConstraintSet&)>& solve);
+Result<BoneState> solve_with_bones(
+    const Model& model, const BonePose& pose, const ConstraintSet& constraints, const BoneFitOptions& options,
+    int rounds, Eigen::VectorXd* skull_pc, Eigen::VectorXd* jaw_pc,
+    const std::function<Result<SolveReport>(const BoneState&, const ConstraintSet&)>& solve);
 
 // The ALM parameters that reproduce `face` (#V, the model's topology) best, patch by patch
 // (each patch's coefficients and rigid motion fitted alone): the skin of a scan, for fit_bones.

@@ -1,14 +1,12 @@
 #include "solver/gauss_newton.h"
 
-#include "solver/overlap_moments.h"
-
 #include <algorithm>
 #include <cmath>
-
 #include <thread>
 
 #include "solver/alm_assembly.h"
 #include "solver/alm_problem.h"
+#include "solver/overlap_moments.h"
 
 namespace facesculpt {
 
@@ -63,7 +61,8 @@ class PackedSystem {
         const Eigen::Map<const Block> B(upper_.data() + k * nn_, n_, n_);
         const int j = col_[k];
         q_i.noalias() += B.lazyProduct(Eigen::Map<const Segment>(p + j * n_, n_));  // q_i += A_ij p_j
-        if (j != i) Eigen::Map<Segment>(q + j * n_, n_).noalias() += B.transpose().lazyProduct(p_i);  // q_j += A_ij^T p_i
+        if (j != i)
+          Eigen::Map<Segment>(q + j * n_, n_).noalias() += B.transpose().lazyProduct(p_i);  // q_j += A_ij^T p_i
       }
       Eigen::Map<Segment>(q + i * n_, n_) += q_i;
     }
@@ -71,8 +70,8 @@ class PackedSystem {
   // z_i = (A_ii + D_ii)^-1 r_i for every patch i.
   void precondition(const double* r, double* z) const {
     for (int i = 0; i < K_; ++i)
-      Eigen::Map<Segment>(z + i * n_, n_).noalias() =
-          Eigen::Map<const Block>(minv_.data() + i * nn_, n_, n_).lazyProduct(Eigen::Map<const Segment>(r + i * n_, n_));
+      Eigen::Map<Segment>(z + i * n_, n_).noalias() = Eigen::Map<const Block>(minv_.data() + i * nn_, n_, n_)
+                                                          .lazyProduct(Eigen::Map<const Segment>(r + i * n_, n_));
   }
   // W = (A_ii + D_ii)^-1 B_i block row by block row (B: K n x C).
   Eigen::MatrixXd inverse_diagonal_times(const Eigen::MatrixXd& B) const {
@@ -144,7 +143,7 @@ int packed_pcg(const BlockSparseMatrix& A, double mu, const Eigen::VectorXd& b, 
     r -= alpha * q;
     precondition(r, &z);
     const double rz_next = r.dot(z);
-    p = z + (rz_next / rz) * p;          // p = z + beta p
+    p = z + (rz_next / rz) * p;  // p = z + beta p
     rz = rz_next;
   }
   if (residual) *residual = b.norm() > 0 ? r.norm() / b.norm() : 0.0;
@@ -175,28 +174,28 @@ BlockSparseMatrix normal_equations_structure(const Model& model, int n) {
   return H;
 }
 
-void assemble_normal_equations(const AlmProblem& problem, const std::vector<PatchParams>& params,
-                               BlockSparseMatrix* Hp, Eigen::VectorXd* gp) {
+void assemble_normal_equations(const AlmProblem& problem, const std::vector<PatchParams>& params, BlockSparseMatrix* Hp,
+                               Eigen::VectorXd* gp) {
   BlockSparseMatrix& H = *Hp;
   Eigen::VectorXd& g = *gp;
   const int K = problem.patches(), n = problem.block_size();
   for (auto& row : H.blocks)
     for (auto& b : row) b.setZero();
   g = Eigen::VectorXd::Zero(K * n);
-  problem.for_each_residual(params, [&](const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b,
-                                         const Eigen::MatrixXd& Jb) {
-    // Coefficient-wise (lazy) products: the blocks are tiny (k x 11), and Eigen's general
-    // product would allocate and block them like large matrices.
-    H.at(a, a) += Ja.transpose().lazyProduct(Ja);
-    g.segment(a * n, n) += Ja.transpose().lazyProduct(r);
-    if (b >= 0) {
-      H.at(b, b) += Jb.transpose().lazyProduct(Jb);
-      // Upper triangle only; the lower one is its transpose, filled below.
-      if (a < b) H.at(a, b) += Ja.transpose().lazyProduct(Jb);
-      else H.at(b, a) += Jb.transpose().lazyProduct(Ja);
-      g.segment(b * n, n) += Jb.transpose().lazyProduct(r);
-    }
-  });
+  problem.for_each_residual(
+      params, [&](const Eigen::VectorXd& r, int a, const Eigen::MatrixXd& Ja, int b, const Eigen::MatrixXd& Jb) {
+        // Coefficient-wise (lazy) products: the blocks are tiny (k x 11), and Eigen's general
+        // product would allocate and block them like large matrices.
+        H.at(a, a) += Ja.transpose().lazyProduct(Ja);
+        g.segment(a * n, n) += Ja.transpose().lazyProduct(r);
+        if (b >= 0) {
+          H.at(b, b) += Jb.transpose().lazyProduct(Jb);
+          // Upper triangle only; the lower one is its transpose, filled below.
+          if (a < b) H.at(a, b) += Ja.transpose().lazyProduct(Jb);
+          else H.at(b, a) += Jb.transpose().lazyProduct(Ja);
+          g.segment(b * n, n) += Jb.transpose().lazyProduct(r);
+        }
+      });
   for (int i = 0; i < K; ++i)
     for (int j : H.cols[i])
       if (j > i) H.at(j, i) = H.at(i, j).transpose();
@@ -209,8 +208,9 @@ Status validate_levenberg(const LevenbergOptions& lm) {
   if (!(lm.initial_mu > 0) || !std::isfinite(lm.initial_mu) || !(lm.min_mu >= 0) ||
       !(lm.min_mu <= LevenbergOptions::kConvergedMu) || !(lm.decrease >= 1) || !(lm.increase > 1) ||
       !std::isfinite(lm.increase) || !std::isfinite(lm.decrease) || lm.max_rejections < 1)
-    return fail("solve: the Levenberg schedule needs initial_mu > 0, 0 <= min_mu <= 0.01, decrease >= 1, "
-                "increase > 1 (finite) and max_rejections >= 1");
+    return fail(
+        "solve: the Levenberg schedule needs initial_mu > 0, 0 <= min_mu <= 0.01, decrease >= 1, "
+        "increase > 1 (finite) and max_rejections >= 1");
   return Ok{};
 }
 
@@ -249,7 +249,7 @@ Status GaussNewtonSolver::model_changed(const Model&) {
 }
 
 Result<SolveReport> GaussNewtonSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
-                                              std::vector<PatchParams>* params, const SolveOptions& opt) {
+                                             std::vector<PatchParams>* params, const SolveOptions& opt) {
   if (auto st = validate_constraints(model, bones, c); !st) return st;
   if (auto st = validate_levenberg(opt.levenberg); !st) return st;
   if (params->size() != model.patches.size()) return fail("solve: parameters do not match the model's patches");

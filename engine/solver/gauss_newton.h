@@ -14,22 +14,22 @@ class AlmProblem;
 // Block-sparse symmetric matrix over the patch graph: one dense n x n block per patch pair
 // that shares a residual (the diagonal and the adjacency).
 struct BlockSparseMatrix {
-  int n = 0;                                     // block size
-  std::vector<std::vector<int>> cols;            // per block row: column patches, ascending
+  int n = 0;                           // block size
+  std::vector<std::vector<int>> cols;  // per block row: column patches, ascending
   std::vector<std::vector<Eigen::MatrixXd>> blocks;
   // With the bones as unknowns (C > 0), x = (patches' updates, c): their couplings in the
   // dense border and corner, [A B; B^T Cc]. Both empty otherwise.
-  Eigen::MatrixXd border;                        // K n x C
-  Eigen::MatrixXd corner;                        // C x C
-  Eigen::MatrixXd& at(int i, int j);             // the block (i, j); must exist
+  Eigen::MatrixXd border;             // K n x C
+  Eigen::MatrixXd corner;             // C x C
+  Eigen::MatrixXd& at(int i, int j);  // the block (i, j); must exist
 };
 
 // The structure of H for `model`: per patch its diagonal block and one per neighbour, zero.
 BlockSparseMatrix normal_equations_structure(const Model& model, int block_size);
 
 // H = J^T J and g = J^T r of `problem` at `params` (H must have the problem's structure).
-void assemble_normal_equations(const AlmProblem& problem, const std::vector<PatchParams>& params,
-                               BlockSparseMatrix* H, Eigen::VectorXd* g);
+void assemble_normal_equations(const AlmProblem& problem, const std::vector<PatchParams>& params, BlockSparseMatrix* H,
+                               Eigen::VectorXd* g);
 
 // Preconditioned CG on (A + mu diag(A)) x = b with the inverse damped diagonal blocks (and
 // the corner, with the bones as unknowns) as preconditioner; returns the iterations used. It

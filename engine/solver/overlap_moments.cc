@@ -66,12 +66,13 @@ void add_overlap_block(const OverlapMoments& mo, int r, const PatchParams& a, co
     const double bi = beta(b, i);
     for (int j = 0; j < L; ++j) {  // a's
       const double aj = beta(a, j);
-      const Eigen::Matrix3d B = b.R * mo.X[size_t(r) * L * L + i * L + j] * RaT;  // sum q p^T, q = R_b w_b^i, p = R_a w_a^j
+      const Eigen::Matrix3d B =
+          b.R * mo.X[size_t(r) * L * L + i * L + j] * RaT;  // sum q p^T, q = R_b w_b^i, p = R_a w_a^j
       S += (bi * aj) * B;
-      const Vec3 ax = axial(B);  // sum p x q
-      if (i > 0) h.block<3, 1>(0, 5 + i) += (scale * aj) * ax;                   // a's rotation, b's mode i - 1
-      if (j > 0) h.block<1, 3>(5 + j, 0) -= (scale * bi) * ax.transpose();       // a's mode j - 1, b's rotation
-      if (i > 0 && j > 0) h(5 + j, 5 + i) += scale * B.trace();                  // mode-mode
+      const Vec3 ax = axial(B);                                             // sum p x q
+      if (i > 0) h.block<3, 1>(0, 5 + i) += (scale * aj) * ax;              // a's rotation, b's mode i - 1
+      if (j > 0) h.block<1, 3>(5 + j, 0) -= (scale * bi) * ax.transpose();  // a's mode j - 1, b's rotation
+      if (i > 0 && j > 0) h(5 + j, 5 + i) += scale * B.trace();             // mode-mode
     }
   }
   Vec3 ua = Vec3::Zero(), ub = Vec3::Zero();
@@ -81,8 +82,8 @@ void add_overlap_block(const OverlapMoments& mo, int r, const PatchParams& a, co
     ua += beta(a, i) * ga;
     ub += beta(b, i) * gb;
     if (i > 0) {
-      h.block<3, 1>(3, 5 + i) += scale * (b.R * gb);               // a's translation, b's mode
-      h.block<1, 3>(5 + i, 3) += scale * (a.R * ga).transpose();   // a's mode, b's translation
+      h.block<3, 1>(3, 5 + i) += scale * (b.R * gb);              // a's translation, b's mode
+      h.block<1, 3>(5 + i, 3) += scale * (a.R * ga).transpose();  // a's mode, b's translation
     }
   }
   const Vec3 Ya = a.R * ua, Yb = b.R * ub;

@@ -69,12 +69,14 @@ Status validate_constraints(const Model& model, const BoneState& bones, const Co
   if (u.count() > 0) {
     const Eigen::Index rows = 3 * Eigen::Index(model.samples.size());
     if (u.count() != Eigen::Index(model.skull.variance.size() + model.jaw.variance.size()))
-      return fail("constraints: bone unknowns: " + std::to_string(u.count()) + " coefficients, the model's bones have " +
+      return fail("constraints: bone unknowns: " + std::to_string(u.count()) +
+                  " coefficients, the model's bones have " +
                   std::to_string(model.skull.variance.size() + model.jaw.variance.size()));
     if (u.point.rows() != rows || u.normal.rows() != rows || u.point.cols() != u.count() ||
         u.normal.cols() != u.count())
       return fail("constraints: bone unknowns: the point and normal Jacobians must be 3S x C");
-    if (!finite(u.c0) || !finite(u.point) || !finite(u.normal)) return fail("constraints: bone unknowns have NaN or Inf");
+    if (!finite(u.c0) || !finite(u.point) || !finite(u.normal))
+      return fail("constraints: bone unknowns have NaN or Inf");
     if (!(u.prior > 0) || !std::isfinite(u.prior)) return fail("constraints: bone unknowns need a finite prior > 0");
   }
   return Ok{};
@@ -82,7 +84,8 @@ Status validate_constraints(const Model& model, const BoneState& bones, const Co
 
 Status validate_fixed_bones(const char* backend, const Model& model, const BoneState& bones, const ConstraintSet& c) {
   if (c.bones.count() > 0)
-    return fail(std::string(backend) + ": this backend keeps the bones fixed; bones as unknowns need the cpu or vulkan backend");
+    return fail(std::string(backend) +
+                ": this backend keeps the bones fixed; bones as unknowns need the cpu or vulkan backend");
   return validate_constraints(model, bones, c);
 }
 

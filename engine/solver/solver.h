@@ -1,5 +1,5 @@
-// The ALM solve (docs/design.md#energy, #solver; paper §3): the interface both backends implement, and what they share: the
-// constraint set, the patch parameters, validation and blending.
+// The ALM solve (docs/design.md#energy, #solver; paper §3): the interface both backends implement, and what they share:
+// the constraint set, the patch parameters, validation and blending.
 #pragma once
 
 #include <Eigen/Dense>
@@ -13,13 +13,13 @@
 
 namespace facesculpt {
 
-struct PositionTarget {   // E_P: vertex v pulled to p
+struct PositionTarget {  // E_P: vertex v pulled to p
   int vertex = -1;
   Vec3 target = Vec3::Zero();
   double weight = 1;
 };
 
-struct ProjectionTarget { // E_M: vertex v's projection pulled to q (normalized device coordinates)
+struct ProjectionTarget {  // E_M: vertex v's projection pulled to q (normalized device coordinates)
   int vertex = -1;
   Eigen::Vector2d target = Eigen::Vector2d::Zero();
   double weight = 1;
@@ -28,9 +28,9 @@ struct ProjectionTarget { // E_M: vertex v's projection pulled to q (normalized 
   bool mirrored = false;
 };
 
-struct EnergyWeights {    // lambda per term (docs/design.md#weights) and the Tikhonov weight on alpha
+struct EnergyWeights {  // lambda per term (docs/design.md#weights) and the Tikhonov weight on alpha
   double projection = 10, position = 30, overlap = 0.8, anatomy = 500;
-  double tikhonov = 1e-3; // per unit of alpha^2, relative to a mode's standard deviation (see docs)
+  double tikhonov = 1e-3;  // per unit of alpha^2, relative to a mode's standard deviation (see docs)
 };
 
 // The bones' PCA coefficients c (C: skull's, then jaw's; standard deviations) as unknowns of
@@ -108,29 +108,29 @@ inline Vec3 anatomy_residual(const AnatomicalSample& a, const Vec3& x, const Vec
 struct LevenbergOptions {
   static constexpr double kConvergedMu = 1e-2;  // min_mu must not exceed it (validate_levenberg)
   double initial_mu = 1e-4;
-  double decrease = 3;     // >= 1 (validate_levenberg)
-  double increase = 8;     // > 1
+  double decrease = 3;  // >= 1 (validate_levenberg)
+  double increase = 8;  // > 1
   double min_mu = 1e-8;
   int max_rejections = 10;
 };
 
 struct SolveOptions {
-  int max_iterations = 30;           // Gauss-Newton iterations (accepted or not)
-  double relative_tolerance = 1e-6;  // stop when an accepted step lowers E by less than this fraction
-  double absolute_tolerance = 1e-10; // or when E itself is below this (mm^2): nothing left to gain
+  int max_iterations = 30;            // Gauss-Newton iterations (accepted or not)
+  double relative_tolerance = 1e-6;   // stop when an accepted step lowers E by less than this fraction
+  double absolute_tolerance = 1e-10;  // or when E itself is below this (mm^2): nothing left to gain
   int max_pcg_iterations = 200;
-  double pcg_tolerance = 1e-8;       // relative residual norm
-  int threads = 0;                   // CPU threads (0: the machine's cores)
+  double pcg_tolerance = 1e-8;  // relative residual norm
+  int threads = 0;              // CPU threads (0: the machine's cores)
   LevenbergOptions levenberg;
 };
 
 struct SolveReport {
   int gn_iterations = 0, pcg_iterations = 0;  // pcg_iterations: summed over the PCG calls
-  double pcg_residual = 0;                     // the last PCG call's |r| / |b| where it stopped
+  double pcg_residual = 0;                    // the last PCG call's |r| / |b| where it stopped
   double initial_energy = 0, final_energy = 0;
   std::vector<double> accepted_energies;  // energy after each accepted step
   int unknowns = 0, residuals = 0;
-  Eigen::VectorXd bone_coefficients;      // the solved c (C), when the bones were unknowns
+  Eigen::VectorXd bone_coefficients;  // the solved c (C), when the bones were unknowns
   // Device backends: bytes moved host -> device and back, and compute dispatches run (0 on CPU).
   uint64_t h2d_bytes = 0, d2h_bytes = 0;
   int dispatches = 0;

@@ -4,11 +4,10 @@
 // host's frame loop need not block on a solve.
 #pragma once
 
-#include "vulkan/vulkan_api.h"
-
 #include <memory>
 
 #include "result.h"
+#include "vulkan/vulkan_api.h"
 #include "vulkan/vulkan_context.h"
 
 namespace facesculpt {

@@ -1,8 +1,8 @@
 #include "vulkan/kernel_set.h"
 
-#include "vulkan/vulkan_context.h"
-
 #include <algorithm>
+
+#include "vulkan/vulkan_context.h"
 
 namespace facesculpt {
 
@@ -19,10 +19,8 @@ Result<std::unique_ptr<KernelSet>> KernelSet::create(const VulkanDispatch* vk_ta
   for (uint32_t i = 0; i < bindings; ++i) {
     b[i] = {i, types[i], 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr};
     auto same = [&](const VkDescriptorPoolSize& s) { return s.type == types[i]; };
-    if (auto it = std::find_if(sizes.begin(), sizes.end(), same); it != sizes.end())
-      ++it->descriptorCount;
-    else
-      sizes.push_back({types[i], 1});
+    if (auto it = std::find_if(sizes.begin(), sizes.end(), same); it != sizes.end()) ++it->descriptorCount;
+    else sizes.push_back({types[i], 1});
   }
   VkDescriptorSetLayoutCreateInfo lci{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   lci.bindingCount = bindings;
@@ -112,10 +110,10 @@ void compute_barrier(const VulkanDispatch& vk, VkCommandBuffer cmd) {
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_SHADER_READ_BIT | VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_INDIRECT_COMMAND_READ_BIT |
                      VK_ACCESS_TRANSFER_READ_BIT | VK_ACCESS_TRANSFER_WRITE_BIT;
-  vk.CmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
-                       VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT |
-                           VK_PIPELINE_STAGE_TRANSFER_BIT,
-                       0, 1, &mb, 0, nullptr, 0, nullptr);
+  vk.CmdPipelineBarrier(
+      cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT,
+      VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_DRAW_INDIRECT_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 1,
+      &mb, 0, nullptr, 0, nullptr);
 }
 
 }  // namespace facesculpt

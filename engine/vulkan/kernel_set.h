@@ -3,13 +3,12 @@
 // descriptor in every shader), so a recorded command buffer binds one set once.
 #pragma once
 
-#include "vulkan/vulkan_api.h"
-
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "result.h"
+#include "vulkan/vulkan_api.h"
 #include "vulkan/vulkan_dispatch.h"
 
 namespace facesculpt {
@@ -20,8 +19,7 @@ class KernelSet {
   // _STORAGE_TEXEL_BUFFER); `push_bytes` of push constants.
   // `vk` (the context's) must outlive the set.
   static Result<std::unique_ptr<KernelSet>> create(const VulkanDispatch* vk, VkDevice device,
-                                                   const std::vector<VkDescriptorType>& types,
-                                                   uint32_t push_bytes);
+                                                   const std::vector<VkDescriptorType>& types, uint32_t push_bytes);
   ~KernelSet();
   KernelSet(const KernelSet&) = delete;
   KernelSet& operator=(const KernelSet&) = delete;

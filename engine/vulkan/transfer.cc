@@ -45,8 +45,7 @@ Status Transfer::upload(Buffer& dst, VkDeviceSize offset, const void* data, VkDe
 }
 
 Status Transfer::download(const Buffer& src, VkDeviceSize offset, void* data, VkDeviceSize bytes) {
-  if (auto st = ensure_staging(&down_, bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::kReadback); !st)
-    return st;
+  if (auto st = ensure_staging(&down_, bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::kReadback); !st) return st;
   const VkBufferCopy region{offset, 0, bytes};
   if (auto st = copy(src, down_, &region, 1); !st) return st;
   return read(down_, 0, data, bytes);

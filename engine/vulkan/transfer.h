@@ -4,12 +4,11 @@
 // solver's traffic) and the context's own count must agree.
 #pragma once
 
-#include "vulkan/vulkan_api.h"
-
 #include <memory>
 
 #include "result.h"
 #include "vulkan/command_pool.h"
+#include "vulkan/vulkan_api.h"
 #include "vulkan/vulkan_context.h"
 
 namespace facesculpt {

@@ -8,6 +8,8 @@
 
 namespace facesculpt {
 
+// The X-macro list as written: clang-format lays it out differently on each run.
+// clang-format off
 const char* vk_result_name(VkResult r) {
   switch (r) {
 #define NAME(x) \
@@ -21,11 +23,13 @@ const char* vk_result_name(VkResult r) {
     default: return "VkResult(unknown)";
   }
 }
+// clang-format on
 
 Error vk_fail(const std::string& what, VkResult r) {
   // A lost device or exhausted memory says nothing about the request: the caller may run it
   // elsewhere (the editor goes on on the CPU reference).
-  const bool device = r == VK_ERROR_DEVICE_LOST || r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY;
+  const bool device =
+      r == VK_ERROR_DEVICE_LOST || r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY;
   return Error{what + ": " + vk_result_name(r), device ? ErrorKind::kDevice : ErrorKind::kRequest};
 }
 
@@ -78,8 +82,8 @@ void BufferView::reset() {
 Status Buffer::check_range(const char* what, VkDeviceSize offset, VkDeviceSize bytes) const {
   if (!mapped_) return fail(std::string("vulkan: ") + what + " of a buffer that is not host-visible");
   if (offset > size_ || bytes > size_ - offset)
-    return fail(std::string("vulkan: ") + what + " of " + std::to_string(bytes) + " bytes at " + std::to_string(offset) +
-                " outside a buffer of " + std::to_string(size_));
+    return fail(std::string("vulkan: ") + what + " of " + std::to_string(bytes) + " bytes at " +
+                std::to_string(offset) + " outside a buffer of " + std::to_string(size_));
   return Ok{};
 }
 
@@ -98,8 +102,8 @@ Status Buffer::read(VkDeviceSize offset, void* data, VkDeviceSize bytes) const {
 }
 
 VKAPI_ATTR VkBool32 VKAPI_CALL VulkanContext::on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
-                                                         VkDebugUtilsMessageTypeFlagsEXT, const VkDebugUtilsMessengerCallbackDataEXT* data,
-                                                         void* user) {
+                                                         VkDebugUtilsMessageTypeFlagsEXT,
+                                                         const VkDebugUtilsMessengerCallbackDataEXT* data, void* user) {
   if (severity < VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) return VK_FALSE;
   auto* m = static_cast<Messages*>(user);
   m->count.fetch_add(1);
@@ -151,11 +155,16 @@ int compute_family(const VulkanDispatch& vk, VkPhysicalDevice pd) {
 
 int type_rank(VkPhysicalDeviceType t) {
   switch (t) {
-    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 4;
-    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 3;
-    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
-    case VK_PHYSICAL_DEVICE_TYPE_CPU: return 1;
-    default: return 0;
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
+      return 4;
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU:
+      return 3;
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU:
+      return 2;
+    case VK_PHYSICAL_DEVICE_TYPE_CPU:
+      return 1;
+    default:
+      return 0;
   }
 }
 
@@ -185,7 +194,8 @@ Status VulkanContext::create_instance(const ContextOptions& options) {
   if (auto st = vk_.load_global(options.get_instance_proc_addr); !st) return st;
   const char* kValidation = "VK_LAYER_KHRONOS_validation";
   if (options.validation && !has_layer(vk_, kValidation))
-    return fail("vulkan: validation requested but VK_LAYER_KHRONOS_validation is not installed (vulkan-validationlayers)");
+    return fail(
+        "vulkan: validation requested but VK_LAYER_KHRONOS_validation is not installed (vulkan-validationlayers)");
   VkApplicationInfo app{VK_STRUCTURE_TYPE_APPLICATION_INFO};
   app.pApplicationName = "facesculpt";
   app.apiVersion = VK_API_VERSION_1_2;
@@ -355,9 +365,15 @@ Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlag
   // Preferred properties first, then the acceptable ones.
   std::vector<VkMemoryPropertyFlags> wants;
   switch (use) {
-    case MemoryUse::kDevice: wants = {VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0}; break;
-    case MemoryUse::kUpload: wants = {host | VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, host}; break;
-    case MemoryUse::kReadback: wants = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host}; break;
+    case MemoryUse::kDevice:
+      wants = {VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0};
+      break;
+    case MemoryUse::kUpload:
+      wants = {host | VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, host};
+      break;
+    case MemoryUse::kReadback:
+      wants = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host};
+      break;
   }
   int type = -1;
   for (VkMemoryPropertyFlags want : wants) {
@@ -386,12 +402,16 @@ namespace {
 VkDeviceSize texel_bytes(VkFormat format) {
   switch (format) {
     case VK_FORMAT_R32_SFLOAT:
-    case VK_FORMAT_R32_UINT: return 4;
+    case VK_FORMAT_R32_UINT:
+      return 4;
     case VK_FORMAT_R32G32_SFLOAT:
-    case VK_FORMAT_R32G32_UINT: return 8;
+    case VK_FORMAT_R32G32_UINT:
+      return 8;
     case VK_FORMAT_R32G32B32A32_SFLOAT:
-    case VK_FORMAT_R32G32B32A32_UINT: return 16;
-    default: return 0;
+    case VK_FORMAT_R32G32B32A32_UINT:
+      return 16;
+    default:
+      return 0;
   }
 }
 

@@ -3,8 +3,6 @@
 // context either owns everything (create) or borrows a host application's objects (adopt).
 #pragma once
 
-#include "vulkan/vulkan_api.h"
-
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -13,6 +11,7 @@
 #include <vector>
 
 #include "result.h"
+#include "vulkan/vulkan_api.h"
 #include "vulkan/vulkan_dispatch.h"
 
 namespace facesculpt {
@@ -68,7 +67,7 @@ class Buffer {
   friend class VulkanContext;
   struct Counters;
   Status check_range(const char* what, VkDeviceSize offset, VkDeviceSize bytes) const;
-  Counters* counters_ = nullptr;  // the context's
+  Counters* counters_ = nullptr;        // the context's
   const VulkanDispatch* vk_ = nullptr;  // the context's
   VkDevice device_ = VK_NULL_HANDLE;
   VkBuffer buffer_ = VK_NULL_HANDLE;

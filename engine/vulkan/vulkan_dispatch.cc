@@ -30,9 +30,7 @@ Status VulkanDispatch::load_instance(VkInstance instance, bool debug_utils) {
 #define FACESCULPT_VK_LOAD(name) \
   if (auto st = load(&name, GetInstanceProcAddr(instance, "vk" #name), "vk" #name); !st) return st;
   FACESCULPT_VK_INSTANCE_FUNCTIONS(FACESCULPT_VK_LOAD)
-  if (debug_utils) {
-    FACESCULPT_VK_DEBUG_FUNCTIONS(FACESCULPT_VK_LOAD)
-  }
+  if (debug_utils) { FACESCULPT_VK_DEBUG_FUNCTIONS(FACESCULPT_VK_LOAD) }
 #undef FACESCULPT_VK_LOAD
   return Ok{};
 }
@@ -49,8 +47,7 @@ Status VulkanDispatch::load_device(VkDevice device) {
 Result<PFN_vkGetInstanceProcAddr> loader_proc_addr() {
 #ifdef FACESCULPT_VOLK
   // volk finds libvulkan.so.1 and keeps its vkGetInstanceProcAddr; the table here is ours alone.
-  if (VkResult r = volkInitialize(); r != VK_SUCCESS)
-    return fail("vulkan: no Vulkan loader (libvulkan.so.1) found");
+  if (VkResult r = volkInitialize(); r != VK_SUCCESS) return fail("vulkan: no Vulkan loader (libvulkan.so.1) found");
   return vkGetInstanceProcAddr;
 #else
   return &vkGetInstanceProcAddr;

@@ -4,15 +4,16 @@
 // host's functions (docs/design.md#vulkan-dispatch). Nothing here is process-global.
 #pragma once
 
-#include "vulkan/vulkan_api.h"
-
 #include "result.h"
+#include "vulkan/vulkan_api.h"
 
 namespace facesculpt {
 
 // Loaded with a null instance.
 #define FACESCULPT_VK_GLOBAL_FUNCTIONS(X) X(CreateInstance) X(EnumerateInstanceLayerProperties)
 
+// The X-macro lists as written: clang-format lays them out differently on each run.
+// clang-format off
 // Loaded with the instance.
 #define FACESCULPT_VK_INSTANCE_FUNCTIONS(X)                                                                    \
   X(DestroyInstance) X(EnumeratePhysicalDevices) X(GetPhysicalDeviceProperties) X(GetPhysicalDeviceProperties2) \
@@ -34,6 +35,7 @@ namespace facesculpt {
   X(CreateDescriptorSetLayout) X(DestroyDescriptorSetLayout) X(CreatePipelineLayout) X(DestroyPipelineLayout)   \
   X(CreateDescriptorPool) X(DestroyDescriptorPool) X(AllocateDescriptorSets) X(UpdateDescriptorSets)            \
   X(CreateShaderModule) X(DestroyShaderModule) X(CreateComputePipelines) X(DestroyPipeline)
+// clang-format on
 
 // vk.CmdDispatch(cmd, x, y, z) calls this context's vkCmdDispatch.
 struct VulkanDispatch {

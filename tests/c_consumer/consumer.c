@@ -5,7 +5,6 @@
  *
  *   consumer MODEL.fsm SCRATCH_DIR */
 #include <facesculpt.h>
-
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,20 +15,23 @@
 #endif
 
 static int failures = 0;
-#define CHECK(cond, ...)                                     \
-  do {                                                       \
-    if (!(cond)) {                                           \
+#define CHECK(cond, ...)                                        \
+  do {                                                          \
+    if (!(cond)) {                                              \
       fprintf(stderr, "consumer: %s:%d: ", __FILE__, __LINE__); \
-      fprintf(stderr, __VA_ARGS__);                          \
-      fprintf(stderr, "\n");                                 \
-      ++failures;                                            \
-      return 1;                                              \
-    }                                                        \
+      fprintf(stderr, __VA_ARGS__);                             \
+      fprintf(stderr, "\n");                                    \
+      ++failures;                                               \
+      return 1;                                                 \
+    }                                                           \
   } while (0)
 
-static const char* kBegin = "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 0, 3], \"inner\": 15, \"outer\": 40}";
-static const char* kMove = "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 0, 6], \"inner\": 15, \"outer\": 40}";
-static const char* kEnd = "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 0, 8], \"inner\": 15, \"outer\": 40}";
+static const char* kBegin =
+    "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 0, 3], \"inner\": 15, \"outer\": 40}";
+static const char* kMove =
+    "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 0, 6], \"inner\": 15, \"outer\": 40}";
+static const char* kEnd =
+    "{\"op\": \"drag\", \"landmark\": \"nose_tip\", \"by\": [0, 0, 8], \"inner\": 15, \"outer\": 40}";
 
 /* RMS distance between two faces of V vertices (3 floats each). */
 static double rms(const float* a, const float* b, uint32_t V) {
@@ -54,18 +56,19 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
   float* before = malloc(sizeof(float) * 3 * V);
   CHECK(before && fs_editor_face(editor, before, NULL, V) == FS_OK, "%s: face: %s", tag, fs_editor_last_error(editor));
   fs_report r;
-  CHECK(fs_editor_apply(editor, kBegin, FS_GESTURE_BEGIN, &r) == FS_OK, "%s: begin: %s", tag, fs_editor_last_error(editor));
+  CHECK(fs_editor_apply(editor, kBegin, FS_GESTURE_BEGIN, &r) == FS_OK, "%s: begin: %s", tag,
+        fs_editor_last_error(editor));
   CHECK(r.solved, "%s: the begin did not solve", tag);
   if (poll) { /* a frame loop that never blocks: submit, then poll once a "frame" */
     CHECK(fs_editor_submit(editor, kMove) == FS_OK, "%s: submit: %s", tag, fs_editor_last_error(editor));
     CHECK(fs_editor_apply(editor, kMove, FS_GESTURE_MOVE, NULL) == FS_ERROR_BUSY, "%s: apply while in flight", tag);
     fs_result p;
-    while ((p = fs_editor_poll(editor, 0, &r)) == FS_NOT_READY) {
-    }
+    while ((p = fs_editor_poll(editor, 0, &r)) == FS_NOT_READY) {}
     CHECK(p == FS_OK, "%s: poll: %s", tag, fs_editor_last_error(editor));
     CHECK(r.d2h_bytes <= 64, "%s: a gesture frame read %llu bytes back", tag, (unsigned long long)r.d2h_bytes);
   } else {
-    CHECK(fs_editor_apply(editor, kMove, FS_GESTURE_MOVE, &r) == FS_OK, "%s: move: %s", tag, fs_editor_last_error(editor));
+    CHECK(fs_editor_apply(editor, kMove, FS_GESTURE_MOVE, &r) == FS_OK, "%s: move: %s", tag,
+          fs_editor_last_error(editor));
   }
   CHECK(fs_editor_apply(editor, kEnd, FS_GESTURE_END, &r) == FS_OK, "%s: end: %s", tag, fs_editor_last_error(editor));
   CHECK(fs_editor_face(editor, face, NULL, V) == FS_OK, "%s: face: %s", tag, fs_editor_last_error(editor));
@@ -73,11 +76,14 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
   CHECK(dz > 5 && dz < 9, "%s: the nose tip moved %.2f mm forward for an 8 mm drag", tag, dz);
   /* A bad op: refused with a message naming it, nothing changed. */
   CHECK(fs_editor_apply(editor, "{\"op\": \"drag\", \"vertex\": -4, \"by\": [0, 0, 1]}", FS_GESTURE_WHOLE, NULL) ==
-            FS_ERROR_INVALID_ARGUMENT, "%s: a drag of vertex -4 was not refused", tag);
+            FS_ERROR_INVALID_ARGUMENT,
+        "%s: a drag of vertex -4 was not refused", tag);
   CHECK(strstr(fs_editor_last_error(editor), "vertex") != NULL, "%s: message '%s'", tag, fs_editor_last_error(editor));
   CHECK(fs_editor_apply(editor, "{not json", FS_GESTURE_WHOLE, NULL) == FS_ERROR_INVALID_ARGUMENT, "%s: bad JSON", tag);
-  CHECK(fs_editor_face(editor, before, NULL, V) == FS_OK && rms(before, face, V) == 0, "%s: a refused op changed the face", tag);
-  CHECK(fs_editor_face(editor, before, NULL, V - 1) == FS_ERROR_INVALID_ARGUMENT, "%s: a short buffer was accepted", tag);
+  CHECK(fs_editor_face(editor, before, NULL, V) == FS_OK && rms(before, face, V) == 0,
+        "%s: a refused op changed the face", tag);
+  CHECK(fs_editor_face(editor, before, NULL, V - 1) == FS_ERROR_INVALID_ARGUMENT, "%s: a short buffer was accepted",
+        tag);
   /* A GLB and a session; each reopened in a fresh editor gives the same face (the GLB through
    * its character code). */
   char glb[1024], path[1024];
@@ -103,14 +109,16 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
   float* shapes = malloc(sizeof(float) * 3 * V * E);
   CHECK(shapes && fs_editor_expressions(editor, shapes, (size_t)3 * V * E) == FS_OK, "%s: expressions: %s", tag,
         fs_editor_last_error(editor));
-  CHECK(fs_editor_expressions(editor, shapes, (size_t)3 * V * E - 1) == FS_ERROR_INVALID_ARGUMENT, "%s: short buffer", tag);
+  CHECK(fs_editor_expressions(editor, shapes, (size_t)3 * V * E - 1) == FS_ERROR_INVALID_ARGUMENT, "%s: short buffer",
+        tag);
   const int32_t chin = fs_model_landmark(model, "pogonion");
   for (uint32_t e = 0; e < E; ++e) {
     const float* d = shapes + (size_t)3 * V * e;
     if (strcmp(fs_model_expression_name(model, e), "jawOpen") == 0)
       CHECK(d[3 * chin + 1] < -10, "%s: jawOpen moves the chin %.2f mm down", tag, -d[3 * chin + 1]);
     if (strcmp(fs_model_expression_name(model, e), "mouthSmile_L") == 0)
-      CHECK(d[3 * fs_model_landmark(model, "mouth_corner_l") + 0] > 1, "%s: mouthSmile_L pulls the left corner out", tag);
+      CHECK(d[3 * fs_model_landmark(model, "mouth_corner_l") + 0] > 1, "%s: mouthSmile_L pulls the left corner out",
+            tag);
   }
   CHECK(fs_editor_face(editor, before, NULL, V) == FS_OK && rms(before, face, V) == 0, "%s: the face changed", tag);
   free(shapes);
@@ -121,8 +129,8 @@ static int sculpt(fs_editor* editor, const fs_model* model, int poll, const char
   CHECK(B == 163, "%s: %u bones", tag, B);
   CHECK(fs_model_bone_parent(model, 0) == -1 && fs_model_bone_name(model, B) == NULL, "%s: bone table", tag);
   uint32_t CV = 0, CT = 0;
-  CHECK(fs_editor_character_size(editor, &CV, &CT) == FS_OK && CV > V + 9000 && CT > 20000, "%s: character size %u, %u: %s", tag,
-        CV, CT, fs_editor_last_error(editor));
+  CHECK(fs_editor_character_size(editor, &CV, &CT) == FS_OK && CV > V + 9000 && CT > 20000,
+        "%s: character size %u, %u: %s", tag, CV, CT, fs_editor_last_error(editor));
   float* cpos = malloc(sizeof(float) * 3 * CV);
   float* cw = malloc(sizeof(float) * 4 * CV);
   uint16_t* cj = malloc(sizeof(uint16_t) * 4 * CV);
@@ -168,14 +176,15 @@ static int on_vulkan(const fs_model* model, const char* dir, const float* cpu_fa
   free(props);
   const char* ext = VK_EXT_DEBUG_UTILS_EXTENSION_NAME;
   VkApplicationInfo app = {VK_STRUCTURE_TYPE_APPLICATION_INFO, NULL, "c consumer", 1, NULL, 0, VK_API_VERSION_1_2};
-  VkInstanceCreateInfo ici = {VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO, NULL, 0, &app, validation ? 1u : 0u, &layer,
-                              validation ? 1u : 0u, &ext};
+  VkInstanceCreateInfo ici = {
+      VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO, NULL, 0, &app, validation ? 1u : 0u, &layer, validation ? 1u : 0u, &ext};
   VkInstance instance;
   CHECK(vkCreateInstance(&ici, NULL, &instance) == VK_SUCCESS, "vkCreateInstance");
   VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
   if (validation) {
     VkDebugUtilsMessengerCreateInfoEXT dci = {VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-    dci.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+    dci.messageSeverity =
+        VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
     dci.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT;
     dci.pfnUserCallback = on_message;
     PFN_vkCreateDebugUtilsMessengerEXT create =
@@ -209,7 +218,8 @@ static int on_vulkan(const fs_model* model, const char* dir, const float* cpu_fa
   CHECK(strncmp(fs_editor_backend(editor), "vulkan (", 8) == 0, "backend '%s'", fs_editor_backend(editor));
   fs_face_buffer fb;
   CHECK(fs_editor_face_buffer(editor, &fb) == FS_OK && fb.buffer && fb.stride == 32 &&
-            fb.size >= 32ull * fs_model_vertex_count(model), "face buffer");
+            fb.size >= 32ull * fs_model_vertex_count(model),
+        "face buffer");
   const uint32_t V = fs_model_vertex_count(model);
   float* face = malloc(sizeof(float) * 3 * V);
   if (sculpt(editor, model, 1, dir, "vulkan", face)) return 1;
@@ -231,7 +241,8 @@ static int on_vulkan(const fs_model* model, const char* dir, const float* cpu_fa
 
 int main(int argc, char** argv) {
   if (argc != 3) return fprintf(stderr, "usage: consumer MODEL.fsm SCRATCH_DIR\n"), 2;
-  CHECK(fs_version() == FS_MAKE_VERSION(FS_VERSION_MAJOR, FS_VERSION_MINOR, FS_VERSION_PATCH), "version %u", fs_version());
+  CHECK(fs_version() == FS_MAKE_VERSION(FS_VERSION_MAJOR, FS_VERSION_MINOR, FS_VERSION_PATCH), "version %u",
+        fs_version());
   fs_model* model = NULL;
   CHECK(fs_model_load("/nonexistent.fsm", &model) == FS_ERROR_IO && model == NULL, "a missing model loaded");
   CHECK(strstr(fs_last_error(), "nonexistent") != NULL, "message '%s'", fs_last_error());

@@ -2,8 +2,8 @@
 // --open`, the studio, the C ABI and Python use (read_session: the GLB's header and chunk
 // lengths, its JSON, the code's format, then every op checked against a model); every op that
 // passed must round-trip through its JSON. The model is $FACESCULPT_FUZZ_MODEL.
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 
 #include "editor/session.h"

@@ -39,8 +39,8 @@ inline void check_round_trip(const std::vector<EditOp>& ops, const Model& model)
 }
 
 inline std::string input_file(const uint8_t* data, size_t size, const char* suffix) {
-  static const std::string path = (std::filesystem::temp_directory_path() /
-                                   ("facesculpt-fuzz-" + std::to_string(getpid()) + suffix)).string();
+  static const std::string path =
+      (std::filesystem::temp_directory_path() / ("facesculpt-fuzz-" + std::to_string(getpid()) + suffix)).string();
   FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) std::abort();
   if (size && std::fwrite(data, 1, size, f) != size) std::abort();

@@ -2,8 +2,8 @@
 // (read_script, read_session: every op parsed and checked against a model), then every op that
 // passed re-encoded and read back: the JSON round trip must hold for anything accepted. The
 // model is $FACESCULPT_FUZZ_MODEL (tools/check passes the test model).
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 
 #include "editor/session.h"

@@ -37,13 +37,13 @@ extern "C" {
 
 typedef enum fs_result {
   FS_OK = 0,
-  FS_NOT_READY = 1,                /* fs_editor_poll: the solve is still running */
-  FS_ERROR_INVALID_ARGUMENT = -1,  /* a null pointer, a malformed or out-of-range op, a small buffer */
-  FS_ERROR_IO = -2,                /* a file that cannot be read, parsed or written */
-  FS_ERROR_SOLVE = -3,             /* the op's solve failed (it diverged, it raised the energy); nothing changed */
-  FS_ERROR_BUSY = -4,              /* a solve is in flight: poll it first */
-  FS_ERROR_DEVICE = -5,            /* Vulkan failed, or this build or editor has no Vulkan backend */
-  FS_ERROR_INTERNAL = -6           /* out of memory, or a bug: the message says which */
+  FS_NOT_READY = 1,               /* fs_editor_poll: the solve is still running */
+  FS_ERROR_INVALID_ARGUMENT = -1, /* a null pointer, a malformed or out-of-range op, a small buffer */
+  FS_ERROR_IO = -2,               /* a file that cannot be read, parsed or written */
+  FS_ERROR_SOLVE = -3,            /* the op's solve failed (it diverged, it raised the energy); nothing changed */
+  FS_ERROR_BUSY = -4,             /* a solve is in flight: poll it first */
+  FS_ERROR_DEVICE = -5,           /* Vulkan failed, or this build or editor has no Vulkan backend */
+  FS_ERROR_INTERNAL = -6          /* out of memory, or a bug: the message says which */
 } fs_result;
 
 /* The library's version, FS_MAKE_VERSION(major, minor, patch), and as "major.minor.patch". */
@@ -91,7 +91,7 @@ typedef struct fs_vulkan_device {
 /* An editor at the model's mean face, `seed` for its random holds (sessions record it). */
 FS_API fs_result fs_editor_create_cpu(const fs_model* model, uint64_t seed, fs_editor** out);
 FS_API fs_result fs_editor_create_vulkan(const fs_model* model, uint64_t seed, const fs_vulkan_device* device,
-                                  fs_editor** out);
+                                         fs_editor** out);
 FS_API void fs_editor_destroy(fs_editor* editor); /* waits for a solve in flight; NULL is fine */
 FS_API const char* fs_editor_last_error(const fs_editor* editor);
 FS_API const char* fs_editor_backend(const fs_editor* editor); /* "cpu", or "vulkan (DEVICE NAME)" */

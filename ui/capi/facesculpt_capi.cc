@@ -1,17 +1,15 @@
 // The C ABI over the engine (facesculpt.h): handles own the C++ objects, every entry point
 // turns errors (and any exception) into an fs_result and a one-line message.
-#include "facesculpt.h"
-
-#include <nlohmann/json.hpp>
-
 #include <cstring>
 #include <memory>
 #include <new>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "editor/editor.h"
 #include "editor/face_export.h"
 #include "editor/session.h"
+#include "facesculpt.h"
 #include "mesh.h"
 #include "model/model_io.h"
 #include "solver/gauss_newton.h"
@@ -84,9 +82,7 @@ fs_result guarded(std::string* slot, F&& body) {
     return failed(slot, FS_ERROR_INTERNAL, "out of memory");
   } catch (const std::exception& e) {
     return failed(slot, FS_ERROR_INTERNAL, std::string("internal error: ") + e.what());
-  } catch (...) {
-    return failed(slot, FS_ERROR_INTERNAL, "internal error");
-  }
+  } catch (...) { return failed(slot, FS_ERROR_INTERNAL, "internal error"); }
 }
 
 // What an Editor::apply error was: its solve's (the solver's own messages name the backend
@@ -109,8 +105,8 @@ Result<EditOp> parse_op(const char* op_json, const Model& model) {
 
 void fill(const OpReport& r, fs_report* out) {
   if (!out) return;
-  *out = {r.solved ? 1 : 0, r.gn_iterations, r.pcg_iterations, r.solve_ms, r.energy_before, r.energy_after,
-          r.h2d_bytes, r.d2h_bytes};
+  *out = {r.solved ? 1 : 0, r.gn_iterations, r.pcg_iterations, r.solve_ms,
+          r.energy_before,  r.energy_after,  r.h2d_bytes,      r.d2h_bytes};
 }
 
 fs_result make_editor(const fs_model* model, uint64_t seed, fs_editor** out) {
@@ -240,7 +236,8 @@ fs_result fs_editor_create_vulkan(const fs_model* model, uint64_t seed, const fs
     owned->solver = std::move(*vs);
     owned->editor->set_solver(owned->solver.get());
     // The solver starts at the rest parameters, not yet blended into the face buffer.
-    if (auto st = owned->vulkan->show(owned->editor->params()); !st) return failed(nullptr, FS_ERROR_DEVICE, st.error());
+    if (auto st = owned->vulkan->show(owned->editor->params()); !st)
+      return failed(nullptr, FS_ERROR_DEVICE, st.error());
     owned->backend = "vulkan (" + owned->context->device_name() + ")";
     *out = owned.release();
     return FS_OK;
@@ -254,8 +251,7 @@ fs_result fs_editor_create_vulkan(const fs_model* model, uint64_t seed, const fs
 void fs_editor_destroy(fs_editor* editor) {
   try {
     delete editor;
-  } catch (...) {
-  }
+  } catch (...) {}
 }
 
 const char* fs_editor_last_error(const fs_editor* editor) { return editor ? editor->error.c_str() : ""; }
@@ -268,7 +264,8 @@ fs_result fs_editor_apply(fs_editor* editor, const char* op_json, fs_gesture ges
   std::string* slot = &editor->error;
   return guarded(slot, [&] {
     if (gesture < FS_GESTURE_WHOLE || gesture > FS_GESTURE_END)
-      return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_apply: gesture " + std::to_string(int(gesture)) + " is not one");
+      return failed(slot, FS_ERROR_INVALID_ARGUMENT,
+                    "fs_editor_apply: gesture " + std::to_string(int(gesture)) + " is not one");
     if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
     auto op = parse_op(op_json, editor->editor->model());
     if (!op) return failed(slot, FS_ERROR_INVALID_ARGUMENT, op.error());
@@ -295,7 +292,8 @@ fs_result fs_editor_poll(fs_editor* editor, int wait, fs_report* report) {
   if (!editor) return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_poll: null editor");
   std::string* slot = &editor->error;
   return guarded(slot, [&] {
-    if (!editor->editor->in_flight()) return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_poll: nothing in flight");
+    if (!editor->editor->in_flight())
+      return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_poll: nothing in flight");
     auto r = editor->editor->poll(wait != 0);
     if (!r) return failed(slot, code_of(r), r.error());
     if (!*r) return FS_NOT_READY;
@@ -315,8 +313,9 @@ fs_result fs_editor_face(fs_editor* editor, float* positions, float* normals, si
     const Model& m = editor->editor->model();
     const size_t V = m.mean_face.size();
     if (vertex_capacity < V)
-      return failed(slot, FS_ERROR_INVALID_ARGUMENT,
-                    "fs_editor_face: capacity " + std::to_string(vertex_capacity) + " < " + std::to_string(V) + " vertices");
+      return failed(
+          slot, FS_ERROR_INVALID_ARGUMENT,
+          "fs_editor_face: capacity " + std::to_string(vertex_capacity) + " < " + std::to_string(V) + " vertices");
     if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
     std::vector<Vec3> X, N;
 #if FACESCULPT_HAVE_VULKAN
@@ -347,7 +346,8 @@ fs_result fs_editor_expressions(fs_editor* editor, float* offsets, size_t float_
     const size_t need = m.expressions.size() * m.mean_face.size() * 3;
     if (float_capacity < need)
       return failed(slot, FS_ERROR_INVALID_ARGUMENT,
-                    "fs_editor_expressions: capacity " + std::to_string(float_capacity) + " < " + std::to_string(need) + " floats");
+                    "fs_editor_expressions: capacity " + std::to_string(float_capacity) + " < " + std::to_string(need) +
+                        " floats");
     if (editor->editor->in_flight()) return failed(slot, FS_ERROR_BUSY, "a solve is in flight (poll it first)");
     auto morphs = expression_morphs(m, editor->editor->face());
     if (!morphs) return failed(slot, FS_ERROR_INTERNAL, morphs.error());
@@ -375,8 +375,9 @@ fs_result fs_editor_character_size(fs_editor* editor, uint32_t* vertex_count, ui
   });
 }
 
-fs_result fs_editor_character(fs_editor* editor, float* positions, uint32_t* triangles, uint16_t* joints, float* weights,
-                              float* inverse_bind, size_t vertex_capacity, size_t triangle_capacity, size_t bone_capacity) {
+fs_result fs_editor_character(fs_editor* editor, float* positions, uint32_t* triangles, uint16_t* joints,
+                              float* weights, float* inverse_bind, size_t vertex_capacity, size_t triangle_capacity,
+                              size_t bone_capacity) {
   if (!editor) return failed(nullptr, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character: null editor");
   std::string* slot = &editor->error;
   return guarded(slot, [&] {
@@ -387,11 +388,13 @@ fs_result fs_editor_character(fs_editor* editor, float* positions, uint32_t* tri
     const std::vector<Triangle> T = triangulate(body->topology.F);
     const size_t nv = body->V.size(), nb = body->bone_head.size();
     if ((positions || joints || weights) && vertex_capacity < nv)
-      return failed(slot, FS_ERROR_INVALID_ARGUMENT,
-                    "fs_editor_character: vertex capacity " + std::to_string(vertex_capacity) + " < " + std::to_string(nv));
+      return failed(
+          slot, FS_ERROR_INVALID_ARGUMENT,
+          "fs_editor_character: vertex capacity " + std::to_string(vertex_capacity) + " < " + std::to_string(nv));
     if (triangles && triangle_capacity < T.size())
-      return failed(slot, FS_ERROR_INVALID_ARGUMENT, "fs_editor_character: triangle capacity " +
-                                                          std::to_string(triangle_capacity) + " < " + std::to_string(T.size()));
+      return failed(slot, FS_ERROR_INVALID_ARGUMENT,
+                    "fs_editor_character: triangle capacity " + std::to_string(triangle_capacity) + " < " +
+                        std::to_string(T.size()));
     if (inverse_bind && bone_capacity < nb)
       return failed(slot, FS_ERROR_INVALID_ARGUMENT,
                     "fs_editor_character: bone capacity " + std::to_string(bone_capacity) + " < " + std::to_string(nb));
@@ -425,8 +428,9 @@ fs_result fs_editor_face_buffer(const fs_editor* editor, fs_face_buffer* out) {
   }
 #endif
   return failed(slot, FS_ERROR_DEVICE,
-                editor->device_lost() ? "fs_editor_face_buffer: the editor's device failed; it goes on on the cpu (use fs_editor_face)"
-                                      : "fs_editor_face_buffer: the editor is on the cpu (use fs_editor_face)");
+                editor->device_lost()
+                    ? "fs_editor_face_buffer: the editor's device failed; it goes on on the cpu (use fs_editor_face)"
+                    : "fs_editor_face_buffer: the editor is on the cpu (use fs_editor_face)");
 }
 
 fs_result fs_editor_save_session(fs_editor* editor, const char* path) {

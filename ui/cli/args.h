@@ -31,7 +31,7 @@ class Args {
   bool help() const { return help_; }
   bool flag(const std::string& name) const { return values_.count(name) > 0; }
   bool has(const std::string& name) const { return values_.count(name) > 0; }
-  std::string get(const std::string& name) const;   // value or the declared default
+  std::string get(const std::string& name) const;  // value or the declared default
   Result<long> get_int(const std::string& name, long lo, long hi) const;
   Result<double> get_double(const std::string& name, double lo, double hi) const;  // finite, in [lo, hi]
   const std::vector<std::string>& positional() const { return positional_; }

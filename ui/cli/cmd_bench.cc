@@ -1,12 +1,11 @@
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <memory>
-#include <chrono>
-#include <cstdio>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "args.h"
 #include "commands.h"
@@ -14,10 +13,10 @@
 #if FACESCULPT_HAVE_CERES
 #include "solver/ceres/ceres_solver.h"
 #endif
-#include "solver/alm_problem.h"
-#include "solver/gauss_newton.h"
 #include "bench/gesture.h"
 #include "bench/scenarios.h"
+#include "solver/alm_problem.h"
+#include "solver/gauss_newton.h"
 #if FACESCULPT_HAVE_VULKAN
 #include "vulkan_solver.h"
 #endif
@@ -38,7 +37,8 @@ const Command kBench = {
     "per-frame iterations) and then released; per frame its time and the bytes moved. Every\n"
     "backend's result is also evaluated in double by the CPU reference (dE/E cpu: its energy\n"
     "against the cpu backend's), so that no backend wins by stopping early. See docs/performance.md.",
-    "--model MODEL[,MODEL...] [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,bones,gesture] [--runs N] [--frames N] [--threads N] [--overlap moments|per-vertex] [--scaling] [--json]",
+    "--model MODEL[,MODEL...] [--backend cpu,vulkan,ceres] [--scenario direct,semantic,anatomical,bones,gesture] "
+    "[--runs N] [--frames N] [--threads N] [--overlap moments|per-vertex] [--scaling] [--json]",
     {{"model", "MODEL", "model file, or several comma-separated", ""},
      {"backend", "LIST",
       "comma-separated backends: cpu (the reference), vulkan, ceres (sparse normal Cholesky), ceres-cgnr, "
@@ -50,14 +50,26 @@ const Command kBench = {
 #endif
      {"device", "NAME", "vulkan device: index or part of its name (default: the best; $FACESCULPT_DEVICE)", ""},
      {"validation", "", "vulkan: enable the Khronos validation layer (slower; fails on any message)", ""},
-     {"scenario", "LIST", "comma-separated scenarios: direct, semantic, anatomical, bones (a chin drag with the bones as unknowns: backends that keep them fixed are left out), gesture", "direct,semantic,anatomical"},
+     {"scenario", "LIST",
+      "comma-separated scenarios: direct, semantic, anatomical, bones (a chin drag with the bones as unknowns: "
+      "backends that keep them fixed are left out), gesture",
+      "direct,semantic,anatomical"},
      {"frames", "N", "gesture: frames before the release", "60"},
      {"runs", "N", "timed runs per backend and scenario", "5"},
-     {"energy-tolerance", "T", "fail (exit 1) when a backend's converged energy differs from the cpu reference's by more than T, relatively (the cpu backend in --backend)", "1e-5"},
+     {"energy-tolerance", "T",
+      "fail (exit 1) when a backend's converged energy differs from the cpu reference's by more than T, relatively "
+      "(the cpu backend in --backend)",
+      "1e-5"},
      {"max-iterations", "N", "Gauss-Newton iteration cap", "30"},
      {"threads", "N", "CPU threads of the cpu and ceres backends (0: the machine's cores)", "0"},
-     {"overlap", "HOW", "how the cpu backend sums the overlap's blocks of H: moments (as the Vulkan kernels do) or per-vertex (for validation)", "moments"},
-     {"scaling", "", "with several --model files (e.g. built with --subdivide 0, 1, 2 from one corpus): time per vertex, largest over smallest", ""},
+     {"overlap", "HOW",
+      "how the cpu backend sums the overlap's blocks of H: moments (as the Vulkan kernels do) or per-vertex (for "
+      "validation)",
+      "moments"},
+     {"scaling", "",
+      "with several --model files (e.g. built with --subdivide 0, 1, 2 from one corpus): time per vertex, largest over "
+      "smallest",
+      ""},
      {"json", "", "one JSON object per line per backend and scenario", ""}}};
 
 std::vector<std::string> split(const std::string& s) {
@@ -115,10 +127,16 @@ void print_gesture(const GestureRun& run, const std::string& backend, const std:
     if (run.name == "drag") j["miss_mm"] = run.miss_mm, j["frame_miss_mm"] = run.frame_miss_mm;
     std::printf("%s\n", j.dump().c_str());
   } else {
-    std::printf("%-8s gesture-%-5s %4zu frames: ms median %.1f (solve %.1f) p95 %.1f max %.1f; bytes/frame h2d %.0f (max %.0f) d2h %.0f (max %.0f); pcg/frame %.0f; last frame from released: rms %.3f max %.3f mm; release %.1f ms%s\n",
-                backend.c_str(), run.name.c_str(), run.frames.size(), percentile(ms, 0.5), percentile(solve_ms, 0.5), percentile(ms, 0.95),
-                percentile(ms, 1), percentile(h2d, 0.5), percentile(h2d, 1), percentile(d2h, 0.5), percentile(d2h, 1),
-                percentile(pcg, 0.5), run.frame_lag_rms_mm, run.frame_lag_max_mm, run.end.ms, run.name == "drag" ? (", miss " + std::to_string(run.frame_miss_mm) + " mm at the last frame, " + std::to_string(run.miss_mm) + " after the release").c_str() : "");
+    std::printf(
+        "%-8s gesture-%-5s %4zu frames: ms median %.1f (solve %.1f) p95 %.1f max %.1f; bytes/frame h2d %.0f (max %.0f) "
+        "d2h %.0f (max %.0f); pcg/frame %.0f; last frame from released: rms %.3f max %.3f mm; release %.1f ms%s\n",
+        backend.c_str(), run.name.c_str(), run.frames.size(), percentile(ms, 0.5), percentile(solve_ms, 0.5),
+        percentile(ms, 0.95), percentile(ms, 1), percentile(h2d, 0.5), percentile(h2d, 1), percentile(d2h, 0.5),
+        percentile(d2h, 1), percentile(pcg, 0.5), run.frame_lag_rms_mm, run.frame_lag_max_mm, run.end.ms,
+        run.name == "drag" ? (", miss " + std::to_string(run.frame_miss_mm) + " mm at the last frame, " +
+                              std::to_string(run.miss_mm) + " after the release")
+                                 .c_str()
+                           : "");
   }
   std::fflush(stdout);
 }
@@ -140,8 +158,10 @@ void print_scaling(const std::vector<ScalingPoint>& points, bool json) {
     std::stable_sort(list.begin(), list.end(), [](const auto& a, const auto& b) { return a.vertices < b.vertices; });
     const double ratio = list.back().ms_per_kvertex / list.front().ms_per_kvertex;
     if (json) {
-      nlohmann::ordered_json j = {{"scaling", key.second}, {"backend", key.first},
-                                  {"vertices_smallest", list.front().vertices}, {"vertices_largest", list.back().vertices},
+      nlohmann::ordered_json j = {{"scaling", key.second},
+                                  {"backend", key.first},
+                                  {"vertices_smallest", list.front().vertices},
+                                  {"vertices_largest", list.back().vertices},
                                   {"per_vertex_ratio", ratio}};
       std::printf("%s\n", j.dump().c_str());
     } else {
@@ -186,14 +206,16 @@ int run_bench(int argc, char** argv) {
     if (!known(backend))
       return std::fprintf(stderr,
                           "facesculpt bench: unknown backend '%s' (cpu, vulkan, ceres, ceres-cgnr, ceres-dense)\n",
-                          backend.c_str()), 2;
+                          backend.c_str()),
+             2;
   // Known but not in this build: a clear error rather than a silent substitute, since a
   // benchmark's numbers are only worth anything for the backend they name.
   for (const auto& backend : split(args->get("backend"))) {
     const bool ceres = backend.rfind("ceres", 0) == 0;
     if ((ceres && !FACESCULPT_HAVE_CERES) || (backend == "vulkan" && !FACESCULPT_HAVE_VULKAN))
       return std::fprintf(stderr, "facesculpt bench: backend '%s' is not in this build (built without %s)\n",
-                          backend.c_str(), ceres ? "Ceres" : "Vulkan"), 2;
+                          backend.c_str(), ceres ? "Ceres" : "Vulkan"),
+             2;
   }
   // The cpu reference solves first whatever the order given, so that every other backend's
   // energy_vs_cpu is measured against it.
@@ -219,7 +241,9 @@ int run_bench(int argc, char** argv) {
 #endif
   const std::string overlap = args->get("overlap");
   if (overlap != "moments" && overlap != "per-vertex")
-    return std::fprintf(stderr, "facesculpt bench: --overlap must be moments or per-vertex (got '%s')\n", overlap.c_str()), 2;
+    return std::fprintf(stderr, "facesculpt bench: --overlap must be moments or per-vertex (got '%s')\n",
+                        overlap.c_str()),
+           2;
   const OverlapAssembly cpu_overlap = overlap == "moments" ? OverlapAssembly::kMoments : OverlapAssembly::kPerVertex;
   auto make_solver = [cpu_overlap](const std::string& b) -> std::unique_ptr<Solver> {
     if (b == "cpu") return std::make_unique<GaussNewtonSolver>(cpu_overlap);
@@ -265,7 +289,7 @@ int run_bench(int argc, char** argv) {
         std::vector<double> ms;
         SolveReport rep;
         std::vector<PatchParams> result;
-        uint64_t first_h2d = 0;  // the warm-up's upload: the whole constraint set, new to the device
+        uint64_t first_h2d = 0;             // the warm-up's upload: the whole constraint set, new to the device
         for (int r = 0; r <= *runs; ++r) {  // run 0 is the warm-up
           auto params = rest_params(*model);
 #if FACESCULPT_HAVE_VULKAN
@@ -310,7 +334,8 @@ int run_bench(int argc, char** argv) {
         const double median = ms.size() % 2 ? ms[ms.size() / 2] : 0.5 * (ms[ms.size() / 2 - 1] + ms[ms.size() / 2]);
         const double per_kvert = median / (model->mean_face.size() / 1000.0);
         const double per_gn = median / std::max(1, rep.gn_iterations);
-        const int used_threads = solver ? cpu_threads : 1;  // the Vulkan backend: the host thread that records and waits
+        const int used_threads =
+            solver ? cpu_threads : 1;  // the Vulkan backend: the host thread that records and waits
         points.push_back({backend, sc.name, model->mean_face.size(), per_kvert, per_gn});
         if (json) {
           nlohmann::ordered_json j = {{"backend", backend},
@@ -356,11 +381,12 @@ int run_bench(int argc, char** argv) {
         } else {
           char dE[32] = "-";
           if (std::isfinite(de)) std::snprintf(dE, sizeof dE, "%+.1e", de);
-          std::printf("%-8s %-11s %8zu %8d %6d %9zu %4d %5d %12.5g %12.5g %10.1f %10.1f %8llu %8llu %7d %9s %9.2f %9.1f\n",
-                      backend.c_str(), sc.name.c_str(), model->mean_face.size(), rep.unknowns, rep.residuals,
-                      model->patches.size(), rep.gn_iterations, rep.pcg_iterations, rep.initial_energy,
-                      rep.final_energy, median, ms.front(), (unsigned long long)rep.h2d_bytes,
-                      (unsigned long long)rep.d2h_bytes, used_threads, dE, per_kvert, per_gn);
+          std::printf(
+              "%-8s %-11s %8zu %8d %6d %9zu %4d %5d %12.5g %12.5g %10.1f %10.1f %8llu %8llu %7d %9s %9.2f %9.1f\n",
+              backend.c_str(), sc.name.c_str(), model->mean_face.size(), rep.unknowns, rep.residuals,
+              model->patches.size(), rep.gn_iterations, rep.pcg_iterations, rep.initial_energy, rep.final_energy,
+              median, ms.front(), (unsigned long long)rep.h2d_bytes, (unsigned long long)rep.d2h_bytes, used_threads,
+              dE, per_kvert, per_gn);
         }
         std::fflush(stdout);
       }
@@ -389,7 +415,8 @@ int run_bench(int argc, char** argv) {
 #endif
       editor.set_solver(solver.get());
       for (const char* name : {"drag", "age"}) {
-        if (auto st = editor.reset(1); !st) return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
+        if (auto st = editor.reset(1); !st)
+          return std::fprintf(stderr, "facesculpt bench: %s\n", st.error().c_str()), 1;
         auto run = run_gesture(&editor, name, int(*frames), bytes, live);
         if (!run) return std::fprintf(stderr, "facesculpt bench: %s\n", run.error().c_str()), 1;
         print_gesture(*run, backend, device, *model, json);

@@ -30,7 +30,10 @@ const Command kCorpus = {
       default_data_dir()},
      {"subjects", "N", "number of subjects, balanced across gender and ethnicity", "240"},
      {"seed", "S", "random seed (non-negative integer)", "1"},
-     {"ict-identity", "S", "per subject, ICT identity modes with weights N(0, S^2) on top of the MakeHuman targets (0: none; 1: the ICT model's own spread; at most 3)", "0"},
+     {"ict-identity", "S",
+      "per subject, ICT identity modes with weights N(0, S^2) on top of the MakeHuman targets (0: none; 1: the ICT "
+      "model's own spread; at most 3)",
+      "0"},
      {"config", "FILE", "generator settings", std::string(FACESCULPT_ASSETS_DIR) + "/stand_in_corpus.json"},
      {"threads", "N", "worker threads", "2"},
      {"force", "", "replace OUT if it exists (only once the new corpus is complete)", ""},
@@ -97,20 +100,20 @@ int run_corpus(int argc, char** argv) {
   const auto& c = *corpus;
   std::printf("corpus: %d subjects in %s\n", opt.subjects, out.string().c_str());
   std::printf("  face %zu vertices / %zu faces, skull %zu / %zu, jaw %zu / %zu (mm, +Y up, +Z forward)\n",
-              c.face[0].size(), c.face_F.size(), c.skull[0].size(), c.skull_F.size(), c.jaw[0].size(),
-              c.jaw_F.size());
-  std::printf("  bones inside the skin: %d of %d subjects entirely; lowest fraction %.5f\n",
-              sanity.subjects_all_inside, opt.subjects, sanity.min_inside_fraction);
+              c.face[0].size(), c.face_F.size(), c.skull[0].size(), c.skull_F.size(), c.jaw[0].size(), c.jaw_F.size());
+  std::printf("  bones inside the skin: %d of %d subjects entirely; lowest fraction %.5f\n", sanity.subjects_all_inside,
+              opt.subjects, sanity.min_inside_fraction);
   std::printf("  soft-tissue thickness (mm)   published   mean    min    max\n");
   auto summary = sanity_json(sanity)["summary"]["landmark_thickness"];
   for (const auto& [name, t] : summary.items())
     std::printf("    %-24s %8.1f %8.1f %6.1f %6.1f\n", name.c_str(), t["published_mm"].get<double>(),
                 t["mean_mm"].get<double>(), t["min_mm"].get<double>(), t["max_mm"].get<double>());
   std::printf("  correlation of thickness with BMI: %.3f\n", sanity.thickness_bmi_correlation);
-  std::printf("  folds relaxed out of %d of %d subjects (largest move median %.2f mm, max %.2f); left: "
-              "%d subjects with triangles turned against the mean (at most %d), %d folded back (at most %d)\n",
-              sanity.subjects_relaxed, opt.subjects, sanity.median_relaxation_mm, sanity.largest_relaxation_mm,
-              sanity.subjects_turned, sanity.most_turned, sanity.subjects_folded, sanity.most_folded);
+  std::printf(
+      "  folds relaxed out of %d of %d subjects (largest move median %.2f mm, max %.2f); left: "
+      "%d subjects with triangles turned against the mean (at most %d), %d folded back (at most %d)\n",
+      sanity.subjects_relaxed, opt.subjects, sanity.median_relaxation_mm, sanity.largest_relaxation_mm,
+      sanity.subjects_turned, sanity.most_turned, sanity.subjects_folded, sanity.most_folded);
   if (c.has_ict)
     std::printf("  ICT face: fit %.2f mm RMS, %.2f mm max over %d face vertices; %zu expressions; identity spread %g\n",
                 c.ict.fit_rms_mm, c.ict.fit_max_mm, c.ict.fit_vertices, c.expressions.size(), c.ict_identity_sd);

@@ -2,9 +2,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "args.h"
 #include "commands.h"
@@ -23,13 +22,21 @@ const Command kEval = {
     "RMS over all face vertices, in mm. With --sequences, also (or, without --corpus, only)\n"
     "seeded random sequences of ordinary edits, and the folds and bones through the skin they\n"
     "leave. See docs/quality.md.",
-    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--bone-rounds N] [--edits] [--sequences N [--ops K] [--seed S] [--trace]] [--json]",
+    "--model MODEL --corpus DIR [--train-sizes N,N,...,all] [--bone-rounds N] [--edits] [--sequences N [--ops K] "
+    "[--seed S] [--trace]] [--json]",
     {{"model", "MODEL", "model file (built with --holdout H)", ""},
      {"corpus", "DIR", "the corpus the model was built from", ""},
-     {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all", ""},
-     {"bone-rounds", "N", "joint solves of skin and bones for alm_inferred_bones, each linearizing the bones again (the editor's 1; at most 50)", "1"},
+     {"train-sizes", "LIST", "the learning curve: models (and baselines) from the first N training subjects, then all",
+      ""},
+     {"bone-rounds", "N",
+      "joint solves of skin and bones for alm_inferred_bones, each linearizing the bones again (the editor's 1; at "
+      "most 50)",
+      "1"},
      {"edits", "", "also edit plausibility: drags from held-out faces, their distance from the face space", ""},
-     {"sequences", "N", "N seeded random sequences of ordinary edits (drags, sliders, bone modes, jaw moves, symmetry) on the CPU reference", ""},
+     {"sequences", "N",
+      "N seeded random sequences of ordinary edits (drags, sliders, bone modes, jaw moves, symmetry) on the CPU "
+      "reference",
+      ""},
      {"ops", "K", "ops per sequence", "12"},
      {"seed", "S", "sequence i draws from seed S + i", "1"},
      {"trace", "", "with --sequences, every op of every sequence and what it left", ""},
@@ -46,8 +53,8 @@ int print_sequences(const Model& model, const EditSequenceOptions& options, bool
   int folded = 0, most = 0, failed = 0, back = 0, most_back = 0;
   double least = 1;
   if (!json)
-    std::printf("%-6s %4s %7s %-44s %9s %7s %-44s %10s %s\n", "seed", "ops", "turned", "most turned at", "worst cos", "folded",
-                "most folded at", "under skin", "least at");
+    std::printf("%-6s %4s %7s %-44s %9s %7s %-44s %10s %s\n", "seed", "ops", "turned", "most turned at", "worst cos",
+                "folded", "most folded at", "under skin", "least at");
   for (const EditSequenceFigure& f : *figures) {
     folded += f.most_turned > 0;
     most = std::max(most, f.most_turned);
@@ -56,15 +63,21 @@ int print_sequences(const Model& model, const EditSequenceOptions& options, bool
     least = std::min(least, f.under_skin);
     failed += !f.error.empty();
     if (json) {
-      nlohmann::ordered_json j{{"seed", f.seed}, {"ops", f.ops}, {"most_turned", f.most_turned}, {"turned_at", f.turned_at},
-                               {"worst_cos", f.worst_cos}, {"most_folded", f.most_folded}, {"folded_at", f.folded_at},
-                               {"under_skin", f.under_skin}, {"under_skin_at", f.under_skin_at}};
+      nlohmann::ordered_json j{{"seed", f.seed},
+                               {"ops", f.ops},
+                               {"most_turned", f.most_turned},
+                               {"turned_at", f.turned_at},
+                               {"worst_cos", f.worst_cos},
+                               {"most_folded", f.most_folded},
+                               {"folded_at", f.folded_at},
+                               {"under_skin", f.under_skin},
+                               {"under_skin_at", f.under_skin_at}};
       if (trace) j["steps"] = f.steps;
       if (!f.error.empty()) j["error"] = f.error;
       std::printf("%s\n", j.dump().c_str());
     } else {
-      std::printf("%-6llu %4d %7d %-44s %9.3f %7d %-44s %9.2f%% %s%s%s\n", (unsigned long long)f.seed, f.ops, f.most_turned,
-                  f.turned_at.empty() ? "-" : f.turned_at.c_str(), f.worst_cos, f.most_folded,
+      std::printf("%-6llu %4d %7d %-44s %9.3f %7d %-44s %9.2f%% %s%s%s\n", (unsigned long long)f.seed, f.ops,
+                  f.most_turned, f.turned_at.empty() ? "-" : f.turned_at.c_str(), f.worst_cos, f.most_folded,
                   f.folded_at.empty() ? "-" : f.folded_at.c_str(), 100 * f.under_skin, f.under_skin_at.c_str(),
                   f.error.empty() ? "" : "  error: ", f.error.c_str());
       if (trace)
@@ -72,9 +85,10 @@ int print_sequences(const Model& model, const EditSequenceOptions& options, bool
     }
   }
   if (!json)
-    std::printf("sequences: %d of %zu left triangles turned over against the mean face (at most %d after one op), %d folded "
-                "back onto the face (at most %d); bones under the skin at least %.2f%%\n",
-                folded, figures->size(), most, back, most_back, 100 * least);
+    std::printf(
+        "sequences: %d of %zu left triangles turned over against the mean face (at most %d after one op), %d folded "
+        "back onto the face (at most %d); bones under the skin at least %.2f%%\n",
+        folded, figures->size(), most, back, most_back, 100 * least);
   return failed ? 1 : 0;
 }
 
@@ -111,7 +125,9 @@ int run_eval(int argc, char** argv) {
       char* end = nullptr;
       const long n = item == "all" ? long(model->training_ids.size()) : std::strtol(item.c_str(), &end, 10);
       if (item != "all" && (item.empty() || *end != '\0' || n < 2 || n > 1000000))
-        return std::fprintf(stderr, "facesculpt eval: --train-sizes: '%s' is not a count >= 2 or 'all'\n", item.c_str()), 2;
+        return std::fprintf(stderr, "facesculpt eval: --train-sizes: '%s' is not a count >= 2 or 'all'\n",
+                            item.c_str()),
+               2;
       sizes.push_back(int(n));
     }
     if (sizes.empty() || !std::is_sorted(sizes.begin(), sizes.end()) ||

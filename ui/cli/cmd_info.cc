@@ -1,8 +1,7 @@
 #include <algorithm>
 #include <cstdio>
-#include <numeric>
-
 #include <nlohmann/json.hpp>
+#include <numeric>
 
 #include "args.h"
 #include "commands.h"
@@ -11,7 +10,9 @@
 namespace facesculpt::cli {
 namespace {
 
-const Command kInfo = {"info", "Prints a model's figures (one JSON object with --json).", "MODEL [--json]",
+const Command kInfo = {"info",
+                       "Prints a model's figures (one JSON object with --json).",
+                       "MODEL [--json]",
                        {{"json", "", "one JSON object on stdout", ""}}};
 
 nlohmann::ordered_json stats(const std::vector<double>& x) {
@@ -90,14 +91,16 @@ int run_info(int argc, char** argv) {
               j["patch_variance_captured"]["mean"].get<double>(), j["patch_variance_captured"]["min"].get<double>(),
               j["patch_variance_captured"]["max"].get<double>());
   std::printf("  anatomical samples: %zu over %.0f cm^2 of skin; weight per sample mean %.2f (%.2f-%.2f)\n",
-              m->samples.size(), j["anatomical_area_mm2"].get<double>() / 100, j["anatomical_sample_weight"]["mean"].get<double>(),
-              j["anatomical_sample_weight"]["min"].get<double>(), j["anatomical_sample_weight"]["max"].get<double>());
+              m->samples.size(), j["anatomical_area_mm2"].get<double>() / 100,
+              j["anatomical_sample_weight"]["mean"].get<double>(), j["anatomical_sample_weight"]["min"].get<double>(),
+              j["anatomical_sample_weight"]["max"].get<double>());
   std::printf("  skull: %zu vertices, %ld modes; jaw: %zu vertices, %ld modes\n", m->skull.mean.size(),
               static_cast<long>(m->skull.modes.cols()), m->jaw.mean.size(), static_cast<long>(m->jaw.modes.cols()));
-  for (const auto& d : m->semantics) std::printf("  semantic %-10s %8.2f .. %-8.2f %s\n", d.name.c_str(), d.lo, d.hi, d.unit.c_str());
+  for (const auto& d : m->semantics)
+    std::printf("  semantic %-10s %8.2f .. %-8.2f %s\n", d.name.c_str(), d.lo, d.hi, d.unit.c_str());
   if (!m->expressions.empty())
-    std::printf("  expressions: %zu (ARKit names, %s .. %s)\n", m->expressions.size(), m->expressions.front().name.c_str(),
-                m->expressions.back().name.c_str());
+    std::printf("  expressions: %zu (ARKit names, %s .. %s)\n", m->expressions.size(),
+                m->expressions.front().name.c_str(), m->expressions.back().name.c_str());
   std::printf("  subjects: %zu training, %zu held out\n", m->training_ids.size(), m->holdout_ids.size());
   return 0;
 }

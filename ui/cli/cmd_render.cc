@@ -10,16 +10,15 @@
 namespace facesculpt::cli {
 namespace {
 
-const Command kRender = {
-    "render",
-    "Renders corpus subjects without a GPU: for each subject its face, then its skull and jaw in\n"
-    "the same pose, side by side, into one PNG.",
-    "--corpus DIR --subjects ID[,ID...] --out FILE.png [--size PIXELS] [--yaw DEGREES]",
-    {{"corpus", "DIR", "a corpus directory (facesculpt corpus --out)", ""},
-     {"subjects", "IDS", "comma-separated subject ids", "s0001,s0002,s0003"},
-     {"out", "FILE", "output PNG", ""},
-     {"size", "PIXELS", "size of one panel", "320"},
-     {"yaw", "DEGREES", "turn of the view about the vertical axis", "30"}}};
+const Command kRender = {"render",
+                         "Renders corpus subjects without a GPU: for each subject its face, then its skull and jaw in\n"
+                         "the same pose, side by side, into one PNG.",
+                         "--corpus DIR --subjects ID[,ID...] --out FILE.png [--size PIXELS] [--yaw DEGREES]",
+                         {{"corpus", "DIR", "a corpus directory (facesculpt corpus --out)", ""},
+                          {"subjects", "IDS", "comma-separated subject ids", "s0001,s0002,s0003"},
+                          {"out", "FILE", "output PNG", ""},
+                          {"size", "PIXELS", "size of one panel", "320"},
+                          {"yaw", "DEGREES", "turn of the view about the vertical axis", "30"}}};
 
 }  // namespace
 
@@ -54,15 +53,14 @@ int run_render(int argc, char** argv) {
     // Both panels are framed by the face so that the bones appear at the face's scale.
     Mesh frame{parts[0].V, {}};
     panels.push_back(render_meshes({{&parts[0].V, &parts[0].F, skin}}, *size, *size, view));
-    panels.push_back(render_meshes({{&frame.V, &frame.F, bone}, {&parts[1].V, &parts[1].F, bone},
-                                    {&parts[2].V, &parts[2].F, bone}},
-                                   *size, *size, view));
+    panels.push_back(
+        render_meshes({{&frame.V, &frame.F, bone}, {&parts[1].V, &parts[1].F, bone}, {&parts[2].V, &parts[2].F, bone}},
+                      *size, *size, view));
   }
   Image sheet = tile_images(panels, 2 * std::min<int>(3, static_cast<int>(ids.size())), {1, 1, 1});
   auto st = write_png(args->get("out"), sheet);
   if (!st) return std::fprintf(stderr, "facesculpt render: %s\n", st.error().c_str()), 1;
-  std::printf("render: %zu subjects -> %s (%dx%d)\n", ids.size(), args->get("out").c_str(), sheet.width,
-              sheet.height);
+  std::printf("render: %zu subjects -> %s (%dx%d)\n", ids.size(), args->get("out").c_str(), sheet.width, sheet.height);
   return 0;
 }
 

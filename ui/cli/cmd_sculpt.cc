@@ -4,10 +4,9 @@
 #include <cstring>
 #include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
 
 #include "args.h"
 #include "atomic_output.h"
@@ -32,12 +31,18 @@ const Command kSculpt = {
     "[--report REPORT.json] [--lods N] [--head-only] [--with-bones]",
     {{"model", "MODEL", "model file", ""},
      {"script", "EDITS.json", "the ops to apply: {\"version\": 1, \"ops\": [...]}", ""},
-     {"open", "SESSION", "continue from a session saved with --save, or from a .gltf/.glb that sculpt wrote (same model)", ""},
+     {"open", "SESSION",
+      "continue from a session saved with --save, or from a .gltf/.glb that sculpt wrote (same model)", ""},
      {"save", "SESSION", "write the session: the model's identity and every op so far, undo history included", ""},
-     {"out", "FILE", "write the sculpt: .gltf/.glb the whole character (body, skeleton, eyes), .obj the face, skull and jaw", ""},
-     {"head-only", "", "a .gltf/.glb of the head alone (face, skull, jaw, eyes, teeth, tongue), as a model without a character writes", ""},
-     {"with-bones", "", "the character's skull and jaw as meshes too (hidden by default in engines: leave them out)", ""},
-     {"lods", "N", "levels of detail of the face in a .gltf/.glb: 1 + up to the model's subdivisions coarser ones", "1"},
+     {"out", "FILE",
+      "write the sculpt: .gltf/.glb the whole character (body, skeleton, eyes), .obj the face, skull and jaw", ""},
+     {"head-only", "",
+      "a .gltf/.glb of the head alone (face, skull, jaw, eyes, teeth, tongue), as a model without a character writes",
+      ""},
+     {"with-bones", "", "the character's skull and jaw as meshes too (hidden by default in engines: leave them out)",
+      ""},
+     {"lods", "N", "levels of detail of the face in a .gltf/.glb: 1 + up to the model's subdivisions coarser ones",
+      "1"},
      {"backend", "B", "vulkan (falls back to cpu, and says so) or cpu", "vulkan"},
      {"device", "NAME", "vulkan device: index or part of its name", ""},
      {"report", "REPORT.json", "per op: index, kind, backend, solve time, iterations, energies", ""},
@@ -69,8 +74,9 @@ Status write_outputs(const Args& args, int lods, const Editor& editor, const std
                      const SolverBackend& solver, const json& report, double seconds) {
   const Session session = session_of(editor, model_id, solver.name);
   if (args.has("out"))
-    if (auto st = export_editor(args.get("out"), editor, session,
-                                {.lods = lods, .head_only = args.flag("head-only"), .with_bones = args.flag("with-bones")});
+    if (auto st =
+            export_editor(args.get("out"), editor, session,
+                          {.lods = lods, .head_only = args.flag("head-only"), .with_bones = args.flag("with-bones")});
         !st)
       return st;
   if (args.has("save"))
@@ -115,36 +121,50 @@ int run_sculpt(int argc, char** argv) {
   }
   auto lods = args->get_int("lods", 1, model->subdivisions + 1);
   if (!lods)
-    return std::fprintf(stderr, "%s (1 + the model's subdivisions, %d)\n", lods.error().c_str(), model->subdivisions), 2;
+    return std::fprintf(stderr, "%s (1 + the model's subdivisions, %d)\n", lods.error().c_str(), model->subdivisions),
+           2;
   if (int code = check_outputs(*args, int(*lods)); code) return code;
 
   Editor editor(std::move(*model), prior.seed);
   auto solver = make_solver_backend(editor.model(), backend, args->get("device"));
   if (!solver) return std::fprintf(stderr, "facesculpt sculpt: %s\n", solver.error().c_str()), 2;
-  if (!solver->fallback_note.empty() && !quiet) std::fprintf(stderr, "facesculpt sculpt: %s\n", solver->fallback_note.c_str());
+  if (!solver->fallback_note.empty() && !quiet)
+    std::fprintf(stderr, "facesculpt sculpt: %s\n", solver->fallback_note.c_str());
   editor.set_solver(solver->solver.get());
   if (!quiet) std::fprintf(stderr, "sculpt: backend %s\n", solver->description.c_str());
 
   const auto t0 = std::chrono::steady_clock::now();
   if (auto st = replay(&editor, prior.ops); !st)
-    return std::fprintf(stderr, "facesculpt sculpt: session %s: %s\n", args->get("open").c_str(), st.error().c_str()), 1;
+    return std::fprintf(stderr, "facesculpt sculpt: session %s: %s\n", args->get("open").c_str(), st.error().c_str()),
+           1;
   if (!prior.face.empty() && face_hash(editor.face()) != prior.face && !quiet)
-    std::fprintf(stderr, "facesculpt sculpt: note: the session was saved with another backend or build; its face is "
-                         "reproduced by re-solving, not bit for bit\n");
+    std::fprintf(stderr,
+                 "facesculpt sculpt: note: the session was saved with another backend or build; its face is "
+                 "reproduced by re-solving, not bit for bit\n");
   json report = json::array();
   for (size_t i = 0; i < script.size(); ++i) {
     auto rep = apply_numbered(&editor, script[i], i);
     if (!rep)
-      return std::fprintf(stderr, "facesculpt sculpt: script %s: %s\n", args->get("script").c_str(), rep.error().c_str()), 1;
+      return std::fprintf(stderr, "facesculpt sculpt: script %s: %s\n", args->get("script").c_str(),
+                          rep.error().c_str()),
+             1;
     const OpReport& r = *rep;
     const std::string name = edit_op_name(script[i]);
-    report.push_back({{"index", i}, {"op", name}, {"backend", solver->name}, {"solved", r.solved},
-                      {"solve_ms", r.solve_ms}, {"gn_iterations", r.gn_iterations}, {"pcg_iterations", r.pcg_iterations},
-                      {"energy_before", r.energy_before}, {"energy_after", r.energy_after}});
+    report.push_back({{"index", i},
+                      {"op", name},
+                      {"backend", solver->name},
+                      {"solved", r.solved},
+                      {"solve_ms", r.solve_ms},
+                      {"gn_iterations", r.gn_iterations},
+                      {"pcg_iterations", r.pcg_iterations},
+                      {"energy_before", r.energy_before},
+                      {"energy_after", r.energy_after}});
     if (!quiet)
       std::fprintf(stderr, "sculpt: op %zu %s%s\n", i, name.c_str(),
                    r.solved ? (" (" + std::to_string(r.gn_iterations) + " GN its, " +
-                               std::to_string(int(std::lround(r.solve_ms))) + " ms)").c_str() : "");
+                               std::to_string(int(std::lround(r.solve_ms))) + " ms)")
+                                  .c_str()
+                            : "");
   }
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 

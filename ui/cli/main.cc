@@ -46,9 +46,7 @@ int main(int argc, char** argv) {
         return c.run(argc, argv);
       } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "facesculpt %s: out of memory\n", c.name);
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "facesculpt %s: %s\n", c.name, e.what());
-      }
+      } catch (const std::exception& e) { std::fprintf(stderr, "facesculpt %s: %s\n", c.name, e.what()); }
       return 1;
     }
   std::fprintf(stderr, "facesculpt: unknown subcommand '%s' (see facesculpt --help)\n", argv[1]);

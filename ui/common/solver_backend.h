@@ -36,9 +36,9 @@ struct SolverBackend {
   // The Vulkan solver (solver.get()) for what only it offers (solve_resident, face_buffer,
   // show), or null on the CPU reference; always null in a build without Vulkan.
   VulkanSolver* vulkan = nullptr;
-  std::string name;            // "cpu" or "vulkan": for reports and sessions
-  std::string description;     // "cpu", or "vulkan (" + the device's name + ")"
-  std::string fallback_note;   // why vulkan was asked for and not used; empty otherwise
+  std::string name;           // "cpu" or "vulkan": for reports and sessions
+  std::string description;    // "cpu", or "vulkan (" + the device's name + ")"
+  std::string fallback_note;  // why vulkan was asked for and not used; empty otherwise
 };
 
 // The backend names make_solver_backend accepts, for help texts: "vulkan or cpu".

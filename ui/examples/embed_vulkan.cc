@@ -10,8 +10,8 @@
 #include <cstring>
 #include <vector>
 
-#include "model/model_io.h"
 #include "bench/scenarios.h"
+#include "model/model_io.h"
 #include "vulkan_solver.h"
 
 namespace {
@@ -19,8 +19,8 @@ namespace {
 int messages = 0;  // the example's own debug messenger count (the host owns the instance)
 
 VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
-                                          VkDebugUtilsMessageTypeFlagsEXT, const VkDebugUtilsMessengerCallbackDataEXT* d,
-                                          void*) {
+                                          VkDebugUtilsMessageTypeFlagsEXT,
+                                          const VkDebugUtilsMessengerCallbackDataEXT* d, void*) {
   if (severity >= VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT) {
     ++messages;
     std::fprintf(stderr, "validation: %s\n", d->pMessage);
@@ -70,18 +70,21 @@ int main(int argc, char** argv) {
   auto create_messenger = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
       vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
   VkDebugUtilsMessengerEXT messenger;
-  if (!create_messenger || failed(create_messenger(instance, &dbg, nullptr, &messenger), "vkCreateDebugUtilsMessengerEXT"))
+  if (!create_messenger ||
+      failed(create_messenger(instance, &dbg, nullptr, &messenger), "vkCreateDebugUtilsMessengerEXT"))
     return 1;
   uint32_t n = 1;
   VkPhysicalDevice physical;
-  if (failed(vkEnumeratePhysicalDevices(instance, &n, &physical), "vkEnumeratePhysicalDevices")) return 1;  // the first is enough
+  if (failed(vkEnumeratePhysicalDevices(instance, &n, &physical), "vkEnumeratePhysicalDevices"))
+    return 1;  // the first is enough
   if (n == 0) return die("no Vulkan device");
   uint32_t families = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(physical, &families, nullptr);
   std::vector<VkQueueFamilyProperties> fp(families);
   vkGetPhysicalDeviceQueueFamilyProperties(physical, &families, fp.data());
   uint32_t family = 0;
-  while (family < families && !(fp[family].queueFlags & VK_QUEUE_GRAPHICS_BIT && fp[family].queueFlags & VK_QUEUE_COMPUTE_BIT))
+  while (family < families &&
+         !(fp[family].queueFlags & VK_QUEUE_GRAPHICS_BIT && fp[family].queueFlags & VK_QUEUE_COMPUTE_BIT))
     ++family;
   if (family == families) return die("no graphics+compute queue family");
   const float priority = 1;
@@ -122,7 +125,8 @@ int main(int argc, char** argv) {
     vkGetPhysicalDeviceMemoryProperties(physical, &mp);
     uint32_t type = 0;
     const VkMemoryPropertyFlags host = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
-    while (type < mp.memoryTypeCount && !((req.memoryTypeBits >> type & 1) && (mp.memoryTypes[type].propertyFlags & host) == host))
+    while (type < mp.memoryTypeCount &&
+           !((req.memoryTypeBits >> type & 1) && (mp.memoryTypes[type].propertyFlags & host) == host))
       ++type;
     VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     mai.allocationSize = req.size;
@@ -164,7 +168,8 @@ int main(int argc, char** argv) {
     VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
-    if (failed(vkQueueSubmit(queue, 1, &si, VK_NULL_HANDLE), "vkQueueSubmit") || failed(vkQueueWaitIdle(queue), "vkQueueWaitIdle"))
+    if (failed(vkQueueSubmit(queue, 1, &si, VK_NULL_HANDLE), "vkQueueSubmit") ||
+        failed(vkQueueWaitIdle(queue), "vkQueueWaitIdle"))
       return 1;
     std::vector<float> mine(bytes / 4);
     void* p;
@@ -178,10 +183,11 @@ int main(int argc, char** argv) {
     for (size_t v = 0; v < theirs->size(); ++v)
       for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(double(mine[8 * v + c]) - (*theirs)[v][c]));
     const int nose = model->landmarks.count("nose_tip") ? model->landmarks.at("nose_tip") : 0;
-    std::printf("embed_vulkan: %s: solved in %d Gauss-Newton iterations (E %.6g -> %.6g), nose tip z %.3f -> %.3f mm;"
-                " host copy of the face buffer vs read-back: max difference %.3g mm\n",
-                (*solver)->device_name().c_str(), report->gn_iterations, report->initial_energy, report->final_energy,
-                model->mean_face[nose].z(), mine[8 * nose + 2], worst);
+    std::printf(
+        "embed_vulkan: %s: solved in %d Gauss-Newton iterations (E %.6g -> %.6g), nose tip z %.3f -> %.3f mm;"
+        " host copy of the face buffer vs read-back: max difference %.3g mm\n",
+        (*solver)->device_name().c_str(), report->gn_iterations, report->initial_energy, report->final_energy,
+        model->mean_face[nose].z(), mine[8 * nose + 2], worst);
     if (worst != 0 || report->final_energy >= report->initial_energy) status = 1;
     vkDestroyCommandPool(device, pool, nullptr);
     vkDestroyBuffer(device, copy, nullptr);

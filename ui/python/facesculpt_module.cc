@@ -12,11 +12,10 @@
 
 #include <cmath>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "editor/edit_op.h"
 #include "editor/editor.h"
@@ -93,9 +92,7 @@ json to_json(py::handle o, const std::string& where) {
   if (py::isinstance<py::int_>(o)) {
     try {
       return o.cast<int64_t>();
-    } catch (const py::cast_error&) {
-      throw py::value_error(where + ": an integer out of range");
-    }
+    } catch (const py::cast_error&) { throw py::value_error(where + ": an integer out of range"); }
   }
   if (py::isinstance<py::float_>(o)) return o.cast<double>();  // NaN and Inf stay, for the op's own check
   if (py::isinstance<py::str>(o)) return o.cast<std::string>();
@@ -118,12 +115,18 @@ json to_json(py::handle o, const std::string& where) {
 
 py::object from_json(const json& j) {
   switch (j.type()) {
-    case json::value_t::null: return py::none();
-    case json::value_t::boolean: return py::bool_(j.get<bool>());
-    case json::value_t::number_integer: return py::int_(j.get<int64_t>());
-    case json::value_t::number_unsigned: return py::int_(j.get<uint64_t>());
-    case json::value_t::number_float: return py::float_(j.get<double>());
-    case json::value_t::string: return py::str(j.get<std::string>());
+    case json::value_t::null:
+      return py::none();
+    case json::value_t::boolean:
+      return py::bool_(j.get<bool>());
+    case json::value_t::number_integer:
+      return py::int_(j.get<int64_t>());
+    case json::value_t::number_unsigned:
+      return py::int_(j.get<uint64_t>());
+    case json::value_t::number_float:
+      return py::float_(j.get<double>());
+    case json::value_t::string:
+      return py::str(j.get<std::string>());
     case json::value_t::array: {
       py::list l;
       for (const json& v : j) l.append(from_json(v));
@@ -134,7 +137,8 @@ py::object from_json(const json& j) {
       for (auto it = j.begin(); it != j.end(); ++it) d[py::str(it.key())] = from_json(it.value());
       return d;
     }
-    default: return py::none();
+    default:
+      return py::none();
   }
 }
 
@@ -146,9 +150,7 @@ EditOp read_op(py::handle op, const Model& model, const std::string& where = "op
   if (py::isinstance<py::str>(op)) {
     try {
       j = json::parse(op.cast<std::string>());
-    } catch (const json::exception& e) {
-      throw py::value_error(where + ": not JSON: " + e.what());
-    }
+    } catch (const json::exception& e) { throw py::value_error(where + ": not JSON: " + e.what()); }
   } else if (py::isinstance<py::dict>(op)) {
     j = to_json(op, where);
   } else {
@@ -478,73 +480,86 @@ PYBIND11_MODULE(facesculpt, m) {
 
   py::class_<PyModel>(m, "Model", "A loaded model file (.fsm), read-only. Arrays are float64 copies.")
       .def_property_readonly("path", [](const PyModel& p) { return p.path; })
-      .def_property_readonly("identity", [](const PyModel& p) { return p.identity; },
-                             "FNV-1a 64 hash of the file, as sessions record it")
+      .def_property_readonly(
+          "identity", [](const PyModel& p) { return p.identity; }, "FNV-1a 64 hash of the file, as sessions record it")
       .def_property_readonly("vertex_count", [](const PyModel& p) { return p.model->mean_face.size(); })
       .def_property_readonly("patch_count", [](const PyModel& p) { return p.model->patches.size(); })
-      .def_property_readonly("modes", [](const PyModel& p) { return p.model->modes; }, "M, PCA modes per patch")
-      .def_property_readonly("block_size", [](const PyModel& p) { return 6 + p.model->modes; },
-                             "N = 6 + M unknowns per patch: (d theta, d t, d alpha)")
-      .def_property_readonly("sample_count", [](const PyModel& p) { return p.model->samples.size(); },
-                             "anatomical samples (E_A)")
-      .def_property_readonly("sample_vertices", [](const PyModel& p) { return per_sample(*p.model, &AnatomicalSample::vertex); },
-                             "(S,) int32: the face vertex of each anatomical sample (one per patch that holds it)")
-      .def_property_readonly("sample_weights", [](const PyModel& p) { return per_sample(*p.model, &AnatomicalSample::weight); },
-                             "(S,): each sample's a_j, the skin area it stands for in units of unit_area "
-                             "(docs/design.md#anatomy-weight)")
-      .def_property_readonly("unit_area", [](const PyModel&) { return kAnatomyUnitArea; },
-                             "A_0 (mm^2), the unit of sample_weights")
-      .def_property_readonly("variance",
-                             [](const PyModel& p) {
-                               const Model& md = *p.model;
-                               Eigen::MatrixXd v(md.patches.size(), md.modes);
-                               for (size_t k = 0; k < md.patches.size(); ++k) v.row(k) = md.patches[k].variance.transpose();
-                               return matrix(v);
-                             },
-                             "(K, M): each patch mode's variance over the corpus (mm^2)")
-      .def_property_readonly("landmarks", [](const PyModel& p) { return p.model->landmarks; }, "name -> vertex")
-      .def_property_readonly("mean_face", [](const PyModel& p) { return points(p.model->mean_face); }, "(V, 3) mm")
-      .def_property_readonly("faces", [](const PyModel& p) { return p.model->faces; },
-                             "the polygons (quads), lists of vertex indices")
-      .def_property_readonly("triangles",
-                             [](const PyModel& p) {
-                               const auto T = triangulate(p.model->faces);
-                               py::array_t<int32_t> a({py::ssize_t(T.size()), py::ssize_t(3)});
-                               auto t = a.mutable_unchecked<2>();
-                               for (size_t i = 0; i < T.size(); ++i) t(i, 0) = T[i].a, t(i, 1) = T[i].b, t(i, 2) = T[i].c;
-                               return a;
-                             },
-                             "(T, 3) int32, the polygons fan-triangulated")
-      .def_property_readonly("mirror", [](const PyModel& p) { return vector_array(p.model->mirror); },
-                             "(V,) int32: the vertex at each vertex's mirror position")
-      .def_property_readonly("semantics",
-                             [](const PyModel& p) {
-                               std::vector<std::string> names;
-                               for (const auto& s : p.model->semantics) names.push_back(s.name);
-                               return names;
-                             },
-                             "the semantic features (age, bmi, gender, ...)")
-      .def_property_readonly("semantic_ranges",
-                             [](const PyModel& p) {
-                               py::dict d;
-                               for (const auto& s : p.model->semantics) d[py::str(s.name)] = py::make_tuple(s.lo, s.hi, s.unit);
-                               return d;
-                             },
-                             "feature -> (lo, hi, unit): the corpus' range")
-      .def_property_readonly("bone_modes",
-                             [](const PyModel& p) {
-                               py::dict d;
-                               d["skull"] = p.model->skull.variance.size();
-                               d["jaw"] = p.model->jaw.variance.size();
-                               return d;
-                             },
-                             "PCA modes per bone, for the bone op")
+      .def_property_readonly(
+          "modes", [](const PyModel& p) { return p.model->modes; }, "M, PCA modes per patch")
+      .def_property_readonly(
+          "block_size", [](const PyModel& p) { return 6 + p.model->modes; },
+          "N = 6 + M unknowns per patch: (d theta, d t, d alpha)")
+      .def_property_readonly(
+          "sample_count", [](const PyModel& p) { return p.model->samples.size(); }, "anatomical samples (E_A)")
+      .def_property_readonly(
+          "sample_vertices", [](const PyModel& p) { return per_sample(*p.model, &AnatomicalSample::vertex); },
+          "(S,) int32: the face vertex of each anatomical sample (one per patch that holds it)")
+      .def_property_readonly(
+          "sample_weights", [](const PyModel& p) { return per_sample(*p.model, &AnatomicalSample::weight); },
+          "(S,): each sample's a_j, the skin area it stands for in units of unit_area "
+          "(docs/design.md#anatomy-weight)")
+      .def_property_readonly(
+          "unit_area", [](const PyModel&) { return kAnatomyUnitArea; }, "A_0 (mm^2), the unit of sample_weights")
+      .def_property_readonly(
+          "variance",
+          [](const PyModel& p) {
+            const Model& md = *p.model;
+            Eigen::MatrixXd v(md.patches.size(), md.modes);
+            for (size_t k = 0; k < md.patches.size(); ++k) v.row(k) = md.patches[k].variance.transpose();
+            return matrix(v);
+          },
+          "(K, M): each patch mode's variance over the corpus (mm^2)")
+      .def_property_readonly(
+          "landmarks", [](const PyModel& p) { return p.model->landmarks; }, "name -> vertex")
+      .def_property_readonly(
+          "mean_face", [](const PyModel& p) { return points(p.model->mean_face); }, "(V, 3) mm")
+      .def_property_readonly(
+          "faces", [](const PyModel& p) { return p.model->faces; }, "the polygons (quads), lists of vertex indices")
+      .def_property_readonly(
+          "triangles",
+          [](const PyModel& p) {
+            const auto T = triangulate(p.model->faces);
+            py::array_t<int32_t> a({py::ssize_t(T.size()), py::ssize_t(3)});
+            auto t = a.mutable_unchecked<2>();
+            for (size_t i = 0; i < T.size(); ++i) t(i, 0) = T[i].a, t(i, 1) = T[i].b, t(i, 2) = T[i].c;
+            return a;
+          },
+          "(T, 3) int32, the polygons fan-triangulated")
+      .def_property_readonly(
+          "mirror", [](const PyModel& p) { return vector_array(p.model->mirror); },
+          "(V,) int32: the vertex at each vertex's mirror position")
+      .def_property_readonly(
+          "semantics",
+          [](const PyModel& p) {
+            std::vector<std::string> names;
+            for (const auto& s : p.model->semantics) names.push_back(s.name);
+            return names;
+          },
+          "the semantic features (age, bmi, gender, ...)")
+      .def_property_readonly(
+          "semantic_ranges",
+          [](const PyModel& p) {
+            py::dict d;
+            for (const auto& s : p.model->semantics) d[py::str(s.name)] = py::make_tuple(s.lo, s.hi, s.unit);
+            return d;
+          },
+          "feature -> (lo, hi, unit): the corpus' range")
+      .def_property_readonly(
+          "bone_modes",
+          [](const PyModel& p) {
+            py::dict d;
+            d["skull"] = p.model->skull.variance.size();
+            d["jaw"] = p.model->jaw.variance.size();
+            return d;
+          },
+          "PCA modes per bone, for the bone op")
       .def("__repr__", [](const PyModel& p) {
         return "<facesculpt.Model " + p.path + ": " + std::to_string(p.model->mean_face.size()) + " vertices, " +
                std::to_string(p.model->patches.size()) + " patches x " + std::to_string(p.model->modes) + " modes>";
       });
 
-  m.def("load_model", &load, py::arg("path"), "Loads a model file (.fsm); raises facesculpt.Error naming what is wrong.");
+  m.def("load_model", &load, py::arg("path"),
+        "Loads a model file (.fsm); raises facesculpt.Error naming what is wrong.");
 
   py::class_<PyEditor>(m, "Editor",
                        "The sculpting core over its own copy of a model, solving on the cpu reference or vulkan.\n"
@@ -554,15 +569,18 @@ PYBIND11_MODULE(facesculpt, m) {
       .def(py::init<const PyModel&, uint64_t, const std::string&, const std::string&, bool, bool>(), py::arg("model"),
            py::arg("seed") = 1, py::arg("backend") = "cpu", py::arg("device") = "", py::arg("validation") = false,
            py::arg("fallback") = true)
-      .def_property_readonly("backend", [](const PyEditor& e) { return std::string(e.editor().solver()->name()); },
-                             "'cpu' or 'vulkan': where the next op solves ('cpu' once a lost device sent the editor there)")
-      .def_property_readonly("backend_description", [](const PyEditor& e) { return e.backend().description; },
-                             "'cpu', or 'vulkan (DEVICE NAME)'")
-      .def_property_readonly("fallback_note",
-                             [](const PyEditor& e) {
-                               return e.backend().fallback_note.empty() ? e.editor().backend_note() : e.backend().fallback_note;
-                             },
-                             "why vulkan was asked for and not used, or why the editor left its device; empty otherwise")
+      .def_property_readonly(
+          "backend", [](const PyEditor& e) { return std::string(e.editor().solver()->name()); },
+          "'cpu' or 'vulkan': where the next op solves ('cpu' once a lost device sent the editor there)")
+      .def_property_readonly(
+          "backend_description", [](const PyEditor& e) { return e.backend().description; },
+          "'cpu', or 'vulkan (DEVICE NAME)'")
+      .def_property_readonly(
+          "fallback_note",
+          [](const PyEditor& e) {
+            return e.backend().fallback_note.empty() ? e.editor().backend_note() : e.backend().fallback_note;
+          },
+          "why vulkan was asked for and not used, or why the editor left its device; empty otherwise")
       .def_property_readonly("validation_messages", &PyEditor::validation_messages,
                              "messages of the Vulkan validation layer so far (0 without it)")
       .def_property_readonly("last_validation_message", &PyEditor::last_validation_message)
@@ -581,10 +599,12 @@ PYBIND11_MODULE(facesculpt, m) {
            "facesculpt.Error; either way nothing changes.")
       .def("run", &PyEditor::run, py::arg("ops"),
            "Applies a list of ops, each whole, in order (all read first); returns their reports.")
-      .def("run_script", &PyEditor::run_script, py::arg("path"), "Applies a sculpt script file {\"version\": 1, \"ops\": [...]}.")
+      .def("run_script", &PyEditor::run_script, py::arg("path"),
+           "Applies a sculpt script file {\"version\": 1, \"ops\": [...]}.")
       .def("reset", &PyEditor::reset, py::arg("seed") = py::none(),
            "Back to the model's mean face: no history, no log (the seed kept unless given).")
-      .def("face", [](const PyEditor& e) { return points(e.editor().face()); }, "(V, 3): the blended face, mm")
+      .def(
+          "face", [](const PyEditor& e) { return points(e.editor().face()); }, "(V, 3): the blended face, mm")
       .def(
           "expressions",
           [](const PyEditor& e) {
@@ -594,7 +614,8 @@ PYBIND11_MODULE(facesculpt, m) {
             for (const FaceMorph& f : *shapes) out[py::str(f.name)] = points(f.delta);
             return out;
           },
-          "{ARKit name: (V, 3)}: each expression carried onto the face now, offsets at weight 1 (mm); the face is unchanged")
+          "{ARKit name: (V, 3)}: each expression carried onto the face now, offsets at weight 1 (mm); the face is "
+          "unchanged")
       .def(
           "character",
           [](const PyEditor& e) {
@@ -625,20 +646,24 @@ PYBIND11_MODULE(facesculpt, m) {
           },
           "The whole character now (docs/design.md#character): {'positions': (C, 3) mm, the face's V first;\n"
           "'triangles': (T, 3); 'joints', 'weights': (C, 4) bone indices and weights summing to 1; 'bones': names;\n"
-          "'parents': (B,) (-1 the root); 'heads': (B, 3) bind positions (the inverse bind matrix translates by -head)}")
-      .def("params", [](const PyEditor& e) { return params_dict(e.editor().params(), e.editor().model().modes); },
-           "{'R': (K, 3, 3), 't': (K, 3), 'alpha': (K, M)}: per patch x = R (U + D alpha) + t")
-      .def("bones",
-           [](const PyEditor& e) {
-             py::dict d;
-             d["skull"] = points(e.editor().bones().skull);
-             d["jaw"] = points(e.editor().bones().jaw);
-             return d;
-           },
-           "{'skull': (S, 3), 'jaw': (J, 3)}: the current bones")
+          "'parents': (B,) (-1 the root); 'heads': (B, 3) bind positions (the inverse bind matrix translates by "
+          "-head)}")
+      .def(
+          "params", [](const PyEditor& e) { return params_dict(e.editor().params(), e.editor().model().modes); },
+          "{'R': (K, 3, 3), 't': (K, 3), 'alpha': (K, M)}: per patch x = R (U + D alpha) + t")
+      .def(
+          "bones",
+          [](const PyEditor& e) {
+            py::dict d;
+            d["skull"] = points(e.editor().bones().skull);
+            d["jaw"] = points(e.editor().bones().jaw);
+            return d;
+          },
+          "{'skull': (S, 3), 'jaw': (J, 3)}: the current bones")
       .def("constraints", &PyEditor::constraints,
            "The current mode's constraints: positions {vertex, target (P, 3), weight}, projections {vertex,\n"
-           "target (Q, 2), weight, mirrored (1: the vertex's mirror image is projected)}, view_projection (4, 4), weights {E_P, E_M, E_O, E_A, E_T}, anatomy_scale.")
+           "target (Q, 2), weight, mirrored (1: the vertex's mirror image is projected)}, view_projection (4, 4), "
+           "weights {E_P, E_M, E_O, E_A, E_T}, anatomy_scale.")
       .def("log", &PyEditor::log, "Every op applied so far (undo and redo included), as JSON dicts.")
       .def("save_session", &PyEditor::save_session, py::arg("path"))
       .def("open_session", &PyEditor::open_session, py::arg("path"),

@@ -21,10 +21,10 @@ struct OpenSession {  // back to the mean face, then the session's ops
 struct SaveSession {
   std::string path;
 };
-struct ExportHead {   // the face and bones (.glb/.gltf/.obj)
+struct ExportHead {  // the face and bones (.glb/.gltf/.obj)
   std::string path;
 };
-struct Quit {};       // close the window (the session is saved on the way out with --save)
+struct Quit {};  // close the window (the session is saved on the way out with --save)
 
 using Action = std::variant<EditRequest, OpenSession, SaveSession, ExportHead, Quit>;
 

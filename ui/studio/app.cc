@@ -24,21 +24,31 @@ void on_imgui_vk_result(VkResult r) {
 
 std::optional<Button> button_of(int glfw_button) {
   switch (glfw_button) {
-    case GLFW_MOUSE_BUTTON_LEFT: return Button::kLeft;
-    case GLFW_MOUSE_BUTTON_RIGHT: return Button::kRight;
-    case GLFW_MOUSE_BUTTON_MIDDLE: return Button::kMiddle;
-    default: return std::nullopt;
+    case GLFW_MOUSE_BUTTON_LEFT:
+      return Button::kLeft;
+    case GLFW_MOUSE_BUTTON_RIGHT:
+      return Button::kRight;
+    case GLFW_MOUSE_BUTTON_MIDDLE:
+      return Button::kMiddle;
+    default:
+      return std::nullopt;
   }
 }
 
 Key key_of(int glfw_key) {
   switch (glfw_key) {
-    case GLFW_KEY_Z: return Key::kZ;
-    case GLFW_KEY_B: return Key::kB;
-    case GLFW_KEY_S: return Key::kS;
-    case GLFW_KEY_Q: return Key::kQ;
-    case GLFW_KEY_ESCAPE: return Key::kEscape;
-    default: return Key::kOther;
+    case GLFW_KEY_Z:
+      return Key::kZ;
+    case GLFW_KEY_B:
+      return Key::kB;
+    case GLFW_KEY_S:
+      return Key::kS;
+    case GLFW_KEY_Q:
+      return Key::kQ;
+    case GLFW_KEY_ESCAPE:
+      return Key::kEscape;
+    default:
+      return Key::kOther;
   }
 }
 
@@ -57,7 +67,8 @@ Eigen::Vector2d cursor(GLFWwindow* w) {
 void on_button(GLFWwindow* w, int button, int action, int) {
   auto b = button_of(button);
   if (!b || (action != GLFW_PRESS && action != GLFW_RELEASE)) return;
-  input(w).events.push_back(action == GLFW_PRESS ? InputEvent::press(*b, cursor(w)) : InputEvent::release(*b, cursor(w)));
+  input(w).events.push_back(action == GLFW_PRESS ? InputEvent::press(*b, cursor(w))
+                                                 : InputEvent::release(*b, cursor(w)));
 }
 
 void on_cursor(GLFWwindow* w, double x, double y) {
@@ -66,7 +77,8 @@ void on_cursor(GLFWwindow* w, double x, double y) {
 }
 
 void on_scroll(GLFWwindow* w, double, double dy) {
-  const bool ctrl = glfwGetKey(w, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS || glfwGetKey(w, GLFW_KEY_RIGHT_CONTROL) == GLFW_PRESS;
+  const bool ctrl =
+      glfwGetKey(w, GLFW_KEY_LEFT_CONTROL) == GLFW_PRESS || glfwGetKey(w, GLFW_KEY_RIGHT_CONTROL) == GLFW_PRESS;
   input(w).events.push_back(InputEvent::scroll(dy, ctrl));
 }
 
@@ -117,7 +129,8 @@ Status App::open_window() {
   if (!sc) return sc;
   swapchain_ = std::move(*sc);
   VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-  if (auto st = studio_check(vkCreateFence(context_->device(), &fi, nullptr, &present_fence_), "vkCreateFence"); !st) return st;
+  if (auto st = studio_check(vkCreateFence(context_->device(), &fi, nullptr, &present_fence_), "vkCreateFence"); !st)
+    return st;
   install_callbacks();
   return Ok{};
 }
@@ -144,7 +157,9 @@ Status App::init_imgui() {
   dpi.maxSets = 8;
   dpi.poolSizeCount = 1;
   dpi.pPoolSizes = &ps;
-  if (auto st = studio_check(vkCreateDescriptorPool(context_->device(), &dpi, nullptr, &ui_pool_), "vkCreateDescriptorPool"); !st)
+  if (auto st =
+          studio_check(vkCreateDescriptorPool(context_->device(), &dpi, nullptr, &ui_pool_), "vkCreateDescriptorPool");
+      !st)
     return st;
   ImGui_ImplVulkan_InitInfo ii{};
   ii.Instance = context_->instance();
@@ -157,7 +172,8 @@ Status App::init_imgui() {
   ii.ImageCount = 2;
   ii.MSAASamples = VK_SAMPLE_COUNT_1_BIT;
   ii.CheckVkResultFn = on_imgui_vk_result;
-  if (!ImGui_ImplVulkan_Init(&ii, renderer_->render_pass())) return fail("studio: Dear ImGui's Vulkan backend did not start");
+  if (!ImGui_ImplVulkan_Init(&ii, renderer_->render_pass()))
+    return fail("studio: Dear ImGui's Vulkan backend did not start");
   imgui_vulkan_ = true;
   if (window_) imgui_glfw_ = ImGui_ImplGlfw_InitForVulkan(window_, true);
   if (window_ && !imgui_glfw_) return fail("studio: Dear ImGui's GLFW backend did not start");

@@ -50,7 +50,8 @@ std::optional<Vec3> hit_under(const View& view, const TriangleBvh& bvh, const Ei
   return h->point;
 }
 
-int pick_vertex(const View& view, const std::vector<Vec3>& face, const TriangleBvh& bvh, const Eigen::Vector2d& window_px) {
+int pick_vertex(const View& view, const std::vector<Vec3>& face, const TriangleBvh& bvh,
+                const Eigen::Vector2d& window_px) {
   auto h = ray_hit(view, bvh, window_px);
   if (!h) return -1;
   const Triangle& tri = bvh.triangles()[h->triangle];

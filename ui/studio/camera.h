@@ -33,6 +33,7 @@ bool in_view(const View& view, const Eigen::Vector2d& window_px);
 std::optional<Vec3> hit_under(const View& view, const TriangleBvh& bvh, const Eigen::Vector2d& window_px);
 // The vertex of `face` (the mesh `bvh` was built on) under a window pixel, or -1: the corner of
 // the hit triangle nearest the hit.
-int pick_vertex(const View& view, const std::vector<Vec3>& face, const TriangleBvh& bvh, const Eigen::Vector2d& window_px);
+int pick_vertex(const View& view, const std::vector<Vec3>& face, const TriangleBvh& bvh,
+                const Eigen::Vector2d& window_px);
 
 }  // namespace facesculpt

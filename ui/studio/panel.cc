@@ -70,8 +70,8 @@ void sliders(const Editor& editor, PanelState* state, std::vector<Action>* out) 
       double v = editor.bone_coefficient(b, k);
       const std::string label = std::string(b == 0 ? "skull" : "jaw") + " pc " + std::to_string(k);
       const bool changed = slider(label.c_str(), &v, -3, 3, "%.2f");
-      slider_gesture("bone:" + std::to_string(b) + ":" + std::to_string(k), changed, ImGui::IsItemDeactivatedAfterEdit(),
-                     ops::Bone{b, k, v}, state, out);
+      slider_gesture("bone:" + std::to_string(b) + ":" + std::to_string(k), changed,
+                     ImGui::IsItemDeactivatedAfterEdit(), ops::Bone{b, k, v}, state, out);
     }
 }
 
@@ -134,11 +134,13 @@ void overlay(const PanelInfo& info) {
 
 }  // namespace
 
-std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int height, PanelState* state, DragTool* tool) {
+std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int height, PanelState* state,
+                               DragTool* tool) {
   std::vector<Action> out;
   ImGui::SetNextWindowPos(ImVec2(0, 0));
   ImGui::SetNextWindowSize(ImVec2(float(kPanelWidth), float(height)));
-  ImGui::Begin("facesculpt", nullptr, ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
+  ImGui::Begin("facesculpt", nullptr,
+               ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoResize | ImGuiWindowFlags_NoCollapse);
   status_lines(info);
   ImGui::Separator();
   mode_buttons(editor, &out);
@@ -155,7 +157,8 @@ std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int 
     }
   }
   ImGui::Checkbox("bones on the face", &state->bones_on_face);
-  if (ImGui::IsItemHovered()) ImGui::SetTooltip("the skull and jaw see-through on the face; off: beside it, where the jaw drags");
+  if (ImGui::IsItemHovered())
+    ImGui::SetTooltip("the skull and jaw see-through on the face; off: beside it, where the jaw drags");
   ImGui::Separator();
   files(state, &out);
   ImGui::Separator();

@@ -28,7 +28,7 @@ struct PanelState {
 
 // What the panel reports that is not the editor's.
 struct PanelInfo {
-  std::string backend;  // "cpu", "vulkan (DEVICE)"
+  std::string backend;          // "cpu", "vulkan (DEVICE)"
   bool face_on_device = false;  // drawn from the solver's buffer, or uploaded
   bool previewing = false;      // an expression preview is drawn (uploaded) instead of the face
   OpReport last_solve;
@@ -39,7 +39,8 @@ struct PanelInfo {
 
 // The panel at the window's left (kPanelWidth wide, `height` tall), inside an ImGui frame;
 // the frame- and solve-time overlay in the 3D view's corner too.
-std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int height, PanelState* state, DragTool* tool);
+std::vector<Action> draw_panel(const Editor& editor, const PanelInfo& info, int height, PanelState* state,
+                               DragTool* tool);
 
 // The shortcut help shown in the panel (docs/studio.md lists the same keys).
 extern const char* const kKeyHelp;

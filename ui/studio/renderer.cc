@@ -279,8 +279,10 @@ Status Renderer::make_targets() {
   fb.width = uint32_t(width_);
   fb.height = uint32_t(height_);
   fb.layers = 1;
-  if (auto st = studio_check(vkCreateFramebuffer(d, &fb, nullptr, &framebuffer_), "vkCreateFramebuffer"); !st) return st;
-  auto rb = ctx_->create_buffer(VkDeviceSize(width_) * height_ * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::kReadback);
+  if (auto st = studio_check(vkCreateFramebuffer(d, &fb, nullptr, &framebuffer_), "vkCreateFramebuffer"); !st)
+    return st;
+  auto rb =
+      ctx_->create_buffer(VkDeviceSize(width_) * height_ * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT, MemoryUse::kReadback);
   if (!rb) return fail(rb.error());
   readback_ = std::move(*rb);
   return Ok{};
@@ -292,8 +294,9 @@ Status Renderer::draw(const std::vector<MeshDraw>& meshes, const Eigen::Matrix4d
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_TRANSFER_WRITE_BIT | VK_ACCESS_HOST_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_VERTEX_ATTRIBUTE_READ_BIT | VK_ACCESS_INDEX_READ_BIT;
-  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT,
-                       VK_PIPELINE_STAGE_VERTEX_INPUT_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  vkCmdPipelineBarrier(
+      cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT | VK_PIPELINE_STAGE_TRANSFER_BIT | VK_PIPELINE_STAGE_HOST_BIT,
+      VK_PIPELINE_STAGE_VERTEX_INPUT_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
   VkClearValue clear[2];
   clear[0].color = {{0.13f, 0.14f, 0.16f, 1}};
   clear[1].depthStencil = {1, 0};
@@ -305,8 +308,12 @@ Status Renderer::draw(const std::vector<MeshDraw>& meshes, const Eigen::Matrix4d
   bi.pClearValues = clear;
   vkCmdBeginRenderPass(cmd, &bi, VK_SUBPASS_CONTENTS_INLINE);
   if (viewport.extent.width > 0 && viewport.extent.height > 0) {
-    VkViewport v{float(viewport.offset.x), float(viewport.offset.y), float(viewport.extent.width),
-                 float(viewport.extent.height), 0, 1};
+    VkViewport v{float(viewport.offset.x),
+                 float(viewport.offset.y),
+                 float(viewport.extent.width),
+                 float(viewport.extent.height),
+                 0,
+                 1};
     vkCmdSetViewport(cmd, 0, 1, &v);
     vkCmdSetScissor(cmd, 0, 1, &viewport);
     // OpenGL clip space (y up, z in [-1, 1]) to Vulkan's (y down, z in [0, 1]).
@@ -351,7 +358,8 @@ Result<Image> Renderer::read_pixels() {
   VkMemoryBarrier mb{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
   mb.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
   mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-  vkCmdPipelineBarrier(*c, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  vkCmdPipelineBarrier(*c, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0,
+                       nullptr);
   if (auto st = end_once(*c); !st) return fail(st.error());
   Image img;
   img.width = width_;
@@ -368,7 +376,8 @@ Result<VkCommandBuffer> Renderer::begin_once() {
   if (auto st = studio_check(vkResetCommandBuffer(once_cmd_, 0), "vkResetCommandBuffer"); !st) return fail(st.error());
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-  if (auto st = studio_check(vkBeginCommandBuffer(once_cmd_, &bi), "vkBeginCommandBuffer"); !st) return fail(st.error());
+  if (auto st = studio_check(vkBeginCommandBuffer(once_cmd_, &bi), "vkBeginCommandBuffer"); !st)
+    return fail(st.error());
   return once_cmd_;
 }
 

@@ -21,7 +21,7 @@ struct MeshDraw {
   float color[4] = {0.8f, 0.8f, 0.8f, 1};
   float offset[3] = {0, 0, 0};
   float scale = 1;
-  bool transparent = false;  // blended over the scene, not writing depth (the region spheres)
+  bool transparent = false;    // blended over the scene, not writing depth (the region spheres)
   bool vertex_colors = false;  // the normals' w holds packed 8-bit RGB (mesh.vert)
 };
 

@@ -104,12 +104,14 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
     m->body_polygons_.assign(t.F.begin() + model.faces.size(), t.F.end());
     auto high = [&](int v) {
       const int k = v - t.face_vertices;
-      return k < 0 || k >= int(t.body_vertex.size()) || model.character.body[t.body_vertex[k]].y() >= m->field_->fade_end_y();
+      return k < 0 || k >= int(t.body_vertex.size()) ||
+             model.character.body[t.body_vertex[k]].y() >= m->field_->fade_end_y();
     };
     std::vector<std::vector<int>> neck;
     for (const auto& f : m->body_polygons_)
       if (std::any_of(f.begin(), f.end(), high)) neck.push_back(f);
-    if (auto st = upload_indices(ctx, triangulate(m->body_polygons_), &m->body_); !st) return fail("body: " + st.error());
+    if (auto st = upload_indices(ctx, triangulate(m->body_polygons_), &m->body_); !st)
+      return fail("body: " + st.error());
     if (auto st = upload_indices(ctx, triangulate(neck), &m->neck_); !st) return fail("neck: " + st.error());
     // The eyes: the proxy refined so that its vertices hold the iris (a 96-vertex proxy would
     // show a smear), coloured from the texture once.
@@ -118,7 +120,8 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
     if (!tex) return tex;
     m->eye_refined_ = catmull_clark(int(e.uv.size()), e.F, 3);
     m->eye_rgb_ = sampled_colours(*tex, subdivide_uvs(m->eye_refined_, e.uv));
-    if (auto st = upload_indices(ctx, triangulate(m->eye_refined_.F), &m->eyes_); !st) return fail("eyes: " + st.error());
+    if (auto st = upload_indices(ctx, triangulate(m->eye_refined_.F), &m->eyes_); !st)
+      return fail("eyes: " + st.error());
     for (const HelperMesh& h : model.helpers)
       if (GpuMesh* g = m->helper_mesh(h.name))
         if (auto st = upload_indices(ctx, triangulate(h.F), g); !st) return fail(h.name + ": " + st.error());
@@ -127,7 +130,10 @@ Result<std::unique_ptr<SceneMeshes>> SceneMeshes::create(VulkanContext* ctx, con
 }
 
 GpuMesh* SceneMeshes::helper_mesh(const std::string& name) {
-  return name == "teeth_upper" ? &teeth_upper_ : name == "teeth_lower" ? &teeth_lower_ : name == "tongue" ? &tongue_ : nullptr;
+  return name == "teeth_upper"   ? &teeth_upper_
+         : name == "teeth_lower" ? &teeth_lower_
+         : name == "tongue"      ? &tongue_
+                                 : nullptr;
 }
 
 Status SceneMeshes::refresh_character(const Editor& editor) {
@@ -135,9 +141,9 @@ Status SceneMeshes::refresh_character(const Editor& editor) {
   // Positions only: what the export adds (weights, texture coordinates, morph targets) is not drawn.
   const Model& model = editor.model();
   const ExportedHead h = exported_head(editor);
-  const CharacterPose pose =
-      character_pose(model, *field_, topology_, h.face, character_labels(model, editor),
-                     h.joint_position[int(Joint::kJaw)], {h.joint_position[int(Joint::kEyeL)], h.joint_position[int(Joint::kEyeR)]});
+  const CharacterPose pose = character_pose(model, *field_, topology_, h.face, character_labels(model, editor),
+                                            h.joint_position[int(Joint::kJaw)],
+                                            {h.joint_position[int(Joint::kEyeL)], h.joint_position[int(Joint::kEyeR)]});
   // The body buffer holds the whole character (the seam's polygons reach into the face's
   // vertices); the face itself is drawn from its own buffer.
   std::vector<std::vector<int>> all = model.faces;
@@ -145,7 +151,8 @@ Status SceneMeshes::refresh_character(const Editor& editor) {
   if (auto st = write_vertices(&body_, pose.V, all); !st) return st;
   std::vector<int> eye_joint;
   const std::vector<Vec3> eyes = eye_proxy_positions(model, h, &eye_joint);
-  if (auto st = write_vertices(&eyes_, subdivide_positions(eye_refined_, eyes), eye_refined_.F, &eye_rgb_); !st) return st;
+  if (auto st = write_vertices(&eyes_, subdivide_positions(eye_refined_, eyes), eye_refined_.F, &eye_rgb_); !st)
+    return st;
   for (const PlacedHelper& x : h.helpers)
     if (GpuMesh* g = helper_mesh(x.name))
       if (auto st = write_vertices(g, x.V, x.F); !st) return st;
@@ -248,30 +255,51 @@ Status SceneMeshes::preview(const Editor& editor, const std::vector<double>& wei
 std::vector<MeshDraw> SceneMeshes::draws(int focus, const DragTool& tool, Body body) const {
   const float beside = float(kBonesBeside);
   std::vector<MeshDraw> d(3);
-  const VkBuffer face = previewing_ ? preview_.vertices.handle() : vulkan_ ? vulkan_->face_buffer() : face_.vertices.handle();
+  const VkBuffer face = previewing_ ? preview_.vertices.handle()
+                        : vulkan_   ? vulkan_->face_buffer()
+                                    : face_.vertices.handle();
   // With the bones on the face the skin turns see-through (blended after the opaque meshes,
   // without depth writes) over them, so the skin's relation to the bone shows.
   const bool xray = bones_on_face_;
   const float skin_alpha = xray ? 0.35f : 1.f, x = xray ? 0.f : beside;
   d[0] = {face, face_.indices.handle(), face_.count, {0.86f, 0.70f, 0.62f, skin_alpha}, {0, 0, 0}, 1, xray};
-  d[1] = {skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {x, 0, 0}, 1, false};
+  d[1] = {
+      skull_.vertices.handle(), skull_.indices.handle(), skull_.count, {0.90f, 0.88f, 0.80f, 1}, {x, 0, 0}, 1, false};
   d[2] = {jaw_.vertices.handle(), jaw_.indices.handle(), jaw_.count, {0.82f, 0.80f, 0.72f, 1}, {x, 0, 0}, 1, false};
   if (body_.vertices.handle()) {
     const GpuMesh& b = body == Body::kWhole ? body_ : neck_;
     if (body != Body::kHidden)
-      d.push_back({body_.vertices.handle(), b.indices.handle(), b.count, {0.86f, 0.70f, 0.62f, skin_alpha}, {0, 0, 0}, 1, xray});
-    d.push_back({eyes_.vertices.handle(), eyes_.indices.handle(), eyes_.count, {1, 1, 1, 1}, {0, 0, 0}, 1, false, true});
+      d.push_back({body_.vertices.handle(),
+                   b.indices.handle(),
+                   b.count,
+                   {0.86f, 0.70f, 0.62f, skin_alpha},
+                   {0, 0, 0},
+                   1,
+                   xray});
+    d.push_back(
+        {eyes_.vertices.handle(), eyes_.indices.handle(), eyes_.count, {1, 1, 1, 1}, {0, 0, 0}, 1, false, true});
     for (const GpuMesh* g : {&teeth_upper_, &teeth_lower_})
       d.push_back({g->vertices.handle(), g->indices.handle(), g->count, {0.95f, 0.93f, 0.86f, 1}, {0, 0, 0}, 1, false});
-    d.push_back({tongue_.vertices.handle(), tongue_.indices.handle(), tongue_.count, {0.75f, 0.36f, 0.38f, 1}, {0, 0, 0}, 1, false});
+    d.push_back({tongue_.vertices.handle(),
+                 tongue_.indices.handle(),
+                 tongue_.count,
+                 {0.75f, 0.36f, 0.38f, 1},
+                 {0, 0, 0},
+                 1,
+                 false});
   }
   // Picking read the face the focus was found on (a gesture keeps the one it began on: its
   // region is centred there).
   if (focus < 0 || size_t(focus) >= face_now_.size()) return d;
   const Vec3 c = face_now_[focus];
   for (auto [r, a] : {std::pair{tool.inner, 0.28f}, std::pair{tool.outer, 0.12f}})
-    d.push_back({sphere_.vertices.handle(), sphere_.indices.handle(), sphere_.count, {0.35f, 0.6f, 1.0f, a},
-                 {float(c.x()), float(c.y()), float(c.z())}, float(r), true});
+    d.push_back({sphere_.vertices.handle(),
+                 sphere_.indices.handle(),
+                 sphere_.count,
+                 {0.35f, 0.6f, 1.0f, a},
+                 {float(c.x()), float(c.y()), float(c.z())},
+                 float(r),
+                 true});
   return d;
 }
 

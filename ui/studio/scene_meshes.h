@@ -81,23 +81,23 @@ class SceneMeshes : public PickTargets {
   // and shoulders alone), the eyeball proxy, teeth and tongue. Empty when the model has none.
   GpuMesh body_, neck_, eyes_, teeth_upper_, teeth_lower_, tongue_;
   std::vector<std::vector<int>> body_polygons_;
-  CharacterTopology topology_;       // the character's mesh at the face's level
-  Subdivision eye_refined_;          // the proxy three Catmull-Clark levels finer, for its iris
-  std::vector<float> eye_rgb_;       // #refined: the iris texture at each refined vertex, packed
+  CharacterTopology topology_;  // the character's mesh at the face's level
+  Subdivision eye_refined_;     // the proxy three Catmull-Clark levels finer, for its iris
+  std::vector<float> eye_rgb_;  // #refined: the iris texture at each refined vertex, packed
   std::unique_ptr<BodyField> field_;
-  std::vector<Vec3> face_now_;   // the face as last known on the host
-  bool face_stale_ = true;       // the device's face changed since face_now_ was read
-  std::vector<Vec3> jaw_drawn_;  // the jaw as drawn (beside the face)
+  std::vector<Vec3> face_now_;                       // the face as last known on the host
+  bool face_stale_ = true;                           // the device's face changed since face_now_ was read
+  std::vector<Vec3> jaw_drawn_;                      // the jaw as drawn (beside the face)
   std::unique_ptr<TriangleBvh> face_bvh_, jaw_bvh_;  // null: to be built when asked for
   BoneState shown_bones_;                            // what the bone buffers hold
   bool bones_shown_ = false;
   bool bones_on_face_ = false;
   std::string error_;
   int face_reads_ = 0;
-  GpuMesh preview_;                          // the previewed face's vertices (face_'s indices)
+  GpuMesh preview_;  // the previewed face's vertices (face_'s indices)
   bool previewing_ = false;
-  std::vector<double> preview_weights_;      // what preview_ shows
-  std::vector<std::vector<Vec3>> shapes_;    // #E the expressions on the face now (empty: stale)
+  std::vector<double> preview_weights_;    // what preview_ shows
+  std::vector<std::vector<Vec3>> shapes_;  // #E the expressions on the face now (empty: stale)
 };
 
 }  // namespace facesculpt

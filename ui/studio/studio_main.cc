@@ -32,7 +32,8 @@ const Command kStudio = {
      {"save", "SESSION", "save the session (every op, the UI's included) when the studio exits", ""},
      {"script", "EDITS.json", "sculpt script applied before the frames", ""},
      {"screenshot", "OUT.png", "write the last frame to a PNG", ""},
-     {"expression", "NAME=W,...", "preview expressions at weights 0..1 (e.g. jawOpen=1,eyeBlink_L=1); the face is not changed", ""},
+     {"expression", "NAME=W,...",
+      "preview expressions at weights 0..1 (e.g. jawOpen=1,eyeBlink_L=1); the face is not changed", ""},
      {"frames", "N", "frames to run", "1"},
      {"pick", "X,Y", "print the face vertex under pixel (X, Y)", ""},
      {"project", "VERTEX", "print the pixel where a face vertex is drawn", ""},
@@ -41,9 +42,13 @@ const Command kStudio = {
      {"backend", "B", "vulkan (falls back to cpu) or cpu", "vulkan"},
      {"validation", "", "enable the Khronos validation layer; any message fails the run", ""},
      {"headless", "", "render offscreen even when a display is present", ""},
-     {"body", "", "start with the character's whole body shown (the panel's body: whole; by default: neck, the neck and shoulders)", ""},
-     {"no-body", "", "start with the character's body hidden (the panel's body: hidden; the eyes, teeth and tongue stay)", ""},
-     {"bones-on-face", "", "start with the skull and jaw see-through on the face (the panel's 'bones on the face')", ""},
+     {"body", "",
+      "start with the character's whole body shown (the panel's body: whole; by default: neck, the neck and shoulders)",
+      ""},
+     {"no-body", "",
+      "start with the character's body hidden (the panel's body: hidden; the eyes, teeth and tongue stay)", ""},
+     {"bones-on-face", "", "start with the skull and jaw see-through on the face (the panel's 'bones on the face')",
+      ""},
      {"exercise-window", "", "resize, minimize and restore the window during the frames (for tests)", ""}}};
 
 struct Options {
@@ -73,7 +78,10 @@ Result<Options> parse_options(const Args& args) {
     return fail("facesculpt-studio: --pick wants X,Y");
   if (args.has("pick")) o.pick = Eigen::Vector2d(x, y);
   o.model = args.get("model");
-  for (auto [name, value] : {std::pair{"open", &o.open}, {"save", &o.save}, {"script", &o.script}, {"screenshot", &o.screenshot},
+  for (auto [name, value] : {std::pair{"open", &o.open},
+                             {"save", &o.save},
+                             {"script", &o.script},
+                             {"screenshot", &o.screenshot},
                              {"expression", &o.expression}})
     if (args.has(name)) *value = args.get(name);
   o.backend = args.get("backend");
@@ -142,13 +150,18 @@ struct Frames {
   // Per frame drawn, the bytes the host wrote into and read from the device's buffers (the
   // solver's, the meshes', picking's reads: HostTraffic; ImGui's backend maps its own).
   std::vector<uint64_t> h2d, d2h;
-  Camera camera;           // as the user left it
+  Camera camera;  // as the user left it
 };
 
 PanelInfo panel_info(const Workspace& ws, const Frames& frames, long f) {
   const std::string backend = ws.device_lost() ? "cpu: " + ws.editor().backend_note() : ws.backend().description;
-  return {backend, ws.backend().vulkan != nullptr && !ws.device_lost(), ws.meshes().previewing(), ws.last_solve(),
-          frames.ms.empty() ? 0.0 : frames.ms.back(), ws.message(), f};
+  return {backend,
+          ws.backend().vulkan != nullptr && !ws.device_lost(),
+          ws.meshes().previewing(),
+          ws.last_solve(),
+          frames.ms.empty() ? 0.0 : frames.ms.back(),
+          ws.message(),
+          f};
 }
 
 // The frame loop: the panel, then the window's input, each action applied as it comes (so the
@@ -163,7 +176,9 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
   if (!weights) return weights;
   panel.expression_weights = std::move(*weights);
   DragTool tool;
-  auto scene = [&] { return ws.meshes().scene(camera_view(ws.editor().model(), app.width(), app.height(), frames.camera), ws.editor()); };
+  auto scene = [&] {
+    return ws.meshes().scene(camera_view(ws.editor().model(), app.width(), app.height(), frames.camera), ws.editor());
+  };
   auto perform = [&](const std::vector<Action>& actions) {
     for (const Action& a : actions)
       if (std::holds_alternative<Quit>(a)) app.close();
@@ -186,7 +201,8 @@ Result<Frames> run_frames(App& app, Workspace& ws, const Options& o) {
     const Scene now = scene();
     // The region of influence is shown where a drag would use it: in the direct mode.
     const int focus = ws.editor().mode() == EditMode::kDirect ? viewport.focus(now) : -1;
-    if (auto st = app.end_frame(ws.meshes().draws(focus, tool, SceneMeshes::Body(panel.body)), now.view); !st) return st;
+    if (auto st = app.end_frame(ws.meshes().draws(focus, tool, SceneMeshes::Body(panel.body)), now.view); !st)
+      return st;
     frames.ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     const HostTraffic bytes1 = app.context()->host_traffic();
     frames.h2d.push_back(bytes1.h2d_bytes - bytes0.h2d_bytes);
@@ -205,7 +221,8 @@ Status report(const Options& o, App& app, Workspace& ws, const Frames& frames) {
   const TriangleBvh* bvh = face ? meshes.face_bvh() : nullptr;
   if ((o.pick || o.project) && !(face && bvh)) return fail(meshes.error());
   if (o.pick)
-    std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", o.pick->x(), o.pick->y(), pick_vertex(view, *face, *bvh, *o.pick));
+    std::printf("{\"pick\": [%g, %g], \"vertex\": %d}\n", o.pick->x(), o.pick->y(),
+                pick_vertex(view, *face, *bvh, *o.pick));
   if (o.project) {
     const Eigen::Vector2d px = project_to_pixels(view, (*face)[*o.project]);
     std::printf("{\"vertex\": %ld, \"pixel\": [%.2f, %.2f]}\n", *o.project, px.x() + kPanelWidth, px.y());
@@ -219,11 +236,12 @@ Status report(const Options& o, App& app, Workspace& ws, const Frames& frames) {
     const auto h2d = sorted(frames.h2d), d2h = sorted(frames.d2h);
     auto median = [](const auto& v) { return v.empty() ? 0.0 : double(v[v.size() / 2]); };
     auto worst = [](const auto& v) { return v.empty() ? 0.0 : double(v.back()); };
-    std::printf("{\"frames\": %zu, \"frame_ms_median\": %.3f, \"frame_ms_max\": %.3f, \"h2d_bytes_per_frame_median\": %.0f, "
-                "\"h2d_bytes_per_frame_max\": %.0f, \"d2h_bytes_per_frame_median\": %.0f, \"d2h_bytes_per_frame_max\": %.0f, "
-                "\"face_reads\": %d, \"solve_ms_last\": %.3f, \"backend\": \"%s\"}\n",
-                ms.size(), median(ms), worst(ms), median(h2d), worst(h2d), median(d2h), worst(d2h),
-                ws.meshes().face_reads(), ws.last_solve().solve_ms, ws.backend().name.c_str());
+    std::printf(
+        "{\"frames\": %zu, \"frame_ms_median\": %.3f, \"frame_ms_max\": %.3f, \"h2d_bytes_per_frame_median\": %.0f, "
+        "\"h2d_bytes_per_frame_max\": %.0f, \"d2h_bytes_per_frame_median\": %.0f, \"d2h_bytes_per_frame_max\": %.0f, "
+        "\"face_reads\": %d, \"solve_ms_last\": %.3f, \"backend\": \"%s\"}\n",
+        ms.size(), median(ms), worst(ms), median(h2d), worst(h2d), median(d2h), worst(d2h), ws.meshes().face_reads(),
+        ws.last_solve().solve_ms, ws.backend().name.c_str());
   }
   if (o.screenshot.empty()) return Ok{};
   auto img = app.screenshot();
@@ -252,7 +270,9 @@ Status run(const Options& o, Start start) {
 int main(int argc, char** argv) {
   using namespace facesculpt;
   // The one place errors are printed: 2 for usage, 1 for the rest.
-  auto failed = [](const std::string& why, int code) { return std::fprintf(stderr, "facesculpt-studio: %s\n", why.c_str()), code; };
+  auto failed = [](const std::string& why, int code) {
+    return std::fprintf(stderr, "facesculpt-studio: %s\n", why.c_str()), code;
+  };
   auto args = cli::Args::parse(kStudio, argc, argv, 1);
   if (!args) return std::fprintf(stderr, "%s\n", args.error().c_str()), 2;
   if (args->help()) return std::printf("%s", cli::help_text(kStudio).c_str()), 0;

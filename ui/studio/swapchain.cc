@@ -10,8 +10,9 @@ namespace facesculpt {
 
 Result<std::unique_ptr<Swapchain>> Swapchain::create(VulkanContext* ctx, VkSurfaceKHR surface, int width, int height) {
   VkBool32 supported = VK_FALSE;
-  if (auto st = studio_check(vkGetPhysicalDeviceSurfaceSupportKHR(ctx->physical_device(), ctx->queue_family(), surface, &supported),
-                             "vkGetPhysicalDeviceSurfaceSupportKHR");
+  if (auto st = studio_check(
+          vkGetPhysicalDeviceSurfaceSupportKHR(ctx->physical_device(), ctx->queue_family(), surface, &supported),
+          "vkGetPhysicalDeviceSurfaceSupportKHR");
       !st)
     return fail(st.error());
   if (!supported) return fail("studio: the device's queue cannot present to this window");
@@ -20,7 +21,8 @@ Result<std::unique_ptr<Swapchain>> Swapchain::create(VulkanContext* ctx, VkSurfa
   s->surface_ = surface;
   VkSemaphoreCreateInfo si{VK_STRUCTURE_TYPE_SEMAPHORE_CREATE_INFO};
   for (VkSemaphore* sem : {&s->acquired_, &s->rendered_})
-    if (auto st = studio_check(vkCreateSemaphore(ctx->device(), &si, nullptr, sem), "vkCreateSemaphore"); !st) return fail(st.error());
+    if (auto st = studio_check(vkCreateSemaphore(ctx->device(), &si, nullptr, sem), "vkCreateSemaphore"); !st)
+      return fail(st.error());
   if (auto st = s->recreate(width, height); !st) return fail(st.error());
   return s;
 }
@@ -44,13 +46,18 @@ Status Swapchain::recreate(int width, int height) {
   if (auto st = studio_check(vkDeviceWaitIdle(ctx_->device()), "vkDeviceWaitIdle"); !st) return st;
   VkSurfaceCapabilitiesKHR caps;
   VkPhysicalDevice pd = ctx_->physical_device();
-  if (auto st = studio_check(vkGetPhysicalDeviceSurfaceCapabilitiesKHR(pd, surface_, &caps), "vkGetPhysicalDeviceSurfaceCapabilitiesKHR"); !st)
+  if (auto st = studio_check(vkGetPhysicalDeviceSurfaceCapabilitiesKHR(pd, surface_, &caps),
+                             "vkGetPhysicalDeviceSurfaceCapabilitiesKHR");
+      !st)
     return st;
   uint32_t n = 0;
-  if (auto st = studio_check(vkGetPhysicalDeviceSurfaceFormatsKHR(pd, surface_, &n, nullptr), "vkGetPhysicalDeviceSurfaceFormatsKHR"); !st)
+  if (auto st = studio_check(vkGetPhysicalDeviceSurfaceFormatsKHR(pd, surface_, &n, nullptr),
+                             "vkGetPhysicalDeviceSurfaceFormatsKHR");
+      !st)
     return st;
   std::vector<VkSurfaceFormatKHR> formats(n);
-  if (VkResult r = vkGetPhysicalDeviceSurfaceFormatsKHR(pd, surface_, &n, formats.data()); r != VK_SUCCESS && r != VK_INCOMPLETE)
+  if (VkResult r = vkGetPhysicalDeviceSurfaceFormatsKHR(pd, surface_, &n, formats.data());
+      r != VK_SUCCESS && r != VK_INCOMPLETE)
     return vk_fail("studio: vkGetPhysicalDeviceSurfaceFormatsKHR", r);
   formats.resize(n);
   if (formats.empty()) return fail("studio: the window offers no surface format");
@@ -82,9 +89,13 @@ Status Swapchain::recreate(int width, int height) {
   if (VkResult r = vkCreateSwapchainKHR(ctx_->device(), &ci, nullptr, &swapchain_); r != VK_SUCCESS)
     return vk_fail("studio: vkCreateSwapchainKHR", r);
   if (old) vkDestroySwapchainKHR(ctx_->device(), old, nullptr);
-  if (auto st = studio_check(vkGetSwapchainImagesKHR(ctx_->device(), swapchain_, &n, nullptr), "vkGetSwapchainImagesKHR"); !st) return st;
+  if (auto st =
+          studio_check(vkGetSwapchainImagesKHR(ctx_->device(), swapchain_, &n, nullptr), "vkGetSwapchainImagesKHR");
+      !st)
+    return st;
   images_.resize(n);
-  return studio_check(vkGetSwapchainImagesKHR(ctx_->device(), swapchain_, &n, images_.data()), "vkGetSwapchainImagesKHR");
+  return studio_check(vkGetSwapchainImagesKHR(ctx_->device(), swapchain_, &n, images_.data()),
+                      "vkGetSwapchainImagesKHR");
 }
 
 Result<bool> Swapchain::present(VkCommandBuffer cmd, VkImage source, int sw, int sh, VkFence fence) {
@@ -131,7 +142,8 @@ Result<bool> Swapchain::present(VkCommandBuffer cmd, VkImage source, int sw, int
   si.signalSemaphoreCount = 1;
   si.pSignalSemaphores = &rendered_;
   if (auto st = studio_check(vkResetFences(ctx_->device(), 1, &fence), "vkResetFences"); !st) return fail(st.error());
-  if (VkResult q = vkQueueSubmit(ctx_->queue(), 1, &si, fence); q != VK_SUCCESS) return vk_fail("studio: vkQueueSubmit", q);
+  if (VkResult q = vkQueueSubmit(ctx_->queue(), 1, &si, fence); q != VK_SUCCESS)
+    return vk_fail("studio: vkQueueSubmit", q);
   VkPresentInfoKHR pi{VK_STRUCTURE_TYPE_PRESENT_INFO_KHR};
   pi.waitSemaphoreCount = 1;
   pi.pWaitSemaphores = &rendered_;

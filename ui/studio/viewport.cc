@@ -30,19 +30,28 @@ int pick_face(const Scene& scene, const Eigen::Vector2d& px) {
 
 bool reaches_view(const InputEvent& e, bool ui_wants_mouse, bool ui_wants_keyboard) {
   switch (e.kind) {
-    case InputEvent::Kind::kRelease: return true;
-    case InputEvent::Kind::kKey: return !ui_wants_keyboard;
-    default: return !ui_wants_mouse;
+    case InputEvent::Kind::kRelease:
+      return true;
+    case InputEvent::Kind::kKey:
+      return !ui_wants_keyboard;
+    default:
+      return !ui_wants_mouse;
   }
 }
 
 std::vector<Action> Viewport::handle(const InputEvent& e, const Scene& scene, Camera* camera, DragTool* tool) {
   switch (e.kind) {
-    case InputEvent::Kind::kPress: return press(e, scene);
-    case InputEvent::Kind::kMove: return move(e.pos, scene, camera, *tool);
-    case InputEvent::Kind::kRelease: return release(e, scene, camera, *tool);
-    case InputEvent::Kind::kWheel: wheel(e, camera, tool); return {};
-    case InputEvent::Kind::kKey: return key(e, scene);
+    case InputEvent::Kind::kPress:
+      return press(e, scene);
+    case InputEvent::Kind::kMove:
+      return move(e.pos, scene, camera, *tool);
+    case InputEvent::Kind::kRelease:
+      return release(e, scene, camera, *tool);
+    case InputEvent::Kind::kWheel:
+      wheel(e, camera, tool);
+      return {};
+    case InputEvent::Kind::kKey:
+      return key(e, scene);
   }
   return {};
 }
@@ -87,7 +96,8 @@ void Viewport::orbit_and_pan(const Eigen::Vector2d& pos, const View& view, Camer
 
 // A skin drag targets the point under the cursor at the pressed vertex's depth; it begins once
 // the cursor leaves the slop (docs/studio.md: one undo step per gesture).
-std::vector<Action> Viewport::move(const Eigen::Vector2d& pos, const Scene& scene, Camera* camera, const DragTool& tool) {
+std::vector<Action> Viewport::move(const Eigen::Vector2d& pos, const Scene& scene, Camera* camera,
+                                   const DragTool& tool) {
   orbit_and_pan(pos, scene.view, camera);
   s_.cursor = pos;
   if (!s_.down[int(Button::kLeft)] || s_.vertex < 0 || tool.two_d || !(s_.begun || beyond_slop(pos))) return {};
@@ -129,11 +139,16 @@ std::vector<Action> Viewport::key(const InputEvent& e, const Scene& scene) {
       s_.jaw = s_.begun = s_.begun_this_frame = false;
       if (e.shift) return {EditRequest{ops::Redo{}}};
       return {EditRequest{ops::Undo{}}};
-    case Key::kB: return {EditRequest{ops::Bake{}}};
-    case Key::kS: return {EditRequest{ops::Symmetry{!scene.symmetry}}};
-    case Key::kQ: return e.ctrl ? std::vector<Action>{Quit{}} : std::vector<Action>{};
-    case Key::kEscape: return {Quit{}};
-    case Key::kOther: return {};
+    case Key::kB:
+      return {EditRequest{ops::Bake{}}};
+    case Key::kS:
+      return {EditRequest{ops::Symmetry{!scene.symmetry}}};
+    case Key::kQ:
+      return e.ctrl ? std::vector<Action>{Quit{}} : std::vector<Action>{};
+    case Key::kEscape:
+      return {Quit{}};
+    case Key::kOther:
+      return {};
   }
   return {};
 }

@@ -21,17 +21,21 @@ enum class Key { kOther, kZ, kB, kS, kQ, kEscape };
 struct InputEvent {
   enum class Kind { kPress, kMove, kRelease, kWheel, kKey };
   Kind kind = Kind::kMove;
-  Button button = Button::kLeft;           // press, release
+  Button button = Button::kLeft;                  // press, release
   Eigen::Vector2d pos = Eigen::Vector2d::Zero();  // window pixels: press, move, release
-  double wheel = 0;                        // notches, positive away from the user
-  Key key = Key::kOther;                   // a key going down
-  bool ctrl = false, shift = false;        // wheel, key
+  double wheel = 0;                               // notches, positive away from the user
+  Key key = Key::kOther;                          // a key going down
+  bool ctrl = false, shift = false;               // wheel, key
 
   static InputEvent press(Button b, Eigen::Vector2d p) { return {Kind::kPress, b, p}; }
   static InputEvent move(Eigen::Vector2d p) { return {Kind::kMove, Button::kLeft, p}; }
   static InputEvent release(Button b, Eigen::Vector2d p) { return {Kind::kRelease, b, p}; }
-  static InputEvent scroll(double notches, bool ctrl) { return {Kind::kWheel, Button::kLeft, {0, 0}, notches, Key::kOther, ctrl}; }
-  static InputEvent key_down(Key k, bool ctrl, bool shift) { return {Kind::kKey, Button::kLeft, {0, 0}, 0, k, ctrl, shift}; }
+  static InputEvent scroll(double notches, bool ctrl) {
+    return {Kind::kWheel, Button::kLeft, {0, 0}, notches, Key::kOther, ctrl};
+  }
+  static InputEvent key_down(Key k, bool ctrl, bool shift) {
+    return {Kind::kKey, Button::kLeft, {0, 0}, 0, k, ctrl, shift};
+  }
 };
 
 // Whether an event is the 3D view's while ImGui wants the mouse or the keyboard (the cursor on
@@ -68,16 +72,16 @@ struct Scene {
 
 // The gesture under way, all of it: a left press on the skin or the jaw, and the buttons held.
 struct ViewportState {
-  bool down[3] = {false, false, false};  // by Button
+  bool down[3] = {false, false, false};   // by Button
   std::optional<Eigen::Vector2d> cursor;  // the last position seen
   Eigen::Vector2d press_pos = Eigen::Vector2d::Zero();
-  int vertex = -1;           // the skin vertex pressed on, or -1
-  bool jaw = false;          // pressed on the jaw instead
-  Vec3 grab = Vec3::Zero();  // the jaw's point under the press
-  double depth = 0;          // clip depth of the pressed point: drags move at it
-  bool begun = false;        // the skin drag's gesture has begun
+  int vertex = -1;                // the skin vertex pressed on, or -1
+  bool jaw = false;               // pressed on the jaw instead
+  Vec3 grab = Vec3::Zero();       // the jaw's point under the press
+  double depth = 0;               // clip depth of the pressed point: drags move at it
+  bool begun = false;             // the skin drag's gesture has begun
   bool begun_this_frame = false;  // since frame() last ran: that frame has solved already
-  ops::Drag drag;            // the gesture's op (its vertex, region), with the latest target
+  ops::Drag drag;                 // the gesture's op (its vertex, region), with the latest target
 };
 
 class Viewport {

@@ -16,7 +16,8 @@ Result<std::unique_ptr<Workspace>> Workspace::create(VulkanContext* ctx, Model m
   auto b = make_solver_backend(w->editor_->model(), backend, ctx);
   if (!b) return b;
   w->backend_ = std::move(*b);
-  if (!w->backend_.fallback_note.empty()) std::fprintf(stderr, "facesculpt-studio: %s\n", w->backend_.fallback_note.c_str());
+  if (!w->backend_.fallback_note.empty())
+    std::fprintf(stderr, "facesculpt-studio: %s\n", w->backend_.fallback_note.c_str());
   w->editor_->set_solver(w->backend_.solver.get());
   auto meshes = SceneMeshes::create(ctx, w->editor_->model(), w->backend_.vulkan);
   if (!meshes) return meshes;

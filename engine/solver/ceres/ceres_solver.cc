@@ -1,11 +1,10 @@
 #include "solver/ceres/ceres_solver.h"
 
-#include "solver/gauss_newton.h"
-
 #include <ceres/ceres.h>
 #include <ceres/gradient_checker.h>
 
 #include "solver/alm_problem.h"
+#include "solver/gauss_newton.h"
 
 namespace facesculpt {
 namespace {
@@ -84,7 +83,8 @@ class TermCost : public ceres::CostFunction {
         for (int i = 0; i < 3; ++i)
           for (int j = 0; j < 3; ++j) JR.col(3 * i + j) = J.col(3 + i) * u[j];
       }
-      if (out[1]) Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(out[1], k, 3) = J.middleCols<3>(3);
+      if (out[1])
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(out[1], k, 3) = J.middleCols<3>(3);
       if (out[2])
         Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(out[2], k, modes_) =
             J.rightCols(modes_);
@@ -119,7 +119,7 @@ class TermCost : public ceres::CostFunction {
 }  // namespace
 
 Result<SolveReport> CeresAlmSolver::solve(const Model& model, const BoneState& bones, const ConstraintSet& c,
-                                           std::vector<PatchParams>* params, const SolveOptions& opt) {
+                                          std::vector<PatchParams>* params, const SolveOptions& opt) {
   if (auto st = validate_fixed_bones(name(), model, bones, c); !st) return fail(st.error());
   const AlmProblem problem(model, bones, c);
   const int K = problem.patches(), M = model.modes;
