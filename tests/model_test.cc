@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bvh.h"
+#include "corpus/closed_skin.h"
 #include "corpus/corpus_builder.h"
 #include "corpus/makehuman_head.h"
 #include "corpus/subject_draw.h"
@@ -517,6 +518,17 @@ TEST_F(ModelTest, TemplateUvsAndHelpersReachTheModel) {
   EXPECT_LT(centre["teeth_upper"].z(), lm("upper_lip").z());
   EXPECT_LT((centre["teeth_upper"] - lm("upper_lip")).norm(), 45);  // the arch's centroid lies behind the incisors
   EXPECT_LT(centre["teeth_lower"].y(), centre["teeth_upper"].y());
+  // The teeth and tongue lie inside the closed skin, the lower incisors' tips too: placed by the
+  // lips' similarity alone, they lay 0.04 mm under it on this fixture and came through the skin
+  // under the lower lip on the default model (a white sliver in every render of its face).
+  const ClosedSkin skin(m.mean_face, m.faces);
+  for (const HelperMesh& h : m.helpers) {
+    if (h.bone == kFollowsSkin) continue;
+    double least = 1e9;
+    for (const Vec3& p : h.V) least = std::min(least, skin.signed_depth(p));
+    std::printf("%s: at least %.2f mm inside the mean face\n", h.name.c_str(), least);
+    EXPECT_GT(least, 0.5) << h.name;
+  }
 }
 
 // A count that overflows count * item size (2^62 vertices of 24 bytes: 0 mod 2^64) with a valid

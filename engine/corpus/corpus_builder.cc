@@ -93,13 +93,25 @@ std::vector<Vec3> thickness_directions(const std::vector<Vec3>& V, const std::ve
 
 // The template's helpers moved onto the mean head: each by the similarity that best carries its
 // anchors (the skin vertices nearest to it) from the template skin to the mean, so that the eyes
-// stay behind the mean's eyelids and the teeth behind its lips.
+// stay behind the mean's eyelids. The teeth and tongue, which the bones carry, are then moved
+// straight back (-z) until every vertex lies kHelperDepthMm inside the closed skin: the
+// similarity of the lips' anchors left the lower incisors' tips up to 1 mm through the skin
+// under the lower lip on the default corpus' mean face, where every render showed them.
 std::vector<HelperMesh> helpers_on(const MakeHumanHead& head, const std::vector<Vec3>& mean) {
+  constexpr double kHelperDepthMm = 1.0;
   std::vector<HelperMesh> out = head.helpers;
   const int nv = static_cast<int>(head.skin.V.size());
+  const ClosedSkin skin(mean, head.skin.F);
   for (HelperMesh& h : out) {
     const std::vector<int> anchors = nearest_skin_vertices(head.skin.V, nv, h.V, kHelperAnchorCount);
     h.V = transformed(similarity_fit(gather(head.skin.V, anchors), gather(mean, anchors)), h.V);
+    if (h.bone == kFollowsSkin) continue;
+    for (int round = 0; round < 10; ++round) {  // the surface is not square to z: a few rounds
+      double need = 0;
+      for (const Vec3& p : h.V) need = std::max(need, kHelperDepthMm - skin.signed_depth(p));
+      if (need <= 1e-6) break;
+      for (Vec3& p : h.V) p.z() -= need;
+    }
   }
   return out;
 }
