@@ -130,9 +130,10 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
     return (D[v] - s / double(nbr[v].size())).norm();
   };
   // Seam: face vertices with a neighbour outside the face.
-  auto at_seam = [&](int v) {
-    return v < nv && std::any_of(nbr[v].begin(), nbr[v].end(), [&](int n) { return n >= nv; });
-  };
+  std::vector<char> seam_vertex(V0.size(), 0);
+  for (int v = 0; v < nv; ++v)
+    seam_vertex[v] = std::any_of(nbr[v].begin(), nbr[v].end(), [&](int n) { return n >= nv; });
+  auto at_seam = [&](int v) { return seam_vertex[v] != 0; };
   for (auto [name, V] : {std::pair{"drag", &V1}, {"age", &V2}}) {
     std::vector<Vec3> D(V0.size());
     for (size_t v = 0; v < V0.size(); ++v) D[v] = (*V)[v] - V0[v];
@@ -188,8 +189,7 @@ TEST_F(CharacterTest, TheSeamHasNoStepAndAFaceEditLeavesTheBodyBelowTheNeck) {
     if (r.y() < field.fade_end_y() && r.y() > field.fade_end_y() - 40) bound = std::max(bound, m);
   }
   for (int v = 0; v < nv; ++v)
-    if (std::any_of(nbr[v].begin(), nbr[v].end(), [&](int n) { return n >= nv; }))
-      bound = std::max(bound, (V2[v] - V0[v]).norm());
+    if (at_seam(v)) bound = std::max(bound, (V2[v] - V0[v]).norm());
   std::printf("age +15: the band moves at most %.2f mm, its ends %.2f mm\n", band, bound);
   EXPECT_LE(band, bound * 1.05);
   std::printf(

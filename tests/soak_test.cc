@@ -180,14 +180,10 @@ struct Step {
 
 const char* gesture_name(Gesture g) {
   switch (g) {
-    case Gesture::kWhole:
-      return "whole";
-    case Gesture::kBegin:
-      return "begin";
-    case Gesture::kMove:
-      return "move";
-    case Gesture::kEnd:
-      return "end";
+    case Gesture::kWhole: return "whole";
+    case Gesture::kBegin: return "begin";
+    case Gesture::kMove: return "move";
+    case Gesture::kEnd: return "end";
   }
   return "?";
 }
@@ -352,106 +348,43 @@ class Sequence {
     ops::Bone b = bone_op();
     ops::BoneMove j = bone_move_op();
     switch (uniform(0, 33)) {
-      case 0:
-        d.point.vertex = -1;
-        return d;
-      case 1:
-        d.point.vertex = vertex_count() + uniform(0, 1000);
-        return d;
-      case 2:
-        d.point.vertex = std::numeric_limits<int>::min();
-        return d;
-      case 3:
-        d.to->y() = nan;
-        return d;
-      case 4:
-        d.to->x() = -inf;
-        return d;
-      case 5:
-        d.to = out;
-        return d;
-      case 6:
-        d.to.reset(), d.by = s_.reach * uniform(1.02, 1e6) * direction();
-        return d;
-      case 7:
-        d.inner = 30, d.outer = uniform(0.0, 30.0);
-        return d;
-      case 8:
-        d.outer = s_.reach * uniform(1.02, 100.0);
-        return d;
-      case 9:
-        d.inner = chance(0.5) ? nan : -1.0;
-        return d;
-      case 10:
-        d.point.vertex.reset(), d.point.landmark = "nose_tipp";
-        return d;
-      case 11:
-        d.point.vertex.reset(), d.point.near = Vec3(0, nan, 0);
-        return d;
+      case 0: d.point.vertex = -1; return d;
+      case 1: d.point.vertex = vertex_count() + uniform(0, 1000); return d;
+      case 2: d.point.vertex = std::numeric_limits<int>::min(); return d;
+      case 3: d.to->y() = nan; return d;
+      case 4: d.to->x() = -inf; return d;
+      case 5: d.to = out; return d;
+      case 6: d.to.reset(), d.by = s_.reach * uniform(1.02, 1e6) * direction(); return d;
+      case 7: d.inner = 30, d.outer = uniform(0.0, 30.0); return d;
+      case 8: d.outer = s_.reach * uniform(1.02, 100.0); return d;
+      case 9: d.inner = chance(0.5) ? nan : -1.0; return d;
+      case 10: d.point.vertex.reset(), d.point.landmark = "nose_tipp"; return d;
+      case 11: d.point.vertex.reset(), d.point.near = Vec3(0, nan, 0); return d;
       case 12:
         if (chance(0.5)) d.by = Vec3(0, 0, 1);
         else d.to.reset();
         return d;  // both or neither
-      case 13:
-        d2.to_px.x() = nan;
-        return d2;
-      case 14:
-        d2.to_px = Eigen::Vector2d(uniform(2.6, 1e6) * d2.view.width, 10);
-        return d2;
-      case 15:
-        d2.view.width = uniform(-5, 0);
-        return d2;
-      case 16:
-        d2.view.fov_deg = chance(0.5) ? 180.0 : nan;
-        return d2;
-      case 17:
-        d2.view.eye = d2.view.target;
-        return d2;
-      case 18:
-        d2.view.eye = out;
-        return d2;
-      case 19:
-        d2.view.up = d2.view.target - d2.view.eye;
-        return d2;
-      case 20:
-        sem.feature = "wisdom";
-        return sem;
-      case 21:
-        sem.value = chance(0.5) ? nan : inf;
-        return sem;
-      case 22:
-        sem.value = (chance(0.5) ? 1 : -1) * uniform(3.05, 1e6) * (f->hi - f->lo);
-        return sem;
-      case 23:
-        sem.region = ops::SemanticRegion{point(false), 10, s_.reach * 1.5};
-        return sem;
-      case 24:
-        sem.region = ops::SemanticRegion{PointRef{vertex_count(), {}, {}}, 10, 30};
-        return sem;
-      case 25:
-        b.bone = chance(0.5) ? 2 : -1;
-        return b;
-      case 26:
-        b.pc = chance(0.5) ? -1 : int((b.bone == 0 ? m_.skull : m_.jaw).variance.size());
-        return b;
-      case 27:
-        b.value = chance(0.3) ? nan : (chance(0.5) ? 1 : -1) * uniform(5.05, 1e4);
-        return b;
-      case 28:
-        j.translate = s_.reach * uniform(1.02, 1e3) * direction();
-        return j;
-      case 29:
-        j.translate.z() = nan;
-        return j;
-      case 30:
-        j.rotate_deg[uniform(0, 2)] = (chance(0.5) ? 1 : -1) * uniform(180.5, 1e5);
-        return j;
-      case 31:
-        return ops::Random{rng_(), chance(0.5) ? uniform(5.05, 1e4) : -1.0};
-      case 32:
-        return ops::Random{rng_(), chance(0.5) ? nan : inf};
-      default:
-        return ops::Mode{static_cast<EditMode>(uniform(3, 1000))};  // no such mode
+      case 13: d2.to_px.x() = nan; return d2;
+      case 14: d2.to_px = Eigen::Vector2d(uniform(2.6, 1e6) * d2.view.width, 10); return d2;
+      case 15: d2.view.width = uniform(-5, 0); return d2;
+      case 16: d2.view.fov_deg = chance(0.5) ? 180.0 : nan; return d2;
+      case 17: d2.view.eye = d2.view.target; return d2;
+      case 18: d2.view.eye = out; return d2;
+      case 19: d2.view.up = d2.view.target - d2.view.eye; return d2;
+      case 20: sem.feature = "wisdom"; return sem;
+      case 21: sem.value = chance(0.5) ? nan : inf; return sem;
+      case 22: sem.value = (chance(0.5) ? 1 : -1) * uniform(3.05, 1e6) * (f->hi - f->lo); return sem;
+      case 23: sem.region = ops::SemanticRegion{point(false), 10, s_.reach * 1.5}; return sem;
+      case 24: sem.region = ops::SemanticRegion{PointRef{vertex_count(), {}, {}}, 10, 30}; return sem;
+      case 25: b.bone = chance(0.5) ? 2 : -1; return b;
+      case 26: b.pc = chance(0.5) ? -1 : int((b.bone == 0 ? m_.skull : m_.jaw).variance.size()); return b;
+      case 27: b.value = chance(0.3) ? nan : (chance(0.5) ? 1 : -1) * uniform(5.05, 1e4); return b;
+      case 28: j.translate = s_.reach * uniform(1.02, 1e3) * direction(); return j;
+      case 29: j.translate.z() = nan; return j;
+      case 30: j.rotate_deg[uniform(0, 2)] = (chance(0.5) ? 1 : -1) * uniform(180.5, 1e5); return j;
+      case 31: return ops::Random{rng_(), chance(0.5) ? uniform(5.05, 1e4) : -1.0};
+      case 32: return ops::Random{rng_(), chance(0.5) ? nan : inf};
+      default: return ops::Mode{static_cast<EditMode>(uniform(3, 1000))};  // no such mode
     }
   }
 
@@ -460,12 +393,8 @@ class Sequence {
     ops::Drag d;
     d.point.vertex = random_vertex();
     switch (uniform(0, 5)) {
-      case 0:
-        d.to = s_.centre + s_.reach * 0.97 * direction();
-        return d;
-      case 1:
-        d.to.reset(), d.by = s_.reach * 0.97 * direction(), d.outer = s_.reach * 0.97;
-        return d;
+      case 0: d.to = s_.centre + s_.reach * 0.97 * direction(); return d;
+      case 1: d.to.reset(), d.by = s_.reach * 0.97 * direction(), d.outer = s_.reach * 0.97; return d;
       case 2: {
         const SemanticDirection& f = feature();
         return ops::Semantic{f.name, (chance(0.5) ? 2.95 : -2.95) * (f.hi - f.lo), std::nullopt};
@@ -475,10 +404,8 @@ class Sequence {
         b.value = chance(0.5) ? 4.95 : -4.95;
         return b;
       }
-      case 4:
-        return ops::BoneMove{Vec3(0, 0, 0), Vec3(uniform(-179.0, 179.0), uniform(-179.0, 179.0), 0)};
-      default:
-        return ops::Random{rng_(), 4.9};
+      case 4: return ops::BoneMove{Vec3(0, 0, 0), Vec3(uniform(-179.0, 179.0), uniform(-179.0, 179.0), 0)};
+      default: return ops::Random{rng_(), 4.9};
     }
   }
 
@@ -672,11 +599,8 @@ class Sequence {
     const std::string name = edit_op_name(step.op);
     if (!r.ok()) {
       switch (step.expect) {
-        case Expect::kOk:
-          return failure("a sane op was refused: " + r.error());
-        case Expect::kAbsurd:
-          ++stats_->refused_absurd, ++stats_->refusals[name + " absurd"];
-          break;
+        case Expect::kOk: return failure("a sane op was refused: " + r.error());
+        case Expect::kAbsurd: ++stats_->refused_absurd, ++stats_->refusals[name + " absurd"]; break;
         case Expect::kRefused:
           if (step.gesture != Gesture::kWhole || before.gesture)
             ++stats_->refused_protocol, ++stats_->refusals[name + " protocol"];

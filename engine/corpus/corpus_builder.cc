@@ -95,8 +95,8 @@ std::vector<Vec3> thickness_directions(const std::vector<Vec3>& V, const std::ve
 // anchors (the skin vertices nearest to it) from the template skin to the mean, so that the eyes
 // stay behind the mean's eyelids. The teeth and tongue, which the bones carry, are then moved
 // straight back (-z) until every vertex lies kHelperDepthMm inside the closed skin: the
-// similarity of the lips' anchors left the lower incisors' tips up to 1 mm through the skin
-// under the lower lip on the default corpus' mean face, where every render showed them.
+// similarity of the lips' anchors left the lower incisors' tips 0.8 mm through the skin under
+// the lower lip of the default model's mean face, where every render showed them.
 std::vector<HelperMesh> helpers_on(const MakeHumanHead& head, const std::vector<Vec3>& mean) {
   constexpr double kHelperDepthMm = 1.0;
   std::vector<HelperMesh> out = head.helpers;

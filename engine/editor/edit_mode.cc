@@ -4,12 +4,9 @@ namespace facesculpt {
 
 const char* mode_name(EditMode m) {
   switch (m) {
-    case EditMode::kDirect:
-      return "direct";
-    case EditMode::kSemantic:
-      return "semantic";
-    case EditMode::kAnatomical:
-      return "anatomical";
+    case EditMode::kDirect: return "direct";
+    case EditMode::kSemantic: return "semantic";
+    case EditMode::kAnatomical: return "anatomical";
   }
   return "?";
 }
@@ -23,12 +20,9 @@ Result<EditMode> parse_mode(const std::string& name) {
 
 EnergyWeights mode_weights(EditMode m) {
   switch (m) {
-    case EditMode::kDirect:
-      return {10, 30, 0.8, 500, 1e-3};
-    case EditMode::kSemantic:
-      return {0, 20, 2.2, 1000, 1e-3};
-    case EditMode::kAnatomical:
-      return {0, 0, 0.85, 50, 1e-3};
+    case EditMode::kDirect: return {10, 30, 0.8, 500, 1e-3};
+    case EditMode::kSemantic: return {0, 20, 2.2, 1000, 1e-3};
+    case EditMode::kAnatomical: return {0, 0, 0.85, 50, 1e-3};
   }
   return {};
 }

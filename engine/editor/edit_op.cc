@@ -306,30 +306,18 @@ Status check_magnitude(double value, double limit, const char* what, const Reade
 
 const char* edit_op_name(const EditOp& op) {
   switch (op.index()) {
-    case 0:
-      return "mode";
-    case 1:
-      return "drag";
-    case 2:
-      return "drag2d";
-    case 3:
-      return "semantic";
-    case 4:
-      return "bone";
-    case 5:
-      return "bone_move";
-    case 6:
-      return "bake";
-    case 7:
-      return "symmetry";
-    case 8:
-      return "undo";
-    case 9:
-      return "redo";
-    case 10:
-      return "random";
-    case 11:
-      return "bones_follow";
+    case 0: return "mode";
+    case 1: return "drag";
+    case 2: return "drag2d";
+    case 3: return "semantic";
+    case 4: return "bone";
+    case 5: return "bone_move";
+    case 6: return "bake";
+    case 7: return "symmetry";
+    case 8: return "undo";
+    case 9: return "redo";
+    case 10: return "random";
+    case 11: return "bones_follow";
   }
   return "?";
 }

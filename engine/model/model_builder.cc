@@ -435,9 +435,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
     const size_t ns = sites.size();
     std::vector<int> site_of_vertex(nv, -1);  // -1 where no site; sites[i].v == chosen[i]
     for (size_t i = 0; i < ns; ++i) site_of_vertex[sites[i].v] = static_cast<int>(i);
-    // bpt only where the subspace moves the bone point (BuildOptions::bone_point_subspace).
-    const bool points = opt.bone_point_subspace;
-    std::vector<Eigen::MatrixXd> bpt(points ? ns : 0, Eigen::MatrixXd(3, N)), bnr(ns, Eigen::MatrixXd(3, N));
+    std::vector<Eigen::MatrixXd> bpt(ns, Eigen::MatrixXd(3, N)), bnr(ns, Eigen::MatrixXd(3, N));
     std::vector<Eigen::VectorXd> thk(ns, Eigen::VectorXd(N));
     for (int s = 0; s < N; ++s) {
       std::vector<Vec3> SBV = skulls[s];
@@ -446,14 +444,14 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         const Triangle& t = BT[sites[i].tri];
         Vec3 b = sites[i].bary[0] * SBV[t.a] + sites[i].bary[1] * SBV[t.b] + sites[i].bary[2] * SBV[t.c];
         Vec3 n = frame_direction(SBV[t.a], SBV[t.b], SBV[t.c], sites[i].normal, sites[i].frame);
-        if (points) bpt[i].col(s) = b;
+        bpt[i].col(s) = b;
         bnr[i].col(s) = n;
         thk[i][s] = (faces[s][sites[i].v] - b).dot(n);
       }
     }
     for (size_t i = 0; i < ns; ++i) {
       thk[i].array() -= thk[i].mean();
-      if (points) bpt[i].colwise() -= Eigen::Vector3d(bpt[i].rowwise().mean());
+      bpt[i].colwise() -= Eigen::Vector3d(bpt[i].rowwise().mean());
       bnr[i].colwise() -= Eigen::Vector3d(bnr[i].rowwise().mean());
     }
     if (symmetric) {
@@ -463,26 +461,26 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
       // little; each pair takes their mean, (d_i,t + M d_i',(t+S)) / 2 (a midline site is its
       // own i'). Otherwise the anatomy's subspace tilts a symmetric drag: on the suite's model
       // its clicks came out 0.110 mm apart mirrored, none with these deviations zeroed.
-      const Eigen::Vector3d M(-1, 1, 1);
+      // D  r by N deviations of sites i and j (one row: thickness; three: a point or a direction,
+      // mirrored by M).
+      auto pair_mean = [&](Eigen::MatrixXd* Di, Eigen::MatrixXd* Dj, const Eigen::VectorXd& M) {
+        Eigen::MatrixXd a(Di->rows(), N), b(Di->rows(), N);
+        for (int t = 0; t < N; ++t) {
+          const int u = (t + S) % N;
+          a.col(t) = 0.5 * (Di->col(t) + M.cwiseProduct(Dj->col(u)));
+          b.col(u) = M.cwiseProduct(a.col(t));
+        }
+        *Di = std::move(a), *Dj = std::move(b);
+      };
+      const Eigen::VectorXd one = Eigen::VectorXd::Ones(1), M = Eigen::Vector3d(-1, 1, 1);
       for (size_t i = 0; i < ns; ++i) {
         const int j = site_of_vertex[mirror[sites[i].v]];
         if (j < int(i)) continue;  // each pair once, from its lower site; none where unpaired
-        Eigen::VectorXd ti(N), tj(N);
-        Eigen::MatrixXd pi(3, N), pj(3, N), ni(3, N), nj(3, N);
-        for (int t = 0; t < N; ++t) {
-          const int u = (t + S) % N;
-          ti[t] = 0.5 * (thk[i][t] + thk[j][u]);
-          tj[u] = ti[t];
-          if (points) {
-            pi.col(t) = 0.5 * (bpt[i].col(t) + M.cwiseProduct(bpt[j].col(u)));
-            pj.col(u) = M.cwiseProduct(pi.col(t));
-          }
-          ni.col(t) = 0.5 * (bnr[i].col(t) + M.cwiseProduct(bnr[j].col(u)));
-          nj.col(u) = M.cwiseProduct(ni.col(t));
-        }
-        thk[i] = ti, bnr[i] = ni;
-        thk[j] = tj, bnr[j] = nj;
-        if (points) bpt[i] = pi, bpt[j] = pj;
+        Eigen::MatrixXd ti = thk[i].transpose(), tj = thk[j].transpose();
+        pair_mean(&ti, &tj, one);
+        thk[i] = ti.transpose(), thk[j] = tj.transpose();
+        pair_mean(&bpt[i], &bpt[j], M);
+        pair_mean(&bnr[i], &bnr[j], M);
       }
     }
     // Each site's weight is the skin it stands for (its geodesic cell on the covered skin),
@@ -560,7 +558,7 @@ Result<Model> build_model(const CorpusData& corpus, const BuildOptions& opt) {
         AnatomicalSample& a = m.samples[j];
         const int i = site_of_vertex[a.vertex];
         a.d_thickness = W[k].transpose() * thk[i];
-        if (points) a.d_point = bpt[i] * W[k];
+        if (opt.bone_point_subspace) a.d_point = bpt[i] * W[k];
         a.d_normal = bnr[i] * W[k];
       }
   }

@@ -91,26 +91,10 @@ class Reader {
   Reader(const char* p, size_t n) : p_(p), end_(p + n) {}
   bool ok() const { return ok_; }
   bool done() const { return p_ == end_; }
-  uint32_t u32() {
-    uint32_t v = 0;
-    raw(&v, 4);
-    return v;
-  }
-  uint64_t u64() {
-    uint64_t v = 0;
-    raw(&v, 8);
-    return v;
-  }
-  int32_t i32() {
-    int32_t v = 0;
-    raw(&v, 4);
-    return v;
-  }
-  double f64() {
-    double v = 0;
-    raw(&v, 8);
-    return v;
-  }
+  uint32_t u32() { return scalar<uint32_t>(); }
+  uint64_t u64() { return scalar<uint64_t>(); }
+  int32_t i32() { return scalar<int32_t>(); }
+  double f64() { return scalar<double>(); }
   std::string str() {
     uint32_t n = u32();
     if (!need(n)) return {};
@@ -194,11 +178,7 @@ class Reader {
     for (uint64_t i = 0; i < n && ok_; ++i) v.push_back(str());
     return v;
   }
-  float f32() {
-    float v = 0;
-    raw(&v, 4);
-    return v;
-  }
+  float f32() { return scalar<float>(); }
   std::vector<std::vector<int>> polygons() {
     uint64_t n = u64();
     if (!need_items(n, 8)) return {};
@@ -222,6 +202,12 @@ class Reader {
     if (!need(n)) return;
     std::memcpy(out, p_, n);
     p_ += n;
+  }
+  template <class T>
+  T scalar() {  // 0 once the input is short
+    T v = 0;
+    raw(&v, sizeof v);
+    return v;
   }
   const char* p_;
   const char* end_;

@@ -70,12 +70,9 @@ AlmProblem::AlmProblem(const Model& model, const BoneState& bones, const Constra
 
 int AlmProblem::term_rows(const Term& t) const {
   switch (t.kind) {
-    case Term::kProjection:
-      return 2;
-    case Term::kTikhonov:
-      return model_.modes;
-    default:
-      return 3;
+    case Term::kProjection: return 2;
+    case Term::kTikhonov: return model_.modes;
+    default: return 3;
   }
 }
 

@@ -155,16 +155,11 @@ int compute_family(const VulkanDispatch& vk, VkPhysicalDevice pd) {
 
 int type_rank(VkPhysicalDeviceType t) {
   switch (t) {
-    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
-      return 4;
-    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU:
-      return 3;
-    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU:
-      return 2;
-    case VK_PHYSICAL_DEVICE_TYPE_CPU:
-      return 1;
-    default:
-      return 0;
+    case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU: return 4;
+    case VK_PHYSICAL_DEVICE_TYPE_INTEGRATED_GPU: return 3;
+    case VK_PHYSICAL_DEVICE_TYPE_VIRTUAL_GPU: return 2;
+    case VK_PHYSICAL_DEVICE_TYPE_CPU: return 1;
+    default: return 0;
   }
 }
 
@@ -365,15 +360,9 @@ Result<Buffer> VulkanContext::create_buffer(VkDeviceSize size, VkBufferUsageFlag
   // Preferred properties first, then the acceptable ones.
   std::vector<VkMemoryPropertyFlags> wants;
   switch (use) {
-    case MemoryUse::kDevice:
-      wants = {VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0};
-      break;
-    case MemoryUse::kUpload:
-      wants = {host | VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, host};
-      break;
-    case MemoryUse::kReadback:
-      wants = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host};
-      break;
+    case MemoryUse::kDevice: wants = {VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0}; break;
+    case MemoryUse::kUpload: wants = {host | VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, host}; break;
+    case MemoryUse::kReadback: wants = {host | VK_MEMORY_PROPERTY_HOST_CACHED_BIT, host}; break;
   }
   int type = -1;
   for (VkMemoryPropertyFlags want : wants) {
@@ -402,16 +391,12 @@ namespace {
 VkDeviceSize texel_bytes(VkFormat format) {
   switch (format) {
     case VK_FORMAT_R32_SFLOAT:
-    case VK_FORMAT_R32_UINT:
-      return 4;
+    case VK_FORMAT_R32_UINT: return 4;
     case VK_FORMAT_R32G32_SFLOAT:
-    case VK_FORMAT_R32G32_UINT:
-      return 8;
+    case VK_FORMAT_R32G32_UINT: return 8;
     case VK_FORMAT_R32G32B32A32_SFLOAT:
-    case VK_FORMAT_R32G32B32A32_UINT:
-      return 16;
-    default:
-      return 0;
+    case VK_FORMAT_R32G32B32A32_UINT: return 16;
+    default: return 0;
   }
 }
 

@@ -115,18 +115,12 @@ json to_json(py::handle o, const std::string& where) {
 
 py::object from_json(const json& j) {
   switch (j.type()) {
-    case json::value_t::null:
-      return py::none();
-    case json::value_t::boolean:
-      return py::bool_(j.get<bool>());
-    case json::value_t::number_integer:
-      return py::int_(j.get<int64_t>());
-    case json::value_t::number_unsigned:
-      return py::int_(j.get<uint64_t>());
-    case json::value_t::number_float:
-      return py::float_(j.get<double>());
-    case json::value_t::string:
-      return py::str(j.get<std::string>());
+    case json::value_t::null: return py::none();
+    case json::value_t::boolean: return py::bool_(j.get<bool>());
+    case json::value_t::number_integer: return py::int_(j.get<int64_t>());
+    case json::value_t::number_unsigned: return py::int_(j.get<uint64_t>());
+    case json::value_t::number_float: return py::float_(j.get<double>());
+    case json::value_t::string: return py::str(j.get<std::string>());
     case json::value_t::array: {
       py::list l;
       for (const json& v : j) l.append(from_json(v));
@@ -137,8 +131,7 @@ py::object from_json(const json& j) {
       for (auto it = j.begin(); it != j.end(); ++it) d[py::str(it.key())] = from_json(it.value());
       return d;
     }
-    default:
-      return py::none();
+    default: return py::none();
   }
 }
 

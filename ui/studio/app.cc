@@ -24,31 +24,21 @@ void on_imgui_vk_result(VkResult r) {
 
 std::optional<Button> button_of(int glfw_button) {
   switch (glfw_button) {
-    case GLFW_MOUSE_BUTTON_LEFT:
-      return Button::kLeft;
-    case GLFW_MOUSE_BUTTON_RIGHT:
-      return Button::kRight;
-    case GLFW_MOUSE_BUTTON_MIDDLE:
-      return Button::kMiddle;
-    default:
-      return std::nullopt;
+    case GLFW_MOUSE_BUTTON_LEFT: return Button::kLeft;
+    case GLFW_MOUSE_BUTTON_RIGHT: return Button::kRight;
+    case GLFW_MOUSE_BUTTON_MIDDLE: return Button::kMiddle;
+    default: return std::nullopt;
   }
 }
 
 Key key_of(int glfw_key) {
   switch (glfw_key) {
-    case GLFW_KEY_Z:
-      return Key::kZ;
-    case GLFW_KEY_B:
-      return Key::kB;
-    case GLFW_KEY_S:
-      return Key::kS;
-    case GLFW_KEY_Q:
-      return Key::kQ;
-    case GLFW_KEY_ESCAPE:
-      return Key::kEscape;
-    default:
-      return Key::kOther;
+    case GLFW_KEY_Z: return Key::kZ;
+    case GLFW_KEY_B: return Key::kB;
+    case GLFW_KEY_S: return Key::kS;
+    case GLFW_KEY_Q: return Key::kQ;
+    case GLFW_KEY_ESCAPE: return Key::kEscape;
+    default: return Key::kOther;
   }
 }
 

@@ -30,28 +30,19 @@ int pick_face(const Scene& scene, const Eigen::Vector2d& px) {
 
 bool reaches_view(const InputEvent& e, bool ui_wants_mouse, bool ui_wants_keyboard) {
   switch (e.kind) {
-    case InputEvent::Kind::kRelease:
-      return true;
-    case InputEvent::Kind::kKey:
-      return !ui_wants_keyboard;
-    default:
-      return !ui_wants_mouse;
+    case InputEvent::Kind::kRelease: return true;
+    case InputEvent::Kind::kKey: return !ui_wants_keyboard;
+    default: return !ui_wants_mouse;
   }
 }
 
 std::vector<Action> Viewport::handle(const InputEvent& e, const Scene& scene, Camera* camera, DragTool* tool) {
   switch (e.kind) {
-    case InputEvent::Kind::kPress:
-      return press(e, scene);
-    case InputEvent::Kind::kMove:
-      return move(e.pos, scene, camera, *tool);
-    case InputEvent::Kind::kRelease:
-      return release(e, scene, camera, *tool);
-    case InputEvent::Kind::kWheel:
-      wheel(e, camera, tool);
-      return {};
-    case InputEvent::Kind::kKey:
-      return key(e, scene);
+    case InputEvent::Kind::kPress: return press(e, scene);
+    case InputEvent::Kind::kMove: return move(e.pos, scene, camera, *tool);
+    case InputEvent::Kind::kRelease: return release(e, scene, camera, *tool);
+    case InputEvent::Kind::kWheel: wheel(e, camera, tool); return {};
+    case InputEvent::Kind::kKey: return key(e, scene);
   }
   return {};
 }
@@ -139,16 +130,11 @@ std::vector<Action> Viewport::key(const InputEvent& e, const Scene& scene) {
       s_.jaw = s_.begun = s_.begun_this_frame = false;
       if (e.shift) return {EditRequest{ops::Redo{}}};
       return {EditRequest{ops::Undo{}}};
-    case Key::kB:
-      return {EditRequest{ops::Bake{}}};
-    case Key::kS:
-      return {EditRequest{ops::Symmetry{!scene.symmetry}}};
-    case Key::kQ:
-      return e.ctrl ? std::vector<Action>{Quit{}} : std::vector<Action>{};
-    case Key::kEscape:
-      return {Quit{}};
-    case Key::kOther:
-      return {};
+    case Key::kB: return {EditRequest{ops::Bake{}}};
+    case Key::kS: return {EditRequest{ops::Symmetry{!scene.symmetry}}};
+    case Key::kQ: return e.ctrl ? std::vector<Action>{Quit{}} : std::vector<Action>{};
+    case Key::kEscape: return {Quit{}};
+    case Key::kOther: return {};
   }
   return {};
 }
