@@ -44,10 +44,10 @@ struct EditorOptions {
 // How an op arrives. A gesture (a drag or a slider the user is moving) begins, moves any number
 // of times and ends: one undo step and one log entry (the op given at the end), solved with
 // few iterations (warm-started) until it ends; the end solves as the logged op will when a
-// session replays it, from where the gesture began, so the replay is exact. Only drag, drag2d, semantic, bone and
-// bone_move ops can be gestures; a move or end must continue the gesture begun (same vertex, feature or mode). While a
-// gesture is under way, undo cancels it (back to where it began; nothing logged) and any other op is refused until it
-// ends.
+// session replays it, from where the gesture began, so the replay is exact. Only drag, drag2d,
+// semantic, bone and bone_move ops can be gestures; a move or end must continue the gesture
+// begun (same vertex, feature or mode). While a gesture is under way, undo cancels it (back to
+// where it began; nothing logged) and any other op is refused until it ends.
 enum class Gesture { kWhole, kBegin, kMove, kEnd };
 
 struct OpReport {
